@@ -1,0 +1,121 @@
+//! Typed errors of the library.
+//!
+//! A grasp that is singular or a force problem without solution is an *outcome*
+//! (a status inside a result), not an error; errors are for input that does not
+//! describe a valid model or configuration.
+
+use thiserror::Error;
+
+/// Everything that can go wrong when building a model or updating a workspace.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum GraspError {
+    /// A vector or matrix argument has the wrong size.
+    #[error("{input}: expected {required} values, got {actual}")]
+    SizeMismatch {
+        /// Name of the offending input (for example `q`).
+        input: String,
+        /// Required length.
+        required: usize,
+        /// Length that was given.
+        actual: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("{input}: value {index} is not finite ({value})")]
+    NotFinite {
+        /// Name of the offending input.
+        input: String,
+        /// Index of the first non-finite entry.
+        index: usize,
+        /// The value itself.
+        value: f64,
+    },
+    /// No finger with this index or name.
+    #[error("finger {finger} does not exist (hand `{hand}` has {count} fingers)")]
+    UnknownFinger {
+        /// Hand model name.
+        hand: String,
+        /// Index or name asked for.
+        finger: String,
+        /// Number of fingers of the hand.
+        count: usize,
+    },
+    /// A link index past the end of a finger.
+    #[error("link {link} is out of range for finger {finger} (it has {count} links, 0-based)")]
+    LinkOutOfRange {
+        /// Finger index.
+        finger: usize,
+        /// Link index asked for.
+        link: usize,
+        /// Number of links of the finger.
+        count: usize,
+    },
+    /// Contact position parameter outside `[0, 1]`.
+    #[error("contact {contact}: alpha = {alpha} is outside [0, 1]")]
+    AlphaOutOfRange {
+        /// Contact index.
+        contact: usize,
+        /// The value given.
+        alpha: f64,
+    },
+    /// A grasp needs at least one contact.
+    #[error("no contacts: a grasp needs at least one contact")]
+    NoContacts,
+    /// A contact lies on the object centre, so no normal toward the centre exists.
+    #[error("contact {contact} coincides with the object center: its normal is undefined")]
+    ContactAtCenter {
+        /// Contact index.
+        contact: usize,
+    },
+    /// A stiffness matrix that is not symmetric positive definite.
+    #[error("{which} stiffness must be symmetric positive definite ({reason})")]
+    BadStiffness {
+        /// Which stiffness (contact, joint, synergy, wrist).
+        which: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// An ill-formed hand model.
+    #[error("hand model `{hand}`: {reason}")]
+    BadHandModel {
+        /// Hand model name.
+        hand: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A matrix that should be invertible is (numerically) singular.
+    #[error("singular {what}: {reason}")]
+    Singular {
+        /// Which matrix.
+        what: String,
+        /// Why it is singular, in the user's terms.
+        reason: String,
+    },
+}
+
+/// Result alias of the library.
+pub type GraspResult<T> = Result<T, GraspError>;
+
+/// Checks that every entry of `values` is finite.
+pub(crate) fn check_finite(input: &str, values: &[f64]) -> GraspResult<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(GraspError::NotFinite {
+            input: input.to_string(),
+            index,
+            value: values[index],
+        }),
+    }
+}
+
+/// Checks that `values` has `required` entries.
+pub(crate) fn check_len(input: &str, actual: usize, required: usize) -> GraspResult<()> {
+    if actual == required {
+        Ok(())
+    } else {
+        Err(GraspError::SizeMismatch {
+            input: input.to_string(),
+            required,
+            actual,
+        })
+    }
+}

@@ -1,0 +1,50 @@
+//! Adapters between files and the core: built-in models, hand files, the
+//! scenario format of SynGrasp parity cases, and the JSON report of `analyze`.
+//!
+//! The core never imports this module.
+
+pub mod bench;
+pub mod builtin;
+pub mod hand_file;
+pub mod report;
+pub mod scenario;
+
+use thiserror::Error;
+
+/// Errors of reading and interpreting user files.
+#[derive(Debug, Error)]
+pub enum InputError {
+    /// A file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The path.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A file does not parse (message names line, column and field).
+    #[error("{what}: {message}")]
+    Parse {
+        /// What was parsed (file name or kind).
+        what: String,
+        /// Parser message.
+        message: String,
+    },
+    /// A value is not acceptable; names the field.
+    #[error("{field}: {message}")]
+    Invalid {
+        /// Field path, e.g. `contacts[2].finger`.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The grasp is singular: the analysis has no finite result.
+    #[error("singular grasp: {0}")]
+    SingularGrasp(String),
+    /// The model rejected the input.
+    #[error(transparent)]
+    Grasp(#[from] crate::error::GraspError),
+}
+
+/// Result alias of the adapters.
+pub type InputResult<T> = Result<T, InputError>;

@@ -1,0 +1,92 @@
+//! Postural synergies: `q = q0 + S z` (SynGrasp's `SGdefineSynergies`,
+//! `SGactivateSynergies`).
+
+use crate::error::{check_finite, check_len, GraspError, GraspResult};
+use nalgebra::{DMatrix, DVector};
+
+/// A synergy matrix `S` (nq × nz) with its reference posture `q0`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Synergies {
+    /// Synergy matrix, one column per synergy.
+    pub s: DMatrix<f64>,
+    /// Reference posture (the posture at z = 0).
+    pub q0: DVector<f64>,
+    /// Sᵀ, kept for allocation-free products.
+    pub st: DMatrix<f64>,
+}
+
+impl Synergies {
+    /// Defines synergies `s` (nq × nz) around posture `q0`.
+    ///
+    /// # Errors
+    /// Size mismatch between `s` and `q0`, a synergy matrix without columns, or a
+    /// non-finite entry.
+    pub fn new(s: DMatrix<f64>, q0: DVector<f64>) -> GraspResult<Self> {
+        check_len("synergy matrix rows", s.nrows(), q0.len())?;
+        if s.ncols() == 0 {
+            return Err(GraspError::SizeMismatch {
+                input: "synergy matrix columns".into(),
+                required: 1,
+                actual: 0,
+            });
+        }
+        check_finite("synergy matrix", s.as_slice())?;
+        check_finite("q0", q0.as_slice())?;
+        let st = s.transpose();
+        Ok(Synergies { s, q0, st })
+    }
+
+    /// Full actuation: `S = I`, so that z are joint displacements.
+    pub fn identity(q0: DVector<f64>) -> Self {
+        let n = q0.len();
+        Synergies {
+            s: DMatrix::identity(n, n),
+            q0,
+            st: DMatrix::identity(n, n),
+        }
+    }
+
+    /// Number of joints.
+    pub fn nq(&self) -> usize {
+        self.s.nrows()
+    }
+
+    /// Number of synergies.
+    pub fn nz(&self) -> usize {
+        self.s.ncols()
+    }
+
+    /// Activates synergies: writes `q0 + S z` into `q`.
+    ///
+    /// # Errors
+    /// Wrong length of `z` or `q`, or a non-finite `z`.
+    pub fn activate(&self, z: &[f64], q: &mut [f64]) -> GraspResult<()> {
+        check_len("z", z.len(), self.nz())?;
+        check_len("q", q.len(), self.nq())?;
+        check_finite("z", z)?;
+        for (i, qi) in q.iter_mut().enumerate() {
+            let mut v = self.q0[i];
+            for (k, zk) in z.iter().enumerate() {
+                v += self.s[(i, k)] * zk;
+            }
+            *qi = v;
+        }
+        Ok(())
+    }
+
+    /// The first `n` synergies (columns).
+    ///
+    /// # Errors
+    /// `n` is zero or exceeds the number of synergies.
+    pub fn first(&self, n: usize) -> GraspResult<Self> {
+        if n == 0 || n > self.nz() {
+            return Err(GraspError::SizeMismatch {
+                input: "number of synergies".into(),
+                required: self.nz(),
+                actual: n,
+            });
+        }
+        let s = self.s.columns(0, n).into_owned();
+        Synergies::new(s, self.q0.clone())
+    }
+}
