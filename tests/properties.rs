@@ -1,0 +1,179 @@
+//! Identities on random configurations of all six built-in hands: the Jacobian
+//! is the derivative of the contact motion, internal forces are internal, the
+//! stiffness is symmetric PSD, and the maps solve the quasi-static equations.
+
+use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
+use graspkit::contact::{Contact, ContactType};
+use graspkit::grasp::{GraspModel, ObjectSpec, Stiffness, StiffnessSpec};
+use graspkit::hand::HandModel;
+use graspkit::io::builtin;
+use graspkit::kinematics::{forward_kinematics, HandData};
+use graspkit::manipulability::{equation_residual, homogeneous_solution};
+use graspkit::synergy::Synergies;
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, SymmetricEigen};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+const HANDS: [&str; 6] = ["paradigmatic", "human24", "three_fingered", "modular", "dlr_ii", "underactuated1"];
+
+fn random_q(hand: &HandModel, rng: &mut StdRng) -> Vec<f64> {
+    hand.joint_limits()
+        .iter()
+        .map(|&(lo, hi)| if hi > lo { rng.random_range(lo..hi) } else { lo })
+        .collect()
+}
+
+fn random_model(hand: &HandModel, rng: &mut StdRng, q: &[f64]) -> GraspModel {
+    let nc = rng.random_range(3..=5);
+    let mut contacts = Vec::new();
+    for i in 0..nc {
+        let finger = i % hand.fingers.len();
+        let links = hand.fingers[finger].joints.len();
+        let kind = match rng.random_range(0..3) {
+            0 => ContactType::HardFinger,
+            1 => ContactType::SoftFinger,
+            _ => ContactType::Complete,
+        };
+        contacts.push(Contact {
+            finger,
+            link: rng.random_range(0..links),
+            alpha: rng.random_range(0.3..=1.0),
+            kind,
+        });
+    }
+    let nq = hand.nq;
+    let synergies = if rng.random_bool(0.5) {
+        Synergies::identity(DVector::from_column_slice(q))
+    } else {
+        let nz = rng.random_range(2..=nq.min(6));
+        let s = DMatrix::from_fn(nq, nz, |_, _| rng.random_range(-1.0..1.0));
+        Synergies::new(s, DVector::from_column_slice(q)).unwrap()
+    };
+    let stiffness = StiffnessSpec {
+        contact: Stiffness::Scalar(rng.random_range(0.5..10.0)),
+        joint: Stiffness::Scalar(rng.random_range(0.5..10.0)),
+        synergy: Stiffness::Scalar(rng.random_range(0.5..10.0)),
+        wrist: Stiffness::Scalar(1.0),
+    };
+    GraspModel::new(hand.clone(), synergies, contacts, ObjectSpec::default(), &stiffness).unwrap()
+}
+
+#[test]
+fn jacobian_is_the_derivative_of_contact_motion() {
+    let mut rng = StdRng::seed_from_u64(7);
+    for name in HANDS {
+        let hand = builtin::hand(name).unwrap();
+        for _ in 0..10 {
+            let q = random_q(&hand, &mut rng);
+            let model = random_model(&hand, &mut rng, &q);
+            let mut ws = GraspWorkspace::new(&model);
+            update(&model, &mut ws, &q).unwrap();
+            let jt = ws.grasp.jtilde.clone();
+            let nc = model.nc();
+            let h = 1e-6;
+            let mut data = HandData::new(&hand);
+            for k in 0..hand.nq {
+                let mut qp = q.clone();
+                let mut qm = q.clone();
+                qp[k] += h;
+                qm[k] -= h;
+                for (i, c) in model.contacts.iter().enumerate() {
+                    forward_kinematics(&hand, &mut data, &qp).unwrap();
+                    let pp = data.link_point(&hand, c.finger, c.link, c.alpha);
+                    let j = hand.fingers[c.finger].first_joint + c.link;
+                    let rp: Matrix3<f64> = data.world_from_rotated[j].fixed_view::<3, 3>(0, 0).into_owned();
+                    forward_kinematics(&hand, &mut data, &qm).unwrap();
+                    let pm = data.link_point(&hand, c.finger, c.link, c.alpha);
+                    let rm: Matrix3<f64> = data.world_from_rotated[j].fixed_view::<3, 3>(0, 0).into_owned();
+                    let v = (pp - pm) / (2.0 * h);
+                    // ω× ≈ (R(q+h) − R(q−h)) R(q)ᵀ / 2h
+                    forward_kinematics(&hand, &mut data, &q).unwrap();
+                    let r0: Matrix3<f64> = data.world_from_rotated[j].fixed_view::<3, 3>(0, 0).into_owned();
+                    let w = (rp - rm) * r0.transpose() / (2.0 * h);
+                    let omega = [w[(2, 1)], w[(0, 2)], w[(1, 0)]];
+                    let scale = jt.amax().max(1.0);
+                    for a in 0..3 {
+                        let d = (jt[(3 * i + a, k)] - v[a]).abs();
+                        assert!(d < 1e-6 * scale, "{name}: dp/dq mismatch contact {i} joint {k}: {} vs {}", jt[(3 * i + a, k)], v[a]);
+                        let d = (jt[(3 * nc + 3 * i + a, k)] - omega[a]).abs();
+                        assert!(d < 1e-6, "{name}: angular velocity mismatch contact {i} joint {k}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn analysis_identities_hold_on_random_grasps() {
+    let mut rng = StdRng::seed_from_u64(11);
+    let mut regular = 0;
+    for name in HANDS {
+        let hand = builtin::hand(name).unwrap();
+        for _ in 0..20 {
+            let q = random_q(&hand, &mut rng);
+            let model = random_model(&hand, &mut rng, &q);
+            let mut ws = GraspWorkspace::new(&model);
+            if update(&model, &mut ws, &q).unwrap() != GraspStatus::Ok {
+                continue;
+            }
+            regular += 1;
+            let g = &ws.grasp.g;
+            // Internal forces lie in N(G).
+            let e = &ws.subspaces.internal_forces;
+            if e.ncols() > 0 {
+                let ge = g * e;
+                assert!(ge.amax() < 1e-9 * g.amax().max(1.0), "{name}: G E = {:e}", ge.amax());
+            }
+            // Maps: P Zrb = 0 for rigid-body motions.
+            let lrb = &ws.qs.p * &ws.subspaces.rb_zr;
+            assert!(lrb.amax() <= 1e-8 * ws.qs.p.amax().max(1e-300), "{name}: P Zrb not zero");
+            // K symmetric positive semidefinite.
+            let k = ws.stiffness.k;
+            assert!((k - k.transpose()).amax() <= 1e-12 * k.amax());
+            let ev = SymmetricEigen::new(k).eigenvalues;
+            assert!(ev.min() >= -1e-9 * k.amax(), "{name}: K has eigenvalue {}", ev.min());
+            // The maps solve the quasi-static equations: every column of Γ
+            // (wrench responses, internal and rigid-body synergy inputs).
+            let gamma = homogeneous_solution(&model, &ws.grasp, &ws.qs).expect("regular grasp");
+            let res = equation_residual(&model, &ws.grasp, &gamma.all);
+            let scale = gamma.all.amax().max(1.0) * model.kc.amax().max(model.kq.amax()).max(1.0) * g.amax().max(ws.grasp.j.amax()).max(1.0);
+            assert!(res.amax() <= 1e-9 * scale, "{name}: quasi-static residual {:e} (scale {scale:e})", res.amax());
+            assert_eq!(gamma.all.ncols(), 6 + model.nz());
+        }
+    }
+    assert!(regular >= 60, "only {regular} of 120 random grasps were regular");
+}
+
+fn dh(alpha: f64, a: f64, theta: f64, d: f64) -> Matrix4<f64> {
+    let (ct, st, ca, sa) = (theta.cos(), theta.sin(), alpha.cos(), alpha.sin());
+    Matrix4::new(ct, -st * ca, st * sa, a * ct, st, ct * ca, -ct * sa, a * st, 0.0, sa, ca, d, 0.0, 0.0, 0.0, 1.0)
+}
+
+#[test]
+fn reflected_bases_keep_fingertips() {
+    // Fingertips computed the naive way, with the 4×4 base as given (det R = −1),
+    // must equal graspkit's proper-rigid conversion.
+    let text = builtin::HANDS.iter().find(|(n, _)| *n == "three_fingered").unwrap().1;
+    let spec: graspkit::hand::HandSpec = serde_saphyr::from_str(text).unwrap();
+    let hand = HandModel::from_spec(&spec).unwrap();
+    assert!(hand.fingers.iter().filter(|f| f.reflected).count() == 2);
+    let mut rng = StdRng::seed_from_u64(3);
+    let mut data = HandData::new(&hand);
+    for _ in 0..50 {
+        let q: Vec<f64> = (0..hand.nq).map(|_| rng.random_range(-3.0..3.0)).collect();
+        forward_kinematics(&hand, &mut data, &q).unwrap();
+        let mut j = 0;
+        for (fi, f) in spec.fingers.iter().enumerate() {
+            let mut t = Matrix4::from_fn(|r, c| f.base[r][c]);
+            for row in &f.dh {
+                t *= dh(row[0], row[1], row[2] + q[j], row[3]);
+                j += 1;
+            }
+            let tip = data.fingertips[fi];
+            for a in 0..3 {
+                assert!((tip[a] - t[(a, 3)]).abs() < 1e-9, "finger {fi}");
+            }
+        }
+    }
+}
