@@ -8,7 +8,7 @@ use crate::grasp::{update_geometry, GraspData, GraspModel};
 use crate::quality::{quality_metrics, QualityData, QualityMetrics};
 use crate::quasistatic::{quasistatic_maps, spd_inverse6, QuasiStaticData, QuasiStaticStatus};
 use crate::stiffness::{grasp_stiffness, StiffnessData};
-use crate::subspace::{controllable_subspaces, ControllableSubspaces};
+use crate::subspace::ControllableSubspaces;
 
 /// Outcome of an update. A singular grasp is an outcome, not an error: the
 /// geometry (points, normals, G, J) is valid, the maps and stiffness are not.
@@ -47,10 +47,7 @@ impl GraspWorkspace {
             qs: QuasiStaticData::new(model),
             stiffness: StiffnessData::new(model),
             quality: QualityData::new(model.nq()),
-            subspaces: ControllableSubspaces {
-                internal_forces: nalgebra::DMatrix::zeros(model.nl, 0),
-                rb_zr: nalgebra::DMatrix::zeros(model.nz(), 0),
-            },
+            subspaces: ControllableSubspaces::new(model.nl, model.nz()),
             status: GraspStatus::Ok,
         }
     }
@@ -73,7 +70,7 @@ pub fn update_analysis(model: &GraspModel, ws: &mut GraspWorkspace) -> GraspStat
     if ws.status != GraspStatus::Ok {
         return ws.status;
     }
-    ws.subspaces = controllable_subspaces(&ws.qs.p);
+    ws.subspaces.update(&ws.qs.p);
     if !grasp_stiffness(model, &ws.grasp, &mut ws.stiffness) {
         ws.status = GraspStatus::SingularHand;
     }

@@ -376,7 +376,7 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
     }
     // G = G̃ Hᵀ
     data.h.transpose_to(&mut data.jt_scratch_h);
-    data.gtilde.mul_to(&data.jt_scratch_h, &mut data.g);
+    crate::linalg::mul_to(&data.gtilde, &data.jt_scratch_h, &mut data.g);
     data.g.transpose_to(&mut data.gt);
     // J̃
     data.jtilde.fill(0.0);
@@ -393,11 +393,11 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
             }
         }
     }
-    data.h.mul_to(&data.jtilde, &mut data.j);
-    data.j.mul_to(&model.synergies.s, &mut data.js);
+    crate::linalg::mul_to(&data.h, &data.jtilde, &mut data.j);
+    crate::linalg::mul_to(&data.j, &model.synergies.s, &mut data.js);
     data.j.transpose_to(&mut data.jt);
     data.js.transpose_to(&mut data.jst);
-    data.g.mul_to(&data.gt, &mut data.ggt);
+    crate::linalg::mul_to(&data.g, &data.gt, &mut data.ggt);
 }
 
 /// Moves the hand to `q` and recomputes kinematics, contact geometry and the grasp

@@ -17,7 +17,7 @@
 //! let mut ws = graspkit::analysis::GraspWorkspace::new(&model);
 //! let status = graspkit::analysis::update(&model, &mut ws, q.as_slice()).unwrap();
 //! assert_eq!(status, graspkit::analysis::GraspStatus::Ok);
-//! assert_eq!(ws.subspaces.internal_forces.ncols(), 3);
+//! assert_eq!(ws.subspaces.internal_forces_dim(), 3);
 //! ```
 
 pub mod analysis;
@@ -28,6 +28,7 @@ pub mod grasp;
 pub mod hand;
 pub mod io;
 pub mod kinematics;
+pub mod linalg;
 pub mod manipulability;
 pub mod quality;
 pub mod quasistatic;

@@ -79,11 +79,11 @@ pub fn quality_metrics(
     match ggt_inv {
         None => m.singular_configuration = true,
         Some(inv) => {
-            grasp.g.mul_to(j, &mut data.gj);
-            inv.mul_to(&data.gj, &mut data.ho);
+            crate::linalg::mul_to(&grasp.g, j, &mut data.gj);
+            crate::linalg::mul_to(inv, &data.gj, &mut data.ho);
             let mut hht = Matrix6::zeros();
             data.ho.transpose_to(&mut data.hot);
-            data.ho.mul_to(&data.hot, &mut hht);
+            crate::linalg::mul_to(&data.ho, &data.hot, &mut hht);
             let ev = sorted_eigenvalues(&hht);
             let lo = ev[0].max(0.0);
             let hi = ev[5].max(0.0);

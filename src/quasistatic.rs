@@ -125,7 +125,7 @@ pub(crate) fn spd_solve_in_place(buf: &mut DMatrix<f64>, rhs: &mut DMatrix<f64>)
 }
 
 /// Inverts the 6×6 SPD matrix `m`, or `None` when it is numerically singular.
-pub(crate) fn spd_inverse6(m: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+pub fn spd_inverse6(m: &Matrix6<f64>) -> Option<Matrix6<f64>> {
     let ch = Cholesky::new(*m)?;
     let l = ch.l_dirty();
     let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
@@ -134,6 +134,8 @@ pub(crate) fn spd_inverse6(m: &Matrix6<f64>) -> Option<Matrix6<f64>> {
         lo = lo.min(d);
         hi = hi.max(d);
     }
+    // Negated so that a NaN pivot also counts as singular.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if !(lo > SINGULAR_PIVOT_RATIO * hi) {
         return None;
     }
@@ -157,23 +159,23 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     let g = &grasp.g;
     let j = &grasp.j;
     // Kc Gᵀ and G Kc Gᵀ
-    model.kc.mul_to(&grasp.gt, &mut qs.kc_gt);
+    crate::linalg::mul_to(&model.kc, &grasp.gt, &mut qs.kc_gt);
     let mut gkg = Matrix6::zeros();
-    g.mul_to(&qs.kc_gt, &mut gkg);
+    crate::linalg::mul_to(g, &qs.kc_gt, &mut gkg);
     let Some(gkg_inv) = spd_inverse6(&gkg) else {
         return QuasiStaticStatus::SingularGrasp;
     };
     qs.gkg_inv = gkg_inv;
     // Vq = (G Kc Gᵀ)⁻¹ G Kc J, using Kcᵀ = Kc
-    model.kc.mul_to(j, &mut qs.kc_j);
-    g.mul_to(&qs.kc_j, &mut qs.gkcj);
-    qs.gkg_inv.mul_to(&qs.gkcj, &mut qs.vq);
+    crate::linalg::mul_to(&model.kc, j, &mut qs.kc_j);
+    crate::linalg::mul_to(g, &qs.kc_j, &mut qs.gkcj);
+    crate::linalg::mul_to(&qs.gkg_inv, &qs.gkcj, &mut qs.vq);
     // Pq = Kc J − Kc Gᵀ (G Kc Gᵀ)⁻¹ (G Kc J)
-    qs.kc_gt.mul_to(&qs.gkg_inv, &mut qs.pinv_gk);
+    crate::linalg::mul_to(&qs.kc_gt, &qs.gkg_inv, &mut qs.pinv_gk);
     qs.pq.copy_from(&qs.kc_j);
-    qs.pq.gemm(-1.0, &qs.pinv_gk, &qs.gkcj, 1.0);
+    crate::linalg::gemm(&mut qs.pq, -1.0, &qs.pinv_gk, &qs.gkcj, 1.0);
     // Uq = Jᵀ Pq ; X = (Uq + Kq)⁻¹ Kq
-    grasp.jt.mul_to(&qs.pq, &mut qs.uq);
+    crate::linalg::mul_to(&grasp.jt, &qs.pq, &mut qs.uq);
     qs.chol_q.copy_from(&qs.uq);
     qs.chol_q += &model.kq;
     qs.x.copy_from(&model.kq);
@@ -182,9 +184,9 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     }
     // Z = Sᵀ Uq X S ; Y = (Z + Kz)⁻¹ Kz
     let s = &model.synergies.s;
-    qs.x.mul_to(s, &mut qs.xs);
-    qs.uq.mul_to(&qs.xs, &mut qs.uq_xs);
-    model.synergies.st.mul_to(&qs.uq_xs, &mut qs.z);
+    crate::linalg::mul_to(&qs.x, s, &mut qs.xs);
+    crate::linalg::mul_to(&qs.uq, &qs.xs, &mut qs.uq_xs);
+    crate::linalg::mul_to(&model.synergies.st, &qs.uq_xs, &mut qs.z);
     qs.chol_z.copy_from(&qs.z);
     qs.chol_z += &model.kz;
     qs.y.copy_from(&model.kz);
@@ -192,10 +194,10 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
         return QuasiStaticStatus::SingularHand;
     }
     // Q = X S Y ; V = Vq Q ; P = Pq Q ; T = Uq Q
-    qs.xs.mul_to(&qs.y, &mut qs.q);
-    qs.vq.mul_to(&qs.q, &mut qs.v);
-    qs.pq.mul_to(&qs.q, &mut qs.p);
-    qs.uq.mul_to(&qs.q, &mut qs.t);
+    crate::linalg::mul_to(&qs.xs, &qs.y, &mut qs.q);
+    crate::linalg::mul_to(&qs.vq, &qs.q, &mut qs.v);
+    crate::linalg::mul_to(&qs.pq, &qs.q, &mut qs.p);
+    crate::linalg::mul_to(&qs.uq, &qs.q, &mut qs.t);
     QuasiStaticStatus::Ok
 }
 

@@ -40,17 +40,17 @@ impl StiffnessData {
 /// No allocation.
 pub fn grasp_stiffness(model: &GraspModel, grasp: &GraspData, out: &mut StiffnessData) -> bool {
     out.compliance.copy_from(&model.kc_inv);
-    grasp.j.mul_to(&model.kq_inv, &mut out.j_kq);
-    out.compliance.gemm(1.0, &out.j_kq, &grasp.jt, 1.0);
-    grasp.js.mul_to(&model.kz_inv, &mut out.js_kz);
-    out.compliance.gemm(1.0, &out.js_kz, &grasp.jst, 1.0);
+    crate::linalg::mul_to(&grasp.j, &model.kq_inv, &mut out.j_kq);
+    crate::linalg::gemm(&mut out.compliance, 1.0, &out.j_kq, &grasp.jt, 1.0);
+    crate::linalg::mul_to(&grasp.js, &model.kz_inv, &mut out.js_kz);
+    crate::linalg::gemm(&mut out.compliance, 1.0, &out.js_kz, &grasp.jst, 1.0);
     out.chol.copy_from(&out.compliance);
     out.solved.copy_from(&grasp.gt);
     if !spd_solve_in_place(&mut out.chol, &mut out.solved) {
         out.k = Matrix6::zeros();
         return false;
     }
-    grasp.g.mul_to(&out.solved, &mut out.k);
+    crate::linalg::mul_to(&grasp.g, &out.solved, &mut out.k);
     // Symmetrise: K is symmetric in exact arithmetic.
     out.k = (out.k + out.k.transpose()) * 0.5;
     true

@@ -1,7 +1,7 @@
 //! Subspaces of the quasi-static model: controllable internal forces R(P),
 //! rigid-body motions N(P), and SynGrasp's `SGgraspAnalysis` (E, N(J), N(Jᵀ)).
 
-use nalgebra::{DMatrix, SVD};
+use nalgebra::{DMatrix, DMatrixView, SMatrix, SVD};
 
 /// Relative rank tolerance, times machine epsilon.
 ///
@@ -58,7 +58,7 @@ pub fn range_null(m: &DMatrix<f64>, tol: f64) -> RangeNull {
     let vt = svd.v_t.expect("v requested");
     // nalgebra returns singular values unordered: sort descending.
     let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
-    order.sort_by(|&i, &k| svd.singular_values[k].total_cmp(&svd.singular_values[i]));
+    order.sort_unstable_by(|&i, &k| svd.singular_values[k].total_cmp(&svd.singular_values[i]));
     let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
     let rank = sv.iter().filter(|&&s| s > tol).count();
     let mut range = DMatrix::zeros(rows, rank);
@@ -82,23 +82,185 @@ pub fn range_null(m: &DMatrix<f64>, tol: f64) -> RangeNull {
     }
 }
 
-/// Controllable internal forces E = R(P) and rigid-body synergy motions N(P).
+/// Controllable internal forces E = R(P) and rigid-body synergy motions N(P),
+/// updated in place every configuration.
+///
+/// The SVD of P runs on a stack matrix of a fixed size class, chosen once for
+/// the model's nl × nz (nalgebra's SVD of a dynamically sized matrix allocates on
+/// every call). P is embedded block-diagonally as `[P 0; 0 s·I]` with `s` far
+/// above ‖P‖_F: the padding then has its own singular values and vectors, exactly
+/// separated from P's (zero padding would mix padding directions into N(P)).
+/// Larger grasps than the classes cover fall back to the allocating SVD.
 #[derive(Debug, Clone)]
 pub struct ControllableSubspaces {
-    /// Orthonormal basis of the controllable internal forces (nl × nh).
-    pub internal_forces: DMatrix<f64>,
-    /// Orthonormal basis of the synergy references that move the object rigidly,
-    /// without changing contact forces: Zrb (nz × nrb).
-    pub rb_zr: DMatrix<f64>,
+    range: DMatrix<f64>,
+    null: DMatrix<f64>,
+    corange: DMatrix<f64>,
+    rank: usize,
+    singular_values: Vec<f64>,
+    class: SvdClass,
 }
 
-/// E = R(P) and Zrb = N(P) with [`rank_tolerance`].
-pub fn controllable_subspaces(p: &DMatrix<f64>) -> ControllableSubspaces {
-    let rn = range_null(p, rank_tolerance(p));
-    ControllableSubspaces {
-        internal_forces: rn.range,
-        rb_zr: rn.null,
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum SvdClass {
+    C9x4,
+    C18x6,
+    C36x6,
+    C18x12,
+    C36x12,
+    C36x24,
+    Dynamic,
+}
+
+impl SvdClass {
+    fn for_shape(nl: usize, nz: usize) -> Self {
+        // [P 0; 0 s·I] needs nz ≤ C and nl + (C − nz) ≤ R.
+        let fits = |r: usize, c: usize| nz <= c && nl + (c - nz) <= r;
+        [
+            (9, 4, SvdClass::C9x4),
+            (18, 6, SvdClass::C18x6),
+            (36, 6, SvdClass::C36x6),
+            (18, 12, SvdClass::C18x12),
+            (36, 12, SvdClass::C36x12),
+            (36, 24, SvdClass::C36x24),
+        ]
+        .into_iter()
+        .find(|&(r, c, _)| fits(r, c))
+        .map_or(SvdClass::Dynamic, |(_, _, class)| class)
     }
+}
+
+impl ControllableSubspaces {
+    /// Buffers for a P of size nl × nz.
+    pub fn new(nl: usize, nz: usize) -> Self {
+        ControllableSubspaces {
+            range: DMatrix::zeros(nl, nz.min(nl)),
+            null: DMatrix::zeros(nz, nz),
+            corange: DMatrix::zeros(nz, nz),
+            rank: 0,
+            singular_values: vec![0.0; nz.min(nl).max(nz)],
+            class: SvdClass::for_shape(nl, nz),
+        }
+    }
+
+    /// Orthonormal basis of the controllable internal forces E = R(P) (nl × nh).
+    pub fn internal_forces(&self) -> DMatrixView<'_, f64> {
+        self.range.columns(0, self.rank)
+    }
+
+    /// Orthonormal basis of the synergy references moving the object rigidly,
+    /// without changing contact forces: Zrb = N(P) (nz × nrb).
+    pub fn rb_zr(&self) -> DMatrixView<'_, f64> {
+        self.null.columns(0, self.null.nrows() - self.rank)
+    }
+
+    /// Orthonormal basis of N(P)^⊥ (nz × nh): the references that change forces.
+    pub fn force_zr(&self) -> DMatrixView<'_, f64> {
+        self.corange.columns(0, self.rank)
+    }
+
+    /// Dimension of the controllable internal forces (rank of P).
+    pub fn internal_forces_dim(&self) -> usize {
+        self.rank
+    }
+
+    /// Dimension of the rigid-body motions.
+    pub fn rigid_body_dim(&self) -> usize {
+        self.null.nrows() - self.rank
+    }
+
+    /// Recomputes both subspaces for `p` with [`rank_tolerance`].
+    ///
+    /// # Performance
+    /// No allocation for P up to 36 × 24.
+    pub fn update(&mut self, p: &DMatrix<f64>) {
+        let tol = rank_tolerance(p);
+        match self.class {
+            SvdClass::C9x4 => self.update_9x4(p, tol),
+            SvdClass::C18x6 => self.update_18x6(p, tol),
+            SvdClass::C36x6 => self.update_36x6(p, tol),
+            SvdClass::C18x12 => self.update_18x12(p, tol),
+            SvdClass::C36x12 => self.update_36x12(p, tol),
+            SvdClass::C36x24 => self.update_36x24(p, tol),
+            SvdClass::Dynamic => {
+                let rn = range_null(p, tol);
+                self.rank = rn.rank;
+                self.range.columns_mut(0, rn.rank).copy_from(&rn.range);
+                self.corange.columns_mut(0, rn.rank).copy_from(&rn.corange);
+                let nrb = rn.null.ncols();
+                self.null.columns_mut(0, nrb).copy_from(&rn.null);
+            }
+        }
+    }
+}
+
+macro_rules! fixed_svd_update {
+    ($name:ident, $r:literal, $c:literal) => {
+        fn $name(&mut self, p: &DMatrix<f64>, tol: f64) {
+            const R: usize = $r;
+            const C: usize = $c;
+            let (nl, nz) = p.shape();
+            let mut a = SMatrix::<f64, R, C>::zeros();
+            a.view_mut((0, 0), (nl, nz)).copy_from(p);
+            let pad = 1e3 * (p.norm() + 1.0);
+            for k in 0..C - nz {
+                a[(nl + k, nz + k)] = pad;
+            }
+            let svd = SVD::new(a, true, true);
+            let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+                unreachable!("u and v requested")
+            };
+            // The C − nz padding singular values (= pad) have right vectors on the
+            // padding coordinates; keep the nz that live on P's columns.
+            let mut order = [0usize; C];
+            let mut count = 0;
+            for i in 0..C {
+                let in_domain = vt.row(i).columns(nz, C - nz).amax() < 0.5;
+                if in_domain && count < nz {
+                    order[count] = i;
+                    count += 1;
+                }
+            }
+            let order = &mut order[..count];
+            order.sort_unstable_by(|&i, &k| {
+                svd.singular_values[k].total_cmp(&svd.singular_values[i])
+            });
+            let rank = order
+                .iter()
+                .filter(|&&i| svd.singular_values[i] > tol)
+                .count();
+            self.rank = rank;
+            for (c, &i) in order.iter().enumerate() {
+                self.singular_values[c] = svd.singular_values[i];
+                if c < rank {
+                    self.range.column_mut(c).copy_from(&u.column(i).rows(0, nl));
+                    self.corange
+                        .column_mut(c)
+                        .tr_copy_from(&vt.row(i).columns(0, nz));
+                } else {
+                    self.null
+                        .column_mut(c - rank)
+                        .tr_copy_from(&vt.row(i).columns(0, nz));
+                }
+            }
+        }
+    };
+}
+
+impl ControllableSubspaces {
+    fixed_svd_update!(update_9x4, 9, 4);
+    fixed_svd_update!(update_18x6, 18, 6);
+    fixed_svd_update!(update_36x6, 36, 6);
+    fixed_svd_update!(update_18x12, 18, 12);
+    fixed_svd_update!(update_36x12, 36, 12);
+    fixed_svd_update!(update_36x24, 36, 24);
+}
+
+/// E = R(P) and Zrb = N(P) with [`rank_tolerance`] (allocating convenience form).
+pub fn controllable_subspaces(p: &DMatrix<f64>) -> ControllableSubspaces {
+    let mut s = ControllableSubspaces::new(p.nrows(), p.ncols());
+    s.update(p);
+    s
 }
 
 /// Rigid-body motions (SynGrasp's `SGrbMotions`) for a basis Zrb of N(P).
@@ -123,13 +285,14 @@ pub fn rigid_body_motions(
     qs: &crate::quasistatic::QuasiStaticData,
     zrb: &DMatrix<f64>,
 ) -> RigidBodyMotions {
+    let zrb = zrb.clone();
     RigidBodyMotions {
-        zrb: zrb.clone(),
-        urb: &qs.v * zrb,
-        qrb: &qs.q * zrb,
-        zarb: &qs.y * zrb,
-        lrb: &qs.p * zrb,
-        trb: &qs.t * zrb,
+        urb: &qs.v * &zrb,
+        qrb: &qs.q * &zrb,
+        zarb: &qs.y * &zrb,
+        lrb: &qs.p * &zrb,
+        trb: &qs.t * &zrb,
+        zrb,
     }
 }
 
@@ -167,5 +330,42 @@ pub fn grasp_analysis(g: &DMatrix<f64>, j: &DMatrix<f64>) -> GraspAnalysisBases 
         active_internal_forces: e,
         internal_motions: range_null(j, tol_of(j)).null,
         structural_forces: range_null(&j.transpose(), tol_of(j)).null,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn projector(b: &DMatrix<f64>) -> DMatrix<f64> {
+        b * b.transpose()
+    }
+
+    #[test]
+    fn fixed_classes_match_the_dynamic_svd_on_rank_deficient_matrices() {
+        // Shapes hitting every class and the fallback; rank-deficient by construction.
+        for &(nl, nz, rank) in &[
+            (9, 4, 3),
+            (15, 4, 2),
+            (12, 6, 4),
+            (30, 4, 3),
+            (15, 10, 6),
+            (30, 12, 5),
+            (15, 20, 9),
+            (40, 30, 7),
+        ] {
+            let a = DMatrix::from_fn(nl, rank, |i, j| ((i * 31 + j * 17) % 13) as f64 - 6.0);
+            let b = DMatrix::from_fn(rank, nz, |i, j| ((i * 7 + j * 11) % 5) as f64 - 2.0);
+            let p = &a * &b * 1e-3;
+            let dynamic = range_null(&p, rank_tolerance(&p));
+            let fixed = controllable_subspaces(&p);
+            assert_eq!(fixed.internal_forces_dim(), dynamic.rank, "{nl}×{nz}");
+            assert_eq!(fixed.rigid_body_dim(), nz - dynamic.rank, "{nl}×{nz}");
+            let d1 = (projector(&fixed.internal_forces().into_owned()) - projector(&dynamic.range))
+                .amax();
+            let d2 = (projector(&fixed.rb_zr().into_owned()) - projector(&dynamic.null)).amax();
+            assert!(d1 < 1e-9 && d2 < 1e-9, "{nl}×{nz}: {d1:e} {d2:e}");
+            assert!((&p * fixed.rb_zr()).amax() < 1e-12);
+        }
     }
 }

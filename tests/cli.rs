@@ -9,7 +9,11 @@ fn bin() -> Command {
 }
 
 fn tripod() -> serde_json::Value {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json")).unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/scenarios/tripod.json"
+    ))
+    .unwrap();
     serde_json::from_str(&text).unwrap()
 }
 
@@ -18,23 +22,74 @@ fn run_scenario(value: &serde_json::Value) -> (i32, String, String) {
     f.1.write_all(value.to_string().as_bytes()).unwrap();
     let out = bin().arg("analyze").arg(&f.0).output().unwrap();
     let _ = std::fs::remove_file(&f.0);
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 fn tempfile() -> (std::path::PathBuf, std::fs::File) {
     use std::sync::atomic::{AtomicUsize, Ordering};
     static N: AtomicUsize = AtomicUsize::new(0);
-    let p = std::env::temp_dir().join(format!("graspkit-cli-{}-{}.json", std::process::id(), N.fetch_add(1, Ordering::SeqCst)));
+    let p = std::env::temp_dir().join(format!(
+        "graspkit-cli-{}-{}.json",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
     let f = std::fs::File::create(&p).unwrap();
     (p, f)
 }
 
 #[test]
 fn default_scenario_prints_every_reference_key() {
-    let out = bin().args(["analyze", concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json")]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .args([
+            "analyze",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json"),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for key in ["q", "fingertips", "contact_points", "contact_normals", "object_center", "H", "G", "J", "S", "JS", "V", "P", "Q", "T", "Y", "delta_u", "delta_lambda", "delta_tau", "delta_q", "delta_sigma", "delta_z", "delta_qr", "internal_forces_basis", "internal_forces_dim", "rb_Zrb", "rb_Urb", "rb_Qrb", "rb_dim", "K", "quality", "force_check", "kin_manipulability_eigenvalues"] {
+    for key in [
+        "q",
+        "fingertips",
+        "contact_points",
+        "contact_normals",
+        "object_center",
+        "H",
+        "G",
+        "J",
+        "S",
+        "JS",
+        "V",
+        "P",
+        "Q",
+        "T",
+        "Y",
+        "delta_u",
+        "delta_lambda",
+        "delta_tau",
+        "delta_q",
+        "delta_sigma",
+        "delta_z",
+        "delta_qr",
+        "internal_forces_basis",
+        "internal_forces_dim",
+        "rb_Zrb",
+        "rb_Urb",
+        "rb_Qrb",
+        "rb_dim",
+        "K",
+        "quality",
+        "force_check",
+        "kin_manipulability_eigenvalues",
+    ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     assert_eq!(v["internal_forces_dim"], 3);
@@ -114,17 +169,35 @@ fn unknown_field_and_bad_type_are_named() {
 
 #[test]
 fn missing_file() {
-    let out = bin().args(["analyze", "/nonexistent/scenario.json"]).output().unwrap();
+    let out = bin()
+        .args(["analyze", "/nonexistent/scenario.json"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read /nonexistent/scenario.json"));
 }
 
 #[test]
 fn bench_reports_every_stage() {
-    let out = bin().args(["bench", concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json"), "--iterations", "50"]).output().unwrap();
+    let out = bin()
+        .args([
+            "bench",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json"),
+            "--iterations",
+            "50",
+        ])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for k in ["kinematics", "contacts_h_g_j", "quasistatic_maps_and_e", "stiffness", "metrics", "total"] {
+    for k in [
+        "kinematics",
+        "contacts_h_g_j",
+        "quasistatic_maps_and_e",
+        "stiffness",
+        "metrics",
+        "total",
+    ] {
         assert!(v["median_ns"][k].as_u64().unwrap() > 0, "{k}");
     }
 }

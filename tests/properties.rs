@@ -14,12 +14,25 @@ use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, SymmetricEigen};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-const HANDS: [&str; 6] = ["paradigmatic", "human24", "three_fingered", "modular", "dlr_ii", "underactuated1"];
+const HANDS: [&str; 6] = [
+    "paradigmatic",
+    "human24",
+    "three_fingered",
+    "modular",
+    "dlr_ii",
+    "underactuated1",
+];
 
 fn random_q(hand: &HandModel, rng: &mut StdRng) -> Vec<f64> {
     hand.joint_limits()
         .iter()
-        .map(|&(lo, hi)| if hi > lo { rng.random_range(lo..hi) } else { lo })
+        .map(|&(lo, hi)| {
+            if hi > lo {
+                rng.random_range(lo..hi)
+            } else {
+                lo
+            }
+        })
         .collect()
 }
 
@@ -55,7 +68,14 @@ fn random_model(hand: &HandModel, rng: &mut StdRng, q: &[f64]) -> GraspModel {
         synergy: Stiffness::Scalar(rng.random_range(0.5..10.0)),
         wrist: Stiffness::Scalar(1.0),
     };
-    GraspModel::new(hand.clone(), synergies, contacts, ObjectSpec::default(), &stiffness).unwrap()
+    GraspModel::new(
+        hand.clone(),
+        synergies,
+        contacts,
+        ObjectSpec::default(),
+        &stiffness,
+    )
+    .unwrap()
 }
 
 #[test]
@@ -81,22 +101,36 @@ fn jacobian_is_the_derivative_of_contact_motion() {
                     forward_kinematics(&hand, &mut data, &qp).unwrap();
                     let pp = data.link_point(&hand, c.finger, c.link, c.alpha);
                     let j = hand.fingers[c.finger].first_joint + c.link;
-                    let rp: Matrix3<f64> = data.world_from_rotated[j].fixed_view::<3, 3>(0, 0).into_owned();
+                    let rp: Matrix3<f64> = data.world_from_rotated[j]
+                        .fixed_view::<3, 3>(0, 0)
+                        .into_owned();
                     forward_kinematics(&hand, &mut data, &qm).unwrap();
                     let pm = data.link_point(&hand, c.finger, c.link, c.alpha);
-                    let rm: Matrix3<f64> = data.world_from_rotated[j].fixed_view::<3, 3>(0, 0).into_owned();
+                    let rm: Matrix3<f64> = data.world_from_rotated[j]
+                        .fixed_view::<3, 3>(0, 0)
+                        .into_owned();
                     let v = (pp - pm) / (2.0 * h);
                     // ω× ≈ (R(q+h) − R(q−h)) R(q)ᵀ / 2h
                     forward_kinematics(&hand, &mut data, &q).unwrap();
-                    let r0: Matrix3<f64> = data.world_from_rotated[j].fixed_view::<3, 3>(0, 0).into_owned();
+                    let r0: Matrix3<f64> = data.world_from_rotated[j]
+                        .fixed_view::<3, 3>(0, 0)
+                        .into_owned();
                     let w = (rp - rm) * r0.transpose() / (2.0 * h);
                     let omega = [w[(2, 1)], w[(0, 2)], w[(1, 0)]];
                     let scale = jt.amax().max(1.0);
                     for a in 0..3 {
                         let d = (jt[(3 * i + a, k)] - v[a]).abs();
-                        assert!(d < 1e-6 * scale, "{name}: dp/dq mismatch contact {i} joint {k}: {} vs {}", jt[(3 * i + a, k)], v[a]);
+                        assert!(
+                            d < 1e-6 * scale,
+                            "{name}: dp/dq mismatch contact {i} joint {k}: {} vs {}",
+                            jt[(3 * i + a, k)],
+                            v[a]
+                        );
                         let d = (jt[(3 * nc + 3 * i + a, k)] - omega[a]).abs();
-                        assert!(d < 1e-6, "{name}: angular velocity mismatch contact {i} joint {k}");
+                        assert!(
+                            d < 1e-6,
+                            "{name}: angular velocity mismatch contact {i} joint {k}"
+                        );
                     }
                 }
             }
@@ -120,41 +154,82 @@ fn analysis_identities_hold_on_random_grasps() {
             regular += 1;
             let g = &ws.grasp.g;
             // Internal forces lie in N(G).
-            let e = &ws.subspaces.internal_forces;
+            let e = ws.subspaces.internal_forces().into_owned();
             if e.ncols() > 0 {
-                let ge = g * e;
-                assert!(ge.amax() < 1e-9 * g.amax().max(1.0), "{name}: G E = {:e}", ge.amax());
+                let ge = g * &e;
+                assert!(
+                    ge.amax() < 1e-9 * g.amax().max(1.0),
+                    "{name}: G E = {:e}",
+                    ge.amax()
+                );
             }
             // Maps: P Zrb = 0 for rigid-body motions.
-            let lrb = &ws.qs.p * &ws.subspaces.rb_zr;
-            assert!(lrb.amax() <= 1e-8 * ws.qs.p.amax().max(1e-300), "{name}: P Zrb not zero");
+            let lrb = &ws.qs.p * ws.subspaces.rb_zr();
+            assert!(
+                lrb.amax() <= 1e-8 * ws.qs.p.amax().max(1e-300),
+                "{name}: P Zrb not zero"
+            );
             // K symmetric positive semidefinite.
             let k = ws.stiffness.k;
             assert!((k - k.transpose()).amax() <= 1e-12 * k.amax());
             let ev = SymmetricEigen::new(k).eigenvalues;
-            assert!(ev.min() >= -1e-9 * k.amax(), "{name}: K has eigenvalue {}", ev.min());
+            assert!(
+                ev.min() >= -1e-9 * k.amax(),
+                "{name}: K has eigenvalue {}",
+                ev.min()
+            );
             // The maps solve the quasi-static equations: every column of Γ
             // (wrench responses, internal and rigid-body synergy inputs).
             let gamma = homogeneous_solution(&model, &ws.grasp, &ws.qs).expect("regular grasp");
             let res = equation_residual(&model, &ws.grasp, &gamma.all);
-            let scale = gamma.all.amax().max(1.0) * model.kc.amax().max(model.kq.amax()).max(1.0) * g.amax().max(ws.grasp.j.amax()).max(1.0);
-            assert!(res.amax() <= 1e-9 * scale, "{name}: quasi-static residual {:e} (scale {scale:e})", res.amax());
+            let scale = gamma.all.amax().max(1.0)
+                * model.kc.amax().max(model.kq.amax()).max(1.0)
+                * g.amax().max(ws.grasp.j.amax()).max(1.0);
+            assert!(
+                res.amax() <= 1e-9 * scale,
+                "{name}: quasi-static residual {:e} (scale {scale:e})",
+                res.amax()
+            );
             assert_eq!(gamma.all.ncols(), 6 + model.nz());
         }
     }
-    assert!(regular >= 60, "only {regular} of 120 random grasps were regular");
+    assert!(
+        regular >= 60,
+        "only {regular} of 120 random grasps were regular"
+    );
 }
 
 fn dh(alpha: f64, a: f64, theta: f64, d: f64) -> Matrix4<f64> {
     let (ct, st, ca, sa) = (theta.cos(), theta.sin(), alpha.cos(), alpha.sin());
-    Matrix4::new(ct, -st * ca, st * sa, a * ct, st, ct * ca, -ct * sa, a * st, 0.0, sa, ca, d, 0.0, 0.0, 0.0, 1.0)
+    Matrix4::new(
+        ct,
+        -st * ca,
+        st * sa,
+        a * ct,
+        st,
+        ct * ca,
+        -ct * sa,
+        a * st,
+        0.0,
+        sa,
+        ca,
+        d,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    )
 }
 
 #[test]
 fn reflected_bases_keep_fingertips() {
     // Fingertips computed the naive way, with the 4×4 base as given (det R = −1),
     // must equal graspkit's proper-rigid conversion.
-    let text = builtin::HANDS.iter().find(|(n, _)| *n == "three_fingered").unwrap().1;
+    let text = builtin::HANDS
+        .iter()
+        .find(|(n, _)| *n == "three_fingered")
+        .unwrap()
+        .1;
     let spec: graspkit::hand::HandSpec = serde_saphyr::from_str(text).unwrap();
     let hand = HandModel::from_spec(&spec).unwrap();
     assert!(hand.fingers.iter().filter(|f| f.reflected).count() == 2);

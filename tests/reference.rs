@@ -24,12 +24,20 @@ fn to_matrix(v: &Value) -> DMatrix<f64> {
         Value::Array(rows) if rows[0].is_array() => {
             let r: Vec<Vec<f64>> = rows
                 .iter()
-                .map(|row| row.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+                .map(|row| {
+                    row.as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|x| x.as_f64().unwrap())
+                        .collect()
+                })
                 .collect();
             let cols = r[0].len();
             DMatrix::from_fn(r.len(), cols, |i, j| r[i][j])
         }
-        Value::Array(xs) => DMatrix::from_iterator(xs.len(), 1, xs.iter().map(|x| x.as_f64().unwrap())),
+        Value::Array(xs) => {
+            DMatrix::from_iterator(xs.len(), 1, xs.iter().map(|x| x.as_f64().unwrap()))
+        }
         other => panic!("not numeric: {other}"),
     }
 }
@@ -40,7 +48,11 @@ fn tol_of(reference: &DMatrix<f64>) -> f64 {
 
 fn check_close(errors: &mut Vec<String>, key: &str, ours: &DMatrix<f64>, theirs: &DMatrix<f64>) {
     if ours.shape() != theirs.shape() {
-        errors.push(format!("{key}: shape {:?} vs reference {:?}", ours.shape(), theirs.shape()));
+        errors.push(format!(
+            "{key}: shape {:?} vs reference {:?}",
+            ours.shape(),
+            theirs.shape()
+        ));
         return;
     }
     if theirs.is_empty() {
@@ -48,6 +60,8 @@ fn check_close(errors: &mut Vec<String>, key: &str, ours: &DMatrix<f64>, theirs:
     }
     let d = (ours - theirs).amax();
     let tol = tol_of(theirs);
+    // Negated so that NaN fails.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if !(d <= tol) {
         errors.push(format!("{key}: max difference {d:.3e} > {tol:.3e}"));
     }
@@ -83,7 +97,12 @@ fn compare_case(name: &str, ours: &Value, expected: &Value) -> Vec<String> {
                 if a.ncols() != b.ncols() || a.nrows() != b.nrows() {
                     errors.push(format!("{key}: shape {:?} vs {:?}", a.shape(), b.shape()));
                 } else if b.ncols() > 0 {
-                    check_close(&mut errors, &format!("{key} (projector)"), &projector(&a), &projector(&b));
+                    check_close(
+                        &mut errors,
+                        &format!("{key} (projector)"),
+                        &projector(&a),
+                        &projector(&b),
+                    );
                 }
             }
             "rb_Urb" | "rb_Qrb" => {
@@ -108,7 +127,11 @@ fn compare_case(name: &str, ours: &Value, expected: &Value) -> Vec<String> {
                 // or a tiny value of one of its three metrics; its `eigs(…,'sm')`
                 // then returns the wrong eigenvalue, so those metrics are not
                 // compared, but graspkit must flag the configuration singular.
-                let ho_keys = ["dist_singular_configuration", "manipulability_ellipsoid_volume", "uniformity_of_transformation"];
+                let ho_keys = [
+                    "dist_singular_configuration",
+                    "manipulability_ellipsoid_volume",
+                    "uniformity_of_transformation",
+                ];
                 let singular = ho_keys.iter().any(|k| match &theirs[*k] {
                     Value::Array(_) => true,
                     Value::Number(n) => n.as_f64().unwrap().abs() < 1e-3,
@@ -121,7 +144,12 @@ fn compare_case(name: &str, ours: &Value, expected: &Value) -> Vec<String> {
                     if singular && ho_keys.contains(&k.as_str()) {
                         continue;
                     }
-                    check_close(&mut errors, &format!("quality.{k}"), &to_matrix(&mine[k]), &to_matrix(v));
+                    check_close(
+                        &mut errors,
+                        &format!("quality.{k}"),
+                        &to_matrix(&mine[k]),
+                        &to_matrix(v),
+                    );
                 }
             }
             "force_check" => {
@@ -136,7 +164,12 @@ fn compare_case(name: &str, ours: &Value, expected: &Value) -> Vec<String> {
                             errors.push(format!("force_check.vcost: {a} vs {b}"));
                         }
                     } else {
-                        check_close(&mut errors, &format!("force_check.{k}"), &to_matrix(&mine[k]), &to_matrix(v));
+                        check_close(
+                            &mut errors,
+                            &format!("force_check.{k}"),
+                            &to_matrix(&mine[k]),
+                            &to_matrix(v),
+                        );
                     }
                 }
             }
@@ -158,15 +191,29 @@ fn every_reference_case_matches_syngrasp() {
     assert!(!cases.is_empty(), "no reference cases in {}", dir.display());
     let mut failures = Vec::new();
     for path in &cases {
-        let name = path.file_name().unwrap().to_string_lossy().replace(".scenario.json", "");
+        let name = path
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .replace(".scenario.json", "");
         let expected_path = path.with_file_name(format!("{name}.expected.json"));
-        let expected: Value = serde_json::from_str(&std::fs::read_to_string(&expected_path).unwrap()).unwrap();
+        let expected: Value =
+            serde_json::from_str(&std::fs::read_to_string(&expected_path).unwrap()).unwrap();
         let scenario = Scenario::from_path(path).unwrap();
         match analyze(&scenario) {
             Ok(report) => failures.extend(compare_case(&name, &report, &expected)),
             Err(e) => failures.push(format!("{name}: analysis failed: {e}")),
         }
     }
-    eprintln!("{} reference cases checked in {}", cases.len(), dir.display());
-    assert!(failures.is_empty(), "{} mismatches:\n{}", failures.len(), failures.join("\n"));
+    eprintln!(
+        "{} reference cases checked in {}",
+        cases.len(),
+        dir.display()
+    );
+    assert!(
+        failures.is_empty(),
+        "{} mismatches:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }

@@ -9,7 +9,6 @@ use crate::kinematics::forward_kinematics;
 use crate::quality::quality_metrics;
 use crate::quasistatic::{quasistatic_maps, spd_inverse6};
 use crate::stiffness::grasp_stiffness;
-use crate::subspace::controllable_subspaces;
 use serde_json::{json, Value};
 use std::time::Instant;
 
@@ -42,7 +41,7 @@ pub fn bench(scenario: &Scenario, iterations: usize) -> InputResult<Value> {
         grasp_matrices(&model, &mut ws.grasp);
         let t2 = Instant::now();
         quasistatic_maps(&model, &ws.grasp, &mut ws.qs);
-        ws.subspaces = controllable_subspaces(&ws.qs.p);
+        ws.subspaces.update(&ws.qs.p);
         let t3 = Instant::now();
         grasp_stiffness(&model, &ws.grasp, &mut ws.stiffness);
         let t4 = Instant::now();

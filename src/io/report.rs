@@ -88,12 +88,15 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
         out.insert("delta_qr".into(), vec(&sol.delta_qr));
     }
     let sub = &ws.subspaces;
-    out.insert("internal_forces_basis".into(), mat(&sub.internal_forces));
+    out.insert(
+        "internal_forces_basis".into(),
+        mat(&sub.internal_forces().into_owned()),
+    );
     out.insert(
         "internal_forces_dim".into(),
-        json!(sub.internal_forces.ncols()),
+        json!(sub.internal_forces_dim()),
     );
-    let rb = rigid_body_motions(qs, &sub.rb_zr);
+    let rb = rigid_body_motions(qs, &sub.rb_zr().into_owned());
     out.insert("rb_dim".into(), json!(rb.zrb.ncols()));
     if rb.zrb.ncols() > 0 {
         out.insert("rb_Zrb".into(), mat(&rb.zrb));
