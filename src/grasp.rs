@@ -256,7 +256,6 @@ pub struct GraspData {
     pub jst: DMatrix<f64>,
     /// G G ᵀ (6 × 6).
     pub ggt: Matrix6<f64>,
-    jt_scratch_h: DMatrix<f64>,
 }
 
 impl GraspData {
@@ -278,7 +277,6 @@ impl GraspData {
             jt: DMatrix::zeros(nq, nl),
             jst: DMatrix::zeros(nz, nl),
             ggt: Matrix6::zeros(),
-            jt_scratch_h: DMatrix::zeros(6 * nc, nl),
         }
     }
 }
@@ -374,9 +372,15 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
             }
         }
     }
-    // G = G̃ Hᵀ
-    data.h.transpose_to(&mut data.jt_scratch_h);
-    crate::linalg::mul_to(&data.gtilde, &data.jt_scratch_h, &mut data.g);
+    // G = G̃ Hᵀ and (below) J = H J̃, built row by row from H's structure rather
+    // than by dense products with the mostly-zero H.
+    select_rows(
+        model,
+        &data.contact_normals,
+        &data.gtilde,
+        &mut data.g,
+        true,
+    );
     data.g.transpose_to(&mut data.gt);
     // J̃
     data.jtilde.fill(0.0);
@@ -393,11 +397,69 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
             }
         }
     }
-    crate::linalg::mul_to(&data.h, &data.jtilde, &mut data.j);
+    select_rows(
+        model,
+        &data.contact_normals,
+        &data.jtilde,
+        &mut data.j,
+        false,
+    );
     crate::linalg::mul_to(&data.j, &model.synergies.s, &mut data.js);
     data.j.transpose_to(&mut data.jt);
     data.js.transpose_to(&mut data.jst);
     crate::linalg::mul_to(&data.g, &data.gt, &mut data.ggt);
+}
+
+/// Applies H: for `columns == false`, `out = H · src` (src with 6nc rows); for
+/// `columns == true`, `out = src · Hᵀ` (src with 6nc columns).
+fn select_rows(
+    model: &GraspModel,
+    normals: &[Vector3<f64>],
+    src: &DMatrix<f64>,
+    out: &mut DMatrix<f64>,
+    columns: bool,
+) {
+    let nc = model.nc();
+    let copy = |out: &mut DMatrix<f64>, dst: usize, from: usize| {
+        if columns {
+            out.column_mut(dst).copy_from(&src.column(from));
+        } else {
+            out.row_mut(dst).copy_from(&src.row(from));
+        }
+    };
+    for i in 0..nc {
+        for a in 0..3 {
+            copy(out, 3 * i + a, 3 * i + a);
+        }
+    }
+    for (i, c) in model.contacts.iter().enumerate() {
+        let dst = model.moment_offsets[i];
+        let base = 3 * nc + 3 * i;
+        match c.kind {
+            ContactType::HardFinger => {}
+            ContactType::SoftFinger => {
+                let n = normals[i];
+                if columns {
+                    for r in 0..src.nrows() {
+                        out[(r, dst)] = n.x * src[(r, base)]
+                            + n.y * src[(r, base + 1)]
+                            + n.z * src[(r, base + 2)];
+                    }
+                } else {
+                    for col in 0..src.ncols() {
+                        out[(dst, col)] = n.x * src[(base, col)]
+                            + n.y * src[(base + 1, col)]
+                            + n.z * src[(base + 2, col)];
+                    }
+                }
+            }
+            ContactType::Complete => {
+                for a in 0..3 {
+                    copy(out, dst + a, base + a);
+                }
+            }
+        }
+    }
 }
 
 /// Moves the hand to `q` and recomputes kinematics, contact geometry and the grasp

@@ -7,7 +7,7 @@
 //! from joint velocities to object twists.
 
 use crate::grasp::GraspData;
-use nalgebra::{DMatrix, Matrix6, SymmetricEigen};
+use nalgebra::{DMatrix, Matrix6};
 
 /// The five matrix metrics.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -51,7 +51,8 @@ impl QualityData {
 }
 
 fn sorted_eigenvalues(m: &Matrix6<f64>) -> [f64; 6] {
-    let mut ev: [f64; 6] = SymmetricEigen::new(*m).eigenvalues.into();
+    // Eigenvalues only: no eigenvectors are needed for the metrics.
+    let mut ev: [f64; 6] = m.symmetric_eigenvalues().into();
     ev.sort_by(f64::total_cmp);
     ev
 }

@@ -51,8 +51,6 @@ pub struct QuasiStaticData {
     pub y: DMatrix<f64>,
     /// Joint motion → object motion, without synergies (6 × nq).
     pub vq: DMatrix<f64>,
-    /// Reference joint motion → joint motion (nq × nq).
-    pub x: DMatrix<f64>,
     /// Joint motion → contact forces (nl × nq).
     pub pq: DMatrix<f64>,
     /// Uq = Jᵀ Pq (nq × nq).
@@ -85,7 +83,6 @@ impl QuasiStaticData {
             t: DMatrix::zeros(nq, nz),
             y: DMatrix::zeros(nz, nz),
             vq: DMatrix::zeros(6, nq),
-            x: DMatrix::zeros(nq, nq),
             pq: DMatrix::zeros(nl, nq),
             uq: DMatrix::zeros(nq, nq),
             z: DMatrix::zeros(nz, nz),
@@ -176,15 +173,15 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     crate::linalg::gemm(&mut qs.pq, -1.0, &qs.pinv_gk, &qs.gkcj, 1.0);
     // Uq = Jᵀ Pq ; X = (Uq + Kq)⁻¹ Kq
     crate::linalg::mul_to(&grasp.jt, &qs.pq, &mut qs.uq);
+    // X S = (Uq + Kq)⁻¹ Kq S: solving for the nz columns of X S rather than the
+    // nq columns of X (which `joint_map` computes on request).
     qs.chol_q.copy_from(&qs.uq);
     qs.chol_q += &model.kq;
-    qs.x.copy_from(&model.kq);
-    if !spd_solve_in_place(&mut qs.chol_q, &mut qs.x) {
+    crate::linalg::mul_to(&model.kq, &model.synergies.s, &mut qs.xs);
+    if !spd_solve_in_place(&mut qs.chol_q, &mut qs.xs) {
         return QuasiStaticStatus::SingularHand;
     }
     // Z = Sᵀ Uq X S ; Y = (Z + Kz)⁻¹ Kz
-    let s = &model.synergies.s;
-    crate::linalg::mul_to(&qs.x, s, &mut qs.xs);
     crate::linalg::mul_to(&qs.uq, &qs.xs, &mut qs.uq_xs);
     crate::linalg::mul_to(&model.synergies.st, &qs.uq_xs, &mut qs.z);
     qs.chol_z.copy_from(&qs.z);
@@ -199,6 +196,13 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     crate::linalg::mul_to(&qs.pq, &qs.q, &mut qs.p);
     crate::linalg::mul_to(&qs.uq, &qs.q, &mut qs.t);
     QuasiStaticStatus::Ok
+}
+
+/// X = (Uq + Kq)⁻¹ Kq (nq × nq): reference joint motion → joint motion without
+/// synergies. Not part of the per-update path (allocates).
+pub fn joint_map(model: &GraspModel, qs: &QuasiStaticData) -> Option<DMatrix<f64>> {
+    let a = &qs.uq + &model.kq;
+    Some(Cholesky::new(a)?.solve(&model.kq))
 }
 
 /// The quasi-static response to a synergy reference variation Δz_r

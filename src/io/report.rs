@@ -72,10 +72,12 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
         ("T", &qs.t),
         ("Y", &qs.y),
         ("Vq", &qs.vq),
-        ("X", &qs.x),
         ("Pq", &qs.pq),
     ] {
         out.insert(k.into(), mat(m));
+    }
+    if let Some(x) = crate::quasistatic::joint_map(&model, qs) {
+        out.insert("X".into(), mat(&x));
     }
     if let Some(dz) = &scenario.delta_zr {
         let sol = quasistatic_solution(&model, qs, &DVector::from_vec(dz.clone()));
