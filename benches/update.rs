@@ -31,7 +31,7 @@ fn bench_update(c: &mut Criterion) {
             b.iter(|| {
                 // A small change of one joint each iteration, as in a joint-state stream.
                 k = (k + 1) % qv.len();
-                qv[k] += if k % 2 == 0 { 1e-4 } else { -1e-4 };
+                qv[k] += if k.is_multiple_of(2) { 1e-4 } else { -1e-4 };
                 black_box(update(&model, &mut ws, black_box(&qv)).unwrap())
             })
         });
