@@ -29,9 +29,11 @@ pub enum GraspError {
         /// The value itself.
         value: f64,
     },
-    /// No finger with this index or name.
-    #[error("finger {finger} does not exist (hand `{hand}` has {count} fingers)")]
+    /// A contact names a finger the hand does not have.
+    #[error("finger {finger} does not exist: hand `{hand}` has {count} fingers (0-based)")]
     UnknownFinger {
+        /// Contact index.
+        contact: usize,
         /// Hand model name.
         hand: String,
         /// Index or name asked for.
@@ -39,9 +41,11 @@ pub enum GraspError {
         /// Number of fingers of the hand.
         count: usize,
     },
-    /// A link index past the end of a finger.
-    #[error("link {link} is out of range for finger {finger} (it has {count} links, 0-based)")]
+    /// A contact names a link past the end of its finger.
+    #[error("link {link} does not exist: finger {finger} has {count} links (0-based)")]
     LinkOutOfRange {
+        /// Contact index.
+        contact: usize,
         /// Finger index.
         finger: usize,
         /// Link index asked for.
@@ -50,7 +54,7 @@ pub enum GraspError {
         count: usize,
     },
     /// Contact position parameter outside `[0, 1]`.
-    #[error("contact {contact}: alpha = {alpha} is outside [0, 1]")]
+    #[error("alpha = {alpha} is outside [0, 1]")]
     AlphaOutOfRange {
         /// Contact index.
         contact: usize,
@@ -90,6 +94,24 @@ pub enum GraspError {
         /// Why it is singular, in the user's terms.
         reason: String,
     },
+}
+
+impl GraspError {
+    /// The input field at fault, in the scenario format's terms (for example
+    /// `contacts[2].link`), where the error is about one field.
+    pub fn field(&self) -> Option<String> {
+        match self {
+            GraspError::UnknownFinger { contact, .. } => {
+                Some(format!("contacts[{contact}].finger"))
+            }
+            GraspError::LinkOutOfRange { contact, .. } => Some(format!("contacts[{contact}].link")),
+            GraspError::AlphaOutOfRange { contact, .. } => {
+                Some(format!("contacts[{contact}].alpha"))
+            }
+            GraspError::NoContacts => Some("contacts".into()),
+            _ => None,
+        }
+    }
 }
 
 /// Result alias of the library.

@@ -144,12 +144,14 @@ impl GraspModel {
                 .fingers
                 .get(c.finger)
                 .ok_or_else(|| GraspError::UnknownFinger {
+                    contact: i,
                     hand: hand.name.clone(),
                     finger: c.finger.to_string(),
                     count: hand.fingers.len(),
                 })?;
             if c.link >= finger.joints.len() {
                 return Err(GraspError::LinkOutOfRange {
+                    contact: i,
                     finger: c.finger,
                     link: c.link,
                     count: finger.joints.len(),
@@ -404,7 +406,7 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
         &mut data.j,
         false,
     );
-    crate::linalg::mul_to(&data.j, &model.synergies.s, &mut data.js);
+    crate::linalg::mul_to(&data.j, model.synergies.s(), &mut data.js);
     data.j.transpose_to(&mut data.jt);
     data.js.transpose_to(&mut data.jst);
     crate::linalg::mul_to(&data.g, &data.gt, &mut data.ggt);

@@ -97,7 +97,7 @@ pub fn equation_residual(
     let o = offsets(nl, nq, nz);
     let r = |i: usize| gamma.rows(o[i], o[i + 1] - o[i]).into_owned();
     let (w, l, t, sg, u, q, z, zr) = (r(0), r(1), r(2), r(3), r(4), r(5), r(6), r(7));
-    let s = &model.synergies.s;
+    let s = model.synergies.s();
     let e1 = &w + &grasp.g * &l;
     let e2 = &t - grasp.j.transpose() * &l;
     let e3 = &sg - s.transpose() * &t;
@@ -122,7 +122,7 @@ pub fn homogeneous_solution(
 ) -> Option<HomogeneousSolution> {
     let (nl, nq, nz) = (model.nl, model.nq(), model.nz());
     let o = offsets(nl, nq, nz);
-    let s = &model.synergies.s;
+    let s = model.synergies.s();
     // Coordinated columns: solve for (λ, τ, σ, u, q, z) with z_r = 0, w = e_k.
     let n = nl + nq + nz + 6 + nq + nz;
     let (cl, ct, cs, cu, cq, cz) = (

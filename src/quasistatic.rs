@@ -177,13 +177,13 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     // nq columns of X (which `joint_map` computes on request).
     qs.chol_q.copy_from(&qs.uq);
     qs.chol_q += &model.kq;
-    crate::linalg::mul_to(&model.kq, &model.synergies.s, &mut qs.xs);
+    crate::linalg::mul_to(&model.kq, model.synergies.s(), &mut qs.xs);
     if !spd_solve_in_place(&mut qs.chol_q, &mut qs.xs) {
         return QuasiStaticStatus::SingularHand;
     }
     // Z = Sᵀ Uq X S ; Y = (Z + Kz)⁻¹ Kz
     crate::linalg::mul_to(&qs.uq, &qs.xs, &mut qs.uq_xs);
-    crate::linalg::mul_to(&model.synergies.st, &qs.uq_xs, &mut qs.z);
+    crate::linalg::mul_to(model.synergies.st(), &qs.uq_xs, &mut qs.z);
     qs.chol_z.copy_from(&qs.z);
     qs.chol_z += &model.kz;
     qs.y.copy_from(&model.kz);
@@ -239,6 +239,6 @@ pub fn quasistatic_solution(
         delta_q: &qs.q * delta_zr,
         delta_sigma: &qs.z * &dz,
         delta_z: dz,
-        delta_qr: &model.synergies.s * delta_zr,
+        delta_qr: model.synergies.s() * delta_zr,
     }
 }

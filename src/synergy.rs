@@ -5,14 +5,16 @@ use crate::error::{check_finite, check_len, GraspError, GraspResult};
 use nalgebra::{DMatrix, DVector};
 
 /// A synergy matrix `S` (nq × nz) with its reference posture `q0`.
+///
+/// S is private so that its cached transpose cannot go stale; build a new
+/// `Synergies` to change it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Synergies {
-    /// Synergy matrix, one column per synergy.
-    pub s: DMatrix<f64>,
+    s: DMatrix<f64>,
     /// Reference posture (the posture at z = 0).
     pub q0: DVector<f64>,
     /// Sᵀ, kept for allocation-free products.
-    pub st: DMatrix<f64>,
+    st: DMatrix<f64>,
 }
 
 impl Synergies {
@@ -44,6 +46,16 @@ impl Synergies {
             q0,
             st: DMatrix::identity(n, n),
         }
+    }
+
+    /// The synergy matrix S (nq × nz), one column per synergy.
+    pub fn s(&self) -> &DMatrix<f64> {
+        &self.s
+    }
+
+    /// Sᵀ (nz × nq).
+    pub fn st(&self) -> &DMatrix<f64> {
+        &self.st
     }
 
     /// Number of joints.

@@ -41,9 +41,16 @@ pub enum InputError {
     /// The grasp is singular: the analysis has no finite result.
     #[error("singular grasp: {0}")]
     SingularGrasp(String),
-    /// The model rejected the input.
-    #[error(transparent)]
+    /// The model rejected the input; the message names the field where one is at fault.
+    #[error("{}", grasp_message(.0))]
     Grasp(#[from] crate::error::GraspError),
+}
+
+fn grasp_message(e: &crate::error::GraspError) -> String {
+    match e.field() {
+        Some(field) => format!("{field}: {e}"),
+        None => e.to_string(),
+    }
 }
 
 /// Result alias of the adapters.

@@ -63,7 +63,7 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
     out.insert("H".into(), mat(&g.h));
     out.insert("G".into(), mat(&g.g));
     out.insert("J".into(), mat(&g.j));
-    out.insert("S".into(), mat(&model.synergies.s));
+    out.insert("S".into(), mat(model.synergies.s()));
     out.insert("JS".into(), mat(&g.js));
     for (k, m) in [
         ("V", &qs.v),

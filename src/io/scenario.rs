@@ -279,50 +279,17 @@ impl Scenario {
                 Synergies::new(s, q.clone())?
             }
         };
-        if self.contacts.is_empty() {
-            return Err(InputError::Invalid {
-                field: "contacts".into(),
-                message: "no contacts: a grasp needs at least one contact".into(),
-            });
-        }
-        let mut contacts = Vec::with_capacity(self.contacts.len());
-        for (i, c) in self.contacts.iter().enumerate() {
-            let Some(finger) = hand.fingers.get(c.finger) else {
-                return Err(InputError::Invalid {
-                    field: format!("contacts[{i}].finger"),
-                    message: format!(
-                        "finger {} does not exist: hand `{}` has {} fingers (0-based)",
-                        c.finger,
-                        hand.name,
-                        hand.fingers.len()
-                    ),
-                });
-            };
-            if c.link >= finger.joints.len() {
-                return Err(InputError::Invalid {
-                    field: format!("contacts[{i}].link"),
-                    message: format!(
-                        "link {} does not exist: finger {} (`{}`) has {} links (0-based)",
-                        c.link,
-                        c.finger,
-                        finger.name,
-                        finger.joints.len()
-                    ),
-                });
-            }
-            if !(0.0..=1.0).contains(&c.alpha) {
-                return Err(InputError::Invalid {
-                    field: format!("contacts[{i}].alpha"),
-                    message: format!("{} is outside [0, 1]", c.alpha),
-                });
-            }
-            contacts.push(Contact {
+        // Contacts are validated by GraspModel::new; its errors name the field.
+        let contacts = self
+            .contacts
+            .iter()
+            .map(|c| Contact {
                 finger: c.finger,
                 link: c.link,
                 alpha: c.alpha,
                 kind: c.kind,
-            });
-        }
+            })
+            .collect();
         let object = match &self.object {
             None => ObjectSpec::default(),
             Some(o) => ObjectSpec {
