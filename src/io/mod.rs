@@ -43,7 +43,15 @@ pub enum InputError {
     SingularGrasp(String),
     /// The model rejected the input; the message names the field where one is at fault.
     #[error("{}", grasp_message(.0))]
-    Grasp(#[from] crate::error::GraspError),
+    // Not a `source`: the message already includes it, and error reporters
+    // print the source chain again.
+    Grasp(crate::error::GraspError),
+}
+
+impl From<crate::error::GraspError> for InputError {
+    fn from(e: crate::error::GraspError) -> Self {
+        InputError::Grasp(e)
+    }
 }
 
 fn grasp_message(e: &crate::error::GraspError) -> String {
