@@ -94,6 +94,22 @@ pub enum GraspError {
         /// Why it is singular, in the user's terms.
         reason: String,
     },
+    /// A parameter outside its valid range.
+    #[error("{name}: {reason}")]
+    InvalidParameter {
+        /// Parameter name.
+        name: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A geometric computation (for example a convex hull) failed.
+    #[error("{what} failed: {reason}")]
+    Geometry {
+        /// What was computed.
+        what: String,
+        /// The underlying failure.
+        reason: String,
+    },
 }
 
 impl GraspError {

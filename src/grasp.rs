@@ -110,6 +110,8 @@ pub struct GraspModel {
     pub kz_inv: DMatrix<f64>,
     /// Wrist stiffness Kw (6 × 6).
     pub kw: DMatrix<f64>,
+    /// Kq S (nq × nz), constant, so the update does not recompute it.
+    pub kq_s: DMatrix<f64>,
     /// Number of contact force/moment components: the rows of H.
     pub nl: usize,
     /// Row offset in λ of each contact's moment components (after all force rows).
@@ -194,6 +196,7 @@ impl GraspModel {
         let (kq, kq_inv) = stiffness.joint.materialize("joint", hand.nq)?;
         let (kz, kz_inv) = stiffness.synergy.materialize("synergy", synergies.nz())?;
         let (kw, _) = stiffness.wrist.materialize("wrist", 6)?;
+        let kq_s = &kq * synergies.s();
         Ok(GraspModel {
             hand,
             synergies,
@@ -206,6 +209,7 @@ impl GraspModel {
             kz,
             kz_inv,
             kw,
+            kq_s,
             nl,
             moment_offsets,
         })

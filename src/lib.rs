@@ -35,5 +35,6 @@ pub mod quasistatic;
 pub mod stiffness;
 pub mod subspace;
 pub mod synergy;
+pub mod wrench_space;
 
 pub use error::{GraspError, GraspResult};

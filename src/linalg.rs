@@ -50,6 +50,9 @@ pub fn gemm<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
         }
         return;
     }
+    if let Some(()) = contiguous_gemm(out, alpha, a, b, beta) {
+        return;
+    }
     let mut c0 = 0;
     while c0 < n {
         let w = BLOCK.min(n - c0);
@@ -59,6 +62,67 @@ pub fn gemm<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
         ov.gemm(alpha, &av, &bv, beta);
         c0 += w;
     }
+}
+
+/// The kernel for packed column-major operands (every owned matrix of the
+/// workspace): `out[:, j] = β out[:, j] + α Σₖ b[k, j] a[:, k]`, skipping the zero
+/// entries of `b`. The right factors of a grasp update are often sparse — diagonal
+/// stiffness, J and Jᵀ (a contact row involves only its own finger's joints) — so
+/// this skips most of the work there, exactly (the skipped terms are zero, and every
+/// input is finite). Returns `None` when an operand is a strided view.
+fn contiguous_gemm<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
+    out: &mut Matrix<f64, R1, C1, S1>,
+    alpha: f64,
+    a: &Matrix<f64, R2, C2, S2>,
+    b: &Matrix<f64, R3, C3, S3>,
+    beta: f64,
+) -> Option<()>
+where
+    R1: Dim,
+    C1: Dim,
+    S1: RawStorageMut<f64, R1, C1>,
+    R2: Dim,
+    C2: Dim,
+    S2: RawStorage<f64, R2, C2>,
+    R3: Dim,
+    C3: Dim,
+    S3: RawStorage<f64, R3, C3>,
+{
+    let (m, k) = a.shape();
+    let n = b.ncols();
+    let packed = |strides: (usize, usize), rows: usize, cols: usize| {
+        strides.0 == 1 && (strides.1 == rows || cols <= 1)
+    };
+    if !(packed(a.strides(), m, k) && packed(b.strides(), k, n) && packed(out.strides(), m, n)) {
+        return None;
+    }
+    // SAFETY: each operand is packed column-major (unit row stride, column stride =
+    // row count), so its m·n entries are one contiguous allocation starting at
+    // `as_ptr`; `out` is borrowed mutably, so it aliases neither `a` nor `b`.
+    let (av, bv, ov) = unsafe {
+        (
+            std::slice::from_raw_parts(a.as_ptr(), m * k),
+            std::slice::from_raw_parts(b.as_ptr(), k * n),
+            std::slice::from_raw_parts_mut(out.as_mut_ptr(), m * n),
+        )
+    };
+    for (oc, bc) in ov.chunks_exact_mut(m).zip(bv.chunks_exact(k)) {
+        if beta == 0.0 {
+            oc.fill(0.0);
+        } else if beta != 1.0 {
+            oc.iter_mut().for_each(|x| *x *= beta);
+        }
+        for (ac, &bkj) in av.chunks_exact(m).zip(bc) {
+            if bkj == 0.0 {
+                continue;
+            }
+            let s = alpha * bkj;
+            for (o, &x) in oc.iter_mut().zip(ac) {
+                *o += s * x;
+            }
+        }
+    }
+    Some(())
 }
 
 /// `out = a · b`, without allocating.
@@ -92,5 +156,33 @@ mod tests {
         super::gemm(&mut c, 2.0, &a, &b, 0.5);
         let expected = (&a * &b) * 2.0 + DMatrix::from_element(13, 17, 0.5);
         assert!((c - expected).amax() < 1e-12);
+    }
+
+    #[test]
+    fn packed_kernel_equals_nalgebra_for_sparse_factors_betas_and_views() {
+        let a = DMatrix::from_fn(7, 6, |i, j| ((i * 5 + j * 11) % 9) as f64 - 4.0);
+        // Right factor with zero entries (as J and diagonal stiffness have).
+        let b = DMatrix::from_fn(6, 8, |i, j| {
+            if (i + j) % 3 == 0 {
+                0.0
+            } else {
+                (i * 3 + j) as f64 * 0.25 - 1.0
+            }
+        });
+        for (alpha, beta) in [(1.0, 0.0), (-1.0, 1.0), (0.5, -2.0)] {
+            let mut c = DMatrix::from_fn(7, 8, |i, j| (i + 2 * j) as f64);
+            let expected = (&a * &b) * alpha + &c * beta;
+            super::gemm(&mut c, alpha, &a, &b, beta);
+            assert!((&c - &expected).amax() < 1e-12);
+            // A strided view of a larger matrix takes the generic path.
+            let big = DMatrix::from_fn(10, 8, |i, j| if i < 6 { b[(i, j)] } else { 99.0 });
+            let mut c2 = DMatrix::from_fn(7, 8, |i, j| (i + 2 * j) as f64);
+            super::gemm(&mut c2, alpha, &a, &big.rows(0, 6), beta);
+            assert!((&c2 - &expected).amax() < 1e-12);
+        }
+        // NaN in the output is overwritten when β = 0.
+        let mut c = DMatrix::from_element(7, 8, f64::NAN);
+        super::mul_to(&a, &b, &mut c);
+        assert!((c - &a * &b).amax() < 1e-12);
     }
 }

@@ -64,6 +64,7 @@ pub struct QuasiStaticData {
     kc_j: DMatrix<f64>,
     gkcj: DMatrix<f64>,
     pinv_gk: DMatrix<f64>,
+    pqt: DMatrix<f64>,
     xs: DMatrix<f64>,
     uq_xs: DMatrix<f64>,
     chol_q: DMatrix<f64>,
@@ -91,6 +92,7 @@ impl QuasiStaticData {
             kc_j: DMatrix::zeros(nl, nq),
             gkcj: DMatrix::zeros(6, nq),
             pinv_gk: DMatrix::zeros(nl, 6),
+            pqt: DMatrix::zeros(nq, nl),
             xs: DMatrix::zeros(nq, nz),
             uq_xs: DMatrix::zeros(nq, nz),
             chol_q: DMatrix::zeros(nq, nq),
@@ -172,12 +174,16 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     qs.pq.copy_from(&qs.kc_j);
     crate::linalg::gemm(&mut qs.pq, -1.0, &qs.pinv_gk, &qs.gkcj, 1.0);
     // Uq = Jᵀ Pq ; X = (Uq + Kq)⁻¹ Kq
-    crate::linalg::mul_to(&grasp.jt, &qs.pq, &mut qs.uq);
+    // Uq = Jᵀ Kc' J with Kc' = Kc − Kc Gᵀ(G Kc Gᵀ)⁻¹G Kc symmetric, so Uq = Pqᵀ J:
+    // the same matrix with the sparse J as the right factor, which the product
+    // kernel exploits (each contact row involves only its own finger's joints).
+    qs.pq.transpose_to(&mut qs.pqt);
+    crate::linalg::mul_to(&qs.pqt, &grasp.j, &mut qs.uq);
     // X S = (Uq + Kq)⁻¹ Kq S: solving for the nz columns of X S rather than the
     // nq columns of X (which `joint_map` computes on request).
     qs.chol_q.copy_from(&qs.uq);
     qs.chol_q += &model.kq;
-    crate::linalg::mul_to(&model.kq, model.synergies.s(), &mut qs.xs);
+    qs.xs.copy_from(&model.kq_s);
     if !spd_solve_in_place(&mut qs.chol_q, &mut qs.xs) {
         return QuasiStaticStatus::SingularHand;
     }

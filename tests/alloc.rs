@@ -4,21 +4,34 @@
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
 use graspkit::io::scenario::Scenario;
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only the test's own thread counts: the test harness's main thread allocates
+    // its bookkeeping concurrently, which is not the update's doing.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.try_with(Cell::get).unwrap_or(false) {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -53,12 +66,25 @@ fn update_does_not_allocate() {
         let mut qv: Vec<f64> = q.iter().copied().collect();
         assert_eq!(update(&model, &mut ws, &qv).unwrap(), GraspStatus::Ok);
         let before = ALLOCS.load(Ordering::SeqCst);
+        COUNTING.with(|c| c.set(true));
         for i in 0..200 {
             let n = qv.len();
             qv[i % n] += 1e-3;
             update(&model, &mut ws, &qv).unwrap();
         }
+        COUNTING.with(|c| c.set(false));
         let n = ALLOCS.load(Ordering::SeqCst) - before;
         assert_eq!(n, 0, "{nc} {kind} contacts: {n} allocations in 200 updates");
     }
+}
+
+#[test]
+fn the_counter_sees_allocations_on_this_thread() {
+    // Guards the guard: an allocation between the flags is counted.
+    let before = ALLOCS.load(Ordering::SeqCst);
+    COUNTING.with(|c| c.set(true));
+    let v: Vec<u64> = std::hint::black_box(Vec::with_capacity(16));
+    COUNTING.with(|c| c.set(false));
+    drop(v);
+    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 1);
 }

@@ -8,6 +8,7 @@ use crate::force::{check_friction, contact_angles, vcost, VcostParams};
 use crate::manipulability::{force_manipulability, homogeneous_solution, kinematic_manipulability};
 use crate::quasistatic::quasistatic_solution;
 use crate::subspace::{grasp_analysis, rigid_body_motions};
+use crate::wrench_space::{ferrari_canny, EpsilonSettings};
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
 use serde_json::{json, Map, Value};
 
@@ -30,6 +31,9 @@ fn points(p: &[Point3<f64>]) -> Value {
 fn vectors(p: &[Vector3<f64>]) -> Value {
     Value::Array(p.iter().map(|p| json!([p.x, p.y, p.z])).collect())
 }
+
+/// Friction coefficient of the Ferrari–Canny ε when the scenario has no force block.
+pub const DEFAULT_EPSILON_MU: f64 = 0.5;
 
 /// Runs the scenario and returns the report.
 ///
@@ -157,6 +161,24 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
             "active_internal_forces_dim": ga.active_internal_forces.ncols(),
             "internal_motions_dim": ga.internal_motions.ncols(),
             "structural_forces_dim": ga.structural_forces.ncols(),
+        }),
+    );
+    // Ferrari–Canny ε with the scenario's friction (SynGrasp has no such key; the
+    // μ used is reported beside it because the metric depends on it).
+    let eps_settings = EpsilonSettings {
+        mu: scenario.force.as_ref().map_or(DEFAULT_EPSILON_MU, |f| f.mu),
+        ..Default::default()
+    };
+    let eps = ferrari_canny(&model, g, &eps_settings)?;
+    out.insert(
+        "ferrari_canny".into(),
+        json!({
+            "epsilon": eps.epsilon,
+            "force_closure": eps.force_closure,
+            "mu": eps_settings.mu,
+            "edges": eps_settings.edges,
+            "characteristic_length": eps.characteristic_length,
+            "weakest_direction": eps.weakest_direction.as_slice(),
         }),
     );
     if let Some(f) = &scenario.force {

@@ -1,0 +1,361 @@
+//! The Ferrari–Canny ε against independent computations: polytopes with a
+//! closed-form inradius, and a brute-force hull (every hyperplane through six
+//! primitive wrenches that leaves all others on one side) on real grasps.
+
+use graspkit::analysis::{update, GraspWorkspace};
+use graspkit::contact::ContactType;
+use graspkit::io::scenario::Scenario;
+use graspkit::wrench_space::{
+    ferrari_canny, hull_epsilon, primitive_wrenches, EpsilonSettings, TorqueScale,
+};
+use nalgebra::{DMatrix, Matrix6, Point3, Vector3, Vector6};
+
+/// ε by brute force: over all 6-subsets of the points, the hyperplanes through
+/// them that have every point on the origin's side are the hull's facet planes;
+/// ε is the smallest distance from the origin to one of them.
+fn brute_force_epsilon(w: &DMatrix<f64>) -> f64 {
+    let m = w.ncols();
+    let pts: Vec<Vector6<f64>> = (0..m).map(|j| w.fixed_view::<6, 1>(0, j).into()).collect();
+    let mut best = f64::INFINITY;
+    let mut idx = [0usize; 6];
+    fn rec(start: usize, depth: usize, idx: &mut [usize; 6], pts: &[Vector6<f64>], best: &mut f64) {
+        if depth == 6 {
+            // Plane u·x = 1 through the six points (u = A⁻¹ 1); distance 1/‖u‖.
+            let mut a = Matrix6::zeros();
+            for (r, &i) in idx.iter().enumerate() {
+                a.set_row(r, &pts[i].transpose());
+            }
+            let Some(inv) = a.try_inverse() else { return };
+            let u = inv * Vector6::repeat(1.0);
+            if !u.iter().all(|v| v.is_finite()) || u.norm() < 1e-12 {
+                return;
+            }
+            // Reject near-degenerate subsets: their plane is ill-determined.
+            if a.svd(false, false).singular_values.min() < 1e-9 {
+                return;
+            }
+            if pts.iter().all(|p| u.dot(p) <= 1.0 + 1e-9) {
+                let d = 1.0 / u.norm();
+                if d < *best {
+                    *best = d;
+                }
+            }
+            return;
+        }
+        for i in start..pts.len() {
+            idx[depth] = i;
+            rec(i + 1, depth + 1, idx, pts, best);
+        }
+    }
+    rec(0, 0, &mut idx, &pts, &mut best);
+    best
+}
+
+fn columns(points: &[[f64; 6]]) -> DMatrix<f64> {
+    DMatrix::from_fn(6, points.len(), |r, c| points[c][r])
+}
+
+#[test]
+fn cross_polytope_and_cube_have_closed_form_inradius() {
+    // Cross-polytope ±a eₖ: facets x·(±1,…,±1) = a, distance a/√6.
+    let a = 2.5;
+    let mut pts = Vec::new();
+    for k in 0..6 {
+        for s in [-1.0, 1.0] {
+            let mut p = [0.0; 6];
+            p[k] = s * a;
+            pts.push(p);
+        }
+    }
+    let (eps, closure, dir, facets) = hull_epsilon(&columns(&pts)).unwrap();
+    assert!(closure);
+    assert!((eps - a / 6f64.sqrt()).abs() < 1e-12, "ε = {eps}");
+    assert_eq!(facets, 64);
+    // The weakest direction of a cross-polytope is a (±1,…,±1)/√6 diagonal.
+    assert!(dir
+        .iter()
+        .all(|v| (v.abs() - 1.0 / 6f64.sqrt()).abs() < 1e-9));
+
+    // Hypercube [−1, 1]⁶ (64 vertices): inradius 1.
+    let mut cube = Vec::new();
+    for bits in 0..64u32 {
+        let mut p = [0.0; 6];
+        for (k, v) in p.iter_mut().enumerate() {
+            *v = if bits >> k & 1 == 1 { 1.0 } else { -1.0 };
+        }
+        cube.push(p);
+    }
+    let (eps, closure, _, _) = hull_epsilon(&columns(&cube)).unwrap();
+    assert!(closure);
+    assert!((eps - 1.0).abs() < 1e-12, "ε = {eps}");
+
+    // Shifted so the origin is outside: no force closure, ε = 0.
+    let shifted: Vec<[f64; 6]> = cube
+        .iter()
+        .map(|p| {
+            let mut q = *p;
+            q[0] += 1.5;
+            q
+        })
+        .collect();
+    let (eps, closure, _, _) = hull_epsilon(&columns(&shifted)).unwrap();
+    assert!(!closure);
+    assert_eq!(eps, 0.0);
+}
+
+#[test]
+fn primitive_wrenches_follow_the_cone_edge_formula() {
+    // One hard contact at (0, 0, −1) pushing up (+z) with μ = 0.5, centre at the
+    // origin, L = 2: edge j is f = ẑ + μ(cos θ t₁ + sin θ t₂), τ = (p × f)/L.
+    let p = Point3::new(0.0, 0.0, -1.0);
+    let n = Vector3::z();
+    let s = EpsilonSettings {
+        mu: 0.5,
+        edges: 4,
+        torsional: 0.0,
+        torque_scale: TorqueScale::Length(2.0),
+    };
+    let (w, l) = primitive_wrenches(
+        &[p],
+        &[n],
+        &[ContactType::HardFinger],
+        &Point3::origin(),
+        &s,
+    )
+    .unwrap();
+    assert_eq!(l, 2.0);
+    assert_eq!(w.ncols(), 4);
+    for j in 0..4 {
+        let f = Vector3::new(w[(0, j)], w[(1, j)], w[(2, j)]);
+        let tau = Vector3::new(w[(3, j)], w[(4, j)], w[(5, j)]);
+        assert!((f.z - 1.0).abs() < 1e-15, "unit normal force");
+        assert!((f.xy().norm() - 0.5).abs() < 1e-15, "tangential = μ");
+        assert!((tau - p.coords.cross(&f) / 2.0).norm() < 1e-15);
+    }
+    // Soft finger: two extra pure-normal edges with torsion ±μ_t n / L.
+    let soft = EpsilonSettings {
+        torsional: 0.1,
+        ..s
+    };
+    let (w, _) = primitive_wrenches(
+        &[p],
+        &[n],
+        &[ContactType::SoftFinger],
+        &Point3::origin(),
+        &soft,
+    )
+    .unwrap();
+    assert_eq!(w.ncols(), 6);
+    assert!((w[(5, 4)] - 0.05).abs() < 1e-15 && (w[(5, 5)] + 0.05).abs() < 1e-15);
+}
+
+fn tripod() -> (graspkit::grasp::GraspModel, GraspWorkspace) {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/scenarios/tripod.json"
+    ))
+    .unwrap();
+    let sc = Scenario::from_json(&text).unwrap();
+    let (model, q) = sc.build().unwrap();
+    let mut ws = GraspWorkspace::new(&model);
+    update(&model, &mut ws, q.as_slice()).unwrap();
+    (model, ws)
+}
+
+#[test]
+fn tripod_epsilon_matches_a_brute_force_hull() {
+    let (model, ws) = tripod();
+    for (edges, mu) in [(4, 0.5), (6, 0.8), (5, 1.2)] {
+        let s = EpsilonSettings {
+            mu,
+            edges,
+            ..Default::default()
+        };
+        let e = ferrari_canny(&model, &ws.grasp, &s).unwrap();
+        let kinds: Vec<_> = model.contacts.iter().map(|c| c.kind).collect();
+        let (w, _) = primitive_wrenches(
+            &ws.grasp.contact_points,
+            &ws.grasp.contact_normals,
+            &kinds,
+            &ws.grasp.object_center,
+            &s,
+        )
+        .unwrap();
+        let brute = brute_force_epsilon(&w);
+        assert!(e.force_closure, "tripod with μ = {mu} is force closure");
+        assert!(
+            (e.epsilon - brute).abs() <= 1e-9 * brute.max(1.0),
+            "s = {edges}, μ = {mu}: qhull ε = {}, brute force ε = {brute}",
+            e.epsilon
+        );
+        // The support function in the weakest direction equals ε: the facet
+        // touches the wrench set there.
+        let h = w
+            .column_iter()
+            .map(|c| c.dot(&e.weakest_direction))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            (h - e.epsilon).abs() < 1e-9,
+            "support {h} vs ε {}",
+            e.epsilon
+        );
+    }
+}
+
+#[test]
+fn epsilon_grows_with_friction_and_vanishes_without_it() {
+    let (model, ws) = tripod();
+    let eps = |mu: f64| {
+        ferrari_canny(
+            &model,
+            &ws.grasp,
+            &EpsilonSettings {
+                mu,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    };
+    let (a, b, c) = (eps(0.3), eps(0.6), eps(1.0));
+    assert!(a.epsilon > 0.0 && a.epsilon < b.epsilon && b.epsilon < c.epsilon);
+    // Three frictionless contacts span at most 3 wrench directions.
+    let z = eps(0.0);
+    assert!(!z.force_closure);
+    assert_eq!(z.epsilon, 0.0);
+}
+
+#[test]
+fn epsilon_is_independent_of_the_length_unit() {
+    // The same grasp in mm and in m: with L taken from the grasp, ε is unitless
+    // (forces are unit normal forces, torques are divided by L).
+    let (model, ws) = tripod();
+    let g = &ws.grasp;
+    let kinds: Vec<_> = model.contacts.iter().map(|c| c.kind).collect();
+    let s = EpsilonSettings::default();
+    let (w_mm, l_mm) = primitive_wrenches(
+        &g.contact_points,
+        &g.contact_normals,
+        &kinds,
+        &g.object_center,
+        &s,
+    )
+    .unwrap();
+    let pts_m: Vec<_> = g.contact_points.iter().map(|p| p * 1e-3).collect();
+    let (w_m, l_m) = primitive_wrenches(
+        &pts_m,
+        &g.contact_normals,
+        &kinds,
+        &(g.object_center * 1e-3),
+        &s,
+    )
+    .unwrap();
+    assert!((l_mm * 1e-3 - l_m).abs() < 1e-12);
+    let (e_mm, ..) = hull_epsilon(&w_mm).unwrap();
+    let (e_m, ..) = hull_epsilon(&w_m).unwrap();
+    assert!((e_mm - e_m).abs() < 1e-12, "{e_mm} vs {e_m}");
+}
+
+#[test]
+fn invalid_settings_are_errors_naming_the_parameter() {
+    let (model, ws) = tripod();
+    for (s, name) in [
+        (
+            EpsilonSettings {
+                mu: -0.1,
+                ..Default::default()
+            },
+            "mu",
+        ),
+        (
+            EpsilonSettings {
+                mu: f64::NAN,
+                ..Default::default()
+            },
+            "mu",
+        ),
+        (
+            EpsilonSettings {
+                edges: 2,
+                ..Default::default()
+            },
+            "edges",
+        ),
+        (
+            EpsilonSettings {
+                torque_scale: TorqueScale::Length(0.0),
+                ..Default::default()
+            },
+            "characteristic length",
+        ),
+    ] {
+        let err = ferrari_canny(&model, &ws.grasp, &s).unwrap_err();
+        assert!(err.to_string().starts_with(name), "{err}");
+    }
+}
+
+#[test]
+fn reference_grasps_match_a_brute_force_hull() {
+    // Every scenario of the reference set (all hands, hard/soft/complete contacts),
+    // with s = 4 edges so that the brute force stays small; soft and complete
+    // contacts carry torsional edges.
+    let dir = std::env::var_os("GRASPKIT_REFERENCE")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference")
+        });
+    let mut checked = 0;
+    let mut closures = 0;
+    let mut entries: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("reference folder {}: {e}", dir.display()))
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.to_string_lossy().ends_with(".scenario.json"))
+        .collect();
+    entries.sort();
+    for case in entries {
+        let text = std::fs::read_to_string(&case).unwrap();
+        let sc = Scenario::from_json(&text).unwrap();
+        let Ok((model, q)) = sc.build() else { continue };
+        let mut ws = GraspWorkspace::new(&model);
+        if update(&model, &mut ws, q.as_slice()).is_err() {
+            continue;
+        }
+        let s = EpsilonSettings {
+            mu: 0.7,
+            edges: 4,
+            torsional: 2.0,
+            ..Default::default()
+        };
+        let e = ferrari_canny(&model, &ws.grasp, &s).unwrap();
+        let kinds: Vec<_> = model.contacts.iter().map(|c| c.kind).collect();
+        let (w, _) = primitive_wrenches(
+            &ws.grasp.contact_points,
+            &ws.grasp.contact_normals,
+            &kinds,
+            &ws.grasp.object_center,
+            &s,
+        )
+        .unwrap();
+        let brute = brute_force_epsilon(&w);
+        let brute = if brute.is_finite() { brute } else { 0.0 };
+        if e.force_closure {
+            closures += 1;
+            assert!(
+                (e.epsilon - brute).abs() <= 1e-9 * brute.max(1.0),
+                "{}: qhull ε = {}, brute force ε = {brute}",
+                case.display(),
+                e.epsilon
+            );
+        }
+        checked += 1;
+        eprintln!(
+            "{}: ε = {:.6} ({} wrenches, {} facets)",
+            case.file_name().unwrap().to_string_lossy(),
+            e.epsilon,
+            e.primitive_wrenches,
+            e.facets
+        );
+    }
+    assert!(checked >= 10, "only {checked} reference grasps checked");
+    assert!(closures >= 5, "only {closures} force-closure grasps");
+}
