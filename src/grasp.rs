@@ -410,9 +410,10 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
         &mut data.j,
         false,
     );
-    crate::linalg::mul_to(&data.j, model.synergies.s(), &mut data.js);
     data.j.transpose_to(&mut data.jt);
-    data.js.transpose_to(&mut data.jst);
+    // (J S)ᵀ = Sᵀ Jᵀ: the sparse Jᵀ as right factor lets the kernel skip its zeros.
+    crate::linalg::mul_to(model.synergies.st(), &data.jt, &mut data.jst);
+    data.jst.transpose_to(&mut data.js);
     crate::linalg::mul_to(&data.g, &data.gt, &mut data.ggt);
 }
 

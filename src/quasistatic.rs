@@ -62,6 +62,7 @@ pub struct QuasiStaticData {
     /// Kc Gᵀ (nl × 6).
     pub kc_gt: DMatrix<f64>,
     kc_j: DMatrix<f64>,
+    g_kc: DMatrix<f64>,
     gkcj: DMatrix<f64>,
     pinv_gk: DMatrix<f64>,
     pqt: DMatrix<f64>,
@@ -90,6 +91,7 @@ impl QuasiStaticData {
             gkg_inv: Matrix6::zeros(),
             kc_gt: DMatrix::zeros(nl, 6),
             kc_j: DMatrix::zeros(nl, nq),
+            g_kc: DMatrix::zeros(6, nl),
             gkcj: DMatrix::zeros(6, nq),
             pinv_gk: DMatrix::zeros(nl, 6),
             pqt: DMatrix::zeros(nq, nl),
@@ -158,7 +160,10 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     let g = &grasp.g;
     let j = &grasp.j;
     // Kc Gᵀ and G Kc Gᵀ
-    crate::linalg::mul_to(&model.kc, &grasp.gt, &mut qs.kc_gt);
+    // Kc Gᵀ = (G Kc)ᵀ (Kc symmetric): Kc as the right factor, where the product
+    // kernel skips the zeros of a diagonal stiffness.
+    crate::linalg::mul_to(g, &model.kc, &mut qs.g_kc);
+    qs.g_kc.transpose_to(&mut qs.kc_gt);
     let mut gkg = Matrix6::zeros();
     crate::linalg::mul_to(g, &qs.kc_gt, &mut gkg);
     let Some(gkg_inv) = spd_inverse6(&gkg) else {
