@@ -35,6 +35,37 @@ enum Command {
         #[arg(long, default_value_t = 2000)]
         iterations: usize,
     },
+    /// Plan grasps: pregrasps around an object, close the hand, rank by a metric.
+    Plan(PlanArgs),
+}
+
+#[derive(clap::Args)]
+struct PlanArgs {
+    /// Hand: a built-in name or a hand file.
+    #[arg(long)]
+    hand: String,
+    /// Object: box:X,Y,Z, sphere:R or cylinder:R,H (hand length unit).
+    #[arg(long)]
+    object: String,
+    /// Number of pregrasps.
+    #[arg(long, default_value_t = 100)]
+    samples: usize,
+    /// Metric to rank by: min_singular_value, isotropy, ellipsoid_volume,
+    /// dist_singular, uniformity, epsilon (or MSVG, GII, MEV, DTSC, UOT).
+    #[arg(long, default_value = "isotropy")]
+    metric: String,
+    /// RNG seed (the same seed gives the same plan).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Friction coefficient for ε.
+    #[arg(long, default_value_t = 0.5)]
+    mu: f64,
+    /// Joint increment while closing (rad).
+    #[arg(long, default_value_t = 0.02)]
+    step: f64,
+    /// Write the JSON here instead of standard output.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -59,6 +90,41 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 .with_context(|| format!("scenario {}", scenario.display()))?;
             println!("{}", serde_json::to_string_pretty(&report)?);
         }
+        Command::Plan(a) => plan(a)?,
+    }
+    Ok(())
+}
+
+fn plan(a: PlanArgs) -> anyhow::Result<()> {
+    use graspkit::planner::{Metric, PlannerSettings};
+    let metric = Metric::parse(&a.metric).with_context(|| {
+        format!(
+            "unknown metric `{}` (min_singular_value, isotropy, ellipsoid_volume, dist_singular, uniformity, epsilon)",
+            a.metric
+        )
+    })?;
+    let settings = PlannerSettings {
+        samples: a.samples,
+        seed: a.seed,
+        metric,
+        mu: a.mu,
+        step: a.step,
+        ..Default::default()
+    };
+    // A progress bar on a terminal; indicatif hides it when stderr is not one.
+    let bar = indicatif::ProgressBar::new(a.samples as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} pregrasps {elapsed}")
+            .expect("static template"),
+    );
+    let report = graspkit::io::plan::plan_report(&a.hand, &a.object, &settings, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let text = serde_json::to_string_pretty(&report)?;
+    match a.out {
+        Some(path) => {
+            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?
+        }
+        None => println!("{text}"),
     }
     Ok(())
 }

@@ -1,0 +1,122 @@
+//! `graspkit plan`: a JSON plan, best first, every metric per grasp; bad input
+//! exits with status 2 and a message naming the problem.
+
+use std::process::Command;
+
+fn plan(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_graspkit"))
+        .arg("plan")
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn plan_prints_ranked_grasps_with_every_metric() {
+    let (code, out, err) = plan(&[
+        "--hand",
+        "three_fingered",
+        "--object",
+        "box:50,50,50",
+        "--samples",
+        "12",
+        "--metric",
+        "uot",
+        "--seed",
+        "7",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["metric"], "uniformity");
+    assert_eq!(v["larger_is_better"], false);
+    let grasps = v["grasps"].as_array().unwrap();
+    assert!(!grasps.is_empty());
+    assert_eq!(v["best_index"], grasps[0]["index"]);
+    let uot: Vec<f64> = grasps
+        .iter()
+        .map(|g| g["metrics"]["uniformity"].as_f64().unwrap())
+        .collect();
+    assert!(uot.windows(2).all(|w| w[0] <= w[1]), "{uot:?}");
+    for key in [
+        "min_singular_value",
+        "isotropy",
+        "ellipsoid_volume",
+        "dist_singular",
+        "uniformity",
+        "epsilon",
+    ] {
+        assert!(grasps[0]["metrics"][key].is_number(), "{key}");
+    }
+    assert_eq!(grasps[0]["q"].as_array().unwrap().len(), 8);
+    assert!(grasps[0]["contacts"].as_array().unwrap().len() >= 2);
+}
+
+#[test]
+fn plan_writes_the_file_given_by_out() {
+    let path = std::env::temp_dir().join(format!("graspkit-plan-{}.json", std::process::id()));
+    let (code, out, err) = plan(&[
+        "--hand",
+        "three_fingered",
+        "--object",
+        "sphere:40",
+        "--samples",
+        "4",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.is_empty());
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(v["samples"], 4);
+}
+
+#[test]
+fn bad_plan_input_exits_2_with_a_message() {
+    for (args, needle) in [
+        (
+            vec!["--hand", "three_fingered", "--object", "torus:3"],
+            "unknown shape `torus`",
+        ),
+        (
+            vec!["--hand", "three_fingered", "--object", "box:50,0,50"],
+            "size[1]",
+        ),
+        (
+            vec!["--hand", "nohand", "--object", "box:50,50,50"],
+            "nohand",
+        ),
+        (
+            vec![
+                "--hand",
+                "three_fingered",
+                "--object",
+                "box:5,5,5",
+                "--metric",
+                "best",
+            ],
+            "unknown metric `best`",
+        ),
+        (
+            vec![
+                "--hand",
+                "three_fingered",
+                "--object",
+                "box:5,5,5",
+                "--samples",
+                "0",
+            ],
+            "samples",
+        ),
+    ] {
+        let (code, _, err) = plan(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}

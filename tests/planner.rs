@@ -1,0 +1,183 @@
+//! The grasp planner: contacts on the surface and on the links, no penetration,
+//! ranking in each metric's direction, reproducibility, force-closure grasps of a
+//! cube, a sphere and a cylinder, and clear errors for bad input.
+
+use graspkit::io::builtin;
+use graspkit::io::plan::open_configuration;
+use graspkit::kinematics::{forward_kinematics, HandData};
+use graspkit::object::GraspObject;
+use graspkit::planner::{plan, Metric, Plan, PlannerSettings};
+use parry3d_f64::query;
+use parry3d_f64::shape::Capsule;
+
+fn run(object: &str, samples: usize, metric: Metric, seed: u64) -> (Plan, GraspObject) {
+    let hand = builtin::hand("three_fingered").unwrap();
+    let obj = GraspObject::parse(object).unwrap();
+    let settings = PlannerSettings {
+        samples,
+        seed,
+        metric,
+        ..Default::default()
+    };
+    let p = plan(&hand, &obj, &open_configuration(&hand), &settings, &|| {}).unwrap();
+    (p, obj)
+}
+
+#[test]
+fn contacts_lie_on_the_surface_and_on_the_links_without_penetration() {
+    let hand = builtin::hand("three_fingered").unwrap();
+    let tol = PlannerSettings::default().tolerance;
+    for object in ["box:50,50,50", "sphere:30", "cylinder:20,80"] {
+        let (p, obj) = run(object, 24, Metric::Isotropy, 3);
+        let mut contacts = 0;
+        for g in p.ranked.iter().chain(&p.dropped) {
+            let mut kin = HandData::new(&hand);
+            kin.world_from_hand = g.hand.pose;
+            forward_kinematics(&hand, &mut kin, g.hand.q.as_slice()).unwrap();
+            for c in &g.hand.contacts {
+                contacts += 1;
+                let sd = obj.signed_distance(&c.object_point);
+                assert!(
+                    sd.abs() <= 1e-6,
+                    "{object}: object point {sd} off the surface"
+                );
+                // The link point is on the link's axis, a radius plus the gap away.
+                let f = &hand.fingers[c.finger];
+                let (a, b) = kin.link_segments[f.first_joint + c.link];
+                let on_axis = a + (b - a) * c.alpha;
+                assert!((on_axis - c.link_point).norm() < 1e-9);
+                assert!((0.0..=1.0).contains(&c.alpha));
+                let d = obj.signed_distance(&c.link_point);
+                assert!(
+                    (d - (f.link_radius + c.gap)).abs() <= 1e-6,
+                    "{object}: axis point at {d}, radius {} + gap {}",
+                    f.link_radius,
+                    c.gap
+                );
+                assert!(c.gap.abs() <= tol + 1e-9, "{object}: gap {}", c.gap);
+                // The normal is the outward surface normal (unit).
+                assert!((c.object_normal.norm() - 1.0).abs() < 1e-9);
+            }
+            // No link penetrates beyond the tolerance.
+            for (fi, f) in hand.fingers.iter().enumerate() {
+                for l in 0..f.joints.len() {
+                    let (a, b) = kin.link_segments[f.first_joint + l];
+                    if (b - a).norm() < 1e-9 {
+                        continue;
+                    }
+                    let cap = Capsule::new(a, b, f.link_radius);
+                    if let Some(c) = query::contact(
+                        &Default::default(),
+                        &cap,
+                        &obj.shape_pose(),
+                        obj.shape(),
+                        0.0,
+                    )
+                    .unwrap()
+                    {
+                        assert!(
+                            c.dist >= -tol - 1e-9,
+                            "{object}: finger {fi} link {l} penetrates by {}",
+                            -c.dist
+                        );
+                    }
+                }
+            }
+            // Joint limits hold.
+            for (q, (lo, hi)) in g.hand.q.iter().zip(hand.joint_limits()) {
+                assert!(*q >= lo - 1e-12 && *q <= hi + 1e-12);
+            }
+        }
+        assert!(
+            contacts > 20,
+            "{object}: only {contacts} contacts in 24 pregrasps"
+        );
+    }
+}
+
+#[test]
+fn ranking_follows_each_metrics_direction() {
+    for metric in Metric::ALL {
+        let (p, _) = run("box:50,50,50", 16, metric, 5);
+        assert!(!p.ranked.is_empty());
+        let values: Vec<f64> = p.ranked.iter().map(|g| g.metric(metric).unwrap()).collect();
+        for w in values.windows(2) {
+            if metric.larger_is_better() {
+                assert!(w[0] >= w[1], "{}: {values:?}", metric.name());
+            } else {
+                assert!(w[0] <= w[1], "{}: {values:?}", metric.name());
+            }
+        }
+        // The best is the extreme value, in the metric's direction (SynGrasp 2.2
+        // keeps the last of an ascending sort, the worst for uniformity).
+        let best = p.best().unwrap().metric(metric).unwrap();
+        let extreme = if metric.larger_is_better() {
+            values.iter().cloned().fold(f64::MIN, f64::max)
+        } else {
+            values.iter().cloned().fold(f64::MAX, f64::min)
+        };
+        assert_eq!(best, extreme, "{}", metric.name());
+        // Grasps with fewer contacts than required are never ranked.
+        assert!(p.ranked.iter().all(|g| g.hand.contacts.len() >= 2));
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_plan() {
+    let (a, _) = run("sphere:30", 12, Metric::Epsilon, 42);
+    let (b, _) = run("sphere:30", 12, Metric::Epsilon, 42);
+    assert_eq!(a, b);
+    let (c, _) = run("sphere:30", 12, Metric::Epsilon, 43);
+    assert_ne!(a.ranked[0].hand.pose, c.ranked[0].hand.pose);
+}
+
+#[test]
+fn force_closure_grasps_of_cube_sphere_and_cylinder() {
+    // A 30 mm sphere is not force closure for this hand with μ = 0.5: its three
+    // fingertip contacts lie on a plane 0.55 R from the centre, so every normal
+    // leaves the plane by asin 0.55 = 33° > atan μ = 26.6°, and the torque about
+    // the line through two contacts has one sign only. An 80 mm sphere gets a
+    // fourth contact and closure.
+    for object in ["box:50,50,50", "sphere:40", "cylinder:20,80"] {
+        let (p, _) = run(object, 100, Metric::Epsilon, 1);
+        let closures = p
+            .ranked
+            .iter()
+            .filter(|g| g.epsilon.unwrap_or(0.0) > 0.0)
+            .count();
+        assert!(
+            closures > 0,
+            "{object}: no force-closure grasp in 100 pregrasps"
+        );
+        assert!(p.best().unwrap().epsilon.unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn bad_input_is_a_clear_error() {
+    for (spec, needle) in [
+        ("torus:1,2", "unknown shape `torus`"),
+        ("box:50,0,50", "size[1]"),
+        ("sphere:-1", "radius"),
+        ("box:50,50", "takes 3 size"),
+        ("sphere", "expected box"),
+        ("sphere:abc", "not a number"),
+    ] {
+        let err = GraspObject::parse(spec).unwrap_err().to_string();
+        assert!(err.contains(needle), "{spec}: {err}");
+    }
+    let mut hand = builtin::hand("three_fingered").unwrap();
+    let all: Vec<usize> = (0..hand.nq).collect();
+    hand.block_joints(&all).unwrap();
+    let obj = GraspObject::parse("box:50,50,50").unwrap();
+    let err = plan(
+        &hand,
+        &obj,
+        &open_configuration(&hand),
+        &PlannerSettings::default(),
+        &|| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("no active joint"), "{err}");
+}
