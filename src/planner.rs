@@ -255,29 +255,27 @@ fn link_contact(
     .flatten()
 }
 
-fn finger_min_gap(hand: &HandModel, kin: &HandData, finger: usize, object: &GraspObject) -> f64 {
+/// The smallest signed gap between the finger's links and the object, if some link
+/// is within `tol` of it (`None`: every link is farther than `tol`). One contact
+/// query per link, with `tol` as prediction distance.
+fn finger_gap(
+    hand: &HandModel,
+    kin: &HandData,
+    finger: usize,
+    object: &GraspObject,
+    tol: f64,
+) -> Option<f64> {
     let f = &hand.fingers[finger];
-    let mut gap = f64::INFINITY;
+    let mut gap: Option<f64> = None;
     for l in 0..f.joints.len() {
         let (a, b) = kin.link_segments[f.first_joint + l];
         if (b - a).norm() <= 1e-9 {
             continue;
         }
         let cap = Capsule::new(a, b, f.link_radius);
-        let d = query::distance(
-            &Isometry3::identity(),
-            &cap,
-            &object.shape_pose(),
-            object.shape(),
-        )
-        .unwrap_or(f64::INFINITY);
-        // parry's distance is 0 for any overlap; measure penetration by contact.
-        let d = if d > 0.0 {
-            d
-        } else {
-            link_contact(&cap, object, 0.0).map_or(0.0, |c| c.dist)
-        };
-        gap = gap.min(d);
+        if let Some(c) = link_contact(&cap, object, tol) {
+            gap = Some(gap.map_or(c.dist, |g| g.min(c.dist)));
+        }
     }
     gap
 }
@@ -313,7 +311,7 @@ pub fn close_hand(
         // Joints still closing.
         let mut moving: Vec<bool> = joints.iter().map(|&j| active[j]).collect();
         // A finger already touching at the open pose does not close.
-        if finger_min_gap(hand, &kin, fi, object) <= tol {
+        if finger_gap(hand, &kin, fi, object, tol).is_some() {
             continue;
         }
         let max_iter = 4 * (std::f64::consts::PI / settings.step).ceil() as usize + 8;
@@ -339,27 +337,37 @@ pub fn close_hand(
                 break;
             }
             forward_kinematics(hand, &mut kin, &q)?;
-            if finger_min_gap(hand, &kin, fi, object) > tol {
+            if finger_gap(hand, &kin, fi, object, tol).is_none() {
                 continue;
             }
             // Touch or penetration: bisect the step to |gap| ≤ tol, from the last
             // free configuration (gap > tol) toward the penetrating one.
             let after = q.clone();
             let (mut lo, mut hi) = (0.0, 1.0);
-            for _ in 0..40 {
+            let mut converged = false;
+            for _ in 0..60 {
                 let mid = 0.5 * (lo + hi);
                 for &j in &joints {
                     q[j] = before[j] + mid * (after[j] - before[j]);
                 }
                 forward_kinematics(hand, &mut kin, &q)?;
-                let g = finger_min_gap(hand, &kin, fi, object);
-                if g > tol {
-                    lo = mid;
-                } else if g < -tol {
-                    hi = mid;
-                } else {
-                    break;
+                match finger_gap(hand, &kin, fi, object, tol) {
+                    None => lo = mid,
+                    Some(g) if g < -tol => hi = mid,
+                    Some(_) => {
+                        converged = true;
+                        break;
+                    }
                 }
+            }
+            if !converged {
+                // The gap jumped past the tolerance band (a link sweeping through a
+                // thin feature): keep the last free configuration and stop.
+                for &j in &joints {
+                    q[j] = before[j] + lo * (after[j] - before[j]);
+                }
+                forward_kinematics(hand, &mut kin, &q)?;
+                break;
             }
             // Stop the touching links' joints and all proximal ones.
             let f = &hand.fingers[fi];

@@ -69,7 +69,8 @@ fn cross_polytope_and_cube_have_closed_form_inradius() {
     }
     let (eps, closure, dir, facets) = hull_epsilon(&columns(&pts)).unwrap();
     assert!(closure);
-    assert!((eps - a / 6f64.sqrt()).abs() < 1e-12, "ε = {eps}");
+    // 1e-9 relative: Qhull joggles the input (QJ) by ~1e-11 relative.
+    assert!((eps - a / 6f64.sqrt()).abs() < 1e-9 * eps, "ε = {eps}");
     assert_eq!(facets, 64);
     // The weakest direction of a cross-polytope is a (±1,…,±1)/√6 diagonal.
     assert!(dir
@@ -87,7 +88,7 @@ fn cross_polytope_and_cube_have_closed_form_inradius() {
     }
     let (eps, closure, _, _) = hull_epsilon(&columns(&cube)).unwrap();
     assert!(closure);
-    assert!((eps - 1.0).abs() < 1e-12, "ε = {eps}");
+    assert!((eps - 1.0).abs() < 1e-9, "ε = {eps}");
 
     // Shifted so the origin is outside: no force closure, ε = 0.
     let shifted: Vec<[f64; 6]> = cube
