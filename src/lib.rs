@@ -30,6 +30,7 @@ pub mod io;
 pub mod kinematics;
 pub mod linalg;
 pub mod manipulability;
+pub mod optimize;
 pub mod quality;
 pub mod quasistatic;
 pub mod stiffness;

@@ -27,6 +27,29 @@ enum Command {
         #[arg(long)]
         pretty: bool,
     },
+    /// Optimise the contact forces of a scenario (its `force` block: mu, fmin,
+    /// fmax, w) and print them as one JSON object. An infeasible problem is a
+    /// result: `"status": "infeasible"`, exit status 0.
+    Optimize {
+        /// Scenario file.
+        scenario: PathBuf,
+        /// Objective: margin, min_normal or min_torque.
+        #[arg(long, default_value = "margin")]
+        objective: graspkit::optimize::ForceObjective,
+        /// Particular solution of G λ = −w: grasp_stiffness, contact_stiffness or
+        /// pseudo_inverse (SynGrasp's).
+        #[arg(long, default_value = "grasp_stiffness")]
+        particular: graspkit::optimize::ParticularSolution,
+        /// Safety angle of min_normal and min_torque, radians (default 5°).
+        #[arg(long)]
+        safety_angle: Option<f64>,
+        /// Soft-finger torsional coefficient, in the hand model's length unit.
+        #[arg(long)]
+        torsional_coefficient: Option<f64>,
+        /// Pretty-print the JSON.
+        #[arg(long)]
+        pretty: bool,
+    },
     /// Time each stage of one update for a scenario; prints medians in ns as JSON.
     Bench {
         /// Scenario file.
@@ -42,6 +65,30 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze { scenario, pretty } => {
             let s = Scenario::from_path(&scenario)?;
             let report = graspkit::io::report::analyze(&s)
+                .with_context(|| format!("scenario {}", scenario.display()))?;
+            let text = if pretty {
+                serde_json::to_string_pretty(&report)?
+            } else {
+                serde_json::to_string(&report)?
+            };
+            println!("{text}");
+        }
+        Command::Optimize {
+            scenario,
+            objective,
+            particular,
+            safety_angle,
+            torsional_coefficient,
+            pretty,
+        } => {
+            let s = Scenario::from_path(&scenario)?;
+            let options = graspkit::io::optimize::OptimizeOptions {
+                objective,
+                particular,
+                safety_angle,
+                torsional_coefficient,
+            };
+            let report = graspkit::io::optimize::optimize(&s, &options)
                 .with_context(|| format!("scenario {}", scenario.display()))?;
             let text = if pretty {
                 serde_json::to_string_pretty(&report)?
