@@ -1,0 +1,106 @@
+//! Internal-force optimisation, `margin` objective, for the paradigmatic hand
+//! with 4 Santello synergies and 3 or 5 fingertip hard-finger contacts
+//! (μ = 1, fmin = 0.1, fmax = 30, a 1 N load on the object: both grasps have an
+//! optimum). With SynGrasp's μ = 0.5, fmin = 1 the 5-fingertip grasp has none —
+//! its 4 synergy-controllable internal forces cannot press the middle fingertip
+//! hard enough — so `5_contacts_infeasible` times the certificate path.
+//!
+//! `solve` is what a control loop pays per update once the optimiser exists:
+//! λ₀, clarabel's data update (the sparsity pattern is kept) and the
+//! interior-point solve. `update_and_solve` adds the full grasp update of a
+//! slightly moved hand. `setup_and_solve` builds the optimiser from scratch
+//! (clarabel set-up with its symbolic factorisation) for comparison.
+//!
+//! SynGrasp 2.2's fminsearch over SGVcost takes 118 ms for the tripod on the
+//! project's machine (issue 3).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use graspkit::analysis::{update, GraspWorkspace};
+use graspkit::io::scenario::Scenario;
+use graspkit::optimize::{ForceOptimizer, ForceSettings};
+use std::hint::black_box;
+
+fn scenario(contacts: usize) -> Scenario {
+    let text = include_str!("../config/scenarios/tripod.json");
+    let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+    v["contacts"] = (0..contacts)
+        .map(|f| serde_json::json!({"finger": f, "link": 3, "alpha": 1.0, "type": "hard_finger"}))
+        .collect();
+    v.as_object_mut().unwrap().remove("force");
+    serde_json::from_value(v).unwrap()
+}
+
+const W: [f64; 6] = [0.0, 0.0, -1.0, 0.0, 0.0, 0.0];
+
+fn settings() -> ForceSettings {
+    ForceSettings {
+        mu: 1.0,
+        fmin: 0.1,
+        fmax: 30.0,
+        ..ForceSettings::default()
+    }
+}
+
+fn bench_optimize(c: &mut Criterion) {
+    let mut group = c.benchmark_group("margin_paradigmatic_santello4");
+    for nc in [3, 5] {
+        let (model, q) = scenario(nc).build().unwrap();
+        let mut ws = GraspWorkspace::new(&model);
+        update(&model, &mut ws, q.as_slice()).unwrap();
+        let mut opt = ForceOptimizer::new(&model, settings()).unwrap();
+        assert!(opt.solve(&model, &ws, &W).unwrap().is_optimal());
+        group.bench_function(format!("{nc}_contacts/solve"), |b| {
+            b.iter(|| {
+                black_box(
+                    opt.solve(&model, &ws, black_box(&W))
+                        .unwrap()
+                        .friction_margin,
+                )
+            })
+        });
+        let mut qv: Vec<f64> = q.iter().copied().collect();
+        let mut k = 0usize;
+        group.bench_function(format!("{nc}_contacts/update_and_solve"), |b| {
+            b.iter(|| {
+                k = (k + 1) % qv.len();
+                qv[k] += if k.is_multiple_of(2) { 1e-4 } else { -1e-4 };
+                update(&model, &mut ws, black_box(&qv)).unwrap();
+                black_box(opt.solve(&model, &ws, &W).unwrap().friction_margin)
+            })
+        });
+        update(&model, &mut ws, q.as_slice()).unwrap();
+        group.bench_function(format!("{nc}_contacts/setup_and_solve"), |b| {
+            b.iter(|| {
+                let mut fresh = ForceOptimizer::new(&model, settings()).unwrap();
+                black_box(fresh.solve(&model, &ws, &W).unwrap().friction_margin)
+            })
+        });
+        assert_eq!(opt.builds(), 1, "the pattern was rebuilt");
+    }
+    let (model, q) = scenario(5).build().unwrap();
+    let mut ws = GraspWorkspace::new(&model);
+    update(&model, &mut ws, q.as_slice()).unwrap();
+    let syngrasp = ForceSettings {
+        mu: 0.5,
+        fmin: 1.0,
+        ..settings()
+    };
+    let mut opt = ForceOptimizer::new(&model, syngrasp).unwrap();
+    assert_eq!(
+        opt.solve(&model, &ws, &[0.0; 6]).unwrap().status.as_str(),
+        "infeasible"
+    );
+    group.bench_function("5_contacts_infeasible/solve", |b| {
+        b.iter(|| {
+            black_box(
+                opt.solve(&model, &ws, black_box(&[0.0; 6]))
+                    .unwrap()
+                    .iterations,
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_optimize);
+criterion_main!(benches);
