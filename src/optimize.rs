@@ -236,6 +236,11 @@ pub struct ForceSettings {
     pub tol_feas: f64,
     /// clarabel's iteration limit. Default 100.
     pub max_iter: u32,
+    /// clarabel's iterative refinement of each KKT solve. Default on (clarabel's
+    /// default). Off saves about 40 % of the solve time on fingertip grasps, but
+    /// then `min_torque` on some of the test suite's grasps ends in clarabel's
+    /// `NumericalError` / `InsufficientProgress`.
+    pub iterative_refinement: bool,
     /// Time limit per solve, seconds (infinite: none). Default infinite.
     pub time_limit: f64,
 }
@@ -255,6 +260,7 @@ impl Default for ForceSettings {
             tol_gap_rel: 1e-8,
             tol_feas: 1e-8,
             max_iter: 100,
+            iterative_refinement: true,
             time_limit: f64::INFINITY,
         }
     }
@@ -360,6 +366,7 @@ impl ForceSettings {
             .tol_gap_abs(self.tol_gap_abs)
             .tol_gap_rel(self.tol_gap_rel)
             .tol_feas(self.tol_feas)
+            .iterative_refinement_enable(self.iterative_refinement)
             .build()
             .unwrap_or_default()
     }
@@ -439,6 +446,10 @@ impl ForceSettingsBuilder {
     setter!(
         /// Sets [`ForceSettings::max_iter`].
         max_iter: u32
+    );
+    setter!(
+        /// Sets [`ForceSettings::iterative_refinement`].
+        iterative_refinement: bool
     );
     setter!(
         /// Sets [`ForceSettings::time_limit`] (seconds).
@@ -1036,7 +1047,10 @@ impl ForceOptimizer {
     ///
     /// # Performance
     /// The first call, and a call after the dimension of the internal forces
-    /// changed, sets clarabel up; every other call only overwrites its data.
+    /// changed, sets clarabel up; every other call only overwrites its data and
+    /// allocates once, inside clarabel's own `solve` (as a bare clarabel re-solve
+    /// does; `tests/optimize_alloc.rs` counts it). An infeasible result also
+    /// allocates its list of constraints.
     pub fn solve(
         &mut self,
         model: &GraspModel,
@@ -1093,7 +1107,7 @@ impl ForceOptimizer {
             }
         }
         for r in 0..st.m {
-            self.b[r] = self.c.row(r).dot(&self.solution.lambda0.transpose()) + self.e[r];
+            self.b[r] = self.c.row(r).tr_dot(&self.solution.lambda0) + self.e[r];
         }
         let solver_ready = match st.solver.as_mut() {
             Some(solver) => solver.update_A(&self.a_nz).is_ok() && solver.update_b(&self.b).is_ok(),
@@ -1197,7 +1211,7 @@ impl ForceOptimizer {
         for k in 0..e.ncols() {
             let mut sigma = 0.0;
             for r in 0..model.nl {
-                sigma += e[(r, k)] * ws.qs.p.row(r).dot(&v.column(k).transpose());
+                sigma += e[(r, k)] * ws.qs.p.row(r).tr_dot(&v.column(k));
             }
             if sigma != 0.0 {
                 sol.delta_zr.axpy(sol.y[k] / sigma, &v.column(k), 1.0);
