@@ -1162,7 +1162,17 @@ impl ForceOptimizer {
         match next {
             Next::Optimal => {
                 self.post_process(model, ws);
-                self.solution.status = ForceStatus::Optimal;
+                // Accept only a point that meets every cone and bound: clarabel's
+                // "almost solved" (reduced tolerances) in particular.
+                let violation = self.max_violation();
+                let limit = ACCEPT_VIOLATION * (1.0 + self.settings.fmax);
+                if violation <= limit {
+                    self.solution.status = ForceStatus::Optimal;
+                } else {
+                    self.fail(format!(
+                        "clarabel's point violates a constraint by {violation:.3e} (limit {limit:.3e})"
+                    ));
+                }
             }
             Next::Infeasible(binding) => {
                 self.clear();
@@ -1265,6 +1275,41 @@ impl ForceOptimizer {
             };
         }
         sol.friction_margin = if margin.is_finite() { margin } else { 0.0 };
+    }
+}
+
+/// Largest accepted constraint violation of an optimum, relative to 1 + fmax.
+pub const ACCEPT_VIOLATION: f64 = 1e-6;
+
+impl ForceOptimizer {
+    /// Largest violation of any cone or bound at the current λ and objective
+    /// variable, from the rows themselves (slack = C λ + d t + e).
+    fn max_violation(&self) -> f64 {
+        let Some(st) = self.structure.as_ref() else {
+            return f64::INFINITY;
+        };
+        let t = self.solution.objective_value;
+        let slack =
+            |r: usize| self.c.row(r).tr_dot(&self.solution.lambda) + st.d[r] * t + self.e[r];
+        let mut worst = 0.0_f64;
+        for b in &st.blocks {
+            let v = if b.soc {
+                let head = slack(b.start);
+                let tail = (1..b.len)
+                    .map(|k| slack(b.start + k).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                tail - head
+            } else {
+                -slack(b.start)
+            };
+            // Negated so that NaN counts as a violation.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(v <= worst) {
+                worst = if v.is_nan() { f64::INFINITY } else { v };
+            }
+        }
+        worst
     }
 }
 

@@ -1140,3 +1140,114 @@ fn tripod_margin_optimum_beats_syngrasp_fminsearch() {
         let _ = l;
     }
 }
+
+#[test]
+fn a_change_of_internal_force_dimension_rebuilds_the_problem() {
+    // three_fingered, contacts at the ends of link 1: with every joint at 0 the
+    // hand is singular and R(P) has dimension 2; elsewhere 3.
+    let hand = builtin::hand("three_fingered").unwrap();
+    let contacts = (0..3)
+        .map(|finger| Contact {
+            finger,
+            link: 1,
+            alpha: 1.0,
+            kind: ContactType::HardFinger,
+        })
+        .collect();
+    let q0 = vec![0.0; hand.nq];
+    let q1: Vec<f64> = (0..hand.nq)
+        .map(|j| ((7 + 13 * j) % 17) as f64 / 17.0 - 0.2)
+        .collect();
+    let model = GraspModel::new(
+        hand,
+        Synergies::identity(DVector::from_column_slice(&q0)),
+        contacts,
+        ObjectSpec::default(),
+        &StiffnessSpec::default(),
+    )
+    .unwrap();
+    let ws0 = analysed(&model, &q0).unwrap();
+    let ws1 = analysed(&model, &q1).unwrap();
+    assert_eq!(ws0.subspaces.internal_forces_dim(), 2);
+    assert_eq!(ws1.subspaces.internal_forces_dim(), 3);
+    let s = ForceSettings {
+        mu: 0.8,
+        fmin: 0.5,
+        ..ForceSettings::default()
+    };
+    let mut opt = ForceOptimizer::new(&model, s.clone()).unwrap();
+    let w = [0.0; 6];
+    for (k, ws) in [&ws1, &ws0, &ws0, &ws1, &ws1].into_iter().enumerate() {
+        let sol = opt.solve(&model, ws, &w).unwrap().clone();
+        let fresh = graspkit::optimize::optimize_forces(&model, ws, &w, s.clone()).unwrap();
+        assert_eq!(sol.status.as_str(), fresh.status.as_str(), "step {k}");
+        assert_eq!(sol.y.len(), ws.subspaces.internal_forces_dim());
+        eprintln!(
+            "nh {}: {} {}",
+            sol.y.len(),
+            sol.status.as_str(),
+            sol.objective_value
+        );
+        if sol.is_optimal() {
+            check_optimal(&format!("step {k}"), &model, ws, &s, &w, &sol);
+            assert!((sol.objective_value - fresh.objective_value).abs() < 1e-6 * s.fmax);
+        }
+    }
+    // Built for nh = 3, rebuilt for 2, kept, rebuilt for 3, kept.
+    assert_eq!(opt.builds(), 3);
+}
+
+#[test]
+fn data_updates_stay_exact_when_the_load_changes_by_orders_of_magnitude() {
+    // clarabel keeps the equilibration of the first data it was set up with; the
+    // later solves must still be as exact as a fresh set-up.
+    let (model, ws) = tripod_setup();
+    let s = ForceSettings {
+        fmax: 300.0,
+        ..tripod_settings(ForceObjective::Margin)
+    };
+    let mut opt = ForceOptimizer::new(&model, s.clone()).unwrap();
+    for (k, scale) in [0.0, 1e-3, 1.0, 30.0, 100.0, 0.0, 5.0]
+        .into_iter()
+        .enumerate()
+    {
+        let w: Vec<f64> = [0.3, -0.2, -1.0, 2.0, -1.0, 0.5]
+            .iter()
+            .map(|v| v * scale)
+            .collect();
+        let sol = opt.solve(&model, &ws, &w).unwrap().clone();
+        let fresh = graspkit::optimize::optimize_forces(&model, &ws, &w, s.clone()).unwrap();
+        assert_eq!(sol.status.as_str(), fresh.status.as_str(), "scale {scale}");
+        if sol.is_optimal() {
+            check_optimal(&format!("scale {scale}"), &model, &ws, &s, &w, &sol);
+            assert!(
+                (sol.objective_value - fresh.objective_value).abs() < 1e-6 * s.fmax,
+                "step {k}"
+            );
+        }
+    }
+    assert_eq!(opt.builds(), 1);
+}
+
+#[test]
+fn an_iteration_limit_is_a_numerical_failure_without_nan() {
+    let (model, ws) = tripod_setup();
+    let s = ForceSettingsBuilder::default().max_iter(2).build().unwrap();
+    let mut opt = ForceOptimizer::new(&model, s).unwrap();
+    let sol = opt
+        .solve(&model, &ws, &[0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+        .unwrap();
+    let ForceStatus::NumericalFailure { reason } = &sol.status else {
+        panic!("{:?}", sol.status)
+    };
+    assert!(reason.contains("MaxIterations"), "{reason}");
+    assert_eq!(sol.status.as_str(), "numerical_failure");
+    let values = sol
+        .lambda
+        .iter()
+        .chain(sol.y.iter())
+        .chain(sol.tau.iter())
+        .chain(sol.delta_zr.iter());
+    assert!(values.copied().all(|v| v == 0.0));
+    assert!(sol.friction_margin == 0.0 && sol.objective_value == 0.0);
+}
