@@ -584,6 +584,17 @@ pub struct ForceSolution {
     pub lambda0: DVector<f64>,
     /// Internal-force coordinates: λ = λ₀ + E y (nh).
     pub y: DVector<f64>,
+    /// The orthonormal basis E of the controllable internal forces R(P) in which
+    /// `y` is expressed (nl × nh).
+    ///
+    /// It is the Gram–Schmidt orthonormalisation of P V, V the co-range basis of
+    /// [`crate::subspace::ControllableSubspaces::force_zr`]: in exact arithmetic
+    /// the same as [`crate::subspace::ControllableSubspaces::internal_forces`]
+    /// (column by column, signs included), but built from P itself so that
+    /// G E = 0 and P Δz_r = E y hold to rounding also where the SVD's left
+    /// singular vectors are less accurate (nalgebra 0.34's SVD reconstructs some
+    /// 9 × 4 P only to ~1e-5 relative).
+    pub basis: DMatrix<f64>,
     /// Minimum-norm synergy reference change with P Δz_r = E y (nz).
     pub delta_zr: DVector<f64>,
     /// Joint torques Jᵀλ (nq).
@@ -611,6 +622,7 @@ impl ForceSolution {
             lambda: DVector::zeros(model.nl),
             lambda0: DVector::zeros(model.nl),
             y: DVector::zeros(0),
+            basis: DMatrix::zeros(model.nl, 0),
             delta_zr: DVector::zeros(model.nz()),
             tau: DVector::zeros(model.nq()),
             contacts: model
@@ -693,6 +705,13 @@ pub struct ForceOptimizer {
     q: Vec<f64>,
     comp: DMatrix<f64>,
     x6: DMatrix<f64>,
+    /// Orthonormal basis of R(P) used for λ = λ₀ + E y (nl × nh, in the first
+    /// nh columns of an nl × nz buffer).
+    basis: DMatrix<f64>,
+    /// P V = E R: R upper triangular (nh × nh block of an nz × nz buffer).
+    r: DMatrix<f64>,
+    /// R⁻¹ y.
+    u: DVector<f64>,
     solution: ForceSolution,
 }
 
@@ -747,6 +766,9 @@ impl ForceOptimizer {
             q: Vec::new(),
             comp: DMatrix::zeros(nl, nl),
             x6: DMatrix::zeros(nl, 6),
+            basis: DMatrix::zeros(nl, model.nz()),
+            r: DMatrix::zeros(model.nz(), model.nz()),
+            u: DVector::zeros(model.nz()),
         })
     }
 
@@ -981,6 +1003,7 @@ impl ForceOptimizer {
             1.0
         };
         self.solution.y = DVector::zeros(nh);
+        self.solution.basis = DMatrix::zeros(model.nl, nh);
         self.structure = Some(st);
     }
 
@@ -1086,11 +1109,17 @@ impl ForceOptimizer {
         }
         let w = Vector6::from_column_slice(w);
         self.particular(ws, &w)?;
-        let e_basis = ws.subspaces.internal_forces();
-        let nh = e_basis.ncols();
+        let nh = ws.subspaces.internal_forces_dim();
+        if !self.orthonormal_basis(ws, nh) {
+            self.ensure_structure(model, nh);
+            self.fail("the internal-force basis P·V is rank deficient".into());
+            self.solution.solve_time = start.elapsed();
+            return Ok(&self.solution);
+        }
         self.ensure_structure(model, nh);
         self.fill_rows(model, ws);
         // A = [−C E, −d], b = C λ₀ + e.
+        let e_basis = self.basis.columns(0, nh);
         crate::linalg::mul_to(&self.c, &e_basis, &mut self.ce);
         let st = self.structure.as_mut().expect("structure built");
         let mut k = 0;
@@ -1188,6 +1217,7 @@ impl ForceOptimizer {
         let s = &mut self.solution;
         s.lambda.fill(0.0);
         s.y.fill(0.0);
+        s.basis.fill(0.0);
         s.delta_zr.fill(0.0);
         s.tau.fill(0.0);
         s.objective_value = 0.0;
@@ -1206,27 +1236,58 @@ impl ForceOptimizer {
         self.solution.status = ForceStatus::NumericalFailure { reason };
     }
 
+    /// E R = P V by modified Gram–Schmidt, twice (re-orthogonalisation keeps E
+    /// orthonormal to rounding). `false` if a column of P V vanishes.
+    fn orthonormal_basis(&mut self, ws: &GraspWorkspace, nh: usize) -> bool {
+        let v = ws.subspaces.force_zr();
+        let mut e = self.basis.columns_mut(0, nh);
+        crate::linalg::mul_to(&ws.qs.p, &v, &mut e);
+        self.r.fill(0.0);
+        let scale = ws.qs.p.norm();
+        for j in 0..nh {
+            for _pass in 0..2 {
+                for k in 0..j {
+                    let d = e.column(k).dot(&e.column(j));
+                    self.r[(k, j)] += d;
+                    let (ek, mut ej) = e.columns_range_pair_mut(k, j);
+                    ej.axpy(-d, &ek, 1.0);
+                }
+            }
+            let norm = e.column(j).norm();
+            // Negated so that NaN also fails.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(norm > 1e-12 * scale) {
+                return false;
+            }
+            self.r[(j, j)] = norm;
+            e.column_mut(j).unscale_mut(norm);
+        }
+        true
+    }
+
     /// λ, τ, Δz_r and the per-contact quantities from y.
     fn post_process(&mut self, model: &GraspModel, ws: &GraspWorkspace) {
         let sol = &mut self.solution;
-        let e = ws.subspaces.internal_forces();
+        let nh = sol.y.len();
+        let e = self.basis.columns(0, nh);
+        sol.basis.copy_from(&e);
         sol.lambda.copy_from(&sol.lambda0);
         sol.lambda.gemv(1.0, &e, &sol.y, 1.0);
         ws.grasp.jt.mul_to(&sol.lambda, &mut sol.tau);
-        // Δz_r: P = Σ σₖ eₖ vₖᵀ with E's columns eₖ and the co-range vₖ of the
-        // same SVD (ControllableSubspaces), so the minimum-norm least-squares
-        // solution of P Δz_r = E y is Σ vₖ yₖ/σₖ, σₖ = eₖᵀ P vₖ.
-        let v = ws.subspaces.force_zr();
-        sol.delta_zr.fill(0.0);
-        for k in 0..e.ncols() {
-            let mut sigma = 0.0;
-            for r in 0..model.nl {
-                sigma += e[(r, k)] * ws.qs.p.row(r).tr_dot(&v.column(k));
+        // Δz_r = V R⁻¹ y: then P Δz_r = P V R⁻¹ y = E y, and Δz_r ∈ R(V) = N(P)^⊥
+        // is the minimum-norm solution.
+        let r = self.r.view((0, 0), (nh, nh));
+        let mut u = self.u.rows_mut(0, nh);
+        u.copy_from(&sol.y);
+        for i in (0..nh).rev() {
+            let mut acc = u[i];
+            for k in i + 1..nh {
+                acc -= r[(i, k)] * u[k];
             }
-            if sigma != 0.0 {
-                sol.delta_zr.axpy(sol.y[k] / sigma, &v.column(k), 1.0);
-            }
+            u[i] = acc / r[(i, i)];
         }
+        let v = ws.subspaces.force_zr();
+        sol.delta_zr.gemv(1.0, &v, &u, 0.0);
         let s = &self.settings;
         let mut margin = f64::INFINITY;
         for (i, c) in model.contacts.iter().enumerate() {

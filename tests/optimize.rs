@@ -109,6 +109,13 @@ fn effective_mu(s: &ForceSettings, i: usize) -> f64 {
     }
 }
 
+/// Orthonormal basis of R(P), rank from the workspace, by column-pivoted QR.
+fn range_basis(ws: &GraspWorkspace) -> DMatrix<f64> {
+    let r = ws.subspaces.internal_forces_dim();
+    let q = ws.qs.p.clone().col_piv_qr().q();
+    q.columns(0, r).into_owned()
+}
+
 /// Orthonormal basis of R(E)^⊥ (nl × (nl − nh)).
 fn complement(e: &DMatrix<f64>) -> DMatrix<f64> {
     let nl = e.nrows();
@@ -154,17 +161,32 @@ fn check_optimal(
         eq0 <= 1e-8 * (g.norm() * sol.lambda0.norm() + wv.norm() + 1e-300),
         "{label}: G λ₀ ≠ −w ({eq0:e})"
     );
-    // λ − λ₀ ∈ R(E)
-    let e = ws.subspaces.internal_forces().into_owned();
+    // λ − λ₀ ∈ R(P), with R(P) from a column-pivoted QR of P (independent of
+    // the SVD the library uses), and λ = λ₀ + E y in the solution's basis.
+    let e = &sol.basis;
+    let rp = range_basis(ws);
+    assert_eq!(e.ncols(), rp.ncols(), "{label}: nh");
     let d = lam - &sol.lambda0;
-    let off = (&d - &e * (e.transpose() * &d)).norm();
+    let off = (&d - &rp * (rp.transpose() * &d)).norm();
     assert!(
         off <= 1e-8 * (lam.norm() + 1.0),
-        "{label}: λ − λ₀ leaves R(E) by {off:e}"
+        "{label}: λ − λ₀ leaves R(P) by {off:e}"
     );
     assert!(
-        (&e * &sol.y - &d).norm() <= 1e-8 * (lam.norm() + 1.0),
+        (e * &sol.y - &d).norm() <= 1e-8 * (lam.norm() + 1.0),
         "{label}: λ ≠ λ₀ + E y"
+    );
+    let nh = e.ncols();
+    assert!(
+        (e.transpose() * e - DMatrix::identity(nh, nh)).norm() <= 1e-12,
+        "{label}: E not orthonormal"
+    );
+    assert!((g * e).norm() <= 1e-10 * g.norm(), "{label}: G E ≠ 0");
+    // E spans what the workspace's SVD basis spans (up to that SVD's accuracy).
+    let ews = ws.subspaces.internal_forces().into_owned();
+    assert!(
+        (e * e.transpose() - &ews * ews.transpose()).norm() <= 1e-4,
+        "{label}: E and the workspace's E differ"
     );
     // P Δz_r = E y (least squares solved exactly, E y ∈ R(P))
     let pd = &ws.qs.p * &sol.delta_zr;
@@ -300,8 +322,7 @@ fn independent(
     let nq = model.nq();
     let with_t = margin.is_none();
     let n = nl + 1;
-    let e = ws.subspaces.internal_forces().into_owned();
-    let wmat = complement(&e);
+    let wmat = complement(&range_basis(ws));
     // Rows: (A row over x, b) with slack b − A x in the cone.
     let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
     let mut cones = Vec::new();
@@ -697,7 +718,13 @@ fn random_grasps_of_all_six_hands() {
                 continue;
             };
             done += 1;
+            let contact_mu = rng.random_bool(0.3).then(|| {
+                (0..model.nc())
+                    .map(|_| rng.random_range(0.2..1.2))
+                    .collect()
+            });
             let s = ForceSettings {
+                contact_mu,
                 mu: rng.random_range(0.3..1.0),
                 fmin: rng.random_range(0.1..2.0),
                 fmax: rng.random_range(10.0..50.0),
@@ -1250,4 +1277,65 @@ fn an_iteration_limit_is_a_numerical_failure_without_nan() {
         .chain(sol.delta_zr.iter());
     assert!(values.copied().all(|v| v == 0.0));
     assert!(sol.friction_margin == 0.0 && sol.objective_value == 0.0);
+}
+
+#[test]
+fn grasp_stiffness_particular_solution_is_the_quasistatic_response_to_the_load() {
+    // Solve the compliant model's equations for the load w with the synergy
+    // references held (Δz_r = 0), unknowns (Δu, Δq, Δz, λ):
+    //   λ = Kc (J Δq − Gᵀ Δu),  G λ = −w,  Jᵀλ = Kq (S Δz − Δq),  SᵀJᵀλ = −Kz Δz,
+    // and compare λ with the default λ₀ = −Keq Gᵀ (G Keq Gᵀ)⁻¹ w.
+    let mut rng = StdRng::seed_from_u64(11);
+    let mut checked = 0;
+    for name in HANDS {
+        let hand = builtin::hand(name).unwrap();
+        for _ in 0..4 {
+            let q = random_q(&hand, &mut rng);
+            let model = random_model(&hand, &mut rng, &q);
+            let Some(ws) = analysed(&model, &q) else {
+                continue;
+            };
+            let (nl, nq, nz) = (model.nl, model.nq(), model.nz());
+            let w: Vec<f64> = (0..6).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let g = &ws.grasp.g;
+            let j = &ws.grasp.j;
+            let s = model.synergies.s();
+            let n = 6 + nq + nz + nl;
+            let (iu, iq, iz, il) = (0, 6, 6 + nq, 6 + nq + nz);
+            let mut a = DMatrix::zeros(n, n);
+            let mut b = DVector::zeros(n);
+            let kc_j = &model.kc * j;
+            let kc_gt = &model.kc * g.transpose();
+            a.view_mut((0, il), (nl, nl)).fill_with_identity();
+            a.view_mut((0, iq), (nl, nq)).copy_from(&(-&kc_j));
+            a.view_mut((0, iu), (nl, 6)).copy_from(&kc_gt);
+            a.view_mut((nl, il), (6, nl)).copy_from(g);
+            for k in 0..6 {
+                b[nl + k] = -w[k];
+            }
+            let r3 = nl + 6;
+            a.view_mut((r3, il), (nq, nl)).copy_from(&j.transpose());
+            a.view_mut((r3, iz), (nq, nz))
+                .copy_from(&(-(&model.kq * s)));
+            a.view_mut((r3, iq), (nq, nq)).copy_from(&model.kq);
+            let r4 = r3 + nq;
+            a.view_mut((r4, il), (nz, nl))
+                .copy_from(&(s.transpose() * j.transpose()));
+            a.view_mut((r4, iz), (nz, nz)).copy_from(&model.kz);
+            let Some(x) = a.lu().solve(&b) else { continue };
+            let lam = x.rows(il, nl).into_owned();
+            let settings = ForceSettings {
+                objective: ForceObjective::MinTorque,
+                ..ForceSettings::default()
+            };
+            let sol = graspkit::optimize::optimize_forces(&model, &ws, &w, settings).unwrap();
+            let d = (&lam - &sol.lambda0).norm();
+            assert!(
+                d <= 1e-8 * (1.0 + lam.norm()),
+                "{name}: λ₀ differs from the quasi-static response by {d:e}"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 12, "only {checked} grasps checked");
 }
