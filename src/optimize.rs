@@ -5,10 +5,11 @@
 //! # Problem
 //! The contact forces are λ = λ₀(w) + E y: λ₀ a particular solution of
 //! G λ = −w for the external wrench w on the object (see [`ParticularSolution`]),
-//! E = R(P) the controllable internal forces (only what the synergies can
-//! produce; [`crate::subspace::ControllableSubspaces::internal_forces`]) and y
-//! the unknown. G λ = −w therefore holds by construction for every y, and the
-//! conic program has only nh + 1 variables (nh = dim R(P) ≤ nz).
+//! E an orthonormal basis of the controllable internal forces R(P) (only what
+//! the synergies can produce; see [`ForceSolution::basis`]) and y the unknown.
+//! G λ = −w therefore holds by construction for every y, and the conic program
+//! has only nh + 1 variables (nh = dim R(P) ≤ nz). The synergy reference that
+//! produces the optimum is Δz_r with P Δz_r = E y, minimum norm.
 //!
 //! Per contact i with inward unit normal nᵢ, normal force λₙᵢ = nᵢ·fᵢ and
 //! tangential force λₜᵢ = fᵢ − λₙᵢ nᵢ (fᵢ the three force components):
@@ -50,7 +51,14 @@
 //! only overwrites the numbers of A and b through clarabel's `update_A` /
 //! `update_b` (presolve off, structural zeros kept). A change of nh (the rank of
 //! P changes with the configuration, rarely) rebuilds it; [`ForceOptimizer::builds`]
-//! counts those.
+//! counts those. clarabel keeps the equilibration (row and column scaling) it
+//! computed at set-up; the tests check that later solves stay as exact as a
+//! fresh set-up when the load changes by orders of magnitude.
+//!
+//! Measured on the project's 2-core machine (`benches/optimize.rs`): the margin
+//! solve takes about 0.1 ms for 3 and 0.15 ms for 5 fingertip contacts (SynGrasp's
+//! fminsearch: 118 ms). Set-up is a small part of that: most of the time is
+//! clarabel's 9–13 interior-point iterations.
 //!
 //! # Infeasibility
 //! When no force satisfies the constraints, clarabel returns a Farkas

@@ -92,6 +92,21 @@ fn every_objective_prints_the_documented_keys() {
             .collect();
         let min = margins.iter().copied().fold(f64::INFINITY, f64::min);
         assert!((min - v["friction_margin"].as_f64().unwrap()).abs() < 1e-12);
+        // λ = λ₀ + E y with the printed basis.
+        let (l, l0, y) = (floats(&v["lambda"]), floats(&v["lambda0"]), floats(&v["y"]));
+        let e: Vec<Vec<f64>> = v["internal_forces_basis"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(floats)
+            .collect();
+        for r in 0..9 {
+            let ey: f64 = (0..y.len()).map(|k| e[r][k] * y[k]).sum();
+            assert!(
+                (l[r] - l0[r] - ey).abs() < 1e-9 * (1.0 + l[r].abs()),
+                "{objective}: row {r}"
+            );
+        }
         for a in floats(&v["contact_angles"]) {
             assert!(a <= 0.5f64.atan() + 1e-6, "{objective}: angle {a}");
         }

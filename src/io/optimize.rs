@@ -127,6 +127,14 @@ pub fn optimize(scenario: &Scenario, options: &OptimizeOptions) -> InputResult<V
     out.insert("lambda".into(), or_null(vec(&sol.lambda)));
     out.insert("lambda0".into(), vec(&sol.lambda0));
     out.insert("y".into(), or_null(vec(&sol.y)));
+    out.insert(
+        "internal_forces_basis".into(),
+        or_null(Value::Array(
+            (0..sol.basis.nrows())
+                .map(|r| Value::Array(sol.basis.row(r).iter().map(|x| json!(x)).collect()))
+                .collect(),
+        )),
+    );
     out.insert("delta_zr".into(), or_null(vec(&sol.delta_zr)));
     out.insert("tau".into(), or_null(vec(&sol.tau)));
     out.insert(
