@@ -703,6 +703,8 @@ pub struct ForceOptimizer {
     clarabel_settings: DefaultSettings<f64>,
     structure: Option<Structure>,
     builds: usize,
+    /// Contact models of the model the optimiser was built for.
+    kinds: Vec<ContactType>,
     /// Slack coefficients on λ, one row per constraint row (m × nl).
     c: DMatrix<f64>,
     /// Constant of each row's slack.
@@ -766,6 +768,7 @@ impl ForceOptimizer {
             settings,
             structure: None,
             builds: 0,
+            kinds: model.contacts.iter().map(|c| c.kind).collect(),
             c: DMatrix::zeros(0, nl),
             e: Vec::new(),
             ce: DMatrix::zeros(0, 0),
@@ -1103,13 +1106,21 @@ impl ForceOptimizer {
             || ws.grasp.j.ncols() != model.nq()
             || ws.qs.p.ncols() != model.nz()
             || self.solution.lambda.len() != model.nl
+            || !model
+                .contacts
+                .iter()
+                .map(|c| c.kind)
+                .eq(self.kinds.iter().copied())
         {
             return Err(OptimizeError::ModelMismatch(format!(
-                "model has {} contacts, nl = {}, nq = {}, nz = {}",
+                "the optimiser was built for {} contacts of types {:?}; model has {} contacts, nl = {}, nq = {}, nz = {}, workspace nl = {}",
+                self.kinds.len(),
+                self.kinds,
                 model.nc(),
                 model.nl,
                 model.nq(),
-                model.nz()
+                model.nz(),
+                ws.grasp.g.ncols()
             )));
         }
         if ws.status != GraspStatus::Ok {

@@ -907,6 +907,34 @@ fn bad_input_is_a_typed_error_naming_the_field() {
         opt.solve(&model, &ws2, &[0.0; 6]),
         Err(OptimizeError::ModelMismatch(_))
     ));
+    // A model of the same size with other contact types.
+    let mut soft = tripod();
+    soft.force = None;
+    for c in &mut soft.contacts {
+        c.kind = ContactType::Complete;
+    }
+    soft.contacts[0].kind = ContactType::HardFinger;
+    let (m3, q3) = soft.build().unwrap();
+    let ws3 = analysed(&m3, q3.as_slice()).unwrap();
+    assert!(matches!(
+        opt.solve(&m3, &ws3, &[0.0; 6]),
+        Err(OptimizeError::ModelMismatch(_))
+    ));
+    // A singular grasp is an error, not a status of the force problem.
+    let mut two = tripod();
+    two.force = None;
+    two.contacts.truncate(2);
+    let (m4, q4) = two.build().unwrap();
+    let mut ws4 = GraspWorkspace::new(&m4);
+    assert_eq!(
+        update(&m4, &mut ws4, q4.as_slice()).unwrap(),
+        GraspStatus::SingularGrasp
+    );
+    let mut opt4 = ForceOptimizer::new(&m4, ForceSettings::default()).unwrap();
+    assert_eq!(
+        opt4.solve(&m4, &ws4, &[0.0; 6]).unwrap_err(),
+        OptimizeError::GraspNotReady(GraspStatus::SingularGrasp)
+    );
     // Still usable after the errors.
     assert!(opt.solve(&model, &ws, &[0.0; 6]).unwrap().is_optimal());
 }
