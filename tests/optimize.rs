@@ -603,7 +603,7 @@ fn settings_of(scenario: &Scenario) -> (ForceSettings, Vec<f64>) {
 
 #[test]
 fn every_reference_scenario_optimum_is_valid_and_optimal() {
-    let mut optimal = 0;
+    let (mut optimal, mut infeasible) = (0, 0);
     let mut cases = 0;
     for (name, scenario) in reference_scenarios() {
         let (model, q) = scenario.build().unwrap();
@@ -625,7 +625,7 @@ fn every_reference_scenario_optimum_is_valid_and_optimal() {
                 ..base.clone()
             };
             for wv in [&w[..], &load[..]] {
-                let (o, _) = check_all_objectives(
+                let (o, i) = check_all_objectives(
                     &format!("{name} {} w={wv:?}", particular.as_str()),
                     &model,
                     &ws,
@@ -633,9 +633,13 @@ fn every_reference_scenario_optimum_is_valid_and_optimal() {
                     wv,
                 );
                 optimal += o;
+                infeasible += i;
             }
         }
     }
+    eprintln!(
+        "reference scenarios: {cases} cases, {optimal} optimal and {infeasible} infeasible solves"
+    );
     assert!(cases >= 10, "only {cases} analysable reference cases");
     assert!(
         optimal >= 30,
