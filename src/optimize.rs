@@ -55,10 +55,11 @@
 //! computed at set-up; the tests check that later solves stay as exact as a
 //! fresh set-up when the load changes by orders of magnitude.
 //!
-//! Measured on the project's 2-core machine (`benches/optimize.rs`): the margin
-//! solve takes about 0.1 ms for 3 and 0.15 ms for 5 fingertip contacts (SynGrasp's
-//! fminsearch: 118 ms). Set-up is a small part of that: most of the time is
-//! clarabel's 9–13 interior-point iterations.
+//! Measured on the project's 2-core machine (`benches/optimize.rs`, medians of
+//! three runs while other builds shared the machine): the margin solve takes
+//! 72–98 µs for 3 and 149–217 µs for 5 fingertip contacts (SynGrasp's
+//! fminsearch: 118 ms); a fresh set-up adds roughly a quarter. Most of the time
+//! is clarabel's 8–13 interior-point iterations.
 //!
 //! # Infeasibility
 //! When no force satisfies the constraints, clarabel returns a Farkas
