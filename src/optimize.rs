@@ -58,7 +58,7 @@
 //! Measured on the project's 2-core machine (`benches/optimize.rs`, medians of
 //! three runs while other builds shared the machine): the margin solve takes
 //! 72–98 µs for 3 and 149–217 µs for 5 fingertip contacts (SynGrasp's
-//! fminsearch: 118 ms); a fresh set-up adds roughly a quarter. Most of the time
+//! fminsearch: 118 ms); a fresh set-up adds up to about 60 µs. Most of the time
 //! is clarabel's 8–13 interior-point iterations.
 //!
 //! # Infeasibility
