@@ -31,6 +31,7 @@ pub mod kinematics;
 pub mod linalg;
 pub mod manipulability;
 pub mod object;
+pub mod optimize;
 pub mod planner;
 pub mod quality;
 pub mod quasistatic;
