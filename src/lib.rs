@@ -30,6 +30,8 @@ pub mod io;
 pub mod kinematics;
 pub mod linalg;
 pub mod manipulability;
+pub mod node;
+pub mod pipeline;
 pub mod quality;
 pub mod quasistatic;
 pub mod stiffness;

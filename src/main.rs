@@ -35,6 +35,49 @@ enum Command {
         #[arg(long, default_value_t = 2000)]
         iterations: usize,
     },
+    /// Run the ROS 2 node (domain from ROS_DOMAIN_ID; DDS on loopback by default).
+    Node {
+        /// Node configuration (YAML); default: the built-in config/node.yaml.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Node name (overrides `node_name` of the config).
+        #[arg(long)]
+        node_name: Option<String>,
+        /// Network interface address DDS may use (repeatable; default 127.0.0.1).
+        #[arg(long = "network", default_value = "127.0.0.1")]
+        networks: Vec<std::net::IpAddr>,
+    },
+}
+
+fn run_node(
+    config: Option<PathBuf>,
+    node_name: Option<String>,
+    networks: Vec<std::net::IpAddr>,
+) -> anyhow::Result<()> {
+    use graspkit::io::node_config::NodeConfig;
+    let cfg = match &config {
+        Some(path) => NodeConfig::from_path(path)?,
+        None => NodeConfig::from_yaml(NodeConfig::DEFAULT_YAML, "built-in config/node.yaml")?,
+    };
+    // ros2-client does not read ROS_DOMAIN_ID.
+    let domain_id = match std::env::var("ROS_DOMAIN_ID") {
+        Ok(s) if !s.trim().is_empty() => s
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .with_context(|| format!("ROS_DOMAIN_ID `{s}` is not a domain id (0..=232)"))?,
+        _ => 0,
+    };
+    let options = graspkit::node::RunOptions {
+        node_name,
+        domain_id,
+        networks,
+    };
+    graspkit::node::run(&cfg, &options).with_context(|| match &config {
+        Some(p) => format!("node with config {}", p.display()),
+        None => "node with the built-in config".to_string(),
+    })
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -59,6 +102,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 .with_context(|| format!("scenario {}", scenario.display()))?;
             println!("{}", serde_json::to_string_pretty(&report)?);
         }
+        Command::Node {
+            config,
+            node_name,
+            networks,
+        } => run_node(config, node_name, networks)?,
     }
     Ok(())
 }

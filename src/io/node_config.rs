@@ -1,0 +1,438 @@
+//! The configuration file of `graspkit node` (YAML; the default is
+//! `config/node.yaml`, which documents every key). No ROS here: offline replay reads
+//! the same file and builds the same [`Pipeline`].
+//!
+//! Units are SI. Built-in SynGrasp hands are in millimetres and are converted to
+//! metres at load ([`crate::hand::HandModel::scaled`]); so is a hand file whose
+//! `length_unit` is `mm`.
+
+use super::hand_file::load_hand;
+use super::scenario::{JointValues, StiffnessValue, SynergySpec};
+use super::{builtin, InputError, InputResult};
+use crate::contact::ContactType;
+use crate::grasp::{Stiffness, StiffnessSpec};
+use crate::hand::HandModel;
+use crate::pipeline::{ContactInput, ContactSetInput, ForceObjective, Pipeline, PipelineSettings};
+use crate::synergy::Synergies;
+use nalgebra::{DMatrix, DVector};
+use serde::Deserialize;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// A contact of the default contact set.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ContactConfig {
+    /// Finger name.
+    pub finger: String,
+    /// Link, 0-based.
+    pub link: usize,
+    /// Position along the link, `[0, 1]`.
+    pub alpha: f64,
+    /// Contact type (`hard_finger`, `soft_finger`, `complete`).
+    #[serde(rename = "type", default = "default_contact_type")]
+    pub kind: ContactType,
+    /// Friction coefficient; absent or `<= 0`: `friction`.
+    #[serde(default)]
+    pub friction: f64,
+}
+
+fn default_contact_type() -> ContactType {
+    ContactType::HardFinger
+}
+
+/// Stiffness, SI.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StiffnessConfig {
+    /// Contact stiffness Kc, N/m (N·m/rad on moment rows): scalar or matrix.
+    pub contact: StiffnessValue,
+    /// Joint stiffness Kq, N·m/rad.
+    pub joint: StiffnessValue,
+    /// Synergy stiffness Kz.
+    pub synergy: StiffnessValue,
+    /// Wrist stiffness Kw (6 × 6).
+    #[serde(default = "unit_stiffness")]
+    pub wrist: StiffnessValue,
+}
+
+fn unit_stiffness() -> StiffnessValue {
+    StiffnessValue::Scalar(1.0)
+}
+
+/// The force stage.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ForcesConfig {
+    /// Optimise contact forces at each update (needs the force optimiser).
+    pub optimize: bool,
+    /// `syngrasp_vcost`, `max_friction_margin` or `min_squared_forces`.
+    pub objective: String,
+    /// Minimum normal force per contact, N.
+    pub min_normal: f64,
+    /// Maximum force per contact, N.
+    pub max: f64,
+}
+
+/// Topic names (relative names resolve in the node's namespace).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TopicsConfig {
+    /// `sensor_msgs/JointState` in.
+    pub joint_states: String,
+    /// `graspkit_msgs/HandContactArray` in.
+    pub contacts: String,
+    /// `geometry_msgs/WrenchStamped` in: the external load on the object.
+    pub external_wrench: String,
+    /// `graspkit_msgs/GraspState` out.
+    pub state: String,
+    /// `geometry_msgs/WrenchStamped` out: net contact wrench G·λ.
+    pub object_wrench: String,
+    /// `visualization_msgs/MarkerArray` out.
+    pub markers: String,
+    /// `diagnostic_msgs/DiagnosticArray` out.
+    pub diagnostics: String,
+}
+
+/// Reliability of a topic.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Reliability {
+    /// Reliable: matches reliable publishers only (as a subscription).
+    Reliable,
+    /// Best effort: as a subscription, matches every publisher.
+    BestEffort,
+}
+
+/// QoS of one topic.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct QosConfig {
+    /// Reliability.
+    pub reliability: Reliability,
+    /// Keep-last depth.
+    pub depth: i32,
+}
+
+/// QoS of the inputs and outputs.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct QosSet {
+    /// `/joint_states` subscription.
+    pub joint_states: QosConfig,
+    /// Contacts and external wrench subscriptions.
+    pub contacts: QosConfig,
+    /// Every publisher.
+    pub outputs: QosConfig,
+}
+
+/// The whole node configuration.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NodeConfig {
+    /// Node name (the command line may override it).
+    pub node_name: String,
+    /// Node namespace.
+    pub namespace: String,
+    /// `frame_id` of the published messages (the hand frame).
+    pub frame_id: String,
+    /// Built-in hand name, or a hand file path (relative to the config file).
+    pub hand: String,
+    /// Synergies (`santello: N` or `matrix: rows`); absent: full actuation.
+    #[serde(default)]
+    pub synergies: Option<SynergySpec>,
+    /// Reference posture q0 and the initial joint values: a list (rad) or
+    /// `santello_mean`; absent: all zeros.
+    #[serde(default)]
+    pub posture: Option<JointValues>,
+    /// Outside joint name → model joint name. Names not listed match model joint
+    /// names directly.
+    #[serde(default)]
+    pub joint_map: HashMap<String, String>,
+    /// Contact set in force until the first contacts message.
+    #[serde(default)]
+    pub contacts: Vec<ContactConfig>,
+    /// Object centre of the default contact set, m; absent: the contact centroid.
+    #[serde(default)]
+    pub object_center: Option<[f64; 3]>,
+    /// Stiffness, SI.
+    pub stiffness: StiffnessConfig,
+    /// Default friction coefficient.
+    pub friction: f64,
+    /// Force optimisation.
+    pub forces: ForcesConfig,
+    /// Topic names.
+    pub topics: TopicsConfig,
+    /// QoS.
+    pub qos: QosSet,
+    /// Publish `visualization_msgs/MarkerArray`.
+    pub markers: bool,
+    /// Most updates per second; 0: one update per input message.
+    pub max_rate_hz: f64,
+    /// Period of `/diagnostics`, s.
+    pub diagnostics_period_s: f64,
+    /// Directory of the config file, for relative paths.
+    #[serde(skip)]
+    pub base_dir: Option<PathBuf>,
+}
+
+fn invalid(field: &str, message: String) -> InputError {
+    InputError::Invalid {
+        field: field.into(),
+        message,
+    }
+}
+
+fn stiffness(v: &StiffnessValue, field: &str) -> InputResult<Stiffness> {
+    Ok(match v {
+        StiffnessValue::Scalar(k) => Stiffness::Scalar(*k),
+        StiffnessValue::Matrix(rows) => {
+            let cols = rows.first().map_or(0, Vec::len);
+            if rows.is_empty() || rows.iter().any(|r| r.len() != cols) {
+                return Err(invalid(
+                    field,
+                    "matrix rows must be non-empty and of equal length".into(),
+                ));
+            }
+            Stiffness::Matrix(DMatrix::from_fn(rows.len(), cols, |r, c| rows[r][c]))
+        }
+    })
+}
+
+impl NodeConfig {
+    /// The default configuration (`config/node.yaml`, embedded).
+    pub const DEFAULT_YAML: &'static str = include_str!("../../config/node.yaml");
+
+    /// Parses YAML text.
+    ///
+    /// # Errors
+    /// [`InputError::Parse`] with line and column.
+    pub fn from_yaml(text: &str, what: &str) -> InputResult<Self> {
+        serde_saphyr::from_str(text).map_err(|e| InputError::Parse {
+            what: what.to_string(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Reads a config file.
+    ///
+    /// # Errors
+    /// Unreadable file or parse error.
+    pub fn from_path(path: &Path) -> InputResult<Self> {
+        let text = super::hand_file::read(path)?;
+        let mut c = Self::from_yaml(&text, &path.display().to_string())?;
+        c.base_dir = path.parent().map(Path::to_path_buf);
+        Ok(c)
+    }
+
+    /// The hand, in metres.
+    ///
+    /// # Errors
+    /// Unknown hand, bad file, a length unit other than `mm` or `m`.
+    pub fn hand_si(&self) -> InputResult<HandModel> {
+        let hand = load_hand(&self.hand, self.base_dir.as_deref())?;
+        match hand.length_unit.as_str() {
+            "m" => Ok(hand),
+            "mm" => Ok(hand.scaled(1e-3, "m")),
+            other => Err(invalid(
+                "hand",
+                format!(
+                    "length_unit `{other}` of hand `{}`: expected mm or m",
+                    hand.name
+                ),
+            )),
+        }
+    }
+
+    /// The force objective.
+    ///
+    /// # Errors
+    /// An unknown name.
+    pub fn objective(&self) -> InputResult<ForceObjective> {
+        match self.forces.objective.as_str() {
+            "syngrasp_vcost" => Ok(ForceObjective::SyngraspVcost),
+            "max_friction_margin" => Ok(ForceObjective::MaxFrictionMargin),
+            "min_squared_forces" => Ok(ForceObjective::MinSquaredForces),
+            other => Err(invalid(
+                "forces.objective",
+                format!("unknown objective `{other}` (syngrasp_vcost, max_friction_margin, min_squared_forces)"),
+            )),
+        }
+    }
+
+    /// The default contact set.
+    pub fn default_contacts(&self) -> ContactSetInput {
+        ContactSetInput {
+            contacts: self
+                .contacts
+                .iter()
+                .map(|c| ContactInput {
+                    finger: c.finger.clone(),
+                    link: c.link,
+                    alpha: c.alpha,
+                    kind: c.kind,
+                    friction: c.friction,
+                })
+                .collect(),
+            object_center: self.object_center,
+        }
+    }
+
+    /// Checks the node-level settings.
+    ///
+    /// # Errors
+    /// Non-finite or negative rates, periods, depths.
+    pub fn validate(&self) -> InputResult<()> {
+        if !(self.max_rate_hz.is_finite() && self.max_rate_hz >= 0.0) {
+            return Err(invalid(
+                "max_rate_hz",
+                format!("{} must be >= 0", self.max_rate_hz),
+            ));
+        }
+        if !(self.diagnostics_period_s.is_finite() && self.diagnostics_period_s > 0.0) {
+            return Err(invalid(
+                "diagnostics_period_s",
+                format!("{} must be > 0", self.diagnostics_period_s),
+            ));
+        }
+        for (name, q) in [
+            ("qos.joint_states", self.qos.joint_states),
+            ("qos.contacts", self.qos.contacts),
+            ("qos.outputs", self.qos.outputs),
+        ] {
+            if q.depth < 1 {
+                return Err(invalid(name, format!("depth {} must be >= 1", q.depth)));
+            }
+        }
+        Ok(())
+    }
+
+    /// Builds the pipeline with the default contact set applied.
+    ///
+    /// # Errors
+    /// Every inconsistency, naming the field.
+    pub fn build_pipeline(&self) -> InputResult<Pipeline> {
+        self.validate()?;
+        let hand = self.hand_si()?;
+        let nq = hand.nq;
+        let santello = |field: &str| -> InputResult<Synergies> {
+            if hand.name != "paradigmatic" || nq != 20 {
+                return Err(invalid(
+                    field,
+                    format!(
+                        "the Santello synergies are defined for the 20-joint paradigmatic hand, not `{}`",
+                        hand.name
+                    ),
+                ));
+            }
+            builtin::synergies("santello")?.synergies(None)
+        };
+        let q0 = match &self.posture {
+            None => DVector::zeros(nq),
+            Some(JointValues::Values(v)) => {
+                if v.len() != nq {
+                    return Err(invalid(
+                        "posture",
+                        format!(
+                            "hand `{}` has {nq} joints, posture has {} values",
+                            hand.name,
+                            v.len()
+                        ),
+                    ));
+                }
+                if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                    return Err(invalid(&format!("posture[{i}]"), "not finite".into()));
+                }
+                DVector::from_vec(v.clone())
+            }
+            Some(JointValues::Named(n)) if n == "santello_mean" => santello("posture")?.q0,
+            Some(JointValues::Named(n)) => {
+                return Err(invalid(
+                    "posture",
+                    format!("unknown posture `{n}` (known: santello_mean)"),
+                ))
+            }
+        };
+        let mut synergies = match &self.synergies {
+            None => Synergies::identity(q0.clone()),
+            Some(SynergySpec::Santello(n)) => {
+                let all = santello("synergies.santello")?;
+                if *n == 0 || *n > all.nz() {
+                    return Err(invalid(
+                        "synergies.santello",
+                        format!(
+                            "{n} synergies asked for, between 1 and {} available",
+                            all.nz()
+                        ),
+                    ));
+                }
+                all.first(*n)?
+            }
+            Some(SynergySpec::Matrix(rows)) => {
+                let cols = rows.first().map_or(0, Vec::len);
+                if rows.len() != nq || cols == 0 || rows.iter().any(|r| r.len() != cols) {
+                    return Err(invalid(
+                        "synergies.matrix",
+                        format!(
+                            "must be {nq} rows (joints of `{}`) of equal, non-zero length",
+                            hand.name
+                        ),
+                    ));
+                }
+                Synergies::new(DMatrix::from_fn(nq, cols, |r, c| rows[r][c]), q0.clone())?
+            }
+        };
+        synergies.q0 = q0;
+        let s = &self.stiffness;
+        let settings = PipelineSettings {
+            stiffness: StiffnessSpec {
+                contact: stiffness(&s.contact, "stiffness.contact")?,
+                joint: stiffness(&s.joint, "stiffness.joint")?,
+                synergy: stiffness(&s.synergy, "stiffness.synergy")?,
+                wrist: stiffness(&s.wrist, "stiffness.wrist")?,
+            },
+            friction: self.friction,
+            force_min: self.forces.min_normal,
+            force_max: self.forces.max,
+            objective: self.objective()?,
+        };
+        let mut p = Pipeline::new(hand, synergies, settings, &self.joint_map)
+            .map_err(|e| invalid("config", e.message))?;
+        p.set_contacts(&self.default_contacts())
+            .map_err(|e| invalid("contacts", e.message))?;
+        Ok(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_config_builds() {
+        let c = NodeConfig::from_yaml(NodeConfig::DEFAULT_YAML, "default").unwrap();
+        let mut p = c.build_pipeline().unwrap();
+        assert_eq!(p.hand().length_unit, "m");
+        let out = p.update();
+        assert_eq!(
+            out.status,
+            crate::pipeline::OutputStatus::Ok,
+            "{}",
+            out.message
+        );
+    }
+
+    #[test]
+    fn bad_keys_are_named() {
+        let text = NodeConfig::DEFAULT_YAML.replace("friction: 0.5", "fricton: 0.5");
+        let e = NodeConfig::from_yaml(&text, "x").unwrap_err().to_string();
+        assert!(e.contains("fricton"), "{e}");
+        let text = NodeConfig::DEFAULT_YAML.replace("hand: paradigmatic", "hand: nohand");
+        let e = NodeConfig::from_yaml(&text, "x")
+            .unwrap()
+            .build_pipeline()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("nohand"), "{e}");
+    }
+}

@@ -1,0 +1,759 @@
+//! The ROS 2 node (`graspkit node`): ROS I/O and conversions around
+//! [`crate::pipeline::Pipeline`], on ros2-client (RustDDS).
+//!
+//! Inputs: `sensor_msgs/JointState`, `graspkit_msgs/HandContactArray`,
+//! `geometry_msgs/WrenchStamped` (external load). Outputs: `graspkit_msgs/GraspState`
+//! on every update, `geometry_msgs/WrenchStamped` (G·λ, only when optimal forces
+//! exist), `visualization_msgs/MarkerArray` (optional), `diagnostic_msgs/DiagnosticArray`
+//! periodically. A rejected message gives a GraspState with status `INVALID_INPUT`,
+//! a count in the diagnostics and a rate-limited log line; the node keeps running.
+
+pub mod msgs;
+
+use crate::contact::ContactType;
+use crate::io::node_config::{NodeConfig, QosConfig, Reliability};
+use crate::io::InputError;
+use crate::pipeline::{
+    ContactInput, ContactSetInput, GraspOutput, InputRejection, OutputStatus, Pipeline,
+    RejectReason,
+};
+use futures::{FutureExt, StreamExt};
+use msgs::*;
+use ros2_client::{
+    qos::History, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
+    QosProfile,
+};
+use std::collections::HashMap;
+use std::net::IpAddr;
+use std::time::{Duration as StdDuration, Instant};
+use thiserror::Error;
+
+/// Errors that stop the node from starting.
+#[derive(Debug, Error)]
+pub enum NodeError {
+    /// The configuration is invalid.
+    #[error("config: {0}")]
+    Config(#[from] InputError),
+    /// A name (node, namespace, topic) is not a valid ROS 2 name.
+    #[error("invalid ROS 2 name `{name}`: {reason}")]
+    Name {
+        /// The name.
+        name: String,
+        /// Why.
+        reason: String,
+    },
+    /// DDS or ros2-client failed to create an entity.
+    #[error("ROS 2: {0}")]
+    Ros(String),
+}
+
+/// How to run the node, beyond the config file.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Overrides `node_name` of the config.
+    pub node_name: Option<String>,
+    /// DDS domain (the binary reads `ROS_DOMAIN_ID`).
+    pub domain_id: u16,
+    /// Network interfaces DDS may use (default: loopback only).
+    pub networks: Vec<IpAddr>,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            node_name: None,
+            domain_id: 0,
+            networks: vec![IpAddr::from([127, 0, 0, 1])],
+        }
+    }
+}
+
+fn ros_err(e: impl std::fmt::Debug) -> NodeError {
+    NodeError::Ros(format!("{e:?}"))
+}
+
+/// Resolves `s` against the node namespace and parses it as an absolute name.
+/// (ros2-client 0.12 turns a relative name in the root namespace into `rt//name`,
+/// which no other ROS 2 node matches.)
+fn topic_name(s: &str, namespace: &str) -> Result<Name, NodeError> {
+    let full = if s.starts_with('/') {
+        s.to_string()
+    } else {
+        format!("{}/{s}", namespace.trim_end_matches('/'))
+    };
+    let full = if full.starts_with('/') {
+        full
+    } else {
+        format!("/{full}")
+    };
+    Name::parse(&full).map_err(|e| NodeError::Name {
+        name: s.into(),
+        reason: format!("{e:?}"),
+    })
+}
+
+fn qos(c: QosConfig, publisher: bool) -> QosProfile {
+    let base = if publisher {
+        QosProfile::publisher_default()
+    } else {
+        QosProfile::subscription_default()
+    };
+    let base = match c.reliability {
+        Reliability::Reliable => base.reliability_reliable(ros2_client::qos::WhenFull::DEFAULT),
+        Reliability::BestEffort => base.reliability_best_effort(),
+    };
+    base.history(History::KeepLast {
+        depth: c.depth as usize,
+    })
+}
+
+/// Which input a rejection came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Input {
+    JointState,
+    Contacts,
+    Wrench,
+}
+
+impl Input {
+    fn name(self) -> &'static str {
+        match self {
+            Input::JointState => "joint_states",
+            Input::Contacts => "contacts",
+            Input::Wrench => "external_wrench",
+        }
+    }
+}
+
+/// Counters for `/diagnostics`.
+#[derive(Default)]
+struct Stats {
+    received: HashMap<&'static str, u64>,
+    rejected_by_input: HashMap<&'static str, u64>,
+    rejected_by_reason: HashMap<&'static str, u64>,
+    undecodable: u64,
+    unknown_joint_names: u64,
+    updates: u64,
+    coalesced: u64,
+    // since the last diagnostics message
+    window_updates: u64,
+    window_compute_sum: f64,
+    window_compute_max: f64,
+    window_publish_sum: f64,
+    window_publish_max: f64,
+    last_compute: f64,
+    window_start: Option<Instant>,
+}
+
+/// At most one log line per kind per period, with a count of the suppressed ones.
+struct RateLimitedLog {
+    last: HashMap<String, (Instant, u64)>,
+    period: StdDuration,
+}
+
+impl RateLimitedLog {
+    fn log(&mut self, kind: &str, message: &str) {
+        let now = Instant::now();
+        match self.last.get_mut(kind) {
+            Some((t, suppressed)) if now.duration_since(*t) < self.period => *suppressed += 1,
+            Some((t, suppressed)) => {
+                eprintln!("[graspkit] warning: {message} ({suppressed} similar suppressed)");
+                *t = now;
+                *suppressed = 0;
+            }
+            None => {
+                eprintln!("[graspkit] warning: {message}");
+                self.last.insert(kind.to_string(), (now, 0));
+            }
+        }
+    }
+}
+
+fn contact_type(code: u8) -> Option<ContactType> {
+    match code {
+        HandContact::HARD_FINGER => Some(ContactType::HardFinger),
+        HandContact::SOFT_FINGER => Some(ContactType::SoftFinger),
+        HandContact::COMPLETE => Some(ContactType::Complete),
+        _ => None,
+    }
+}
+
+fn contact_code(kind: ContactType) -> u8 {
+    match kind {
+        ContactType::HardFinger => HandContact::HARD_FINGER,
+        ContactType::SoftFinger => HandContact::SOFT_FINGER,
+        ContactType::Complete => HandContact::COMPLETE,
+    }
+}
+
+/// Converts a contact message into the pipeline's input.
+///
+/// # Errors
+/// An unknown contact type code.
+pub fn contact_set(msg: &HandContactArray) -> Result<ContactSetInput, InputRejection> {
+    let mut contacts = Vec::with_capacity(msg.contacts.len());
+    for (i, c) in msg.contacts.iter().enumerate() {
+        let kind = contact_type(c.kind).ok_or_else(|| InputRejection {
+            reason: RejectReason::UnknownContactType,
+            message: format!(
+                "contacts[{i}].type: {} is not HARD_FINGER (0), SOFT_FINGER (1) or COMPLETE (2)",
+                c.kind
+            ),
+        })?;
+        contacts.push(ContactInput {
+            finger: c.finger.clone(),
+            link: c.link as usize,
+            alpha: c.alpha,
+            kind,
+            friction: c.friction,
+        });
+    }
+    let p = msg.object_center;
+    Ok(ContactSetInput {
+        contacts,
+        object_center: msg.has_object_center.then_some([p.x, p.y, p.z]),
+    })
+}
+
+/// Fills a GraspState from a pipeline output (reusing `msg`'s buffers).
+pub fn fill_grasp_state(
+    out: &GraspOutput,
+    joint_names: &[String],
+    header: &Header,
+    msg: &mut GraspState,
+) {
+    msg.header.clone_from(header);
+    msg.status = out.status.code();
+    msg.status_message.clone_from(&out.message);
+    msg.contacts.clear();
+    msg.contacts
+        .extend(out.contacts.iter().map(|c| HandContact {
+            finger: c.finger.clone(),
+            link: c.link as u32,
+            alpha: c.alpha,
+            kind: contact_code(c.kind),
+            friction: c.friction,
+        }));
+    msg.joint_names.clone_from_slice_or_extend(joint_names);
+    msg.joint_positions.clear();
+    msg.joint_positions.extend_from_slice(&out.joint_positions);
+    msg.contact_points.clear();
+    msg.contact_points
+        .extend(out.contact_points.iter().map(|p| Point::from(*p)));
+    msg.contact_normals.clear();
+    msg.contact_normals
+        .extend(out.contact_normals.iter().map(|p| Vector3::from(*p)));
+    msg.object_center = out.object_center.into();
+    msg.grasp_matrix_cols = out.grasp_matrix_cols as u32;
+    msg.grasp_matrix.clear();
+    msg.grasp_matrix.extend_from_slice(&out.grasp_matrix);
+    msg.stiffness = F64x36(out.stiffness);
+    msg.internal_forces_dim = out.internal_forces_dim as u32;
+    msg.rigid_body_motions_dim = out.rigid_body_motions_dim as u32;
+    msg.min_singular_value_g = out.min_singular_value_g;
+    msg.isotropy_index = out.isotropy_index;
+    msg.manipulability_ellipsoid_volume = out.manipulability_ellipsoid_volume;
+    msg.dist_singular_configuration = out.dist_singular_configuration;
+    msg.uniformity_of_transformation = out.uniformity_of_transformation;
+    msg.ferrari_canny = out.ferrari_canny;
+    msg.forces_status = out.forces_status.code();
+    msg.contact_forces.clear();
+    msg.contact_forces
+        .extend(out.contact_forces.iter().map(|f| Vector3::from(*f)));
+    msg.friction_margin = out.friction_margin;
+    msg.synergy_reference.clear();
+    msg.synergy_reference
+        .extend_from_slice(&out.synergy_reference);
+    msg.compute_time_us = out.compute_time_us;
+}
+
+trait CloneFromSliceOrExtend {
+    fn clone_from_slice_or_extend(&mut self, src: &[String]);
+}
+
+impl CloneFromSliceOrExtend for Vec<String> {
+    // Joint names never change: copy them once.
+    fn clone_from_slice_or_extend(&mut self, src: &[String]) {
+        if self.as_slice() != src {
+            self.clear();
+            self.extend_from_slice(src);
+        }
+    }
+}
+
+/// Contact points, normals and forces for RViz/Foxglove.
+pub fn markers(out: &GraspOutput, header: &Header) -> MarkerArray {
+    let color = |r, g, b| ColorRGBA { r, g, b, a: 1.0 };
+    let base = |ns: &str, kind: i32, scale: f64, c: ColorRGBA| Marker {
+        header: header.clone(),
+        ns: ns.into(),
+        id: 0,
+        kind,
+        action: Marker::ADD,
+        scale: Vector3 {
+            x: scale,
+            y: scale,
+            z: scale,
+        },
+        color: c,
+        ..Marker::default()
+    };
+    let mut points = base("contacts", Marker::SPHERE_LIST, 0.006, color(1.0, 0.2, 0.2));
+    points.points = out.contact_points.iter().map(|p| Point::from(*p)).collect();
+    // Normals 2 cm long.
+    let mut normals = base("normals", Marker::LINE_LIST, 0.001, color(0.2, 0.4, 1.0));
+    for (p, n) in out.contact_points.iter().zip(&out.contact_normals) {
+        normals.points.push(Point::from(*p));
+        normals.points.push(Point::from([
+            p[0] + 0.02 * n[0],
+            p[1] + 0.02 * n[1],
+            p[2] + 0.02 * n[2],
+        ]));
+    }
+    // Forces at 5 mm per newton.
+    let mut forces = base("forces", Marker::LINE_LIST, 0.0015, color(0.1, 0.8, 0.1));
+    for (p, f) in out.contact_points.iter().zip(&out.contact_forces) {
+        forces.points.push(Point::from(*p));
+        forces.points.push(Point::from([
+            p[0] + 0.005 * f[0],
+            p[1] + 0.005 * f[1],
+            p[2] + 0.005 * f[2],
+        ]));
+    }
+    let mut center = base(
+        "object_center",
+        Marker::SPHERE_LIST,
+        0.004,
+        color(1.0, 1.0, 0.2),
+    );
+    center.points.push(Point::from(out.object_center));
+    MarkerArray {
+        markers: vec![points, normals, forces, center],
+    }
+}
+
+struct Outputs {
+    state: Publisher<GraspState>,
+    object_wrench: Publisher<WrenchStamped>,
+    markers: Option<Publisher<MarkerArray>>,
+    diagnostics: Publisher<DiagnosticArray>,
+}
+
+/// The node's state between messages.
+struct App {
+    pipeline: Pipeline,
+    outputs: Outputs,
+    frame_id: String,
+    node_name: String,
+    state_msg: GraspState,
+    stats: Stats,
+    log: RateLimitedLog,
+    min_period: Option<StdDuration>,
+    last_update: Option<Instant>,
+    pending: Option<Time>,
+}
+
+impl App {
+    fn header(&self, stamp: Time) -> Header {
+        Header {
+            stamp: if stamp.is_zero() { Time::now() } else { stamp },
+            frame_id: self.frame_id.clone(),
+        }
+    }
+
+    fn publish_state(&mut self, header: &Header) {
+        let out = self.pipeline.output();
+        fill_grasp_state(
+            out,
+            self.pipeline.joint_names(),
+            header,
+            &mut self.state_msg,
+        );
+        if let Err(e) = self.outputs.state.publish(self.state_msg.clone()) {
+            self.log
+                .log("publish", &format!("cannot publish GraspState: {e:?}"));
+        }
+        if let Some(w) = out.object_wrench {
+            let msg = WrenchStamped {
+                header: header.clone(),
+                wrench: Wrench {
+                    force: [w[0], w[1], w[2]].into(),
+                    torque: [w[3], w[4], w[5]].into(),
+                },
+            };
+            if let Err(e) = self.outputs.object_wrench.publish(msg) {
+                self.log
+                    .log("publish", &format!("cannot publish object wrench: {e:?}"));
+            }
+        }
+        if let Some(p) = &self.outputs.markers {
+            if let Err(e) = p.publish(markers(out, header)) {
+                self.log
+                    .log("publish", &format!("cannot publish markers: {e:?}"));
+            }
+        }
+    }
+
+    /// An input changed: update now, or at the next slot under the rate limit.
+    fn request_update(&mut self, stamp: Time) {
+        if let (Some(period), Some(last)) = (self.min_period, self.last_update) {
+            if last.elapsed() < period {
+                if self.pending.is_some() {
+                    self.stats.coalesced += 1;
+                }
+                self.pending = Some(stamp);
+                return;
+            }
+        }
+        self.run_update(stamp);
+    }
+
+    fn run_update(&mut self, stamp: Time) {
+        let t0 = Instant::now();
+        self.pending = None;
+        self.last_update = Some(t0);
+        let header = self.header(stamp);
+        let compute = self.pipeline.update().compute_time_us;
+        self.publish_state(&header);
+        let total = t0.elapsed().as_secs_f64() * 1e6;
+        let s = &mut self.stats;
+        s.updates += 1;
+        s.window_updates += 1;
+        s.last_compute = compute;
+        s.window_compute_sum += compute;
+        s.window_compute_max = s.window_compute_max.max(compute);
+        s.window_publish_sum += total;
+        s.window_publish_max = s.window_publish_max.max(total);
+    }
+
+    fn rejected(&mut self, input: Input, stamp: Time, r: &InputRejection) {
+        *self
+            .stats
+            .rejected_by_input
+            .entry(input.name())
+            .or_default() += 1;
+        *self
+            .stats
+            .rejected_by_reason
+            .entry(r.reason.name())
+            .or_default() += 1;
+        self.log.log(
+            &format!("{}:{}", input.name(), r.reason.name()),
+            &format!("rejected {} message: {}", input.name(), r.message),
+        );
+        let header = self.header(stamp);
+        self.pipeline.reject_output(r);
+        self.publish_state(&header);
+    }
+
+    fn on_joint_state(&mut self, msg: JointState) {
+        *self.stats.received.entry("joint_states").or_default() += 1;
+        match self.pipeline.set_joint_positions(&msg.name, &msg.position) {
+            Ok(effect) => {
+                self.stats.unknown_joint_names += effect.unknown as u64;
+                self.request_update(msg.header.stamp);
+            }
+            Err(r) => self.rejected(Input::JointState, msg.header.stamp, &r),
+        }
+    }
+
+    fn on_contacts(&mut self, msg: HandContactArray) {
+        *self.stats.received.entry("contacts").or_default() += 1;
+        let result = contact_set(&msg).and_then(|set| self.pipeline.set_contacts(&set));
+        match result {
+            // A contact change is analysed at once, whatever the rate limit.
+            Ok(()) => self.run_update(msg.header.stamp),
+            Err(r) => self.rejected(Input::Contacts, msg.header.stamp, &r),
+        }
+    }
+
+    fn on_wrench(&mut self, msg: WrenchStamped) {
+        *self.stats.received.entry("external_wrench").or_default() += 1;
+        let (f, t) = (msg.wrench.force, msg.wrench.torque);
+        match self
+            .pipeline
+            .set_external_wrench([f.x, f.y, f.z, t.x, t.y, t.z])
+        {
+            Ok(()) => {
+                // Only the force stage depends on the load.
+                if self.pipeline.has_force_stage() {
+                    self.request_update(msg.header.stamp);
+                }
+            }
+            Err(r) => self.rejected(Input::Wrench, msg.header.stamp, &r),
+        }
+    }
+
+    fn on_undecodable(&mut self, topic: &str, e: impl std::fmt::Debug) {
+        self.stats.undecodable += 1;
+        self.log.log(
+            &format!("undecodable:{topic}"),
+            &format!("cannot decode a message on {topic}: {e:?}"),
+        );
+    }
+
+    fn diagnostics(&mut self) -> DiagnosticArray {
+        let now = Instant::now();
+        let s = &mut self.stats;
+        let elapsed = s
+            .window_start
+            .map_or(0.0, |t| now.duration_since(t).as_secs_f64());
+        let rate = if elapsed > 0.0 {
+            s.window_updates as f64 / elapsed
+        } else {
+            0.0
+        };
+        let n = s.window_updates.max(1) as f64;
+        let out = self.pipeline.output();
+        let level = match out.status {
+            OutputStatus::Ok => DiagnosticStatus::OK,
+            _ => DiagnosticStatus::WARN,
+        };
+        let kv = |k: &str, v: String| KeyValue {
+            key: k.into(),
+            value: v,
+        };
+        let mut values = vec![
+            kv("status", format!("{:?}", out.status)),
+            kv("status_code", out.status.code().to_string()),
+            kv("updates", s.updates.to_string()),
+            kv("update_rate_hz", format!("{rate:.3}")),
+            kv("compute_time_us_last", format!("{:.1}", s.last_compute)),
+            kv(
+                "compute_time_us_mean",
+                format!("{:.1}", s.window_compute_sum / n),
+            ),
+            kv(
+                "compute_time_us_max",
+                format!("{:.1}", s.window_compute_max),
+            ),
+            kv(
+                "update_and_publish_us_mean",
+                format!("{:.1}", s.window_publish_sum / n),
+            ),
+            kv(
+                "update_and_publish_us_max",
+                format!("{:.1}", s.window_publish_max),
+            ),
+            kv("coalesced_updates", s.coalesced.to_string()),
+            kv("undecodable_messages", s.undecodable.to_string()),
+            kv("unknown_joint_names", s.unknown_joint_names.to_string()),
+            kv(
+                "forces",
+                if self.pipeline.has_force_stage() {
+                    "optimiser on".into()
+                } else {
+                    "not computed: no force optimiser in this build".into()
+                },
+            ),
+        ];
+        for input in [Input::JointState, Input::Contacts, Input::Wrench] {
+            let name = input.name();
+            values.push(kv(
+                &format!("received_{name}"),
+                s.received.get(name).copied().unwrap_or(0).to_string(),
+            ));
+            values.push(kv(
+                &format!("rejected_{name}"),
+                s.rejected_by_input
+                    .get(name)
+                    .copied()
+                    .unwrap_or(0)
+                    .to_string(),
+            ));
+        }
+        let total: u64 = s.rejected_by_input.values().sum();
+        values.push(kv("rejected_total", total.to_string()));
+        for r in RejectReason::ALL {
+            values.push(kv(
+                &format!("rejected_{}", r.name()),
+                s.rejected_by_reason
+                    .get(r.name())
+                    .copied()
+                    .unwrap_or(0)
+                    .to_string(),
+            ));
+        }
+        s.window_updates = 0;
+        s.window_compute_sum = 0.0;
+        s.window_compute_max = 0.0;
+        s.window_publish_sum = 0.0;
+        s.window_publish_max = 0.0;
+        s.window_start = Some(now);
+        DiagnosticArray {
+            header: Header {
+                stamp: Time::now(),
+                frame_id: String::new(),
+            },
+            status: vec![DiagnosticStatus {
+                level,
+                name: format!("{}: grasp analysis", self.node_name),
+                message: if out.message.is_empty() {
+                    format!("{:?}", out.status)
+                } else {
+                    out.message.clone()
+                },
+                hardware_id: String::new(),
+                values,
+            }],
+        }
+    }
+}
+
+/// Runs the node until SIGINT or SIGTERM.
+///
+/// # Errors
+/// Invalid configuration or names; DDS failures at start-up.
+pub fn run(config: &NodeConfig, options: &RunOptions) -> Result<(), NodeError> {
+    let pipeline = config.build_pipeline()?;
+    if config.forces.optimize && !pipeline.has_force_stage() {
+        eprintln!(
+            "[graspkit] note: forces.optimize is on but this build has no force optimiser: \
+             GraspState.forces_status = FORCES_NOT_COMPUTED, grasp/object_wrench is not published"
+        );
+    }
+    let node_name = options
+        .node_name
+        .clone()
+        .unwrap_or_else(|| config.node_name.clone());
+    let participant = rustdds::DomainParticipantBuilder::new(options.domain_id)
+        .with_only_networks(options.networks.iter().copied())
+        .build()
+        .map_err(ros_err)?;
+    let context = Context::from_domain_participant(participant).map_err(ros_err)?;
+    let name = NodeName::new(&config.namespace, &node_name).map_err(|e| NodeError::Name {
+        name: format!("{}/{node_name}", config.namespace),
+        reason: format!("{e:?}"),
+    })?;
+    let mut node: Node = context
+        .new_node(name, NodeOptions::new().enable_rosout(true))
+        .map_err(ros_err)?;
+
+    let t = &config.topics;
+    let q_js = qos(config.qos.joint_states, false);
+    let q_in = qos(config.qos.contacts, false);
+    let q_out = qos(config.qos.outputs, true);
+    let topic = |name: &str, ty: MessageTypeName, q: &QosProfile| {
+        node.create_topic(&topic_name(name, &config.namespace)?, ty, q)
+            .map_err(ros_err)
+    };
+    let js_topic = topic(&t.joint_states, JointState::type_name(), &q_js)?;
+    let contacts_topic = topic(&t.contacts, HandContactArray::type_name(), &q_in)?;
+    let wrench_topic = topic(&t.external_wrench, WrenchStamped::type_name(), &q_in)?;
+    let state_topic = topic(&t.state, GraspState::type_name(), &q_out)?;
+    let ow_topic = topic(&t.object_wrench, WrenchStamped::type_name(), &q_out)?;
+    let markers_topic = topic(&t.markers, MarkerArray::type_name(), &q_out)?;
+    let diag_topic = topic(&t.diagnostics, DiagnosticArray::type_name(), &q_out)?;
+
+    let js_sub = node
+        .create_subscription::<JointState>(&js_topic, Some(q_js))
+        .map_err(ros_err)?;
+    let contacts_sub = node
+        .create_subscription::<HandContactArray>(&contacts_topic, Some(q_in.clone()))
+        .map_err(ros_err)?;
+    let wrench_sub = node
+        .create_subscription::<WrenchStamped>(&wrench_topic, Some(q_in))
+        .map_err(ros_err)?;
+    let outputs = Outputs {
+        state: node
+            .create_publisher(&state_topic, Some(q_out.clone()))
+            .map_err(ros_err)?,
+        object_wrench: node
+            .create_publisher(&ow_topic, Some(q_out.clone()))
+            .map_err(ros_err)?,
+        markers: if config.markers {
+            Some(
+                node.create_publisher(&markers_topic, Some(q_out.clone()))
+                    .map_err(ros_err)?,
+            )
+        } else {
+            None
+        },
+        diagnostics: node
+            .create_publisher(&diag_topic, Some(q_out))
+            .map_err(ros_err)?,
+    };
+
+    let (stop_tx, stop_rx) = smol::channel::bounded::<()>(1);
+    ctrlc::set_handler(move || {
+        let _ = stop_tx.try_send(());
+    })
+    .map_err(ros_err)?;
+
+    let mut app = App {
+        pipeline,
+        outputs,
+        frame_id: config.frame_id.clone(),
+        node_name: node.fully_qualified_name(),
+        state_msg: GraspState::default(),
+        stats: Stats {
+            window_start: Some(Instant::now()),
+            ..Stats::default()
+        },
+        log: RateLimitedLog {
+            last: HashMap::new(),
+            period: StdDuration::from_secs(5),
+        },
+        min_period: (config.max_rate_hz > 0.0)
+            .then(|| StdDuration::from_secs_f64(1.0 / config.max_rate_hz)),
+        last_update: None,
+        pending: None,
+    };
+
+    // A local executor, so that the spinner is dropped before the context and the
+    // DomainParticipant can announce its departure (ros2-client's examples).
+    let executor = smol::LocalExecutor::new();
+    let spinner = node.spinner().map_err(ros_err)?;
+    executor.spawn(spinner.spin()).detach();
+    eprintln!(
+        "[graspkit] node {} on domain {} ({} joints, hand `{}`)",
+        app.node_name,
+        options.domain_id,
+        app.pipeline.hand().nq,
+        app.pipeline.hand().name
+    );
+    // The default contact set, analysed once at start.
+    app.run_update(Time::now());
+
+    let diag_period = StdDuration::from_secs_f64(config.diagnostics_period_s);
+    let slot = app.min_period.unwrap_or(StdDuration::from_secs(3600));
+    smol::block_on(executor.run(async {
+        let mut js = std::pin::pin!(js_sub.async_stream());
+        let mut contacts = std::pin::pin!(contacts_sub.async_stream());
+        let mut wrench = std::pin::pin!(wrench_sub.async_stream());
+        let mut diag_timer = StreamExt::fuse(smol::Timer::interval(diag_period));
+        let mut slot_timer = StreamExt::fuse(smol::Timer::interval(slot));
+        let mut stop = std::pin::pin!(stop_rx.recv().fuse());
+        loop {
+            futures::select! {
+                m = js.select_next_some() => match m {
+                    Ok((msg, _)) => app.on_joint_state(msg),
+                    Err(e) => app.on_undecodable("joint_states", e),
+                },
+                m = contacts.select_next_some() => match m {
+                    Ok((msg, _)) => app.on_contacts(msg),
+                    Err(e) => app.on_undecodable("contacts", e),
+                },
+                m = wrench.select_next_some() => match m {
+                    Ok((msg, _)) => app.on_wrench(msg),
+                    Err(e) => app.on_undecodable("external_wrench", e),
+                },
+                _ = diag_timer.select_next_some() => {
+                    let d = app.diagnostics();
+                    if let Err(e) = app.outputs.diagnostics.publish(d) {
+                        app.log.log("publish", &format!("cannot publish diagnostics: {e:?}"));
+                    }
+                },
+                _ = slot_timer.select_next_some() => {
+                    if let Some(stamp) = app.pending {
+                        app.run_update(stamp);
+                    }
+                },
+                _ = stop => break,
+            }
+        }
+    }));
+    eprintln!("[graspkit] shutting down ({} updates)", app.stats.updates);
+    node.stop_spinner();
+    Ok(())
+}
