@@ -1,0 +1,79 @@
+# Test configuration of tests/ros: the reference tripod scenario (paradigmatic hand,
+# 4 Santello synergies, unit stiffness in N/mm) in SI, no default contacts, markers on.
+
+# ROS node name and namespace (the command line's --node-name overrides node_name).
+# The DDS domain is ROS_DOMAIN_ID (default 0); DDS traffic stays on loopback unless
+# the command line's --network says otherwise.
+node_name: graspkit
+namespace: /
+# frame_id of every published message: the hand (palm) frame of the model.
+frame_id: hand
+
+# Hand model: a built-in name (paradigmatic, human24, three_fingered, modular, dlr_ii,
+# underactuated1) or a hand file (YAML/JSON, relative to this file; `length_unit: mm`
+# files are converted to metres).
+hand: paradigmatic
+# Synergies: `santello: N` (the first N Santello synergies, paradigmatic hand only),
+# `matrix: [[...], ...]` (one row per joint), or absent for full actuation (S = I).
+synergies:
+  santello: 4
+# Reference posture q0 (rad, model joint order) and the initial joint values until the
+# first joint state: a list, or `santello_mean`. Absent: zeros.
+posture: santello_mean
+
+# sensor_msgs/JointState name -> model joint name. A name not listed here is matched
+# to the model joint of that name (the paradigmatic hand's are thumb_j0 … little_j3);
+# names matching nothing are ignored; model joints missing from a message keep their
+# last value.
+joint_map: {}
+
+# The contact set in force until the first graspkit_msgs/HandContactArray arrives.
+# finger: finger name; link: 0-based; alpha: 0 = link base, 1 = link end;
+# type: hard_finger | soft_finger | complete; friction: <= 0 or absent = `friction`.
+contacts: []
+# Object centre (m, hand frame) of that set; absent: the centroid of the contacts.
+# object_center: [0.0, 0.05, 0.05]
+
+# Stiffness: a scalar k (k·I) or a full symmetric positive definite matrix.
+stiffness:
+  contact: 1000.0   # 1 N/mm: the reference scenario's unit stiffness in SI
+  joint: 0.001      # 1 N·mm/rad
+  synergy: 0.001
+  wrist: 1.0        # Kw (6×6), for environment-constrained analyses
+
+# Default Coulomb friction coefficient of every contact.
+friction: 0.5
+
+# Contact force optimisation (equilibrium with the external wrench, friction cones,
+# force bounds). Without the force optimiser in this build, GraspState reports
+# forces_status = FORCES_NOT_COMPUTED and no forces, and grasp/object_wrench is not
+# published.
+forces:
+  optimize: true
+  objective: syngrasp_vcost   # syngrasp_vcost | max_friction_margin | min_squared_forces
+  min_normal: 1.0             # N
+  max: 30.0                   # N
+
+topics:
+  joint_states: /joint_states           # in: sensor_msgs/JointState
+  contacts: grasp/contacts              # in: graspkit_msgs/HandContactArray
+  external_wrench: grasp/external_wrench  # in: geometry_msgs/WrenchStamped (load on the object)
+  state: grasp/state                    # out: graspkit_msgs/GraspState
+  object_wrench: grasp/object_wrench    # out: geometry_msgs/WrenchStamped, net contact wrench G·λ
+  markers: grasp/markers                # out: visualization_msgs/MarkerArray
+  diagnostics: /diagnostics             # out: diagnostic_msgs/DiagnosticArray
+
+# QoS. A best-effort subscription matches both best-effort (sensor data) and reliable
+# publishers; a reliable one matches reliable publishers only.
+qos:
+  joint_states: {reliability: best_effort, depth: 10}
+  contacts: {reliability: reliable, depth: 10}
+  outputs: {reliability: reliable, depth: 10}
+
+# Publish visualization_msgs/MarkerArray (contact points, normals, forces).
+markers: true
+# Most analysis updates per second; inputs arriving faster are coalesced (the latest
+# values are analysed at the next slot). 0: one update per input message.
+max_rate_hz: 0
+# Period of /diagnostics, s.
+diagnostics_period_s: 0.2

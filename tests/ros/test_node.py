@@ -1,0 +1,269 @@
+"""rclpy tests of `graspkit node`: the reference tripod grasp in SI, and one test per
+robustness case. Numbers are checked against SynGrasp's own results
+(shared/reference/paradigmatic_tripod_santello4.expected.json, in mm) converted to SI
+here, and against numpy computations of the same quantities."""
+
+import math
+import signal
+
+import numpy as np
+import pytest
+
+from conftest import JOINT_NAMES, TRIPOD, NodeProcess, all_floats
+from graspkit_msgs.msg import GraspState, HandContact
+
+
+def mat(msg):
+    return np.array(msg.grasp_matrix).reshape(6, msg.grasp_matrix_cols)
+
+
+def assert_close(actual, expected, rel=1e-9, what=""):
+    actual, expected = np.asarray(actual, float), np.asarray(expected, float)
+    assert actual.shape == expected.shape, f"{what}: shape {actual.shape} vs {expected.shape}"
+    tol = rel * max(1.0, float(np.abs(expected).max()))
+    err = float(np.abs(actual - expected).max())
+    assert err <= tol, f"{what}: max error {err:g} > {tol:g}\n{actual}\nvs\n{expected}"
+
+
+def no_nan(msg):
+    bad = [v for v in all_floats(msg) if not math.isfinite(v)]
+    assert not bad, f"non-finite values in GraspState: {bad[:5]}"
+
+
+def tripod_state(h, ref):
+    h.send_contacts(TRIPOD)
+    return h.send_joints(JOINT_NAMES, ref["q"])
+
+
+def test_tripod_matches_reference_in_si(harness, tripod_reference):
+    ref = tripod_reference
+    s = tripod_state(harness, ref)
+    assert s.status == GraspState.OK, s.status_message
+    assert s.header.frame_id == "hand"
+    no_nan(s)
+    # G: force rows are dimensionless, moment rows are lengths: mm -> m.
+    g_ref = np.array(ref["G"], float)
+    g_ref[3:, :] /= 1000.0
+    assert s.grasp_matrix_cols == 9
+    assert_close(mat(s), g_ref, 1e-9, "G")
+    pts = [[p.x, p.y, p.z] for p in s.contact_points]
+    assert_close(pts, np.array(ref["contact_points"]) / 1000.0, 1e-9, "contact points")
+    nrm = [[n.x, n.y, n.z] for n in s.contact_normals]
+    assert_close(nrm, ref["contact_normals"], 1e-9, "contact normals")
+    c = s.object_center
+    assert_close([c.x, c.y, c.z], np.array(ref["object_center"]) / 1000.0, 1e-9, "object center")
+    assert s.internal_forces_dim == ref["internal_forces_dim"]
+    assert s.rigid_body_motions_dim == ref["rb_dim"]
+    # K with unit stiffness in N/mm, N·mm/rad; the test config has the same in SI.
+    # Blocks: [N/mm -> N/m (x1000), N/rad; N, N·mm/rad -> N·m/rad (/1000)].
+    k_ref = np.array(ref["K"], float)
+    k_ref[:3, :3] *= 1000.0
+    k_ref[3:, 3:] /= 1000.0
+    k = np.array(s.stiffness).reshape(6, 6)
+    for (r, cc) in [(slice(0, 3), slice(0, 3)), (slice(0, 3), slice(3, 6)), (slice(3, 6), slice(0, 3)), (slice(3, 6), slice(3, 6))]:
+        assert_close(k[r, cc], k_ref[r, cc], 1e-6, f"K block {r},{cc}")
+    # Metrics of G in SI, computed here with numpy.
+    sv = np.linalg.svd(g_ref, compute_uv=False)
+    assert s.min_singular_value_g == pytest.approx(sv.min(), rel=1e-9)
+    assert s.isotropy_index == pytest.approx(sv.min() / sv.max(), rel=1e-9)
+    # Joint values as sent, by name; synergy reference z = S+(q - q0) = 0 at q = q0.
+    assert list(s.joint_names) == JOINT_NAMES
+    assert_close(s.joint_positions, ref["q"], 1e-15, "joint positions")
+    assert_close(s.synergy_reference, np.zeros(4), 1e-12, "synergy reference")
+    # Contacts echoed with friction resolved to the configured default.
+    assert [(c.finger, c.link, c.type) for c in s.contacts] == [(f, 3, 0) for f in ("thumb", "index", "middle")]
+    assert all(c.friction == 0.5 for c in s.contacts)
+    # No force optimiser in this build: said so, and no invented forces.
+    assert s.forces_status == GraspState.FORCES_NOT_COMPUTED
+    assert len(s.contact_forces) == 0 and s.friction_margin == 0.0
+    assert "not computed" in s.status_message
+    assert s.compute_time_us > 0.0
+
+
+def test_joint_names_any_order_unknown_ignored_missing_kept(harness, tripod_reference):
+    ref = tripod_reference
+    tripod_state(harness, ref)
+    s_matrix = np.array(ref["S"], float)
+    q0 = np.array(ref["q"], float)
+    q = q0 + 0.1 * s_matrix[:, 1]
+    order = list(reversed(range(20)))
+    names = [JOINT_NAMES[i] for i in order] + ["wrist_roll"]
+    positions = [q[i] for i in order] + [float("nan")]  # NaN on an unknown joint: ignored
+    s = harness.send_joints(names, positions)
+    assert s.status == GraspState.OK, s.status_message
+    assert_close(s.joint_positions, q, 1e-15, "joint positions")
+    assert_close(s.synergy_reference, [0.0, 0.1, 0.0, 0.0], 1e-9, "synergy reference")
+    # Only one joint: the others keep their value.
+    s = harness.send_joints(["index_j2"], [0.3])
+    expected = q.copy()
+    expected[JOINT_NAMES.index("index_j2")] = 0.3
+    assert_close(s.joint_positions, expected, 1e-15, "joint positions after a partial message")
+    # Only unknown names: nothing changes.
+    s = harness.send_joints(["base_x", "base_y"], [1.0, 2.0])
+    assert s.status == GraspState.OK
+    assert_close(s.joint_positions, expected, 1e-15, "joint positions after unknown names")
+
+
+@pytest.mark.parametrize("case", ["nan", "inf", "length_mismatch"])
+def test_bad_joint_state_is_rejected(harness, tripod_reference, case):
+    ref = tripod_reference
+    good = tripod_state(harness, ref)
+    names, positions = list(JOINT_NAMES), list(ref["q"])
+    if case == "nan":
+        positions[5] = float("nan")
+    elif case == "inf":
+        positions[7] = float("inf")
+    else:
+        positions = positions[:-1]
+    s = harness.send_joints(names, positions)
+    assert s.status == GraspState.INVALID_INPUT
+    no_nan(s)
+    if case == "length_mismatch":
+        assert "20 names but 19 positions" in s.status_message
+    else:
+        assert JOINT_NAMES[5 if case == "nan" else 7] in s.status_message
+    # The previous joint values stay in force.
+    assert_close(s.joint_positions, good.joint_positions, 0.0, "joint positions kept")
+    key = "rejected_length_mismatch" if case == "length_mismatch" else "rejected_not_finite"
+    harness.wait_diagnostics(
+        lambda d: int(d["rejected_joint_states"]) >= 1 and int(d[key]) >= 1,
+        f"rejected_joint_states and {key} >= 1 in /diagnostics",
+    )
+    # And the node goes on.
+    s = harness.send_joints(JOINT_NAMES, ref["q"])
+    assert s.status == GraspState.OK
+
+
+@pytest.mark.parametrize(
+    "contacts,field,reason",
+    [
+        ([("thumb", 3, 1.0, 0, 0.0), ("pinky", 3, 1.0, 0, 0.0)], "contacts[1].finger", "unknown_finger"),
+        ([("thumb", 3, 1.0, 0, 0.0), ("index", 4, 1.0, 0, 0.0)], "contacts[1].link", "link_out_of_range"),
+        ([("thumb", 3, 1.5, 0, 0.0), ("index", 3, 1.0, 0, 0.0)], "contacts[0].alpha", "alpha_out_of_range"),
+        ([("thumb", 3, -0.1, 0, 0.0)], "contacts[0].alpha", "alpha_out_of_range"),
+        ([("thumb", 3, float("nan"), 0, 0.0)], "contacts[0].alpha", "not_finite"),
+        ([("thumb", 3, 1.0, 7, 0.0)], "contacts[0].type", "unknown_contact_type"),
+    ],
+    ids=["unknown_finger", "link_out_of_range", "alpha_above_1", "alpha_below_0", "alpha_nan", "bad_type"],
+)
+def test_bad_contacts_are_rejected(harness, tripod_reference, contacts, field, reason):
+    ref = tripod_reference
+    tripod_state(harness, ref)
+    s = harness.send_contacts(contacts)
+    assert s.status == GraspState.INVALID_INPUT
+    assert field in s.status_message, s.status_message
+    no_nan(s)
+    harness.wait_diagnostics(
+        lambda d: int(d["rejected_contacts"]) >= 1 and int(d[f"rejected_{reason}"]) >= 1,
+        f"rejected_contacts and rejected_{reason} >= 1 in /diagnostics",
+    )
+    # The tripod is still the contact set.
+    s = harness.send_joints(JOINT_NAMES, ref["q"])
+    assert s.status == GraspState.OK and len(s.contacts) == 3
+
+
+def test_empty_contact_set(harness, tripod_reference):
+    tripod_state(harness, tripod_reference)
+    s = harness.send_contacts([])
+    assert s.status == GraspState.NO_CONTACTS
+    assert s.grasp_matrix_cols == 0 and len(s.grasp_matrix) == 0 and len(s.contact_points) == 0
+    assert all(v == 0.0 for v in s.stiffness)
+    no_nan(s)
+    s = harness.send_joints(JOINT_NAMES, tripod_reference["q"])
+    assert s.status == GraspState.NO_CONTACTS
+
+
+def test_singular_grasps(harness, tripod_reference):
+    harness.send_joints(JOINT_NAMES, tripod_reference["q"])
+    # Two point contacts leave the rotation about their line free.
+    s = harness.send_contacts(TRIPOD[:2])
+    assert s.status == GraspState.SINGULAR, s.status_message
+    assert "singular" in s.status_message
+    assert s.grasp_matrix_cols == 6 and len(s.contact_points) == 2
+    assert all(v == 0.0 for v in s.stiffness)
+    assert s.internal_forces_dim == 0
+    no_nan(s)
+    # One contact: it is its own centroid, its normal is undefined.
+    s = harness.send_contacts(TRIPOD[:1])
+    assert s.status == GraspState.SINGULAR
+    assert "normal is undefined" in s.status_message
+    no_nan(s)
+
+
+def test_soft_fingers_and_given_center(harness, tripod_reference):
+    harness.send_joints(JOINT_NAMES, tripod_reference["q"])
+    soft = [(f, 3, 1.0, HandContact.SOFT_FINGER, 0.8) for f in ("thumb", "index", "middle")]
+    center = (0.0, 0.06, 0.05)
+    s = harness.send_contacts(soft, center=center)
+    assert s.status == GraspState.OK, s.status_message
+    assert s.grasp_matrix_cols == 12
+    assert [c.friction for c in s.contacts] == [0.8, 0.8, 0.8]
+    assert_close([s.object_center.x, s.object_center.y, s.object_center.z], center, 1e-15, "center")
+    # Independent check of G for soft fingers: [I; [p-o]x] per force, [0; n] per moment.
+    g = mat(s)
+    o = np.array(center)
+    for i, (p, n) in enumerate(zip(s.contact_points, s.contact_normals)):
+        p = np.array([p.x, p.y, p.z])
+        n = np.array([n.x, n.y, n.z])
+        r = p - o
+        cross = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+        assert_close(g[:3, 3 * i:3 * i + 3], np.eye(3), 1e-12, "G force block")
+        assert_close(g[3:, 3 * i:3 * i + 3], cross, 1e-12, "G moment of force")
+        assert_close(g[:, 9 + i], np.concatenate([np.zeros(3), n]), 1e-12, "G soft-finger column")
+        assert_close(n, (o - p) / np.linalg.norm(o - p), 1e-12, "normal toward the centre")
+
+
+def test_undecodable_message_does_not_kill_the_node(harness, node_process, tripod_reference):
+    tripod_state(harness, tripod_reference)
+    # Raw CDR that is not a HandContactArray: a header, then a contact count of 1000
+    # with no data behind it.
+    garbage = bytes([0, 1, 0, 0]) + bytes(8) + bytes([1, 0, 0, 0, 0, 0, 0, 0]) + (1000).to_bytes(4, "little")
+    for _ in range(5):
+        harness.contacts_pub.publish(garbage)
+
+    harness.wait_diagnostics(
+        lambda d: int(d["undecodable_messages"]) >= 1, "undecodable_messages >= 1 in /diagnostics"
+    )
+    assert node_process.alive(), node_process.output()
+    s = harness.send_joints(JOINT_NAMES, tripod_reference["q"])
+    assert s.status == GraspState.OK
+
+
+def test_diagnostics_and_markers(harness, tripod_reference):
+    s = tripod_state(harness, tripod_reference)
+    for _ in range(20):
+        s = harness.send_joints(JOINT_NAMES, tripod_reference["q"])
+    status, d = harness.wait_diagnostics(lambda d: int(d["updates"]) >= 22, "updates >= 22 in /diagnostics")
+    assert status.name.endswith("grasp analysis")
+    assert status.level in (0, b"\x00"), status.message  # `byte` is bytes in rclpy
+    for key in ["update_rate_hz", "compute_time_us_mean", "compute_time_us_max", "updates",
+                "rejected_total", "received_joint_states", "forces"]:
+        assert key in d, key
+    assert int(d["updates"]) >= 22
+    assert float(d["compute_time_us_max"]) > 0.0
+    assert int(d["received_joint_states"]) >= 21
+    assert "not computed" in d["forces"]
+    harness.spin_until(lambda: any(len(m.markers[0].points) == 3 for m in harness.markers), what="markers")
+    m = next(m for m in reversed(harness.markers) if len(m.markers[0].points) == 3)
+    by_ns = {mk.ns: mk for mk in m.markers}
+    pts = [[p.x, p.y, p.z] for p in by_ns["contacts"].points]
+    assert_close(pts, [[p.x, p.y, p.z] for p in s.contact_points], 1e-12, "marker points")
+    assert len(by_ns["normals"].points) == 6
+    assert all(mk.header.frame_id == "hand" for mk in m.markers)
+    # No forces without the optimiser, and no object wrench published.
+    assert len(by_ns["forces"].points) == 0
+    assert harness.wrenches == []
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_clean_shutdown(sig):
+    p = NodeProcess()
+    try:
+        from conftest import Harness
+        h = Harness()
+        h.wait_matched()
+        h.destroy()
+    finally:
+        code = p.stop(sig)
+    assert code == 0, p.output()
+    assert "shutting down" in p.output()
