@@ -9,7 +9,8 @@ import signal
 import numpy as np
 import pytest
 
-from conftest import JOINT_NAMES, TRIPOD, NodeProcess, all_floats
+from conftest import CONFIG, JOINT_NAMES, TRIPOD, Harness, NodeProcess, all_floats
+from sensor_msgs.msg import JointState
 from graspkit_msgs.msg import GraspState, HandContact
 
 
@@ -259,7 +260,6 @@ def test_diagnostics_and_markers(harness, tripod_reference):
 def test_clean_shutdown(sig):
     p = NodeProcess()
     try:
-        from conftest import Harness
         h = Harness()
         h.wait_matched()
         h.destroy()
@@ -267,3 +267,39 @@ def test_clean_shutdown(sig):
         code = p.stop(sig)
     assert code == 0, p.output()
     assert "shutting down" in p.output()
+
+
+def test_rate_limit_coalesces_and_node_name_override(tmp_path, tripod_reference):
+    cfg = tmp_path / "rate.yaml"
+    cfg.write_text(CONFIG.read_text().replace("max_rate_hz: 0", "max_rate_hz: 10"))
+    p = NodeProcess(cfg, extra=["--node-name", "hand_analyser"])
+    h = None
+    try:
+        h = Harness()
+        h.wait_matched()
+        tripod_state(h, tripod_reference)
+        q = list(tripod_reference["q"])
+        j = JOINT_NAMES.index("index_j2")
+        stamps = []
+        for k in range(30):
+            msg = JointState()
+            msg.name = JOINT_NAMES
+            q[j] = 0.01 * k
+            msg.position = [float(v) for v in q]
+            stamps.append(h.next_stamp())
+            msg.header.stamp.sec = stamps[-1]
+            h.js_pub.publish(msg)
+        h.spin_until(lambda: any(s.header.stamp.sec == stamps[-1] for s in h.states),
+                     what="the GraspState of the last joint state of the burst")
+        burst = [s for s in h.states if s.header.stamp.sec in stamps]
+        # 30 messages in a few ms at most 10 updates/s: a handful of updates, the last
+        # one with the latest values.
+        assert len(burst) <= 5, [s.header.stamp.sec for s in burst]
+        assert burst[-1].joint_positions[j] == pytest.approx(0.29, abs=1e-15)
+        status, d = h.wait_diagnostics(lambda d: int(d["coalesced_updates"]) >= 1, "coalesced_updates >= 1")
+        assert status.name == "/hand_analyser: grasp analysis"
+    finally:
+        if h:
+            h.destroy()
+        code = p.stop()
+    assert code == 0, p.output()

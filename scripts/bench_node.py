@@ -1,0 +1,147 @@
+#!/usr/bin/env python3
+"""Latency benchmark of `graspkit node` (not part of the default tests).
+
+rclpy publishes sensor_msgs/JointState at RATE Hz for DURATION s (paradigmatic hand,
+5 fingertip contacts, config/node.yaml otherwise, so force optimisation is requested),
+and reports the latency from each JointState's stamp to the receipt of the GraspState
+carrying that stamp (median, p99, max), GraspStates missing, and the node's CPU use.
+
+Usage (from the repository, after `cargo build --release` and scripts/setup-ros.sh):
+    .venv/bin/python scripts/bench_node.py [--rate 1000] [--duration 10] [--binary target/release/graspkit]
+It runs on a random ROS_DOMAIN_ID, on loopback.
+"""
+
+import argparse
+import json
+import os
+import pathlib
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rate", type=float, default=1000.0, help="JointState rate, Hz")
+    ap.add_argument("--duration", type=float, default=10.0, help="seconds of publishing")
+    ap.add_argument("--binary", default=str(ROOT / "target/release/graspkit"))
+    ap.add_argument("--json", action="store_true", help="print the figures as JSON")
+    args = ap.parse_args()
+
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from graspkit_msgs.msg import GraspState
+    from sensor_msgs.msg import JointState
+
+    cfg_text = (ROOT / "config/node.yaml").read_text()
+    five = "".join(
+        f"  - {{finger: {f}, link: 3, alpha: 1.0, type: hard_finger}}\n"
+        for f in ("thumb", "index", "middle", "ring", "little")
+    )
+    start = cfg_text.index("contacts:\n") + len("contacts:\n")
+    end = cfg_text.index("# Object centre")
+    cfg_text = cfg_text[:start] + five + cfg_text[end:]
+    cfg = tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False)
+    cfg.write(cfg_text)
+    cfg.close()
+
+    log = tempfile.TemporaryFile("w+")
+    node_proc = subprocess.Popen([args.binary, "node", "--config", cfg.name], stdout=log, stderr=subprocess.STDOUT)
+    rclpy.init()
+    n = Node("graspkit_bench")
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    pub = n.create_publisher(JointState, "/joint_states", qos)
+    received = {}
+
+    def on_state(m):
+        received[(m.header.stamp.sec, m.header.stamp.nanosec)] = (time.time_ns(), m.status, m.compute_time_us)
+
+    sub = n.create_subscription(GraspState, "grasp/state", on_state, qos)
+    t_end = time.monotonic() + 15
+    while time.monotonic() < t_end and (pub.get_subscription_count() == 0 or sub.get_publisher_count() == 0):
+        rclpy.spin_once(n, timeout_sec=0.05)
+    if pub.get_subscription_count() == 0:
+        sys.exit("graspkit node not discovered")
+    # Until the node's writer has matched us: send until a state comes back.
+    names = [f"{f}_j{k}" for f in ("thumb", "index", "middle", "ring", "little") for k in range(4)]
+    q0 = json.loads(subprocess.run([args.binary, "analyze", str(ROOT / "config/scenarios/tripod.json")],
+                                   capture_output=True, text=True, check=True).stdout)["q"]
+    warm = JointState(name=names, position=[float(v) for v in q0])
+    t_end = time.monotonic() + 10
+    while not received and time.monotonic() < t_end:
+        warm.header.stamp = n.get_clock().now().to_msg()
+        pub.publish(warm)
+        for _ in range(10):
+            rclpy.spin_once(n, timeout_sec=0.01)
+    if not received:
+        sys.exit("no GraspState from the node")
+    received.clear()
+
+    def cpu_ticks():
+        fields = pathlib.Path(f"/proc/{node_proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return int(fields[11]) + int(fields[12])  # utime + stime
+
+    hz = os.sysconf("SC_CLK_TCK")
+    sent = []
+    period = 1.0 / args.rate
+    count = int(args.rate * args.duration)
+    msg = JointState(name=names, position=[float(v) for v in q0])
+    cpu0, wall0 = cpu_ticks(), time.monotonic()
+    next_t = t_pub0 = time.perf_counter()
+    for k in range(count):
+        msg.position[5] = q0[5] + 1e-4 * (k % 100)
+        stamp = n.get_clock().now().to_msg()
+        msg.header.stamp = stamp
+        pub.publish(msg)
+        sent.append((stamp.sec, stamp.nanosec))
+        next_t += period
+        while True:
+            rclpy.spin_once(n, timeout_sec=0)
+            if time.perf_counter() >= next_t:
+                break
+    t_pub1 = time.perf_counter()
+    t_drain = time.monotonic() + 2
+    while time.monotonic() < t_drain and len(received) < len(sent):
+        rclpy.spin_once(n, timeout_sec=0.01)
+    cpu1, wall1 = cpu_ticks(), time.monotonic()
+    node_proc.send_signal(signal.SIGINT)
+    node_proc.wait(10)
+
+    lat = sorted((received[s][0] - (s[0] * 10**9 + s[1])) / 1e3 for s in sent if s in received)
+    compute = sorted(received[s][2] for s in sent if s in received)
+    missing = sum(1 for s in sent if s not in received)
+
+    def pct(v, p):
+        return v[min(len(v) - 1, int(p * len(v)))] if v else float("nan")
+
+    res = {
+        "sent": len(sent),
+        "received": len(lat),
+        "missing": missing,
+        "publish_rate_hz": len(sent) / (t_pub1 - t_pub0),
+        "latency_us_median": pct(lat, 0.5),
+        "latency_us_p99": pct(lat, 0.99),
+        "latency_us_max": lat[-1] if lat else float("nan"),
+        "node_compute_time_us_median": pct(compute, 0.5),
+        "node_cpu_percent_of_one_core": 100.0 * (cpu1 - cpu0) / hz / (wall1 - wall0),
+        "forces": "not computed (no force optimiser in this build)",
+    }
+    rclpy.shutdown()
+    if args.json:
+        print(json.dumps(res, indent=1))
+    else:
+        for k, v in res.items():
+            print(f"{k:32s} {v:.1f}" if isinstance(v, float) else f"{k:32s} {v}")
+
+
+if __name__ == "__main__":
+    main()
