@@ -234,7 +234,10 @@ pub fn fill_grasp_state(
             kind: contact_code(c.kind),
             friction: c.friction,
         }));
-    msg.joint_names.clone_from_slice_or_extend(joint_names);
+    // Joint names never change: copy them once.
+    if msg.joint_names.as_slice() != joint_names {
+        msg.joint_names = joint_names.to_vec();
+    }
     msg.joint_positions.clear();
     msg.joint_positions.extend_from_slice(&out.joint_positions);
     msg.contact_points.clear();
@@ -267,21 +270,52 @@ pub fn fill_grasp_state(
     msg.compute_time_us = out.compute_time_us;
 }
 
-trait CloneFromSliceOrExtend {
-    fn clone_from_slice_or_extend(&mut self, src: &[String]);
+/// Unit vectors u, v completing the unit vector n to an orthonormal basis.
+fn tangent_basis(n: nalgebra::Vector3<f64>) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+    let a = if n.x.abs() < 0.9 {
+        nalgebra::Vector3::x()
+    } else {
+        nalgebra::Vector3::y()
+    };
+    let u = n.cross(&a).normalize();
+    (u, n.cross(&u))
 }
 
-impl CloneFromSliceOrExtend for Vec<String> {
-    // Joint names never change: copy them once.
-    fn clone_from_slice_or_extend(&mut self, src: &[String]) {
-        if self.as_slice() != src {
-            self.clear();
-            self.extend_from_slice(src);
-        }
+/// The translational stiffness ellipsoid: a sphere marker at the object centre whose
+/// axes are the eigenvectors of K's force/displacement block, lengths proportional to
+/// the eigenvalues (the largest 5 cm). `None` when that block is not positive definite.
+fn stiffness_ellipsoid(out: &GraspOutput) -> Option<(Quaternion, Vector3)> {
+    let k = nalgebra::Matrix3::from_fn(|r, c| {
+        0.5 * (out.stiffness[6 * r + c] + out.stiffness[6 * c + r])
+    });
+    let eig = k.symmetric_eigen();
+    let max = eig.eigenvalues.max();
+    if max.is_nan() || max <= 0.0 || eig.eigenvalues.min() <= 0.0 {
+        return None;
     }
+    let mut rot = eig.eigenvectors;
+    if rot.determinant() < 0.0 {
+        rot.column_mut(2).neg_mut();
+    }
+    let q = nalgebra::UnitQuaternion::from_matrix(&rot);
+    let s = |i: usize| 0.05 * eig.eigenvalues[i] / max;
+    Some((
+        Quaternion {
+            x: q.i,
+            y: q.j,
+            z: q.k,
+            w: q.w,
+        },
+        Vector3 {
+            x: s(0),
+            y: s(1),
+            z: s(2),
+        },
+    ))
 }
 
-/// Contact points, normals and forces for RViz/Foxglove.
+/// Contact points, normals, friction cones, forces, object centre and the stiffness
+/// ellipsoid for RViz/Foxglove.
 pub fn markers(out: &GraspOutput, header: &Header) -> MarkerArray {
     let color = |r, g, b| ColorRGBA { r, g, b, a: 1.0 };
     let base = |ns: &str, kind: i32, scale: f64, c: ColorRGBA| Marker {
@@ -327,8 +361,52 @@ pub fn markers(out: &GraspOutput, header: &Header) -> MarkerArray {
         color(1.0, 1.0, 0.2),
     );
     center.points.push(Point::from(out.object_center));
+    // Friction cones, 1.5 cm long, 8 generators each, opening into the object.
+    let mut cones = base(
+        "friction_cones",
+        Marker::LINE_LIST,
+        0.0005,
+        color(0.9, 0.6, 0.1),
+    );
+    for ((p, n), c) in out
+        .contact_points
+        .iter()
+        .zip(&out.contact_normals)
+        .zip(&out.contacts)
+    {
+        let n = nalgebra::Vector3::from(*n);
+        let (u, v) = tangent_basis(n);
+        for k in 0..8 {
+            let a = std::f64::consts::TAU * k as f64 / 8.0;
+            let g = (n + c.friction * (a.cos() * u + a.sin() * v)).normalize() * 0.015;
+            cones.points.push(Point::from(*p));
+            cones
+                .points
+                .push(Point::from([p[0] + g.x, p[1] + g.y, p[2] + g.z]));
+        }
+    }
+    let mut ellipsoid = base(
+        "stiffness_ellipsoid",
+        Marker::SPHERE,
+        0.0,
+        ColorRGBA {
+            r: 0.6,
+            g: 0.2,
+            b: 0.8,
+            a: 0.4,
+        },
+    );
+    ellipsoid.pose.position = Point::from(out.object_center);
+    match stiffness_ellipsoid(out) {
+        Some((q, scale)) => {
+            ellipsoid.pose.orientation = q;
+            ellipsoid.scale = scale;
+        }
+        // Nothing to show (singular grasp, no contacts): remove the last one.
+        None => ellipsoid.action = Marker::DELETE,
+    }
     MarkerArray {
-        markers: vec![points, normals, forces, center],
+        markers: vec![points, normals, forces, center, cones, ellipsoid],
     }
 }
 

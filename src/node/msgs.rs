@@ -380,8 +380,12 @@ impl Marker {
     pub const SPHERE_LIST: i32 = 7;
     /// `LINE_LIST`.
     pub const LINE_LIST: i32 = 5;
+    /// `SPHERE`.
+    pub const SPHERE: i32 = 2;
     /// `ADD`.
     pub const ADD: i32 = 0;
+    /// `DELETE`.
+    pub const DELETE: i32 = 2;
     /// `DELETEALL`.
     pub const DELETEALL: i32 = 3;
 }

@@ -251,6 +251,29 @@ def test_diagnostics_and_markers(harness, tripod_reference):
     assert_close(pts, [[p.x, p.y, p.z] for p in s.contact_points], 1e-12, "marker points")
     assert len(by_ns["normals"].points) == 6
     assert all(mk.header.frame_id == "hand" for mk in m.markers)
+    # Friction cones: 8 generators per contact, at the friction angle around the normal.
+    cones = by_ns["friction_cones"].points
+    assert len(cones) == 3 * 16
+    for i, (p, n) in enumerate(zip(s.contact_points, s.contact_normals)):
+        n = np.array([n.x, n.y, n.z])
+        for k in range(8):
+            a, b = cones[16 * i + 2 * k], cones[16 * i + 2 * k + 1]
+            g = np.array([b.x - a.x, b.y - a.y, b.z - a.z])
+            assert math.isclose(float(g @ n) / np.linalg.norm(g), 1 / math.sqrt(1 + 0.5**2), rel_tol=1e-9)
+    # Stiffness ellipsoid: axes along the eigenvectors of K's translational block,
+    # lengths in proportion to its eigenvalues (numpy), the largest 5 cm.
+    e = by_ns["stiffness_ellipsoid"]
+    kt = np.array(s.stiffness).reshape(6, 6)[:3, :3]
+    w, v = np.linalg.eigh(0.5 * (kt + kt.T))
+    qx, qy, qz, qw = e.pose.orientation.x, e.pose.orientation.y, e.pose.orientation.z, e.pose.orientation.w
+    rot = np.array([
+        [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
+        [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
+        [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)],
+    ])
+    scale = np.array([e.scale.x, e.scale.y, e.scale.z])
+    # K = R diag(scale · max λ / 0.05) Rᵀ
+    assert_close(rot @ np.diag(scale * w.max() / 0.05) @ rot.T, 0.5 * (kt + kt.T), 1e-9, "ellipsoid")
     # No forces without the optimiser, and no object wrench published.
     assert len(by_ns["forces"].points) == 0
     assert harness.wrenches == []
