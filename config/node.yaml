@@ -45,6 +45,18 @@ stiffness:
   synergy: 1.0      # Kz, in the units of the synergy coordinates
   wrist: 1.0        # Kw (6×6), for environment-constrained analyses
 
+# Optional Gazebo input: ros_gz_interfaces/Contacts of a contact sensor (through
+# ros_gz_bridge). Each Contact whose collision1 or collision2 is listed becomes one
+# contact of that link: the mean position is projected on the link to get alpha, the
+# mean normal is used (oriented into the object). Contacts between unlisted collisions
+# are ignored. A message replaces the contact set.
+# gazebo:
+#   topic: grasp/gz_contacts
+#   contact_type: hard_finger
+#   friction: 0          # <= 0: `friction`
+#   collisions:
+#     "hand::index_distal::collision": {finger: index, link: 3}
+
 # Default Coulomb friction coefficient of every contact.
 friction: 0.5
 

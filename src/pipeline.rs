@@ -18,6 +18,7 @@ use crate::analysis::{update, GraspStatus, GraspWorkspace};
 use crate::contact::{Contact, ContactType};
 use crate::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
 use crate::hand::HandModel;
+use crate::kinematics::{forward_kinematics, HandData};
 use crate::synergy::Synergies;
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
 use std::collections::HashMap;
@@ -162,6 +163,23 @@ pub struct ContactSetInput {
     pub contacts: Vec<ContactInput>,
     /// Object centre in the hand frame; `None`: the centroid of the contacts.
     pub object_center: Option<[f64; 3]>,
+    /// Inward contact normals, one per contact (unit length enforced); `None`:
+    /// toward the object centre.
+    pub normals: Option<Vec<[f64; 3]>>,
+}
+
+/// A contact reported with a position and a normal on a known link, as a simulator
+/// reports it (Gazebo's contact sensor through ros_gz).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocatedContact {
+    /// Finger name.
+    pub finger: String,
+    /// Link, 0-based.
+    pub link: usize,
+    /// Contact position in the hand frame, m.
+    pub position: [f64; 3],
+    /// Contact normal (either orientation; oriented into the object here).
+    pub normal: [f64; 3],
 }
 
 /// What users choose to optimise when a force stage is present.
@@ -380,6 +398,7 @@ pub struct JointStateEffect {
 /// analysis state of the grasp they define.
 pub struct Pipeline {
     hand: HandModel,
+    kin: HandData,
     synergies: Synergies,
     settings: PipelineSettings,
     joint_lookup: HashMap<String, usize>,
@@ -471,6 +490,7 @@ impl Pipeline {
         let nq = q.len();
         let nz = synergies.nz();
         let mut out = Pipeline {
+            kin: HandData::new(&hand),
             hand,
             synergies,
             settings,
@@ -665,10 +685,36 @@ impl Pipeline {
             }
             None => None,
         };
-        let object = ObjectSpec {
-            center,
-            normals: None,
+        let normals = match &input.normals {
+            None => None,
+            Some(n) => {
+                if n.len() != input.contacts.len() {
+                    return Err(reject(
+                        RejectReason::LengthMismatch,
+                        format!("normals: {} for {} contacts", n.len(), input.contacts.len()),
+                    ));
+                }
+                let mut out = Vec::with_capacity(n.len());
+                for (i, v) in n.iter().enumerate() {
+                    let v = Vector3::new(v[0], v[1], v[2]);
+                    if !v.iter().all(|x| x.is_finite()) {
+                        return Err(reject(
+                            RejectReason::NotFinite,
+                            format!("normals[{i}] is not finite"),
+                        ));
+                    }
+                    if v.norm() < 1e-12 {
+                        return Err(reject(
+                            RejectReason::InvalidGrasp,
+                            format!("normals[{i}] is zero"),
+                        ));
+                    }
+                    out.push(v.normalize());
+                }
+                Some(out)
+            }
         };
+        let object = ObjectSpec { center, normals };
         let model = GraspModel::new(
             self.hand.clone(),
             self.synergies.clone(),
@@ -687,6 +733,94 @@ impl Pipeline {
             lambda: DVector::zeros(nl),
         });
         Ok(())
+    }
+
+    /// Replaces the contact set by contacts given as positions and normals on known
+    /// links: each position is projected on its link's segment (at the current joint
+    /// values) to get alpha, and each normal is oriented toward the centroid of the
+    /// projected points (into the object). The analysis then uses the kinematic
+    /// contact point at that alpha (on the link axis) and the given normal.
+    ///
+    /// # Errors
+    /// As [`Pipeline::set_contacts`]; non-finite positions or normals, zero normals.
+    pub fn set_located_contacts(
+        &mut self,
+        located: &[LocatedContact],
+        kind: ContactType,
+        friction: f64,
+    ) -> Result<(), InputRejection> {
+        if located.is_empty() {
+            self.grasp = None;
+            return Ok(());
+        }
+        forward_kinematics(&self.hand, &mut self.kin, self.q.as_slice())
+            .map_err(|e| reject(RejectReason::NotFinite, format!("joint values: {e}")))?;
+        let mut contacts = Vec::with_capacity(located.len());
+        let mut points = Vec::with_capacity(located.len());
+        for (i, c) in located.iter().enumerate() {
+            let finger = self.hand.finger_by_name(&c.finger).ok_or_else(|| {
+                reject(
+                    RejectReason::UnknownFinger,
+                    format!(
+                        "contacts[{i}].finger: hand `{}` has no finger `{}`",
+                        self.hand.name, c.finger
+                    ),
+                )
+            })?;
+            let links = self.hand.fingers[finger].joints.len();
+            if c.link >= links {
+                return Err(reject(
+                    RejectReason::LinkOutOfRange,
+                    format!(
+                        "contacts[{i}].link: finger `{}` has {links} links, got {}",
+                        c.finger, c.link
+                    ),
+                ));
+            }
+            if !c.position.iter().chain(&c.normal).all(|v| v.is_finite()) {
+                return Err(reject(
+                    RejectReason::NotFinite,
+                    format!("contacts[{i}]: position or normal is not finite"),
+                ));
+            }
+            let a = self.kin.link_point(&self.hand, finger, c.link, 0.0);
+            let b = self.kin.link_point(&self.hand, finger, c.link, 1.0);
+            let d = b - a;
+            let p = Point3::new(c.position[0], c.position[1], c.position[2]);
+            let alpha = if d.norm_squared() > 0.0 {
+                ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            points.push(a + d * alpha);
+            contacts.push(ContactInput {
+                finger: c.finger.clone(),
+                link: c.link,
+                alpha,
+                kind,
+                friction,
+            });
+        }
+        let centroid =
+            points.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / points.len() as f64;
+        let normals = located
+            .iter()
+            .zip(&points)
+            .map(|(c, p)| {
+                let n = Vector3::new(c.normal[0], c.normal[1], c.normal[2]);
+                let n = if n.dot(&(centroid - p.coords)) < 0.0 {
+                    -n
+                } else {
+                    n
+                };
+                [n.x, n.y, n.z]
+            })
+            .collect();
+        self.set_contacts(&ContactSetInput {
+            contacts,
+            object_center: None,
+            normals: Some(normals),
+        })
     }
 
     /// Marks the output as a rejected input: status `InvalidInput` with the
@@ -883,6 +1017,7 @@ mod tests {
         ContactSetInput {
             contacts: vec![c("thumb"), c("index"), c("middle")],
             object_center: None,
+            normals: None,
         }
     }
 
@@ -965,6 +1100,46 @@ mod tests {
         p.set_contacts(&one).unwrap();
         let out = p.update();
         assert_eq!(out.status, OutputStatus::Singular, "{}", out.message);
+    }
+
+    #[test]
+    fn located_contacts_project_on_links() {
+        let mut p = paradigmatic_pipeline();
+        p.set_contacts(&tripod()).unwrap();
+        let reference = p.update().clone();
+        let located: Vec<LocatedContact> = ["thumb", "index", "middle"]
+            .iter()
+            .zip(&reference.contact_points)
+            .zip(&reference.contact_normals)
+            .enumerate()
+            .map(|(i, ((f, pt), n))| LocatedContact {
+                finger: f.to_string(),
+                link: 3,
+                position: *pt,
+                // one normal given outward: it is flipped
+                normal: if i == 1 { [-n[0], -n[1], -n[2]] } else { *n },
+            })
+            .collect();
+        p.set_located_contacts(&located, ContactType::HardFinger, 0.0)
+            .unwrap();
+        let out = p.update();
+        assert_eq!(out.status, OutputStatus::Ok);
+        for (c, r) in out.contacts.iter().zip(&reference.contacts) {
+            assert!(
+                (c.alpha - r.alpha).abs() < 1e-9,
+                "{} vs {}",
+                c.alpha,
+                r.alpha
+            );
+        }
+        for k in 0..54 {
+            assert!((out.grasp_matrix[k] - reference.grasp_matrix[k]).abs() < 1e-12);
+        }
+        for (n, r) in out.contact_normals.iter().zip(&reference.contact_normals) {
+            for k in 0..3 {
+                assert!((n[k] - r[k]).abs() < 1e-12);
+            }
+        }
     }
 
     struct Fixed(Vec<f64>);

@@ -41,6 +41,34 @@ fn default_contact_type() -> ContactType {
     ContactType::HardFinger
 }
 
+/// A hand link in the model, as a Gazebo collision maps to it.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LinkRef {
+    /// Finger name.
+    pub finger: String,
+    /// Link, 0-based.
+    pub link: usize,
+}
+
+/// The optional Gazebo input: `ros_gz_interfaces/msg/Contacts` from a contact
+/// sensor through ros_gz_bridge.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GazeboConfig {
+    /// Topic of the `ros_gz_interfaces/Contacts` messages.
+    pub topic: String,
+    /// Contact model of every Gazebo contact.
+    #[serde(default = "default_contact_type")]
+    pub contact_type: ContactType,
+    /// Friction coefficient; absent or `<= 0`: `friction`.
+    #[serde(default)]
+    pub friction: f64,
+    /// Scoped collision name (e.g. `hand::index_distal::collision`) → hand link.
+    /// Contacts whose collisions are all unknown (object on the table) are ignored.
+    pub collisions: HashMap<String, LinkRef>,
+}
+
 /// Stiffness, SI.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -157,6 +185,9 @@ pub struct NodeConfig {
     pub object_center: Option<[f64; 3]>,
     /// Stiffness, SI.
     pub stiffness: StiffnessConfig,
+    /// Gazebo contacts input; absent: none.
+    #[serde(default)]
+    pub gazebo: Option<GazeboConfig>,
     /// Default friction coefficient.
     pub friction: f64,
     /// Force optimisation.
@@ -275,6 +306,7 @@ impl NodeConfig {
                 })
                 .collect(),
             object_center: self.object_center,
+            normals: None,
         }
     }
 

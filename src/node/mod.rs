@@ -11,11 +11,11 @@
 pub mod msgs;
 
 use crate::contact::ContactType;
-use crate::io::node_config::{NodeConfig, QosConfig, Reliability};
+use crate::io::node_config::{GazeboConfig, NodeConfig, QosConfig, Reliability};
 use crate::io::InputError;
 use crate::pipeline::{
-    ContactInput, ContactSetInput, GraspOutput, InputRejection, OutputStatus, Pipeline,
-    RejectReason,
+    ContactInput, ContactSetInput, GraspOutput, InputRejection, LocatedContact, OutputStatus,
+    Pipeline, RejectReason,
 };
 use futures::{FutureExt, StreamExt};
 use msgs::*;
@@ -113,16 +113,80 @@ enum Input {
     JointState,
     Contacts,
     Wrench,
+    Gazebo,
 }
 
 impl Input {
+    const ALL: [Input; 4] = [
+        Input::JointState,
+        Input::Contacts,
+        Input::Wrench,
+        Input::Gazebo,
+    ];
+
     fn name(self) -> &'static str {
         match self {
             Input::JointState => "joint_states",
             Input::Contacts => "contacts",
             Input::Wrench => "external_wrench",
+            Input::Gazebo => "gz_contacts",
         }
     }
+}
+
+/// Converts a ros_gz contact message into located contacts on hand links: each
+/// `Contact` whose collision1 or collision2 is a mapped hand collision becomes one
+/// contact at the mean of its positions, with the mean of its normals. Returns the
+/// contacts and the number of `Contact`s ignored (no hand collision, or both).
+///
+/// # Errors
+/// A `Contact` with different numbers of positions and normals.
+pub fn gz_located_contacts(
+    msg: &GzContacts,
+    gz: &GazeboConfig,
+) -> Result<(Vec<LocatedContact>, usize), InputRejection> {
+    let mut out = Vec::new();
+    let mut ignored = 0;
+    for (i, c) in msg.contacts.iter().enumerate() {
+        let link = match (
+            gz.collisions.get(&c.collision1.name),
+            gz.collisions.get(&c.collision2.name),
+        ) {
+            (Some(l), None) | (None, Some(l)) => l,
+            _ => {
+                ignored += 1;
+                continue;
+            }
+        };
+        if c.positions.len() != c.normals.len() {
+            return Err(InputRejection {
+                reason: RejectReason::LengthMismatch,
+                message: format!(
+                    "contacts[{i}]: {} positions but {} normals",
+                    c.positions.len(),
+                    c.normals.len()
+                ),
+            });
+        }
+        if c.positions.is_empty() {
+            ignored += 1;
+            continue;
+        }
+        let n = c.positions.len() as f64;
+        let mean = |v: &[Vector3]| {
+            let s = v
+                .iter()
+                .fold([0.0; 3], |s, p| [s[0] + p.x, s[1] + p.y, s[2] + p.z]);
+            [s[0] / n, s[1] / n, s[2] / n]
+        };
+        out.push(LocatedContact {
+            finger: link.finger.clone(),
+            link: link.link,
+            position: mean(&c.positions),
+            normal: mean(&c.normals),
+        });
+    }
+    Ok((out, ignored))
 }
 
 /// Counters for `/diagnostics`.
@@ -133,6 +197,7 @@ struct Stats {
     rejected_by_reason: HashMap<&'static str, u64>,
     undecodable: u64,
     unknown_joint_names: u64,
+    gz_ignored_contacts: u64,
     updates: u64,
     coalesced: u64,
     // since the last diagnostics message
@@ -212,6 +277,7 @@ pub fn contact_set(msg: &HandContactArray) -> Result<ContactSetInput, InputRejec
     Ok(ContactSetInput {
         contacts,
         object_center: msg.has_object_center.then_some([p.x, p.y, p.z]),
+        normals: None,
     })
 }
 
@@ -429,6 +495,7 @@ struct App {
     min_period: Option<StdDuration>,
     last_update: Option<Instant>,
     pending: Option<Time>,
+    gazebo: Option<GazeboConfig>,
 }
 
 impl App {
@@ -545,6 +612,22 @@ impl App {
         }
     }
 
+    fn on_gz_contacts(&mut self, msg: GzContacts) {
+        *self.stats.received.entry("gz_contacts").or_default() += 1;
+        let Some(gz) = &self.gazebo else { return };
+        let kind = gz.contact_type;
+        let friction = gz.friction;
+        let result = gz_located_contacts(&msg, gz).and_then(|(located, ignored)| {
+            self.stats.gz_ignored_contacts += ignored as u64;
+            self.pipeline.set_located_contacts(&located, kind, friction)
+        });
+        match result {
+            // Gazebo reports at the simulation rate: subject to the rate limit.
+            Ok(()) => self.request_update(msg.header.stamp),
+            Err(r) => self.rejected(Input::Gazebo, msg.header.stamp, &r),
+        }
+    }
+
     fn on_wrench(&mut self, msg: WrenchStamped) {
         *self.stats.received.entry("external_wrench").or_default() += 1;
         let (f, t) = (msg.wrench.force, msg.wrench.torque);
@@ -616,6 +699,7 @@ impl App {
             kv("coalesced_updates", s.coalesced.to_string()),
             kv("undecodable_messages", s.undecodable.to_string()),
             kv("unknown_joint_names", s.unknown_joint_names.to_string()),
+            kv("gz_ignored_contacts", s.gz_ignored_contacts.to_string()),
             kv(
                 "forces",
                 if self.pipeline.has_force_stage() {
@@ -625,7 +709,7 @@ impl App {
                 },
             ),
         ];
-        for input in [Input::JointState, Input::Contacts, Input::Wrench] {
+        for input in Input::ALL {
             let name = input.name();
             values.push(kv(
                 &format!("received_{name}"),
@@ -690,6 +774,28 @@ pub fn run(config: &NodeConfig, options: &RunOptions) -> Result<(), NodeError> {
              GraspState.forces_status = FORCES_NOT_COMPUTED, grasp/object_wrench is not published"
         );
     }
+    if let Some(gz) = &config.gazebo {
+        let hand = pipeline.hand();
+        for (name, l) in &gz.collisions {
+            let bad = |message: String| {
+                NodeError::Config(InputError::Invalid {
+                    field: format!("gazebo.collisions.{name}"),
+                    message,
+                })
+            };
+            let f = hand
+                .finger_by_name(&l.finger)
+                .ok_or_else(|| bad(format!("hand `{}` has no finger `{}`", hand.name, l.finger)))?;
+            if l.link >= hand.fingers[f].joints.len() {
+                return Err(bad(format!(
+                    "finger `{}` has {} links (0-based), got {}",
+                    l.finger,
+                    hand.fingers[f].joints.len(),
+                    l.link
+                )));
+            }
+        }
+    }
     let node_name = options
         .node_name
         .clone()
@@ -723,6 +829,16 @@ pub fn run(config: &NodeConfig, options: &RunOptions) -> Result<(), NodeError> {
     let markers_topic = topic(&t.markers, MarkerArray::type_name(), &q_out)?;
     let diag_topic = topic(&t.diagnostics, DiagnosticArray::type_name(), &q_out)?;
 
+    let gz_sub = match &config.gazebo {
+        Some(gz) => {
+            let gz_topic = topic(&gz.topic, GzContacts::type_name(), &q_js)?;
+            Some(
+                node.create_subscription::<GzContacts>(&gz_topic, Some(q_js.clone()))
+                    .map_err(ros_err)?,
+            )
+        }
+        None => None,
+    };
     let js_sub = node
         .create_subscription::<JointState>(&js_topic, Some(q_js))
         .map_err(ros_err)?;
@@ -776,6 +892,7 @@ pub fn run(config: &NodeConfig, options: &RunOptions) -> Result<(), NodeError> {
             .then(|| StdDuration::from_secs_f64(1.0 / config.max_rate_hz)),
         last_update: None,
         pending: None,
+        gazebo: config.gazebo.clone(),
     };
 
     // A local executor, so that the spinner is dropped before the context and the
@@ -799,6 +916,12 @@ pub fn run(config: &NodeConfig, options: &RunOptions) -> Result<(), NodeError> {
         let mut js = std::pin::pin!(js_sub.async_stream());
         let mut contacts = std::pin::pin!(contacts_sub.async_stream());
         let mut wrench = std::pin::pin!(wrench_sub.async_stream());
+        // Without a Gazebo input, a stream that never yields.
+        let mut gz = std::pin::pin!(match &gz_sub {
+            Some(s) => s.async_stream().left_stream(),
+            None => futures::stream::pending().right_stream(),
+        }
+        .fuse());
         let mut diag_timer = StreamExt::fuse(smol::Timer::interval(diag_period));
         let mut slot_timer = StreamExt::fuse(smol::Timer::interval(slot));
         let mut stop = std::pin::pin!(stop_rx.recv().fuse());
@@ -815,6 +938,10 @@ pub fn run(config: &NodeConfig, options: &RunOptions) -> Result<(), NodeError> {
                 m = wrench.select_next_some() => match m {
                     Ok((msg, _)) => app.on_wrench(msg),
                     Err(e) => app.on_undecodable("external_wrench", e),
+                },
+                m = gz.select_next_some() => match m {
+                    Ok((msg, _)) => app.on_gz_contacts(msg),
+                    Err(e) => app.on_undecodable("gz_contacts", e),
                 },
                 _ = diag_timer.select_next_some() => {
                     let d = app.diagnostics();

@@ -397,14 +397,72 @@ pub struct MarkerArray {
     pub markers: Vec<Marker>,
 }
 
+/// `std_msgs/msg/String`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct StdString {
+    pub data: String,
+}
+
+/// `std_msgs/msg/UInt32`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct StdUInt32 {
+    pub data: u32,
+}
+
+/// `ros_gz_interfaces/msg/Entity`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct GzEntity {
+    pub id: u64,
+    pub name: String,
+    #[serde(rename = "type")]
+    pub kind: u8,
+}
+
+/// `ros_gz_interfaces/msg/JointWrench`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct GzJointWrench {
+    pub header: Header,
+    pub body_1_name: StdString,
+    pub body_1_id: StdUInt32,
+    pub body_2_name: StdString,
+    pub body_2_id: StdUInt32,
+    pub body_1_wrench: Wrench,
+    pub body_2_wrench: Wrench,
+}
+
+/// `ros_gz_interfaces/msg/Contact`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct GzContact {
+    pub collision1: GzEntity,
+    pub collision2: GzEntity,
+    pub positions: Vec<Vector3>,
+    pub normals: Vec<Vector3>,
+    pub depths: Vec<f64>,
+    pub wrenches: Vec<GzJointWrench>,
+}
+
+/// `ros_gz_interfaces/msg/Contacts`, as ros_gz_bridge publishes Gazebo's contact
+/// sensor output.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct GzContacts {
+    pub header: Header,
+    pub contacts: Vec<GzContact>,
+}
+
 macro_rules! ros_message {
-    ($($t:ident => $pkg:literal),* $(,)?) => {
+    ($($t:ident => $pkg:literal / $name:literal),* $(,)?) => {
         $(
             impl Message for $t {}
             impl $t {
                 /// The ROS 2 type name.
                 pub fn type_name() -> MessageTypeName {
-                    MessageTypeName::new($pkg, stringify!($t))
+                    MessageTypeName::new($pkg, $name)
                 }
             }
         )*
@@ -412,12 +470,13 @@ macro_rules! ros_message {
 }
 
 ros_message! {
-    JointState => "sensor_msgs",
-    WrenchStamped => "geometry_msgs",
-    DiagnosticArray => "diagnostic_msgs",
-    HandContactArray => "graspkit_msgs",
-    GraspState => "graspkit_msgs",
-    MarkerArray => "visualization_msgs",
+    JointState => "sensor_msgs" / "JointState",
+    WrenchStamped => "geometry_msgs" / "WrenchStamped",
+    DiagnosticArray => "diagnostic_msgs" / "DiagnosticArray",
+    HandContactArray => "graspkit_msgs" / "HandContactArray",
+    GraspState => "graspkit_msgs" / "GraspState",
+    MarkerArray => "visualization_msgs" / "MarkerArray",
+    GzContacts => "ros_gz_interfaces" / "Contacts",
 }
 
 #[cfg(test)]

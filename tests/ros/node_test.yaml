@@ -41,6 +41,15 @@ stiffness:
   synergy: 0.001
   wrist: 1.0        # Kw (6×6), for environment-constrained analyses
 
+# The Gazebo path: ros_gz_interfaces/Contacts with these (test) collision names.
+gazebo:
+  topic: grasp/gz_contacts
+  contact_type: hard_finger
+  collisions:
+    "hand::thumb_distal::collision": {finger: thumb, link: 3}
+    "hand::index_distal::collision": {finger: index, link: 3}
+    "hand::middle_distal::collision": {finger: middle, link: 3}
+
 # Default Coulomb friction coefficient of every contact.
 friction: 0.5
 

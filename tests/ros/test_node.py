@@ -326,3 +326,64 @@ def test_rate_limit_coalesces_and_node_name_override(tmp_path, tripod_reference)
             h.destroy()
         code = p.stop()
     assert code == 0, p.output()
+
+
+def test_gazebo_contacts(harness, tripod_reference):
+    from ros_gz_interfaces.msg import Contact, Contacts, Entity
+    from geometry_msgs.msg import Vector3
+
+    ref = tripod_reference
+    harness.send_contacts([])
+    harness.send_joints(JOINT_NAMES, ref["q"])
+    pub = harness.node.create_publisher(Contacts, "grasp/gz_contacts", 10)
+    harness.spin_until(lambda: pub.get_subscription_count() > 0, what="gz_contacts subscription")
+    pts = np.array(ref["contact_points"]) / 1000.0
+    nrm = np.array(ref["contact_normals"])
+    # Given normals: the reference ones tilted (so that they differ from the default
+    # "toward the centroid"), the index one reported outward (it must be flipped).
+    tilt = np.array([0.2, -0.1, 0.15])
+    given = [(n + tilt) / np.linalg.norm(n + tilt) for n in nrm]
+    msg = Contacts()
+    for i, f in enumerate(["thumb", "index", "middle"]):
+        c = Contact()
+        c.collision1 = Entity(name="box::link::collision", type=Entity.COLLISION)
+        c.collision2 = Entity(name=f"hand::{f}_distal::collision", type=Entity.COLLISION)
+        # Two points per contact, symmetric about the fingertip: the mean is the tip.
+        d = np.array([0.0, 0.0, 0.001])
+        for sgn in (1, -1):
+            p = pts[i] + sgn * d
+            c.positions.append(Vector3(x=p[0], y=p[1], z=p[2]))
+            n = -given[i] if f == "index" else given[i]
+            c.normals.append(Vector3(x=n[0], y=n[1], z=n[2]))
+        c.depths = [1e-4, 1e-4]
+        msg.contacts.append(c)
+    # The object resting on the table: no hand collision, ignored.
+    table = Contact()
+    table.collision1 = Entity(name="box::link::collision")
+    table.collision2 = Entity(name="ground::link::collision")
+    table.positions = [Vector3(x=0.0, y=0.1, z=0.0)]
+    table.normals = [Vector3(x=0.0, y=0.0, z=1.0)]
+    msg.contacts.append(table)
+    s = harness.exchange(pub, msg)
+    assert s.status == GraspState.OK, s.status_message
+    assert [c.finger for c in s.contacts] == ["thumb", "index", "middle"]
+    assert all(abs(c.alpha - 1.0) < 1e-9 for c in s.contacts)  # projected on the link end
+    g_ref = np.array(ref["G"], float)
+    g_ref[3:, :] /= 1000.0
+    assert_close(mat(s), g_ref, 1e-9, "G from Gazebo contacts")
+    got = np.array([[n.x, n.y, n.z] for n in s.contact_normals])
+    assert_close(got, np.array(given), 1e-12, "normals as given, oriented into the object")
+    harness.wait_diagnostics(
+        lambda d: int(d["gz_ignored_contacts"]) >= 1 and int(d["received_gz_contacts"]) >= 1,
+        "gz_ignored_contacts >= 1",
+    )
+    # A Contact with 2 positions and 1 normal is rejected; the node goes on.
+    bad = Contacts()
+    c = Contact()
+    c.collision2 = Entity(name="hand::thumb_distal::collision")
+    c.positions = [Vector3(), Vector3()]
+    c.normals = [Vector3(x=1.0)]
+    bad.contacts.append(c)
+    s = harness.exchange(pub, bad)
+    assert s.status == GraspState.INVALID_INPUT
+    assert "2 positions but 1 normals" in s.status_message
