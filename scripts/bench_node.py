@@ -39,6 +39,7 @@ def main():
     import rclpy
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from diagnostic_msgs.msg import DiagnosticArray
     from graspkit_msgs.msg import GraspState
     from sensor_msgs.msg import JointState
 
@@ -66,6 +67,13 @@ def main():
         received[(m.header.stamp.sec, m.header.stamp.nanosec)] = (time.time_ns(), m.status, m.compute_time_us)
 
     sub = n.create_subscription(GraspState, "grasp/state", on_state, qos)
+    node_side = []  # per diagnostics window: max of (update + publish) inside the node, µs
+
+    def on_diag(m):
+        v = {kv.key: kv.value for kv in m.status[0].values}
+        node_side.append(float(v["update_and_publish_us_max"]))
+
+    n.create_subscription(DiagnosticArray, "/diagnostics", on_diag, qos)
     t_end = time.monotonic() + 15
     while time.monotonic() < t_end and (pub.get_subscription_count() == 0 or sub.get_publisher_count() == 0):
         rclpy.spin_once(n, timeout_sec=0.05)
@@ -96,6 +104,7 @@ def main():
     count = int(args.rate * args.duration)
     msg = JointState(name=names, position=[float(v) for v in q0])
     cpu0, wall0 = cpu_ticks(), time.monotonic()
+    node_side.clear()
     next_t = t_pub0 = time.perf_counter()
     for k in range(count):
         msg.position[5] = q0[5] + 1e-4 * (k % 100)
@@ -104,10 +113,13 @@ def main():
         pub.publish(msg)
         sent.append((stamp.sec, stamp.nanosec))
         next_t += period
+        # Wait for the next slot inside the executor (handling received states), not
+        # in a busy loop: on 2 cores a spinning publisher would starve the node.
         while True:
-            rclpy.spin_once(n, timeout_sec=0)
-            if time.perf_counter() >= next_t:
+            left = next_t - time.perf_counter()
+            if left <= 0:
                 break
+            rclpy.spin_once(n, timeout_sec=left)
     t_pub1 = time.perf_counter()
     t_drain = time.monotonic() + 2
     while time.monotonic() < t_drain and len(received) < len(sent):
@@ -132,6 +144,7 @@ def main():
         "latency_us_p99": pct(lat, 0.99),
         "latency_us_max": lat[-1] if lat else float("nan"),
         "node_compute_time_us_median": pct(compute, 0.5),
+        "node_update_and_publish_us_max": max(node_side) if node_side else float("nan"),
         "node_cpu_percent_of_one_core": 100.0 * (cpu1 - cpu0) / hz / (wall1 - wall0),
         "forces": "not computed (no force optimiser in this build)",
     }

@@ -387,3 +387,18 @@ def test_gazebo_contacts(harness, tripod_reference):
     s = harness.exchange(pub, bad)
     assert s.status == GraspState.INVALID_INPUT
     assert "2 positions but 1 normals" in s.status_message
+
+
+def test_bad_external_wrench_is_rejected(harness, tripod_reference):
+    from geometry_msgs.msg import WrenchStamped
+
+    tripod_state(harness, tripod_reference)
+    w = WrenchStamped()
+    w.wrench.force.z = float("nan")
+    s = harness.exchange(harness.wrench_pub, w)
+    assert s.status == GraspState.INVALID_INPUT
+    assert "external wrench" in s.status_message
+    no_nan(s)
+    harness.wait_diagnostics(lambda d: int(d["rejected_external_wrench"]) >= 1, "rejected_external_wrench >= 1")
+    s = harness.send_joints(JOINT_NAMES, tripod_reference["q"])
+    assert s.status == GraspState.OK
