@@ -1158,6 +1158,42 @@ mod tests {
         }
     }
 
+    struct NoSolution;
+    impl ForceStage for NoSolution {
+        fn solve(
+            &mut self,
+            _: &GraspModel,
+            _: &GraspWorkspace,
+            p: &ForceProblem<'_>,
+            _: &mut DVector<f64>,
+        ) -> ForceOutcome {
+            ForceOutcome::Infeasible(format!(
+                "no forces within [{}, {}] N balance the load",
+                p.force_min, p.force_max
+            ))
+        }
+    }
+
+    #[test]
+    fn infeasible_forces_are_a_status() {
+        let mut p = paradigmatic_pipeline();
+        p.set_contacts(&tripod()).unwrap();
+        p.set_force_stage(Box::new(NoSolution));
+        p.set_external_wrench([0.0, 0.0, -100.0, 0.0, 0.0, 0.0])
+            .unwrap();
+        let out = p.update();
+        assert_eq!(out.status, OutputStatus::ForceInfeasible);
+        assert_eq!(out.forces_status, ForcesStatus::Infeasible);
+        assert!(out.message.contains("[1, 30] N"), "{}", out.message);
+        assert!(out.contact_forces.is_empty() && out.object_wrench.is_none());
+        // The analysis itself is complete.
+        assert_eq!(out.internal_forces_dim, 3);
+        assert!(out.stiffness.iter().any(|v| *v != 0.0));
+        assert!(p
+            .set_external_wrench([f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0])
+            .is_err());
+    }
+
     #[test]
     fn force_stage_plugs_in() {
         let mut p = paradigmatic_pipeline();

@@ -70,3 +70,56 @@ fn rclpy_suite() {
         "rclpy suite failed: {status} (pytest output above)"
     );
 }
+
+/// Configuration and environment errors stop the node before any DDS traffic, with a
+/// message naming the field, and exit status 2.
+#[test]
+fn bad_config_and_domain_are_reported() {
+    let dir = std::env::temp_dir().join(format!("graspkit-node-cfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let default = std::fs::read_to_string(Path::new(ROOT).join("config/node.yaml")).unwrap();
+    let cases = [
+        (
+            default.replace("hand: paradigmatic", "hand: nohand"),
+            "unknown hand `nohand`",
+        ),
+        (default.replace("friction: 0.5", "fricton: 0.5"), "fricton"),
+        (
+            default.replace("{finger: index, link: 3,", "{finger: index, link: 9,"),
+            "contacts[1].link",
+        ),
+        (
+            default.replace("max_rate_hz: 0", "max_rate_hz: -1"),
+            "max_rate_hz",
+        ),
+        (
+            default.replace("objective: syngrasp_vcost", "objective: fastest"),
+            "forces.objective",
+        ),
+    ];
+    for (i, (text, expected)) in cases.iter().enumerate() {
+        let path = dir.join(format!("case{i}.yaml"));
+        std::fs::write(&path, text).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_graspkit"))
+            .args(["node", "--config"])
+            .arg(&path)
+            .env("ROS_DOMAIN_ID", "150")
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "case {i}: {stderr}");
+        assert!(
+            stderr.contains(expected),
+            "case {i}: expected `{expected}` in: {stderr}"
+        );
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_graspkit"))
+        .args(["node"])
+        .env("ROS_DOMAIN_ID", "999")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("ROS_DOMAIN_ID `999`"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
