@@ -208,6 +208,8 @@ pub struct PipelineSettings {
     pub force_max: f64,
     /// Objective of the force stage.
     pub objective: ForceObjective,
+    /// Run the force stage (when one is plugged in).
+    pub optimize_forces: bool,
 }
 
 impl Default for PipelineSettings {
@@ -218,6 +220,7 @@ impl Default for PipelineSettings {
             force_min: 1.0,
             force_max: 30.0,
             objective: ForceObjective::SyngraspVcost,
+            optimize_forces: true,
         }
     }
 }
@@ -936,8 +939,12 @@ impl Pipeline {
         }
         out.internal_forces_dim = g.ws.subspaces.internal_forces_dim();
         out.rigid_body_motions_dim = g.ws.subspaces.rigid_body_dim();
+        if !settings.optimize_forces {
+            out.message
+                .push_str("contact forces not computed: force optimisation is off");
+            return;
+        }
         let Some(stage) = stage else {
-            out.forces_status = ForcesStatus::NotComputed;
             out.message
                 .push_str("contact forces not computed: no force optimiser in this build");
             return;

@@ -427,6 +427,7 @@ impl NodeConfig {
             force_min: self.forces.min_normal,
             force_max: self.forces.max,
             objective: self.objective()?,
+            optimize_forces: self.forces.optimize,
         };
         let mut p = Pipeline::new(hand, synergies, settings, &self.joint_map)
             .map_err(|e| invalid("config", e.message))?;

@@ -496,6 +496,7 @@ struct App {
     last_update: Option<Instant>,
     pending: Option<Time>,
     gazebo: Option<GazeboConfig>,
+    optimize_forces: bool,
 }
 
 impl App {
@@ -637,7 +638,7 @@ impl App {
         {
             Ok(()) => {
                 // Only the force stage depends on the load.
-                if self.pipeline.has_force_stage() {
+                if self.optimize_forces && self.pipeline.has_force_stage() {
                     self.request_update(msg.header.stamp);
                 }
             }
@@ -702,8 +703,10 @@ impl App {
             kv("gz_ignored_contacts", s.gz_ignored_contacts.to_string()),
             kv(
                 "forces",
-                if self.pipeline.has_force_stage() {
-                    "optimiser on".into()
+                if !self.optimize_forces {
+                    "not computed: force optimisation is off".into()
+                } else if self.pipeline.has_force_stage() {
+                    "optimised".into()
                 } else {
                     "not computed: no force optimiser in this build".into()
                 },
@@ -762,12 +765,24 @@ impl App {
     }
 }
 
-/// Runs the node until SIGINT or SIGTERM.
+/// Runs the node until SIGINT or SIGTERM, with the pipeline of `config`.
 ///
 /// # Errors
 /// Invalid configuration or names; DDS failures at start-up.
 pub fn run(config: &NodeConfig, options: &RunOptions) -> Result<(), NodeError> {
-    let pipeline = config.build_pipeline()?;
+    run_with_pipeline(config.build_pipeline()?, config, options)
+}
+
+/// Runs the node with a prepared pipeline (for example one with a force optimiser
+/// plugged in with [`Pipeline::set_force_stage`]), built from `config`.
+///
+/// # Errors
+/// Invalid names or Gazebo collision map; DDS failures at start-up.
+pub fn run_with_pipeline(
+    pipeline: Pipeline,
+    config: &NodeConfig,
+    options: &RunOptions,
+) -> Result<(), NodeError> {
     if config.forces.optimize && !pipeline.has_force_stage() {
         eprintln!(
             "[graspkit] note: forces.optimize is on but this build has no force optimiser: \
@@ -893,6 +908,7 @@ pub fn run(config: &NodeConfig, options: &RunOptions) -> Result<(), NodeError> {
         last_update: None,
         pending: None,
         gazebo: config.gazebo.clone(),
+        optimize_forces: config.forces.optimize,
     };
 
     // A local executor, so that the spinner is dropped before the context and the
