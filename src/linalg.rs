@@ -6,7 +6,7 @@
 //! nalgebra's own column-by-column kernel, which allocates nothing and is as fast
 //! for the sizes of a grasp (tens of rows).
 
-use nalgebra::{Dim, Matrix, RawStorage, RawStorageMut};
+use nalgebra::{DMatrix, DVector, Dim, Matrix, RawStorage, RawStorageMut};
 
 /// Widest column block that nalgebra multiplies without `matrixmultiply`.
 const BLOCK: usize = 5;
@@ -142,6 +142,114 @@ pub fn mul_to<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
     S3: RawStorage<f64, R3, C3>,
 {
     gemm(out, 1.0, a, b, 0.0);
+}
+
+/// A singular value decomposition `a = u · diag(s) · vt` (thin: u is m × k, vt is
+/// k × n, k = min(m, n)), singular values unordered as nalgebra returns them.
+#[derive(Debug, Clone)]
+pub struct CheckedSvd {
+    /// Left singular vectors (m × k).
+    pub u: DMatrix<f64>,
+    /// Singular values (k).
+    pub s: DVector<f64>,
+    /// Right singular vectors, transposed (k × n).
+    pub vt: DMatrix<f64>,
+    /// max(‖a − u s vt‖_max / ‖a‖_max, ‖uᵀu − I‖_max, ‖vt vtᵀ − I‖_max).
+    pub residual: f64,
+}
+
+/// Residual below which an SVD is accepted.
+pub const SVD_ACCEPT: f64 = 1e-10;
+
+fn svd_residual(a: &DMatrix<f64>, u: &DMatrix<f64>, s: &DVector<f64>, vt: &DMatrix<f64>) -> f64 {
+    let scale = a.amax().max(f64::MIN_POSITIVE);
+    let mut us = u.clone();
+    for (mut c, sv) in us.column_iter_mut().zip(s.iter()) {
+        c *= *sv;
+    }
+    let rec = (a - us * vt).amax() / scale;
+    let k = s.len();
+    let ou = (u.transpose() * u - DMatrix::<f64>::identity(k, k)).amax();
+    let ov = (vt * vt.transpose() - DMatrix::<f64>::identity(k, k)).amax();
+    let r = rec.max(ou).max(ov);
+    if r.is_finite() {
+        r
+    } else {
+        f64::INFINITY
+    }
+}
+
+fn try_svd(a: &DMatrix<f64>) -> Option<(DMatrix<f64>, DVector<f64>, DMatrix<f64>)> {
+    // Bounded iterations: nalgebra's default (0) iterates without limit, and we
+    // have seen it fail to terminate.
+    let iters = 200 * a.nrows().max(a.ncols()).max(8);
+    let svd = nalgebra::SVD::try_new(a.clone(), true, true, f64::EPSILON, iters)?;
+    Some((svd.u?, svd.singular_values, svd.v_t?))
+}
+
+/// A deterministic Householder reflection H = I − 2 v vᵀ of size n (k-th variant).
+fn reflection(n: usize, k: usize) -> DMatrix<f64> {
+    let mut v = DVector::from_fn(n, |i, _| {
+        // Irrational-ish, distinct per (i, k): no structure shared with the input.
+        ((i as f64 + 1.0) * (0.754_877_666 + k as f64 * 0.569_840_290)).fract() - 0.5
+    });
+    v /= v.norm();
+    DMatrix::identity(n, n) - 2.0 * &v * v.transpose()
+}
+
+/// nalgebra's SVD, checked: nalgebra 0.34's Golub–Kahan iteration occasionally
+/// returns factors that do not reproduce the input (relative errors up to 1e-4
+/// seen on rank-deficient P of real grasps; dimforge/nalgebra#1172) or does not
+/// terminate. The result is verified (reconstruction and orthogonality); when the
+/// check fails, the same decomposition is computed from an orthogonally
+/// transformed input (Aᵀ, A·H, H·A with fixed Householder reflections H), whose
+/// factors map back exactly, and the best attempt is returned. Allocates.
+pub fn checked_svd(a: &DMatrix<f64>) -> CheckedSvd {
+    let (m, n) = a.shape();
+    let mut best: Option<CheckedSvd> = None;
+    let mut consider = |u: DMatrix<f64>, s: DVector<f64>, vt: DMatrix<f64>| {
+        let residual = svd_residual(a, &u, &s, &vt);
+        if best.as_ref().is_none_or(|b| residual < b.residual) {
+            best = Some(CheckedSvd { u, s, vt, residual });
+        }
+        residual <= SVD_ACCEPT
+    };
+    if let Some((u, s, vt)) = try_svd(a) {
+        if consider(u, s, vt) {
+            return best.expect("just set");
+        }
+    }
+    // Aᵀ = V S Uᵀ.
+    if let Some((u2, s, vt2)) = try_svd(&a.transpose()) {
+        if consider(vt2.transpose(), s, u2.transpose()) {
+            return best.expect("just set");
+        }
+    }
+    for k in 0..3 {
+        // A H = U S (Vᵀ H) ⇒ A = U S (H V)ᵀ … with H = Hᵀ = H⁻¹: Vᵀ_A = Vᵀ_AH · H.
+        let h = reflection(n, k);
+        if let Some((u, s, vt)) = try_svd(&(a * &h)) {
+            if consider(u, s, vt * &h) {
+                return best.expect("just set");
+            }
+        }
+        // H A = (H U) … ⇒ U_A = H U_HA.
+        let h = reflection(m, k);
+        if let Some((u, s, vt)) = try_svd(&(&h * a)) {
+            if consider(&h * u, s, vt) {
+                return best.expect("just set");
+            }
+        }
+    }
+    best.unwrap_or_else(|| {
+        let k = m.min(n);
+        CheckedSvd {
+            u: DMatrix::zeros(m, k),
+            s: DVector::zeros(k),
+            vt: DMatrix::zeros(k, n),
+            residual: f64::INFINITY,
+        }
+    })
 }
 
 #[cfg(test)]

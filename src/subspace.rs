@@ -53,13 +53,12 @@ pub fn range_null(m: &DMatrix<f64>, tol: f64) -> RangeNull {
     let padded_rows = rows.max(cols);
     let mut a = DMatrix::zeros(padded_rows, cols);
     a.view_mut((0, 0), (rows, cols)).copy_from(m);
-    let svd = SVD::new(a, true, true);
-    let u = svd.u.expect("u requested");
-    let vt = svd.v_t.expect("v requested");
+    let svd = crate::linalg::checked_svd(&a);
+    let (u, vt) = (&svd.u, &svd.vt);
     // nalgebra returns singular values unordered: sort descending.
-    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
-    order.sort_unstable_by(|&i, &k| svd.singular_values[k].total_cmp(&svd.singular_values[i]));
-    let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
+    let mut order: Vec<usize> = (0..svd.s.len()).collect();
+    order.sort_unstable_by(|&i, &k| svd.s[k].total_cmp(&svd.s[i]));
+    let sv: Vec<f64> = order.iter().map(|&i| svd.s[i]).collect();
     let rank = sv.iter().filter(|&&s| s > tol).count();
     let mut range = DMatrix::zeros(rows, rank);
     for (c, &i) in order.iter().take(rank).enumerate() {
@@ -182,14 +181,20 @@ impl ControllableSubspaces {
             SvdClass::C18x12 => self.update_18x12(p, tol),
             SvdClass::C36x12 => self.update_36x12(p, tol),
             SvdClass::C36x24 => self.update_36x24(p, tol),
-            SvdClass::Dynamic => {
-                let rn = range_null(p, tol);
-                self.rank = rn.rank;
-                self.range.columns_mut(0, rn.rank).copy_from(&rn.range);
-                self.corange.columns_mut(0, rn.rank).copy_from(&rn.corange);
-                let nrb = rn.null.ncols();
-                self.null.columns_mut(0, nrb).copy_from(&rn.null);
-            }
+            SvdClass::Dynamic => self.update_dynamic(p, tol),
+        }
+    }
+
+    /// The allocating path: [`range_null`] with its checked SVD.
+    fn update_dynamic(&mut self, p: &DMatrix<f64>, tol: f64) {
+        let rn = range_null(p, tol);
+        self.rank = rn.rank;
+        self.range.columns_mut(0, rn.rank).copy_from(&rn.range);
+        self.corange.columns_mut(0, rn.rank).copy_from(&rn.corange);
+        let nrb = rn.null.ncols();
+        self.null.columns_mut(0, nrb).copy_from(&rn.null);
+        for (d, s) in self.singular_values.iter_mut().zip(&rn.singular_values) {
+            *d = *s;
         }
     }
 }
@@ -202,14 +207,44 @@ macro_rules! fixed_svd_update {
             let (nl, nz) = p.shape();
             let mut a = SMatrix::<f64, R, C>::zeros();
             a.view_mut((0, 0), (nl, nz)).copy_from(p);
-            let pad = 1e3 * (p.norm() + 1.0);
+            // Relative to ‖P‖ (not ‖P‖ + 1): the padding sets the scale of the
+            // decomposition's round-off, which must stay far below the rank tolerance.
+            let pn = p.norm();
+            let pad = if pn > 0.0 { 1e3 * pn } else { 1.0 };
             for k in 0..C - nz {
                 a[(nl + k, nz + k)] = pad;
             }
-            let svd = SVD::new(a, true, true);
+            // Bounded iterations (nalgebra's default never gives up), then a check
+            // of the factors: nalgebra 0.34's SVD occasionally returns factors that
+            // do not reproduce the input (see `linalg::checked_svd`). Either
+            // failure takes the checked, allocating path; it is rare.
+            let Some(svd) = SVD::try_new(a, true, true, f64::EPSILON, 200 * R) else {
+                return self.update_dynamic(p, tol);
+            };
             let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
                 unreachable!("u and v requested")
             };
+            {
+                let mut us = u;
+                for i in 0..C {
+                    let sv = svd.singular_values[i];
+                    us.column_mut(i).scale_mut(sv);
+                }
+                let rec = us * vt;
+                let mut err = 0.0f64;
+                for j in 0..nz {
+                    for i in 0..nl {
+                        err = err.max((rec[(i, j)] - p[(i, j)]).abs());
+                    }
+                }
+                let ou = (u.transpose() * u - SMatrix::<f64, C, C>::identity()).amax();
+                let ov = (vt * vt.transpose() - SMatrix::<f64, C, C>::identity()).amax();
+                let accept = (0.25 * tol).max(1e-14 * pad);
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
+                if !(err <= accept && ou <= 1e-10 && ov <= 1e-10) {
+                    return self.update_dynamic(p, tol);
+                }
+            }
             // The C − nz padding singular values (= pad) have right vectors on the
             // padding coordinates; keep the nz that live on P's columns.
             let mut order = [0usize; C];

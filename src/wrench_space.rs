@@ -174,7 +174,7 @@ pub fn hull_epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<
     // A set that does not span R⁶ cannot contain a ball around the origin; Qhull
     // would fail on its flat initial simplex, so say "no force closure" first.
     let scale = wrenches.amax();
-    let sv = wrenches.clone().svd(false, false).singular_values;
+    let sv = crate::linalg::checked_svd(wrenches).s;
     if sv.min() <= 1e-9 * scale {
         return Ok(none);
     }

@@ -139,6 +139,47 @@ fn jacobian_is_the_derivative_of_contact_motion() {
 }
 
 #[test]
+fn subspaces_stay_accurate_where_nalgebras_svd_is_not() {
+    // For these seeds (same generator as above, hands in order), nalgebra 0.34's
+    // SVD of P returned factors reproducing P only to 1e-4 … 1e-9 relative
+    // (dimforge/nalgebra#1172); the checked SVD must still give E ⊂ N(G),
+    // Zrb ⊂ N(P) and a factorisation that reproduces P.
+    let mut checked = 0;
+    for seed in [133u64, 151, 172, 224, 254, 258] {
+        let mut rng = StdRng::seed_from_u64(seed);
+        for name in HANDS {
+            let hand = builtin::hand(name).unwrap();
+            let q = random_q(&hand, &mut rng);
+            let model = random_model(&hand, &mut rng, &q);
+            let mut ws = GraspWorkspace::new(&model);
+            if update(&model, &mut ws, &q).unwrap() != GraspStatus::Ok {
+                continue;
+            }
+            let (g, p) = (&ws.grasp.g, &ws.qs.p);
+            if p.amax() == 0.0 {
+                continue;
+            }
+            checked += 1;
+            let e = ws.subspaces.internal_forces().into_owned();
+            assert!(
+                (g * &e).amax() <= 1e-9 * g.amax(),
+                "seed {seed} {name}: G E = {:e}",
+                (g * &e).amax()
+            );
+            let pn = (p * ws.subspaces.rb_zr()).amax();
+            assert!(pn <= 1e-9 * p.amax(), "seed {seed} {name}: P Zrb = {pn:e}");
+            let svd = graspkit::linalg::checked_svd(p);
+            assert!(
+                svd.residual <= graspkit::linalg::SVD_ACCEPT,
+                "seed {seed} {name}: SVD residual {:e}",
+                svd.residual
+            );
+        }
+    }
+    assert!(checked >= 30, "only {checked} grasps checked");
+}
+
+#[test]
 fn analysis_identities_hold_on_random_grasps() {
     let mut rng = StdRng::seed_from_u64(11);
     let mut regular = 0;
