@@ -79,7 +79,8 @@ struct PlanArgs {
     /// Hand: a built-in name or a hand file.
     #[arg(long)]
     hand: String,
-    /// Object: box:X,Y,Z, sphere:R or cylinder:R,H (hand length unit).
+    /// Object: box:X,Y,Z, sphere:R or cylinder:R,H (hand length unit), a mesh
+    /// (FILE.obj, FILE.stl) or an object file (FILE.yaml, FILE.json).
     #[arg(long)]
     object: String,
     /// Number of pregrasps.

@@ -181,3 +181,141 @@ fn bad_input_is_a_clear_error() {
     .to_string();
     assert!(err.contains("no active joint"), "{err}");
 }
+
+/// A closed, outward-oriented 50 mm cube as OBJ text (12 triangles).
+fn cube_obj() -> String {
+    let mut s = String::from("# 50 mm cube\n");
+    for z in [-25.0, 25.0] {
+        for y in [-25.0, 25.0] {
+            for x in [-25.0, 25.0] {
+                s += &format!("v {x} {y} {z}\n");
+            }
+        }
+    }
+    // Vertex index = 1 + x + 2y + 4z (bits); faces counter-clockwise seen from outside.
+    for f in [
+        [1, 3, 4, 2], // z−
+        [5, 6, 8, 7], // z+
+        [1, 2, 6, 5], // y−
+        [3, 7, 8, 4], // y+
+        [1, 5, 7, 3], // x−
+        [2, 4, 8, 6], // x+
+    ] {
+        s += &format!(
+            "f {} {} {}\nf {} {} {}\n",
+            f[0], f[1], f[2], f[0], f[2], f[3]
+        );
+    }
+    s
+}
+
+fn temp(name: &str, text: &str) -> std::path::PathBuf {
+    let p = std::env::temp_dir().join(format!("graspkit-planner-{}-{name}", std::process::id()));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn meshes_and_object_files_plan_like_the_primitive() {
+    let hand = builtin::hand("three_fingered").unwrap();
+    let obj = temp("cube.obj", &cube_obj());
+    // The same cube as ASCII STL.
+    let mut stl = String::from("solid cube\n");
+    let v: Vec<[f64; 3]> = cube_obj()
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|l| {
+            let c: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [c[0], c[1], c[2]]
+        })
+        .collect();
+    for l in cube_obj().lines().filter_map(|l| l.strip_prefix("f ")) {
+        let i: Vec<usize> = l
+            .split_whitespace()
+            .map(|x| x.parse::<usize>().unwrap() - 1)
+            .collect();
+        stl += "facet normal 0 0 0\nouter loop\n";
+        for k in i {
+            stl += &format!("vertex {} {} {}\n", v[k][0], v[k][1], v[k][2]);
+        }
+        stl += "endloop\nendfacet\n";
+    }
+    stl += "endsolid cube\n";
+    let stl = temp("cube.stl", &stl);
+    let yaml = temp(
+        "cube.yaml",
+        &format!(
+            "shape: mesh\nmesh: {}\nconvex: true\nposition: [0, 0, 0]\n",
+            obj.file_name().unwrap().to_string_lossy()
+        ),
+    );
+    let prim = temp("box.json", r#"{"shape": "box", "size": [50, 50, 50]}"#);
+    for arg in [&obj, &stl, &yaml, &prim] {
+        let o = GraspObject::from_arg(arg.to_str().unwrap()).unwrap();
+        assert!(
+            (o.bounding_radius() - 25.0 * 3f64.sqrt()).abs() < 1e-4,
+            "{arg:?}"
+        );
+        assert!(o.center().coords.norm() < 1e-4, "{arg:?}");
+        // Inside/outside agree with the cube.
+        assert!((o.signed_distance(&nalgebra::Point3::new(0.0, 0.0, 35.0)) - 10.0).abs() < 1e-4);
+        assert!((o.signed_distance(&nalgebra::Point3::new(0.0, 0.0, 20.0)) + 5.0).abs() < 1e-4);
+        let settings = PlannerSettings {
+            samples: 100,
+            metric: Metric::Epsilon,
+            ..Default::default()
+        };
+        let p = plan(&hand, &o, &open_configuration(&hand), &settings, &|| {}).unwrap();
+        assert!(
+            p.best().unwrap().epsilon.unwrap() > 0.0,
+            "{arg:?}: no force closure"
+        );
+        for g in &p.ranked {
+            for c in &g.hand.contacts {
+                let sd = o.signed_distance(&c.object_point);
+                assert!(sd.abs() < 1e-4, "{arg:?}: {sd}");
+            }
+        }
+    }
+    for p in [obj, stl, yaml, prim] {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+#[test]
+fn bad_meshes_and_object_files_are_clear_errors() {
+    let missing = std::env::temp_dir().join("graspkit-no-such-mesh.stl");
+    let garbage = temp("garbage.obj", "this is not an obj file\nv 1 2\n");
+    let flat = temp(
+        "flat.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n",
+    );
+    let unknown = temp("thing.yaml", "shape: torus\nradius: 3\n");
+    let typo = temp("typo.yaml", "shape: box\nsise: [1, 2, 3]\n");
+    for (arg, needle) in [
+        (missing.to_str().unwrap().to_string(), "cannot open"),
+        (garbage.to_str().unwrap().to_string(), "mesh"),
+        (
+            unknown.to_str().unwrap().to_string(),
+            "unknown shape `torus`",
+        ),
+        (typo.to_str().unwrap().to_string(), "sise"),
+    ] {
+        let err = GraspObject::from_arg(&arg).unwrap_err().to_string();
+        assert!(err.contains(needle), "{arg}: {err}");
+    }
+    let flat_yaml = temp(
+        "flat.yaml",
+        &format!(
+            "shape: mesh\nmesh: {}\nconvex: true\n",
+            flat.file_name().unwrap().to_string_lossy()
+        ),
+    );
+    let err = GraspObject::from_arg(flat_yaml.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("degenerate"), "{err}");
+    for p in [garbage, flat, unknown, typo, flat_yaml] {
+        let _ = std::fs::remove_file(p);
+    }
+}

@@ -15,13 +15,27 @@ pub fn open_configuration(hand: &crate::hand::HandModel) -> Vec<f64> {
 }
 
 fn object_json(o: &GraspObject) -> Value {
-    match o.kind {
+    let t = o.pose.translation.vector;
+    let r = o.pose.rotation.coords;
+    let mut v = match &o.kind {
         ObjectKind::Sphere { radius } => json!({"shape": "sphere", "radius": radius}),
         ObjectKind::Cylinder { radius, height } => {
             json!({"shape": "cylinder", "radius": radius, "height": height})
         }
         ObjectKind::Box { size } => json!({"shape": "box", "size": size}),
-    }
+        ObjectKind::Mesh {
+            source,
+            convex,
+            vertices,
+            triangles,
+        } => json!({"shape": "mesh", "source": source, "convex": convex,
+                    "vertices": vertices, "triangles": triangles}),
+    };
+    let c = o.center();
+    v["position"] = json!([t.x, t.y, t.z]);
+    v["quaternion_xyzw"] = json!([r.x, r.y, r.z, r.w]);
+    v["center"] = json!([c.x, c.y, c.z]);
+    v
 }
 
 fn grasp_json(g: &PlannedGrasp) -> Value {
@@ -62,7 +76,7 @@ pub fn plan_report(
     progress: &(dyn Fn() + Sync),
 ) -> InputResult<Value> {
     let hand = super::hand_file::load_hand(hand, None)?;
-    let object = GraspObject::parse(object).map_err(InputError::from)?;
+    let object = GraspObject::from_arg(object).map_err(InputError::from)?;
     let q_open = open_configuration(&hand);
     let start = std::time::Instant::now();
     let p = plan(&hand, &object, &q_open, settings, progress).map_err(InputError::from)?;
