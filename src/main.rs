@@ -87,15 +87,22 @@ struct PlanArgs {
     #[arg(long, default_value_t = 100)]
     samples: usize,
     /// Metric to rank by: min_singular_value, isotropy, ellipsoid_volume,
-    /// dist_singular, uniformity, epsilon (or MSVG, GII, MEV, DTSC, UOT).
+    /// dist_singular, uniformity, epsilon, force_margin (or MSVG, GII, MEV, DTSC,
+    /// UOT, margin).
     #[arg(long, default_value = "isotropy")]
     metric: String,
     /// RNG seed (the same seed gives the same plan).
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Friction coefficient for ε.
+    /// Friction coefficient for ε and the force margin.
     #[arg(long, default_value_t = 0.5)]
     mu: f64,
+    /// Minimum normal force for the force margin.
+    #[arg(long, default_value_t = 1.0)]
+    fmin: f64,
+    /// Maximum contact force for the force margin.
+    #[arg(long, default_value_t = 30.0)]
+    fmax: f64,
     /// Joint increment while closing (rad).
     #[arg(long, default_value_t = 0.02)]
     step: f64,
@@ -195,7 +202,7 @@ fn plan(a: PlanArgs) -> anyhow::Result<()> {
     use graspkit::planner::{Metric, PlannerSettings};
     let metric = Metric::parse(&a.metric).with_context(|| {
         format!(
-            "unknown metric `{}` (min_singular_value, isotropy, ellipsoid_volume, dist_singular, uniformity, epsilon)",
+            "unknown metric `{}` (min_singular_value, isotropy, ellipsoid_volume, dist_singular, uniformity, epsilon, force_margin)",
             a.metric
         )
     })?;
@@ -204,6 +211,8 @@ fn plan(a: PlanArgs) -> anyhow::Result<()> {
         seed: a.seed,
         metric,
         mu: a.mu,
+        fmin: a.fmin,
+        fmax: a.fmax,
         step: a.step,
         ..Default::default()
     };

@@ -24,6 +24,7 @@ use crate::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
 use crate::hand::HandModel;
 use crate::kinematics::{forward_kinematics, HandData};
 use crate::object::GraspObject;
+use crate::optimize::{optimize_forces, ForceSettings, ForceStatus};
 use crate::quality::QualityMetrics;
 use crate::synergy::Synergies;
 use crate::wrench_space::{ferrari_canny, EpsilonSettings};
@@ -49,17 +50,23 @@ pub enum Metric {
     Uniformity,
     /// Ferrari–Canny ε; larger is better.
     Epsilon,
+    /// Friction margin of the optimal internal forces (the `margin` force
+    /// optimisation with no external load, fmin ≤ λₙ, ‖λ‖ ≤ fmax): how far the
+    /// best squeeze stays inside every friction cone; larger is better. Grasps
+    /// with no feasible squeeze have none.
+    ForceMargin,
 }
 
 impl Metric {
     /// Every metric, in report order.
-    pub const ALL: [Metric; 6] = [
+    pub const ALL: [Metric; 7] = [
         Metric::MinSingularValue,
         Metric::Isotropy,
         Metric::EllipsoidVolume,
         Metric::DistSingular,
         Metric::Uniformity,
         Metric::Epsilon,
+        Metric::ForceMargin,
     ];
 
     /// The name used on the command line and in reports.
@@ -71,6 +78,7 @@ impl Metric {
             Metric::DistSingular => "dist_singular",
             Metric::Uniformity => "uniformity",
             Metric::Epsilon => "epsilon",
+            Metric::ForceMargin => "force_margin",
         }
     }
 
@@ -87,6 +95,7 @@ impl Metric {
                 "dtsc" => Some(Metric::DistSingular),
                 "uot" => Some(Metric::Uniformity),
                 "ferrari_canny" | "eps" => Some(Metric::Epsilon),
+                "margin" => Some(Metric::ForceMargin),
                 _ => None,
             })
     }
@@ -115,8 +124,12 @@ pub struct PlannerSettings {
     pub clearance: f64,
     /// Minimum number of contacts for a grasp to be kept.
     pub min_contacts: usize,
-    /// Friction coefficient (for ε).
+    /// Friction coefficient (for ε and the force margin).
     pub mu: f64,
+    /// Minimum normal force of the force margin (force unit of the model).
+    pub fmin: f64,
+    /// Maximum contact force of the force margin.
+    pub fmax: f64,
     /// Active joints to close; `None`: the hand model's active mask.
     pub active: Option<Vec<bool>>,
 }
@@ -132,6 +145,8 @@ impl Default for PlannerSettings {
             clearance: 1.0,
             min_contacts: 2,
             mu: 0.5,
+            fmin: 1.0,
+            fmax: 30.0,
             active: None,
         }
     }
@@ -178,6 +193,8 @@ pub struct PlannedGrasp {
     pub quality: Option<QualityMetrics>,
     /// Ferrari–Canny ε.
     pub epsilon: Option<f64>,
+    /// Friction margin of the optimal internal forces (None: no feasible force).
+    pub force_margin: Option<f64>,
     /// Why the grasp was dropped, if it was.
     pub dropped: Option<String>,
 }
@@ -196,6 +213,7 @@ impl PlannedGrasp {
                 (q.uniformity_of_transformation > 0.0).then_some(q.uniformity_of_transformation)
             }),
             Metric::Epsilon => self.epsilon,
+            Metric::ForceMargin => self.force_margin,
         }
     }
 }
@@ -545,13 +563,13 @@ pub fn approach(
 }
 
 /// Builds the hard-finger grasp of a closed hand and evaluates it. Returns the five
-/// matrix metrics and ε, or why the grasp is dropped.
+/// matrix metrics, ε and the force margin, or why the grasp is dropped.
 pub fn evaluate(
     hand: &HandModel,
     object: &GraspObject,
     closed: &ClosedHand,
     settings: &PlannerSettings,
-) -> Result<(QualityMetrics, f64), String> {
+) -> Result<(QualityMetrics, f64, Option<f64>), String> {
     if closed.contacts.len() < settings.min_contacts {
         return Err(format!(
             "{} contact(s), fewer than {}",
@@ -598,7 +616,19 @@ pub fn evaluate(
         },
     )
     .map_err(|e| e.to_string())?;
-    Ok((ws.metrics(), eps.epsilon))
+    let force = ForceSettings {
+        mu: settings.mu,
+        fmin: settings.fmin,
+        fmax: settings.fmax,
+        ..Default::default()
+    };
+    let margin = match optimize_forces(&model, &ws, &[0.0; 6], force) {
+        Ok(sol) if sol.status == ForceStatus::Optimal => Some(sol.friction_margin),
+        // No feasible squeeze, or no force problem to pose: no margin; the
+        // grasp keeps its other metrics.
+        _ => None,
+    };
+    Ok((ws.metrics(), eps.epsilon, margin))
 }
 
 /// Runs the planner (SGgraspPlanner): pregrasps, approach, closing, evaluation and
@@ -655,16 +685,18 @@ pub fn plan(
                 settings.clearance,
             )?;
             let closed = close_hand(hand, object, start, q_open, settings)?;
-            let (quality, epsilon, dropped) = match evaluate(hand, object, &closed, settings) {
-                Ok((m, e)) => (Some(m), Some(e), None),
-                Err(reason) => (None, None, Some(reason)),
-            };
+            let (quality, epsilon, force_margin, dropped) =
+                match evaluate(hand, object, &closed, settings) {
+                    Ok((m, e, f)) => (Some(m), Some(e), f, None),
+                    Err(reason) => (None, None, None, Some(reason)),
+                };
             progress();
             Ok(PlannedGrasp {
                 index,
                 hand: closed,
                 quality,
                 epsilon,
+                force_margin,
                 dropped,
             })
         })

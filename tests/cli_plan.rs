@@ -52,6 +52,11 @@ fn plan_prints_ranked_grasps_with_every_metric() {
     ] {
         assert!(grasps[0]["metrics"][key].is_number(), "{key}");
     }
+    // The force margin is a number, or null when no squeeze is feasible.
+    assert!(grasps.iter().all(|g| {
+        let m = &g["metrics"]["force_margin"];
+        m.is_null() || m.is_number()
+    }));
     assert_eq!(grasps[0]["q"].as_array().unwrap().len(), 8);
     assert!(grasps[0]["contacts"].as_array().unwrap().len() >= 2);
 }
