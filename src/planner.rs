@@ -273,9 +273,30 @@ fn link_contact(
     .flatten()
 }
 
+/// The links of one finger within `tol` of the object, with their contacts (one
+/// contact query per link, `tol` as prediction distance).
+fn finger_touches(
+    hand: &HandModel,
+    kin: &HandData,
+    finger: usize,
+    object: &GraspObject,
+    tol: f64,
+) -> Vec<(usize, parry3d_f64::query::Contact)> {
+    let f = &hand.fingers[finger];
+    (0..f.joints.len())
+        .filter_map(|l| {
+            let (a, b) = kin.link_segments[f.first_joint + l];
+            if (b - a).norm() <= 1e-9 {
+                return None;
+            }
+            let cap = Capsule::new(a, b, f.link_radius);
+            link_contact(&cap, object, tol).map(|c| (l, c))
+        })
+        .collect()
+}
+
 /// The smallest signed gap between the finger's links and the object, if some link
-/// is within `tol` of it (`None`: every link is farther than `tol`). One contact
-/// query per link, with `tol` as prediction distance.
+/// is within `tol` of it (`None`: every link is farther than `tol`).
 fn finger_gap(
     hand: &HandModel,
     kin: &HandData,
@@ -283,19 +304,10 @@ fn finger_gap(
     object: &GraspObject,
     tol: f64,
 ) -> Option<f64> {
-    let f = &hand.fingers[finger];
-    let mut gap: Option<f64> = None;
-    for l in 0..f.joints.len() {
-        let (a, b) = kin.link_segments[f.first_joint + l];
-        if (b - a).norm() <= 1e-9 {
-            continue;
-        }
-        let cap = Capsule::new(a, b, f.link_radius);
-        if let Some(c) = link_contact(&cap, object, tol) {
-            gap = Some(gap.map_or(c.dist, |g| g.min(c.dist)));
-        }
-    }
-    gap
+    finger_touches(hand, kin, finger, object, tol)
+        .into_iter()
+        .map(|(_, c)| c.dist)
+        .reduce(f64::min)
 }
 
 /// Closes the hand at `pose` from `q_open` onto `object` (SGcloseHand).
@@ -388,20 +400,11 @@ pub fn close_hand(
                 break;
             }
             // Stop the touching links' joints and all proximal ones.
-            let f = &hand.fingers[fi];
-            let mut deepest_touch = None;
-            for l in 0..f.joints.len() {
-                let (a, b) = kin.link_segments[f.first_joint + l];
-                if (b - a).norm() <= 1e-9 {
-                    continue;
-                }
-                let cap = Capsule::new(a, b, f.link_radius);
-                if let Some(c) = link_contact(&cap, object, tol) {
-                    if c.dist <= tol {
-                        deepest_touch = Some(l);
-                    }
-                }
-            }
+            let deepest_touch = finger_touches(hand, &kin, fi, object, tol)
+                .into_iter()
+                .filter(|(_, c)| c.dist <= tol)
+                .map(|(l, _)| l)
+                .max();
             match deepest_touch {
                 Some(l) => moving.iter_mut().take(l + 1).for_each(|m| *m = false),
                 None => break,
