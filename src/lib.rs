@@ -35,6 +35,7 @@ pub mod object;
 pub mod optimize;
 pub mod pipeline;
 pub mod planner;
+pub mod plot;
 pub mod quality;
 pub mod quasistatic;
 pub mod stiffness;

@@ -60,6 +60,8 @@ enum Command {
     },
     /// Plan grasps: pregrasps around an object, close the hand, rank by a metric.
     Plan(PlanArgs),
+    /// Draw a scenario's hand, grasp and analysis results as SVG or PNG.
+    Plot(PlotArgs),
     /// Run the ROS 2 node (domain from ROS_DOMAIN_ID; DDS on loopback by default).
     Node {
         /// Node configuration (YAML); default: the built-in config/node.yaml.
@@ -101,6 +103,63 @@ struct PlanArgs {
     /// Write the JSON here instead of standard output.
     #[arg(long)]
     out: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct PlotArgs {
+    /// Scenario file.
+    scenario: PathBuf,
+    /// Output image; the extension picks the format (.svg or .png).
+    #[arg(long)]
+    out: PathBuf,
+    /// Views, comma-separated: iso, front, top, side, or all (a 2×2 grid).
+    #[arg(long, default_value = "iso")]
+    view: String,
+    /// What to draw, comma-separated: hand, frames, contacts, cones, forces,
+    /// object, motion, manipulability, synergy, or all.
+    #[arg(long, default_value = "hand,contacts,object")]
+    show: String,
+    /// The planner's object shape drawn at the object centre: box:X,Y,Z,
+    /// sphere:R or cylinder:R,H (hand length unit).
+    #[arg(long)]
+    object: Option<String>,
+    /// Synergy activation of `synergy`, comma-separated (default: the scenario's
+    /// delta_zr, else the first synergy at 1).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    z: Option<Vec<f64>>,
+    /// Image size WIDTHxHEIGHT in pixels (default 1100x800, 1500x1150 for several views).
+    #[arg(long)]
+    size: Option<String>,
+}
+
+fn plot(a: PlotArgs) -> anyhow::Result<()> {
+    use graspkit::plot::{parse_show, parse_size, parse_views, ImageFormat, PlotOptions};
+    // Check every argument before the (slower) analysis.
+    let format = ImageFormat::from_path(&a.out)?;
+    let views = parse_views(&a.view).context("--view")?;
+    let show = parse_show(&a.show).context("--show")?;
+    let size = a.size.as_deref().map(parse_size).transpose()?;
+    let object = match &a.object {
+        Some(spec) => Some(
+            graspkit::object::GraspObject::parse(spec)
+                .context("--object")?
+                .kind,
+        ),
+        None => None,
+    };
+    let s = Scenario::from_path(&a.scenario)?;
+    let opts = PlotOptions {
+        views,
+        show,
+        size,
+        object,
+        synergy_z: a.z,
+    };
+    let figure = graspkit::plot::figure::scenario_figure(&s, &opts)
+        .with_context(|| format!("scenario {}", a.scenario.display()))?;
+    let bytes = figure.render(format)?;
+    std::fs::write(&a.out, bytes).with_context(|| format!("writing {}", a.out.display()))?;
+    Ok(())
 }
 
 fn run_node(
@@ -186,6 +245,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             networks,
         } => run_node(config, node_name, networks)?,
         Command::Plan(a) => plan(a)?,
+        Command::Plot(a) => plot(a)?,
     }
     Ok(())
 }

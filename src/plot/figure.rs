@@ -1,0 +1,653 @@
+//! Figures of a scenario: runs the analysis the requested items need and turns
+//! its results into a [`Scene`].
+//!
+//! Arrow lengths of forces and motions are scaled so that the longest is a fixed
+//! fraction of the hand's size; the legend states each scale in the model's unit.
+
+use super::draw::{Figure, AXIS_X, AXIS_Y, AXIS_Z};
+use super::scene::{circle, Color, Layer, LegendKind, Scene, Shape};
+use super::{PlotError, PlotOptions, Show};
+use crate::analysis::{update, GraspStatus, GraspWorkspace};
+use crate::hand::HandModel;
+use crate::io::scenario::Scenario;
+use crate::io::InputError;
+use crate::kinematics::{forward_kinematics, HandData};
+use crate::manipulability::{homogeneous_solution, kinematic_manipulability};
+use crate::object::ObjectKind;
+use crate::optimize::{ForceOptimizer, ForceSettings, ForceStatus};
+use crate::quasistatic::quasistatic_solution;
+use nalgebra::{DVector, Matrix3, Point3, Vector3};
+
+/// Finger colours (Okabe–Ito, colour-blind safe), cycled.
+pub const FINGER_COLORS: [Color; 7] = [
+    Color::rgb(230, 159, 0),
+    Color::rgb(86, 180, 233),
+    Color::rgb(0, 158, 115),
+    Color::rgb(204, 121, 167),
+    Color::rgb(0, 114, 178),
+    Color::rgb(213, 94, 0),
+    Color::rgb(120, 120, 120),
+];
+/// Fingertip marker colour.
+pub const FINGERTIP: Color = Color::rgb(200, 0, 0);
+/// Contact point colour.
+pub const CONTACT: Color = Color::rgb(20, 20, 20);
+/// Joint marker colour.
+pub const JOINT: Color = Color::rgb(235, 235, 235);
+const PALM: Color = Color::rgb(150, 150, 150);
+const NORMAL: Color = Color::rgb(110, 60, 170);
+const CONE: Color = Color::rgb(240, 200, 40);
+const FORCE: Color = Color::rgb(200, 20, 60);
+const OBJECT: Color = Color::rgb(120, 150, 200);
+const CENTER: Color = Color::rgb(0, 0, 0);
+const TRANSLATION: Color = Color::rgb(0, 130, 60);
+const ROTATION: Color = Color::rgb(150, 90, 0);
+const DELTA_FORCE: Color = Color::rgb(0, 90, 200);
+const ELLIPSOID: Color = Color::rgb(80, 200, 120);
+
+/// Width of link segments, pixels.
+pub const LINK_WIDTH: f64 = 7.0;
+
+/// The figure of a scenario with `opts`.
+///
+/// # Errors
+/// Scenario errors (naming the field); an item whose analysis is not available
+/// (for example `motion` without `delta_zr`, `forces` without a `force` block,
+/// or a singular grasp).
+pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure, PlotError> {
+    let (model, q) = scenario.build()?;
+    let mut ws = GraspWorkspace::new(&model);
+    let status = update(&model, &mut ws, q.as_slice()).map_err(InputError::from)?;
+    let mut scene = Scene::default();
+    let show = |s: Show| opts.show.contains(&s);
+    let size = hand_size(&ws.grasp.kin);
+    let needs_analysis = |item: &str| -> Result<(), PlotError> {
+        match status {
+            GraspStatus::Ok => Ok(()),
+            _ => Err(InputError::SingularGrasp(format!(
+                "--show {item} needs the quasi-static analysis, and G·Kc·Gᵀ or the hand compliance is singular"
+            ))
+            .into()),
+        }
+    };
+
+    if show(Show::Synergy) {
+        let z = match (&opts.synergy_z, &scenario.delta_zr) {
+            (Some(z), _) => z.clone(),
+            (None, Some(dz)) => dz.clone(),
+            (None, None) => {
+                let mut z = vec![0.0; model.nz()];
+                z[0] = 1.0;
+                z
+            }
+        };
+        if z.len() != model.nz() {
+            return Err(InputError::Invalid {
+                field: "--z".into(),
+                message: format!(
+                    "has {} values, the grasp has {} synergies",
+                    z.len(),
+                    model.nz()
+                ),
+            }
+            .into());
+        }
+        let mut q1 = vec![0.0; model.nq()];
+        model
+            .synergies
+            .activate(&z, &mut q1)
+            .map_err(InputError::from)?;
+        let mut kin1 = HandData::new(&model.hand);
+        kin1.world_from_hand = ws.grasp.kin.world_from_hand;
+        forward_kinematics(&model.hand, &mut kin1, &q1).map_err(InputError::from)?;
+        add_hand(&mut scene, &model.hand, &ws.grasp.kin, 0.65);
+        add_hand(&mut scene, &model.hand, &kin1, 0.0);
+        scene.legend(
+            format!("faded: hand at q₀; solid: q₀ + S z, z = {}", fmt_vec(&z)),
+            PALM,
+            LegendKind::Line,
+        );
+    } else if show(Show::Hand) {
+        add_hand(&mut scene, &model.hand, &ws.grasp.kin, 0.0);
+    }
+
+    if show(Show::Frames) {
+        add_frames(&mut scene, &ws.grasp.kin, 0.06 * size);
+    }
+
+    if show(Show::Object) {
+        let c = ws.grasp.object_center;
+        match opts.object {
+            Some(kind) => add_object_shape(&mut scene, kind, &c),
+            None => {
+                let mut pts = ws.grasp.contact_points.clone();
+                pts.push(c);
+                scene.push(
+                    Layer::Solid,
+                    OBJECT.alpha(0.35),
+                    Shape::Hull {
+                        points: pts,
+                        edges: vec![],
+                    },
+                );
+                scene.legend(
+                    "object: convex hull of the contacts",
+                    OBJECT.alpha(0.35),
+                    LegendKind::Fill,
+                );
+            }
+        }
+        scene.push(
+            Layer::Marker,
+            CENTER,
+            Shape::Dot {
+                p: c,
+                radius: 5.0,
+                outline: false,
+            },
+        );
+        scene.legend("object centre", CENTER, LegendKind::Dot);
+    }
+
+    if show(Show::Cones) {
+        let mu = scenario.force.as_ref().map_or(0.5, |f| f.mu);
+        let h = 0.14 * size;
+        for (p, n) in ws
+            .grasp
+            .contact_points
+            .iter()
+            .zip(&ws.grasp.contact_normals)
+        {
+            let base = p + n * h;
+            let mut pts = vec![*p];
+            pts.extend(circle(&base, n, mu * h, 32));
+            let edges = (1..=32).map(|k| (k, k % 32 + 1)).collect();
+            scene.push(
+                Layer::Solid,
+                CONE.alpha(0.4),
+                Shape::Hull { points: pts, edges },
+            );
+        }
+        scene.legend(
+            format!("friction cones, μ = {mu}"),
+            CONE.alpha(0.4),
+            LegendKind::Fill,
+        );
+    }
+
+    if show(Show::Contacts) {
+        for (p, n) in ws
+            .grasp
+            .contact_points
+            .iter()
+            .zip(&ws.grasp.contact_normals)
+        {
+            scene.push(
+                Layer::Marker,
+                CONTACT,
+                Shape::Dot {
+                    p: *p,
+                    radius: 5.5,
+                    outline: false,
+                },
+            );
+            scene.push(
+                Layer::Arrow,
+                NORMAL,
+                Shape::Arrow {
+                    from: *p,
+                    vector: n * (0.12 * size),
+                    width: 2.0,
+                },
+            );
+        }
+        scene.legend("contact points", CONTACT, LegendKind::Dot);
+        scene.legend("inward contact normals", NORMAL, LegendKind::Arrow);
+    }
+
+    if show(Show::Forces) {
+        needs_analysis("forces")?;
+        let force = scenario.force.as_ref().ok_or_else(|| InputError::Invalid {
+            field: "force".into(),
+            message: "--show forces needs a force block {mu, fmin, fmax, w}".into(),
+        })?;
+        let settings = ForceSettings {
+            mu: force.mu,
+            fmin: force.fmin,
+            fmax: force.fmax,
+            ..ForceSettings::default()
+        };
+        let w = force.w.clone().unwrap_or_else(|| vec![0.0; 6]);
+        let invalid = |e: crate::optimize::OptimizeError| InputError::Invalid {
+            field: e.field().map_or("force".into(), |f| format!("force.{f}")),
+            message: e.to_string(),
+        };
+        let mut opt = ForceOptimizer::new(&model, settings).map_err(invalid)?;
+        let sol = opt.solve(&model, &ws, &w).map_err(invalid)?;
+        match &sol.status {
+            ForceStatus::Optimal => {
+                let forces: Vec<Vector3<f64>> = (0..model.nc())
+                    .map(|i| {
+                        Vector3::new(
+                            sol.lambda[3 * i],
+                            sol.lambda[3 * i + 1],
+                            sol.lambda[3 * i + 2],
+                        )
+                    })
+                    .collect();
+                let max = forces.iter().map(|f| f.norm()).fold(0.0, f64::max);
+                let k = arrow_scale(max, 0.3 * size);
+                for (p, f) in ws.grasp.contact_points.iter().zip(&forces) {
+                    scene.push(
+                        Layer::Arrow,
+                        FORCE,
+                        Shape::Arrow {
+                            from: *p,
+                            vector: f * k,
+                            width: 3.0,
+                        },
+                    );
+                }
+                scene.legend(
+                    format!(
+                        "optimal contact forces (max friction margin), largest |f| = {} drawn {} {}",
+                        fmt(max),
+                        fmt(max * k),
+                        model.hand.length_unit
+                    ),
+                    FORCE,
+                    LegendKind::Arrow,
+                );
+            }
+            other => scene.legend(
+                format!("optimal contact forces: {}", other.as_str()),
+                FORCE,
+                LegendKind::Arrow,
+            ),
+        }
+    }
+
+    if show(Show::Motion) {
+        needs_analysis("motion")?;
+        let dz = scenario
+            .delta_zr
+            .as_ref()
+            .ok_or_else(|| InputError::Invalid {
+                field: "delta_zr".into(),
+                message: "--show motion needs the scenario's delta_zr (one value per synergy)"
+                    .into(),
+            })?;
+        let sol = quasistatic_solution(&model, &ws.qs, &DVector::from_vec(dz.clone()));
+        let c = ws.grasp.object_center;
+        let du = sol.delta_u.fixed_rows::<3>(0).into_owned();
+        let dr = sol.delta_u.fixed_rows::<3>(3).into_owned();
+        let unit = &model.hand.length_unit;
+        let kt = arrow_scale(du.norm(), 0.3 * size);
+        scene.push(
+            Layer::Arrow,
+            TRANSLATION,
+            Shape::Arrow {
+                from: c,
+                vector: du * kt,
+                width: 4.0,
+            },
+        );
+        scene.legend(
+            format!(
+                "object translation Δu, |Δu| = {} {unit} (×{})",
+                fmt(du.norm()),
+                fmt(kt)
+            ),
+            TRANSLATION,
+            LegendKind::Arrow,
+        );
+        if dr.norm() > 0.0 {
+            let axis = dr.normalize();
+            let len = 0.25 * size;
+            scene.push(
+                Layer::Arrow,
+                ROTATION,
+                Shape::Arrow {
+                    from: c,
+                    vector: axis * len,
+                    width: 4.0,
+                },
+            );
+            // A three-quarter arc about the axis shows the sense of rotation.
+            let ring = circle(&(c + axis * (0.6 * len)), &axis, 0.12 * size, 48);
+            let arc: Vec<Point3<f64>> = ring[..37].to_vec();
+            let tip = arc[arc.len() - 1];
+            let before = arc[arc.len() - 2];
+            scene.push(
+                Layer::Arrow,
+                ROTATION,
+                Shape::Polyline {
+                    points: arc,
+                    width: 2.0,
+                },
+            );
+            scene.push(
+                Layer::Arrow,
+                ROTATION,
+                Shape::Arrow {
+                    from: before,
+                    vector: (tip - before) * 1.0001,
+                    width: 2.0,
+                },
+            );
+            scene.legend(
+                format!("object rotation axis, |Δθ| = {} rad", fmt(dr.norm())),
+                ROTATION,
+                LegendKind::Arrow,
+            );
+        }
+        let dl: Vec<Vector3<f64>> = (0..model.nc())
+            .map(|i| {
+                Vector3::new(
+                    sol.delta_lambda[3 * i],
+                    sol.delta_lambda[3 * i + 1],
+                    sol.delta_lambda[3 * i + 2],
+                )
+            })
+            .collect();
+        let max = dl.iter().map(|f| f.norm()).fold(0.0, f64::max);
+        let kf = arrow_scale(max, 0.25 * size);
+        for (p, f) in ws.grasp.contact_points.iter().zip(&dl) {
+            scene.push(
+                Layer::Arrow,
+                DELTA_FORCE,
+                Shape::Arrow {
+                    from: *p,
+                    vector: f * kf,
+                    width: 3.0,
+                },
+            );
+        }
+        scene.legend(
+            format!(
+                "contact force variations Δλ for Δz_r = {}, largest {} drawn {} {unit}",
+                fmt_vec(dz),
+                fmt(max),
+                fmt(max * kf)
+            ),
+            DELTA_FORCE,
+            LegendKind::Arrow,
+        );
+    }
+
+    if show(Show::Manipulability) {
+        needs_analysis("manipulability")?;
+        let none = || {
+            InputError::SingularGrasp(
+                "--show manipulability: the grasp has no rigid-body object motion the synergies can produce".into(),
+            )
+        };
+        let gamma = homogeneous_solution(&model, &ws.grasp, &ws.qs).ok_or_else(none)?;
+        let km = kinematic_manipulability(&gamma, None, None).ok_or_else(none)?;
+        // Columns of output_directions are the object motions u = Γ_u x for unit
+        // synergy references ‖z_r‖ = 1: the translational rows span the ellipsoid.
+        let ut = km.output_directions.rows(0, 3).into_owned();
+        let svd = ut.clone().svd(true, false);
+        let w = svd.u.ok_or_else(none)?;
+        let mut axes = Matrix3::zeros();
+        for k in 0..svd.singular_values.len().min(3) {
+            axes.set_column(k, &(w.column(k) * svd.singular_values[k]));
+        }
+        let largest = svd.singular_values.iter().copied().fold(0.0, f64::max);
+        let k = arrow_scale(largest, 0.25 * size);
+        let c = ws.grasp.object_center;
+        scene.push(
+            Layer::Solid,
+            ELLIPSOID.alpha(0.35),
+            Shape::Ellipsoid {
+                center: c,
+                axes: axes * k,
+            },
+        );
+        let semi: Vec<f64> = svd.singular_values.iter().copied().collect();
+        scene.legend(
+            format!(
+                "kinematic manipulability (translation), semi-axes {} {} per unit z_r (×{})",
+                fmt_vec(&semi),
+                model.hand.length_unit,
+                fmt(k)
+            ),
+            ELLIPSOID.alpha(0.35),
+            LegendKind::Fill,
+        );
+    }
+
+    let shown: Vec<&str> = opts.show.iter().map(|s| s.name()).collect();
+    Ok(Figure {
+        title: scenario.name.clone(),
+        subtitle: format!(
+            "hand {} ({} fingers, {} joints), {} contacts · {} · {}",
+            model.hand.name,
+            model.hand.finger_count(),
+            model.nq(),
+            model.nc(),
+            shown.join(", "),
+            model.hand.length_unit
+        ),
+        unit: model.hand.length_unit.clone(),
+        scene,
+        views: opts.views.clone(),
+        size: opts.size(),
+    })
+}
+
+/// Size of the hand in its configuration: the largest extent of its joints,
+/// link ends and wrist, at least 1 unit.
+pub fn hand_size(kin: &HandData) -> f64 {
+    let mut pts: Vec<Point3<f64>> = kin
+        .link_segments
+        .iter()
+        .flat_map(|(a, b)| [*a, *b])
+        .collect();
+    pts.push(Point3::from(kin.world_from_hand.translation.vector));
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    for p in &pts {
+        lo = lo.inf(&p.coords);
+        hi = hi.sup(&p.coords);
+    }
+    (hi - lo).max().max(1.0)
+}
+
+/// Scale that draws a vector of length `max` as `target` (1 for a zero vector).
+fn arrow_scale(max: f64, target: f64) -> f64 {
+    if max > 0.0 && max.is_finite() {
+        target / max
+    } else {
+        1.0
+    }
+}
+
+/// Position of the frame origin of a homogeneous matrix.
+fn origin(m: &nalgebra::Matrix4<f64>) -> Point3<f64> {
+    Point3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)])
+}
+
+/// Adds a hand in the configuration of `kin`: palm outline through the finger
+/// bases and the wrist, links as thick segments, joints, fingertips. `fade` mixes
+/// the colours with white (0: full colour).
+pub fn add_hand(scene: &mut Scene, hand: &HandModel, kin: &HandData, fade: f64) {
+    let mut palm: Vec<Point3<f64>> = hand
+        .fingers
+        .iter()
+        .map(|f| origin(&kin.world_from_joint[f.first_joint]))
+        .collect();
+    palm.push(Point3::from(kin.world_from_hand.translation.vector));
+    scene.push(
+        Layer::Solid,
+        PALM.lighten(fade).alpha(0.45),
+        Shape::Hull {
+            points: palm,
+            edges: vec![],
+        },
+    );
+    if fade == 0.0 {
+        scene.legend(
+            "palm (finger bases and wrist)",
+            PALM.alpha(0.45),
+            LegendKind::Fill,
+        );
+    }
+    for (fi, finger) in hand.fingers.iter().enumerate() {
+        let color = FINGER_COLORS[fi % FINGER_COLORS.len()].lighten(fade);
+        let n = finger.joints.len();
+        for k in 0..n {
+            let j = finger.first_joint + k;
+            let (a, b) = kin.link_segments[j];
+            // From the joint origin to the link start (DH offsets d), then the link.
+            let o = kin.origin_world[j];
+            for (s, e) in [(o, a), (a, b)] {
+                if (e - s).norm() > 1e-9 {
+                    scene.push(
+                        Layer::Hand,
+                        color,
+                        Shape::Segment {
+                            a: s,
+                            b: e,
+                            width: LINK_WIDTH,
+                        },
+                    );
+                }
+            }
+            scene.push(
+                Layer::Marker,
+                JOINT.lighten(fade),
+                Shape::Dot {
+                    p: o,
+                    radius: 3.5,
+                    outline: true,
+                },
+            );
+        }
+        scene.push(
+            Layer::Marker,
+            FINGERTIP.lighten(fade),
+            Shape::Dot {
+                p: kin.fingertips[fi],
+                radius: 4.5,
+                outline: true,
+            },
+        );
+        if fade == 0.0 {
+            scene.legend(finger.name.clone(), color, LegendKind::Line);
+        }
+    }
+    if fade == 0.0 {
+        scene.legend("joints", JOINT, LegendKind::Dot);
+        scene.legend("fingertips", FINGERTIP, LegendKind::Dot);
+    }
+}
+
+/// Adds the frame of every joint (before its rotation; z is the joint axis) and
+/// the wrist frame, axes x, y, z in red, green, blue (SGhandFrames).
+pub fn add_frames(scene: &mut Scene, kin: &HandData, len: f64) {
+    let wrist = kin.world_from_hand.to_homogeneous();
+    let frames =
+        std::iter::once((wrist, 1.6 * len)).chain(kin.world_from_joint.iter().map(|m| (*m, len)));
+    for (m, l) in frames {
+        let o = origin(&m);
+        for (k, color) in [AXIS_X, AXIS_Y, AXIS_Z].into_iter().enumerate() {
+            let axis = Vector3::new(m[(0, k)], m[(1, k)], m[(2, k)]);
+            scene.push(
+                Layer::Marker,
+                color,
+                Shape::Segment {
+                    a: o,
+                    b: o + axis * l,
+                    width: 2.0,
+                },
+            );
+        }
+    }
+    scene.legend("frames x, y, z (joint axis = z)", AXIS_Z, LegendKind::Line);
+}
+
+/// Adds a planner object (box, sphere, cylinder; axis-aligned) centred at `c`.
+pub fn add_object_shape(scene: &mut Scene, kind: ObjectKind, c: &Point3<f64>) {
+    let color = OBJECT.alpha(0.35);
+    match kind {
+        ObjectKind::Sphere { radius } => {
+            scene.push(
+                Layer::Solid,
+                color,
+                Shape::Ellipsoid {
+                    center: *c,
+                    axes: Matrix3::identity() * radius,
+                },
+            );
+            scene.legend(
+                format!("object: sphere r = {}", fmt(radius)),
+                color,
+                LegendKind::Fill,
+            );
+        }
+        ObjectKind::Box { size } => {
+            let h = Vector3::new(size[0], size[1], size[2]) * 0.5;
+            let pts: Vec<Point3<f64>> = (0..8)
+                .map(|i| {
+                    let s = |b: usize| if i & (1 << b) != 0 { 1.0 } else { -1.0 };
+                    c + Vector3::new(s(0) * h.x, s(1) * h.y, s(2) * h.z)
+                })
+                .collect();
+            let mut edges = Vec::new();
+            for i in 0..8usize {
+                for b in 0..3 {
+                    let k = i ^ (1 << b);
+                    if i < k {
+                        edges.push((i, k));
+                    }
+                }
+            }
+            scene.push(Layer::Solid, color, Shape::Hull { points: pts, edges });
+            scene.legend(
+                format!(
+                    "object: box {} × {} × {}",
+                    fmt(size[0]),
+                    fmt(size[1]),
+                    fmt(size[2])
+                ),
+                color,
+                LegendKind::Fill,
+            );
+        }
+        ObjectKind::Cylinder { radius, height } => {
+            let z = Vector3::z();
+            let n = 48;
+            let mut pts = circle(&(c - z * (height / 2.0)), &z, radius, n);
+            pts.extend(circle(&(c + z * (height / 2.0)), &z, radius, n));
+            let mut edges: Vec<(usize, usize)> = (0..n).map(|k| (k, (k + 1) % n)).collect();
+            edges.extend((0..n).map(|k| (n + k, n + (k + 1) % n)));
+            scene.push(Layer::Solid, color, Shape::Hull { points: pts, edges });
+            scene.legend(
+                format!("object: cylinder r = {}, h = {}", fmt(radius), fmt(height)),
+                color,
+                LegendKind::Fill,
+            );
+        }
+    }
+}
+
+/// A number with 3 significant digits (no exponent for ordinary magnitudes).
+pub fn fmt(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if !(-3..6).contains(&mag) {
+        return format!("{v:.2e}");
+    }
+    let decimals = (2 - mag).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
+fn fmt_vec(v: &[f64]) -> String {
+    format!(
+        "[{}]",
+        v.iter().map(|x| fmt(*x)).collect::<Vec<_>>().join(", ")
+    )
+}

@@ -1,0 +1,128 @@
+//! `graspkit plot`: files written in both formats, deterministic, errors exit 2
+//! with a message naming the problem.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+const TRIPOD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json");
+
+fn graspkit(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_graspkit"))
+        .args(args)
+        .output()
+        .expect("run graspkit")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("graspkit-cli-plot-{}-{name}", std::process::id()))
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn writes_svg_and_png_deterministically() {
+    for ext in ["svg", "png"] {
+        let a = tmp(&format!("a.{ext}"));
+        let b = tmp(&format!("b.{ext}"));
+        for path in [&a, &b] {
+            let o = graspkit(&[
+                "plot",
+                TRIPOD,
+                "--out",
+                path.to_str().unwrap(),
+                "--view",
+                "all",
+                "--show",
+                "all",
+            ]);
+            assert!(o.status.success(), "{}", stderr(&o));
+        }
+        let bytes = std::fs::read(&a).unwrap();
+        assert_eq!(
+            bytes,
+            std::fs::read(&b).unwrap(),
+            "{ext} output differs between runs"
+        );
+        if ext == "svg" {
+            let text = String::from_utf8(bytes).unwrap();
+            let doc = roxmltree::Document::parse(&text).expect("valid XML");
+            assert_eq!(doc.root_element().attribute("width"), Some("1500"));
+            assert!(text.contains("paradigmatic_tripod_santello4"));
+        } else {
+            let dec = png::Decoder::new(std::io::Cursor::new(bytes));
+            let reader = dec.read_info().expect("PNG decodes");
+            assert_eq!((reader.info().width, reader.info().height), (1500, 1150));
+        }
+        let _ = std::fs::remove_file(&a);
+        let _ = std::fs::remove_file(&b);
+    }
+}
+
+#[test]
+fn size_option_sets_the_image_size() {
+    let out = tmp("size.png");
+    let o = graspkit(&[
+        "plot",
+        TRIPOD,
+        "--out",
+        out.to_str().unwrap(),
+        "--size",
+        "640x480",
+        "--view",
+        "front",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let dec = png::Decoder::new(std::io::Cursor::new(std::fs::read(&out).unwrap()));
+    let reader = dec.read_info().unwrap();
+    assert_eq!((reader.info().width, reader.info().height), (640, 480));
+    let _ = std::fs::remove_file(&out);
+}
+
+#[test]
+fn bad_arguments_exit_2_naming_the_problem() {
+    let out = tmp("x.jpg");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--out", out.to_str().unwrap()], ".svg or .png"),
+        (
+            vec!["--out", "x.svg", "--view", "diagonal"],
+            "unknown view `diagonal`",
+        ),
+        (
+            vec!["--out", "x.svg", "--show", "hand,hands"],
+            "unknown show item `hands`",
+        ),
+        (vec!["--out", "x.svg", "--size", "10x10"], "--size"),
+        (vec!["--out", "x.svg", "--object", "cone:3"], "--object"),
+        (
+            vec!["--out", "x.svg", "--show", "synergy", "--z", "1,2"],
+            "--z",
+        ),
+    ];
+    for (args, needle) in cases {
+        let mut all = vec!["plot", TRIPOD];
+        all.extend(args.iter());
+        let o = graspkit(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+    assert!(!out.exists());
+    // A scenario without delta_zr cannot show the quasi-static motion.
+    let text = std::fs::read_to_string(TRIPOD).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v.as_object_mut().unwrap().remove("delta_zr");
+    let scenario = tmp("no-dzr.json");
+    std::fs::write(&scenario, v.to_string()).unwrap();
+    let o = graspkit(&[
+        "plot",
+        scenario.to_str().unwrap(),
+        "--out",
+        tmp("m.svg").to_str().unwrap(),
+        "--show",
+        "motion",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("delta_zr"), "{}", stderr(&o));
+    let _ = std::fs::remove_file(&scenario);
+}
