@@ -126,3 +126,30 @@ fn bad_arguments_exit_2_naming_the_problem() {
     assert!(stderr(&o).contains("delta_zr"), "{}", stderr(&o));
     let _ = std::fs::remove_file(&scenario);
 }
+
+/// The README's figure is what the README's command makes today.
+#[test]
+fn readme_figure_is_current() {
+    let out = tmp("readme.png");
+    let o = graspkit(&[
+        "plot",
+        TRIPOD,
+        "--out",
+        out.to_str().unwrap(),
+        "--view",
+        "all",
+        "--show",
+        "hand,contacts,cones,forces,object",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let committed = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/docs/figures/tripod.png"
+    ))
+    .expect("docs/figures/tripod.png");
+    assert!(
+        std::fs::read(&out).unwrap() == committed,
+        "docs/figures/tripod.png is stale: regenerate it with the command in README.md"
+    );
+    let _ = std::fs::remove_file(&out);
+}
