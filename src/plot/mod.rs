@@ -8,6 +8,12 @@
 //! in the model's unit, legend and title on a plotters backend. One projection
 //! serves every figure, and the same input gives the same bytes.
 //!
+//! Measured on the project's 2-core machine (`benches/plot.rs`, medians of one
+//! run): for the tripod scenario, building the figure (scenario, analysis,
+//! optimiser, scene) takes 0.9 ms; one iso view with the default items draws in
+//! 0.13 ms as SVG and 3.3 ms as PNG (1100 × 800); four views with every item in
+//! 1.0 ms as SVG and 10.4 ms as PNG (1500 × 1150).
+//!
 //! ```no_run
 //! use graspkit::io::scenario::Scenario;
 //! use graspkit::plot::{figure::scenario_figure, PlotOptions, Show, View};
