@@ -383,3 +383,73 @@ fn analysis_items_need_their_inputs() {
         .to_string();
     assert!(e.starts_with("force:"), "{e}");
 }
+
+/// The drawn analysis results are the analysis's: the Δu arrow is parallel to
+/// the quasi-static Δu, and the manipulability ellipsoid's axis to the
+/// translation of the rigid-body motion reachable by the synergies.
+#[test]
+fn drawn_results_match_the_analysis() {
+    use graspkit::manipulability::{homogeneous_solution, kinematic_manipulability};
+    use graspkit::quasistatic::quasistatic_solution;
+    let s = tripod();
+    let (model, q) = s.build().unwrap();
+    let mut ws = GraspWorkspace::new(&model);
+    update(&model, &mut ws, q.as_slice()).unwrap();
+    let c = ws.grasp.object_center;
+    let dz = nalgebra::DVector::from_vec(s.delta_zr.clone().unwrap());
+    let du = quasistatic_solution(&model, &ws.qs, &dz).delta_u;
+    let du_t = Vector3::new(du[0], du[1], du[2]);
+    let fig = scenario_figure(
+        &s,
+        &options(vec![Show::Motion, Show::Manipulability], vec![View::Iso]),
+    )
+    .unwrap();
+    let arrow = fig
+        .scene
+        .items
+        .iter()
+        .find_map(|it| match it.shape {
+            Shape::Arrow {
+                from,
+                vector,
+                width,
+            } if from == c && width == 4.0 => Some(vector),
+            _ => None,
+        })
+        .expect("Δu arrow at the object centre");
+    assert!(arrow.normalize().dot(&du_t.normalize()) > 1.0 - 1e-12);
+    let gamma = homogeneous_solution(&model, &ws.grasp, &ws.qs).unwrap();
+    let km = kinematic_manipulability(&gamma, None, None).unwrap();
+    assert_eq!(
+        km.eigenvalues.len(),
+        1,
+        "the tripod has one rigid-body motion"
+    );
+    let u = km.output_directions.column(0);
+    let ut = Vector3::new(u[0], u[1], u[2]);
+    let axes = fig
+        .scene
+        .items
+        .iter()
+        .find_map(|it| match it.shape {
+            Shape::Ellipsoid { center, axes } if center == c => Some(axes),
+            _ => None,
+        })
+        .expect("ellipsoid at the object centre");
+    let a0 = axes.column(0).into_owned();
+    assert!(a0.normalize().dot(&ut.normalize()).abs() > 1.0 - 1e-9);
+    // One motion: the other two axes are flat.
+    assert!(axes.column(1).norm() < 1e-9 * a0.norm() && axes.column(2).norm() < 1e-9 * a0.norm());
+    let label = &fig
+        .scene
+        .legend
+        .iter()
+        .find(|e| e.label.starts_with("kinematic"))
+        .unwrap()
+        .label;
+    assert!(
+        label.contains(&format!("[{:.2}]", ut.norm())),
+        "{label} vs {}",
+        ut.norm()
+    );
+}
