@@ -2,9 +2,11 @@
 """Latency benchmark of `graspkit node` (not part of the default tests).
 
 rclpy publishes sensor_msgs/JointState at RATE Hz for DURATION s (paradigmatic hand,
-5 fingertip contacts, config/node.yaml otherwise, so force optimisation is requested),
-and reports the latency from each JointState's stamp to the receipt of the GraspState
-carrying that stamp (median, p99, max), GraspStates missing, and the node's CPU use.
+5 fingertip contacts, config/node.yaml otherwise: force optimisation on, a solve per
+update unless --force-rate is given), and reports the latency from each JointState's
+stamp to the receipt of the GraspState carrying that stamp (median, p99, max),
+GraspStates missing, the node's CPU use, and the force solves seen in the GraspStates
+(count, status, solve time inside the node).
 
 Usage (from the repository, after `cargo build --release` and scripts/setup-ros.sh):
     .venv/bin/python scripts/bench_node.py [--rate 1000] [--duration 10] [--binary target/release/graspkit]
@@ -31,6 +33,9 @@ def main():
     ap.add_argument("--duration", type=float, default=10.0, help="seconds of publishing")
     ap.add_argument("--binary", default=str(ROOT / "target/release/graspkit"))
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
+    ap.add_argument("--force-rate", type=float, default=0.0,
+                    help="forces.max_rate_hz of the node (0: solve at every update)")
+    ap.add_argument("--no-forces", action="store_true", help="forces.optimize: false")
     args = ap.parse_args()
 
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
@@ -51,6 +56,10 @@ def main():
     start = cfg_text.index("contacts:\n") + len("contacts:\n")
     end = cfg_text.index("# Object centre")
     cfg_text = cfg_text[:start] + five + cfg_text[end:]
+    assert "  max_rate_hz: 0\n" in cfg_text and "optimize: true" in cfg_text
+    cfg_text = cfg_text.replace("  max_rate_hz: 0\n", f"  max_rate_hz: {args.force_rate}\n")
+    if args.no_forces:
+        cfg_text = cfg_text.replace("optimize: true", "optimize: false")
     cfg = tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False)
     cfg.write(cfg_text)
     cfg.close()
@@ -64,7 +73,8 @@ def main():
     received = {}
 
     def on_state(m):
-        received[(m.header.stamp.sec, m.header.stamp.nanosec)] = (time.time_ns(), m.status, m.compute_time_us)
+        received[(m.header.stamp.sec, m.header.stamp.nanosec)] = (
+            time.time_ns(), m.status, m.compute_time_us, m.forces_status, m.forces_age_s, m.force_solve_time_us)
 
     sub = n.create_subscription(GraspState, "grasp/state", on_state, qos)
     node_side = []  # per diagnostics window: max of (update + publish) inside the node, µs
@@ -131,6 +141,12 @@ def main():
     lat = sorted((received[s][0] - (s[0] * 10**9 + s[1])) / 1e3 for s in sent if s in received)
     compute = sorted(received[s][2] for s in sent if s in received)
     missing = sum(1 for s in sent if s not in received)
+    got = [received[s] for s in sent if s in received]
+    solved = [r for r in got if r[4] == 0.0]  # forces_age_s == 0: solved at that update
+    solve_us = sorted(r[5] for r in solved)
+    by_status = {}
+    for r in got:
+        by_status[r[3]] = by_status.get(r[3], 0) + 1
 
     def pct(v, p):
         return v[min(len(v) - 1, int(p * len(v)))] if v else float("nan")
@@ -146,7 +162,12 @@ def main():
         "node_compute_time_us_median": pct(compute, 0.5),
         "node_update_and_publish_us_max": max(node_side) if node_side else float("nan"),
         "node_cpu_percent_of_one_core": 100.0 * (cpu1 - cpu0) / hz / (wall1 - wall0),
-        "forces": "not computed (no force optimiser in this build)",
+        "forces_status_counts": {["NOT_COMPUTED", "OPTIMAL", "INFEASIBLE", "NUMERICAL_FAILURE"][k]: v
+                                 for k, v in sorted(by_status.items())},
+        "force_solves": len(solved),
+        "force_solve_us_median": pct(solve_us, 0.5),
+        "force_solve_us_p99": pct(solve_us, 0.99),
+        "force_rate_limit_hz": args.force_rate,
     }
     rclpy.shutdown()
     if args.json:

@@ -10,19 +10,29 @@
 //! never panics and never writes NaN into its output (non-finite values become 0,
 //! and the status says why).
 //!
-//! Optimal contact forces come from a pluggable [`ForceStage`]. Without one
-//! ([`Pipeline::set_force_stage`] not called) the output says so
-//! ([`ForcesStatus::NotComputed`]) and carries no forces.
+//! Optimal contact forces come from a pluggable [`ForceStage`]; [`OptimizerStage`]
+//! is the one `graspkit node` plugs in (the clarabel SOCP of
+//! [`crate::optimize`]). Without one ([`Pipeline::set_force_stage`] not called) the
+//! output says so ([`ForcesStatus::NotComputed`]) and carries no forces.
+//!
+//! Two analyses are too slow for every update of a 1 kHz joint-state stream and run
+//! at a bounded rate ([`PipelineSettings::force_period`],
+//! [`PipelineSettings::epsilon_period`]): between runs the output carries the last
+//! result with its age (`forces_age_s`, `ferrari_canny_age_s`), never a result of
+//! an older contact set.
 
 use crate::analysis::{update, GraspStatus, GraspWorkspace};
 use crate::contact::{Contact, ContactType};
 use crate::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
 use crate::hand::HandModel;
 use crate::kinematics::{forward_kinematics, HandData};
+pub use crate::optimize::ForceObjective;
+use crate::optimize::{ForceOptimizer, ForceSettings, ForceStatus};
 use crate::synergy::Synergies;
+use crate::wrench_space::{ferrari_canny, EpsilonSettings, TorqueScale};
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
 use std::collections::HashMap;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Overall status of an update (the `status` of `graspkit_msgs/GraspState`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,6 +72,9 @@ pub enum ForcesStatus {
     Optimal,
     /// The force problem has no solution.
     Infeasible,
+    /// The optimiser gave no answer (iteration or time limit, numerical trouble,
+    /// a problem it does not take); the message says why.
+    NumericalFailure,
 }
 
 impl ForcesStatus {
@@ -71,6 +84,7 @@ impl ForcesStatus {
             ForcesStatus::NotComputed => 0,
             ForcesStatus::Optimal => 1,
             ForcesStatus::Infeasible => 2,
+            ForcesStatus::NumericalFailure => 3,
         }
     }
 }
@@ -182,18 +196,6 @@ pub struct LocatedContact {
     pub normal: [f64; 3],
 }
 
-/// What users choose to optimise when a force stage is present.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ForceObjective {
-    /// SynGrasp's `SGVcost`: keep forces away from the friction cone boundary and
-    /// from the force bounds.
-    SyngraspVcost,
-    /// Maximise the smallest friction margin.
-    MaxFrictionMargin,
-    /// Minimise the sum of squared contact forces.
-    MinSquaredForces,
-}
-
 /// Settings of a [`Pipeline`] (SI units).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PipelineSettings {
@@ -208,8 +210,18 @@ pub struct PipelineSettings {
     pub force_max: f64,
     /// Objective of the force stage.
     pub objective: ForceObjective,
+    /// Torsional coefficient e of soft-finger contacts, m: the largest torsional
+    /// moment per unit normal force, over μ (‖(λₜ, m/e)‖ ≤ μλₙ).
+    pub torsional_coefficient: f64,
     /// Run the force stage (when one is plugged in).
     pub optimize_forces: bool,
+    /// Shortest time between two force solves; `None`: solve at every update. The
+    /// first update of a contact set always solves.
+    pub force_period: Option<Duration>,
+    /// Shortest time between two Ferrari–Canny evaluations; `None`: never.
+    pub epsilon_period: Option<Duration>,
+    /// Friction-cone edges of the Ferrari–Canny linearisation.
+    pub epsilon_edges: usize,
 }
 
 impl Default for PipelineSettings {
@@ -219,17 +231,24 @@ impl Default for PipelineSettings {
             friction: 0.5,
             force_min: 1.0,
             force_max: 30.0,
-            objective: ForceObjective::SyngraspVcost,
+            objective: ForceObjective::Margin,
+            torsional_coefficient: 0.002,
             optimize_forces: true,
+            force_period: None,
+            epsilon_period: None,
+            epsilon_edges: 8,
         }
     }
 }
 
-/// The force problem handed to a [`ForceStage`].
+/// The force problem handed to a [`ForceStage`] (SI).
 #[derive(Debug, Clone, Copy)]
 pub struct ForceProblem<'a> {
-    /// External wrench on the object (force N, moment N·m), in the hand frame.
+    /// External wrench on the object (force N, moment N·m), in the hand frame. The
+    /// contact forces must balance it: G λ = −w.
     pub external_wrench: &'a [f64; 6],
+    /// The contacts (friction resolved), for messages naming them.
+    pub contacts: &'a [ContactInput],
     /// Friction coefficient of each contact.
     pub friction: &'a [f64],
     /// Minimum normal force, N.
@@ -238,31 +257,172 @@ pub struct ForceProblem<'a> {
     pub force_max: f64,
     /// The objective.
     pub objective: ForceObjective,
+    /// Torsional coefficient of soft fingers, m.
+    pub torsional_coefficient: f64,
+    /// Identifies the contact set: it changes whenever the model is replaced, so a
+    /// stage can keep what it built for one contact set until the next.
+    pub contact_set: u64,
+}
+
+/// What a [`ForceStage`] writes besides its outcome; sized by the pipeline.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForceResult {
+    /// Contact forces λ (length `model.nl`, H's row order).
+    pub lambda: DVector<f64>,
+    /// Moment transmitted by each contact, N·m, hand frame (zero for hard fingers).
+    pub moments: Vec<[f64; 3]>,
+    /// Smallest friction margin over the frictional contacts, N.
+    pub friction_margin: f64,
+    /// Wall time of the solve, µs.
+    pub solve_time_us: f64,
+}
+
+impl ForceResult {
+    fn new(model: &GraspModel) -> Self {
+        ForceResult {
+            lambda: DVector::zeros(model.nl),
+            moments: vec![[0.0; 3]; model.nc()],
+            friction_margin: 0.0,
+            solve_time_us: 0.0,
+        }
+    }
 }
 
 /// Outcome of a force stage.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ForceOutcome {
-    /// `lambda` (length `model.nl`, the row order of H) was written.
-    Optimal {
-        /// Ferrari–Canny ε of the grasp, when the stage computes it.
-        ferrari_canny: Option<f64>,
-    },
-    /// No contact forces satisfy equilibrium, friction and bounds.
+    /// The [`ForceResult`] holds the optimum.
+    Optimal,
+    /// No contact forces satisfy equilibrium, friction and bounds; the message
+    /// names the binding constraints.
     Infeasible(String),
+    /// No answer (solver limits, numerical trouble, a problem the stage does not
+    /// take); the message says why.
+    NumericalFailure(String),
 }
 
-/// A contact-force optimiser plugged into the pipeline (the clarabel-based
-/// `graspkit::optimize` when it lands). Runs after a successful analysis.
+/// A contact-force optimiser plugged into the pipeline ([`OptimizerStage`], or a
+/// user's own). Runs after a successful analysis.
 pub trait ForceStage: Send {
-    /// Solves for the contact forces of the analysed grasp, writing `lambda`.
+    /// Solves for the contact forces of the analysed grasp, writing `result`.
     fn solve(
         &mut self,
         model: &GraspModel,
         ws: &GraspWorkspace,
         problem: &ForceProblem<'_>,
-        lambda: &mut DVector<f64>,
+        result: &mut ForceResult,
     ) -> ForceOutcome;
+}
+
+/// The force stage of `graspkit node`: [`crate::optimize::ForceOptimizer`] (a
+/// clarabel SOCP, global optimum or an infeasibility certificate). The optimiser
+/// is built when the contact set changes and otherwise kept, so that clarabel's
+/// problem structure is reused and each update only rewrites its numbers.
+#[derive(Debug, Default)]
+pub struct OptimizerStage {
+    optimizer: Option<ForceOptimizer>,
+    contact_set: Option<u64>,
+    builds: usize,
+}
+
+impl OptimizerStage {
+    /// A stage with no optimiser yet (built at the first solve).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// How many optimisers were built (one per contact set) plus clarabel
+    /// set-ups inside them (a change of the internal-force dimension).
+    pub fn builds(&self) -> usize {
+        self.builds
+            + self
+                .optimizer
+                .as_ref()
+                .map_or(0, |o| o.builds().saturating_sub(1))
+    }
+}
+
+fn binding_message(
+    binding: &[crate::optimize::BindingConstraint],
+    contacts: &[ContactInput],
+) -> String {
+    let mut msg = String::from("no contact forces satisfy equilibrium, friction and bounds");
+    if binding.is_empty() {
+        return msg;
+    }
+    msg.push_str("; binding: ");
+    // The largest shares; the rest are rarely informative.
+    const SHOWN: usize = 4;
+    for (k, b) in binding.iter().take(SHOWN).enumerate() {
+        if k > 0 {
+            msg.push_str(", ");
+        }
+        msg.push_str(b.kind.as_str());
+        if let Some(i) = b.contact {
+            let name = contacts.get(i).map_or("?", |c| c.finger.as_str());
+            msg.push_str(&format!(" of contacts[{i}] ({name})"));
+        }
+        msg.push_str(&format!(" {:.0} %", 100.0 * b.weight));
+    }
+    if binding.len() > SHOWN {
+        msg.push_str(&format!(" and {} more", binding.len() - SHOWN));
+    }
+    msg
+}
+
+impl ForceStage for OptimizerStage {
+    fn solve(
+        &mut self,
+        model: &GraspModel,
+        ws: &GraspWorkspace,
+        problem: &ForceProblem<'_>,
+        result: &mut ForceResult,
+    ) -> ForceOutcome {
+        if self.contact_set != Some(problem.contact_set) || self.optimizer.is_none() {
+            self.optimizer = None;
+            self.contact_set = Some(problem.contact_set);
+            let settings = ForceSettings {
+                objective: problem.objective,
+                mu: problem.friction.first().copied().unwrap_or(0.5),
+                contact_mu: Some(problem.friction.to_vec()),
+                fmin: problem.force_min,
+                fmax: problem.force_max,
+                torsional_coefficient: problem.torsional_coefficient,
+                ..ForceSettings::default()
+            };
+            match ForceOptimizer::new(model, settings) {
+                Ok(o) => {
+                    self.optimizer = Some(o);
+                    self.builds += 1;
+                }
+                Err(e) => return ForceOutcome::NumericalFailure(format!("force optimiser: {e}")),
+            }
+        }
+        let Some(opt) = self.optimizer.as_mut() else {
+            return ForceOutcome::NumericalFailure("force optimiser not built".into());
+        };
+        let sol = match opt.solve(model, ws, problem.external_wrench) {
+            Ok(s) => s,
+            Err(e) => return ForceOutcome::NumericalFailure(format!("force optimiser: {e}")),
+        };
+        result.solve_time_us = sol.solve_time.as_secs_f64() * 1e6;
+        match &sol.status {
+            ForceStatus::Optimal => {
+                result.lambda.copy_from(&sol.lambda);
+                for (m, c) in result.moments.iter_mut().zip(&sol.contacts) {
+                    *m = [c.moment.x, c.moment.y, c.moment.z];
+                }
+                result.friction_margin = sol.friction_margin;
+                ForceOutcome::Optimal
+            }
+            ForceStatus::Infeasible { binding } => {
+                ForceOutcome::Infeasible(binding_message(binding, problem.contacts))
+            }
+            ForceStatus::NumericalFailure { reason } => {
+                ForceOutcome::NumericalFailure(format!("force optimiser: {reason}"))
+            }
+        }
+    }
 }
 
 /// The result of one update, reused between updates.
@@ -302,16 +462,37 @@ pub struct GraspOutput {
     pub dist_singular_configuration: f64,
     /// Uniformity of transformation.
     pub uniformity_of_transformation: f64,
-    /// Ferrari–Canny ε (0 unless the force stage computes it).
+    /// Ferrari–Canny ε (L1 grasp wrench space, torques over the largest contact
+    /// distance from the centre), of the last evaluation of this contact set; 0
+    /// when not evaluated yet (see `ferrari_canny_age_s`).
     pub ferrari_canny: f64,
+    /// Age of `ferrari_canny`, s: 0 when evaluated at this update; −1 when it has
+    /// not been evaluated for this contact set (off, or not yet its turn).
+    pub ferrari_canny_age_s: f64,
     /// Status of the contact forces.
     pub forces_status: ForcesStatus,
     /// Contact force of each contact, N (empty unless `Optimal`).
     pub contact_forces: Vec<[f64; 3]>,
-    /// Net contact wrench on the object G·λ (empty unless `Optimal`).
+    /// Moment transmitted by each contact, N·m (zero for hard fingers; empty
+    /// unless `Optimal`).
+    pub contact_moments: Vec<[f64; 3]>,
+    /// Net contact wrench on the object G·λ = −w; `Some` only when the forces
+    /// were solved at this update and are optimal.
     pub object_wrench: Option<[f64; 6]>,
-    /// min over contacts of μ·f_n − |f_t|, N (0 unless `Optimal`).
+    /// min over frictional contacts of μ·f_n − |f_t| (soft fingers:
+    /// μ·f_n − ‖(f_t, m/e)‖), N (0 unless `Optimal`).
     pub friction_margin: f64,
+    /// Age of the forces, s: 0 when solved at this update, > 0 when the force rate
+    /// limit reused the last solve of this contact set; −1 when no forces.
+    pub forces_age_s: f64,
+    /// Wall time of the last force solve, µs (0 if none).
+    pub force_solve_time_us: f64,
+    /// Whether this update ran the force stage.
+    pub forces_solved: bool,
+    /// Whether this update evaluated the Ferrari–Canny ε.
+    pub epsilon_evaluated: bool,
+    /// Wall time of the last Ferrari–Canny evaluation, µs (0 if none).
+    pub epsilon_time_us: f64,
     /// Synergy values z = S⁺(q − q0).
     pub synergy_reference: Vec<f64>,
     /// Wall time of the update, µs.
@@ -339,10 +520,17 @@ impl GraspOutput {
             dist_singular_configuration: 0.0,
             uniformity_of_transformation: 0.0,
             ferrari_canny: 0.0,
+            ferrari_canny_age_s: -1.0,
             forces_status: ForcesStatus::NotComputed,
             contact_forces: Vec::new(),
+            contact_moments: Vec::new(),
             object_wrench: None,
             friction_margin: 0.0,
+            forces_age_s: -1.0,
+            force_solve_time_us: 0.0,
+            forces_solved: false,
+            epsilon_evaluated: false,
+            epsilon_time_us: 0.0,
             synergy_reference: Vec::new(),
             compute_time_us: 0.0,
         }
@@ -363,10 +551,15 @@ impl GraspOutput {
         self.dist_singular_configuration = 0.0;
         self.uniformity_of_transformation = 0.0;
         self.ferrari_canny = 0.0;
+        self.ferrari_canny_age_s = -1.0;
         self.forces_status = ForcesStatus::NotComputed;
         self.contact_forces.clear();
+        self.contact_moments.clear();
         self.object_wrench = None;
         self.friction_margin = 0.0;
+        self.forces_age_s = -1.0;
+        self.forces_solved = false;
+        self.epsilon_evaluated = false;
     }
 }
 
@@ -385,7 +578,14 @@ struct ActiveGrasp {
     ws: GraspWorkspace,
     contacts: Vec<ContactInput>,
     friction: Vec<f64>,
-    lambda: DVector<f64>,
+    /// Identifies this contact set for the force stage.
+    id: u64,
+    force: ForceResult,
+    /// The last force solve of this contact set: outcome and when.
+    last_solve: Option<(ForceOutcome, Instant)>,
+    /// The last Ferrari–Canny ε of this contact set and when.
+    epsilon: Option<(f64, Instant)>,
+    wrench_out: DVector<f64>,
 }
 
 /// Statistics of what a joint-state message did.
@@ -412,6 +612,9 @@ pub struct Pipeline {
     z: DVector<f64>,
     wrench: [f64; 6],
     grasp: Option<ActiveGrasp>,
+    contact_sets: u64,
+    /// Last Ferrari–Canny evaluation (any contact set): the rate bound is global.
+    last_epsilon: Option<Instant>,
     force_stage: Option<Box<dyn ForceStage>>,
     output: GraspOutput,
 }
@@ -466,6 +669,18 @@ impl Pipeline {
                 settings.force_min, settings.force_max
             )));
         }
+        if !(settings.torsional_coefficient.is_finite() && settings.torsional_coefficient > 0.0) {
+            return Err(invalid(format!(
+                "forces.torsional_coefficient: {} must be positive (m)",
+                settings.torsional_coefficient
+            )));
+        }
+        if settings.epsilon_edges < 3 {
+            return Err(invalid(format!(
+                "ferrari_canny.edges: {} must be >= 3",
+                settings.epsilon_edges
+            )));
+        }
         let joint_names: Vec<String> = hand.joint_names().map(str::to_string).collect();
         let mut joint_lookup: HashMap<String, usize> = joint_names
             .iter()
@@ -505,6 +720,8 @@ impl Pipeline {
             z: DVector::zeros(nz),
             wrench: [0.0; 6],
             grasp: None,
+            contact_sets: 0,
+            last_epsilon: None,
             force_stage: None,
             output: GraspOutput::new(),
         };
@@ -727,13 +944,17 @@ impl Pipeline {
         )
         .map_err(|e| reject(RejectReason::InvalidGrasp, format!("contacts: {e}")))?;
         let ws = GraspWorkspace::new(&model);
-        let nl = model.nl;
+        self.contact_sets += 1;
         self.grasp = Some(ActiveGrasp {
+            force: ForceResult::new(&model),
             model,
             ws,
             contacts: resolved,
             friction,
-            lambda: DVector::zeros(nl),
+            id: self.contact_sets,
+            last_solve: None,
+            epsilon: None,
+            wrench_out: DVector::zeros(6),
         });
         Ok(())
     }
@@ -838,6 +1059,12 @@ impl Pipeline {
 
     /// Runs one update with the current inputs.
     pub fn update(&mut self) -> &GraspOutput {
+        self.update_at(Instant::now())
+    }
+
+    /// Runs one update with the current inputs, `now` being the time the rate
+    /// bounds of the force solve and of ε are measured against.
+    pub fn update_at(&mut self, now: Instant) -> &GraspOutput {
         let t0 = Instant::now();
         let out = &mut self.output;
         out.message.clear();
@@ -859,28 +1086,26 @@ impl Pipeline {
             }
             Some(g) => {
                 out.contacts.clone_from(&g.contacts);
-                Self::analyse(
-                    g,
-                    self.q.as_slice(),
-                    &self.settings,
-                    &self.wrench,
-                    self.force_stage.as_deref_mut(),
-                    out,
-                );
+                let analysed = Self::analyse(g, self.q.as_slice(), out);
+                if analysed {
+                    Self::epsilon(g, &self.settings, &mut self.last_epsilon, now, out);
+                    Self::forces(
+                        g,
+                        &self.settings,
+                        &self.wrench,
+                        self.force_stage.as_deref_mut(),
+                        now,
+                        out,
+                    );
+                }
             }
         }
         out.compute_time_us = t0.elapsed().as_secs_f64() * 1e6;
         &self.output
     }
 
-    fn analyse(
-        g: &mut ActiveGrasp,
-        q: &[f64],
-        settings: &PipelineSettings,
-        wrench: &[f64; 6],
-        stage: Option<&mut (dyn ForceStage + 'static)>,
-        out: &mut GraspOutput,
-    ) {
+    /// The grasp analysis; `true` when it is complete (status `Ok`).
+    fn analyse(g: &mut ActiveGrasp, q: &[f64], out: &mut GraspOutput) -> bool {
         let status = match update(&g.model, &mut g.ws, q) {
             Ok(s) => s,
             Err(e) => {
@@ -888,7 +1113,7 @@ impl Pipeline {
                 // with the centroid as centre): no normal, no grasp.
                 out.status = OutputStatus::Singular;
                 out.message.push_str(&e.to_string());
-                return;
+                return false;
             }
         };
         let data = &g.ws.grasp;
@@ -921,13 +1146,13 @@ impl Pipeline {
                 out.message.push_str(
                     "G·Kc·Gᵀ is singular: the contacts do not constrain every object motion",
                 );
-                return;
+                return false;
             }
             GraspStatus::SingularHand => {
                 out.status = OutputStatus::Singular;
                 out.message
                     .push_str("the hand compliance is not positive definite");
-                return;
+                return false;
             }
         }
         out.status = OutputStatus::Ok;
@@ -939,53 +1164,157 @@ impl Pipeline {
         }
         out.internal_forces_dim = g.ws.subspaces.internal_forces_dim();
         out.rigid_body_motions_dim = g.ws.subspaces.rigid_body_dim();
+        true
+    }
+
+    /// Ferrari–Canny ε at most once per `epsilon_period` (Qhull allocates and takes
+    /// 0.2–1 ms: too slow for every update of a 1 kHz stream).
+    fn epsilon(
+        g: &mut ActiveGrasp,
+        settings: &PipelineSettings,
+        last: &mut Option<Instant>,
+        now: Instant,
+        out: &mut GraspOutput,
+    ) {
+        let Some(period) = settings.epsilon_period else {
+            return;
+        };
+        let due = last.is_none_or(|t| now.saturating_duration_since(t) >= period);
+        if due {
+            *last = Some(now);
+            out.epsilon_evaluated = true;
+            // One μ for the whole wrench space: the smallest, so ε never
+            // overstates the grasp when contacts have different friction.
+            let mu = g.friction.iter().copied().fold(f64::INFINITY, f64::min);
+            let eps = EpsilonSettings {
+                mu,
+                edges: settings.epsilon_edges,
+                torsional: mu * settings.torsional_coefficient,
+                torque_scale: TorqueScale::MaxContactDistance,
+            };
+            let t = Instant::now();
+            match ferrari_canny(&g.model, &g.ws.grasp, &eps) {
+                Ok(e) if e.epsilon.is_finite() => g.epsilon = Some((e.epsilon, now)),
+                Ok(_) => g.epsilon = None,
+                Err(e) => {
+                    g.epsilon = None;
+                    push_note(&mut out.message, &format!("ferrari_canny: {e}"));
+                }
+            }
+            out.epsilon_time_us = t.elapsed().as_secs_f64() * 1e6;
+        }
+        if let Some((e, at)) = g.epsilon {
+            out.ferrari_canny = e;
+            out.ferrari_canny_age_s = now.saturating_duration_since(at).as_secs_f64();
+        }
+    }
+
+    /// The force stage, at most once per `force_period` (the first update of a
+    /// contact set always solves); between solves the last result is reported
+    /// with its age.
+    fn forces(
+        g: &mut ActiveGrasp,
+        settings: &PipelineSettings,
+        wrench: &[f64; 6],
+        stage: Option<&mut (dyn ForceStage + 'static)>,
+        now: Instant,
+        out: &mut GraspOutput,
+    ) {
         if !settings.optimize_forces {
-            out.message
-                .push_str("contact forces not computed: force optimisation is off");
+            push_note(
+                &mut out.message,
+                "contact forces not computed: force optimisation is off",
+            );
             return;
         }
         let Some(stage) = stage else {
-            out.message
-                .push_str("contact forces not computed: no force optimiser in this build");
+            push_note(
+                &mut out.message,
+                "contact forces not computed: no force optimiser in this build",
+            );
             return;
         };
-        let problem = ForceProblem {
-            external_wrench: wrench,
-            friction: &g.friction,
-            force_min: settings.force_min,
-            force_max: settings.force_max,
-            objective: settings.objective,
+        let due = match (&g.last_solve, settings.force_period) {
+            (None, _) | (_, None) => true,
+            (Some((_, at)), Some(p)) => now.saturating_duration_since(*at) >= p,
         };
-        match stage.solve(&g.model, &g.ws, &problem, &mut g.lambda) {
+        if due {
+            let problem = ForceProblem {
+                external_wrench: wrench,
+                contacts: &g.contacts,
+                friction: &g.friction,
+                force_min: settings.force_min,
+                force_max: settings.force_max,
+                objective: settings.objective,
+                torsional_coefficient: settings.torsional_coefficient,
+                contact_set: g.id,
+            };
+            let mut outcome = stage.solve(&g.model, &g.ws, &problem, &mut g.force);
+            if outcome == ForceOutcome::Optimal {
+                let bad = g
+                    .force
+                    .lambda
+                    .iter()
+                    .chain(g.force.moments.iter().flatten())
+                    .chain(std::iter::once(&g.force.friction_margin))
+                    .any(|v| !v.is_finite());
+                if bad {
+                    outcome = ForceOutcome::NumericalFailure(
+                        "force optimiser returned a non-finite value".into(),
+                    );
+                }
+            }
+            g.last_solve = Some((outcome, now));
+            out.forces_solved = true;
+        }
+        out.force_solve_time_us = finite(g.force.solve_time_us);
+        let Some((outcome, at)) = &g.last_solve else {
+            return;
+        };
+        match outcome {
             ForceOutcome::Infeasible(why) => {
                 out.status = OutputStatus::ForceInfeasible;
                 out.forces_status = ForcesStatus::Infeasible;
-                out.message.push_str(&why);
+                push_note(&mut out.message, why);
             }
-            ForceOutcome::Optimal { ferrari_canny } => {
-                if let Some(i) = g.lambda.iter().position(|v| !v.is_finite()) {
-                    out.status = OutputStatus::ForceInfeasible;
-                    out.forces_status = ForcesStatus::Infeasible;
-                    out.message
-                        .push_str(&format!("force optimiser returned a non-finite λ[{i}]"));
-                    return;
-                }
+            ForceOutcome::NumericalFailure(why) => {
+                out.forces_status = ForcesStatus::NumericalFailure;
+                push_note(&mut out.message, why);
+            }
+            ForceOutcome::Optimal => {
                 out.forces_status = ForcesStatus::Optimal;
-                out.ferrari_canny = ferrari_canny.map_or(0.0, finite);
-                let mut margin = f64::INFINITY;
-                for (i, n) in data.contact_normals.iter().enumerate() {
-                    let f = Vector3::new(g.lambda[3 * i], g.lambda[3 * i + 1], g.lambda[3 * i + 2]);
-                    out.contact_forces.push([f.x, f.y, f.z]);
-                    let fn_ = f.dot(n);
-                    let ft = (f - n * fn_).norm();
-                    margin = margin.min(g.friction[i] * fn_ - ft);
+                out.forces_age_s = now.saturating_duration_since(*at).as_secs_f64();
+                let nc = g.contacts.len();
+                for i in 0..nc {
+                    let l = &g.force.lambda;
+                    out.contact_forces
+                        .push([l[3 * i], l[3 * i + 1], l[3 * i + 2]]);
                 }
-                out.friction_margin = finite(margin);
-                let w = &data.g * &g.lambda;
-                out.object_wrench = Some([w[0], w[1], w[2], w[3], w[4], w[5]]);
+                out.contact_moments.extend_from_slice(&g.force.moments);
+                out.friction_margin = g.force.friction_margin;
+                if out.forces_solved {
+                    // The net contact wrench of the forces just solved, with the G
+                    // they were solved for.
+                    g.ws.grasp.g.mul_to(&g.force.lambda, &mut g.wrench_out);
+                    let w = &g.wrench_out;
+                    out.object_wrench = Some([w[0], w[1], w[2], w[3], w[4], w[5]]);
+                } else {
+                    push_note(
+                        &mut out.message,
+                        "contact forces of the last solve (force rate limit)",
+                    );
+                }
             }
         }
     }
+}
+
+/// Appends a note to a status message ("; " between notes).
+fn push_note(message: &mut String, note: &str) {
+    if !message.is_empty() {
+        message.push_str("; ");
+    }
+    message.push_str(note);
 }
 
 #[cfg(test)]
@@ -1156,12 +1485,11 @@ mod tests {
             _: &GraspModel,
             _: &GraspWorkspace,
             _: &ForceProblem<'_>,
-            lambda: &mut DVector<f64>,
+            r: &mut ForceResult,
         ) -> ForceOutcome {
-            lambda.copy_from_slice(&self.0);
-            ForceOutcome::Optimal {
-                ferrari_canny: None,
-            }
+            r.lambda.copy_from_slice(&self.0);
+            r.friction_margin = 0.25;
+            ForceOutcome::Optimal
         }
     }
 
@@ -1172,7 +1500,7 @@ mod tests {
             _: &GraspModel,
             _: &GraspWorkspace,
             p: &ForceProblem<'_>,
-            _: &mut DVector<f64>,
+            _: &mut ForceResult,
         ) -> ForceOutcome {
             ForceOutcome::Infeasible(format!(
                 "no forces within [{}, {}] N balance the load",
@@ -1216,5 +1544,136 @@ mod tests {
         for k in 0..6 {
             assert!((w[k] - ow[k]).abs() < 1e-12);
         }
+    }
+
+    fn optimizer_pipeline(settings: PipelineSettings) -> Pipeline {
+        let mut p = paradigmatic_pipeline();
+        p.settings = PipelineSettings {
+            stiffness: p.settings.stiffness.clone(),
+            ..settings
+        };
+        p.set_force_stage(Box::new(OptimizerStage::new()));
+        p
+    }
+
+    fn check_forces(out: &GraspOutput, w: &[f64; 6]) {
+        assert_eq!(out.forces_status, ForcesStatus::Optimal, "{}", out.message);
+        let g = DMatrix::from_row_slice(6, out.grasp_matrix_cols, &out.grasp_matrix);
+        let lambda = DVector::from_iterator(
+            out.grasp_matrix_cols,
+            out.contact_forces.iter().flatten().copied(),
+        );
+        let gl = &g * &lambda;
+        let ow = out.object_wrench.expect("object wrench");
+        let scale = 1.0 + w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut margin = f64::INFINITY;
+        for k in 0..6 {
+            assert!(
+                (gl[k] + w[k]).abs() <= 1e-6 * scale,
+                "G λ = {gl} vs w {w:?}"
+            );
+            assert!((ow[k] - gl[k]).abs() <= 1e-12 * scale);
+        }
+        for ((f, n), c) in out
+            .contact_forces
+            .iter()
+            .zip(&out.contact_normals)
+            .zip(&out.contacts)
+        {
+            let f = Vector3::from(*f);
+            let n = Vector3::from(*n);
+            let fn_ = f.dot(&n);
+            let ft = (f - n * fn_).norm();
+            assert!(fn_ >= 1.0 - 1e-6 && f.norm() <= 30.0 + 1e-6, "{f}");
+            assert!(ft <= c.friction * fn_ + 1e-9);
+            margin = margin.min(c.friction * fn_ - ft);
+        }
+        assert!((margin - out.friction_margin).abs() < 1e-9);
+    }
+
+    #[test]
+    fn optimizer_stage_balances_the_load() {
+        let mut p = optimizer_pipeline(PipelineSettings::default());
+        p.set_contacts(&tripod()).unwrap();
+        let out = p.update().clone();
+        assert_eq!(out.status, OutputStatus::Ok, "{}", out.message);
+        check_forces(&out, &[0.0; 6]);
+        assert!(out.friction_margin > 0.0 && out.forces_age_s == 0.0);
+        assert!(out.force_solve_time_us > 0.0);
+        let w = [0.3, -0.2, -1.5, 0.01, 0.0, -0.005];
+        p.set_external_wrench(w).unwrap();
+        let out = p.update().clone();
+        check_forces(&out, &w);
+        // Too heavy for 3 × 30 N: infeasible, the binding constraints named.
+        p.set_external_wrench([0.0, 0.0, -200.0, 0.0, 0.0, 0.0])
+            .unwrap();
+        let out = p.update().clone();
+        assert_eq!(out.status, OutputStatus::ForceInfeasible);
+        assert_eq!(out.forces_status, ForcesStatus::Infeasible);
+        assert!(out.message.contains("binding: "), "{}", out.message);
+        assert!(out.message.contains("max_force"), "{}", out.message);
+        assert!(out.contact_forces.is_empty() && out.object_wrench.is_none());
+        p.set_external_wrench(w).unwrap();
+        check_forces(p.update(), &w);
+    }
+
+    #[test]
+    fn optimizer_stage_rebuilds_only_on_a_new_contact_set() {
+        let mut p = paradigmatic_pipeline();
+        p.set_contacts(&tripod()).unwrap();
+        p.update();
+        let friction = [0.5; 3];
+        let mut stage = OptimizerStage::new();
+        let grasp = p.grasp.as_mut().unwrap();
+        let mut problem = ForceProblem {
+            external_wrench: &[0.0; 6],
+            contacts: &grasp.contacts,
+            friction: &friction,
+            force_min: 1.0,
+            force_max: 30.0,
+            objective: ForceObjective::Margin,
+            torsional_coefficient: 0.002,
+            contact_set: 7,
+        };
+        let mut r = ForceResult::new(&grasp.model);
+        for _ in 0..3 {
+            let o = stage.solve(&grasp.model, &grasp.ws, &problem, &mut r);
+            assert_eq!(o, ForceOutcome::Optimal);
+        }
+        assert_eq!(stage.builds(), 1);
+        problem.contact_set = 8;
+        stage.solve(&grasp.model, &grasp.ws, &problem, &mut r);
+        assert_eq!(stage.builds(), 2);
+    }
+
+    #[test]
+    fn force_and_epsilon_rates_are_bounded() {
+        let mut p = optimizer_pipeline(PipelineSettings {
+            force_period: Some(Duration::from_millis(10)),
+            epsilon_period: Some(Duration::from_millis(100)),
+            ..PipelineSettings::default()
+        });
+        p.set_contacts(&tripod()).unwrap();
+        let t0 = Instant::now();
+        let out = p.update_at(t0).clone();
+        assert!(out.forces_solved && out.epsilon_evaluated);
+        assert!(out.ferrari_canny > 0.0 && out.ferrari_canny_age_s == 0.0);
+        let out = p.update_at(t0 + Duration::from_millis(5)).clone();
+        assert!(!out.forces_solved && !out.epsilon_evaluated);
+        assert_eq!(out.forces_status, ForcesStatus::Optimal);
+        assert!((out.forces_age_s - 0.005).abs() < 1e-9);
+        assert!((out.ferrari_canny_age_s - 0.005).abs() < 1e-9);
+        assert!(out.object_wrench.is_none() && out.contact_forces.len() == 3);
+        let out = p.update_at(t0 + Duration::from_millis(10)).clone();
+        assert!(out.forces_solved && !out.epsilon_evaluated);
+        check_forces(&out, &[0.0; 6]);
+        // A new contact set solves at once; its ε waits for the next slot.
+        p.set_contacts(&tripod()).unwrap();
+        let out = p.update_at(t0 + Duration::from_millis(11)).clone();
+        assert!(out.forces_solved && !out.epsilon_evaluated);
+        assert_eq!(out.ferrari_canny, 0.0);
+        assert_eq!(out.ferrari_canny_age_s, -1.0);
+        let out = p.update_at(t0 + Duration::from_millis(100)).clone();
+        assert!(out.epsilon_evaluated && out.ferrari_canny > 0.0);
     }
 }

@@ -93,8 +93,16 @@ fn bad_config_and_domain_are_reported() {
             "max_rate_hz",
         ),
         (
-            default.replace("objective: syngrasp_vcost", "objective: fastest"),
+            default.replace("objective: margin", "objective: fastest"),
             "forces.objective",
+        ),
+        (
+            default.replace("torsional_coefficient: 0.002", "torsional_coefficient: 0"),
+            "forces.torsional_coefficient",
+        ),
+        (
+            default.replace("  rate_hz: 10", "  rate_hz: -5"),
+            "ferrari_canny.rate_hz",
         ),
     ];
     for (i, (text, expected)) in cases.iter().enumerate() {

@@ -12,12 +12,15 @@ use super::{builtin, InputError, InputResult};
 use crate::contact::ContactType;
 use crate::grasp::{Stiffness, StiffnessSpec};
 use crate::hand::HandModel;
-use crate::pipeline::{ContactInput, ContactSetInput, ForceObjective, Pipeline, PipelineSettings};
+use crate::pipeline::{
+    ContactInput, ContactSetInput, ForceObjective, OptimizerStage, Pipeline, PipelineSettings,
+};
 use crate::synergy::Synergies;
 use nalgebra::{DMatrix, DVector};
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 /// A contact of the default contact set.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -88,18 +91,53 @@ fn unit_stiffness() -> StiffnessValue {
     StiffnessValue::Scalar(1.0)
 }
 
-/// The force stage.
+/// The force stage ([`crate::optimize`], a clarabel SOCP).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ForcesConfig {
-    /// Optimise contact forces at each update (needs the force optimiser).
+    /// Optimise contact forces (off: GraspState says FORCES_NOT_COMPUTED).
     pub optimize: bool,
-    /// `syngrasp_vcost`, `max_friction_margin` or `min_squared_forces`.
+    /// `margin`, `min_normal` or `min_torque` ([`ForceObjective`]).
     pub objective: String,
     /// Minimum normal force per contact, N.
     pub min_normal: f64,
     /// Maximum force per contact, N.
     pub max: f64,
+    /// Torsional coefficient e of soft-finger contacts, m (‖(λₜ, m/e)‖ ≤ μλₙ).
+    #[serde(default = "default_torsional")]
+    pub torsional_coefficient: f64,
+    /// Most force solves per second; 0: one per update.
+    #[serde(default)]
+    pub max_rate_hz: f64,
+}
+
+fn default_torsional() -> f64 {
+    0.002
+}
+
+/// The Ferrari–Canny ε of GraspState (Qhull; 0.2–1 ms per evaluation, so at a
+/// bounded rate).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EpsilonConfig {
+    /// Most evaluations per second; 0: never (GraspState.ferrari_canny stays 0).
+    pub rate_hz: f64,
+    /// Friction-cone edges of the linearisation (≥ 3).
+    #[serde(default = "default_edges")]
+    pub edges: usize,
+}
+
+fn default_edges() -> usize {
+    8
+}
+
+impl Default for EpsilonConfig {
+    fn default() -> Self {
+        EpsilonConfig {
+            rate_hz: 10.0,
+            edges: 8,
+        }
+    }
 }
 
 /// Topic names (relative names resolve in the node's namespace).
@@ -192,6 +230,9 @@ pub struct NodeConfig {
     pub friction: f64,
     /// Force optimisation.
     pub forces: ForcesConfig,
+    /// Ferrari–Canny ε; absent: 10 Hz, 8 edges.
+    #[serde(default)]
+    pub ferrari_canny: EpsilonConfig,
     /// Topic names.
     pub topics: TopicsConfig,
     /// QoS.
@@ -228,6 +269,11 @@ fn stiffness(v: &StiffnessValue, field: &str) -> InputResult<Stiffness> {
             Stiffness::Matrix(DMatrix::from_fn(rows.len(), cols, |r, c| rows[r][c]))
         }
     })
+}
+
+/// The period of a rate in Hz; `None` for 0 (no bound, or never, by context).
+fn period(rate_hz: f64) -> Option<Duration> {
+    (rate_hz > 0.0).then(|| Duration::from_secs_f64(1.0 / rate_hz))
 }
 
 impl NodeConfig {
@@ -280,15 +326,10 @@ impl NodeConfig {
     /// # Errors
     /// An unknown name.
     pub fn objective(&self) -> InputResult<ForceObjective> {
-        match self.forces.objective.as_str() {
-            "syngrasp_vcost" => Ok(ForceObjective::SyngraspVcost),
-            "max_friction_margin" => Ok(ForceObjective::MaxFrictionMargin),
-            "min_squared_forces" => Ok(ForceObjective::MinSquaredForces),
-            other => Err(invalid(
-                "forces.objective",
-                format!("unknown objective `{other}` (syngrasp_vcost, max_friction_margin, min_squared_forces)"),
-            )),
-        }
+        self.forces
+            .objective
+            .parse()
+            .map_err(|e: String| invalid("forces.objective", e))
     }
 
     /// The default contact set.
@@ -320,6 +361,14 @@ impl NodeConfig {
                 "max_rate_hz",
                 format!("{} must be >= 0", self.max_rate_hz),
             ));
+        }
+        for (name, v) in [
+            ("forces.max_rate_hz", self.forces.max_rate_hz),
+            ("ferrari_canny.rate_hz", self.ferrari_canny.rate_hz),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(name, format!("{v} must be >= 0")));
+            }
         }
         if !(self.diagnostics_period_s.is_finite() && self.diagnostics_period_s > 0.0) {
             return Err(invalid(
@@ -427,10 +476,17 @@ impl NodeConfig {
             force_min: self.forces.min_normal,
             force_max: self.forces.max,
             objective: self.objective()?,
+            torsional_coefficient: self.forces.torsional_coefficient,
             optimize_forces: self.forces.optimize,
+            force_period: period(self.forces.max_rate_hz),
+            epsilon_period: period(self.ferrari_canny.rate_hz),
+            epsilon_edges: self.ferrari_canny.edges,
         };
         let mut p = Pipeline::new(hand, synergies, settings, &self.joint_map)
             .map_err(|e| invalid("config", e.message))?;
+        if self.forces.optimize {
+            p.set_force_stage(Box::new(OptimizerStage::new()));
+        }
         p.set_contacts(&self.default_contacts())
             .map_err(|e| invalid("contacts", e.message))?;
         Ok(p)

@@ -3,8 +3,10 @@
 //!
 //! Inputs: `sensor_msgs/JointState`, `graspkit_msgs/HandContactArray`,
 //! `geometry_msgs/WrenchStamped` (external load). Outputs: `graspkit_msgs/GraspState`
-//! on every update, `geometry_msgs/WrenchStamped` (G·λ, only when optimal forces
-//! exist), `visualization_msgs/MarkerArray` (optional), `diagnostic_msgs/DiagnosticArray`
+//! on every update, `geometry_msgs/WrenchStamped` on `grasp/object_wrench` (G·λ: the
+//! net wrench the optimal contact forces exert on the object, about the object
+//! centre, in the hand frame; it equals −w for the external wrench w; published
+//! whenever forces were solved at that update and are optimal), `visualization_msgs/MarkerArray` (optional), `diagnostic_msgs/DiagnosticArray`
 //! periodically. A rejected message gives a GraspState with status `INVALID_INPUT`,
 //! a count in the diagnostics and a rate-limited log line; the node keeps running.
 
@@ -14,8 +16,8 @@ use crate::contact::ContactType;
 use crate::io::node_config::{GazeboConfig, NodeConfig, QosConfig, Reliability};
 use crate::io::InputError;
 use crate::pipeline::{
-    ContactInput, ContactSetInput, GraspOutput, InputRejection, LocatedContact, OutputStatus,
-    Pipeline, RejectReason,
+    ContactInput, ContactSetInput, ForcesStatus, GraspOutput, InputRejection, LocatedContact,
+    OutputStatus, Pipeline, RejectReason,
 };
 use futures::{FutureExt, StreamExt};
 use msgs::*;
@@ -208,6 +210,17 @@ struct Stats {
     window_publish_max: f64,
     last_compute: f64,
     window_start: Option<Instant>,
+    // force stage and ε, since start
+    force_solves: u64,
+    forces_optimal: u64,
+    forces_infeasible: u64,
+    forces_failed: u64,
+    epsilon_evaluations: u64,
+    // since the last diagnostics message
+    window_solves: u64,
+    window_solve_sum: f64,
+    window_solve_max: f64,
+    window_epsilon_max: f64,
 }
 
 /// At most one log line per kind per period, with a count of the suppressed ones.
@@ -325,11 +338,17 @@ pub fn fill_grasp_state(
     msg.dist_singular_configuration = out.dist_singular_configuration;
     msg.uniformity_of_transformation = out.uniformity_of_transformation;
     msg.ferrari_canny = out.ferrari_canny;
+    msg.ferrari_canny_age_s = out.ferrari_canny_age_s;
     msg.forces_status = out.forces_status.code();
     msg.contact_forces.clear();
     msg.contact_forces
         .extend(out.contact_forces.iter().map(|f| Vector3::from(*f)));
+    msg.contact_moments.clear();
+    msg.contact_moments
+        .extend(out.contact_moments.iter().map(|f| Vector3::from(*f)));
     msg.friction_margin = out.friction_margin;
+    msg.forces_age_s = out.forces_age_s;
+    msg.force_solve_time_us = out.force_solve_time_us;
     msg.synergy_reference.clear();
     msg.synergy_reference
         .extend_from_slice(&out.synergy_reference);
@@ -570,6 +589,27 @@ impl App {
         s.window_compute_max = s.window_compute_max.max(compute);
         s.window_publish_sum += total;
         s.window_publish_max = s.window_publish_max.max(total);
+        let out = self.pipeline.output();
+        if out.forces_solved {
+            s.force_solves += 1;
+            s.window_solves += 1;
+            s.window_solve_sum += out.force_solve_time_us;
+            s.window_solve_max = s.window_solve_max.max(out.force_solve_time_us);
+            match out.forces_status {
+                ForcesStatus::Optimal => s.forces_optimal += 1,
+                ForcesStatus::Infeasible => s.forces_infeasible += 1,
+                ForcesStatus::NumericalFailure => s.forces_failed += 1,
+                ForcesStatus::NotComputed => {}
+            }
+            if out.forces_status == ForcesStatus::NumericalFailure {
+                let m = out.message.clone();
+                self.log.log("forces:numerical_failure", &m);
+            }
+        }
+        if out.epsilon_evaluated {
+            s.epsilon_evaluations += 1;
+            s.window_epsilon_max = s.window_epsilon_max.max(out.epsilon_time_us);
+        }
     }
 
     fn rejected(&mut self, input: Input, stamp: Time, r: &InputRejection) {
@@ -667,8 +707,9 @@ impl App {
         };
         let n = s.window_updates.max(1) as f64;
         let out = self.pipeline.output();
-        let level = match out.status {
-            OutputStatus::Ok => DiagnosticStatus::OK,
+        let level = match (out.status, out.forces_status) {
+            (OutputStatus::Ok, ForcesStatus::NumericalFailure) => DiagnosticStatus::WARN,
+            (OutputStatus::Ok, _) => DiagnosticStatus::OK,
             _ => DiagnosticStatus::WARN,
         };
         let kv = |k: &str, v: String| KeyValue {
@@ -711,6 +752,24 @@ impl App {
                     "not computed: no force optimiser in this build".into()
                 },
             ),
+            kv("forces_status", format!("{:?}", out.forces_status)),
+            kv("force_solves", s.force_solves.to_string()),
+            kv("forces_optimal", s.forces_optimal.to_string()),
+            kv("forces_infeasible", s.forces_infeasible.to_string()),
+            kv("forces_numerical_failure", s.forces_failed.to_string()),
+            kv(
+                "force_solve_us_mean",
+                format!("{:.1}", s.window_solve_sum / s.window_solves.max(1) as f64),
+            ),
+            kv("force_solve_us_max", format!("{:.1}", s.window_solve_max)),
+            kv(
+                "ferrari_canny_evaluations",
+                s.epsilon_evaluations.to_string(),
+            ),
+            kv(
+                "ferrari_canny_time_us_max",
+                format!("{:.1}", s.window_epsilon_max),
+            ),
         ];
         for input in Input::ALL {
             let name = input.name();
@@ -744,6 +803,10 @@ impl App {
         s.window_compute_max = 0.0;
         s.window_publish_sum = 0.0;
         s.window_publish_max = 0.0;
+        s.window_solves = 0;
+        s.window_solve_sum = 0.0;
+        s.window_solve_max = 0.0;
+        s.window_epsilon_max = 0.0;
         s.window_start = Some(now);
         DiagnosticArray {
             header: Header {
@@ -785,7 +848,7 @@ pub fn run_with_pipeline(
 ) -> Result<(), NodeError> {
     if config.forces.optimize && !pipeline.has_force_stage() {
         eprintln!(
-            "[graspkit] note: forces.optimize is on but this build has no force optimiser: \
+            "[graspkit] note: forces.optimize is on but the pipeline has no force stage: \
              GraspState.forces_status = FORCES_NOT_COMPUTED, grasp/object_wrench is not published"
         );
     }

@@ -268,9 +268,13 @@ pub struct GraspState {
     pub dist_singular_configuration: f64,
     pub uniformity_of_transformation: f64,
     pub ferrari_canny: f64,
+    pub ferrari_canny_age_s: f64,
     pub forces_status: u8,
     pub contact_forces: Vec<Vector3>,
+    pub contact_moments: Vec<Vector3>,
     pub friction_margin: f64,
+    pub forces_age_s: f64,
+    pub force_solve_time_us: f64,
     pub synergy_reference: Vec<f64>,
     pub compute_time_us: f64,
 }

@@ -53,15 +53,27 @@ gazebo:
 # Default Coulomb friction coefficient of every contact.
 friction: 0.5
 
-# Contact force optimisation (equilibrium with the external wrench, friction cones,
-# force bounds). Without the force optimiser in this build, GraspState reports
-# forces_status = FORCES_NOT_COMPUTED and no forces, and grasp/object_wrench is not
-# published.
+# Contact force optimisation (graspkit::optimize: a clarabel SOCP, global optimum or a
+# certificate of infeasibility): forces that balance the external wrench w of
+# grasp/external_wrench (G·λ = −w), inside the friction cones, with
+# min_normal <= normal force and |force| <= max. GraspState carries the optimal force
+# (and moment) of each contact and forces_status; grasp/object_wrench carries G·λ.
 forces:
-  optimize: true
-  objective: syngrasp_vcost   # syngrasp_vcost | max_friction_margin | min_squared_forces
+  optimize: true              # false: forces_status = FORCES_NOT_COMPUTED
+  objective: margin           # margin (max. smallest friction margin) | min_normal | min_torque
   min_normal: 1.0             # N
   max: 30.0                   # N
+  torsional_coefficient: 0.002  # m, soft fingers: |(f_t, m/e)| <= mu·f_n
+  # Most solves per second; 0: solve at every update. Between solves GraspState
+  # carries the last forces with forces_age_s > 0 and object_wrench is not published.
+  max_rate_hz: 0
+
+# Ferrari–Canny ε (L1 grasp wrench space, GraspIt!'s metric; Qhull, 0.2–1 ms): at most
+# rate_hz evaluations per second (0: never), the last value in GraspState with
+# ferrari_canny_age_s. μ is the smallest of the contacts'.
+ferrari_canny:
+  rate_hz: 10
+  edges: 8
 
 topics:
   joint_states: /joint_states           # in: sensor_msgs/JointState

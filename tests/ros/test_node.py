@@ -36,6 +36,77 @@ def tripod_state(h, ref):
     return h.send_joints(JOINT_NAMES, ref["q"])
 
 
+def skew(r):
+    return np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+
+
+def grasp_matrix_from_geometry(s):
+    """G of hard-finger contacts from the published contact points and object centre:
+    [I; [p_i - o]x] per contact (independent of the node's G)."""
+    o = np.array([s.object_center.x, s.object_center.y, s.object_center.z])
+    blocks = []
+    for p in s.contact_points:
+        r = np.array([p.x, p.y, p.z]) - o
+        blocks.append(np.vstack([np.eye(3), skew(r)]))
+    return np.hstack(blocks)
+
+
+def reference_g_si(ref):
+    g = np.array(ref["G"], float)
+    g[3:, :] /= 1000.0  # moment rows are lengths: mm -> m
+    return g
+
+
+def check_forces(s, w, g, fmin=1.0, fmax=30.0):
+    """Equilibrium G λ = −w (1e-6 relative), each hard-finger force inside its friction
+    cone and within [fmin, fmax], and friction_margin = min μλₙ − ‖λₜ‖, in numpy."""
+    assert s.forces_status == GraspState.FORCES_OPTIMAL, s.status_message
+    assert s.forces_age_s == 0.0 and s.force_solve_time_us > 0.0
+    f = np.array([[v.x, v.y, v.z] for v in s.contact_forces])
+    assert f.shape == (len(s.contacts), 3)
+    assert len(s.contact_moments) == len(s.contacts)
+    lam = f.reshape(-1)
+    w = np.asarray(w, float)
+    resid = g @ lam + w
+    scale = max(1.0, float(np.abs(w).max()), float(np.abs(lam).max()))
+    assert float(np.abs(resid).max()) <= 1e-6 * scale, f"G λ + w = {resid}"
+    margins = []
+    for fi, n, c in zip(f, s.contact_normals, s.contacts):
+        n = np.array([n.x, n.y, n.z])
+        fn = float(fi @ n)
+        ft = float(np.linalg.norm(fi - fn * n))
+        assert fn >= fmin - 1e-6, f"normal force {fn} < {fmin}"
+        assert np.linalg.norm(fi) <= fmax + 1e-6, f"|f| = {np.linalg.norm(fi)} > {fmax}"
+        assert ft <= c.friction * fn + 1e-9, f"outside the cone: |ft| {ft} > mu fn {c.friction * fn}"
+        margins.append(c.friction * fn - ft)
+    assert s.friction_margin == pytest.approx(min(margins), abs=1e-9)
+    assert s.friction_margin > 0.0
+    return lam
+
+
+def object_wrench_of(h, s):
+    """The grasp/object_wrench published with the GraspState `s` (same stamp)."""
+    stamp = (s.header.stamp.sec, s.header.stamp.nanosec)
+    h.spin_until(
+        lambda: any((m.header.stamp.sec, m.header.stamp.nanosec) == stamp for m in h.wrenches),
+        what=f"grasp/object_wrench with stamp {stamp}",
+    )
+    m = next(m for m in h.wrenches if (m.header.stamp.sec, m.header.stamp.nanosec) == stamp)
+    assert m.header.frame_id == "hand"
+    f, t = m.wrench.force, m.wrench.torque
+    return np.array([f.x, f.y, f.z, t.x, t.y, t.z])
+
+
+def send_wrench(h, w):
+    from geometry_msgs.msg import WrenchStamped
+
+    msg = WrenchStamped()
+    msg.header.frame_id = "hand"
+    f, t = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = [float(v) for v in w]
+    return h.exchange(h.wrench_pub, msg)
+
+
 def test_tripod_matches_reference_in_si(harness, tripod_reference):
     ref = tripod_reference
     s = tripod_state(harness, ref)
@@ -74,10 +145,11 @@ def test_tripod_matches_reference_in_si(harness, tripod_reference):
     # Contacts echoed with friction resolved to the configured default.
     assert [(c.finger, c.link, c.type) for c in s.contacts] == [(f, 3, 0) for f in ("thumb", "index", "middle")]
     assert all(c.friction == 0.5 for c in s.contacts)
-    # No force optimiser in this build: said so, and no invented forces.
-    assert s.forces_status == GraspState.FORCES_NOT_COMPUTED
-    assert len(s.contact_forces) == 0 and s.friction_margin == 0.0
-    assert "not computed" in s.status_message
+    # Optimal forces (no load yet): internal forces only, G λ = 0 with the reference
+    # G in SI and with G rebuilt from the published geometry.
+    check_forces(s, np.zeros(6), g_ref)
+    check_forces(s, np.zeros(6), grasp_matrix_from_geometry(s))
+    assert all(m.x == m.y == m.z == 0.0 for m in s.contact_moments)  # hard fingers
     assert s.compute_time_us > 0.0
 
 
@@ -196,7 +268,11 @@ def test_soft_fingers_and_given_center(harness, tripod_reference):
     soft = [(f, 3, 1.0, HandContact.SOFT_FINGER, 0.8) for f in ("thumb", "index", "middle")]
     center = (0.0, 0.06, 0.05)
     s = harness.send_contacts(soft, center=center)
-    assert s.status == GraspState.OK, s.status_message
+    # With this centre the 4 synergies cannot squeeze every contact to 1 N: the
+    # geometry is complete, the forces are infeasible (and say so).
+    assert s.status == GraspState.FORCE_INFEASIBLE, s.status_message
+    assert s.forces_status == GraspState.FORCES_INFEASIBLE
+    assert "min_normal_force" in s.status_message, s.status_message
     assert s.grasp_matrix_cols == 12
     assert [c.friction for c in s.contacts] == [0.8, 0.8, 0.8]
     assert_close([s.object_center.x, s.object_center.y, s.object_center.z], center, 1e-15, "center")
@@ -243,7 +319,9 @@ def test_diagnostics_and_markers(harness, tripod_reference):
     assert int(d["updates"]) >= 22
     assert float(d["compute_time_us_max"]) > 0.0
     assert int(d["received_joint_states"]) >= 21
-    assert "not computed" in d["forces"]
+    assert d["forces"] == "optimised"
+    assert int(d["force_solves"]) >= 22 and int(d["forces_optimal"]) >= 22
+    assert float(d["force_solve_us_max"]) > 0.0
     harness.spin_until(lambda: any(len(m.markers[0].points) == 3 for m in harness.markers), what="markers")
     m = next(m for m in reversed(harness.markers) if len(m.markers[0].points) == 3)
     by_ns = {mk.ns: mk for mk in m.markers}
@@ -274,9 +352,9 @@ def test_diagnostics_and_markers(harness, tripod_reference):
     scale = np.array([e.scale.x, e.scale.y, e.scale.z])
     # K = R diag(scale · max λ / 0.05) Rᵀ
     assert_close(rot @ np.diag(scale * w.max() / 0.05) @ rot.T, 0.5 * (kt + kt.T), 1e-9, "ellipsoid")
-    # No forces without the optimiser, and no object wrench published.
-    assert len(by_ns["forces"].points) == 0
-    assert harness.wrenches == []
+    # Force arrows: one segment per contact, from the contact point along the force.
+    assert len(by_ns["forces"].points) == 6
+    assert harness.wrenches, "grasp/object_wrench was never published"
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
@@ -294,7 +372,7 @@ def test_clean_shutdown(sig):
 
 def test_rate_limit_coalesces_and_node_name_override(tmp_path, tripod_reference):
     cfg = tmp_path / "rate.yaml"
-    cfg.write_text(CONFIG.read_text().replace("max_rate_hz: 0", "max_rate_hz: 10"))
+    cfg.write_text(CONFIG.read_text().replace("\nmax_rate_hz: 0", "\nmax_rate_hz: 10"))
     p = NodeProcess(cfg, extra=["--node-name", "hand_analyser"])
     h = None
     try:
@@ -402,3 +480,104 @@ def test_bad_external_wrench_is_rejected(harness, tripod_reference):
     harness.wait_diagnostics(lambda d: int(d["rejected_external_wrench"]) >= 1, "rejected_external_wrench >= 1")
     s = harness.send_joints(JOINT_NAMES, tripod_reference["q"])
     assert s.status == GraspState.OK
+
+
+def test_optimal_forces_balance_the_external_wrench(harness, tripod_reference):
+    ref = tripod_reference
+    tripod_state(harness, ref)
+    g_ref = reference_g_si(ref)
+    # A 150 g object's weight and a small moment about the object centre.
+    w = [0.2, -0.1, -1.47, 0.004, -0.002, 0.001]
+    s = send_wrench(harness, w)
+    assert s.status == GraspState.OK, s.status_message
+    no_nan(s)
+    lam = check_forces(s, w, g_ref)
+    check_forces(s, w, grasp_matrix_from_geometry(s))
+    # grasp/object_wrench is G·λ (= −w), published with the same stamp.
+    ow = object_wrench_of(harness, s)
+    assert_close(ow, g_ref @ lam, 1e-9, "object wrench = G λ")
+    assert_close(ow, -np.array(w), 1e-6, "object wrench = -w")
+    # The load stays in force for the following joint states.
+    s = harness.send_joints(JOINT_NAMES, ref["q"])
+    check_forces(s, w, g_ref)
+    assert s.ferrari_canny > 0.0 and s.ferrari_canny_age_s >= 0.0
+
+
+def test_too_heavy_a_load_is_infeasible_and_the_node_goes_on(harness, node_process, tripod_reference):
+    ref = tripod_reference
+    tripod_state(harness, ref)
+    # 3 contacts of at most 30 N cannot carry 200 N.
+    s = send_wrench(harness, [0.0, 0.0, -200.0, 0.0, 0.0, 0.0])
+    assert s.status == GraspState.FORCE_INFEASIBLE, s.status_message
+    assert s.forces_status == GraspState.FORCES_INFEASIBLE
+    assert "binding" in s.status_message and "max_force" in s.status_message, s.status_message
+    assert len(s.contact_forces) == 0 and s.friction_margin == 0.0
+    no_nan(s)
+    # The analysis itself is still complete.
+    assert s.grasp_matrix_cols == 9 and s.internal_forces_dim == ref["internal_forces_dim"]
+    assert not any(
+        (m.header.stamp.sec, m.header.stamp.nanosec) == (s.header.stamp.sec, s.header.stamp.nanosec)
+        for m in harness.wrenches
+    ), "object wrench published for infeasible forces"
+    harness.wait_diagnostics(lambda d: int(d["forces_infeasible"]) >= 1, "forces_infeasible >= 1")
+    assert node_process.alive(), node_process.output()
+    s = send_wrench(harness, [0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+    check_forces(s, [0.0, 0.0, -1.0, 0.0, 0.0, 0.0], reference_g_si(ref))
+
+
+def test_forces_can_be_switched_off(tmp_path, tripod_reference):
+    cfg = tmp_path / "noforces.yaml"
+    text = CONFIG.read_text()
+    assert "optimize: true" in text
+    cfg.write_text(text.replace("optimize: true", "optimize: false"))
+    p = NodeProcess(cfg)
+    h = None
+    try:
+        h = Harness()
+        h.wait_matched()
+        s = tripod_state(h, tripod_reference)
+        assert s.status == GraspState.OK
+        assert s.forces_status == GraspState.FORCES_NOT_COMPUTED
+        assert len(s.contact_forces) == 0 and s.friction_margin == 0.0 and s.forces_age_s == -1.0
+        assert "force optimisation is off" in s.status_message
+        for _ in range(10):
+            rclpy_spin(h)
+        assert h.wrenches == []
+    finally:
+        if h:
+            h.destroy()
+        code = p.stop()
+    assert code == 0, p.output()
+
+
+def test_force_rate_limit_keeps_analysing_every_joint_state(tmp_path, tripod_reference):
+    cfg = tmp_path / "forcerate.yaml"
+    text = CONFIG.read_text()
+    assert "  max_rate_hz: 0\n" in text
+    cfg.write_text(text.replace("  max_rate_hz: 0\n", "  max_rate_hz: 5\n"))
+    p = NodeProcess(cfg)
+    h = None
+    try:
+        h = Harness()
+        h.wait_matched()
+        tripod_state(h, tripod_reference)
+        states = [h.send_joints(JOINT_NAMES, tripod_reference["q"]) for _ in range(10)]
+        # Every joint state is analysed; forces are solved at most 5 times a second,
+        # reused in between with their age, and the object wrench only with a solve.
+        assert all(s.status == GraspState.OK for s in states)
+        assert all(s.forces_status == GraspState.FORCES_OPTIMAL for s in states)
+        reused = [s for s in states if s.forces_age_s > 0.0]
+        assert reused, [s.forces_age_s for s in states]
+        assert all(s.forces_age_s < 0.25 for s in reused)
+        assert all("last solve" in s.status_message for s in reused)
+    finally:
+        if h:
+            h.destroy()
+        code = p.stop()
+    assert code == 0, p.output()
+
+
+def rclpy_spin(h):
+    import rclpy
+
+    rclpy.spin_once(h.node, timeout_sec=0.02)
