@@ -72,8 +72,12 @@ forces:
   max: 30.0                   # N
   torsional_coefficient: 0.002  # m, soft fingers: |(f_t, m/e)| <= mu·f_n
   # Most solves per second; 0: solve at every update. Between solves GraspState
-  # carries the last forces with forces_age_s > 0 and object_wrench is not published.
-  max_rate_hz: 0
+  # carries the last forces with forces_age_s > 0 and object_wrench is not published;
+  # every joint state is still analysed (G, K, metrics). A solve takes ~0.2 ms for 5
+  # fingertips; at 1 kHz a solve per update costs about half a core on a 2-core
+  # machine (scripts/bench_node.py), hence 100 by default. The first update of a new
+  # contact set always solves.
+  max_rate_hz: 100
 
 # Ferrari–Canny ε (L1 grasp wrench space, GraspIt!'s metric; Qhull, 0.2–1 ms): at most
 # rate_hz evaluations per second (0: never), the last value in GraspState with

@@ -2,8 +2,9 @@
 """Latency benchmark of `graspkit node` (not part of the default tests).
 
 rclpy publishes sensor_msgs/JointState at RATE Hz for DURATION s (paradigmatic hand,
-5 fingertip contacts, config/node.yaml otherwise: force optimisation on, a solve per
-update unless --force-rate is given), and reports the latency from each JointState's
+5 fingertip contacts, full actuation unless --synergies N, the reference stiffness in
+SI, config/node.yaml otherwise: force optimisation on at forces.max_rate_hz, or
+--force-rate; 0 = a solve per update), and reports the latency from each JointState's
 stamp to the receipt of the GraspState carrying that stamp (median, p99, max),
 GraspStates missing, the node's CPU use, and the force solves seen in the GraspStates
 (count, status, solve time inside the node).
@@ -18,6 +19,7 @@ import json
 import os
 import pathlib
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -33,9 +35,12 @@ def main():
     ap.add_argument("--duration", type=float, default=10.0, help="seconds of publishing")
     ap.add_argument("--binary", default=str(ROOT / "target/release/graspkit"))
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
-    ap.add_argument("--force-rate", type=float, default=0.0,
-                    help="forces.max_rate_hz of the node (0: solve at every update)")
+    ap.add_argument("--force-rate", type=float, default=None,
+                    help="forces.max_rate_hz of the node (0: solve at every update; "
+                         "default: config/node.yaml's)")
     ap.add_argument("--no-forces", action="store_true", help="forces.optimize: false")
+    ap.add_argument("--synergies", type=int, default=0,
+                    help="Santello synergies of the hand (0: full actuation, the default)")
     args = ap.parse_args()
 
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
@@ -56,8 +61,24 @@ def main():
     start = cfg_text.index("contacts:\n") + len("contacts:\n")
     end = cfg_text.index("# Object centre")
     cfg_text = cfg_text[:start] + five + cfg_text[end:]
-    assert "  max_rate_hz: 0\n" in cfg_text and "optimize: true" in cfg_text
-    cfg_text = cfg_text.replace("  max_rate_hz: 0\n", f"  max_rate_hz: {args.force_rate}\n")
+    assert "optimize: true" in cfg_text
+    forces_rate = re.search(r"^  max_rate_hz: (\S+)$", cfg_text, re.M)
+    assert forces_rate, "forces.max_rate_hz not found in config/node.yaml"
+    if args.force_rate is not None:
+        cfg_text = cfg_text[:forces_rate.start(1)] + str(args.force_rate) + cfg_text[forces_rate.end(1):]
+    force_rate = args.force_rate if args.force_rate is not None else float(forces_rate.group(1))
+    # The reference scenario's stiffness (1 N/mm, 1 N·mm/rad) in SI: with the default
+    # config's stiff joints the 5-fingertip grasp has no feasible forces.
+    for old, new in [("  joint: 1.0 ", "  joint: 0.001 "), ("  synergy: 1.0 ", "  synergy: 0.001 ")]:
+        assert old in cfg_text, old
+        cfg_text = cfg_text.replace(old, new)
+    if args.synergies == 0:
+        # Full actuation: with 4 Santello synergies the 5-fingertip grasp has no
+        # feasible forces at this posture (R(P) too small to squeeze all five).
+        assert "synergies:\n  santello: 4\n" in cfg_text
+        cfg_text = cfg_text.replace("synergies:\n  santello: 4\n", "")
+    else:
+        cfg_text = cfg_text.replace("santello: 4\n", f"santello: {args.synergies}\n")
     if args.no_forces:
         cfg_text = cfg_text.replace("optimize: true", "optimize: false")
     cfg = tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False)
@@ -167,7 +188,8 @@ def main():
         "force_solves": len(solved),
         "force_solve_us_median": pct(solve_us, 0.5),
         "force_solve_us_p99": pct(solve_us, 0.99),
-        "force_rate_limit_hz": args.force_rate,
+        "force_rate_limit_hz": force_rate,
+        "synergies": args.synergies or "full actuation",
     }
     rclpy.shutdown()
     if args.json:
