@@ -102,7 +102,8 @@ qos:
   contacts: {reliability: reliable, depth: 10}
   outputs: {reliability: reliable, depth: 10}
 
-# Publish visualization_msgs/MarkerArray (contact points, normals, forces).
+# Publish visualization_msgs/MarkerArray (links, contact points, normals, friction cones,
+# force arrows, object centre, stiffness ellipsoid).
 markers: false
 # Most analysis updates per second; inputs arriving faster are coalesced (the latest
 # values are analysed at the next slot). 0: one update per input message.

@@ -493,6 +493,9 @@ pub struct GraspOutput {
     pub epsilon_evaluated: bool,
     /// Wall time of the last Ferrari–Canny evaluation, µs (0 if none).
     pub epsilon_time_us: f64,
+    /// Start and end of every link (model joint order), m, at the joint values
+    /// used (for markers).
+    pub link_segments: Vec<[[f64; 3]; 2]>,
     /// Synergy values z = S⁺(q − q0).
     pub synergy_reference: Vec<f64>,
     /// Wall time of the update, µs.
@@ -531,6 +534,7 @@ impl GraspOutput {
             forces_solved: false,
             epsilon_evaluated: false,
             epsilon_time_us: 0.0,
+            link_segments: Vec::new(),
             synergy_reference: Vec::new(),
             compute_time_us: 0.0,
         }
@@ -1078,6 +1082,18 @@ impl Pipeline {
         out.synergy_reference
             .extend(self.z.iter().map(|v| finite(*v)));
         out.clear_analysis();
+        out.link_segments.clear();
+        // q is finite (inputs are checked), so this cannot fail; links stay empty if
+        // it ever did.
+        if forward_kinematics(&self.hand, &mut self.kin, self.q.as_slice()).is_ok() {
+            out.link_segments
+                .extend(self.kin.link_segments.iter().map(|(a, b)| {
+                    [
+                        [finite(a.x), finite(a.y), finite(a.z)],
+                        [finite(b.x), finite(b.y), finite(b.z)],
+                    ]
+                }));
+        }
         match self.grasp.as_mut() {
             None => {
                 out.contacts.clear();

@@ -399,9 +399,11 @@ fn stiffness_ellipsoid(out: &GraspOutput) -> Option<(Quaternion, Vector3)> {
     ))
 }
 
-/// Contact points, normals, friction cones, forces, object centre and the stiffness
-/// ellipsoid for RViz/Foxglove.
-pub fn markers(out: &GraspOutput, header: &Header) -> MarkerArray {
+/// Links, contact points, normals, friction cones, optimal forces (one arrow per
+/// contact, ns `forces`, id = contact index, 5 mm per newton), object centre and the
+/// stiffness ellipsoid for RViz/Foxglove. `stale_arrows`: how many force arrows the
+/// previous message had (the ones beyond this message's are deleted).
+pub fn markers(out: &GraspOutput, header: &Header, stale_arrows: usize) -> MarkerArray {
     let color = |r, g, b| ColorRGBA { r, g, b, a: 1.0 };
     let base = |ns: &str, kind: i32, scale: f64, c: ColorRGBA| Marker {
         header: header.clone(),
@@ -429,15 +431,41 @@ pub fn markers(out: &GraspOutput, header: &Header) -> MarkerArray {
             p[2] + 0.02 * n[2],
         ]));
     }
-    // Forces at 5 mm per newton.
-    let mut forces = base("forces", Marker::LINE_LIST, 0.0015, color(0.1, 0.8, 0.1));
-    for (p, f) in out.contact_points.iter().zip(&out.contact_forces) {
-        forces.points.push(Point::from(*p));
-        forces.points.push(Point::from([
+    // The links as line segments.
+    let mut links = base("links", Marker::LINE_LIST, 0.004, color(0.6, 0.6, 0.65));
+    for [a, b] in &out.link_segments {
+        links.points.push(Point::from(*a));
+        links.points.push(Point::from(*b));
+    }
+    // Forces at 5 mm per newton, as arrows (points: tail, head; scale: shaft and head
+    // diameter, head length).
+    let mut arrows = Vec::with_capacity(out.contact_forces.len().max(stale_arrows));
+    for (i, (p, f)) in out
+        .contact_points
+        .iter()
+        .zip(&out.contact_forces)
+        .enumerate()
+    {
+        let mut a = base("forces", Marker::ARROW, 0.0, color(0.1, 0.8, 0.1));
+        a.id = i as i32;
+        a.scale = Vector3 {
+            x: 0.0015,
+            y: 0.003,
+            z: 0.004,
+        };
+        a.points.push(Point::from(*p));
+        a.points.push(Point::from([
             p[0] + 0.005 * f[0],
             p[1] + 0.005 * f[1],
             p[2] + 0.005 * f[2],
         ]));
+        arrows.push(a);
+    }
+    for i in out.contact_forces.len()..stale_arrows {
+        let mut a = base("forces", Marker::ARROW, 0.0, color(0.1, 0.8, 0.1));
+        a.id = i as i32;
+        a.action = Marker::DELETE;
+        arrows.push(a);
     }
     let mut center = base(
         "object_center",
@@ -490,9 +518,9 @@ pub fn markers(out: &GraspOutput, header: &Header) -> MarkerArray {
         // Nothing to show (singular grasp, no contacts): remove the last one.
         None => ellipsoid.action = Marker::DELETE,
     }
-    MarkerArray {
-        markers: vec![points, normals, forces, center, cones, ellipsoid],
-    }
+    let mut markers = vec![links, points, normals, center, cones, ellipsoid];
+    markers.extend(arrows);
+    MarkerArray { markers }
 }
 
 struct Outputs {
@@ -516,6 +544,8 @@ struct App {
     pending: Option<Time>,
     gazebo: Option<GazeboConfig>,
     optimize_forces: bool,
+    /// Force arrows in the last marker message.
+    force_arrows: usize,
 }
 
 impl App {
@@ -552,7 +582,9 @@ impl App {
             }
         }
         if let Some(p) = &self.outputs.markers {
-            if let Err(e) = p.publish(markers(out, header)) {
+            let m = markers(out, header, self.force_arrows);
+            self.force_arrows = out.contact_forces.len();
+            if let Err(e) = p.publish(m) {
                 self.log
                     .log("publish", &format!("cannot publish markers: {e:?}"));
             }
@@ -972,6 +1004,7 @@ pub fn run_with_pipeline(
         pending: None,
         gazebo: config.gazebo.clone(),
         optimize_forces: config.forces.optimize,
+        force_arrows: 0,
     };
 
     // A local executor, so that the spinner is dropped before the context and the

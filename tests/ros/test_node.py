@@ -5,6 +5,7 @@ here, and against numpy computations of the same quantities."""
 
 import math
 import signal
+import time
 
 import numpy as np
 import pytest
@@ -322,9 +323,17 @@ def test_diagnostics_and_markers(harness, tripod_reference):
     assert d["forces"] == "optimised"
     assert int(d["force_solves"]) >= 22 and int(d["forces_optimal"]) >= 22
     assert float(d["force_solve_us_max"]) > 0.0
-    harness.spin_until(lambda: any(len(m.markers[0].points) == 3 for m in harness.markers), what="markers")
-    m = next(m for m in reversed(harness.markers) if len(m.markers[0].points) == 3)
-    by_ns = {mk.ns: mk for mk in m.markers}
+    def contacts_marker(m):
+        return next((mk for mk in m.markers if mk.ns == "contacts"), None)
+
+    def complete(m):
+        c = contacts_marker(m)
+        return c is not None and len(c.points) == 3 and sum(mk.ns == "forces" for mk in m.markers) == 3
+
+    harness.spin_until(lambda: any(complete(m) for m in harness.markers), what="markers")
+    m = next(m for m in reversed(harness.markers) if complete(m))
+    by_ns = {mk.ns: mk for mk in m.markers if mk.ns != "forces"}
+    arrows = sorted((mk for mk in m.markers if mk.ns == "forces"), key=lambda mk: mk.id)
     pts = [[p.x, p.y, p.z] for p in by_ns["contacts"].points]
     assert_close(pts, [[p.x, p.y, p.z] for p in s.contact_points], 1e-12, "marker points")
     assert len(by_ns["normals"].points) == 6
@@ -352,8 +361,20 @@ def test_diagnostics_and_markers(harness, tripod_reference):
     scale = np.array([e.scale.x, e.scale.y, e.scale.z])
     # K = R diag(scale · max λ / 0.05) Rᵀ
     assert_close(rot @ np.diag(scale * w.max() / 0.05) @ rot.T, 0.5 * (kt + kt.T), 1e-9, "ellipsoid")
-    # Force arrows: one segment per contact, from the contact point along the force.
-    assert len(by_ns["forces"].points) == 6
+    # Force arrows: one ARROW per contact (id = index), from the contact point along
+    # the force, 5 mm per newton.
+    assert [a.id for a in arrows] == [0, 1, 2] and all(a.type == 0 and a.action == 0 for a in arrows)
+    for a, p, f in zip(arrows, s.contact_points, s.contact_forces):
+        tail, head = a.points
+        assert_close([tail.x, tail.y, tail.z], [p.x, p.y, p.z], 1e-12, "arrow tail")
+        assert_close([head.x - tail.x, head.y - tail.y, head.z - tail.z], 0.005 * np.array([f.x, f.y, f.z]), 1e-12, "arrow")
+    # Links: 20 segments (LINE_LIST); the distal links of the tripod end at the contact
+    # points (alpha = 1 on link 3 of thumb, index, middle).
+    links = by_ns["links"].points
+    assert by_ns["links"].type == 5 and len(links) == 40
+    for k, p in enumerate(s.contact_points):
+        end = links[2 * (4 * k + 3) + 1]
+        assert_close([end.x, end.y, end.z], [p.x, p.y, p.z], 1e-12, "distal link end")
     assert harness.wrenches, "grasp/object_wrench was never published"
 
 
@@ -500,7 +521,14 @@ def test_optimal_forces_balance_the_external_wrench(harness, tripod_reference):
     # The load stays in force for the following joint states.
     s = harness.send_joints(JOINT_NAMES, ref["q"])
     check_forces(s, w, g_ref)
-    assert s.ferrari_canny > 0.0 and s.ferrari_canny_age_s >= 0.0
+    # Ferrari–Canny ε runs at most 10 times a second (test config): within 0.1 s of
+    # the contact set it has a value, with its age.
+    end = time.monotonic() + 2.0
+    while s.ferrari_canny_age_s < 0.0 and time.monotonic() < end:
+        time.sleep(0.02)
+        s = harness.send_joints(JOINT_NAMES, ref["q"])
+    assert s.ferrari_canny_age_s >= 0.0, "ferrari_canny never evaluated"
+    assert 0.0 < s.ferrari_canny < 1.0 and s.ferrari_canny_age_s < 0.2
 
 
 def test_too_heavy_a_load_is_infeasible_and_the_node_goes_on(harness, node_process, tripod_reference):
