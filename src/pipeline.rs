@@ -1692,4 +1692,42 @@ mod tests {
         let out = p.update_at(t0 + Duration::from_millis(100)).clone();
         assert!(out.epsilon_evaluated && out.ferrari_canny > 0.0);
     }
+
+    struct Failing(bool);
+    impl ForceStage for Failing {
+        fn solve(
+            &mut self,
+            _: &GraspModel,
+            _: &GraspWorkspace,
+            _: &ForceProblem<'_>,
+            r: &mut ForceResult,
+        ) -> ForceOutcome {
+            if self.0 {
+                // Claims an optimum but writes NaN: the pipeline must not pass it on.
+                r.lambda.fill(f64::NAN);
+                ForceOutcome::Optimal
+            } else {
+                ForceOutcome::NumericalFailure("force optimiser: MaxIterations".into())
+            }
+        }
+    }
+
+    #[test]
+    fn numerical_failure_is_a_status_never_nan() {
+        for nan in [false, true] {
+            let mut p = paradigmatic_pipeline();
+            p.set_contacts(&tripod()).unwrap();
+            p.set_force_stage(Box::new(Failing(nan)));
+            let out = p.update();
+            // The analysis is complete; only the forces are missing, and say why.
+            assert_eq!(out.status, OutputStatus::Ok);
+            assert_eq!(out.forces_status, ForcesStatus::NumericalFailure);
+            assert_eq!(ForcesStatus::NumericalFailure.code(), 3);
+            let why = if nan { "non-finite" } else { "MaxIterations" };
+            assert!(out.message.contains(why), "{}", out.message);
+            assert!(out.contact_forces.is_empty() && out.object_wrench.is_none());
+            assert_eq!(out.friction_margin, 0.0);
+            assert_eq!(out.forces_age_s, -1.0);
+        }
+    }
 }
