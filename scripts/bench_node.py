@@ -2,9 +2,12 @@
 """Latency benchmark of `graspkit node` (not part of the default tests).
 
 rclpy publishes sensor_msgs/JointState at RATE Hz for DURATION s (paradigmatic hand,
-5 fingertip contacts, config/node.yaml otherwise, so force optimisation is requested),
-and reports the latency from each JointState's stamp to the receipt of the GraspState
-carrying that stamp (median, p99, max), GraspStates missing, and the node's CPU use.
+5 fingertip contacts, full actuation unless --synergies N, the reference stiffness in
+SI, config/node.yaml otherwise: force optimisation on at forces.max_rate_hz, or
+--force-rate; 0 = a solve per update), and reports the latency from each JointState's
+stamp to the receipt of the GraspState carrying that stamp (median, p99, max),
+GraspStates missing, the node's CPU use, and the force solves seen in the GraspStates
+(count, status, solve time inside the node).
 
 Usage (from the repository, after `cargo build --release` and scripts/setup-ros.sh):
     .venv/bin/python scripts/bench_node.py [--rate 1000] [--duration 10] [--binary target/release/graspkit]
@@ -16,6 +19,7 @@ import json
 import os
 import pathlib
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -31,6 +35,12 @@ def main():
     ap.add_argument("--duration", type=float, default=10.0, help="seconds of publishing")
     ap.add_argument("--binary", default=str(ROOT / "target/release/graspkit"))
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
+    ap.add_argument("--force-rate", type=float, default=None,
+                    help="forces.max_rate_hz of the node (0: solve at every update; "
+                         "default: config/node.yaml's)")
+    ap.add_argument("--no-forces", action="store_true", help="forces.optimize: false")
+    ap.add_argument("--synergies", type=int, default=0,
+                    help="Santello synergies of the hand (0: full actuation, the default)")
     args = ap.parse_args()
 
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
@@ -51,6 +61,26 @@ def main():
     start = cfg_text.index("contacts:\n") + len("contacts:\n")
     end = cfg_text.index("# Object centre")
     cfg_text = cfg_text[:start] + five + cfg_text[end:]
+    assert "optimize: true" in cfg_text
+    forces_rate = re.search(r"^  max_rate_hz: (\S+)$", cfg_text, re.M)
+    assert forces_rate, "forces.max_rate_hz not found in config/node.yaml"
+    if args.force_rate is not None:
+        cfg_text = cfg_text[:forces_rate.start(1)] + str(args.force_rate) + cfg_text[forces_rate.end(1):]
+    force_rate = args.force_rate if args.force_rate is not None else float(forces_rate.group(1))
+    # The reference scenario's stiffness (1 N/mm, 1 N·mm/rad) in SI: with the default
+    # config's stiff joints the 5-fingertip grasp has no feasible forces.
+    for old, new in [("  joint: 1.0 ", "  joint: 0.001 "), ("  synergy: 1.0 ", "  synergy: 0.001 ")]:
+        assert old in cfg_text, old
+        cfg_text = cfg_text.replace(old, new)
+    if args.synergies == 0:
+        # Full actuation: with 4 Santello synergies the 5-fingertip grasp has no
+        # feasible forces at this posture (R(P) too small to squeeze all five).
+        assert "synergies:\n  santello: 4\n" in cfg_text
+        cfg_text = cfg_text.replace("synergies:\n  santello: 4\n", "")
+    else:
+        cfg_text = cfg_text.replace("santello: 4\n", f"santello: {args.synergies}\n")
+    if args.no_forces:
+        cfg_text = cfg_text.replace("optimize: true", "optimize: false")
     cfg = tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False)
     cfg.write(cfg_text)
     cfg.close()
@@ -64,7 +94,8 @@ def main():
     received = {}
 
     def on_state(m):
-        received[(m.header.stamp.sec, m.header.stamp.nanosec)] = (time.time_ns(), m.status, m.compute_time_us)
+        received[(m.header.stamp.sec, m.header.stamp.nanosec)] = (
+            time.time_ns(), m.status, m.compute_time_us, m.forces_status, m.forces_age_s, m.force_solve_time_us)
 
     sub = n.create_subscription(GraspState, "grasp/state", on_state, qos)
     node_side = []  # per diagnostics window: max of (update + publish) inside the node, µs
@@ -131,6 +162,12 @@ def main():
     lat = sorted((received[s][0] - (s[0] * 10**9 + s[1])) / 1e3 for s in sent if s in received)
     compute = sorted(received[s][2] for s in sent if s in received)
     missing = sum(1 for s in sent if s not in received)
+    got = [received[s] for s in sent if s in received]
+    solved = [r for r in got if r[4] == 0.0]  # forces_age_s == 0: solved at that update
+    solve_us = sorted(r[5] for r in solved)
+    by_status = {}
+    for r in got:
+        by_status[r[3]] = by_status.get(r[3], 0) + 1
 
     def pct(v, p):
         return v[min(len(v) - 1, int(p * len(v)))] if v else float("nan")
@@ -146,7 +183,13 @@ def main():
         "node_compute_time_us_median": pct(compute, 0.5),
         "node_update_and_publish_us_max": max(node_side) if node_side else float("nan"),
         "node_cpu_percent_of_one_core": 100.0 * (cpu1 - cpu0) / hz / (wall1 - wall0),
-        "forces": "not computed (no force optimiser in this build)",
+        "forces_status_counts": {["NOT_COMPUTED", "OPTIMAL", "INFEASIBLE", "NUMERICAL_FAILURE"][k]: v
+                                 for k, v in sorted(by_status.items())},
+        "force_solves": len(solved),
+        "force_solve_us_median": pct(solve_us, 0.5),
+        "force_solve_us_p99": pct(solve_us, 0.99),
+        "force_rate_limit_hz": force_rate,
+        "synergies": args.synergies or "full actuation",
     }
     rclpy.shutdown()
     if args.json:

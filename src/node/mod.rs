@@ -3,8 +3,10 @@
 //!
 //! Inputs: `sensor_msgs/JointState`, `graspkit_msgs/HandContactArray`,
 //! `geometry_msgs/WrenchStamped` (external load). Outputs: `graspkit_msgs/GraspState`
-//! on every update, `geometry_msgs/WrenchStamped` (G·λ, only when optimal forces
-//! exist), `visualization_msgs/MarkerArray` (optional), `diagnostic_msgs/DiagnosticArray`
+//! on every update, `geometry_msgs/WrenchStamped` on `grasp/object_wrench` (G·λ: the
+//! net wrench the optimal contact forces exert on the object, about the object
+//! centre, in the hand frame; it equals −w for the external wrench w; published
+//! whenever forces were solved at that update and are optimal), `visualization_msgs/MarkerArray` (optional), `diagnostic_msgs/DiagnosticArray`
 //! periodically. A rejected message gives a GraspState with status `INVALID_INPUT`,
 //! a count in the diagnostics and a rate-limited log line; the node keeps running.
 
@@ -14,8 +16,8 @@ use crate::contact::ContactType;
 use crate::io::node_config::{GazeboConfig, NodeConfig, QosConfig, Reliability};
 use crate::io::InputError;
 use crate::pipeline::{
-    ContactInput, ContactSetInput, GraspOutput, InputRejection, LocatedContact, OutputStatus,
-    Pipeline, RejectReason,
+    ContactInput, ContactSetInput, ForcesStatus, GraspOutput, InputRejection, LocatedContact,
+    OutputStatus, Pipeline, RejectReason,
 };
 use futures::{FutureExt, StreamExt};
 use msgs::*;
@@ -208,6 +210,17 @@ struct Stats {
     window_publish_max: f64,
     last_compute: f64,
     window_start: Option<Instant>,
+    // force stage and ε, since start
+    force_solves: u64,
+    forces_optimal: u64,
+    forces_infeasible: u64,
+    forces_failed: u64,
+    epsilon_evaluations: u64,
+    // since the last diagnostics message
+    window_solves: u64,
+    window_solve_sum: f64,
+    window_solve_max: f64,
+    window_epsilon_max: f64,
 }
 
 /// At most one log line per kind per period, with a count of the suppressed ones.
@@ -325,11 +338,17 @@ pub fn fill_grasp_state(
     msg.dist_singular_configuration = out.dist_singular_configuration;
     msg.uniformity_of_transformation = out.uniformity_of_transformation;
     msg.ferrari_canny = out.ferrari_canny;
+    msg.ferrari_canny_age_s = out.ferrari_canny_age_s;
     msg.forces_status = out.forces_status.code();
     msg.contact_forces.clear();
     msg.contact_forces
         .extend(out.contact_forces.iter().map(|f| Vector3::from(*f)));
+    msg.contact_moments.clear();
+    msg.contact_moments
+        .extend(out.contact_moments.iter().map(|f| Vector3::from(*f)));
     msg.friction_margin = out.friction_margin;
+    msg.forces_age_s = out.forces_age_s;
+    msg.force_solve_time_us = out.force_solve_time_us;
     msg.synergy_reference.clear();
     msg.synergy_reference
         .extend_from_slice(&out.synergy_reference);
@@ -380,9 +399,11 @@ fn stiffness_ellipsoid(out: &GraspOutput) -> Option<(Quaternion, Vector3)> {
     ))
 }
 
-/// Contact points, normals, friction cones, forces, object centre and the stiffness
-/// ellipsoid for RViz/Foxglove.
-pub fn markers(out: &GraspOutput, header: &Header) -> MarkerArray {
+/// Links, contact points, normals, friction cones, optimal forces (one arrow per
+/// contact, ns `forces`, id = contact index, 5 mm per newton), object centre and the
+/// stiffness ellipsoid for RViz/Foxglove. `stale_arrows`: how many force arrows the
+/// previous message had (the ones beyond this message's are deleted).
+pub fn markers(out: &GraspOutput, header: &Header, stale_arrows: usize) -> MarkerArray {
     let color = |r, g, b| ColorRGBA { r, g, b, a: 1.0 };
     let base = |ns: &str, kind: i32, scale: f64, c: ColorRGBA| Marker {
         header: header.clone(),
@@ -410,15 +431,41 @@ pub fn markers(out: &GraspOutput, header: &Header) -> MarkerArray {
             p[2] + 0.02 * n[2],
         ]));
     }
-    // Forces at 5 mm per newton.
-    let mut forces = base("forces", Marker::LINE_LIST, 0.0015, color(0.1, 0.8, 0.1));
-    for (p, f) in out.contact_points.iter().zip(&out.contact_forces) {
-        forces.points.push(Point::from(*p));
-        forces.points.push(Point::from([
+    // The links as line segments.
+    let mut links = base("links", Marker::LINE_LIST, 0.004, color(0.6, 0.6, 0.65));
+    for [a, b] in &out.link_segments {
+        links.points.push(Point::from(*a));
+        links.points.push(Point::from(*b));
+    }
+    // Forces at 5 mm per newton, as arrows (points: tail, head; scale: shaft and head
+    // diameter, head length).
+    let mut arrows = Vec::with_capacity(out.contact_forces.len().max(stale_arrows));
+    for (i, (p, f)) in out
+        .contact_points
+        .iter()
+        .zip(&out.contact_forces)
+        .enumerate()
+    {
+        let mut a = base("forces", Marker::ARROW, 0.0, color(0.1, 0.8, 0.1));
+        a.id = i as i32;
+        a.scale = Vector3 {
+            x: 0.0015,
+            y: 0.003,
+            z: 0.004,
+        };
+        a.points.push(Point::from(*p));
+        a.points.push(Point::from([
             p[0] + 0.005 * f[0],
             p[1] + 0.005 * f[1],
             p[2] + 0.005 * f[2],
         ]));
+        arrows.push(a);
+    }
+    for i in out.contact_forces.len()..stale_arrows {
+        let mut a = base("forces", Marker::ARROW, 0.0, color(0.1, 0.8, 0.1));
+        a.id = i as i32;
+        a.action = Marker::DELETE;
+        arrows.push(a);
     }
     let mut center = base(
         "object_center",
@@ -471,9 +518,9 @@ pub fn markers(out: &GraspOutput, header: &Header) -> MarkerArray {
         // Nothing to show (singular grasp, no contacts): remove the last one.
         None => ellipsoid.action = Marker::DELETE,
     }
-    MarkerArray {
-        markers: vec![points, normals, forces, center, cones, ellipsoid],
-    }
+    let mut markers = vec![links, points, normals, center, cones, ellipsoid];
+    markers.extend(arrows);
+    MarkerArray { markers }
 }
 
 struct Outputs {
@@ -497,6 +544,8 @@ struct App {
     pending: Option<Time>,
     gazebo: Option<GazeboConfig>,
     optimize_forces: bool,
+    /// Force arrows in the last marker message.
+    force_arrows: usize,
 }
 
 impl App {
@@ -533,7 +582,9 @@ impl App {
             }
         }
         if let Some(p) = &self.outputs.markers {
-            if let Err(e) = p.publish(markers(out, header)) {
+            let m = markers(out, header, self.force_arrows);
+            self.force_arrows = out.contact_forces.len();
+            if let Err(e) = p.publish(m) {
                 self.log
                     .log("publish", &format!("cannot publish markers: {e:?}"));
             }
@@ -570,6 +621,27 @@ impl App {
         s.window_compute_max = s.window_compute_max.max(compute);
         s.window_publish_sum += total;
         s.window_publish_max = s.window_publish_max.max(total);
+        let out = self.pipeline.output();
+        if out.forces_solved {
+            s.force_solves += 1;
+            s.window_solves += 1;
+            s.window_solve_sum += out.force_solve_time_us;
+            s.window_solve_max = s.window_solve_max.max(out.force_solve_time_us);
+            match out.forces_status {
+                ForcesStatus::Optimal => s.forces_optimal += 1,
+                ForcesStatus::Infeasible => s.forces_infeasible += 1,
+                ForcesStatus::NumericalFailure => s.forces_failed += 1,
+                ForcesStatus::NotComputed => {}
+            }
+            if out.forces_status == ForcesStatus::NumericalFailure {
+                let m = out.message.clone();
+                self.log.log("forces:numerical_failure", &m);
+            }
+        }
+        if out.epsilon_evaluated {
+            s.epsilon_evaluations += 1;
+            s.window_epsilon_max = s.window_epsilon_max.max(out.epsilon_time_us);
+        }
     }
 
     fn rejected(&mut self, input: Input, stamp: Time, r: &InputRejection) {
@@ -667,8 +739,9 @@ impl App {
         };
         let n = s.window_updates.max(1) as f64;
         let out = self.pipeline.output();
-        let level = match out.status {
-            OutputStatus::Ok => DiagnosticStatus::OK,
+        let level = match (out.status, out.forces_status) {
+            (OutputStatus::Ok, ForcesStatus::NumericalFailure) => DiagnosticStatus::WARN,
+            (OutputStatus::Ok, _) => DiagnosticStatus::OK,
             _ => DiagnosticStatus::WARN,
         };
         let kv = |k: &str, v: String| KeyValue {
@@ -711,6 +784,24 @@ impl App {
                     "not computed: no force optimiser in this build".into()
                 },
             ),
+            kv("forces_status", format!("{:?}", out.forces_status)),
+            kv("force_solves", s.force_solves.to_string()),
+            kv("forces_optimal", s.forces_optimal.to_string()),
+            kv("forces_infeasible", s.forces_infeasible.to_string()),
+            kv("forces_numerical_failure", s.forces_failed.to_string()),
+            kv(
+                "force_solve_us_mean",
+                format!("{:.1}", s.window_solve_sum / s.window_solves.max(1) as f64),
+            ),
+            kv("force_solve_us_max", format!("{:.1}", s.window_solve_max)),
+            kv(
+                "ferrari_canny_evaluations",
+                s.epsilon_evaluations.to_string(),
+            ),
+            kv(
+                "ferrari_canny_time_us_max",
+                format!("{:.1}", s.window_epsilon_max),
+            ),
         ];
         for input in Input::ALL {
             let name = input.name();
@@ -744,6 +835,10 @@ impl App {
         s.window_compute_max = 0.0;
         s.window_publish_sum = 0.0;
         s.window_publish_max = 0.0;
+        s.window_solves = 0;
+        s.window_solve_sum = 0.0;
+        s.window_solve_max = 0.0;
+        s.window_epsilon_max = 0.0;
         s.window_start = Some(now);
         DiagnosticArray {
             header: Header {
@@ -785,7 +880,7 @@ pub fn run_with_pipeline(
 ) -> Result<(), NodeError> {
     if config.forces.optimize && !pipeline.has_force_stage() {
         eprintln!(
-            "[graspkit] note: forces.optimize is on but this build has no force optimiser: \
+            "[graspkit] note: forces.optimize is on but the pipeline has no force stage: \
              GraspState.forces_status = FORCES_NOT_COMPUTED, grasp/object_wrench is not published"
         );
     }
@@ -909,6 +1004,7 @@ pub fn run_with_pipeline(
         pending: None,
         gazebo: config.gazebo.clone(),
         optimize_forces: config.forces.optimize,
+        force_arrows: 0,
     };
 
     // A local executor, so that the spinner is dropped before the context and the
