@@ -103,6 +103,7 @@ pub struct ControllableSubspaces {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum SvdClass {
     C9x4,
+    C18x4,
     C18x6,
     C36x6,
     C18x12,
@@ -117,6 +118,7 @@ impl SvdClass {
         let fits = |r: usize, c: usize| nz <= c && nl + (c - nz) <= r;
         [
             (9, 4, SvdClass::C9x4),
+            (18, 4, SvdClass::C18x4),
             (18, 6, SvdClass::C18x6),
             (36, 6, SvdClass::C36x6),
             (18, 12, SvdClass::C18x12),
@@ -176,6 +178,7 @@ impl ControllableSubspaces {
         let tol = rank_tolerance(p);
         match self.class {
             SvdClass::C9x4 => self.update_9x4(p, tol),
+            SvdClass::C18x4 => self.update_18x4(p, tol),
             SvdClass::C18x6 => self.update_18x6(p, tol),
             SvdClass::C36x6 => self.update_36x6(p, tol),
             SvdClass::C18x12 => self.update_18x12(p, tol),
@@ -284,6 +287,7 @@ macro_rules! fixed_svd_update {
 
 impl ControllableSubspaces {
     fixed_svd_update!(update_9x4, 9, 4);
+    fixed_svd_update!(update_18x4, 18, 4);
     fixed_svd_update!(update_18x6, 18, 6);
     fixed_svd_update!(update_36x6, 36, 6);
     fixed_svd_update!(update_18x12, 18, 12);
