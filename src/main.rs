@@ -111,6 +111,9 @@ struct PlanArgs {
     /// Write the JSON here instead of standard output.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Draw the best grasp (four views) to this file (.svg or .png).
+    #[arg(long)]
+    figure: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -282,8 +285,37 @@ fn plan(a: PlanArgs) -> anyhow::Result<()> {
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} pregrasps {elapsed}")
             .expect("static template"),
     );
-    let report = graspkit::io::plan::plan_report(&a.hand, &a.object, &settings, &|| bar.inc(1))?;
+    // Check the figure's format before the (long) run.
+    let figure_format = match &a.figure {
+        Some(path) => Some(graspkit::plot::ImageFormat::from_path(path).map_err(|_| {
+            anyhow::anyhow!(
+                "--figure {}: the file name must end in .svg or .png",
+                path.display()
+            )
+        })?),
+        None => None,
+    };
+    let run = graspkit::io::plan::run_plan(&a.hand, &a.object, &settings, &|| bar.inc(1))?;
     bar.finish_and_clear();
+    if let (Some(path), Some(format)) = (&a.figure, figure_format) {
+        let best = run.plan.best().with_context(|| {
+            format!(
+                "--figure {}: no grasp was kept, nothing to draw",
+                path.display()
+            )
+        })?;
+        use graspkit::plot::View;
+        let fig = graspkit::plot::plan_figure::plan_figure(
+            &run.hand,
+            &run.object,
+            best,
+            run.plan.metric,
+            vec![View::Iso, View::Front, View::Top, View::Side],
+        )?;
+        let bytes = fig.render(format)?;
+        std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))?;
+    }
+    let report = run.report;
     let text = serde_json::to_string_pretty(&report)?;
     match a.out {
         Some(path) => {

@@ -125,3 +125,46 @@ fn bad_plan_input_exits_2_with_a_message() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn plan_draws_the_best_grasp_with_figure() {
+    let dir = std::env::temp_dir();
+    let png = dir.join(format!("graspkit-plan-best-{}.png", std::process::id()));
+    let svg = dir.join(format!("graspkit-plan-best-{}.svg", std::process::id()));
+    for path in [&png, &svg] {
+        let (code, _, err) = plan(&[
+            "--hand",
+            "three_fingered",
+            "--object",
+            "cylinder:20,80",
+            "--samples",
+            "8",
+            "--figure",
+            path.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+    }
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(bytes.len() > 10_000, "PNG of {} bytes", bytes.len());
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.starts_with("<svg") && text.contains("best grasp"),
+        "{}",
+        &text[..80]
+    );
+    let _ = std::fs::remove_file(&png);
+    let _ = std::fs::remove_file(&svg);
+    let (code, _, err) = plan(&[
+        "--hand",
+        "three_fingered",
+        "--object",
+        "box:50,50,50",
+        "--samples",
+        "2",
+        "--figure",
+        "best.jpg",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--figure best.jpg"), "{err}");
+}

@@ -64,6 +64,19 @@ fn grasp_json(g: &PlannedGrasp) -> Value {
     })
 }
 
+/// A planner run: the hand and object it used, the plan, and its JSON report.
+#[derive(Debug, Clone)]
+pub struct PlanRun {
+    /// The hand.
+    pub hand: crate::hand::HandModel,
+    /// The object.
+    pub object: GraspObject,
+    /// The ranked plan.
+    pub plan: crate::planner::Plan,
+    /// The report (see [`plan_report`]).
+    pub report: Value,
+}
+
 /// Runs the planner for a built-in or file hand and an object description, and
 /// returns the report. `progress` is called once per evaluated pregrasp.
 ///
@@ -75,13 +88,26 @@ pub fn plan_report(
     settings: &PlannerSettings,
     progress: &(dyn Fn() + Sync),
 ) -> InputResult<Value> {
+    run_plan(hand, object, settings, progress).map(|r| r.report)
+}
+
+/// [`plan_report`], keeping the hand, object and plan (for a figure).
+///
+/// # Errors
+/// See [`plan_report`].
+pub fn run_plan(
+    hand: &str,
+    object: &str,
+    settings: &PlannerSettings,
+    progress: &(dyn Fn() + Sync),
+) -> InputResult<PlanRun> {
     let hand = super::hand_file::load_hand(hand, None)?;
     let object = GraspObject::from_arg(object).map_err(InputError::from)?;
     let q_open = open_configuration(&hand);
     let start = std::time::Instant::now();
     let p = plan(&hand, &object, &q_open, settings, progress).map_err(InputError::from)?;
     let elapsed = start.elapsed();
-    Ok(json!({
+    let report = json!({
         "hand": hand.name,
         "length_unit": hand.length_unit,
         "object": object_json(&object),
@@ -95,5 +121,11 @@ pub fn plan_report(
         "grasps": p.ranked.iter().map(grasp_json).collect::<Vec<_>>(),
         "dropped": p.dropped.iter().map(grasp_json).collect::<Vec<_>>(),
         "elapsed_ms": elapsed.as_secs_f64() * 1e3,
-    }))
+    });
+    Ok(PlanRun {
+        hand,
+        object,
+        plan: p,
+        report,
+    })
 }

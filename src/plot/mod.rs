@@ -25,6 +25,7 @@
 
 pub mod draw;
 pub mod figure;
+pub mod plan_figure;
 pub mod projection;
 pub mod scene;
 
