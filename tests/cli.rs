@@ -93,6 +93,20 @@ fn default_scenario_prints_every_reference_key() {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     assert_eq!(v["internal_forces_dim"], 3);
+    // The Ferrari–Canny ε with the scenario's μ (0.5): the tripod is force closure.
+    let fc = &v["ferrari_canny"];
+    assert_eq!(fc["mu"], 0.5);
+    assert_eq!(fc["force_closure"], true);
+    let eps = fc["epsilon"].as_f64().unwrap();
+    assert!(eps > 0.0 && eps < 1.0, "ε = {eps}");
+    let dir: Vec<f64> = fc["weakest_direction"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(dir.len(), 6);
+    assert!((dir.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-9);
 }
 
 fn expect_error(value: serde_json::Value, needles: &[&str]) {
