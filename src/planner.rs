@@ -310,6 +310,25 @@ fn finger_gap(
         .reduce(f64::min)
 }
 
+/// The joints to close: the settings' mask, else the hand's active mask.
+///
+/// # Errors
+/// A mask of the wrong length, or one with no active joint.
+fn active_joints<'a>(
+    hand: &'a HandModel,
+    settings: &'a PlannerSettings,
+) -> GraspResult<&'a [bool]> {
+    let active = settings.active.as_deref().unwrap_or(&hand.active);
+    crate::error::check_len("active joints", active.len(), hand.nq)?;
+    if !active.iter().any(|&a| a) {
+        return Err(GraspError::InvalidParameter {
+            name: "active joints".into(),
+            reason: format!("hand `{}` has no active joint to close", hand.name),
+        });
+    }
+    Ok(active)
+}
+
 /// Closes the hand at `pose` from `q_open` onto `object` (SGcloseHand).
 ///
 /// # Errors
@@ -321,14 +340,7 @@ pub fn close_hand(
     q_open: &[f64],
     settings: &PlannerSettings,
 ) -> GraspResult<ClosedHand> {
-    let active = settings.active.as_ref().unwrap_or(&hand.active);
-    crate::error::check_len("active joints", active.len(), hand.nq)?;
-    if !active.iter().any(|&a| a) {
-        return Err(GraspError::InvalidParameter {
-            name: "active joints".into(),
-            reason: format!("hand `{}` has no active joint to close", hand.name),
-        });
-    }
+    let active = active_joints(hand, settings)?;
     let mut kin = HandData::new(hand);
     kin.world_from_hand = pose;
     let mut q = q_open.to_vec();
@@ -525,18 +537,18 @@ fn orthogonal(v: &Vector3<f64>) -> Unit<Vector3<f64>> {
     Unit::new_normalize(v.cross(&h))
 }
 
-/// Moves the open hand from `pose` along its approach axis until a link touches
-/// the object (a shape cast per link), then backs off by the clearance. A hand that
-/// passes the object without touching stops with its grasp centre at the centre.
+/// Moves the open hand from `pose` along its approach axis (`axis`, hand frame:
+/// see [`approach_geometry`]) until a link touches the object (a shape cast per
+/// link), then backs off by the clearance; at most `travel`.
 pub fn approach(
     hand: &HandModel,
     object: &GraspObject,
     pose: Isometry3<f64>,
     q_open: &[f64],
+    axis: &Unit<Vector3<f64>>,
     travel: f64,
     clearance: f64,
 ) -> GraspResult<Isometry3<f64>> {
-    let (_, axis) = approach_geometry(hand, q_open)?;
     let dir = pose.rotation * axis.into_inner();
     let mut kin = HandData::new(hand);
     kin.world_from_hand = pose;
@@ -667,13 +679,8 @@ pub fn plan(
             reason: "must be at least 1".into(),
         });
     }
-    let active = settings.active.as_ref().unwrap_or(&hand.active);
-    if !active.iter().any(|&a| a) {
-        return Err(GraspError::InvalidParameter {
-            name: "active joints".into(),
-            reason: format!("hand `{}` has no active joint to close", hand.name),
-        });
-    }
+    active_joints(hand, settings)?;
+    let (_, axis) = approach_geometry(hand, q_open)?;
     let (poses, offset) = pregrasp_poses(hand, object, q_open, settings.samples, settings.seed)?;
     let results: Vec<GraspResult<PlannedGrasp>> = poses
         .par_iter()
@@ -684,6 +691,7 @@ pub fn plan(
                 object,
                 *pose,
                 q_open,
+                &axis,
                 offset + object.bounding_radius(),
                 settings.clearance,
             )?;

@@ -16,7 +16,7 @@ use crate::manipulability::{homogeneous_solution, kinematic_manipulability};
 use crate::object::ObjectKind;
 use crate::optimize::{ForceOptimizer, ForceSettings, ForceStatus};
 use crate::quasistatic::quasistatic_solution;
-use nalgebra::{DVector, Matrix3, Point3, Vector3};
+use nalgebra::{DVector, Isometry3, Matrix3, Point3, Vector3};
 
 /// Finger colours (Okabe–Ito, colour-blind safe), cycled.
 pub const FINGER_COLORS: [Color; 7] = [
@@ -35,10 +35,12 @@ pub const CONTACT: Color = Color::rgb(20, 20, 20);
 /// Joint marker colour.
 pub const JOINT: Color = Color::rgb(235, 235, 235);
 const PALM: Color = Color::rgb(150, 150, 150);
-const NORMAL: Color = Color::rgb(110, 60, 170);
+/// Contact normal colour.
+pub const NORMAL: Color = Color::rgb(110, 60, 170);
 const CONE: Color = Color::rgb(240, 200, 40);
 const FORCE: Color = Color::rgb(200, 20, 60);
-const OBJECT: Color = Color::rgb(120, 150, 200);
+/// Object colour.
+pub const OBJECT: Color = Color::rgb(120, 150, 200);
 const CENTER: Color = Color::rgb(0, 0, 0);
 const TRANSLATION: Color = Color::rgb(0, 130, 60);
 const ROTATION: Color = Color::rgb(150, 90, 0);
@@ -118,7 +120,9 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
     if show(Show::Object) {
         let c = ws.grasp.object_center;
         match &opts.object {
-            Some(kind) => add_object_shape(&mut scene, kind.clone(), &c),
+            Some(kind) => {
+                add_object_shape(&mut scene, kind, &Isometry3::translation(c.x, c.y, c.z))
+            }
             None => {
                 let mut pts = ws.grasp.contact_points.clone();
                 pts.push(c);
@@ -567,16 +571,17 @@ pub fn add_frames(scene: &mut Scene, kin: &HandData, len: f64) {
     scene.legend("frames x, y, z (joint axis = z)", AXIS_Z, LegendKind::Line);
 }
 
-/// Adds a planner object (box, sphere, cylinder; axis-aligned) centred at `c`.
-pub fn add_object_shape(scene: &mut Scene, kind: ObjectKind, c: &Point3<f64>) {
+/// Adds a planner object (box, sphere, cylinder) whose frame is at `pose`.
+pub fn add_object_shape(scene: &mut Scene, kind: &ObjectKind, pose: &Isometry3<f64>) {
     let color = OBJECT.alpha(0.35);
-    match kind {
+    let c = Point3::from(pose.translation.vector);
+    match *kind {
         ObjectKind::Sphere { radius } => {
             scene.push(
                 Layer::Solid,
                 color,
                 Shape::Ellipsoid {
-                    center: *c,
+                    center: c,
                     axes: Matrix3::identity() * radius,
                 },
             );
@@ -591,7 +596,7 @@ pub fn add_object_shape(scene: &mut Scene, kind: ObjectKind, c: &Point3<f64>) {
             let pts: Vec<Point3<f64>> = (0..8)
                 .map(|i| {
                     let s = |b: usize| if i & (1 << b) != 0 { 1.0 } else { -1.0 };
-                    c + Vector3::new(s(0) * h.x, s(1) * h.y, s(2) * h.z)
+                    pose * Point3::new(s(0) * h.x, s(1) * h.y, s(2) * h.z)
                 })
                 .collect();
             let mut edges = Vec::new();
@@ -616,7 +621,7 @@ pub fn add_object_shape(scene: &mut Scene, kind: ObjectKind, c: &Point3<f64>) {
             );
         }
         ObjectKind::Cylinder { radius, height } => {
-            let z = Vector3::z();
+            let z = pose.rotation * Vector3::z();
             let n = 48;
             let mut pts = circle(&(c - z * (height / 2.0)), &z, radius, n);
             pts.extend(circle(&(c + z * (height / 2.0)), &z, radius, n));
@@ -629,9 +634,9 @@ pub fn add_object_shape(scene: &mut Scene, kind: ObjectKind, c: &Point3<f64>) {
                 LegendKind::Fill,
             );
         }
-        // `--object` takes primitives only (GraspObject::parse); a mesh kind carries
-        // no geometry to draw.
-        ObjectKind::Mesh { source, .. } => {
+        // A mesh kind carries no geometry: callers with the object draw it
+        // (`plan_figure::add_posed_object`); `--object` takes primitives only.
+        ObjectKind::Mesh { ref source, .. } => {
             scene.legend(
                 format!("object: mesh {source} (not drawn)"),
                 color,
