@@ -437,8 +437,13 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
     );
     data.j.transpose_to(&mut data.jt);
     // (J S)ᵀ = Sᵀ Jᵀ: the sparse Jᵀ as right factor lets the kernel skip its zeros.
-    crate::linalg::mul_to(model.synergies.st(), &data.jt, &mut data.jst);
-    data.jst.transpose_to(&mut data.js);
+    if model.synergies.is_identity() {
+        data.jst.copy_from(&data.jt);
+        data.js.copy_from(&data.j);
+    } else {
+        crate::linalg::mul_to(model.synergies.st(), &data.jt, &mut data.jst);
+        data.jst.transpose_to(&mut data.js);
+    }
     crate::linalg::mul_to(&data.g, &data.gt, &mut data.ggt);
 }
 

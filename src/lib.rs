@@ -37,6 +37,7 @@ pub mod optimize;
 pub mod pipeline;
 pub mod planner;
 pub mod plot;
+pub mod prefetch;
 pub mod quality;
 pub mod quasistatic;
 pub mod record;

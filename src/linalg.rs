@@ -106,6 +106,27 @@ where
             std::slice::from_raw_parts_mut(out.as_mut_ptr(), m * n),
         )
     };
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        unsafe { skip_zeros_kernel_avx2(ov, av, bv, m, k, alpha, beta) };
+        return Some(());
+    }
+    skip_zeros_kernel(ov, av, bv, m, k, alpha, beta);
+    Some(())
+}
+
+/// The packed kernel, column by column.
+#[inline(always)]
+fn skip_zeros_kernel(
+    ov: &mut [f64],
+    av: &[f64],
+    bv: &[f64],
+    m: usize,
+    k: usize,
+    alpha: f64,
+    beta: f64,
+) {
     for (oc, bc) in ov.chunks_exact_mut(m).zip(bv.chunks_exact(k)) {
         if beta == 0.0 {
             oc.fill(0.0);
@@ -122,7 +143,81 @@ where
             }
         }
     }
-    Some(())
+}
+
+/// [`skip_zeros_kernel`] compiled for AVX2: four lanes instead of SSE2's two. AVX2
+/// alone, not FMA: the multiply and the add stay two roundings, so both paths give
+/// the same bits and results do not depend on the CPU.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn skip_zeros_kernel_avx2(
+    ov: &mut [f64],
+    av: &[f64],
+    bv: &[f64],
+    m: usize,
+    k: usize,
+    alpha: f64,
+    beta: f64,
+) {
+    skip_zeros_kernel(ov, av, bv, m, k, alpha, beta)
+}
+
+/// Solves `t x = b` in place for every column of `b`, `t` triangular (the lower
+/// triangle when `lower`, else the upper; the other is not read) with a nonzero
+/// diagonal (a Cholesky factor's). Column sweeps, as nalgebra's
+/// `solve_lower_triangular_mut` and `solve_upper_triangular_mut` (same operations
+/// in the same order, so the same bits), in the AVX2 build of the kernel when the
+/// CPU has it.
+///
+/// # Panics
+/// `t` not square or `b` with another row count (a programming error).
+pub fn triangular_solve_in_place(t: &DMatrix<f64>, b: &mut DMatrix<f64>, lower: bool) {
+    let n = t.nrows();
+    assert!(t.ncols() == n && b.nrows() == n, "triangular solve: sizes");
+    let (tv, bv) = (t.as_slice(), b.as_mut_slice());
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        unsafe { triangular_kernel_avx2(tv, bv, n, lower) };
+        return;
+    }
+    triangular_kernel(tv, bv, n, lower);
+}
+
+#[inline(always)]
+fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
+    if n == 0 {
+        return;
+    }
+    for bc in b.chunks_exact_mut(n) {
+        if lower {
+            for j in 0..n {
+                let col = &t[j * n..(j + 1) * n];
+                let x = bc[j] / col[j];
+                bc[j] = x;
+                let coeff = -x;
+                for (o, &l) in bc[j + 1..].iter_mut().zip(&col[j + 1..]) {
+                    *o += coeff * l;
+                }
+            }
+        } else {
+            for j in (0..n).rev() {
+                let col = &t[j * n..(j + 1) * n];
+                let x = bc[j] / col[j];
+                bc[j] = x;
+                let coeff = -x;
+                for (o, &u) in bc[..j].iter_mut().zip(&col[..j]) {
+                    *o += coeff * u;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn triangular_kernel_avx2(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
+    triangular_kernel(t, b, n, lower)
 }
 
 /// `out = a · b`, without allocating.
@@ -255,6 +350,72 @@ pub fn checked_svd(a: &DMatrix<f64>) -> CheckedSvd {
 #[cfg(test)]
 mod tests {
     use nalgebra::DMatrix;
+
+    /// Pseudo-random entries in [−1, 1), some exactly zero (a deterministic LCG:
+    /// no test dependency).
+    fn lcg_matrix(r: usize, c: usize, seed: u64, zeros: bool) -> DMatrix<f64> {
+        let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        DMatrix::from_fn(r, c, |_, _| {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let v = ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
+            if zeros && (x >> 60) < 6 {
+                0.0
+            } else {
+                v
+            }
+        })
+    }
+
+    #[test]
+    fn both_builds_of_the_product_kernel_give_the_same_bits() {
+        for (m, k, n, seed) in [(20, 20, 20, 1), (15, 6, 20, 2), (6, 15, 6, 3), (1, 7, 3, 4)] {
+            let a = lcg_matrix(m, k, seed, false);
+            let b = lcg_matrix(k, n, seed + 10, true);
+            let c0 = lcg_matrix(m, n, seed + 20, false);
+            let mut generic = c0.clone();
+            super::skip_zeros_kernel(
+                generic.as_mut_slice(),
+                a.as_slice(),
+                b.as_slice(),
+                m,
+                k,
+                -0.75,
+                0.5,
+            );
+            let mut dispatched = c0.clone();
+            super::gemm(&mut dispatched, -0.75, &a, &b, 0.5);
+            assert_eq!(generic, dispatched, "{m}×{k}·{k}×{n}");
+            let expected = (&a * &b) * -0.75 + &c0 * 0.5;
+            assert!((&generic - expected).amax() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn triangular_solves_equal_nalgebra_bit_for_bit() {
+        for (n, k, seed) in [(20, 20, 5), (15, 6, 6), (1, 3, 7), (6, 1, 8)] {
+            // An SPD matrix and its Cholesky factor.
+            let r = lcg_matrix(n, n, seed, false);
+            let spd = &r * r.transpose() + DMatrix::identity(n, n) * n as f64;
+            let l = nalgebra::Cholesky::new(spd.clone()).unwrap().unpack();
+            let b = lcg_matrix(n, k, seed + 1, true);
+            let mut ours = b.clone();
+            super::triangular_solve_in_place(&l, &mut ours, true);
+            let mut theirs = b.clone();
+            assert!(l.solve_lower_triangular_mut(&mut theirs));
+            assert_eq!(ours, theirs, "lower, n = {n}");
+            let u = l.transpose();
+            super::triangular_solve_in_place(&u, &mut ours, false);
+            assert!(u.solve_upper_triangular_mut(&mut theirs));
+            assert_eq!(ours, theirs, "upper, n = {n}");
+            // And it solved spd · x = b.
+            assert!((&spd * &ours - &b).amax() < 1e-10);
+            // The generic build too.
+            let mut generic = b.clone();
+            super::triangular_kernel(l.as_slice(), generic.as_mut_slice(), n, true);
+            super::triangular_kernel(u.as_slice(), generic.as_mut_slice(), n, false);
+            assert_eq!(generic, ours);
+        }
+    }
 
     #[test]
     fn blocked_product_equals_plain_product() {

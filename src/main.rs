@@ -6,6 +6,9 @@ use graspkit::io::scenario::Scenario;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Joint states analysed ahead by `replay` on its second thread.
+const PREFETCH_DEPTH: usize = 32;
+
 #[derive(Parser)]
 #[command(
     name = "graspkit",
@@ -105,6 +108,10 @@ struct ReplayArgs {
     /// As fast as possible (the default unless --rate is given).
     #[arg(long)]
     fast: bool,
+    /// Analyse on one thread (by default joint states read ahead are analysed on a
+    /// second thread; the results are the same).
+    #[arg(long)]
+    sequential: bool,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -358,6 +365,7 @@ fn run_replay(a: ReplayArgs) -> anyhow::Result<()> {
         rate: if a.fast { None } else { a.rate },
         out: a.out.clone(),
         config_source: Some(source.clone()),
+        prefetch: if a.sequential { 0 } else { PREFETCH_DEPTH },
     };
     // A progress bar on a terminal (a first pass counts the messages).
     let terminal = std::io::stderr().is_terminal();

@@ -28,10 +28,12 @@ use crate::hand::HandModel;
 use crate::kinematics::{forward_kinematics, HandData};
 pub use crate::optimize::ForceObjective;
 use crate::optimize::{ForceOptimizer, ForceSettings, ForceStatus};
+use crate::prefetch::{PrefetchStats, Prefetcher};
 use crate::synergy::Synergies;
 use crate::wrench_space::{ferrari_canny, EpsilonSettings, TorqueScale};
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
 use std::collections::HashMap;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Overall status of an update (the `status` of `graspkit_msgs/GraspState`).
@@ -606,7 +608,8 @@ fn finite(v: f64) -> f64 {
 
 /// The analysed grasp of the current contact set.
 struct ActiveGrasp {
-    model: GraspModel,
+    /// Shared with the prefetch worker (immutable).
+    model: Arc<GraspModel>,
     ws: GraspWorkspace,
     contacts: Vec<ContactInput>,
     friction: Vec<f64>,
@@ -649,6 +652,8 @@ pub struct Pipeline {
     last_epsilon: Option<Instant>,
     force_stage: Option<Box<dyn ForceStage>>,
     output: GraspOutput,
+    /// Speculative analysis on a second thread (replay), off by default.
+    prefetch: Option<Prefetcher>,
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -756,6 +761,7 @@ impl Pipeline {
             last_epsilon: None,
             force_stage: None,
             output: GraspOutput::new(),
+            prefetch: None,
         };
         out.output.message = "no contacts".into();
         Ok(out)
@@ -793,7 +799,7 @@ impl Pipeline {
 
     /// The model and workspace of the current contact set, if any (for markers).
     pub fn grasp(&self) -> Option<(&GraspModel, &GraspWorkspace)> {
-        self.grasp.as_ref().map(|g| (&g.model, &g.ws))
+        self.grasp.as_ref().map(|g| (&*g.model, &g.ws))
     }
 
     /// Sets joint values by name. Unknown names are ignored; model joints not in
@@ -839,6 +845,61 @@ impl Pipeline {
         Ok(effect)
     }
 
+    /// Runs the grasp analysis of the joint states to come on a second thread
+    /// (see [`crate::prefetch`]): offline replay, which knows them, queues each with
+    /// [`Pipeline::prefetch_joint_positions`] before feeding it. At most `depth`
+    /// analyses are queued. Results are the same as without.
+    ///
+    /// # Errors
+    /// The thread cannot be started.
+    pub fn enable_prefetch(&mut self, depth: usize) -> std::io::Result<()> {
+        self.prefetch = Some(Prefetcher::new(depth, self.q.len())?);
+        Ok(())
+    }
+
+    /// Queues the analysis of the joint values that a later
+    /// [`Pipeline::set_joint_positions`] with `names` and `positions` will give,
+    /// after the messages already queued. Does nothing without
+    /// [`Pipeline::enable_prefetch`], without contacts, with a full queue, or for a
+    /// message `set_joint_positions` would reject.
+    pub fn prefetch_joint_positions<S: AsRef<str>>(&mut self, names: &[S], positions: &[f64]) {
+        let (Some(p), Some(g)) = (self.prefetch.as_mut(), self.grasp.as_ref()) else {
+            return;
+        };
+        if names.len() != positions.len() {
+            return;
+        }
+        let lookup = &self.joint_lookup;
+        let known = |n: &S| lookup.get(n.as_ref()).copied();
+        if names
+            .iter()
+            .zip(positions)
+            .any(|(n, v)| known(n).is_some() && !v.is_finite())
+        {
+            return;
+        }
+        let Some(predicted) = p.predicted_mut(&self.q) else {
+            return;
+        };
+        for (n, &v) in names.iter().zip(positions) {
+            if let Some(i) = known(n) {
+                predicted[i] = v;
+            }
+        }
+        p.queue(g.id, &g.model);
+    }
+
+    /// What the speculative analysis did (zero without [`Pipeline::enable_prefetch`]).
+    pub fn prefetch_stats(&self) -> PrefetchStats {
+        self.prefetch.as_ref().map(|p| p.stats).unwrap_or_default()
+    }
+
+    fn clear_prefetch(&mut self) {
+        if let Some(p) = self.prefetch.as_mut() {
+            p.clear();
+        }
+    }
+
     /// Sets the external wrench on the object (N, N·m).
     ///
     /// # Errors
@@ -862,6 +923,7 @@ impl Pipeline {
     pub fn set_contacts(&mut self, input: &ContactSetInput) -> Result<(), InputRejection> {
         if input.contacts.is_empty() {
             self.grasp = None;
+            self.clear_prefetch();
             return Ok(());
         }
         let mut contacts = Vec::with_capacity(input.contacts.len());
@@ -960,9 +1022,10 @@ impl Pipeline {
         .map_err(|e| reject(RejectReason::InvalidGrasp, format!("contacts: {e}")))?;
         let ws = GraspWorkspace::new(&model);
         self.contact_sets += 1;
+        self.clear_prefetch();
         self.grasp = Some(ActiveGrasp {
             force: ForceResult::new(&model),
-            model,
+            model: Arc::new(model),
             ws,
             contacts: resolved,
             friction,
@@ -1017,6 +1080,7 @@ impl Pipeline {
     ) -> Result<(), InputRejection> {
         if located.is_empty() {
             self.grasp = None;
+            self.clear_prefetch();
             return Ok(());
         }
         forward_kinematics(&self.hand, &mut self.kin, self.q.as_slice())
@@ -1125,7 +1189,7 @@ impl Pipeline {
             }
             Some(g) => {
                 out.contacts.clone_from(&g.contacts);
-                let analysed = Self::analyse(g, self.q.as_slice(), out);
+                let analysed = Self::analyse(g, &self.q, self.prefetch.as_mut(), out);
                 if analysed {
                     Self::epsilon(g, &self.settings, &mut self.last_epsilon, now, out);
                     Self::forces(
@@ -1144,8 +1208,26 @@ impl Pipeline {
     }
 
     /// The grasp analysis; `true` when it is complete (status `Ok`).
-    fn analyse(g: &mut ActiveGrasp, q: &[f64], out: &mut GraspOutput) -> bool {
-        let status = match update(&g.model, &mut g.ws, q) {
+    fn analyse(
+        g: &mut ActiveGrasp,
+        q: &DVector<f64>,
+        prefetch: Option<&mut Prefetcher>,
+        out: &mut GraspOutput,
+    ) -> bool {
+        let result = match prefetch {
+            Some(p) => match p.take(g.id, q) {
+                Some((mut ws, result)) => {
+                    // The worker's analysis of exactly these inputs: the same
+                    // numbers `update` would give here.
+                    std::mem::swap(&mut g.ws, &mut ws);
+                    p.recycle(g.id, ws);
+                    result
+                }
+                None => update(&g.model, &mut g.ws, q.as_slice()),
+            },
+            None => update(&g.model, &mut g.ws, q.as_slice()),
+        };
+        let status = match result {
             Ok(s) => s,
             Err(e) => {
                 // A contact on the object centre (for example a single contact

@@ -106,16 +106,24 @@ impl QuasiStaticData {
 
 /// Factorises the SPD matrix in `buf` in place and overwrites `rhs` with `buf⁻¹ rhs`.
 /// Returns `false` (and leaves `rhs` unspecified) when `buf` is not positive definite.
+/// On return `buf` holds the factor's transpose Lᵀ in its upper triangle (its
+/// strict lower triangle is unspecified).
 ///
 /// `Cholesky::new` takes its matrix by value and factorises it in place; the
-/// buffer is moved out and back, so nothing is allocated.
+/// buffer is moved out and back, so nothing is allocated. The two triangular
+/// solves (`L y = b`, then `Lᵀ x = y` on the transposed factor) are
+/// [`crate::linalg::triangular_solve_in_place`]'s column sweeps:
+/// `Cholesky::solve_mut` solves with Lᵀ by dot products, which took half the time
+/// of a 20 × 20 solve.
 pub(crate) fn spd_solve_in_place(buf: &mut DMatrix<f64>, rhs: &mut DMatrix<f64>) -> bool {
     let (r, c) = buf.shape();
     let m = std::mem::replace(buf, DMatrix::zeros(0, 0));
     match Cholesky::new(m) {
         Some(ch) => {
-            ch.solve_mut(rhs);
-            *buf = ch.unpack();
+            *buf = ch.unpack_dirty();
+            crate::linalg::triangular_solve_in_place(buf, rhs, true);
+            buf.transpose_mut();
+            crate::linalg::triangular_solve_in_place(buf, rhs, false);
             true
         }
         None => {
@@ -194,7 +202,11 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     }
     // Z = Sᵀ Uq X S ; Y = (Z + Kz)⁻¹ Kz
     crate::linalg::mul_to(&qs.uq, &qs.xs, &mut qs.uq_xs);
-    crate::linalg::mul_to(model.synergies.st(), &qs.uq_xs, &mut qs.z);
+    if model.synergies.is_identity() {
+        qs.z.copy_from(&qs.uq_xs);
+    } else {
+        crate::linalg::mul_to(model.synergies.st(), &qs.uq_xs, &mut qs.z);
+    }
     qs.chol_z.copy_from(&qs.z);
     qs.chol_z += &model.kz;
     qs.y.copy_from(&model.kz);

@@ -15,6 +15,8 @@ pub struct Synergies {
     pub q0: DVector<f64>,
     /// Sᵀ, kept for allocation-free products.
     st: DMatrix<f64>,
+    /// S is exactly the identity (full actuation): products with S are copies.
+    identity: bool,
 }
 
 impl Synergies {
@@ -35,7 +37,13 @@ impl Synergies {
         check_finite("synergy matrix", s.as_slice())?;
         check_finite("q0", q0.as_slice())?;
         let st = s.transpose();
-        Ok(Synergies { s, q0, st })
+        let identity = s.is_square() && s == DMatrix::identity(s.nrows(), s.ncols());
+        Ok(Synergies {
+            s,
+            q0,
+            st,
+            identity,
+        })
     }
 
     /// Full actuation: `S = I`, so that z are joint displacements.
@@ -45,7 +53,14 @@ impl Synergies {
             s: DMatrix::identity(n, n),
             q0,
             st: DMatrix::identity(n, n),
+            identity: true,
         }
+    }
+
+    /// Whether S is exactly the identity (full actuation, z = q − q0). The
+    /// per-update products skip S then: they would be copies.
+    pub fn is_identity(&self) -> bool {
+        self.identity
     }
 
     /// The synergy matrix S (nq × nz), one column per synergy.
@@ -100,5 +115,25 @@ impl Synergies {
         }
         let s = self.s.columns(0, n).into_owned();
         Synergies::new(s, self.q0.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Synergies;
+    use nalgebra::{DMatrix, DVector};
+
+    #[test]
+    fn identity_is_recognised_exactly() {
+        let q0 = DVector::from_vec(vec![0.1, 0.2, 0.3]);
+        assert!(Synergies::identity(q0.clone()).is_identity());
+        assert!(Synergies::new(DMatrix::identity(3, 3), q0.clone())
+            .unwrap()
+            .is_identity());
+        let mut s = DMatrix::identity(3, 3);
+        s[(0, 1)] = 1e-300;
+        assert!(!Synergies::new(s, q0.clone()).unwrap().is_identity());
+        let wide = DMatrix::identity(3, 2);
+        assert!(!Synergies::new(wide, q0).unwrap().is_identity());
     }
 }

@@ -249,6 +249,15 @@ fn replay_to(
     cfg: &NodeConfig,
     name: &str,
 ) -> (graspkit::record::replay::ReplaySummary, Vec<u8>) {
+    replay_with(input, cfg, name, 0)
+}
+
+fn replay_with(
+    input: &[u8],
+    cfg: &NodeConfig,
+    name: &str,
+    prefetch: usize,
+) -> (graspkit::record::replay::ReplaySummary, Vec<u8>) {
     let dir = std::env::temp_dir().join(format!("graspkit-replay-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let inp = dir.join("in.mcap");
@@ -260,6 +269,7 @@ fn replay_to(
         cfg.build_pipeline().unwrap(),
         &ReplayOptions {
             out: Some(out.clone()),
+            prefetch,
             ..ReplayOptions::default()
         },
         &mut |_| {},
@@ -287,6 +297,90 @@ fn replay_is_deterministic_and_analyses_every_joint_state() {
     let (c, out_c) = replay_to(&out_a, &cfg, "c");
     assert_eq!(c.inputs_total(), 101);
     assert_eq!(states_of(&out_c), sa);
+}
+
+/// Full joint states, a contact change, partial joint states (only the thumb's),
+/// a rejected one and a return to the tripod: everything the prediction of the
+/// joint values ahead has to follow or give up on.
+fn mixed_recording() -> Vec<u8> {
+    let mut r = Recorder::new(Cursor::new(Vec::new()), small_chunks()).unwrap();
+    let js = r.channel("/joint_states", JointState::TYPE).unwrap();
+    let ct = r
+        .channel("/grasp/contacts", HandContactArray::TYPE)
+        .unwrap();
+    let t0 = 1_000_000_000_000u64;
+    let mut t = t0;
+    r.write(ct, t, t, &tripod()).unwrap();
+    let q = tripod_q();
+    let names = joint_names();
+    let joint_state = |t: u64, names: Vec<String>, position: Vec<f64>| JointState {
+        header: Header {
+            stamp: graspkit::record::ns_time(t),
+            frame_id: String::new(),
+        },
+        name: names,
+        position,
+        ..JointState::default()
+    };
+    for k in 0..60 {
+        t += 2_000_000;
+        let s = 0.8 + 0.004 * k as f64;
+        let msg = joint_state(t, names.clone(), q.iter().map(|v| v * s).collect());
+        r.write(js, t, t, &msg).unwrap();
+    }
+    t += 1_000_000;
+    let mut four = tripod();
+    four.contacts.push(HandContact {
+        finger: "ring".into(),
+        ..four.contacts[0].clone()
+    });
+    r.write(ct, t, t, &four).unwrap();
+    for k in 0..40 {
+        t += 2_000_000;
+        let thumb: Vec<String> = names[..4].to_vec();
+        let mut position: Vec<f64> = q[..4]
+            .iter()
+            .map(|v| v * (1.0 - 0.003 * k as f64))
+            .collect();
+        if k == 17 {
+            position[2] = f64::NAN;
+        }
+        r.write(js, t, t, &joint_state(t, thumb, position)).unwrap();
+    }
+    t += 1_000_000;
+    r.write(ct, t, t, &tripod()).unwrap();
+    for k in 0..30 {
+        t += 2_000_000;
+        let msg = joint_state(
+            t,
+            names.clone(),
+            q.iter().map(|v| v * (0.9 + 0.002 * k as f64)).collect(),
+        );
+        r.write(js, t, t, &msg).unwrap();
+    }
+    r.finish().unwrap().into_inner()
+}
+
+#[test]
+fn analysis_on_a_second_thread_gives_the_same_states() {
+    let cfg = config();
+    let input = mixed_recording();
+    let (one, out_one) = replay_with(&input, &cfg, "one-thread", 0);
+    assert_eq!(one.prefetch.queued, 0);
+    for depth in [1, 8, 64] {
+        let (two, out_two) = replay_with(&input, &cfg, &format!("two-threads-{depth}"), depth);
+        assert_eq!(two.stats.updates, one.stats.updates);
+        assert_eq!(
+            states_of(&out_two),
+            states_of(&out_one),
+            "depth {depth}: the same GraspStates"
+        );
+        let p = two.prefetch;
+        // Every joint state but the first of each stretch can be analysed ahead.
+        assert!(p.used >= 100, "depth {depth}: {p:?}");
+        assert!(p.used + p.discarded <= p.queued, "{p:?}");
+    }
+    assert!(one.stats.rejected_by_reason.values().sum::<u64>() >= 1);
 }
 
 #[test]

@@ -242,6 +242,11 @@ impl NodeCore {
         &self.pipeline
     }
 
+    /// The pipeline, to queue speculative analyses (replay).
+    pub fn pipeline_mut(&mut self) -> &mut Pipeline {
+        &mut self.pipeline
+    }
+
     /// The analysis rate limit's period (`max_rate_hz`), if any.
     pub fn min_period(&self) -> Option<StdDuration> {
         self.min_period

@@ -17,7 +17,7 @@ use crate::node::core::{Clock, NodeCore, OutputSink, Stats};
 use crate::node::msgs::*;
 use crate::node::{recording_metadata, resolve_topic};
 use crate::pipeline::Pipeline;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -32,6 +32,9 @@ pub struct ReplayOptions {
     pub out: Option<PathBuf>,
     /// Where the config came from and its text (the output's metadata).
     pub config_source: Option<(String, String)>,
+    /// Analyse joint states up to this many messages ahead on a second thread
+    /// ([`crate::prefetch`]); 0: one thread. The results are the same either way.
+    pub prefetch: usize,
 }
 
 /// What a replay did.
@@ -51,6 +54,8 @@ pub struct ReplaySummary {
     pub written: u64,
     /// Wall time of the replay, s.
     pub wall_s: f64,
+    /// What the analysis on the second thread did ([`ReplayOptions::prefetch`]).
+    pub prefetch: crate::prefetch::PrefetchStats,
 }
 
 impl ReplaySummary {
@@ -99,6 +104,11 @@ impl ReplaySummary {
             "written": self.written,
             "wall_s": self.wall_s,
             "inputs_per_s": self.rate(),
+            "prefetch": {
+                "queued": self.prefetch.queued,
+                "used": self.prefetch.used,
+                "discarded": self.prefetch.discarded,
+            },
             "read": {
                 "files": self.read.files,
                 "finished": self.read.finished,
@@ -188,6 +198,14 @@ impl ReplaySummary {
                 .collect();
             let _ = writeln!(o, "  rejected  {}", r.join(", "));
         }
+        if self.prefetch.queued > 0 {
+            let p = &self.prefetch;
+            let _ = writeln!(
+                o,
+                "  threads   2: {} analyses done ahead, {} used, {} discarded",
+                p.queued, p.used, p.discarded
+            );
+        }
         let _ = writeln!(
             o,
             "  time      {:.3} s wall, {:.0} input messages/s",
@@ -237,6 +255,42 @@ enum Kind {
     Contacts,
     Wrench,
     Gazebo,
+}
+
+/// A message read ahead (owned: the reader's buffers move on).
+struct Owned {
+    seq: u64,
+    topic: String,
+    schema: String,
+    encoding: String,
+    log_time: u64,
+    publish_time: u64,
+    data: Vec<u8>,
+}
+
+impl Owned {
+    fn from(m: &RecordedMessage<'_>, seq: u64) -> Self {
+        Owned {
+            seq,
+            topic: m.topic.to_string(),
+            schema: m.schema.to_string(),
+            encoding: m.encoding.to_string(),
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+            data: m.data.to_vec(),
+        }
+    }
+
+    fn as_recorded(&self) -> RecordedMessage<'_> {
+        RecordedMessage {
+            topic: &self.topic,
+            schema: &self.schema,
+            encoding: &self.encoding,
+            log_time: self.log_time,
+            publish_time: self.publish_time,
+            data: &self.data,
+        }
+    }
 }
 
 /// Topic → input kind, from the config.
@@ -411,84 +465,141 @@ pub fn replay(
     let mut summary = ReplaySummary::default();
     let base = Instant::now();
     let mut core: Option<NodeCore> = None;
+    let mut pipeline = pipeline;
+    if options.prefetch > 0 {
+        pipeline
+            .enable_prefetch(options.prefetch)
+            .map_err(|source| RecordError::Io {
+                path: "prefetch thread".into(),
+                source,
+            })?;
+    }
     let mut pipeline = Some(pipeline);
     let mut base_ns = 0u64;
     let mut seen = 0u64;
-    let read = reader::read_path(input, |m| {
-        seen += 1;
-        if seen.is_multiple_of(1024) {
-            progress(seen);
-        }
-        let Some((kind, topic)) = map.kind(&m) else {
-            summary.other_messages += 1;
-            return;
-        };
-        // The core starts at the first input, with the default contact set analysed
-        // as the node does at start.
-        if core.is_none() {
-            base_ns = m.log_time;
-            let clock = Clock::recorded(base, base_ns, m.log_time);
-            let mut c = NodeCore::new(
-                pipeline.take().expect("taken once"),
-                config,
-                format!(
-                    "{}/{}",
-                    config.namespace.trim_end_matches('/'),
-                    config.node_name
-                ),
-                &clock,
-            );
-            c.set_quiet(true);
-            c.run_update(Time::default(), &clock, sink_dyn(&mut sink, &mut null));
-            core = Some(c);
-        }
-        let Some(core) = core.as_mut() else { return };
-        let clock = Clock::recorded(base, base_ns, m.log_time);
-        if let Some(rate) = options.rate {
-            // Recorded timing, scaled.
-            let target =
-                Duration::from_secs_f64(m.log_time.saturating_sub(base_ns) as f64 * 1e-9 / rate);
-            let elapsed = wall.elapsed();
-            if target > elapsed {
-                std::thread::sleep(target - elapsed);
+    // With prefetch, messages wait in `ahead` until `prefetch` later ones have been
+    // read, so that the joint states among them can be analysed in advance.
+    let mut ahead: VecDeque<Owned> = VecDeque::new();
+    let mut queued_upto = 0u64;
+    let mut handle = |m: &Owned, ahead: &VecDeque<Owned>| {
+        let m = m.as_recorded();
+        'message: {
+            seen += 1;
+            if seen.is_multiple_of(1024) {
+                progress(seen);
             }
-        }
-        // A coalesced update whose slot has passed runs first, at its slot.
-        if let Some(due) = core.pending_due() {
-            if due <= clock.instant {
-                let at = Clock {
-                    instant: due,
-                    time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
-                };
-                core.run_pending(&at, sink_dyn(&mut sink, &mut null));
-            }
-        }
-        macro_rules! feed {
-            ($t:ty, $on:ident) => {
-                match decode_cdr::<$t>(m.data) {
-                    Ok(msg) => {
-                        if let Some(s) = sink.as_mut() {
-                            if let Some(ch) = s.inputs[kind as usize] {
-                                let _ = s.put(ch, &clock, msg.header.stamp, &msg);
-                            }
-                        }
-                        core.$on(&msg, &clock, sink_dyn(&mut sink, &mut null));
-                        *summary.inputs.entry(topic.to_string()).or_default() += 1;
-                    }
-                    Err(e) => {
-                        summary.undecodable += 1;
-                        core.on_undecodable(topic, &e);
-                    }
-                }
+            let Some((kind, topic)) = map.kind(&m) else {
+                summary.other_messages += 1;
+                break 'message;
             };
+            // The core starts at the first input, with the default contact set analysed
+            // as the node does at start.
+            if core.is_none() {
+                base_ns = m.log_time;
+                let clock = Clock::recorded(base, base_ns, m.log_time);
+                let mut c = NodeCore::new(
+                    pipeline.take().expect("taken once"),
+                    config,
+                    format!(
+                        "{}/{}",
+                        config.namespace.trim_end_matches('/'),
+                        config.node_name
+                    ),
+                    &clock,
+                );
+                c.set_quiet(true);
+                c.run_update(Time::default(), &clock, sink_dyn(&mut sink, &mut null));
+                core = Some(c);
+            }
+            let Some(core) = core.as_mut() else {
+                break 'message;
+            };
+            let clock = Clock::recorded(base, base_ns, m.log_time);
+            if let Some(rate) = options.rate {
+                // Recorded timing, scaled.
+                let target = Duration::from_secs_f64(
+                    m.log_time.saturating_sub(base_ns) as f64 * 1e-9 / rate,
+                );
+                let elapsed = wall.elapsed();
+                if target > elapsed {
+                    std::thread::sleep(target - elapsed);
+                }
+            }
+            // A coalesced update whose slot has passed runs first, at its slot.
+            if let Some(due) = core.pending_due() {
+                if due <= clock.instant {
+                    let at = Clock {
+                        instant: due,
+                        time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
+                    };
+                    core.run_pending(&at, sink_dyn(&mut sink, &mut null));
+                }
+            }
+            macro_rules! feed {
+                ($t:ty, $on:ident) => {
+                    match decode_cdr::<$t>(m.data) {
+                        Ok(msg) => {
+                            if let Some(s) = sink.as_mut() {
+                                if let Some(ch) = s.inputs[kind as usize] {
+                                    let _ = s.put(ch, &clock, msg.header.stamp, &msg);
+                                }
+                            }
+                            core.$on(&msg, &clock, sink_dyn(&mut sink, &mut null));
+                            *summary.inputs.entry(topic.to_string()).or_default() += 1;
+                        }
+                        Err(e) => {
+                            summary.undecodable += 1;
+                            core.on_undecodable(topic, &e);
+                        }
+                    }
+                };
+            }
+            match kind {
+                Kind::JointState => feed!(JointState, on_joint_state),
+                Kind::Contacts => feed!(HandContactArray, on_contacts),
+                Kind::Wrench => feed!(WrenchStamped, on_wrench),
+                Kind::Gazebo => feed!(GzContacts, on_gz_contacts),
+            }
         }
-        match kind {
-            Kind::JointState => feed!(JointState, on_joint_state),
-            Kind::Contacts => feed!(HandContactArray, on_contacts),
-            Kind::Wrench => feed!(WrenchStamped, on_wrench),
-            Kind::Gazebo => feed!(GzContacts, on_gz_contacts),
+        // Queue the joint states read ahead (after this message, so that the
+        // predicted joint values continue from the ones just set).
+        if let Some(core) = core.as_mut() {
+            for a in ahead.iter() {
+                if a.seq <= queued_upto {
+                    continue;
+                }
+                match map.kind(&a.as_recorded()) {
+                    Some((Kind::JointState, _)) => {
+                        if let Ok(js) = decode_cdr::<JointState>(&a.data) {
+                            core.pipeline_mut()
+                                .prefetch_joint_positions(&js.name, &js.position);
+                        }
+                    }
+                    // A new contact set: what follows is analysed with it, once set.
+                    Some((Kind::Contacts | Kind::Gazebo, _)) => break,
+                    _ => {}
+                }
+                queued_upto = a.seq;
+            }
+        }
+    };
+    let mut read_seq = 0u64;
+    let depth = options.prefetch;
+    let read = reader::read_path(input, |m| {
+        if depth == 0 {
+            handle(&Owned::from(&m, 0), &ahead);
+            return;
+        }
+        read_seq += 1;
+        ahead.push_back(Owned::from(&m, read_seq));
+        if ahead.len() > depth {
+            let front = ahead.pop_front().expect("not empty");
+            handle(&front, &ahead);
         }
     })?;
+    while let Some(front) = ahead.pop_front() {
+        handle(&front, &ahead);
+    }
     progress(seen);
     summary.read = read;
     if let Some(mut core) = core {
@@ -500,6 +611,7 @@ pub fn replay(
             core.run_pending(&at, sink_dyn(&mut sink, &mut null));
         }
         summary.stats = core.stats.clone();
+        summary.prefetch = core.pipeline().prefetch_stats();
     }
     if let Some(s) = sink {
         if let Some(e) = s.error {
