@@ -107,7 +107,7 @@ fn round_trip_decodes_every_message() {
     assert!(report.is_complete(), "{report:?}");
     assert_eq!(report.messages, 201);
     assert!(report.chunks > 5, "small chunks: {}", report.chunks);
-    assert_eq!(report.lost_messages, Some(0));
+    assert_eq!(report.lost_messages, 0);
     assert_eq!(js.len(), 200);
     assert_eq!(js[0].name, joint_names());
 }
@@ -115,12 +115,18 @@ fn round_trip_decodes_every_message() {
 #[test]
 fn unfinished_file_recovers_complete_chunks() {
     let buf = recording(500, 1000.0, small_chunks());
-    let mut full = 0;
-    read_messages(&buf, |_| full += 1).unwrap();
+    let (_, all) = log_times(&buf);
+    let full = all.len() as u64;
     // Cut in the middle of the data section: like a SIGKILL between two flushes.
     for cut in [buf.len() / 3, buf.len() / 2, buf.len() * 3 / 4] {
-        let mut got = 0u64;
-        let report = read_messages(&buf[..cut], |_| got += 1).unwrap();
+        let (report, times) = log_times(&buf[..cut]);
+        let got = times.len() as u64;
+        // What is recovered is the start of the recording, nothing is counted lost
+        // before it, and the tail after it is reported as uncounted.
+        assert_eq!(times, all[..times.len()]);
+        assert_eq!(report.lost_messages, 0);
+        assert!(report.lost_uncounted);
+        assert_eq!(report.last_log_time, times.last().copied());
         assert!(!report.finished);
         assert!(report.chunks >= 1);
         assert!(got > 0 && got < full);
@@ -157,7 +163,7 @@ fn corrupted_chunk_is_skipped_and_counted() {
         "{report:?}"
     );
     assert!(got < total && got > 0);
-    assert!(report.lost_messages.unwrap_or(0) > 0 || report.truncated_bytes > 0);
+    assert!(report.lost_messages > 0 || report.truncated_bytes > 0);
     assert!(clean.is_complete());
 }
 
@@ -387,4 +393,330 @@ fn sample_bags_replay() {
         "{:?}",
         g.stats.rejected_by_reason
     );
+}
+
+// --- Recovery counts: killed recorders, cut files, corrupted chunks, lz4 -----------
+
+/// A file shared with the test, like the file a recorder writes on disk: the test
+/// reads its bytes while the recorder still writes (a SIGKILL's view of the file).
+#[derive(Clone, Default)]
+struct SharedFile(std::rc::Rc<std::cell::RefCell<Cursor<Vec<u8>>>>);
+
+impl std::io::Write for SharedFile {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.borrow_mut().write(b)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl std::io::Seek for SharedFile {
+    fn seek(&mut self, p: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.0.borrow_mut().seek(p)
+    }
+}
+
+impl SharedFile {
+    fn bytes(&self) -> Vec<u8> {
+        self.0.borrow().get_ref().clone()
+    }
+}
+
+/// Joint state `k` of a test stream: positions that do not repeat (realistic
+/// compression), log time `t0 + k ms`.
+fn joint_state(k: u64, rng: &mut rand::rngs::StdRng) -> (u64, JointState) {
+    let t = 1_000_000_000_000 + k * 1_000_000;
+    let msg = JointState {
+        header: Header {
+            stamp: graspkit::record::ns_time(t),
+            frame_id: String::new(),
+        },
+        name: joint_names(),
+        position: (0..20).map(|_| rng.random_range(-1.0..1.0)).collect(),
+        ..JointState::default()
+    };
+    (t, msg)
+}
+
+/// Log times of every message delivered.
+fn log_times(buf: &[u8]) -> (graspkit::record::ReadReport, Vec<u64>) {
+    let mut t = Vec::new();
+    let r = read_messages(buf, |m| t.push(m.log_time)).unwrap();
+    (r, t)
+}
+
+/// The recorder is killed (its file read as it is at that moment) while a chunk is
+/// open: the complete chunk and every message of the open chunk's compressed blocks
+/// already on disk are recovered, in order; the rest is reported as uncounted loss
+/// after the last recovered message, with the recorder's flush interval.
+#[test]
+fn killed_recorder_recovers_the_open_chunks_blocks() {
+    let file = SharedFile::default();
+    let options = RecorderOptions {
+        flush_interval: Some(std::time::Duration::from_secs(3600)),
+        ..RecorderOptions::default()
+    };
+    let mut r = Recorder::new(std::io::BufWriter::new(file.clone()), options).unwrap();
+    let js = r.channel("/joint_states", JointState::TYPE).unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    let mut times = Vec::new();
+    let mut sizes = Vec::new();
+    let mut buf = Vec::new();
+    for k in 0..4000u64 {
+        let (t, msg) = joint_state(k, &mut rng);
+        r.write(js, t, t, &msg).unwrap();
+        graspkit::record::encode_cdr(&msg, &mut buf).unwrap();
+        sizes.push(buf.len());
+        times.push(t);
+        if k == 999 {
+            r.flush().unwrap();
+        }
+    }
+    // SIGKILL: no finish, no flush; the file holds what reached it.
+    let on_disk = file.bytes();
+    let (report, got) = log_times(&on_disk);
+    assert!(!report.finished);
+    // The flushed chunk and the ones chunk_size (1 MiB) closed.
+    assert!(report.chunks >= 2, "{report:?}");
+    assert_eq!(report.partial_chunks, 1, "{report:?}");
+    assert_eq!(report.damaged_chunks, 0);
+    // The recovered messages are exactly the first ones written, in order.
+    assert_eq!(got, times[..got.len()]);
+    assert_eq!(report.messages, got.len() as u64);
+    // The open chunk's compressed blocks already written decode.
+    assert!(report.partial_chunk_messages > 0, "{report:?}");
+    assert!(report.partial_chunk_messages < got.len() as u64 - 1000);
+    // What is not recovered fits in what zstd and the BufWriter hold back: one block
+    // of input (128 KiB) and 8 KiB, plus the record overhead.
+    let unrecovered: usize = sizes[got.len()..].iter().map(|s| s + 31).sum();
+    assert!(
+        unrecovered <= (128 + 8) << 10,
+        "{unrecovered} bytes not on disk"
+    );
+    // Nothing lost before the last recovered message; the tail cannot be counted.
+    assert_eq!(report.lost_messages, 0);
+    assert!(report.lost_uncounted);
+    assert_eq!(report.last_log_time, got.last().copied());
+    assert_eq!(report.flush_interval_s, Some(3600.0));
+    let text = report.damage_summary().unwrap();
+    assert!(text.contains("incomplete chunk"), "{text}");
+    assert!(text.contains("cannot say how many"), "{text}");
+    assert!(
+        text.contains(&format!("{} recovered, at least 0 lost", got.len())),
+        "{text}"
+    );
+}
+
+/// A finished recording of `n` joint states (after one contact message) in chunks of
+/// `chunk_size` bytes, and the log times in write order.
+fn chunked_recording(n: u64, chunk_size: u64) -> (Vec<u8>, Vec<u64>) {
+    let options = RecorderOptions {
+        flush_interval: None,
+        chunk_size,
+        ..RecorderOptions::default()
+    };
+    let mut r = Recorder::new(Cursor::new(Vec::new()), options).unwrap();
+    let ct = r
+        .channel("/grasp/contacts", HandContactArray::TYPE)
+        .unwrap();
+    let js = r.channel("/joint_states", JointState::TYPE).unwrap();
+    let t0 = 1_000_000_000_000u64 - 1;
+    r.write(ct, t0, t0, &tripod()).unwrap();
+    let mut times = vec![t0];
+    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    for k in 0..n {
+        let (t, msg) = joint_state(k, &mut rng);
+        r.write(js, t, t, &msg).unwrap();
+        times.push(t);
+    }
+    (r.finish().unwrap().into_inner(), times)
+}
+
+/// The chunk indexes of a finished file and the messages each chunk holds, by the
+/// mcap crate's own reader (the ground truth of these tests).
+fn chunks_of(buf: &[u8]) -> Vec<(mcap::records::ChunkIndex, usize)> {
+    let summary = mcap::Summary::read(buf).unwrap().unwrap();
+    summary
+        .chunk_indexes
+        .iter()
+        .map(|c| (c.clone(), summary.stream_chunk(buf, c).unwrap().count()))
+        .collect()
+}
+
+/// Flips a byte in the middle of the compressed data of a chunk.
+fn corrupt_chunk(buf: &mut [u8], c: &mcap::records::ChunkIndex) {
+    let i = (c.chunk_start_offset + c.chunk_length * 2 / 3) as usize;
+    buf[i] ^= 0x5a;
+}
+
+#[test]
+fn corrupted_middle_chunk_loses_exactly_its_messages() {
+    let (buf, times) = chunked_recording(600, 16 << 10);
+    let chunks = chunks_of(&buf);
+    assert!(chunks.len() > 8, "{} chunks", chunks.len());
+    let k = chunks.len() / 2;
+    let (ck, held) = chunks[k].clone();
+    assert!(held > 10);
+    let end = |c: &mcap::records::ChunkIndex| (c.chunk_start_offset + c.chunk_length) as usize;
+    let before = |j: usize| chunks[..j].iter().map(|c| c.1 as u64).sum::<u64>();
+
+    // A finished file: the statistics count the chunk's messages.
+    let mut bad = buf.clone();
+    corrupt_chunk(&mut bad, &ck);
+    let (r, got) = log_times(&bad);
+    assert_eq!(r.damaged_chunks, 1, "{r:?}");
+    assert_eq!(r.lost_messages, held as u64, "{r:?}");
+    assert_eq!(r.lost_by_topic["/joint_states"], held as u64);
+    assert!(!r.lost_uncounted);
+    assert_eq!(got.len() + held, times.len());
+    assert!(r
+        .damage_summary()
+        .unwrap()
+        .contains(&format!("{} recovered, {held} lost", got.len())));
+
+    // Unfinished (cut after chunk k+2): no statistics; the sequence gap counts it.
+    let cut = chunks[k + 3].0.chunk_start_offset as usize;
+    let (r, got) = log_times(&bad[..cut]);
+    assert!(!r.finished && r.lost_uncounted);
+    assert_eq!(r.lost_messages, held as u64, "{r:?}");
+    assert_eq!(got.len() as u64 + r.lost_messages, before(k + 3));
+
+    // Without its message indexes (cut out): the gap alone counts the same.
+    let mut no_index = bad[..end(&ck)].to_vec();
+    no_index.extend_from_slice(&bad[chunks[k + 1].0.chunk_start_offset as usize..cut]);
+    let (r, got) = log_times(&no_index);
+    assert_eq!(r.damaged_chunks, 1);
+    assert_eq!(r.lost_messages, held as u64, "{r:?}");
+    assert_eq!(got.len() as u64 + r.lost_messages, before(k + 3));
+
+    // The last chunk before the cut: no later message, its message indexes count it.
+    let cut = chunks[k + 1].0.chunk_start_offset as usize;
+    let (r, got) = log_times(&bad[..cut]);
+    assert_eq!(r.lost_messages, held as u64, "{r:?}");
+    assert_eq!(got.len() as u64 + r.lost_messages, before(k + 1));
+    // ... and without them nothing can count it: reported as uncounted, not guessed.
+    let (r, _) = log_times(&bad[..end(&ck)]);
+    assert_eq!(r.lost_messages, 0, "{r:?}");
+    assert!(r.lost_uncounted);
+}
+
+/// A finished file cut inside a chunk (its real header, its data short), after a
+/// corrupted chunk: every message up to the last recovered one is either recovered
+/// or counted lost; the cut chunk's readable start is recovered.
+#[test]
+fn file_cut_inside_a_chunk_recovers_its_readable_start() {
+    let (buf, times) = chunked_recording(3000, 400 << 10);
+    let chunks = chunks_of(&buf);
+    assert!(chunks.len() >= 3, "{} chunks", chunks.len());
+    // A damaged first chunk in a finished file: its channels come from the summary.
+    let mut bad = buf.clone();
+    corrupt_chunk(&mut bad, &chunks[0].0);
+    let (r, got) = log_times(&bad);
+    assert_eq!(
+        (r.orphan_messages, r.lost_messages),
+        (0, chunks[0].1 as u64)
+    );
+    assert_eq!(got.len() + chunks[0].1, times.len());
+    // Cut, it has no summary: the later messages of the channels defined in the
+    // damaged chunk are skipped as orphans, so damage the second chunk instead.
+    let mut bad = buf.clone();
+    corrupt_chunk(&mut bad, &chunks[1].0);
+    let c = &chunks[2].0;
+    let cut = (c.chunk_start_offset + c.chunk_length * 3 / 4) as usize;
+    let (r, got) = log_times(&bad[..cut]);
+    assert!(!r.finished);
+    assert_eq!(r.partial_chunks, 1, "{r:?}");
+    assert!(r.partial_chunk_messages > 0, "{r:?}");
+    assert!((r.partial_chunk_messages as usize) < chunks[2].1);
+    assert_eq!(r.damaged_chunks, 1);
+    assert_eq!(r.lost_messages, chunks[1].1 as u64, "{r:?}");
+    assert!(r.lost_uncounted, "the cut chunk's rest cannot be counted");
+    // Recovered: chunk 0, then the start of chunk 2, in order.
+    let (first, second) = (chunks[0].1, chunks[0].1 + chunks[1].1);
+    assert_eq!(got[..first], times[..first]);
+    assert_eq!(got[first..], times[second..second + got.len() - first]);
+    assert_eq!(
+        got.len() as u64 + r.lost_messages,
+        times
+            .iter()
+            .position(|t| Some(*t) == r.last_log_time)
+            .unwrap() as u64
+            + 1
+    );
+    // Cut inside the chunk header: nothing of it, the rest as before.
+    let (r, got) = log_times(&bad[..c.chunk_start_offset as usize + 20]);
+    assert_eq!(r.partial_chunks, 0);
+    assert_eq!(got.len(), chunks[0].1);
+    // Chunk 1 has no later message, but its message indexes count it.
+    assert_eq!(r.lost_messages, chunks[1].1 as u64, "{r:?}");
+}
+
+/// The same messages re-written by the mcap crate's writer with lz4 chunks (C
+/// liblz4's frame encoder, as rosbag2 and Foxglove write them), keeping sequence
+/// numbers and the recorder metadata.
+fn as_lz4(buf: &[u8], chunk_size: u64) -> Vec<u8> {
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .compression(Some(mcap::Compression::Lz4))
+        .chunk_size(Some(chunk_size))
+        .create(Cursor::new(Vec::new()))
+        .unwrap();
+    let meta = graspkit::record::reader::read_metadata(&{
+        let p = std::env::temp_dir().join(format!("graspkit-lz4-{}.mcap", std::process::id()));
+        std::fs::write(&p, buf).unwrap();
+        p
+    })
+    .unwrap();
+    for (name, metadata) in meta {
+        w.write_metadata(&mcap::records::Metadata { name, metadata })
+            .unwrap();
+    }
+    for m in mcap::MessageStream::new(buf).unwrap() {
+        w.write(&m.unwrap()).unwrap();
+    }
+    w.finish().unwrap();
+    w.into_inner().into_inner()
+}
+
+#[test]
+fn lz4_chunks_read_like_zstd_ones_whole_cut_and_corrupted() {
+    let (zst, times) = chunked_recording(2000, 1 << 20);
+    let lz4 = as_lz4(&zst, 256 << 10);
+    let chunks = chunks_of(&lz4);
+    assert!(chunks.iter().all(|c| c.0.compression == "lz4"));
+    assert!(chunks.len() >= 3);
+    let all = |buf: &[u8]| {
+        let mut v = Vec::new();
+        let r = read_messages(buf, |m| {
+            v.push((m.topic.to_string(), m.log_time, m.data.to_vec()))
+        })
+        .unwrap();
+        (r, v)
+    };
+    let (rz, mz) = all(&zst);
+    let (rl, ml) = all(&lz4);
+    assert!(rl.is_complete(), "{rl:?}");
+    assert_eq!(rl.chunks, chunks.len() as u64);
+    assert_eq!(ml, mz);
+    assert_eq!(rl.messages, rz.messages);
+
+    // Cut inside the second chunk: the first whole, the second's readable start.
+    let c = &chunks[1].0;
+    let cut = (c.chunk_start_offset + c.chunk_length / 2) as usize;
+    let (r, got) = log_times(&lz4[..cut]);
+    assert_eq!(r.chunks, 1);
+    assert_eq!(r.partial_chunks, 1);
+    assert!(r.partial_chunk_messages > 0, "{r:?}");
+    assert!((r.partial_chunk_messages as usize) < chunks[1].1);
+    assert_eq!(got, times[..got.len()]);
+    assert!(r.lost_uncounted);
+
+    // A corrupted chunk: skipped, its messages counted.
+    let mut bad = lz4.clone();
+    corrupt_chunk(&mut bad, &chunks[1].0);
+    let (r, got) = log_times(&bad);
+    assert_eq!(r.damaged_chunks, 1, "{r:?}");
+    assert_eq!(r.lost_messages, chunks[1].1 as u64);
+    assert_eq!(got.len() + chunks[1].1, times.len());
 }

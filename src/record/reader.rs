@@ -15,8 +15,15 @@ use std::path::{Path, PathBuf};
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 const OP_CHUNK: u8 = 0x06;
 /// A chunk claiming more than this uncompressed is treated as damaged, not
-/// allocated.
+/// allocated; an incomplete chunk is decompressed up to this much.
 const MAX_CHUNK_UNCOMPRESSED: u64 = 1 << 30;
+
+/// Name of the metadata record in which graspkit's recorder describes how it writes
+/// (`writer::Recorder`): its sequence numbering and flush interval.
+pub const RECORDER_METADATA: &str = "graspkit.recorder";
+/// `sequence` value of [`RECORDER_METADATA`]: every channel's messages are numbered
+/// 1, 2, 3, … in the MCAP `sequence` field, so a gap is a count of lost messages.
+pub const SEQUENCE_CONSECUTIVE: &str = "per_channel_consecutive_from_1";
 
 /// One message of a recording.
 #[derive(Debug, Clone, Copy)]
@@ -35,32 +42,54 @@ pub struct RecordedMessage<'a> {
     pub data: &'a [u8],
 }
 
-/// What a read found.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+/// What a read found: what was recovered, what is known to be lost and whether more
+/// may be lost than can be counted.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct ReadReport {
     /// Files read (several for a rosbag2 directory split in parts).
     pub files: usize,
-    /// Messages delivered.
+    /// Messages delivered (recovered).
     pub messages: u64,
-    /// Chunks whose messages were delivered.
+    /// Complete chunks whose messages were delivered.
     pub chunks: u64,
     /// Chunks that failed to decompress, failed their CRC or held a malformed
     /// record: none of their messages is delivered.
     pub damaged_chunks: u64,
+    /// Incomplete chunks at the end of a file (a recorder killed before closing its
+    /// chunk, or a file cut short) whose readable start was decoded.
+    pub partial_chunks: u64,
+    /// Messages delivered from the readable start of incomplete chunks (counted in
+    /// `messages` too).
+    pub partial_chunk_messages: u64,
     /// Records outside chunks that could not be parsed (skipped).
     pub damaged_records: u64,
     /// Messages on a channel never defined (skipped).
     pub orphan_messages: u64,
-    /// Messages the file's statistics count but that were not delivered (damaged
-    /// chunks), when the file has a summary.
-    pub lost_messages: Option<u64>,
+    /// Messages known to be lost, counted exactly: from the summary statistics of a
+    /// finished file; in an unfinished one from the message indexes that follow
+    /// damaged chunks and from gaps in the per-channel sequence numbers of a graspkit
+    /// recording ([`SEQUENCE_CONSECUTIVE`]). Orphan messages are not included.
+    pub lost_messages: u64,
+    /// `lost_messages` by topic (`channel N` when the channel record was lost too).
+    pub lost_by_topic: BTreeMap<String, u64>,
+    /// Whether messages may be lost that `lost_messages` cannot count: the rest of an
+    /// incomplete chunk, a damaged chunk without message index, messages a killed
+    /// recorder still held in memory (any unfinished file). The file does not say
+    /// how many; `last_log_time` and `flush_interval_s` bound when.
+    pub lost_uncounted: bool,
+    /// Log time of the last message delivered (the latest), ns.
+    pub last_log_time: Option<u64>,
+    /// The recorder's chunk flush interval, s, when the file says
+    /// ([`RECORDER_METADATA`]): a killed graspkit recorder lost at most about this
+    /// much recorded time after `last_log_time`.
+    pub flush_interval_s: Option<f64>,
     /// Whether the file ends with a footer (was finished).
     pub finished: bool,
-    /// Bytes at the end that could not be read: an incomplete record (an unfinished
-    /// or truncated file).
+    /// Bytes of the incomplete record at the end of an unfinished or truncated file
+    /// (an incomplete chunk's readable start is decoded all the same:
+    /// `partial_chunks`).
     pub truncated_bytes: u64,
-    /// Whether the truncated tail starts inside a chunk (its messages are lost; how
-    /// many is not recorded anywhere in an unfinished file).
+    /// Whether the truncated tail starts inside a chunk.
     pub truncated_in_chunk: bool,
     /// Metadata records, by name.
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
@@ -76,6 +105,8 @@ impl ReadReport {
             && self.damaged_records == 0
             && self.truncated_bytes == 0
             && self.orphan_messages == 0
+            && self.lost_messages == 0
+            && !self.lost_uncounted
     }
 
     fn problem(&mut self, p: String) {
@@ -84,28 +115,27 @@ impl ReadReport {
         }
     }
 
-    /// A one-line description of what could not be recovered, or `None`.
+    /// A one-line description of what was recovered and what was lost, or `None`
+    /// for a complete read.
     pub fn damage_summary(&self) -> Option<String> {
         let mut parts = Vec::new();
         if !self.finished {
             parts.push("unfinished file (no footer)".to_string());
         }
+        if self.partial_chunks > 0 {
+            parts.push(format!(
+                "{} incomplete chunk(s) at the end: {} messages recovered from the readable start, the rest lost",
+                self.partial_chunks, self.partial_chunk_messages
+            ));
+        }
         if self.truncated_bytes > 0 {
             parts.push(format!(
-                "{} bytes at the end unreadable{}",
-                self.truncated_bytes,
-                if self.truncated_in_chunk {
-                    " (an incomplete chunk: its messages are lost)"
-                } else {
-                    ""
-                }
+                "{} bytes at the end unreadable",
+                self.truncated_bytes
             ));
         }
         if self.damaged_chunks > 0 {
             parts.push(format!("{} damaged chunks skipped", self.damaged_chunks));
-        }
-        if let Some(n) = self.lost_messages.filter(|n| *n > 0) {
-            parts.push(format!("{n} messages not recovered"));
         }
         if self.damaged_records > 0 {
             parts.push(format!("{} damaged records skipped", self.damaged_records));
@@ -116,7 +146,67 @@ impl ReadReport {
                 self.orphan_messages
             ));
         }
+        if self.lost_messages > 0 || self.lost_uncounted || !parts.is_empty() {
+            let by_topic: Vec<String> = self
+                .lost_by_topic
+                .iter()
+                .map(|(t, n)| format!("{t} {n}"))
+                .collect();
+            parts.push(format!(
+                "{} recovered, {}{} lost{}",
+                self.messages,
+                if self.lost_uncounted { "at least " } else { "" },
+                self.lost_messages,
+                if by_topic.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", by_topic.join(", "))
+                }
+            ));
+        }
+        if self.lost_uncounted {
+            let when = match self.last_log_time {
+                Some(t) => format!(
+                    "after the last recovered message (log time {}.{:09} s)",
+                    t / 1_000_000_000,
+                    t % 1_000_000_000
+                ),
+                None => "(no message recovered)".to_string(),
+            };
+            let bound = match self.flush_interval_s {
+                Some(f) => format!(
+                    "; the recorder closed a chunk at least every {f} s, which bounds the lost span"
+                ),
+                None => String::new(),
+            };
+            parts.push(format!(
+                "more messages not in the file may be lost {when}: the file cannot say how many{bound}"
+            ));
+        }
         (!parts.is_empty()).then(|| parts.join("; "))
+    }
+
+    /// The report as JSON (the `read` object of `graspkit replay --json`).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "files": self.files,
+            "finished": self.finished,
+            "messages": self.messages,
+            "chunks": self.chunks,
+            "damaged_chunks": self.damaged_chunks,
+            "partial_chunks": self.partial_chunks,
+            "partial_chunk_messages": self.partial_chunk_messages,
+            "damaged_records": self.damaged_records,
+            "orphan_messages": self.orphan_messages,
+            "lost_messages": self.lost_messages,
+            "lost_by_topic": self.lost_by_topic,
+            "lost_uncounted": self.lost_uncounted,
+            "last_log_time_ns": self.last_log_time,
+            "flush_interval_s": self.flush_interval_s,
+            "truncated_bytes": self.truncated_bytes,
+            "truncated_in_chunk": self.truncated_in_chunk,
+            "problems": self.problems,
+        })
     }
 }
 
@@ -127,20 +217,58 @@ struct Channels {
     channels: HashMap<u16, (String, u16, String)>,
 }
 
-impl Channels {
+/// Per-channel messages seen (delivered or orphan) in one file, to count sequence
+/// gaps.
+#[derive(Default, Clone, Copy)]
+struct Delivered {
+    count: u64,
+    max_sequence: u32,
+    /// Ordinal of the last top-level record (chunk) a message came from.
+    last_record: u64,
+}
+
+/// A chunk whose messages were not delivered, and its message-index counts.
+struct LostChunk {
+    /// Ordinal of its top-level record.
+    record: u64,
+    /// Entries of the message indexes that follow it, by channel.
+    indexed: BTreeMap<u16, u64>,
+    /// Whether every message index of it was read (none damaged).
+    index_intact: bool,
+}
+
+/// State of the read of one file.
+struct FileScan {
+    ch: Channels,
+    delivered: HashMap<u16, Delivered>,
+    messages: u64,
+    orphans: u64,
+    /// Ordinal of the current top-level record.
+    record: u64,
+}
+
+impl FileScan {
     fn deliver(
-        &self,
+        &mut self,
         header: &mcap::records::MessageHeader,
         data: &[u8],
         report: &mut ReadReport,
         f: &mut dyn FnMut(RecordedMessage<'_>),
     ) {
-        let Some((topic, schema, encoding)) = self.channels.get(&header.channel_id) else {
+        // Orphans count as seen for the sequence gaps: they are skipped, not lost.
+        let d = self.delivered.entry(header.channel_id).or_default();
+        d.count += 1;
+        d.max_sequence = d.max_sequence.max(header.sequence);
+        d.last_record = self.record;
+        let Some((topic, schema, encoding)) = self.ch.channels.get(&header.channel_id) else {
             report.orphan_messages += 1;
+            self.orphans += 1;
             return;
         };
-        let schema = self.schemas.get(schema).map_or("", String::as_str);
+        let schema = self.ch.schemas.get(schema).map_or("", String::as_str);
         report.messages += 1;
+        self.messages += 1;
+        report.last_log_time = Some(report.last_log_time.unwrap_or(0).max(header.log_time));
         f(RecordedMessage {
             topic,
             schema,
@@ -151,6 +279,15 @@ impl Channels {
         });
     }
 
+    fn topic(&self, channel: u16) -> String {
+        self.ch
+            .channels
+            .get(&channel)
+            .map_or_else(|| format!("channel {channel}"), |c| c.0.clone())
+    }
+}
+
+impl Channels {
     /// Registers a schema or channel record; `false` for other records.
     fn register(&mut self, record: &mcap::records::Record<'_>) -> bool {
         use mcap::records::Record;
@@ -208,14 +345,27 @@ fn read_into(
             "not an MCAP file (no MCAP magic at the start)".to_string()
         });
     }
-    let mut ch = Channels::default();
-    let mut statistics_count: Option<u64> = None;
-    let delivered_before = report.messages;
+    let mut scan = FileScan {
+        ch: Channels::default(),
+        delivered: HashMap::new(),
+        messages: 0,
+        orphans: 0,
+        record: 0,
+    };
+    let mut statistics: Option<mcap::records::Statistics> = None;
+    let mut lost_chunks: Vec<LostChunk> = Vec::new();
+    // Whether the previous record was a lost chunk or one of its message indexes.
+    let mut after_lost_chunk = false;
+    let mut recorder: Option<BTreeMap<String, String>> = None;
+    let mut uncounted = false;
+    summary_channels(buf, &mut scan.ch);
     let mut pos = MAGIC.len();
     while pos < buf.len() {
+        scan.record += 1;
         let rest = buf.len() - pos;
         if rest < 9 {
             report.truncated_bytes += rest as u64;
+            uncounted = true;
             report.problem(format!(
                 "offset {pos}: {rest} bytes, an incomplete record header"
             ));
@@ -224,12 +374,17 @@ fn read_into(
         let op = buf[pos];
         let len = u64::from_le_bytes(buf[pos + 1..pos + 9].try_into().expect("8 bytes"));
         if len > (rest - 9) as u64 {
-            report.truncated_bytes += rest as u64;
+            uncounted = true;
             report.truncated_in_chunk = op == OP_CHUNK;
-            report.problem(format!(
-                "offset {pos}: record (opcode {op:#04x}) of {len} bytes, only {} left",
-                rest - 9
-            ));
+            report.truncated_bytes += rest as u64;
+            if op == OP_CHUNK && decode_chunks {
+                partial_chunk(&buf[pos + 9..], pos, &mut scan, report, f);
+            } else {
+                report.problem(format!(
+                    "offset {pos}: record (opcode {op:#04x}) of {len} bytes, only {} left",
+                    rest - 9
+                ));
+            }
             break;
         }
         let body = &buf[pos + 9..pos + 9 + len as usize];
@@ -239,68 +394,95 @@ fn read_into(
             Err(e) => {
                 if op == OP_CHUNK {
                     report.damaged_chunks += 1;
+                    lost_chunks.push(LostChunk {
+                        record: scan.record,
+                        indexed: BTreeMap::new(),
+                        index_intact: true,
+                    });
+                    after_lost_chunk = true;
                 } else {
                     report.damaged_records += 1;
+                    if after_lost_chunk {
+                        // Perhaps one of its message indexes: its count is incomplete.
+                        if let Some(c) = lost_chunks.last_mut() {
+                            c.index_intact = false;
+                        }
+                    }
+                    after_lost_chunk = false;
                 }
                 report.problem(format!("record (opcode {op:#04x}): {e}"));
                 continue;
             }
         };
-        if ch.register(&record) {
+        let was_after_lost_chunk = std::mem::take(&mut after_lost_chunk);
+        if scan.ch.register(&record) {
             continue;
         }
         match record {
-            Record::Message { header, data } => ch.deliver(&header, &data, report, f),
+            Record::Message { header, data } => scan.deliver(&header, &data, report, f),
             Record::Chunk { .. } if !decode_chunks => {}
             Record::Chunk { header, data } => {
-                if header.uncompressed_size > MAX_CHUNK_UNCOMPRESSED {
-                    report.damaged_chunks += 1;
-                    report.problem(format!(
-                        "chunk claims {} bytes uncompressed",
-                        header.uncompressed_size
-                    ));
-                    continue;
-                }
                 // Decompress and check the whole chunk before delivering any of it: a
                 // chunk whose CRC or a record fails is skipped whole. (Decompressing
                 // here, not with mcap's ChunkReader, bounds every allocation by the
                 // bytes really decompressed: a damaged record length inside a chunk
                 // cannot make it reserve gigabytes.)
-                let mut chunk_records = Vec::new();
-                let mut failed = None;
-                match decompress_chunk(&header, &data) {
-                    Ok(plain) => {
-                        for r in mcap::read::LinearReader::sans_magic(&plain) {
-                            match r {
-                                Ok(r) => chunk_records.push(r.into_owned()),
-                                Err(e) => {
-                                    failed = Some(e.to_string());
-                                    break;
-                                }
+                let plain = if header.uncompressed_size > MAX_CHUNK_UNCOMPRESSED {
+                    Err(format!(
+                        "chunk claims {} bytes uncompressed",
+                        header.uncompressed_size
+                    ))
+                } else {
+                    decompress_chunk(&header, &data)
+                };
+                let parsed = plain.as_deref().map_err(Clone::clone).and_then(|plain| {
+                    match chunk_records(plain) {
+                        (records, RecordsEnd::Complete) => Ok(records),
+                        (_, RecordsEnd::Incomplete(at)) => Err(format!(
+                            "a record at byte {at} of the uncompressed chunk runs past its end"
+                        )),
+                        (_, RecordsEnd::Malformed(at, e)) => {
+                            Err(format!("record at byte {at} of the chunk: {e}"))
+                        }
+                    }
+                });
+                match parsed {
+                    Ok(records) => {
+                        report.chunks += 1;
+                        for r in records {
+                            if scan.ch.register(&r) {
+                                continue;
+                            }
+                            if let Record::Message { header, data } = r {
+                                scan.deliver(&header, &data, report, f);
                             }
                         }
                     }
-                    Err(e) => failed = Some(e),
-                }
-                if let Some(e) = failed {
-                    report.damaged_chunks += 1;
-                    report.problem(format!("chunk: {e}"));
-                    continue;
-                }
-                report.chunks += 1;
-                for r in chunk_records.drain(..) {
-                    if ch.register(&r) {
-                        continue;
-                    }
-                    if let Record::Message { header, data } = r {
-                        ch.deliver(&header, &data, report, f);
+                    Err(e) => {
+                        report.damaged_chunks += 1;
+                        report.problem(format!("chunk at offset {}: {e}", pos - body.len() - 9));
+                        lost_chunks.push(LostChunk {
+                            record: scan.record,
+                            indexed: BTreeMap::new(),
+                            index_intact: true,
+                        });
+                        after_lost_chunk = true;
                     }
                 }
+            }
+            Record::MessageIndex(mi) if was_after_lost_chunk => {
+                if let Some(c) = lost_chunks.last_mut() {
+                    *c.indexed.entry(mi.channel_id).or_default() += mi.records.len() as u64;
+                }
+                after_lost_chunk = true;
             }
             Record::Metadata(m) => {
+                if m.name == RECORDER_METADATA {
+                    recorder = Some(m.metadata.clone());
+                }
                 report.metadata.insert(m.name, m.metadata);
             }
-            Record::Statistics(s) => statistics_count = Some(s.message_count),
+            Record::Statistics(s) => statistics = Some(s),
             Record::Footer(_) => {
                 report.finished = true;
                 break;
@@ -308,32 +490,281 @@ fn read_into(
             _ => {}
         }
     }
-    if let Some(n) = statistics_count {
-        let got = report.messages - delivered_before;
-        let lost = n.saturating_sub(got);
-        *report.lost_messages.get_or_insert(0) += lost;
+    if !decode_chunks {
+        return Ok(());
     }
+    if let Some(f) = recorder
+        .as_ref()
+        .and_then(|m| m.get("flush_interval_s"))
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|v| v.is_finite() && *v > 0.0)
+    {
+        report.flush_interval_s = Some(f);
+    }
+    let mut lost: BTreeMap<u16, u64> = BTreeMap::new();
+    if let Some(s) = statistics.filter(|_| report.finished) {
+        // A finished file counts every message it holds.
+        let total = s
+            .message_count
+            .saturating_sub(scan.messages)
+            .saturating_sub(scan.orphans);
+        for (c, n) in &s.channel_message_counts {
+            let got = scan.delivered.get(c).map_or(0, |d| d.count);
+            if *n > got {
+                lost.insert(*c, n - got);
+            }
+        }
+        report.lost_messages += total;
+    } else {
+        // An unfinished file: a killed recorder may have held messages in memory.
+        uncounted |= !report.finished;
+        let consecutive = recorder
+            .as_ref()
+            .and_then(|m| m.get("sequence"))
+            .is_some_and(|v| v == SEQUENCE_CONSECUTIVE);
+        if consecutive {
+            // Numbered 1, 2, 3, … per channel: every number below the highest one
+            // delivered and not delivered is a lost message, wherever it was.
+            for (c, d) in &scan.delivered {
+                let gap = u64::from(d.max_sequence).saturating_sub(d.count);
+                if gap > 0 {
+                    *lost.entry(*c).or_default() += gap;
+                }
+            }
+        }
+        for chunk in &lost_chunks {
+            uncounted |= !chunk.index_intact || (chunk.indexed.is_empty() && !consecutive);
+            for (c, n) in &chunk.indexed {
+                // Already counted by the gap when the channel has a later message.
+                let counted_by_gap = consecutive
+                    && scan
+                        .delivered
+                        .get(c)
+                        .is_some_and(|d| d.last_record > chunk.record);
+                if !counted_by_gap {
+                    *lost.entry(*c).or_default() += n;
+                }
+            }
+            if consecutive && chunk.indexed.is_empty() {
+                // Messages of channels with no later message are not in the gaps.
+                uncounted = true;
+            }
+        }
+        if report.damaged_records > 0 {
+            uncounted = true;
+        }
+        report.lost_messages += lost.values().sum::<u64>();
+    }
+    for (c, n) in lost {
+        *report.lost_by_topic.entry(scan.topic(c)).or_default() += n;
+    }
+    report.lost_uncounted |= uncounted;
     Ok(())
+}
+
+/// Registers the schemas and channels of a finished file's summary section before
+/// the data is read: writers put them in the chunk where each is first used, so a
+/// damaged first chunk would otherwise leave every later message without a channel.
+/// Nothing happens for a file without a valid footer.
+fn summary_channels(buf: &[u8], ch: &mut Channels) {
+    const FOOTER: usize = 9 + 20;
+    let Some(at) = buf.len().checked_sub(MAGIC.len() + FOOTER) else {
+        return;
+    };
+    if at < MAGIC.len() || &buf[buf.len() - MAGIC.len()..] != MAGIC || buf[at] != 0x02 {
+        return;
+    }
+    let Ok(mcap::records::Record::Footer(footer)) =
+        mcap::parse_record(0x02, &buf[at + 9..at + FOOTER])
+    else {
+        return;
+    };
+    let start = usize::try_from(footer.summary_start).unwrap_or(usize::MAX);
+    if footer.summary_start == 0 || start < MAGIC.len() || start > at {
+        return;
+    }
+    for r in &chunk_records(&buf[start..at]).0 {
+        ch.register(r);
+    }
+}
+
+/// How a record scan of uncompressed chunk bytes ended.
+enum RecordsEnd {
+    /// At the end of the bytes, on a record boundary.
+    Complete,
+    /// A record at this offset runs past the end.
+    Incomplete(usize),
+    /// A record at this offset is malformed.
+    Malformed(usize, String),
+}
+
+/// The records of uncompressed chunk bytes, up to the first incomplete or malformed
+/// one.
+fn chunk_records(plain: &[u8]) -> (Vec<mcap::records::Record<'_>>, RecordsEnd) {
+    let mut out = Vec::new();
+    let mut pos = 0;
+    while pos < plain.len() {
+        let rest = plain.len() - pos;
+        if rest < 9 {
+            return (out, RecordsEnd::Incomplete(pos));
+        }
+        let op = plain[pos];
+        let len = u64::from_le_bytes(plain[pos + 1..pos + 9].try_into().expect("8 bytes"));
+        if len > (rest - 9) as u64 {
+            return (out, RecordsEnd::Incomplete(pos));
+        }
+        let body = &plain[pos + 9..pos + 9 + len as usize];
+        match mcap::parse_record(op, body) {
+            Ok(r) => out.push(r),
+            Err(e) => return (out, RecordsEnd::Malformed(pos, e.to_string())),
+        }
+        pos += 9 + len as usize;
+    }
+    (out, RecordsEnd::Complete)
+}
+
+/// The fields of a chunk header and where its data starts, from the body of a chunk
+/// record (complete or not); `None` when the header itself is cut.
+fn chunk_header(body: &[u8]) -> Option<(mcap::records::ChunkHeader, usize)> {
+    let u64_at = |i: usize| -> Option<u64> {
+        Some(u64::from_le_bytes(body.get(i..i + 8)?.try_into().ok()?))
+    };
+    let u32_at = |i: usize| -> Option<u32> {
+        Some(u32::from_le_bytes(body.get(i..i + 4)?.try_into().ok()?))
+    };
+    let message_start_time = u64_at(0)?;
+    let message_end_time = u64_at(8)?;
+    let uncompressed_size = u64_at(16)?;
+    let uncompressed_crc = u32_at(24)?;
+    let name_len = u32_at(28)? as usize;
+    let name = body.get(32..32usize.checked_add(name_len)?)?;
+    let compression = String::from_utf8(name.to_vec()).ok()?;
+    let at = 32 + name_len;
+    let compressed_size = u64_at(at)?;
+    Some((
+        mcap::records::ChunkHeader {
+            message_start_time,
+            message_end_time,
+            uncompressed_size,
+            uncompressed_crc,
+            compression,
+            compressed_size,
+        },
+        at + 8,
+    ))
+}
+
+/// Recovers the messages of an incomplete chunk at the end of a file: the bytes
+/// present are decompressed as a stream and every complete record delivered, up to
+/// the first incomplete one.
+///
+/// The mcap writer streams a chunk's compressed data to the file behind a
+/// placeholder header (record length, sizes and CRC all ones) and writes the real
+/// header only when it closes the chunk, so the chunk a killed recorder was writing
+/// looks like this; a finished file cut short has a real header instead.
+fn partial_chunk(
+    body: &[u8],
+    offset: usize,
+    scan: &mut FileScan,
+    report: &mut ReadReport,
+    f: &mut dyn FnMut(RecordedMessage<'_>),
+) {
+    use mcap::records::Record;
+    let Some((header, data_start)) = chunk_header(body) else {
+        report.problem(format!(
+            "offset {offset}: an incomplete chunk, its header cut ({} bytes)",
+            body.len()
+        ));
+        return;
+    };
+    let placeholder = header.uncompressed_size == u64::MAX || header.compressed_size == u64::MAX;
+    let data = &body[data_start..];
+    let data = &data[..data
+        .len()
+        .min(usize::try_from(header.compressed_size).unwrap_or(usize::MAX))];
+    let limit = header.uncompressed_size.min(MAX_CHUNK_UNCOMPRESSED);
+    let (plain, why) = decompress_prefix(&header.compression, data, limit);
+    let (records, end) = chunk_records(&plain);
+    let before = report.messages;
+    for r in records {
+        if scan.ch.register(&r) {
+            continue;
+        }
+        if let Record::Message { header, data } = r {
+            scan.deliver(&header, &data, report, f);
+        }
+    }
+    let used_plain = match end {
+        RecordsEnd::Complete => plain.len(),
+        RecordsEnd::Incomplete(at) | RecordsEnd::Malformed(at, _) => at,
+    };
+    let got = report.messages - before;
+    report.partial_chunks += 1;
+    report.partial_chunk_messages += got;
+    let what = if placeholder {
+        "an unfinished chunk (placeholder header: the writer never closed it)".to_string()
+    } else {
+        format!(
+            "a chunk cut short ({} of {} compressed bytes present)",
+            data.len(),
+            header.compressed_size
+        )
+    };
+    let mut p = format!(
+        "offset {offset}: {what}: {got} messages recovered from its first {used_plain} uncompressed bytes"
+    );
+    if let RecordsEnd::Malformed(at, e) = &end {
+        p.push_str(&format!(", then a malformed record at byte {at}: {e}"));
+    }
+    if let Some(why) = why {
+        p.push_str(&format!(" ({why})"));
+    }
+    report.problem(p);
+}
+
+/// Decompresses as much of `data` as decodes, at most `limit` bytes, and why it
+/// stopped early (`None` at the end of the stream).
+fn decompress_prefix(compression: &str, data: &[u8], limit: u64) -> (Vec<u8>, Option<String>) {
+    use std::io::Read;
+    let mut out = Vec::new();
+    let r = match compression {
+        "" => {
+            let n = data.len().min(usize::try_from(limit).unwrap_or(usize::MAX));
+            out.extend_from_slice(&data[..n]);
+            Ok(())
+        }
+        "zstd" => match zstd::stream::read::Decoder::new(data) {
+            Ok(d) => d.take(limit).read_to_end(&mut out).map(|_| ()),
+            Err(e) => Err(e),
+        },
+        "lz4" => lz4_flex::frame::FrameDecoder::new(data)
+            .take(limit)
+            .read_to_end(&mut out)
+            .map(|_| ()),
+        other => {
+            return (
+                out,
+                Some(format!("unsupported chunk compression `{other}`")),
+            )
+        }
+    };
+    (out, r.err().map(|e| format!("{compression}: {e}")))
 }
 
 /// The uncompressed records of a chunk, CRC checked.
 fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
-    use std::io::Read;
     let size = header.uncompressed_size;
-    let plain = match header.compression.as_str() {
-        "" => data.to_vec(),
-        "zstd" => {
-            let mut out = Vec::new();
-            let decoder =
-                zstd::stream::read::Decoder::new(data).map_err(|e| format!("zstd: {e}"))?;
-            decoder
-                .take(size + 1)
-                .read_to_end(&mut out)
-                .map_err(|e| format!("zstd: {e}"))?;
-            out
-        }
-        other => return Err(format!("unsupported chunk compression `{other}`")),
-    };
+    if !matches!(header.compression.as_str(), "" | "zstd" | "lz4") {
+        return Err(format!(
+            "unsupported chunk compression `{}`",
+            header.compression
+        ));
+    }
+    // One byte more than the header says, to tell a longer stream.
+    let (plain, err) = decompress_prefix(&header.compression, data, size + 1);
+    if let Some(e) = err {
+        return Err(e);
+    }
     if plain.len() as u64 != size {
         return Err(format!(
             "{} bytes uncompressed, the chunk header says {size}",

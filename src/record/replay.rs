@@ -99,18 +99,7 @@ impl ReplaySummary {
             "written": self.written,
             "wall_s": self.wall_s,
             "inputs_per_s": self.rate(),
-            "read": {
-                "files": self.read.files,
-                "finished": self.read.finished,
-                "chunks": self.read.chunks,
-                "damaged_chunks": self.read.damaged_chunks,
-                "damaged_records": self.read.damaged_records,
-                "orphan_messages": self.read.orphan_messages,
-                "lost_messages": self.read.lost_messages,
-                "truncated_bytes": self.read.truncated_bytes,
-                "truncated_in_chunk": self.read.truncated_in_chunk,
-                "problems": self.read.problems,
-            },
+            "read": self.read.to_json(),
         })
     }
 

@@ -1,6 +1,7 @@
 //! The MCAP writer of recordings: ros2 profile, `ros2msg` schemas, CDR messages,
 //! zstd chunks closed at a bounded interval.
 
+use super::reader::{RECORDER_METADATA, SEQUENCE_CONSECUTIVE};
 use super::{encode_cdr, schemas, RecordError, RecordResult};
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -77,7 +78,27 @@ impl<W: Write + Seek> Recorder<W> {
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(options.compression_level)
             .chunk_size(Some(options.chunk_size))
+            // Single-threaded zstd streams a compressed block (128 KiB of input) to
+            // the file as soon as it fills; zstd's worker threads would hold a whole
+            // chunk in memory until it closes, all of it lost to a SIGKILL.
+            .compression_threads(0)
             .create(w)?;
+        let mut writer = writer;
+        // How this recorder numbers and flushes, so a reader of a damaged or
+        // unfinished file can count the messages it lost (reader::RECORDER_METADATA).
+        writer.write_metadata(&mcap::records::Metadata {
+            name: RECORDER_METADATA.into(),
+            metadata: BTreeMap::from([
+                ("sequence".to_string(), SEQUENCE_CONSECUTIVE.to_string()),
+                (
+                    "flush_interval_s".to_string(),
+                    options
+                        .flush_interval
+                        .map_or_else(|| "none".to_string(), |d| d.as_secs_f64().to_string()),
+                ),
+                ("chunk_size".to_string(), options.chunk_size.to_string()),
+            ]),
+        })?;
         Ok(Recorder {
             writer,
             schemas: HashMap::new(),
@@ -132,8 +153,9 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Writes `msg` on `channel`: `log_time` when it was received or published,
-    /// `publish_time` its header stamp (ns since the epoch). Closes the chunk when
-    /// the flush interval has passed.
+    /// `publish_time` its header stamp (ns since the epoch). Numbers the channel's
+    /// messages 1, 2, 3, … in the MCAP `sequence` field (a reader counts the gaps as
+    /// lost messages). Closes the chunk when the flush interval has passed.
     ///
     /// # Errors
     /// CDR or write failure.
