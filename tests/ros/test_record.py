@@ -15,7 +15,10 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from mcap.reader import NonSeekingReader, make_reader
+from mcap.exceptions import EndOfFile, RecordLengthLimitExceeded
+from mcap.reader import make_reader
+from mcap.records import Message as McapMessage
+from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
 from conftest import CONFIG, JOINT_NAMES, TRIPOD, Harness, NodeProcess
@@ -249,25 +252,45 @@ def test_sigkill_mid_recording_replays_complete_chunks(tmp_path, tripod_referenc
             sent.append((msg.header.stamp.sec, time.monotonic()))
             rclpy.spin_once(h.node, timeout_sec=0.005)
         killed_at = time.monotonic()
+        killed_ns = time.time_ns()
         node.proc.send_signal(signal.SIGKILL)
         node.proc.wait(10)
     finally:
         h.destroy()
     assert node.proc.returncode == -signal.SIGKILL
-    # The Python reader reads the unfinished file up to its end.
-    py = []
+    # The Python stream reader reads the unfinished file's complete chunks (it stops
+    # with an exception at the incomplete one: its placeholder length, 2^64 - 1, or
+    # the end of the file).
+    py = 0
     with open(path, "rb") as f:
         try:
-            for _, c, m, d in NonSeekingReader(f, record_size_limit=None).iter_decoded_messages(
-                decoder_factories=[DecoderFactory()]
-            ) if hasattr(NonSeekingReader, "iter_decoded_messages") else []:
-                py.append((c.topic, d))
-        except Exception:
+            for r in StreamReader(f).records:
+                py += isinstance(r, McapMessage)
+        except (RecordLengthLimitExceeded, EndOfFile):
             pass  # the incomplete last chunk
-    summary = replay_json(path, "--config", CONFIG)
+    out = tmp_path / "recovered.mcap"
+    summary = replay_json(path, "--config", CONFIG, "--out", out)
     read = summary["read"]
     assert not read["finished"]
     assert read["chunks"] >= 2
+    # Recovered vs lost: nothing is damaged before the end, so nothing is counted lost;
+    # what the killed node still held is reported as uncounted, after the last
+    # recovered message, within the recorder's flush interval (0.5 s, from the file)
+    # of the kill (plus scheduling slack).
+    assert read["messages"] == summary["messages_read"] > 0
+    assert read["damaged_chunks"] == 0 and read["lost_messages"] == 0, read
+    assert read["lost_uncounted"] is True
+    assert read["flush_interval_s"] == 0.5
+    assert read["partial_chunks"] in (0, 1)
+    assert 0 <= killed_ns - read["last_log_time_ns"] < 1.5e9, (killed_ns, read["last_log_time_ns"])
+    # graspkit recovers what the Python reader does, plus the readable start of the
+    # incomplete chunk.
+    assert read["messages"] == py + read["partial_chunk_messages"], (py, read)
+    # The joint states recovered (the replay's output holds the inputs it used) are
+    # ones sent, in order, each once.
+    stamps = [m.header.stamp.sec for t, *_, m in decoded(out) if t == "/joint_states"]
+    assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)
+    assert set(stamps) <= {s for s, _ in sent}
     # Chunks close at least every 0.5 s: every joint state sent more than 1.5 s before
     # the kill was recovered (best-effort QoS may drop a few in transit: allow 2 %).
     early = [s for s, t in sent if t < killed_at - 1.5]
@@ -276,6 +299,8 @@ def test_sigkill_mid_recording_replays_complete_chunks(tmp_path, tripod_referenc
     assert summary["states_by_status"].get("OK", 0) >= recovered
     p = graspkit("replay", path, "--config", CONFIG)
     assert "unfinished file" in p.stderr
+    assert f"{read['messages']} recovered, at least 0 lost" in p.stderr, p.stderr
+    assert "cannot say how many" in p.stderr and "every 0.5 s" in p.stderr, p.stderr
 
 
 # --- rosbag2 layout -------------------------------------------------------------
@@ -356,10 +381,13 @@ def write_rosbag2_metadata(bag, files, messages):
     )
 
 
-def test_rosbag2_layout_bag_replays(tmp_path, tripod_reference):
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_rosbag2_layout_bag_replays(tmp_path, tripod_reference, compression):
     """A bag as `ros2 bag record -s mcap` writes it: directory with metadata.yaml and
     <name>_0.mcap; profile ros2, library rosbag2, schemas pkg/msg/Type in ros2msg,
-    channels with offered_qos_profiles metadata, CDR from rclpy's serializer."""
+    channels with offered_qos_profiles metadata, CDR from rclpy's serializer; zstd
+    chunks (rosbag2's default) or lz4 ones (its `compression_format: lz4` storage
+    option, and Foxglove's), by the Python mcap writer."""
     from mcap.writer import CompressionType, Writer
     from rclpy.serialization import serialize_message
     from graspkit_msgs.msg import HandContact, HandContactArray
@@ -386,7 +414,9 @@ def test_rosbag2_layout_bag_replays(tmp_path, tripod_reference):
         records.append(("/joint_states", "sensor_msgs/msg/JointState", t, m))
     # graspkit_msgs definitions come from msg/msg (built into the venv's share/ too).
     with open(bag / name, "wb") as f:
-        w = Writer(f, compression=CompressionType.ZSTD)
+        kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}[compression]
+        # Small chunks: several of them, and a cut one below.
+        w = Writer(f, compression=kind, chunk_size=4096)
         w.start(profile="ros2", library="rosbag2")
         qos = "- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n"
         channels = {}
@@ -398,6 +428,8 @@ def test_rosbag2_layout_bag_replays(tmp_path, tripod_reference):
             w.add_message(channels[topic], log_time=t, data=serialize_message(m), publish_time=t, sequence=seq)
         w.finish()
     write_rosbag2_metadata(bag, [name], [(t, ty, lt, lt) for t, ty, lt, _ in records])
+    with open(bag / name, "rb") as f:
+        assert {c.compression for c in make_reader(f).get_summary().chunk_indexes} == {compression}
     out = tmp_path / "out.mcap"
     summary = replay_json(bag, "--config", CONFIG, "--out", out)
     assert summary["read"]["finished"] and summary["read"]["files"] == 1
@@ -410,3 +442,15 @@ def test_rosbag2_layout_bag_replays(tmp_path, tripod_reference):
     # The bare .mcap of the bag replays the same.
     s2 = replay_json(bag / name, "--config", CONFIG)
     assert s2["inputs"] == summary["inputs"] and s2["states_by_status"] == summary["states_by_status"]
+    assert summary["read"]["chunks"] > 3 and summary["read"]["lost_messages"] == 0
+    # Cut in the middle: the complete chunks replay, nothing counted lost before the
+    # last recovered message (the Python writer numbers the sequence across channels,
+    # not per channel: no gap counting), the tail reported as uncounted.
+    data = (bag / name).read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    s3 = replay_json(cut, "--config", CONFIG)
+    r = s3["read"]
+    assert not r["finished"] and r["chunks"] >= 1 and r["lost_uncounted"]
+    assert r["damaged_chunks"] == 0 and r["lost_messages"] == 0
+    assert 0 < s3["inputs"]["/joint_states"] < n
