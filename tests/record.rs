@@ -173,15 +173,20 @@ fn corrupted_chunk_is_skipped_and_counted() {
 /// open-ended version is `fuzz/` (cargo-fuzz).
 #[test]
 fn seeded_mutations_never_panic() {
-    let buf = recording(60, 1000.0, small_chunks());
-    let mut total = 0u64;
-    read_messages(&buf, |_| total += 1).unwrap();
+    // Three kinds of file: zstd chunks, lz4 chunks, and a killed recorder's file
+    // (complete chunks, then an open one with compressed blocks behind a placeholder
+    // header).
+    let zstd = recording(60, 1000.0, small_chunks());
+    let bases = [zstd.clone(), as_lz4(&zstd, 4096), killed_file(400)];
+    let totals: Vec<u64> = bases.iter().map(|b| log_times(b).1.len() as u64).collect();
+    assert!(log_times(&bases[2]).0.partial_chunk_messages > 0);
     let mut rng = rand::rngs::StdRng::seed_from_u64(0x6d636170);
     let dir = std::env::temp_dir().join(format!("graspkit-mutations-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = config();
     for case in 0..400 {
-        let mut m = buf.clone();
+        let which = (case / 5) % bases.len();
+        let mut m = bases[which].clone();
         match case % 5 {
             0 => {
                 for _ in 0..rng.random_range(1..8) {
@@ -219,6 +224,13 @@ fn seeded_mutations_never_panic() {
             let _ = decode_cdr::<JointState>(msg.data);
         }) {
             assert_eq!(report.messages, got);
+            assert!(
+                got <= totals[which],
+                "case {case}: {got} > {}",
+                totals[which]
+            );
+            assert!(report.partial_chunk_messages <= got);
+            let _ = report.damage_summary();
         }
         if case % 10 == 0 {
             // The whole replay path too.
@@ -446,6 +458,27 @@ fn log_times(buf: &[u8]) -> (graspkit::record::ReadReport, Vec<u64>) {
     (r, t)
 }
 
+/// The bytes a recorder killed while writing leaves: a flushed chunk of 100 joint
+/// states, then `n` more in an open chunk (chunk_size 1 MiB).
+fn killed_file(n: u64) -> Vec<u8> {
+    let file = SharedFile::default();
+    let options = RecorderOptions {
+        flush_interval: Some(std::time::Duration::from_secs(3600)),
+        ..RecorderOptions::default()
+    };
+    let mut r = Recorder::new(file.clone(), options).unwrap();
+    let js = r.channel("/joint_states", JointState::TYPE).unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    for k in 0..100 + n {
+        let (t, msg) = joint_state(k, &mut rng);
+        r.write(js, t, t, &msg).unwrap();
+        if k == 99 {
+            r.flush().unwrap();
+        }
+    }
+    file.bytes()
+}
+
 /// The recorder is killed (its file read as it is at that moment) while a chunk is
 /// open: the complete chunk and every message of the open chunk's compressed blocks
 /// already on disk are recovered, in order; the rest is reported as uncounted loss
@@ -503,7 +536,7 @@ fn killed_recorder_recovers_the_open_chunks_blocks() {
     assert!(text.contains("incomplete chunk"), "{text}");
     assert!(text.contains("cannot say how many"), "{text}");
     assert!(
-        text.contains(&format!("{} recovered, at least 0 lost", got.len())),
+        text.contains(&format!("{} recovered, 0 known lost", got.len())),
         "{text}"
     );
 }
@@ -662,13 +695,7 @@ fn as_lz4(buf: &[u8], chunk_size: u64) -> Vec<u8> {
         .chunk_size(Some(chunk_size))
         .create(Cursor::new(Vec::new()))
         .unwrap();
-    let meta = graspkit::record::reader::read_metadata(&{
-        let p = std::env::temp_dir().join(format!("graspkit-lz4-{}.mcap", std::process::id()));
-        std::fs::write(&p, buf).unwrap();
-        p
-    })
-    .unwrap();
-    for (name, metadata) in meta {
+    for (name, metadata) in read_messages(buf, |_| {}).unwrap().metadata {
         w.write_metadata(&mcap::records::Metadata { name, metadata })
             .unwrap();
     }

@@ -16,5 +16,8 @@ fuzz_target!(|data: &[u8]| {
         let _ = decode_cdr::<GzContacts>(m.data);
     }) {
         assert_eq!(report.messages, delivered);
+        assert!(report.partial_chunk_messages <= delivered);
+        let _ = report.damage_summary();
+        let _ = report.to_json();
     }
 });

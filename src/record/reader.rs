@@ -155,8 +155,8 @@ impl ReadReport {
             parts.push(format!(
                 "{} recovered, {}{} lost{}",
                 self.messages,
-                if self.lost_uncounted { "at least " } else { "" },
                 self.lost_messages,
+                if self.lost_uncounted { " known" } else { "" },
                 if by_topic.is_empty() {
                     String::new()
                 } else {

@@ -299,7 +299,7 @@ def test_sigkill_mid_recording_replays_complete_chunks(tmp_path, tripod_referenc
     assert summary["states_by_status"].get("OK", 0) >= recovered
     p = graspkit("replay", path, "--config", CONFIG)
     assert "unfinished file" in p.stderr
-    assert f"{read['messages']} recovered, at least 0 lost" in p.stderr, p.stderr
+    assert f"{read['messages']} recovered, 0 known lost" in p.stderr, p.stderr
     assert "cannot say how many" in p.stderr and "every 0.5 s" in p.stderr, p.stderr
 
 
