@@ -11,7 +11,10 @@
 //!   publish time = its header stamp (ns since the epoch);
 //! - zstd chunks, closed at least every [`RecorderOptions::flush_interval`], so a
 //!   process killed with SIGKILL leaves a file whose complete chunks
-//!   [`reader::read_messages`] (and the mcap readers) recover;
+//!   [`reader::read_messages`] (and the mcap readers) recover, and the blocks already
+//!   written of its open chunk `read_messages` recovers too;
+//! - per-channel consecutive `sequence` numbers and a metadata record
+//!   [`reader::RECORDER_METADATA`], so a reader counts lost messages;
 //! - a metadata record `graspkit` (version, hand model, config used).
 //!
 //! [`replay`] feeds a recording through the node's message → pipeline → message

@@ -14,8 +14,9 @@ use std::time::{Duration, Instant};
 pub struct RecorderOptions {
     /// Close the open chunk (compress it and write it out) when this much time has
     /// passed since the last one, at the next write or [`Recorder::flush_if_due`]:
-    /// the most a SIGKILL can lose. `None`: by size only (replay output, whose chunk
-    /// layout must not depend on the wall clock).
+    /// the most a SIGKILL can lose; zstd then runs on the writing thread and streams
+    /// its blocks to the file as they fill. `None`: by size only (replay output, whose
+    /// chunk layout must not depend on the wall clock), zstd on worker threads.
     pub flush_interval: Option<Duration>,
     /// Uncompressed chunk size that closes a chunk, bytes.
     pub chunk_size: u64,
@@ -72,18 +73,20 @@ impl<W: Write + Seek> Recorder<W> {
     /// # Errors
     /// The MCAP header cannot be written.
     pub fn new(w: W, options: RecorderOptions) -> RecordResult<Self> {
-        let writer = mcap::WriteOptions::new()
+        let mut mcap_options = mcap::WriteOptions::new()
             .profile("ros2")
             .library(format!("graspkit {}", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(options.compression_level)
-            .chunk_size(Some(options.chunk_size))
-            // Single-threaded zstd streams a compressed block (128 KiB of input) to
-            // the file as soon as it fills; zstd's worker threads would hold a whole
-            // chunk in memory until it closes, all of it lost to a SIGKILL.
-            .compression_threads(0)
-            .create(w)?;
-        let mut writer = writer;
+            .chunk_size(Some(options.chunk_size));
+        if options.flush_interval.is_some() {
+            // A live recording: single-threaded zstd streams each compressed block
+            // (128 KiB of input) to the file as it fills, where zstd's worker threads
+            // would hold the whole open chunk in memory, all of it lost to a SIGKILL.
+            // (Replay output keeps the worker threads: speed, no crash to survive.)
+            mcap_options = mcap_options.compression_threads(0);
+        }
+        let mut writer = mcap_options.create(w)?;
         // How this recorder numbers and flushes, so a reader of a damaged or
         // unfinished file can count the messages it lost (reader::RECORDER_METADATA).
         writer.write_metadata(&mcap::records::Metadata {
