@@ -1,6 +1,7 @@
 //! The MCAP writer of recordings: ros2 profile, `ros2msg` schemas, CDR messages,
 //! zstd chunks closed at a bounded interval.
 
+use super::reader::{RECORDER_METADATA, SEQUENCE_CONSECUTIVE};
 use super::{encode_cdr, schemas, RecordError, RecordResult};
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -13,8 +14,9 @@ use std::time::{Duration, Instant};
 pub struct RecorderOptions {
     /// Close the open chunk (compress it and write it out) when this much time has
     /// passed since the last one, at the next write or [`Recorder::flush_if_due`]:
-    /// the most a SIGKILL can lose. `None`: by size only (replay output, whose chunk
-    /// layout must not depend on the wall clock).
+    /// the most a SIGKILL can lose; zstd then runs on the writing thread and streams
+    /// its blocks to the file as they fill. `None`: by size only (replay output, whose
+    /// chunk layout must not depend on the wall clock), zstd on worker threads.
     pub flush_interval: Option<Duration>,
     /// Uncompressed chunk size that closes a chunk, bytes.
     pub chunk_size: u64,
@@ -71,13 +73,35 @@ impl<W: Write + Seek> Recorder<W> {
     /// # Errors
     /// The MCAP header cannot be written.
     pub fn new(w: W, options: RecorderOptions) -> RecordResult<Self> {
-        let writer = mcap::WriteOptions::new()
+        let mut mcap_options = mcap::WriteOptions::new()
             .profile("ros2")
             .library(format!("graspkit {}", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(options.compression_level)
-            .chunk_size(Some(options.chunk_size))
-            .create(w)?;
+            .chunk_size(Some(options.chunk_size));
+        if options.flush_interval.is_some() {
+            // A live recording: single-threaded zstd streams each compressed block
+            // (128 KiB of input) to the file as it fills, where zstd's worker threads
+            // would hold the whole open chunk in memory, all of it lost to a SIGKILL.
+            // (Replay output keeps the worker threads: speed, no crash to survive.)
+            mcap_options = mcap_options.compression_threads(0);
+        }
+        let mut writer = mcap_options.create(w)?;
+        // How this recorder numbers and flushes, so a reader of a damaged or
+        // unfinished file can count the messages it lost (reader::RECORDER_METADATA).
+        writer.write_metadata(&mcap::records::Metadata {
+            name: RECORDER_METADATA.into(),
+            metadata: BTreeMap::from([
+                ("sequence".to_string(), SEQUENCE_CONSECUTIVE.to_string()),
+                (
+                    "flush_interval_s".to_string(),
+                    options
+                        .flush_interval
+                        .map_or_else(|| "none".to_string(), |d| d.as_secs_f64().to_string()),
+                ),
+                ("chunk_size".to_string(), options.chunk_size.to_string()),
+            ]),
+        })?;
         Ok(Recorder {
             writer,
             schemas: HashMap::new(),
@@ -132,8 +156,9 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Writes `msg` on `channel`: `log_time` when it was received or published,
-    /// `publish_time` its header stamp (ns since the epoch). Closes the chunk when
-    /// the flush interval has passed.
+    /// `publish_time` its header stamp (ns since the epoch). Numbers the channel's
+    /// messages 1, 2, 3, … in the MCAP `sequence` field (a reader counts the gaps as
+    /// lost messages). Closes the chunk when the flush interval has passed.
     ///
     /// # Errors
     /// CDR or write failure.
