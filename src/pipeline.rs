@@ -610,6 +610,9 @@ struct ActiveGrasp {
     ws: GraspWorkspace,
     contacts: Vec<ContactInput>,
     friction: Vec<f64>,
+    /// Which contacts take the default friction (input friction <= 0), so that a
+    /// change of [`PipelineSettings::friction`] reaches them.
+    default_friction: Vec<bool>,
     /// Identifies this contact set for the force stage.
     id: u64,
     force: ForceResult,
@@ -627,6 +630,37 @@ pub struct JointStateEffect {
     pub matched: usize,
     /// Names in the message that match no model joint (ignored).
     pub unknown: usize,
+}
+
+/// Checks settings a pipeline can run with: positive friction and torsional
+/// coefficient, 0 <= min < max force, at least 3 cone edges.
+fn check_settings(settings: &PipelineSettings) -> Result<(), String> {
+    if !(settings.friction.is_finite() && settings.friction > 0.0) {
+        return Err(format!("friction: {} must be positive", settings.friction));
+    }
+    if !(settings.force_min.is_finite()
+        && settings.force_max.is_finite()
+        && settings.force_min >= 0.0
+        && settings.force_max > settings.force_min)
+    {
+        return Err(format!(
+            "forces: need 0 <= min ({}) < max ({})",
+            settings.force_min, settings.force_max
+        ));
+    }
+    if !(settings.torsional_coefficient.is_finite() && settings.torsional_coefficient > 0.0) {
+        return Err(format!(
+            "forces.torsional_coefficient: {} must be positive (m)",
+            settings.torsional_coefficient
+        ));
+    }
+    if settings.epsilon_edges < 3 {
+        return Err(format!(
+            "ferrari_canny.edges: {} must be >= 3",
+            settings.epsilon_edges
+        ));
+    }
+    Ok(())
 }
 
 /// The online pipeline: current joint values, contact set and wrench, and the
@@ -685,34 +719,7 @@ impl Pipeline {
                 hand.nq
             )));
         }
-        if !(settings.friction.is_finite() && settings.friction > 0.0) {
-            return Err(invalid(format!(
-                "friction: {} must be positive",
-                settings.friction
-            )));
-        }
-        if !(settings.force_min.is_finite()
-            && settings.force_max.is_finite()
-            && settings.force_min >= 0.0
-            && settings.force_max > settings.force_min)
-        {
-            return Err(invalid(format!(
-                "forces: need 0 <= min ({}) < max ({})",
-                settings.force_min, settings.force_max
-            )));
-        }
-        if !(settings.torsional_coefficient.is_finite() && settings.torsional_coefficient > 0.0) {
-            return Err(invalid(format!(
-                "forces.torsional_coefficient: {} must be positive (m)",
-                settings.torsional_coefficient
-            )));
-        }
-        if settings.epsilon_edges < 3 {
-            return Err(invalid(format!(
-                "ferrari_canny.edges: {} must be >= 3",
-                settings.epsilon_edges
-            )));
-        }
+        check_settings(&settings).map_err(invalid)?;
         let joint_names: Vec<String> = hand.joint_names().map(str::to_string).collect();
         let mut joint_lookup: HashMap<String, usize> = joint_names
             .iter()
@@ -759,6 +766,74 @@ impl Pipeline {
         };
         out.output.message = "no contacts".into();
         Ok(out)
+    }
+
+    /// The settings in force.
+    pub fn settings(&self) -> &PipelineSettings {
+        &self.settings
+    }
+
+    /// Changes the settings at run time (a ROS parameter change), keeping the
+    /// contact set, joint values and load. Nothing is rebuilt here: a change of
+    /// friction, force bounds, objective or torsional coefficient gives the force
+    /// stage a new problem identity, so the next update rebuilds the optimiser
+    /// (as a contact change does) and solves whatever the rate limit; a change of
+    /// the ε settings or of friction makes the next update evaluate ε. Contacts
+    /// whose own friction was `<= 0` take the new default friction.
+    ///
+    /// # Errors
+    /// The checks of [`Pipeline::new`]; a change of stiffness (it needs a new grasp
+    /// model: not a run-time setting). Nothing changes on error.
+    pub fn set_settings(&mut self, settings: PipelineSettings) -> Result<(), InputRejection> {
+        let invalid = |m: String| reject(RejectReason::InvalidGrasp, m);
+        check_settings(&settings).map_err(invalid)?;
+        if settings.stiffness != self.settings.stiffness {
+            return Err(invalid(
+                "stiffness cannot change at run time (it needs a new grasp model)".into(),
+            ));
+        }
+        let old = &self.settings;
+        let friction_changed = settings.friction != old.friction;
+        let problem_changed = friction_changed
+            || settings.force_min != old.force_min
+            || settings.force_max != old.force_max
+            || settings.objective != old.objective
+            || settings.torsional_coefficient != old.torsional_coefficient;
+        let resolve = problem_changed || (settings.optimize_forces && !old.optimize_forces);
+        let epsilon_changed = friction_changed
+            || settings.torsional_coefficient != old.torsional_coefficient
+            || settings.epsilon_period != old.epsilon_period
+            || settings.epsilon_edges != old.epsilon_edges;
+        if let Some(g) = self.grasp.as_mut() {
+            if friction_changed {
+                for ((mu, c), default) in g
+                    .friction
+                    .iter_mut()
+                    .zip(&mut g.contacts)
+                    .zip(&g.default_friction)
+                {
+                    if *default {
+                        *mu = settings.friction;
+                        c.friction = settings.friction;
+                    }
+                }
+            }
+            if problem_changed {
+                self.contact_sets += 1;
+                g.id = self.contact_sets;
+            }
+            if resolve {
+                g.last_solve = None;
+            }
+            if epsilon_changed {
+                g.epsilon = None;
+            }
+        }
+        if epsilon_changed {
+            self.last_epsilon = None;
+        }
+        self.settings = settings;
+        Ok(())
     }
 
     /// Plugs in a force optimiser.
@@ -867,6 +942,7 @@ impl Pipeline {
         let mut contacts = Vec::with_capacity(input.contacts.len());
         let mut friction = Vec::with_capacity(input.contacts.len());
         let mut resolved = Vec::with_capacity(input.contacts.len());
+        let mut default_friction = Vec::with_capacity(input.contacts.len());
         for (i, c) in input.contacts.iter().enumerate() {
             let finger = self.resolve_link(i, &c.finger, c.link)?;
             if !c.alpha.is_finite() {
@@ -903,6 +979,7 @@ impl Pipeline {
                 ..Contact::on_link(finger, c.link, c.alpha, c.kind)
             });
             friction.push(mu);
+            default_friction.push(c.friction <= 0.0);
             resolved.push(ContactInput {
                 friction: mu,
                 ..c.clone()
@@ -966,6 +1043,7 @@ impl Pipeline {
             ws,
             contacts: resolved,
             friction,
+            default_friction,
             id: self.contact_sets,
             last_solve: None,
             epsilon: None,
@@ -1801,6 +1879,70 @@ mod tests {
         assert_eq!(out.ferrari_canny_age_s, -1.0);
         let out = p.update_at(t0 + Duration::from_millis(100)).clone();
         assert!(out.epsilon_evaluated && out.ferrari_canny > 0.0);
+    }
+
+    #[test]
+    fn settings_change_at_run_time_without_a_new_contact_set() {
+        let mut p = optimizer_pipeline(PipelineSettings {
+            force_period: Some(Duration::from_secs(10)),
+            epsilon_period: Some(Duration::from_secs(10)),
+            ..PipelineSettings::default()
+        });
+        let mut set = tripod();
+        set.contacts[2].friction = 0.8; // its own μ: the default does not reach it
+        p.set_contacts(&set).unwrap();
+        let t0 = Instant::now();
+        let before = p.update_at(t0).clone();
+        check_forces(&before, &[0.0; 6]);
+        let id = p.grasp.as_ref().unwrap().id;
+        // Within both rate limits, a friction change still solves and evaluates ε.
+        let mut s = p.settings().clone();
+        s.friction = 1.0;
+        p.set_settings(s).unwrap();
+        let out = p.update_at(t0 + Duration::from_millis(1)).clone();
+        assert!(out.forces_solved && out.epsilon_evaluated);
+        let mu: Vec<f64> = out.contacts.iter().map(|c| c.friction).collect();
+        assert_eq!(mu, [1.0, 1.0, 0.8]);
+        check_forces(&out, &[0.0; 6]);
+        assert_ne!(out.friction_margin, before.friction_margin);
+        assert_ne!(out.ferrari_canny, before.ferrari_canny);
+        assert_ne!(p.grasp.as_ref().unwrap().id, id, "a new force problem");
+        // The contact set, G and joint values are those of before.
+        assert_eq!(out.grasp_matrix, before.grasp_matrix);
+        // A rate change alone does not force a solve.
+        let mut s = p.settings().clone();
+        s.force_period = Some(Duration::from_secs(20));
+        p.set_settings(s).unwrap();
+        assert!(!p.update_at(t0 + Duration::from_millis(2)).forces_solved);
+        // Refused settings change nothing.
+        for bad in [
+            PipelineSettings {
+                friction: -1.0,
+                ..p.settings().clone()
+            },
+            PipelineSettings {
+                force_min: 40.0,
+                ..p.settings().clone()
+            },
+            PipelineSettings {
+                stiffness: StiffnessSpec::default(),
+                ..p.settings().clone()
+            },
+        ] {
+            let keep = p.settings().clone();
+            assert!(p.set_settings(bad).is_err());
+            assert_eq!(*p.settings(), keep);
+        }
+        // Bounds and objective: a solve at once with the new problem.
+        let mut s = p.settings().clone();
+        s.force_min = 3.0;
+        s.objective = ForceObjective::MinNormal;
+        p.set_settings(s).unwrap();
+        let out = p.update_at(t0 + Duration::from_millis(3)).clone();
+        assert!(out.forces_solved, "{}", out.message);
+        for (f, n) in out.contact_forces.iter().zip(&out.contact_normals) {
+            assert!(Vector3::from(*f).dot(&Vector3::from(*n)) >= 3.0 - 1e-6);
+        }
     }
 
     struct Failing(bool);

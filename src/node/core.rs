@@ -153,6 +153,8 @@ pub struct Stats {
     pub states_by_status: std::collections::BTreeMap<u8, u64>,
     pub wrenches_published: u64,
     pub markers_published: u64,
+    /// Run-time parameter changes applied.
+    pub parameter_changes: u64,
 }
 
 /// At most one log line per kind per period, with a count of the suppressed ones.
@@ -480,6 +482,43 @@ impl NodeCore {
             &format!("undecodable:{topic}"),
             &format!("cannot decode a message on {topic}: {e:?}"),
         );
+    }
+
+    /// Applies accepted run-time parameter changes ([`super::params`]) and analyses
+    /// at once with the new settings, whatever the rate limit (as a contact change
+    /// is). Turning force optimisation on plugs in the built-in optimiser if the
+    /// pipeline has no force stage.
+    ///
+    /// # Errors
+    /// Settings the pipeline refuses (nothing changes then, nothing is published).
+    pub fn apply_parameters(
+        &mut self,
+        changes: &[super::params::ParamChange],
+        clock: &Clock,
+        sink: &mut dyn OutputSink,
+    ) -> Result<(), String> {
+        let mut settings = self.pipeline.settings().clone();
+        let mut own = super::params::CoreSettings {
+            min_period: self.min_period,
+            markers: self.markers,
+        };
+        for c in changes {
+            c.apply(&mut settings, &mut own);
+        }
+        let optimize = settings.optimize_forces;
+        self.pipeline
+            .set_settings(settings)
+            .map_err(|e| e.message)?;
+        if optimize && !self.pipeline.has_force_stage() {
+            self.pipeline
+                .set_force_stage(Box::new(crate::pipeline::OptimizerStage::new()));
+        }
+        self.optimize_forces = optimize;
+        self.min_period = own.min_period;
+        self.markers = own.markers;
+        self.stats.parameter_changes += changes.len() as u64;
+        self.run_update(Time::default(), clock, sink);
+        Ok(())
     }
 
     /// The diagnostics message of the window since the last call.

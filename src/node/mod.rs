@@ -12,6 +12,7 @@
 
 pub mod core;
 pub mod msgs;
+pub mod params;
 pub mod robot_description;
 
 use crate::contact::ContactType;
@@ -478,6 +479,11 @@ pub struct NodeRecorder {
     object_wrench: ChannelId,
     markers: Option<ChannelId>,
     diagnostics: ChannelId,
+    /// Topic of the markers channel, created at the first markers message when
+    /// `markers` was off at start (the parameter may turn it on).
+    markers_topic: String,
+    /// `/parameter_events`, created at the first parameter change.
+    parameters: Option<ChannelId>,
 }
 
 /// The metadata record `graspkit` of a recording or replay output.
@@ -521,12 +527,14 @@ impl NodeRecorder {
         let e = |e: crate::record::RecordError| NodeError::Record(e.to_string());
         let mut recorder = Recorder::create(path, RecorderOptions::default()).map_err(e)?;
         let hand = config.hand_si()?;
-        recorder
-            .metadata(
-                "graspkit",
-                recording_metadata(config, &hand, options.config_source.as_ref(), "node"),
-            )
-            .map_err(e)?;
+        let mut meta = recording_metadata(config, &hand, options.config_source.as_ref(), "node");
+        // Replay applies the parameter events of this node only.
+        let name = options.node_name.as_deref().unwrap_or(&config.node_name);
+        meta.insert(
+            "node".into(),
+            format!("{}/{name}", config.namespace.trim_end_matches('/')),
+        );
+        recorder.metadata("graspkit", meta).map_err(e)?;
         let ns = &config.namespace;
         let t = &config.topics;
         let mut ch = |topic: &str, ty: &str| recorder.channel(&resolve_topic(topic, ns), ty);
@@ -555,6 +563,8 @@ impl NodeRecorder {
             object_wrench,
             markers,
             diagnostics,
+            markers_topic: resolve_topic(&t.markers, ns),
+            parameters: None,
         })
     }
 
@@ -621,6 +631,37 @@ impl Outputs<'_> {
             .map_err(|e| format!("cannot publish diagnostics: {e:?}"))
     }
 
+    /// Records applied parameter changes as one `rcl_interfaces/msg/ParameterEvent`.
+    fn record_parameters(
+        &mut self,
+        clock: &Clock,
+        node: &str,
+        changes: &[params::ParamChange],
+    ) -> Result<(), String> {
+        let Some(r) = self.recorder.as_deref_mut() else {
+            return Ok(());
+        };
+        let ch = match r.parameters {
+            Some(ch) => ch,
+            None => {
+                let ch = r
+                    .recorder
+                    .channel(params::PARAMETER_EVENTS_TOPIC, params::PARAMETER_EVENT_TYPE)
+                    .map_err(|e| format!("recording: {e}"))?;
+                r.parameters = Some(ch);
+                ch
+            }
+        };
+        let event = params::ParameterEvent {
+            stamp: ros2_client::ROSTime::from_nanos(clock.time_ns as i64).into(),
+            node: node.into(),
+            new_parameters: Vec::new(),
+            changed_parameters: changes.iter().map(params::ParamChange::to_raw).collect(),
+            deleted_parameters: Vec::new(),
+        };
+        r.write(ch, clock, Time::default(), &event)
+    }
+
     fn flush_recording(&mut self) -> Result<(), String> {
         match self.recorder.as_deref_mut() {
             Some(r) => r
@@ -654,8 +695,18 @@ impl OutputSink for Outputs<'_> {
     }
 
     fn markers(&mut self, clock: &Clock, msg: &MarkerArray) -> Result<(), String> {
-        let ch = self.recorder.as_ref().and_then(|r| r.markers);
-        if let (Some(r), Some(ch)) = (self.recorder.as_deref_mut(), ch) {
+        if let Some(r) = self.recorder.as_deref_mut() {
+            let ch = match r.markers {
+                Some(ch) => ch,
+                None => {
+                    let ch = r
+                        .recorder
+                        .channel(&r.markers_topic, MarkerArray::TYPE)
+                        .map_err(|e| format!("recording: {e}"))?;
+                    r.markers = Some(ch);
+                    ch
+                }
+            };
             let stamp = msg
                 .markers
                 .first()
@@ -734,9 +785,10 @@ pub fn run_with_pipeline(
         name: format!("{}/{node_name}", config.namespace),
         reason: format!("{e:?}"),
     })?;
-    let mut node: Node = context
-        .new_node(name, NodeOptions::new().enable_rosout(true))
-        .map_err(ros_err)?;
+    let runtime = params::RuntimeParams::from_config(config)?;
+    let (node_options, param_rx) =
+        params::node_options(NodeOptions::new().enable_rosout(true), runtime);
+    let mut node: Node = context.new_node(name, node_options).map_err(ros_err)?;
 
     let t = &config.topics;
     let q_js = qos(config.qos.joint_states, false);
@@ -784,14 +836,11 @@ pub fn run_with_pipeline(
         object_wrench: node
             .create_publisher(&ow_topic, Some(q_out.clone()))
             .map_err(ros_err)?,
-        markers: if config.markers {
-            Some(
-                node.create_publisher(&markers_topic, Some(q_out.clone()))
-                    .map_err(ros_err)?,
-            )
-        } else {
-            None
-        },
+        // Always created: the `markers` parameter may turn markers on.
+        markers: Some(
+            node.create_publisher(&markers_topic, Some(q_out.clone()))
+                .map_err(ros_err)?,
+        ),
         diagnostics: node
             .create_publisher(&diag_topic, Some(q_out))
             .map_err(ros_err)?,
@@ -845,7 +894,11 @@ pub fn run_with_pipeline(
         let mut slot_timer = StreamExt::fuse(smol::Timer::interval(slot));
         let mut flush_timer = StreamExt::fuse(smol::Timer::interval(flush_period));
         let mut stop = std::pin::pin!(stop_rx.recv().fuse());
+        let mut param_changes = std::pin::pin!(param_rx.clone().fuse());
+        let node_fqn = node.fully_qualified_name();
         loop {
+            let mut new_diag_period = None;
+            let mut new_slot = None;
             futures::select! {
                 m = js.select_next_some() => {
                     let clock = Clock::now();
@@ -902,7 +955,43 @@ pub fn run_with_pipeline(
                         core.warn("record", &e);
                     }
                 },
+                c = param_changes.select_next_some() => {
+                    // One event and one update for the changes of one request.
+                    let mut changes = vec![c];
+                    while let Ok(c) = param_rx.try_recv() {
+                        changes.push(c);
+                    }
+                    let clock = Clock::now();
+                    if let Err(e) = outputs.record_parameters(&clock, &node_fqn, &changes) {
+                        core.warn("record", &e);
+                    }
+                    match core.apply_parameters(&changes, &clock, &mut outputs) {
+                        Ok(()) => {
+                            let list: Vec<String> = changes
+                                .iter()
+                                .map(|c| format!("{} = {:?}", c.name(), c.value()))
+                                .collect();
+                            eprintln!("[graspkit] parameters set: {}", list.join(", "));
+                        }
+                        Err(e) => core.warn("parameters", &format!("parameters not applied: {e}")),
+                    }
+                    for c in &changes {
+                        match c {
+                            params::ParamChange::DiagnosticsPeriodS(v) => new_diag_period = Some(*v),
+                            params::ParamChange::MaxRateHz(_) => new_slot = Some(()),
+                            _ => {}
+                        }
+                    }
+                },
                 _ = stop => break,
+            }
+            // The timers change outside select!, which borrows them.
+            if let Some(v) = new_diag_period {
+                diag_timer = StreamExt::fuse(smol::Timer::interval(StdDuration::from_secs_f64(v)));
+            }
+            if new_slot.is_some() {
+                let slot = core.min_period().unwrap_or(StdDuration::from_secs(3600));
+                slot_timer = StreamExt::fuse(smol::Timer::interval(slot));
             }
         }
     }));

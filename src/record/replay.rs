@@ -15,6 +15,7 @@ use super::{decode_cdr, RecordError, RecordResult, Recorder, RecorderOptions};
 use crate::io::node_config::NodeConfig;
 use crate::node::core::{Clock, NodeCore, OutputSink, Stats};
 use crate::node::msgs::*;
+use crate::node::params;
 use crate::node::{recording_metadata, resolve_topic};
 use crate::pipeline::Pipeline;
 use std::collections::BTreeMap;
@@ -49,6 +50,9 @@ pub struct ReplaySummary {
     pub stats: Stats,
     /// Messages written to `--out`.
     pub written: u64,
+    /// Recorded parameter values refused (by the checks the node applies), with
+    /// the first few reasons.
+    pub parameters_refused: Vec<String>,
     /// Wall time of the replay, s.
     pub wall_s: f64,
 }
@@ -96,6 +100,8 @@ impl ReplaySummary {
             "forces_infeasible": s.forces_infeasible,
             "forces_numerical_failure": s.forces_failed,
             "ferrari_canny_evaluations": s.epsilon_evaluations,
+            "parameter_changes": s.parameter_changes,
+            "parameters_refused": self.parameters_refused,
             "written": self.written,
             "wall_s": self.wall_s,
             "inputs_per_s": self.rate(),
@@ -180,6 +186,17 @@ impl ReplaySummary {
             s.markers_published,
             self.written
         );
+        if s.parameter_changes > 0 || !self.parameters_refused.is_empty() {
+            let _ = writeln!(
+                o,
+                "  params    {} changes applied, {} refused{}",
+                s.parameter_changes,
+                self.parameters_refused.len(),
+                self.parameters_refused
+                    .first()
+                    .map_or(String::new(), |r| format!(" (first: {r})"))
+            );
+        }
         if !s.rejected_by_reason.is_empty() {
             let r: Vec<String> = s
                 .rejected_by_reason
@@ -237,6 +254,7 @@ enum Kind {
     Contacts,
     Wrench,
     Gazebo,
+    Parameters,
 }
 
 /// Topic → input kind, from the config.
@@ -268,6 +286,11 @@ impl InputMap {
         if let Some(gz) = &config.gazebo {
             entries.push((resolve_topic(&gz.topic, ns), GzContacts::TYPE, Kind::Gazebo));
         }
+        entries.push((
+            params::PARAMETER_EVENTS_TOPIC.to_string(),
+            params::PARAMETER_EVENT_TYPE,
+            Kind::Parameters,
+        ));
         InputMap { entries }
     }
 
@@ -290,10 +313,12 @@ impl InputMap {
 /// Writes the replay's inputs and outputs.
 struct McapSink<W: Write + Seek> {
     recorder: Recorder<W>,
-    inputs: [Option<ChannelId>; 4],
+    inputs: [Option<ChannelId>; 5],
     state: ChannelId,
     object_wrench: ChannelId,
     markers: Option<ChannelId>,
+    /// For a markers channel created when the `markers` parameter turns them on.
+    markers_topic: String,
     error: Option<RecordError>,
 }
 
@@ -329,17 +354,26 @@ impl<W: Write + Seek> OutputSink for McapSink<W> {
         self.put(self.object_wrench, clock, msg.header.stamp, msg)
     }
     fn markers(&mut self, clock: &Clock, msg: &MarkerArray) -> Result<(), String> {
-        match self.markers {
-            Some(ch) => {
-                let stamp = msg
-                    .markers
-                    .first()
-                    .map(|m| m.header.stamp)
-                    .unwrap_or_default();
-                self.put(ch, clock, stamp, msg)
-            }
-            None => Ok(()),
-        }
+        let ch = match self.markers {
+            Some(ch) => ch,
+            None => match self
+                .recorder
+                .channel(&self.markers_topic, MarkerArray::TYPE)
+            {
+                Ok(ch) => *self.markers.insert(ch),
+                Err(e) => {
+                    let s = e.to_string();
+                    self.error.get_or_insert(e);
+                    return Err(s);
+                }
+            },
+        };
+        let stamp = msg
+            .markers
+            .first()
+            .map(|m| m.header.stamp)
+            .unwrap_or_default();
+        self.put(ch, clock, stamp, msg)
     }
 }
 
@@ -384,7 +418,7 @@ pub fn replay(
             let ns = &config.namespace;
             let t = &config.topics;
             // Inputs first, so that the output can be replayed again.
-            let mut inputs = [None; 4];
+            let mut inputs = [None; 5];
             for (topic, ty, kind) in &map.entries {
                 inputs[*kind as usize] = Some(recorder.channel(topic, ty)?);
             }
@@ -402,6 +436,7 @@ pub fn replay(
                 state,
                 object_wrench,
                 markers,
+                markers_topic: resolve_topic(&t.markers, ns),
                 error: None,
             })
         }
@@ -409,6 +444,23 @@ pub fn replay(
     };
     let mut null = crate::node::core::NullSink::default();
     let mut summary = ReplaySummary::default();
+    // Parameter changes: those of the recorded node (named in a graspkit
+    // recording's metadata; otherwise the config's node), checked as the node
+    // checks them, starting from the config's values.
+    let fqn = format!(
+        "{}/{}",
+        config.namespace.trim_end_matches('/'),
+        config.node_name
+    );
+    let param_node = reader::read_metadata(input)
+        .ok()
+        .and_then(|m| m.get("graspkit")?.get("node").cloned())
+        .unwrap_or_else(|| fqn.clone());
+    let mut runtime =
+        params::RuntimeParams::from_config(config).map_err(|e| RecordError::Format {
+            path: "config".into(),
+            message: e.to_string(),
+        })?;
     let base = Instant::now();
     let mut core: Option<NodeCore> = None;
     let mut pipeline = Some(pipeline);
@@ -431,11 +483,7 @@ pub fn replay(
             let mut c = NodeCore::new(
                 pipeline.take().expect("taken once"),
                 config,
-                format!(
-                    "{}/{}",
-                    config.namespace.trim_end_matches('/'),
-                    config.node_name
-                ),
+                fqn.clone(),
                 &clock,
             );
             c.set_quiet(true);
@@ -487,6 +535,31 @@ pub fn replay(
             Kind::Contacts => feed!(HandContactArray, on_contacts),
             Kind::Wrench => feed!(WrenchStamped, on_wrench),
             Kind::Gazebo => feed!(GzContacts, on_gz_contacts),
+            Kind::Parameters => match decode_cdr::<params::ParameterEvent>(m.data) {
+                Ok(event) if event.node == param_node => {
+                    if let Some(s) = sink.as_mut() {
+                        if let Some(ch) = s.inputs[kind as usize] {
+                            let _ = s.put(ch, &clock, Time::default(), &event);
+                        }
+                    }
+                    let (changes, refused) = runtime.changes_of_event(&event);
+                    summary.parameters_refused.extend(refused);
+                    if !changes.is_empty() {
+                        if let Err(e) =
+                            core.apply_parameters(&changes, &clock, sink_dyn(&mut sink, &mut null))
+                        {
+                            summary.parameters_refused.push(e);
+                        }
+                    }
+                    *summary.inputs.entry(topic.to_string()).or_default() += 1;
+                }
+                // Another node's parameters.
+                Ok(_) => summary.other_messages += 1,
+                Err(e) => {
+                    summary.undecodable += 1;
+                    core.on_undecodable(topic, &e);
+                }
+            },
         }
     })?;
     progress(seen);

@@ -109,6 +109,18 @@ const DEFINITIONS: &[(&str, &str)] = &[
         include_str!("schemas/ros_gz_interfaces/JointWrench.msg"),
     ),
     (
+        "rcl_interfaces/msg/ParameterEvent",
+        include_str!("schemas/rcl_interfaces/ParameterEvent.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/Parameter",
+        include_str!("schemas/rcl_interfaces/Parameter.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/ParameterValue",
+        include_str!("schemas/rcl_interfaces/ParameterValue.msg"),
+    ),
+    (
         "graspkit_msgs/msg/HandContact",
         include_str!("../../msg/msg/HandContact.msg"),
     ),
@@ -249,6 +261,25 @@ mod tests {
                 "{dep} once in the MarkerArray schema"
             );
         }
+    }
+
+    #[test]
+    fn parameter_event_schema_has_its_dependencies() {
+        let s = schema_text("rcl_interfaces/msg/ParameterEvent").unwrap();
+        let sep = format!("{}\nMSG: ", "=".repeat(80));
+        let deps: Vec<&str> = s
+            .split(&sep)
+            .skip(1)
+            .map(|b| b.lines().next().unwrap())
+            .collect();
+        assert_eq!(
+            deps,
+            [
+                "builtin_interfaces/msg/Time",
+                "rcl_interfaces/msg/Parameter",
+                "rcl_interfaces/msg/ParameterValue"
+            ]
+        );
     }
 
     #[test]
