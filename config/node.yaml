@@ -1,6 +1,9 @@
 # Configuration of `graspkit node` (the default; `graspkit node --config FILE`).
 # Every quantity is SI (REP-103): metres, radians, newtons, N/m, N·m/rad.
 # Built-in SynGrasp hands are in millimetres and are converted to metres at load.
+# The rates, friction, force settings, ferrari_canny, markers and diagnostics_period_s
+# are also ROS 2 parameters of the node (`ros2 param set /graspkit friction 0.8`): the
+# values here are their start values (README, "Parameters").
 
 # ROS node name and namespace (the command line's --node-name overrides node_name).
 # The DDS domain is ROS_DOMAIN_ID (default 0); DDS traffic stays on loopback unless
