@@ -171,12 +171,15 @@ fn recorded_parameter_changes_apply_at_their_time() {
     let cfg = config();
     let (s, out) = replay_to(&recording(true), &cfg, "events");
     assert_eq!(s.stats.parameter_changes, 3);
-    assert_eq!(s.parameters_refused.len(), 1, "{:?}", s.parameters_refused);
+    assert_eq!(s.parameters_refused, 1, "{:?}", s.parameter_refusals);
     assert!(
-        s.parameters_refused[0].starts_with("friction: -1 must be > 0"),
+        s.parameter_refusals[0].starts_with("friction: -1 must be > 0"),
         "{:?}",
-        s.parameters_refused
+        s.parameter_refusals
     );
+    assert!(s
+        .report("test")
+        .contains("params    3 changes applied, 1 refused"));
     assert_eq!(s.inputs["/parameter_events"], 2, "the node's two events");
     assert_eq!(s.other_messages, 1, "another node's event");
     // start + contacts + 100 joint states + the update of the accepted change.

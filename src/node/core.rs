@@ -594,6 +594,7 @@ impl NodeCore {
                 "ferrari_canny_evaluations",
                 s.epsilon_evaluations.to_string(),
             ),
+            kv("parameter_changes", s.parameter_changes.to_string()),
             kv(
                 "ferrari_canny_time_us_max",
                 format!("{:.1}", s.window_epsilon_max),

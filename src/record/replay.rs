@@ -50,9 +50,10 @@ pub struct ReplaySummary {
     pub stats: Stats,
     /// Messages written to `--out`.
     pub written: u64,
-    /// Recorded parameter values refused (by the checks the node applies), with
-    /// the first few reasons.
-    pub parameters_refused: Vec<String>,
+    /// Recorded parameter values refused by the checks the node applies.
+    pub parameters_refused: u64,
+    /// Why, for the first few of them.
+    pub parameter_refusals: Vec<String>,
     /// Wall time of the replay, s.
     pub wall_s: f64,
 }
@@ -102,6 +103,7 @@ impl ReplaySummary {
             "ferrari_canny_evaluations": s.epsilon_evaluations,
             "parameter_changes": s.parameter_changes,
             "parameters_refused": self.parameters_refused,
+            "parameter_refusals": self.parameter_refusals,
             "written": self.written,
             "wall_s": self.wall_s,
             "inputs_per_s": self.rate(),
@@ -186,13 +188,13 @@ impl ReplaySummary {
             s.markers_published,
             self.written
         );
-        if s.parameter_changes > 0 || !self.parameters_refused.is_empty() {
+        if s.parameter_changes > 0 || self.parameters_refused > 0 {
             let _ = writeln!(
                 o,
                 "  params    {} changes applied, {} refused{}",
                 s.parameter_changes,
-                self.parameters_refused.len(),
-                self.parameters_refused
+                self.parameters_refused,
+                self.parameter_refusals
                     .first()
                     .map_or(String::new(), |r| format!(" (first: {r})"))
             );
@@ -542,15 +544,19 @@ pub fn replay(
                             let _ = s.put(ch, &clock, Time::default(), &event);
                         }
                     }
-                    let (changes, refused) = runtime.changes_of_event(&event);
-                    summary.parameters_refused.extend(refused);
+                    let (changes, mut refused) = runtime.changes_of_event(&event);
                     if !changes.is_empty() {
                         if let Err(e) =
                             core.apply_parameters(&changes, &clock, sink_dyn(&mut sink, &mut null))
                         {
-                            summary.parameters_refused.push(e);
+                            refused.push(e);
                         }
                     }
+                    summary.parameters_refused += refused.len() as u64;
+                    let room = 10usize.saturating_sub(summary.parameter_refusals.len());
+                    summary
+                        .parameter_refusals
+                        .extend(refused.into_iter().take(room));
                     *summary.inputs.entry(topic.to_string()).or_default() += 1;
                 }
                 // Another node's parameters.

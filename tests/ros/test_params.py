@@ -9,7 +9,9 @@ import time
 
 import numpy as np
 import pytest
-from rcl_interfaces.msg import ParameterType
+import rclpy
+from rcl_interfaces.msg import ParameterEvent, ParameterType
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
@@ -45,6 +47,12 @@ def wait_state(h, pred, what, start):
     return next(s for s in h.states[start:] if pred(s))
 
 
+def rclpy_spin(h, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(h.node, timeout_sec=0.02)
+
+
 def margin_of(s):
     """min over contacts of μ f_n − ‖f_t‖ from the published forces and normals."""
     m = np.inf
@@ -59,6 +67,9 @@ def margin_of(s):
 def test_parameters_through_the_services(harness, node_process, tripod_reference):
     h = harness
     c = client(h)
+    events = []
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+    h.node.create_subscription(ParameterEvent, "/parameter_events", events.append, qos)
     names = set(call(h, c.list_parameters(), "ListParameters").result.names)
     assert OURS <= names, OURS - names
     values = call(h, c.get_parameters(["friction", "forces.objective", "ferrari_canny.edges"]), "GetParameters").values
@@ -84,6 +95,14 @@ def test_parameters_through_the_services(harness, node_process, tripod_reference
     assert after.friction_margin == pytest.approx(margin_of(after), abs=1e-9)
     assert after.friction_margin > before.friction_margin + 1.0
     assert list(after.grasp_matrix) == list(before.grasp_matrix)
+    # ros2-client announces the change on /parameter_events.
+    def announced():
+        return any(
+            e.node == NODE and any(p.name == "friction" and p.value.double_value == 1.0 for p in e.changed_parameters)
+            for e in events
+        )
+    h.spin_until(announced, what="ParameterEvent for friction on /parameter_events")
+    _, values = h.wait_diagnostics(lambda v: int(v.get("parameter_changes", 0)) >= 1, "parameter_changes in /diagnostics")
     # Later joint states keep it.
     s = h.send_joints(JOINT_NAMES, tripod_reference["q"])
     assert [k.friction for k in s.contacts] == [1.0] * 3
@@ -107,6 +126,25 @@ def test_parameters_through_the_services(harness, node_process, tripod_reference
     assert node_process.alive()
     s = h.send_joints(JOINT_NAMES, tripod_reference["q"])
     assert s.status == s.OK and [k.friction for k in s.contacts] == [1.0] * 3
+
+    # Markers off, then on again.
+    assert set_params(h, c, [Parameter("markers", Parameter.Type.BOOL, False)])[0].successful
+    h.spin_until(lambda: call(h, c.get_parameters(["markers"]), "GetParameters").values[0].bool_value is False,
+                 what="markers = false")
+    time.sleep(0.2)
+    rclpy_spin(h, 0.3)
+    quiet = [h.send_joints(JOINT_NAMES, tripod_reference["q"]) for _ in range(3)]
+    rclpy_spin(h, 0.5)
+    stamps = {(m.markers[0].header.stamp.sec, m.markers[0].header.stamp.nanosec) for m in h.markers if m.markers}
+    assert not any((s.header.stamp.sec, s.header.stamp.nanosec) in stamps for s in quiet), "markers while off"
+    assert set_params(h, c, [Parameter("markers", Parameter.Type.BOOL, True)])[0].successful
+    rclpy_spin(h, 0.3)
+    s = h.send_joints(JOINT_NAMES, tripod_reference["q"])
+    key = (s.header.stamp.sec, s.header.stamp.nanosec)
+    h.spin_until(
+        lambda: any(m.markers and (m.markers[0].header.stamp.sec, m.markers[0].header.stamp.nanosec) == key for m in h.markers),
+        what="markers again",
+    )
 
     # The force rate limit: from a solve per update (node_test.yaml) to 0.2 Hz,
     # then forces are carried with their age between solves.
@@ -171,7 +209,7 @@ def test_parameter_change_is_recorded_and_replayed(tmp_path, tripod_reference):
 
     out = tmp_path / "replay.mcap"
     summary = replay_json(path, "--out", out)
-    assert summary["parameter_changes"] == 2 and summary["parameters_refused"] == []
+    assert summary["parameter_changes"] == 2 and summary["parameters_refused"] == 0
     assert summary["inputs"]["/parameter_events"] == 1
     node_states = [strip_slots(as_ros_dict(m)) for t, *_, m in msgs if t == "/grasp/state"]
     replayed = [strip_slots(as_ros_dict(m)) for t, *_, m in decoded(out) if t == "/grasp/state"]
