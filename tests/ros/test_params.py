@@ -222,3 +222,34 @@ def test_parameter_change_is_recorded_and_replayed(tmp_path, tripod_reference):
     # The replay's output carries the event too, so it replays again the same way.
     again = replay_json(out)
     assert again["parameter_changes"] == 2
+
+
+def test_analysis_rate_limit_changes_at_run_time(harness, tripod_reference):
+    """max_rate_hz 0 (node_test.yaml) → 2: a burst of joint states is coalesced and the
+    last one is analysed at its slot (the node's slot timer follows the parameter)."""
+    h = harness
+    c = client(h)
+    h.send_contacts(TRIPOD)
+    h.send_joints(JOINT_NAMES, tripod_reference["q"])
+    assert set_params(h, c, [Parameter("max_rate_hz", Parameter.Type.DOUBLE, 2.0)])[0].successful
+    rclpy_spin(h, 0.6)
+    from sensor_msgs.msg import JointState
+    q = np.array(tripod_reference["q"], float)
+    stamps = []
+    for k in range(10):
+        msg = JointState()
+        msg.name = JOINT_NAMES
+        msg.position = [float(v) for v in q + 0.001 * k]
+        msg.header.stamp.sec = 500000 + k
+        h.js_pub.publish(msg)
+        stamps.append(msg.header.stamp.sec)
+    # The first is analysed at once, the rest coalesced into one update at the next
+    # slot (0.5 s later), with no further input. (Best effort: a few may be lost.)
+    burst = lambda: {s.header.stamp.sec for s in h.states} & set(stamps)
+    h.spin_until(lambda: len(burst()) >= 2, timeout=3.0,
+                 what="the coalesced joint states analysed at their slot")
+    first, second = sorted(burst())[:2]
+    assert second > first
+    answered = {s.header.stamp.sec for s in h.states} & set(stamps)
+    assert len(answered) < len(stamps), "a burst of 10 inputs at ≤ 2 Hz is coalesced"
+    _, values = h.wait_diagnostics(lambda v: int(v["coalesced_updates"]) > 0, "coalesced_updates > 0")
