@@ -354,9 +354,13 @@ mod tests {
     /// Pseudo-random entries in [−1, 1), some exactly zero (a deterministic LCG:
     /// no test dependency).
     fn lcg_matrix(r: usize, c: usize, seed: u64, zeros: bool) -> DMatrix<f64> {
-        let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut x = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         DMatrix::from_fn(r, c, |_, _| {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let v = ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
             if zeros && (x >> 60) < 6 {
                 0.0
