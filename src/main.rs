@@ -108,6 +108,34 @@ struct ReplayArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Play the inputs and results on ROS 2 topics (the config's topics, types and
+    /// QoS; domain from ROS_DOMAIN_ID; DDS on loopback by default) at the recorded
+    /// timing scaled by --rate (default 1). Refused with --fast.
+    #[arg(long)]
+    publish: bool,
+    /// With --publish: first wait until this many subscriptions in total are matched
+    /// over the published topics (one per subscriber per topic).
+    #[arg(long, default_value_t = 0, requires = "publish")]
+    wait_subscribers: usize,
+    /// With --wait-subscribers: give up after this many seconds.
+    #[arg(long, default_value_t = 10.0, requires = "publish")]
+    wait_timeout: f64,
+    /// With --publish: wait this many seconds before the first message (after
+    /// --wait-subscribers), for example for late discovery.
+    #[arg(long, default_value_t = 0.0, requires = "publish")]
+    delay: f64,
+    /// With --publish: also publish /clock (rosgraph_msgs/Clock) with the recorded
+    /// time, for nodes with use_sim_time.
+    #[arg(long, requires = "publish")]
+    clock: bool,
+    /// With --publish: put this absolute name before every published topic except
+    /// /clock (e.g. /replay: /replay/joint_states, /replay/grasp/state).
+    #[arg(long, requires = "publish")]
+    topic_prefix: Option<String>,
+    /// With --publish: network interface address DDS may use (repeatable; default
+    /// 127.0.0.1).
+    #[arg(long = "network", default_value = "127.0.0.1", requires = "publish")]
+    networks: Vec<std::net::IpAddr>,
 }
 
 #[derive(clap::Args)]
@@ -303,16 +331,7 @@ fn run_node(
             NodeConfig::DEFAULT_YAML.to_string(),
         ),
     });
-    // ros2-client does not read ROS_DOMAIN_ID.
-    let domain_id = match std::env::var("ROS_DOMAIN_ID") {
-        Ok(s) if !s.trim().is_empty() => s
-            .trim()
-            .parse::<u16>()
-            .ok()
-            .filter(|d| *d <= 232)
-            .with_context(|| format!("ROS_DOMAIN_ID `{s}` is not a domain id (0..=232)"))?,
-        _ => 0,
-    };
+    let domain_id = domain_id_from_env()?;
     let options = graspkit::node::RunOptions {
         node_name,
         domain_id,
@@ -323,6 +342,19 @@ fn run_node(
     graspkit::node::run(&cfg, &options).with_context(|| match &config {
         Some(p) => format!("node with config {}", p.display()),
         None => "node with the built-in config".to_string(),
+    })
+}
+
+/// The DDS domain: ROS_DOMAIN_ID, default 0 (ros2-client does not read it).
+fn domain_id_from_env() -> anyhow::Result<u16> {
+    Ok(match std::env::var("ROS_DOMAIN_ID") {
+        Ok(s) if !s.trim().is_empty() => s
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .with_context(|| format!("ROS_DOMAIN_ID `{s}` is not a domain id (0..=232)"))?,
+        _ => 0,
     })
 }
 
@@ -353,9 +385,50 @@ fn run_replay(a: ReplayArgs) -> anyhow::Result<()> {
     if let Some(r) = a.rate {
         anyhow::ensure!(r.is_finite() && r > 0.0, "--rate {r}: must be positive");
     }
+    // Publishing unpaced would overrun the subscribers: a keep-last writer replaces
+    // samples its readers have not taken yet, so they would see an arbitrary subset.
+    anyhow::ensure!(
+        !(a.publish && a.fast),
+        "--publish plays at the recorded timing scaled by --rate; --fast would flood the \
+         subscribers (keep-last writers drop what readers have not taken). Use a high \
+         --rate (for example --rate 20) instead"
+    );
+    for (name, v) in [("--wait-timeout", a.wait_timeout), ("--delay", a.delay)] {
+        anyhow::ensure!(v.is_finite() && v >= 0.0, "{name} {v}: must be >= 0");
+    }
+    let publisher = if a.publish {
+        let options = graspkit::node::publish::PublishOptions {
+            domain_id: domain_id_from_env()?,
+            networks: a.networks.clone(),
+            topic_prefix: a.topic_prefix.clone().unwrap_or_default(),
+            clock: a.clock,
+            node_name: None,
+        };
+        let p = graspkit::node::publish::ReplayPublisher::new(&cfg, &options)
+            .context("--publish: cannot start the ROS 2 node")?;
+        if a.wait_subscribers > 0 {
+            let n = p
+                .wait_for_subscribers(
+                    a.wait_subscribers,
+                    std::time::Duration::from_secs_f64(a.wait_timeout),
+                )
+                .context("--wait-subscribers")?;
+            eprintln!("[graspkit] replay: {n} subscriptions matched");
+        }
+        std::thread::sleep(std::time::Duration::from_secs_f64(a.delay));
+        Some(p)
+    } else {
+        None
+    };
     let pipeline = cfg.build_pipeline()?;
     let options = replay::ReplayOptions {
-        rate: if a.fast { None } else { a.rate },
+        rate: if a.fast {
+            None
+        } else if a.publish {
+            Some(a.rate.unwrap_or(1.0))
+        } else {
+            a.rate
+        },
         out: a.out.clone(),
         config_source: Some(source.clone()),
     };
@@ -374,11 +447,21 @@ fn run_replay(a: ReplayArgs) -> anyhow::Result<()> {
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let summary = replay::replay(&a.input, &cfg, pipeline, &options, &mut |n| {
-        bar.set_position(n)
-    })
+    let mut publisher = publisher;
+    let summary = replay::replay_with(
+        &a.input,
+        &cfg,
+        pipeline,
+        &options,
+        &mut |n| bar.set_position(n),
+        publisher.as_mut().map(|p| p as &mut dyn replay::ReplayTap),
+    )
     .with_context(|| format!("replay of {}", a.input.display()))?;
     bar.finish_and_clear();
+    if let Some(p) = publisher {
+        // Time for reliable subscribers to have the last messages repaired.
+        p.finish(std::time::Duration::from_millis(500));
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary.to_json())?);
     } else {

@@ -12,6 +12,7 @@
 
 pub mod core;
 pub mod msgs;
+pub mod publish;
 pub mod robot_description;
 
 use crate::contact::ContactType;
@@ -126,6 +127,69 @@ fn qos(c: QosConfig, publisher: bool) -> QosProfile {
     };
     base.history(History::KeepLast {
         depth: c.depth as usize,
+    })
+}
+
+/// A ros2-client context on a DDS participant of `domain_id` that uses only
+/// `networks` (the node and `graspkit replay --publish`).
+/// An address that is not one of this machine's is refused here: RustDDS would
+/// start without a usable interface and never discover anything.
+pub(crate) fn dds_context(domain_id: u16, networks: &[IpAddr]) -> Result<Context, NodeError> {
+    for a in networks {
+        std::net::UdpSocket::bind((*a, 0)).map_err(|e| {
+            NodeError::Ros(format!(
+                "network {a} is not usable for DDS (not an address of this machine?): {e}"
+            ))
+        })?;
+    }
+    let participant = rustdds::DomainParticipantBuilder::new(domain_id)
+        .with_only_networks(networks.iter().copied())
+        .build()
+        .map_err(ros_err)?;
+    Context::from_domain_participant(participant).map_err(ros_err)
+}
+
+/// The publishers of the analysis results (GraspState, object wrench, markers when
+/// enabled), on the config's topics with its `qos.outputs`; `prefix` is put before
+/// each resolved topic name (empty for the node).
+pub(crate) struct ResultPublishers {
+    pub(crate) state: Publisher<GraspState>,
+    pub(crate) object_wrench: Publisher<WrenchStamped>,
+    pub(crate) markers: Option<Publisher<MarkerArray>>,
+}
+
+pub(crate) fn result_publishers(
+    node: &mut Node,
+    config: &NodeConfig,
+    prefix: &str,
+) -> Result<ResultPublishers, NodeError> {
+    let t = &config.topics;
+    let q = qos(config.qos.outputs, true);
+    let create = |name: &str, ty: MessageTypeName| {
+        let name = topic_name(
+            &format!("{prefix}{}", resolve_topic(name, &config.namespace)),
+            "/",
+        )?;
+        node.create_topic(&name, ty, &q).map_err(ros_err)
+    };
+    let state = create(&t.state, GraspState::type_name())?;
+    let object_wrench = create(&t.object_wrench, WrenchStamped::type_name())?;
+    let markers = if config.markers {
+        Some(create(&t.markers, MarkerArray::type_name())?)
+    } else {
+        None
+    };
+    Ok(ResultPublishers {
+        state: node
+            .create_publisher(&state, Some(q.clone()))
+            .map_err(ros_err)?,
+        object_wrench: node
+            .create_publisher(&object_wrench, Some(q.clone()))
+            .map_err(ros_err)?,
+        markers: match markers {
+            Some(m) => Some(node.create_publisher(&m, Some(q)).map_err(ros_err)?),
+            None => None,
+        },
     })
 }
 
@@ -725,11 +789,7 @@ pub fn run_with_pipeline(
         .node_name
         .clone()
         .unwrap_or_else(|| config.node_name.clone());
-    let participant = rustdds::DomainParticipantBuilder::new(options.domain_id)
-        .with_only_networks(options.networks.iter().copied())
-        .build()
-        .map_err(ros_err)?;
-    let context = Context::from_domain_participant(participant).map_err(ros_err)?;
+    let context = dds_context(options.domain_id, &options.networks)?;
     let name = NodeName::new(&config.namespace, &node_name).map_err(|e| NodeError::Name {
         name: format!("{}/{node_name}", config.namespace),
         reason: format!("{e:?}"),
@@ -749,9 +809,6 @@ pub fn run_with_pipeline(
     let js_topic = topic(&t.joint_states, JointState::type_name(), &q_js)?;
     let contacts_topic = topic(&t.contacts, HandContactArray::type_name(), &q_in)?;
     let wrench_topic = topic(&t.external_wrench, WrenchStamped::type_name(), &q_in)?;
-    let state_topic = topic(&t.state, GraspState::type_name(), &q_out)?;
-    let ow_topic = topic(&t.object_wrench, WrenchStamped::type_name(), &q_out)?;
-    let markers_topic = topic(&t.markers, MarkerArray::type_name(), &q_out)?;
     let diag_topic = topic(&t.diagnostics, DiagnosticArray::type_name(), &q_out)?;
 
     let gz_sub = match &config.gazebo {
@@ -777,21 +834,11 @@ pub fn run_with_pipeline(
         Some(path) => Some(NodeRecorder::create(path, config, options)?),
         None => None,
     };
+    let results = result_publishers(&mut node, config, "")?;
     let mut outputs = Outputs {
-        state: node
-            .create_publisher(&state_topic, Some(q_out.clone()))
-            .map_err(ros_err)?,
-        object_wrench: node
-            .create_publisher(&ow_topic, Some(q_out.clone()))
-            .map_err(ros_err)?,
-        markers: if config.markers {
-            Some(
-                node.create_publisher(&markers_topic, Some(q_out.clone()))
-                    .map_err(ros_err)?,
-            )
-        } else {
-            None
-        },
+        state: results.state,
+        object_wrench: results.object_wrench,
+        markers: results.markers,
         diagnostics: node
             .create_publisher(&diag_topic, Some(q_out))
             .map_err(ros_err)?,

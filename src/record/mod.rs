@@ -17,6 +17,7 @@
 //! [`replay`] feeds a recording through the node's message → pipeline → message
 //! conversion ([`crate::node::core::NodeCore`]).
 
+pub mod pace;
 pub mod reader;
 pub mod replay;
 pub mod schemas;

@@ -8,6 +8,7 @@
 //! as they did in the node and the same input and config give the same messages
 //! (only the measured `compute_time_us`/`force_solve_time_us` differ).
 
+use super::pace::Pacer;
 use super::reader::{self, ReadReport, RecordedMessage};
 use super::schemas::full_type_name;
 use super::writer::ChannelId;
@@ -20,13 +21,13 @@ use crate::pipeline::Pipeline;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// How to replay.
 #[derive(Debug, Clone, Default)]
 pub struct ReplayOptions {
-    /// Play at the recorded timing scaled by this factor (2: twice as fast);
-    /// `None`: as fast as possible.
+    /// Play at the recorded timing scaled by this factor (2: twice as fast), paced
+    /// by [`Pacer`] from the first input; `None`: as fast as possible.
     pub rate: Option<f64>,
     /// Write the inputs used and every result to this MCAP file.
     pub out: Option<PathBuf>,
@@ -49,6 +50,10 @@ pub struct ReplaySummary {
     pub stats: Stats,
     /// Messages written to `--out`.
     pub written: u64,
+    /// Messages published on ROS topics (`--publish`, see [`replay_with`]), by topic.
+    pub published: BTreeMap<String, u64>,
+    /// Messages that could not be published.
+    pub publish_failures: u64,
     /// Wall time of the replay, s.
     pub wall_s: f64,
 }
@@ -97,6 +102,9 @@ impl ReplaySummary {
             "forces_numerical_failure": s.forces_failed,
             "ferrari_canny_evaluations": s.epsilon_evaluations,
             "written": self.written,
+            "published": self.published,
+            "published_total": self.published.values().sum::<u64>(),
+            "publish_failures": self.publish_failures,
             "wall_s": self.wall_s,
             "inputs_per_s": self.rate(),
             "read": {
@@ -180,6 +188,20 @@ impl ReplaySummary {
             s.markers_published,
             self.written
         );
+        if !self.published.is_empty() || self.publish_failures > 0 {
+            let p: Vec<String> = self
+                .published
+                .iter()
+                .map(|(t, n)| format!("{t} {n}"))
+                .collect();
+            let _ = writeln!(
+                o,
+                "  published {} messages ({}), {} failed",
+                self.published.values().sum::<u64>(),
+                p.join(", "),
+                self.publish_failures
+            );
+        }
         if !s.rejected_by_reason.is_empty() {
             let r: Vec<String> = s
                 .rejected_by_reason
@@ -343,6 +365,62 @@ impl<W: Write + Seek> OutputSink for McapSink<W> {
     }
 }
 
+/// An input message as replay feeds it to the node core.
+#[derive(Debug, Clone, Copy)]
+pub enum InputMessage<'a> {
+    /// On the config's `topics.joint_states`.
+    JointState(&'a JointState),
+    /// On `topics.contacts`.
+    Contacts(&'a HandContactArray),
+    /// On `topics.external_wrench`.
+    Wrench(&'a WrenchStamped),
+    /// On `gazebo.topic`.
+    Gazebo(&'a GzContacts),
+}
+
+/// A second destination of a replay besides `--out`: it sees every input just before
+/// the node core does, and every result (as an [`OutputSink`]) as the core produces
+/// it, on the paced timeline when [`ReplayOptions::rate`] is set.
+/// [`crate::node::publish::ReplayPublisher`] plays them on ROS topics.
+pub trait ReplayTap: OutputSink {
+    /// An input about to be analysed; `topic` is its resolved topic name.
+    fn input(&mut self, clock: &Clock, topic: &str, msg: InputMessage<'_>);
+    /// Messages sent so far, by topic, and the number of failed sends.
+    fn sent(&self) -> (BTreeMap<String, u64>, u64);
+}
+
+/// The outputs of one replay step: `--out`, the tap, or nothing.
+struct Tee<'a, W: Write + Seek> {
+    mcap: Option<&'a mut McapSink<W>>,
+    tap: Option<&'a mut dyn ReplayTap>,
+}
+
+impl<W: Write + Seek> Tee<'_, W> {
+    fn both(
+        &mut self,
+        f: impl Fn(&mut dyn OutputSink) -> Result<(), String>,
+    ) -> Result<(), String> {
+        let a = self.mcap.as_deref_mut().map_or(Ok(()), |s| f(s));
+        let b = self
+            .tap
+            .as_deref_mut()
+            .map_or(Ok(()), |s| f(s as &mut dyn OutputSink));
+        a.and(b)
+    }
+}
+
+impl<W: Write + Seek> OutputSink for Tee<'_, W> {
+    fn grasp_state(&mut self, clock: &Clock, msg: &GraspState) -> Result<(), String> {
+        self.both(|s| s.grasp_state(clock, msg))
+    }
+    fn object_wrench(&mut self, clock: &Clock, msg: &WrenchStamped) -> Result<(), String> {
+        self.both(|s| s.object_wrench(clock, msg))
+    }
+    fn markers(&mut self, clock: &Clock, msg: &MarkerArray) -> Result<(), String> {
+        self.both(|s| s.markers(clock, msg))
+    }
+}
+
 /// Counts the messages of `path` (for a progress bar; a first pass over the file).
 ///
 /// # Errors
@@ -365,7 +443,26 @@ pub fn replay(
     options: &ReplayOptions,
     progress: &mut dyn FnMut(u64),
 ) -> RecordResult<ReplaySummary> {
+    replay_with(input, config, pipeline, options, progress, None)
+}
+
+/// [`replay`], also sending every input and result to `tap` (for example ROS
+/// publishers) as it is fed or produced; with [`ReplayOptions::rate`], on the
+/// recorded timeline scaled by the rate (a coalesced update waits for its slot).
+/// [`ReplaySummary::published`] is the tap's count.
+///
+/// # Errors
+/// As [`replay`].
+pub fn replay_with(
+    input: &Path,
+    config: &NodeConfig,
+    pipeline: Pipeline,
+    options: &ReplayOptions,
+    progress: &mut dyn FnMut(u64),
+    mut tap: Option<&mut dyn ReplayTap>,
+) -> RecordResult<ReplaySummary> {
     let wall = Instant::now();
+    let mut pacer = options.rate.and_then(Pacer::new);
     let map = InputMap::new(config);
     let hand = pipeline.hand().clone();
     let mut sink = match &options.out {
@@ -407,7 +504,6 @@ pub fn replay(
         }
         None => None,
     };
-    let mut null = crate::node::core::NullSink::default();
     let mut summary = ReplaySummary::default();
     let base = Instant::now();
     let mut core: Option<NodeCore> = None;
@@ -439,20 +535,11 @@ pub fn replay(
                 &clock,
             );
             c.set_quiet(true);
-            c.run_update(Time::default(), &clock, sink_dyn(&mut sink, &mut null));
+            c.run_update(Time::default(), &clock, &mut tee(&mut sink, &mut tap));
             core = Some(c);
         }
         let Some(core) = core.as_mut() else { return };
         let clock = Clock::recorded(base, base_ns, m.log_time);
-        if let Some(rate) = options.rate {
-            // Recorded timing, scaled.
-            let target =
-                Duration::from_secs_f64(m.log_time.saturating_sub(base_ns) as f64 * 1e-9 / rate);
-            let elapsed = wall.elapsed();
-            if target > elapsed {
-                std::thread::sleep(target - elapsed);
-            }
-        }
         // A coalesced update whose slot has passed runs first, at its slot.
         if let Some(due) = core.pending_due() {
             if due <= clock.instant {
@@ -460,19 +547,29 @@ pub fn replay(
                     instant: due,
                     time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
                 };
-                core.run_pending(&at, sink_dyn(&mut sink, &mut null));
+                if let Some(p) = pacer.as_mut() {
+                    p.wait(at.time_ns);
+                }
+                core.run_pending(&at, &mut tee(&mut sink, &mut tap));
             }
         }
+        if let Some(p) = pacer.as_mut() {
+            // Recorded timing, scaled.
+            p.wait(m.log_time);
+        }
         macro_rules! feed {
-            ($t:ty, $on:ident) => {
+            ($t:ty, $on:ident, $variant:ident) => {
                 match decode_cdr::<$t>(m.data) {
                     Ok(msg) => {
+                        if let Some(t) = tap.as_deref_mut() {
+                            t.input(&clock, topic, InputMessage::$variant(&msg));
+                        }
                         if let Some(s) = sink.as_mut() {
                             if let Some(ch) = s.inputs[kind as usize] {
                                 let _ = s.put(ch, &clock, msg.header.stamp, &msg);
                             }
                         }
-                        core.$on(&msg, &clock, sink_dyn(&mut sink, &mut null));
+                        core.$on(&msg, &clock, &mut tee(&mut sink, &mut tap));
                         *summary.inputs.entry(topic.to_string()).or_default() += 1;
                     }
                     Err(e) => {
@@ -483,10 +580,10 @@ pub fn replay(
             };
         }
         match kind {
-            Kind::JointState => feed!(JointState, on_joint_state),
-            Kind::Contacts => feed!(HandContactArray, on_contacts),
-            Kind::Wrench => feed!(WrenchStamped, on_wrench),
-            Kind::Gazebo => feed!(GzContacts, on_gz_contacts),
+            Kind::JointState => feed!(JointState, on_joint_state, JointState),
+            Kind::Contacts => feed!(HandContactArray, on_contacts, Contacts),
+            Kind::Wrench => feed!(WrenchStamped, on_wrench, Wrench),
+            Kind::Gazebo => feed!(GzContacts, on_gz_contacts, Gazebo),
         }
     })?;
     progress(seen);
@@ -497,9 +594,15 @@ pub fn replay(
                 instant: due,
                 time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
             };
-            core.run_pending(&at, sink_dyn(&mut sink, &mut null));
+            if let Some(p) = pacer.as_mut() {
+                p.wait(at.time_ns);
+            }
+            core.run_pending(&at, &mut tee(&mut sink, &mut tap));
         }
         summary.stats = core.stats.clone();
+    }
+    if let Some(t) = tap.as_deref() {
+        (summary.published, summary.publish_failures) = t.sent();
     }
     if let Some(s) = sink {
         if let Some(e) = s.error {
@@ -512,12 +615,15 @@ pub fn replay(
     Ok(summary)
 }
 
-fn sink_dyn<'a, W: Write + Seek>(
-    s: &'a mut Option<McapSink<W>>,
-    null: &'a mut crate::node::core::NullSink,
-) -> &'a mut dyn OutputSink {
-    match s.as_mut() {
-        Some(s) => s,
-        None => null,
+fn tee<'a, W: Write + Seek>(
+    mcap: &'a mut Option<McapSink<W>>,
+    tap: &'a mut Option<&mut dyn ReplayTap>,
+) -> Tee<'a, W> {
+    Tee {
+        mcap: mcap.as_mut(),
+        tap: match tap {
+            Some(t) => Some(&mut **t),
+            None => None,
+        },
     }
 }

@@ -1,0 +1,188 @@
+//! Paced replay without ROS: a [`ReplayTap`] (what `graspkit replay --publish` plays
+//! on ROS topics) sees every input before the core analyses it and every result as
+//! it is produced, at the recorded log time scaled by the rate, and the same results
+//! as an unpaced replay.
+
+use graspkit::io::node_config::NodeConfig;
+use graspkit::node::core::{Clock, OutputSink};
+use graspkit::node::msgs::*;
+use graspkit::record::replay::{
+    replay_with, InputMessage, ReplayOptions, ReplaySummary, ReplayTap,
+};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Debug, Clone, PartialEq)]
+enum Event {
+    Input(&'static str, Time),
+    State(Box<GraspState>),
+    Wrench,
+    Markers,
+}
+
+/// Records (wall instant, recorded time, event).
+#[derive(Default)]
+struct RecordingTap {
+    events: Vec<(Instant, u64, Event)>,
+}
+
+impl RecordingTap {
+    fn push(&mut self, clock: &Clock, e: Event) {
+        self.events.push((Instant::now(), clock.time_ns, e));
+    }
+
+    fn states(&self) -> Vec<GraspState> {
+        self.events
+            .iter()
+            .filter_map(|(_, _, e)| match e {
+                Event::State(s) => {
+                    let mut s = (**s).clone();
+                    // Measured, not results.
+                    s.compute_time_us = 0.0;
+                    s.force_solve_time_us = 0.0;
+                    Some(s)
+                }
+                _ => None,
+            })
+            .collect()
+    }
+}
+
+impl OutputSink for RecordingTap {
+    fn grasp_state(&mut self, clock: &Clock, msg: &GraspState) -> Result<(), String> {
+        self.push(clock, Event::State(Box::new(msg.clone())));
+        Ok(())
+    }
+    fn object_wrench(&mut self, clock: &Clock, _: &WrenchStamped) -> Result<(), String> {
+        self.push(clock, Event::Wrench);
+        Ok(())
+    }
+    fn markers(&mut self, clock: &Clock, _: &MarkerArray) -> Result<(), String> {
+        self.push(clock, Event::Markers);
+        Ok(())
+    }
+}
+
+impl ReplayTap for RecordingTap {
+    fn input(&mut self, clock: &Clock, _topic: &str, msg: InputMessage<'_>) {
+        let e = match msg {
+            InputMessage::JointState(m) => Event::Input("joint_states", m.header.stamp),
+            InputMessage::Contacts(m) => Event::Input("contacts", m.header.stamp),
+            InputMessage::Wrench(m) => Event::Input("wrench", m.header.stamp),
+            InputMessage::Gazebo(m) => Event::Input("gazebo", m.header.stamp),
+        };
+        self.push(clock, e);
+    }
+    fn sent(&self) -> (BTreeMap<String, u64>, u64) {
+        let mut m = BTreeMap::new();
+        m.insert("events".to_string(), self.events.len() as u64);
+        (m, 0)
+    }
+}
+
+fn bag() -> (PathBuf, NodeConfig) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags");
+    let cfg = NodeConfig::from_path(&root.join("paradigmatic_santello.yaml")).unwrap();
+    (root.join("paradigmatic_santello1_tripod.mcap"), cfg)
+}
+
+fn run(cfg: &NodeConfig, rate: Option<f64>) -> (RecordingTap, ReplaySummary) {
+    let (path, _) = bag();
+    let mut tap = RecordingTap::default();
+    let options = ReplayOptions {
+        rate,
+        ..ReplayOptions::default()
+    };
+    let s = replay_with(
+        &path,
+        cfg,
+        cfg.build_pipeline().unwrap(),
+        &options,
+        &mut |_| {},
+        Some(&mut tap),
+    )
+    .unwrap();
+    (tap, s)
+}
+
+/// Every event is played no earlier than its scaled recorded time and, loosely (a
+/// loaded 2-core machine), not much later; the span is the recorded span / rate.
+fn check_schedule(tap: &RecordingTap, rate: f64) {
+    let (w0, t0, _) = tap.events[0];
+    let mut worst = 0.0f64;
+    for (w, t, e) in &tap.events {
+        let due = (t - t0) as f64 * 1e-9 / rate;
+        let at = w.duration_since(w0).as_secs_f64();
+        assert!(at >= due - 1e-4, "{e:?} played {at:.4} s, due {due:.4} s");
+        worst = worst.max(at - due);
+    }
+    assert!(worst < 0.2, "worst lateness {worst:.3} s");
+    let (w1, t1, _) = tap.events.last().unwrap();
+    let span = w1.duration_since(w0).as_secs_f64();
+    let recorded = (t1 - t0) as f64 * 1e-9;
+    assert!(
+        (span - recorded / rate).abs() < 0.3 * recorded / rate,
+        "span {span:.3} s, recorded {recorded:.3} s / {rate}"
+    );
+}
+
+#[test]
+fn paced_replay_plays_inputs_then_results_on_the_scaled_timeline() {
+    let (_, cfg) = bag();
+    let rate = 5.0;
+    let (tap, summary) = run(&cfg, Some(rate));
+    assert_eq!(summary.published["events"], tap.events.len() as u64);
+    let inputs = tap
+        .events
+        .iter()
+        .filter(|(_, _, e)| matches!(e, Event::Input(..)))
+        .count();
+    assert_eq!(inputs, 301);
+    assert_eq!(tap.states().len(), 302);
+    // Each input comes before the GraspState it causes (same stamp), which follows
+    // it before the next input.
+    let mut last_input: Option<Time> = None;
+    for (_, _, e) in &tap.events {
+        match e {
+            Event::Input(_, stamp) => last_input = Some(*stamp),
+            Event::State(s) => {
+                if let Some(stamp) = last_input {
+                    assert_eq!(s.header.stamp, stamp);
+                }
+            }
+            _ => {}
+        }
+    }
+    check_schedule(&tap, rate);
+
+    // Pacing changes when, not what.
+    let (fast, _) = run(&cfg, None);
+    assert_eq!(fast.states(), tap.states());
+}
+
+#[test]
+fn coalesced_updates_are_paced_at_their_slot_time() {
+    // Joint states at 100 Hz, analyses at most 20 Hz: most updates wait for a slot
+    // between two inputs; they are played no earlier than that slot (scaled).
+    let (_, mut cfg) = bag();
+    cfg.max_rate_hz = 20.0;
+    let rate = 5.0;
+    let (tap, summary) = run(&cfg, Some(rate));
+    assert!(
+        summary.stats.coalesced > 100,
+        "{:?}",
+        summary.stats.coalesced
+    );
+    // An update run at its slot carries the slot's time, later than its input's.
+    let slot_states = tap
+        .events
+        .windows(2)
+        .filter(|w| matches!(w[1].2, Event::State(_)) && w[1].1 > w[0].1)
+        .count();
+    assert!(
+        slot_states > 10,
+        "{slot_states} updates played at their slot"
+    );
+    check_schedule(&tap, rate);
+}
