@@ -132,6 +132,7 @@ fn qos(c: QosConfig, publisher: bool) -> QosProfile {
 
 /// A ros2-client context on a DDS participant of `domain_id` that uses only
 /// `networks` (the node and `graspkit replay --publish`).
+///
 /// An address that is not one of this machine's is refused here: RustDDS would
 /// start without a usable interface and never discover anything.
 pub(crate) fn dds_context(domain_id: u16, networks: &[IpAddr]) -> Result<Context, NodeError> {
@@ -158,6 +159,7 @@ pub(crate) struct ResultPublishers {
     pub(crate) markers: Option<Publisher<MarkerArray>>,
 }
 
+/// Creates the [`ResultPublishers`] of `config` on `node`.
 pub(crate) fn result_publishers(
     node: &mut Node,
     config: &NodeConfig,

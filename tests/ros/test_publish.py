@@ -181,6 +181,9 @@ def test_replay_publish_errors_are_clear():
     assert "panicked" not in p.stderr
     p = run("--publish", "--topic-prefix", "replay")
     assert p.returncode != 0 and "absolute name" in p.stderr, p.stderr
+    # 192.0.2.1 (TEST-NET-1) is no address of this machine.
+    p = run("--publish", "--network", "192.0.2.1")
+    assert p.returncode != 0 and "network 192.0.2.1 is not usable" in p.stderr, p.stderr
     # Nobody subscribes: the wait gives up with the counts.
     p = run("--publish", "--wait-subscribers", 1, "--wait-timeout", 0.5)
     assert p.returncode != 0 and "0 of 1 subscriptions matched" in p.stderr, p.stderr
