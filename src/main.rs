@@ -396,6 +396,18 @@ fn run_replay(a: ReplayArgs) -> anyhow::Result<()> {
     for (name, v) in [("--wait-timeout", a.wait_timeout), ("--delay", a.delay)] {
         anyhow::ensure!(v.is_finite() && v >= 0.0, "{name} {v}: must be >= 0");
     }
+    // Ctrl-C (or SIGTERM) stops the replay cleanly: `--out` is finished and the summary
+    // printed; a second one exits at once.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || {
+            if stop.swap(true, std::sync::atomic::Ordering::Relaxed) {
+                std::process::exit(130);
+            }
+        })
+        .context("cannot install the Ctrl-C handler")?;
+    }
     let publisher = if a.publish {
         let options = graspkit::node::publish::PublishOptions {
             domain_id: domain_id_from_env()?,
@@ -431,6 +443,7 @@ fn run_replay(a: ReplayArgs) -> anyhow::Result<()> {
         },
         out: a.out.clone(),
         config_source: Some(source.clone()),
+        stop: Some(stop),
     };
     // A progress bar on a terminal (a first pass counts the messages).
     let terminal = std::io::stderr().is_terminal();

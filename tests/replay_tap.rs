@@ -11,6 +11,8 @@ use graspkit::record::replay::{
 };
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +27,9 @@ enum Event {
 #[derive(Default)]
 struct RecordingTap {
     events: Vec<(Instant, u64, Event)>,
+    /// Set this flag at the n-th input.
+    stop_at: Option<(usize, Arc<AtomicBool>)>,
+    inputs: usize,
 }
 
 impl RecordingTap {
@@ -73,6 +78,12 @@ impl ReplayTap for RecordingTap {
             InputMessage::Gazebo(m) => Event::Input("gazebo", m.header.stamp),
         };
         self.push(clock, e);
+        self.inputs += 1;
+        if let Some((n, flag)) = &self.stop_at {
+            if self.inputs == *n {
+                flag.store(true, Ordering::Relaxed);
+            }
+        }
     }
     fn sent(&self) -> (BTreeMap<String, u64>, u64) {
         let mut m = BTreeMap::new();
@@ -185,4 +196,52 @@ fn coalesced_updates_are_paced_at_their_slot_time() {
         "{slot_states} updates played at their slot"
     );
     check_schedule(&tap, rate);
+}
+
+#[test]
+fn a_stop_ends_the_replay_with_a_finished_output_and_a_count() {
+    let (path, cfg) = bag();
+    let dir = std::env::temp_dir().join(format!("graspkit-replay-stop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("out.mcap");
+    let flag = Arc::new(AtomicBool::new(false));
+    let mut tap = RecordingTap {
+        stop_at: Some((51, flag.clone())),
+        ..RecordingTap::default()
+    };
+    let options = ReplayOptions {
+        rate: Some(5.0),
+        out: Some(out.clone()),
+        stop: Some(flag),
+        ..ReplayOptions::default()
+    };
+    let s = replay_with(
+        &path,
+        &cfg,
+        cfg.build_pipeline().unwrap(),
+        &options,
+        &mut |_| {},
+        Some(&mut tap),
+    )
+    .unwrap();
+    assert!(s.stopped);
+    // The 51st input was fed (the flag is set as it is played), the 250 after not.
+    assert_eq!(s.inputs_total(), 51);
+    assert_eq!(s.skipped, 250);
+    assert!(s.report("test").contains("250 messages not played"));
+    // About 50 inputs at 100 Hz, 5×: 0.1 s, not the 0.6 s of the whole file.
+    let (w0, _, _) = tap.events[0];
+    let (w1, _, _) = tap.events.last().unwrap();
+    assert!(w1.duration_since(w0).as_secs_f64() < 0.4);
+    // The output is a finished file with the inputs that were played.
+    let mut inputs = 0;
+    let report = graspkit::record::read_messages(&std::fs::read(&out).unwrap(), |m| {
+        if m.topic == "/joint_states" || m.topic == "/grasp/contacts" {
+            inputs += 1;
+        }
+    })
+    .unwrap();
+    assert!(report.finished, "{report:?}");
+    assert_eq!(inputs, 51);
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -33,6 +33,10 @@ pub struct ReplayOptions {
     pub out: Option<PathBuf>,
     /// Where the config came from and its text (the output's metadata).
     pub config_source: Option<(String, String)>,
+    /// Set to true (for example on Ctrl-C) to stop: the messages still to come are
+    /// not fed (a paced wait ends within 50 ms), `--out` is finished and the summary
+    /// says how many were skipped.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// What a replay did.
@@ -54,6 +58,10 @@ pub struct ReplaySummary {
     pub published: BTreeMap<String, u64>,
     /// Messages that could not be published.
     pub publish_failures: u64,
+    /// Whether [`ReplayOptions::stop`] stopped the replay.
+    pub stopped: bool,
+    /// Messages read after the stop, not fed.
+    pub skipped: u64,
     /// Wall time of the replay, s.
     pub wall_s: f64,
 }
@@ -105,6 +113,8 @@ impl ReplaySummary {
             "published": self.published,
             "published_total": self.published.values().sum::<u64>(),
             "publish_failures": self.publish_failures,
+            "stopped": self.stopped,
+            "skipped": self.skipped,
             "wall_s": self.wall_s,
             "inputs_per_s": self.rate(),
             "read": {
@@ -200,6 +210,13 @@ impl ReplaySummary {
                 self.published.values().sum::<u64>(),
                 p.join(", "),
                 self.publish_failures
+            );
+        }
+        if self.stopped {
+            let _ = writeln!(
+                o,
+                "  stopped   before the end: {} messages not played",
+                self.skipped
             );
         }
         if !s.rejected_by_reason.is_empty() {
@@ -463,6 +480,16 @@ pub fn replay_with(
 ) -> RecordResult<ReplaySummary> {
     let wall = Instant::now();
     let mut pacer = options.rate.and_then(Pacer::new);
+    let stop = options.stop.clone().unwrap_or_default();
+    let stopped = || stop.load(std::sync::atomic::Ordering::Relaxed);
+    // A paced wait in slices, so that a stop ends it.
+    let pace = |p: &mut Pacer, t_ns: u64| loop {
+        let d = p.delay(t_ns, Instant::now());
+        if d.is_zero() || stopped() {
+            break;
+        }
+        std::thread::sleep(d.min(std::time::Duration::from_millis(50)));
+    };
     let map = InputMap::new(config);
     let hand = pipeline.hand().clone();
     let mut sink = match &options.out {
@@ -515,6 +542,10 @@ pub fn replay_with(
         if seen.is_multiple_of(1024) {
             progress(seen);
         }
+        if stopped() {
+            summary.skipped += 1;
+            return;
+        }
         let Some((kind, topic)) = map.kind(&m) else {
             summary.other_messages += 1;
             return;
@@ -548,14 +579,18 @@ pub fn replay_with(
                     time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
                 };
                 if let Some(p) = pacer.as_mut() {
-                    p.wait(at.time_ns);
+                    pace(p, at.time_ns);
                 }
                 core.run_pending(&at, &mut tee(&mut sink, &mut tap));
             }
         }
         if let Some(p) = pacer.as_mut() {
             // Recorded timing, scaled.
-            p.wait(m.log_time);
+            pace(p, m.log_time);
+            if stopped() {
+                summary.skipped += 1;
+                return;
+            }
         }
         macro_rules! feed {
             ($t:ty, $on:ident, $variant:ident) => {
@@ -595,12 +630,13 @@ pub fn replay_with(
                 time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
             };
             if let Some(p) = pacer.as_mut() {
-                p.wait(at.time_ns);
+                pace(p, at.time_ns);
             }
             core.run_pending(&at, &mut tee(&mut sink, &mut tap));
         }
         summary.stats = core.stats.clone();
     }
+    summary.stopped = stopped();
     if let Some(t) = tap.as_deref() {
         (summary.published, summary.publish_failures) = t.sent();
     }

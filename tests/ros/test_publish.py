@@ -5,6 +5,7 @@ timing scaled by 1/R."""
 
 import json
 import os
+import signal
 import subprocess
 import time
 
@@ -190,3 +191,24 @@ def test_replay_publish_errors_are_clear():
     assert "panicked" not in p.stderr
     p = run("--wait-subscribers", 1)
     assert p.returncode != 0 and "--publish" in p.stderr, p.stderr
+
+
+def test_ctrl_c_stops_a_published_replay_cleanly(tmp_path):
+    """SIGINT mid-replay: the summary is printed, --out is a finished file with what
+    was played, exit status 0."""
+    out = tmp_path / "stopped.mcap"
+    proc = start_replay(BAG, "--config", BAG_CONFIG, "--publish", "--rate", 0.5, "--out", out, "--json")
+    time.sleep(1.5)  # about 75 of the 300 joint states (6 s at half speed)
+    assert proc.poll() is None, proc.communicate()
+    stopped_at = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=10)
+    assert proc.returncode == 0, stderr
+    assert time.monotonic() - stopped_at < 2.0
+    summary = json.loads(stdout)
+    assert summary["stopped"] and summary["skipped"] > 100
+    played = summary["published"]["/joint_states"]
+    assert 10 < played < 300 and summary["inputs"]["/joint_states"] == played
+    assert summary["inputs_total"] + summary["skipped"] == summary["messages_read"]
+    written = [m for t, _, _, _, m in decoded(out) if t == "/joint_states"]
+    assert len(written) == played
