@@ -21,6 +21,8 @@ enum Event {
     State(Box<GraspState>),
     Wrench,
     Markers,
+    /// `received_joint_states` of a diagnostics message.
+    Diagnostics(String),
 }
 
 /// Records (wall instant, recorded time, event).
@@ -30,6 +32,7 @@ struct RecordingTap {
     /// Set this flag at the n-th input.
     stop_at: Option<(usize, Arc<AtomicBool>)>,
     inputs: usize,
+    diagnostics: bool,
 }
 
 impl RecordingTap {
@@ -85,6 +88,18 @@ impl ReplayTap for RecordingTap {
             }
         }
     }
+    fn wants_diagnostics(&self) -> bool {
+        self.diagnostics
+    }
+    fn diagnostics(&mut self, clock: &Clock, msg: &DiagnosticArray) {
+        let v = msg.status[0]
+            .values
+            .iter()
+            .find(|kv| kv.key == "received_joint_states")
+            .map(|kv| kv.value.clone())
+            .unwrap_or_default();
+        self.push(clock, Event::Diagnostics(v));
+    }
     fn sent(&self) -> (BTreeMap<String, u64>, u64) {
         let mut m = BTreeMap::new();
         m.insert("events".to_string(), self.events.len() as u64);
@@ -100,7 +115,10 @@ fn bag() -> (PathBuf, NodeConfig) {
 
 fn run(cfg: &NodeConfig, rate: Option<f64>) -> (RecordingTap, ReplaySummary) {
     let (path, _) = bag();
-    let mut tap = RecordingTap::default();
+    let mut tap = RecordingTap {
+        diagnostics: true,
+        ..RecordingTap::default()
+    };
     let options = ReplayOptions {
         rate,
         ..ReplayOptions::default()
@@ -166,6 +184,24 @@ fn paced_replay_plays_inputs_then_results_on_the_scaled_timeline() {
         }
     }
     check_schedule(&tap, rate);
+    // Diagnostics every 0.2 s (the config's period) of the 3 s recorded from the
+    // contacts to the last joint state, counting the joint states received so far.
+    let diags: Vec<(u64, u64)> = tap
+        .events
+        .iter()
+        .filter_map(|(_, t, e)| match e {
+            Event::Diagnostics(v) => Some((*t, v.parse().unwrap())),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(diags.len(), 15, "{diags:?}");
+    let t0 = tap.events[0].1;
+    for (k, (t, n)) in diags.iter().enumerate() {
+        let period_end = t0 + (k as u64 + 1) * 200_000_000;
+        assert!(*t >= period_end && *t < period_end + 10_000_000, "{k}: {t}");
+        // Joint states at 100 Hz from 10 ms after the contacts: ~20 per period.
+        assert!(n.abs_diff(20 * (k as u64 + 1)) <= 1, "{k}: {n}");
+    }
 
     // Pacing changes when, not what.
     let (fast, _) = run(&cfg, None);

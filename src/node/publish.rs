@@ -6,7 +6,8 @@
 //! - the node's result publishers ([`super::result_publishers`]: GraspState, object
 //!   wrench, markers when the config enables them, on the config's topics with its
 //!   `qos.outputs`), fed by the replay's [`crate::node::core::NodeCore`] as it
-//!   produces results;
+//!   produces results, and the core's diagnostics on `topics.diagnostics` every
+//!   `diagnostics_period_s` of recorded time;
 //! - one publisher per input topic of the config (`topics.joint_states`,
 //!   `topics.contacts`, `topics.external_wrench`, `gazebo.topic`), which re-publishes
 //!   each recorded input just before it is analysed. These are **reliable** with the
@@ -119,6 +120,7 @@ pub struct ReplayPublisher {
     state: Out<GraspState>,
     object_wrench: Out<WrenchStamped>,
     markers: Option<Out<MarkerArray>>,
+    diagnostics: Out<DiagnosticArray>,
     joint_states: Out<JointState>,
     contacts: Out<HandContactArray>,
     external_wrench: Out<WrenchStamped>,
@@ -179,6 +181,15 @@ impl ReplayPublisher {
             Out::new(object_wrench, topic(&t.object_wrench)),
             markers.map(|m| Out::new(m, topic(&t.markers))),
         );
+        // Diagnostics as the node publishes them (its `qos.outputs`).
+        let diagnostics = {
+            let full = topic(&t.diagnostics);
+            let q = qos(config.qos.outputs, true);
+            let dt = node
+                .create_topic(&topic_name(&full, "/")?, DiagnosticArray::type_name(), &q)
+                .map_err(ros_err)?;
+            Out::new(node.create_publisher(&dt, Some(q)).map_err(ros_err)?, full)
+        };
 
         // Inputs: reliable (matches every subscription), the config's depth.
         fn input<M: Serialize + Clone + std::fmt::Debug>(
@@ -256,6 +267,7 @@ impl ReplayPublisher {
             state: results.0,
             object_wrench: results.1,
             markers: results.2,
+            diagnostics,
             joint_states,
             contacts,
             external_wrench,
@@ -292,6 +304,10 @@ impl ReplayPublisher {
         if let Some(o) = &self.markers {
             put(&o.topic, o.publisher.get_subscription_count(n));
         }
+        put(
+            &self.diagnostics.topic,
+            self.diagnostics.publisher.get_subscription_count(n),
+        );
         put(
             &self.joint_states.topic,
             self.joint_states.publisher.get_subscription_count(n),
@@ -354,6 +370,7 @@ impl ReplayPublisher {
         if let Some(o) = &self.markers {
             put(&o.topic, o.sent);
         }
+        put(&self.diagnostics.topic, self.diagnostics.sent);
         put(&self.joint_states.topic, self.joint_states.sent);
         put(&self.contacts.topic, self.contacts.sent);
         put(&self.external_wrench.topic, self.external_wrench.sent);
@@ -438,5 +455,14 @@ impl ReplayTap for ReplayPublisher {
 
     fn sent(&self) -> (BTreeMap<String, u64>, u64) {
         (self.published(), self.failures)
+    }
+
+    fn wants_diagnostics(&self) -> bool {
+        true
+    }
+
+    fn diagnostics(&mut self, clock: &Clock, msg: &DiagnosticArray) {
+        self.tick(clock.time_ns);
+        let _ = self.diagnostics.send(msg, &mut self.failures);
     }
 }

@@ -404,6 +404,13 @@ pub trait ReplayTap: OutputSink {
     fn input(&mut self, clock: &Clock, topic: &str, msg: InputMessage<'_>);
     /// Messages sent so far, by topic, and the number of failed sends.
     fn sent(&self) -> (BTreeMap<String, u64>, u64);
+    /// Whether the tap takes the core's diagnostics (default: no).
+    fn wants_diagnostics(&self) -> bool {
+        false
+    }
+    /// The core's diagnostics, every `diagnostics_period_s` of recorded time as the
+    /// node publishes them (when [`ReplayTap::wants_diagnostics`]).
+    fn diagnostics(&mut self, _clock: &Clock, _msg: &DiagnosticArray) {}
 }
 
 /// The outputs of one replay step: `--out`, the tap, or nothing.
@@ -481,6 +488,12 @@ pub fn replay_with(
     let wall = Instant::now();
     let mut pacer = options.rate.and_then(Pacer::new);
     let stop = options.stop.clone().unwrap_or_default();
+    let diag_ns = (config.diagnostics_period_s * 1e9) as u64;
+    let mut next_diag = if tap.as_deref().is_some_and(|t| t.wants_diagnostics()) && diag_ns > 0 {
+        Some(0u64)
+    } else {
+        None
+    };
     let stopped = || stop.load(std::sync::atomic::Ordering::Relaxed);
     // A paced wait in slices, so that a stop ends it.
     let pace = |p: &mut Pacer, t_ns: u64| loop {
@@ -590,6 +603,20 @@ pub fn replay_with(
             if stopped() {
                 summary.skipped += 1;
                 return;
+            }
+        }
+        // Diagnostics every period of recorded time, as the node's timer does (the
+        // first one a period after the start).
+        if let (Some(next), Some(t)) = (next_diag.as_mut(), tap.as_deref_mut()) {
+            if *next == 0 {
+                *next = base_ns + diag_ns;
+            }
+            if m.log_time >= *next {
+                let d = core.diagnostics(&clock);
+                t.diagnostics(&clock, &d);
+                while *next <= m.log_time {
+                    *next += diag_ns;
+                }
             }
         }
         macro_rules! feed {

@@ -15,6 +15,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from conftest import ROOT
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from graspkit_msgs.msg import GraspState, HandContactArray
 from sensor_msgs.msg import JointState
@@ -37,6 +38,7 @@ class Listener:
         "/joint_states": JointState,
         "/grasp/contacts": HandContactArray,
         "/clock": Clock,
+        "/diagnostics": DiagnosticArray,
     }
 
     def __init__(self, prefix=""):
@@ -146,6 +148,14 @@ def test_replay_publish_plays_results_and_inputs_at_the_scaled_timing(tmp_path):
     assert clocks == sorted(clocks) and len(clocks) >= 300
     all_logs = [lt for _, _, lt, _, _ in recorded]
     assert clocks[0] == min(all_logs) and clocks[-1] == max(all_logs)
+    # /diagnostics every diagnostics_period_s (0.2 s) of the 3 s recorded, stamped
+    # with the recorded time, counting the joint states analysed so far.
+    diags = [m for _, m in got["/diagnostics"]]
+    assert len(diags) == summary["published"]["/diagnostics"] == 15
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in diags]
+    assert all(0 < b - a <= 210_000_000 for a, b in zip(stamps, stamps[1:]))
+    counts = [int({kv.key: kv.value for kv in m.status[0].values}["received_joint_states"]) for m in diags]
+    assert counts == sorted(counts) and 0 < counts[0] and counts[-1] < 300
 
 
 def test_replay_publish_with_a_topic_prefix(tmp_path):
