@@ -393,9 +393,14 @@ fn run_replay(a: ReplayArgs) -> anyhow::Result<()> {
          subscribers (keep-last writers drop what readers have not taken). Use a high \
          --rate (for example --rate 20) instead"
     );
-    for (name, v) in [("--wait-timeout", a.wait_timeout), ("--delay", a.delay)] {
-        anyhow::ensure!(v.is_finite() && v >= 0.0, "{name} {v}: must be >= 0");
-    }
+    let seconds = |name: &str, v: f64| {
+        std::time::Duration::try_from_secs_f64(v)
+            .ok()
+            .with_context(|| format!("{name} {v}: not a usable number of seconds (0 or more)"))
+    };
+    let wait_timeout = seconds("--wait-timeout", a.wait_timeout)?;
+    let delay = seconds("--delay", a.delay)?;
+    let pipeline = cfg.build_pipeline()?;
     // Ctrl-C (or SIGTERM) stops the replay cleanly: `--out` is finished and the summary
     // printed; a second one exits at once.
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -420,19 +425,15 @@ fn run_replay(a: ReplayArgs) -> anyhow::Result<()> {
             .context("--publish: cannot start the ROS 2 node")?;
         if a.wait_subscribers > 0 {
             let n = p
-                .wait_for_subscribers(
-                    a.wait_subscribers,
-                    std::time::Duration::from_secs_f64(a.wait_timeout),
-                )
+                .wait_for_subscribers(a.wait_subscribers, wait_timeout)
                 .context("--wait-subscribers")?;
             eprintln!("[graspkit] replay: {n} subscriptions matched");
         }
-        std::thread::sleep(std::time::Duration::from_secs_f64(a.delay));
+        std::thread::sleep(delay);
         Some(p)
     } else {
         None
     };
-    let pipeline = cfg.build_pipeline()?;
     let options = replay::ReplayOptions {
         rate: if a.fast {
             None

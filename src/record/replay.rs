@@ -7,6 +7,12 @@
 //! topic's type. Time is the recorded log (receive) time, so the rate limits decide
 //! as they did in the node and the same input and config give the same messages
 //! (only the measured `compute_time_us`/`force_solve_time_us` differ).
+//!
+//! With a rate, messages are fed at their recorded log time scaled by the rate on the
+//! wall clock ([`Pacer`]); a [`ReplayTap`] given to [`replay_with`] sees the inputs
+//! and results as they are played (`graspkit replay --publish`:
+//! [`crate::node::publish::ReplayPublisher`]). Pacing changes when messages are
+//! played, never what the core computes: it runs on recorded time either way.
 
 use super::pace::Pacer;
 use super::reader::{self, ReadReport, RecordedMessage};
