@@ -3,7 +3,7 @@
 //! A [`ReplayPublisher`] is a ROS 2 node (`<node_name>_replay` in the config's
 //! namespace, on a DDS participant restricted to the given networks, loopback by
 //! default) with
-//! - the node's result publishers ([`super::result_publishers`]: GraspState, object
+//! - the node's result publishers (`node::result_publishers`: GraspState, object
 //!   wrench, markers when the config enables them, on the config's topics with its
 //!   `qos.outputs`), fed by the replay's [`crate::node::core::NodeCore`] as it
 //!   produces results, and the core's diagnostics on `topics.diagnostics` every
