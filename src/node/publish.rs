@@ -12,7 +12,9 @@
 //!   `topics.contacts`, `topics.external_wrench`, `gazebo.topic`), which re-publishes
 //!   each recorded input just before it is analysed. These are **reliable** with the
 //!   config's depth whatever the config's subscription reliability: a reliable offer
-//!   matches both reliable and best-effort subscriptions (RViz, robot_state_publisher);
+//!   matches both reliable and best-effort subscriptions (RViz, robot_state_publisher).
+//!   Outputs recorded in the input are not re-published: the replay's own results
+//!   take their place;
 //! - optionally `/clock` (`rosgraph_msgs/Clock`, reliable, depth 1, which matches the
 //!   best-effort `/clock` subscriptions of `use_sim_time` nodes too), carrying the
 //!   recorded log time of every message just before it is published, so nodes with
