@@ -7,7 +7,14 @@
 //! topic's type. Time is the recorded log (receive) time, so the rate limits decide
 //! as they did in the node and the same input and config give the same messages
 //! (only the measured `compute_time_us`/`force_solve_time_us` differ).
+//!
+//! With a rate, messages are fed at their recorded log time scaled by the rate on the
+//! wall clock ([`Pacer`]); a [`ReplayTap`] given to [`replay_with`] sees the inputs
+//! and results as they are played (`graspkit replay --publish`:
+//! [`crate::node::publish::ReplayPublisher`]). Pacing changes when messages are
+//! played, never what the core computes: it runs on recorded time either way.
 
+use super::pace::Pacer;
 use super::reader::{self, ReadReport, RecordedMessage};
 use super::schemas::full_type_name;
 use super::writer::ChannelId;
@@ -21,13 +28,13 @@ use crate::pipeline::Pipeline;
 use std::collections::{BTreeMap, VecDeque};
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// How to replay.
 #[derive(Debug, Clone, Default)]
 pub struct ReplayOptions {
-    /// Play at the recorded timing scaled by this factor (2: twice as fast);
-    /// `None`: as fast as possible.
+    /// Play at the recorded timing scaled by this factor (2: twice as fast), paced
+    /// by [`Pacer`] from the first input; `None`: as fast as possible.
     pub rate: Option<f64>,
     /// Write the inputs used and every result to this MCAP file.
     pub out: Option<PathBuf>,
@@ -36,6 +43,10 @@ pub struct ReplayOptions {
     /// Analyse joint states up to this many messages ahead on a second thread
     /// ([`crate::prefetch`]); 0: one thread. The results are the same either way.
     pub prefetch: usize,
+    /// Set to true (for example on Ctrl-C) to stop: the messages still to come are
+    /// not fed (a paced wait ends within 50 ms), `--out` is finished and the summary
+    /// says how many were skipped.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// What a replay did.
@@ -53,6 +64,14 @@ pub struct ReplaySummary {
     pub stats: Stats,
     /// Messages written to `--out`.
     pub written: u64,
+    /// Messages published on ROS topics (`--publish`, see [`replay_with`]), by topic.
+    pub published: BTreeMap<String, u64>,
+    /// Messages that could not be published.
+    pub publish_failures: u64,
+    /// Whether [`ReplayOptions::stop`] stopped the replay.
+    pub stopped: bool,
+    /// Messages read after the stop, not fed.
+    pub skipped: u64,
     /// Recorded parameter values refused by the checks the node applies.
     pub parameters_refused: u64,
     /// Why, for the first few of them.
@@ -110,6 +129,11 @@ impl ReplaySummary {
             "parameters_refused": self.parameters_refused,
             "parameter_refusals": self.parameter_refusals,
             "written": self.written,
+            "published": self.published,
+            "published_total": self.published.values().sum::<u64>(),
+            "publish_failures": self.publish_failures,
+            "stopped": self.stopped,
+            "skipped": self.skipped,
             "wall_s": self.wall_s,
             "inputs_per_s": self.rate(),
             "prefetch": {
@@ -187,6 +211,27 @@ impl ReplaySummary {
             s.markers_published,
             self.written
         );
+        if !self.published.is_empty() || self.publish_failures > 0 {
+            let p: Vec<String> = self
+                .published
+                .iter()
+                .map(|(t, n)| format!("{t} {n}"))
+                .collect();
+            let _ = writeln!(
+                o,
+                "  published {} messages ({}), {} failed",
+                self.published.values().sum::<u64>(),
+                p.join(", "),
+                self.publish_failures
+            );
+        }
+        if self.stopped {
+            let _ = writeln!(
+                o,
+                "  stopped   before the end: {} messages not played",
+                self.skipped
+            );
+        }
         if s.parameter_changes > 0 || self.parameters_refused > 0 {
             let _ = writeln!(
                 o,
@@ -422,6 +467,69 @@ impl<W: Write + Seek> OutputSink for McapSink<W> {
     }
 }
 
+/// An input message as replay feeds it to the node core.
+#[derive(Debug, Clone, Copy)]
+pub enum InputMessage<'a> {
+    /// On the config's `topics.joint_states`.
+    JointState(&'a JointState),
+    /// On `topics.contacts`.
+    Contacts(&'a HandContactArray),
+    /// On `topics.external_wrench`.
+    Wrench(&'a WrenchStamped),
+    /// On `gazebo.topic`.
+    Gazebo(&'a GzContacts),
+}
+
+/// A second destination of a replay besides `--out`: it sees every input just before
+/// the node core does, and every result (as an [`OutputSink`]) as the core produces
+/// it, on the paced timeline when [`ReplayOptions::rate`] is set.
+/// [`crate::node::publish::ReplayPublisher`] plays them on ROS topics.
+pub trait ReplayTap: OutputSink {
+    /// An input about to be analysed; `topic` is its resolved topic name.
+    fn input(&mut self, clock: &Clock, topic: &str, msg: InputMessage<'_>);
+    /// Messages sent so far, by topic, and the number of failed sends.
+    fn sent(&self) -> (BTreeMap<String, u64>, u64);
+    /// Whether the tap takes the core's diagnostics (default: no).
+    fn wants_diagnostics(&self) -> bool {
+        false
+    }
+    /// The core's diagnostics, every `diagnostics_period_s` of recorded time as the
+    /// node publishes them (when [`ReplayTap::wants_diagnostics`]).
+    fn diagnostics(&mut self, _clock: &Clock, _msg: &DiagnosticArray) {}
+}
+
+/// The outputs of one replay step: `--out`, the tap, or nothing.
+struct Tee<'a, W: Write + Seek> {
+    mcap: Option<&'a mut McapSink<W>>,
+    tap: Option<&'a mut dyn ReplayTap>,
+}
+
+impl<W: Write + Seek> Tee<'_, W> {
+    fn both(
+        &mut self,
+        f: impl Fn(&mut dyn OutputSink) -> Result<(), String>,
+    ) -> Result<(), String> {
+        let a = self.mcap.as_deref_mut().map_or(Ok(()), |s| f(s));
+        let b = self
+            .tap
+            .as_deref_mut()
+            .map_or(Ok(()), |s| f(s as &mut dyn OutputSink));
+        a.and(b)
+    }
+}
+
+impl<W: Write + Seek> OutputSink for Tee<'_, W> {
+    fn grasp_state(&mut self, clock: &Clock, msg: &GraspState) -> Result<(), String> {
+        self.both(|s| s.grasp_state(clock, msg))
+    }
+    fn object_wrench(&mut self, clock: &Clock, msg: &WrenchStamped) -> Result<(), String> {
+        self.both(|s| s.object_wrench(clock, msg))
+    }
+    fn markers(&mut self, clock: &Clock, msg: &MarkerArray) -> Result<(), String> {
+        self.both(|s| s.markers(clock, msg))
+    }
+}
+
 /// Counts the messages of `path` (for a progress bar; a first pass over the file).
 ///
 /// # Errors
@@ -444,7 +552,42 @@ pub fn replay(
     options: &ReplayOptions,
     progress: &mut dyn FnMut(u64),
 ) -> RecordResult<ReplaySummary> {
+    replay_with(input, config, pipeline, options, progress, None)
+}
+
+/// [`replay`], also sending every input and result to `tap` (for example ROS
+/// publishers) as it is fed or produced; with [`ReplayOptions::rate`], on the
+/// recorded timeline scaled by the rate (a coalesced update waits for its slot).
+/// [`ReplaySummary::published`] is the tap's count.
+///
+/// # Errors
+/// As [`replay`].
+pub fn replay_with(
+    input: &Path,
+    config: &NodeConfig,
+    pipeline: Pipeline,
+    options: &ReplayOptions,
+    progress: &mut dyn FnMut(u64),
+    mut tap: Option<&mut dyn ReplayTap>,
+) -> RecordResult<ReplaySummary> {
     let wall = Instant::now();
+    let mut pacer = options.rate.and_then(Pacer::new);
+    let stop = options.stop.clone().unwrap_or_default();
+    let diag_ns = (config.diagnostics_period_s * 1e9) as u64;
+    let mut next_diag = if tap.as_deref().is_some_and(|t| t.wants_diagnostics()) && diag_ns > 0 {
+        Some(0u64)
+    } else {
+        None
+    };
+    let stopped = || stop.load(std::sync::atomic::Ordering::Relaxed);
+    // A paced wait in slices, so that a stop ends it.
+    let pace = |p: &mut Pacer, t_ns: u64| loop {
+        let d = p.delay(t_ns, Instant::now());
+        if d.is_zero() || stopped() {
+            break;
+        }
+        std::thread::sleep(d.min(std::time::Duration::from_millis(50)));
+    };
     let map = InputMap::new(config);
     let hand = pipeline.hand().clone();
     let mut sink = match &options.out {
@@ -487,7 +630,6 @@ pub fn replay(
         }
         None => None,
     };
-    let mut null = crate::node::core::NullSink::default();
     let mut summary = ReplaySummary::default();
     // Parameter changes: those of the recorded node (named in a graspkit
     // recording's metadata; otherwise the config's node), checked as the node
@@ -531,6 +673,10 @@ pub fn replay(
             if seen.is_multiple_of(1024) {
                 progress(seen);
             }
+            if stopped() {
+                summary.skipped += 1;
+                break 'message;
+            }
             let Some((kind, topic)) = map.kind(&m) else {
                 summary.other_messages += 1;
                 break 'message;
@@ -547,23 +693,13 @@ pub fn replay(
                     &clock,
                 );
                 c.set_quiet(true);
-                c.run_update(Time::default(), &clock, sink_dyn(&mut sink, &mut null));
+                c.run_update(Time::default(), &clock, &mut tee(&mut sink, &mut tap));
                 core = Some(c);
             }
             let Some(core) = core.as_mut() else {
                 break 'message;
             };
             let clock = Clock::recorded(base, base_ns, m.log_time);
-            if let Some(rate) = options.rate {
-                // Recorded timing, scaled.
-                let target = Duration::from_secs_f64(
-                    m.log_time.saturating_sub(base_ns) as f64 * 1e-9 / rate,
-                );
-                let elapsed = wall.elapsed();
-                if target > elapsed {
-                    std::thread::sleep(target - elapsed);
-                }
-            }
             // A coalesced update whose slot has passed runs first, at its slot.
             if let Some(due) = core.pending_due() {
                 if due <= clock.instant {
@@ -571,19 +707,47 @@ pub fn replay(
                         instant: due,
                         time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
                     };
-                    core.run_pending(&at, sink_dyn(&mut sink, &mut null));
+                    if let Some(p) = pacer.as_mut() {
+                        pace(p, at.time_ns);
+                    }
+                    core.run_pending(&at, &mut tee(&mut sink, &mut tap));
+                }
+            }
+            if let Some(p) = pacer.as_mut() {
+                // Recorded timing, scaled.
+                pace(p, m.log_time);
+                if stopped() {
+                    summary.skipped += 1;
+                    break 'message;
+                }
+            }
+            // Diagnostics every period of recorded time, as the node's timer does (the
+            // first one a period after the start).
+            if let (Some(next), Some(t)) = (next_diag.as_mut(), tap.as_deref_mut()) {
+                if *next == 0 {
+                    *next = base_ns + diag_ns;
+                }
+                if m.log_time >= *next {
+                    let d = core.diagnostics(&clock);
+                    t.diagnostics(&clock, &d);
+                    while *next <= m.log_time {
+                        *next += diag_ns;
+                    }
                 }
             }
             macro_rules! feed {
-                ($t:ty, $on:ident) => {
+                ($t:ty, $on:ident, $variant:ident) => {
                     match decode_cdr::<$t>(m.data) {
                         Ok(msg) => {
+                            if let Some(t) = tap.as_deref_mut() {
+                                t.input(&clock, topic, InputMessage::$variant(&msg));
+                            }
                             if let Some(s) = sink.as_mut() {
                                 if let Some(ch) = s.inputs[kind as usize] {
                                     let _ = s.put(ch, &clock, msg.header.stamp, &msg);
                                 }
                             }
-                            core.$on(&msg, &clock, sink_dyn(&mut sink, &mut null));
+                            core.$on(&msg, &clock, &mut tee(&mut sink, &mut tap));
                             *summary.inputs.entry(topic.to_string()).or_default() += 1;
                         }
                         Err(e) => {
@@ -594,10 +758,10 @@ pub fn replay(
                 };
             }
             match kind {
-                Kind::JointState => feed!(JointState, on_joint_state),
-                Kind::Contacts => feed!(HandContactArray, on_contacts),
-                Kind::Wrench => feed!(WrenchStamped, on_wrench),
-                Kind::Gazebo => feed!(GzContacts, on_gz_contacts),
+                Kind::JointState => feed!(JointState, on_joint_state, JointState),
+                Kind::Contacts => feed!(HandContactArray, on_contacts, Contacts),
+                Kind::Wrench => feed!(WrenchStamped, on_wrench, Wrench),
+                Kind::Gazebo => feed!(GzContacts, on_gz_contacts, Gazebo),
                 Kind::Parameters => match decode_cdr::<params::ParameterEvent>(m.data) {
                     Ok(event) if event.node == param_node => {
                         if let Some(s) = sink.as_mut() {
@@ -610,7 +774,7 @@ pub fn replay(
                             if let Err(e) = core.apply_parameters(
                                 &changes,
                                 &clock,
-                                sink_dyn(&mut sink, &mut null),
+                                &mut tee(&mut sink, &mut tap),
                             ) {
                                 refused.push(e);
                             }
@@ -679,10 +843,17 @@ pub fn replay(
                 instant: due,
                 time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
             };
-            core.run_pending(&at, sink_dyn(&mut sink, &mut null));
+            if let Some(p) = pacer.as_mut() {
+                pace(p, at.time_ns);
+            }
+            core.run_pending(&at, &mut tee(&mut sink, &mut tap));
         }
         summary.stats = core.stats.clone();
         summary.prefetch = core.pipeline().prefetch_stats();
+    }
+    summary.stopped = stopped();
+    if let Some(t) = tap.as_deref() {
+        (summary.published, summary.publish_failures) = t.sent();
     }
     if let Some(s) = sink {
         if let Some(e) = s.error {
@@ -695,12 +866,15 @@ pub fn replay(
     Ok(summary)
 }
 
-fn sink_dyn<'a, W: Write + Seek>(
-    s: &'a mut Option<McapSink<W>>,
-    null: &'a mut crate::node::core::NullSink,
-) -> &'a mut dyn OutputSink {
-    match s.as_mut() {
-        Some(s) => s,
-        None => null,
+fn tee<'a, W: Write + Seek>(
+    mcap: &'a mut Option<McapSink<W>>,
+    tap: &'a mut Option<&mut dyn ReplayTap>,
+) -> Tee<'a, W> {
+    Tee {
+        mcap: mcap.as_mut(),
+        tap: match tap {
+            Some(t) => Some(&mut **t),
+            None => None,
+        },
     }
 }
