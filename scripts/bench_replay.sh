@@ -4,7 +4,8 @@
 # Santello synergy 1, 100 s of recorded time), replayed with `graspkit replay --fast`
 # and force optimisation on (bags/bench_paradigmatic_5contacts.yaml: forces at most
 # 100 solves per second of recorded time, ε at 10 Hz). Release build; prints the
-# replay summary (input messages per second on the last line).
+# replay summary (input messages per second on the last line), first with the default
+# two threads (joint states analysed ahead on a worker), then with --sequential.
 #
 # Usage: scripts/bench_replay.sh [MESSAGES]   (default 100000)
 set -euo pipefail
@@ -18,6 +19,11 @@ target/release/examples/make_recording santello --contacts 5 --messages "$N" --h
   --cycle 2.0 --out "$OUT/bench.mcap"
 ls -l "$OUT/bench.mcap"
 echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
-target/release/graspkit replay "$OUT/bench.mcap" --fast \
-  --config bags/bench_paradigmatic_5contacts.yaml --out "$OUT/results.mcap"
-echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
+for mode in two-threads sequential; do
+  echo "== $mode"
+  flag=""
+  [ "$mode" = sequential ] && flag=--sequential
+  target/release/graspkit replay "$OUT/bench.mcap" --fast $flag \
+    --config bags/bench_paradigmatic_5contacts.yaml --out "$OUT/results-$mode.mcap"
+  echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
+done
