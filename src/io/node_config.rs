@@ -321,9 +321,34 @@ fn stiffness(v: &StiffnessValue, field: &str) -> InputResult<Stiffness> {
     })
 }
 
-/// The period of a rate in Hz; `None` for 0 (no bound, or never, by context).
-fn period(rate_hz: f64) -> Option<Duration> {
-    (rate_hz > 0.0).then(|| Duration::from_secs_f64(1.0 / rate_hz))
+/// The smallest positive rate accepted for `max_rate_hz`, `forces.max_rate_hz` and
+/// `ferrari_canny.rate_hz` (config and parameters): a period of at most 10⁶ s, far
+/// from where `Duration` (and `Instant + period`) overflow.
+pub const MIN_RATE_HZ: f64 = 1e-6;
+
+/// Checks a rate: 0 (no bound, or never, by context) or a finite value of at least
+/// [`MIN_RATE_HZ`].
+///
+/// # Errors
+/// A message that starts with `name`.
+pub fn check_rate(name: &str, rate_hz: f64) -> Result<f64, String> {
+    if rate_hz == 0.0 || (rate_hz.is_finite() && rate_hz >= MIN_RATE_HZ) {
+        Ok(rate_hz)
+    } else {
+        Err(format!(
+            "{name}: {rate_hz:?} must be 0 or at least {MIN_RATE_HZ:e} Hz"
+        ))
+    }
+}
+
+/// The period of a rate in Hz; `None` for 0 (no bound, or never, by context), and
+/// for a rate whose period no `Duration` holds (refused by [`check_rate`] anyway).
+pub fn period(rate_hz: f64) -> Option<Duration> {
+    if rate_hz > 0.0 {
+        Duration::try_from_secs_f64(1.0 / rate_hz).ok()
+    } else {
+        None
+    }
 }
 
 impl NodeConfig {
@@ -450,18 +475,14 @@ impl NodeConfig {
     /// # Errors
     /// Non-finite or negative rates, periods, depths.
     pub fn validate(&self) -> InputResult<()> {
-        if !(self.max_rate_hz.is_finite() && self.max_rate_hz >= 0.0) {
-            return Err(invalid(
-                "max_rate_hz",
-                format!("{} must be >= 0", self.max_rate_hz),
-            ));
-        }
         for (name, v) in [
+            ("max_rate_hz", self.max_rate_hz),
             ("forces.max_rate_hz", self.forces.max_rate_hz),
             ("ferrari_canny.rate_hz", self.ferrari_canny.rate_hz),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(invalid(name, format!("{v} must be >= 0")));
+            if let Err(m) = check_rate(name, v) {
+                let reason = m.trim_start_matches(name).trim_start_matches(": ");
+                return Err(invalid(name, reason.to_string()));
             }
         }
         if !(self.diagnostics_period_s.is_finite() && self.diagnostics_period_s > 0.0) {
@@ -632,5 +653,33 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("nohand"), "{e}");
+    }
+
+    #[test]
+    fn tiny_positive_rates_are_refused_not_a_panic() {
+        for (from, to, name) in [
+            ("\nmax_rate_hz: 0", "\nmax_rate_hz: 1.0e-20", "max_rate_hz"),
+            (
+                "  max_rate_hz: 100",
+                "  max_rate_hz: 1.0e-19",
+                "forces.max_rate_hz",
+            ),
+            (
+                "  rate_hz: 10",
+                "  rate_hz: 5.0e-324",
+                "ferrari_canny.rate_hz",
+            ),
+        ] {
+            let text = NodeConfig::DEFAULT_YAML.replacen(from, to, 1);
+            assert_ne!(text, NodeConfig::DEFAULT_YAML, "{from}");
+            let e = NodeConfig::from_yaml(&text, "x")
+                .and_then(|c| c.build_pipeline().map(|_| ()))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(name) && e.contains("at least 1e-6"), "{e}");
+        }
+        assert_eq!(super::period(1e-20), None);
+        assert_eq!(super::period(0.0), None);
+        assert_eq!(super::period(4.0), Some(Duration::from_millis(250)));
     }
 }

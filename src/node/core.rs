@@ -223,8 +223,7 @@ impl NodeCore {
                 period: StdDuration::from_secs(5),
                 quiet: false,
             },
-            min_period: (config.max_rate_hz > 0.0)
-                .then(|| StdDuration::from_secs_f64(1.0 / config.max_rate_hz)),
+            min_period: crate::io::node_config::period(config.max_rate_hz),
             last_update: None,
             pending: None,
             gazebo: config.gazebo.clone(),
@@ -263,7 +262,8 @@ impl NodeCore {
     pub fn pending_due(&self) -> Option<Instant> {
         self.pending?;
         Some(match (self.last_update, self.min_period) {
-            (Some(t), Some(p)) => t + p,
+            // `p` is at most 10⁶ s (`check_rate`); an overflow would mean never.
+            (Some(t), Some(p)) => return t.checked_add(p),
             (Some(t), None) => t,
             (None, _) => return None,
         })

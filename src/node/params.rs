@@ -115,10 +115,7 @@ pub struct CoreSettings {
     pub markers: bool,
 }
 
-/// The period of a rate; `None` for 0.
-fn period(rate_hz: f64) -> Option<Duration> {
-    (rate_hz > 0.0).then(|| Duration::from_secs_f64(1.0 / rate_hz))
-}
+use crate::io::node_config::{check_rate, period};
 
 impl ParamChange {
     /// The parameter's name.
@@ -293,7 +290,7 @@ impl RuntimeParams {
     pub fn check(&self, name: &str, value: &ParameterValue) -> Result<ParamChange, String> {
         let d = || want_double(name, value);
         Ok(match name {
-            "max_rate_hz" => ParamChange::MaxRateHz(at_least(name, d()?, 0.0)?),
+            "max_rate_hz" => ParamChange::MaxRateHz(check_rate(name, d()?)?),
             "friction" => ParamChange::Friction(positive(name, d()?)?),
             "forces.optimize" => ParamChange::ForcesOptimize(want_bool(name, value)?),
             "forces.objective" => match value {
@@ -330,8 +327,8 @@ impl RuntimeParams {
             "forces.torsional_coefficient" => {
                 ParamChange::ForcesTorsionalCoefficient(positive(name, d()?)?)
             }
-            "forces.max_rate_hz" => ParamChange::ForcesMaxRateHz(at_least(name, d()?, 0.0)?),
-            "ferrari_canny.rate_hz" => ParamChange::EpsilonRateHz(at_least(name, d()?, 0.0)?),
+            "forces.max_rate_hz" => ParamChange::ForcesMaxRateHz(check_rate(name, d()?)?),
+            "ferrari_canny.rate_hz" => ParamChange::EpsilonRateHz(check_rate(name, d()?)?),
             "ferrari_canny.edges" => match value {
                 ParameterValue::Integer(n) if (3..=1000).contains(n) => {
                     ParamChange::EpsilonEdges(*n as usize)
@@ -513,7 +510,27 @@ mod tests {
             ("friction", V::Double(f64::NAN), "not finite"),
             ("friction", V::Integer(1), "expected a double"),
             ("friction", V::String("high".into()), "expected a double"),
-            ("max_rate_hz", V::Double(-5.0), "must be >= 0"),
+            (
+                "max_rate_hz",
+                V::Double(-5.0),
+                "must be 0 or at least 1e-6 Hz",
+            ),
+            // Positive but so small that its period overflows Duration or Instant.
+            (
+                "max_rate_hz",
+                V::Double(1e-20),
+                "must be 0 or at least 1e-6 Hz",
+            ),
+            (
+                "forces.max_rate_hz",
+                V::Double(1e-19),
+                "must be 0 or at least",
+            ),
+            (
+                "ferrari_canny.rate_hz",
+                V::Double(5e-324),
+                "must be 0 or at least",
+            ),
             ("forces.max_rate_hz", V::Double(f64::INFINITY), "not finite"),
             ("forces.optimize", V::Integer(1), "expected a bool"),
             (

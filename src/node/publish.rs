@@ -339,14 +339,15 @@ impl ReplayPublisher {
     /// # Errors
     /// Fewer than `n` after `timeout` (the message lists the counts per topic).
     pub fn wait_for_subscribers(&self, n: usize, timeout: Duration) -> Result<usize, NodeError> {
-        let end = Instant::now() + timeout;
+        // A timeout past what `Instant` holds waits for ever.
+        let end = Instant::now().checked_add(timeout);
         loop {
             let subs = self.subscriptions();
             let total: usize = subs.values().sum();
             if total >= n {
                 return Ok(total);
             }
-            if Instant::now() >= end {
+            if end.is_some_and(|end| Instant::now() >= end) {
                 let list: Vec<String> = subs.iter().map(|(t, c)| format!("{t} {c}")).collect();
                 return Err(NodeError::Ros(format!(
                     "{total} of {n} subscriptions matched after {:.1} s ({}); \
