@@ -616,8 +616,11 @@ struct ActiveGrasp {
     /// Which contacts take the default friction (input friction <= 0), so that a
     /// change of [`PipelineSettings::friction`] reaches them.
     default_friction: Vec<bool>,
-    /// Identifies this contact set for the force stage.
+    /// Identifies this contact set for the force stage (a settings change that
+    /// needs a new force problem gives a new one).
     id: u64,
+    /// Identifies `model` for the prefetch: changes only with a new model.
+    model_id: u64,
     force: ForceResult,
     /// The last force solve of this contact set: outcome and when.
     last_solve: Option<(ForceOutcome, Instant)>,
@@ -873,6 +876,9 @@ impl Pipeline {
     }
 
     /// The model and workspace of the current contact set, if any (for markers).
+    /// After an update whose status is not OK only the geometry is current: the
+    /// stiffness and subspaces are left from an earlier update (with
+    /// [`Pipeline::enable_prefetch`], possibly another one than without).
     pub fn grasp(&self) -> Option<(&GraspModel, &GraspWorkspace)> {
         self.grasp.as_ref().map(|g| (&*g.model, &g.ws))
     }
@@ -934,15 +940,23 @@ impl Pipeline {
 
     /// Queues the analysis of the joint values that a later
     /// [`Pipeline::set_joint_positions`] with `names` and `positions` will give,
-    /// after the messages already queued. Does nothing without
-    /// [`Pipeline::enable_prefetch`], without contacts, with a full queue, or for a
-    /// message `set_joint_positions` would reject.
-    pub fn prefetch_joint_positions<S: AsRef<str>>(&mut self, names: &[S], positions: &[f64]) {
+    /// after the messages already queued; `seq` numbers the message (increasing, for
+    /// [`Pipeline::prefetch_retire_before`]). Does nothing without
+    /// [`Pipeline::enable_prefetch`], without contacts, or for a message
+    /// `set_joint_positions` would reject. Returns `false` only when the queue is
+    /// full: queue the same message again later, so that the predicted joint values
+    /// follow every message in order.
+    pub fn prefetch_joint_positions<S: AsRef<str>>(
+        &mut self,
+        names: &[S],
+        positions: &[f64],
+        seq: u64,
+    ) -> bool {
         let (Some(p), Some(g)) = (self.prefetch.as_mut(), self.grasp.as_ref()) else {
-            return;
+            return true;
         };
         if names.len() != positions.len() {
-            return;
+            return true;
         }
         let lookup = &self.joint_lookup;
         let known = |n: &S| lookup.get(n.as_ref()).copied();
@@ -951,17 +965,26 @@ impl Pipeline {
             .zip(positions)
             .any(|(n, v)| known(n).is_some() && !v.is_finite())
         {
-            return;
+            return true;
         }
         let Some(predicted) = p.predicted_mut(&self.q) else {
-            return;
+            return false;
         };
         for (n, &v) in names.iter().zip(positions) {
             if let Some(i) = known(n) {
                 predicted[i] = v;
             }
         }
-        p.queue(g.id, &g.model);
+        p.queue(g.model_id, seq, &g.model);
+        true
+    }
+
+    /// Message `seq` has been applied: the analyses queued for earlier messages
+    /// are no longer needed (see [`Pipeline::prefetch_joint_positions`]).
+    pub fn prefetch_retire_before(&mut self, seq: u64) {
+        if let Some(p) = self.prefetch.as_mut() {
+            p.retire_before(seq);
+        }
     }
 
     /// What the speculative analysis did (zero without [`Pipeline::enable_prefetch`]).
@@ -1108,6 +1131,7 @@ impl Pipeline {
             friction,
             default_friction,
             id: self.contact_sets,
+            model_id: self.contact_sets,
             last_solve: None,
             epsilon: None,
             wrench_out: DVector::zeros(6),
@@ -1293,12 +1317,12 @@ impl Pipeline {
         out: &mut GraspOutput,
     ) -> bool {
         let result = match prefetch {
-            Some(p) => match p.take(g.id, q) {
+            Some(p) => match p.take(g.model_id, q) {
                 Some((mut ws, result)) => {
                     // The worker's analysis of exactly these inputs: the same
                     // numbers `update` would give here.
                     std::mem::swap(&mut g.ws, &mut ws);
-                    p.recycle(g.id, ws);
+                    p.recycle(g.model_id, ws);
                     result
                 }
                 None => update(&g.model, &mut g.ws, q.as_slice()),

@@ -51,8 +51,9 @@ pub(crate) struct Prefetcher {
     jobs: Option<SyncSender<Job>>,
     done: Receiver<Done>,
     worker: Option<JoinHandle<()>>,
-    /// (contact set, q) of each queued job, oldest first: the worker answers in order.
-    in_flight: VecDeque<(u64, DVector<f64>)>,
+    /// (contact set, message sequence number, q) of each queued job, oldest first:
+    /// the worker answers in order.
+    in_flight: VecDeque<(u64, u64, DVector<f64>)>,
     /// Workspaces of the current contact set, free for the next job.
     spare: Vec<GraspWorkspace>,
     spare_epoch: u64,
@@ -108,8 +109,9 @@ impl Prefetcher {
         Some(&mut self.predicted)
     }
 
-    /// Queues the analysis of the predicted joint values for contact set `epoch`.
-    pub(crate) fn queue(&mut self, epoch: u64, model: &Arc<GraspModel>) {
+    /// Queues the analysis of the predicted joint values for contact set `epoch`,
+    /// those after message `seq`.
+    pub(crate) fn queue(&mut self, epoch: u64, seq: u64, model: &Arc<GraspModel>) {
         let Some(jobs) = self.jobs.as_ref() else {
             return;
         };
@@ -128,7 +130,8 @@ impl Prefetcher {
             ws,
         };
         if jobs.send(job).is_ok() {
-            self.in_flight.push_back((epoch, self.predicted.clone()));
+            self.in_flight
+                .push_back((epoch, seq, self.predicted.clone()));
             self.stats.queued += 1;
         } else {
             // The worker is gone (it cannot panic in `update`, but never rely on
@@ -153,7 +156,7 @@ impl Prefetcher {
         let pos = self
             .in_flight
             .iter()
-            .position(|(e, a)| *e == epoch && same(a))?;
+            .position(|(e, _, a)| *e == epoch && same(a))?;
         for _ in 0..pos {
             self.in_flight.pop_front();
             let d = self.done.recv().ok()?;
@@ -165,6 +168,21 @@ impl Prefetcher {
         debug_assert_eq!(d.epoch, epoch);
         self.stats.used += 1;
         Some((d.ws, d.result))
+    }
+
+    /// Throws away the queued analyses of messages before `seq`: that message has
+    /// been applied, so no later update analyses their joint values (with coalesced
+    /// updates most are never asked for, and would fill the queue).
+    pub(crate) fn retire_before(&mut self, seq: u64) {
+        while self.in_flight.front().is_some_and(|(_, s, _)| *s < seq) {
+            self.in_flight.pop_front();
+            let Ok(d) = self.done.recv() else {
+                self.in_flight.clear();
+                return;
+            };
+            self.stats.discarded += 1;
+            self.recycle(d.epoch, d.ws);
+        }
     }
 
     /// Returns a workspace of contact set `epoch` for reuse.

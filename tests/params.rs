@@ -128,6 +128,15 @@ fn recording(with_events: bool) -> Vec<u8> {
 }
 
 fn replay_to(input: &[u8], cfg: &NodeConfig, name: &str) -> (ReplaySummary, Vec<u8>) {
+    replay_prefetch(input, cfg, name, 0)
+}
+
+fn replay_prefetch(
+    input: &[u8],
+    cfg: &NodeConfig,
+    name: &str,
+    prefetch: usize,
+) -> (ReplaySummary, Vec<u8>) {
     let dir = std::env::temp_dir().join(format!("graspkit-params-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let inp = dir.join("in.mcap");
@@ -139,6 +148,7 @@ fn replay_to(input: &[u8], cfg: &NodeConfig, name: &str) -> (ReplaySummary, Vec<
         cfg.build_pipeline().unwrap(),
         &ReplayOptions {
             out: Some(out.clone()),
+            prefetch,
             ..ReplayOptions::default()
         },
         &mut |_| {},
@@ -170,6 +180,10 @@ fn outputs(buf: &[u8]) -> (Vec<(u64, GraspState)>, Vec<u64>) {
 fn recorded_parameter_changes_apply_at_their_time() {
     let cfg = config();
     let (s, out) = replay_to(&recording(true), &cfg, "events");
+    // The same with the analysis on a second thread (the CLI's default).
+    let (sp, out_p) = replay_prefetch(&recording(true), &cfg, "events-prefetch", 128);
+    assert_eq!(outputs(&out_p), outputs(&out));
+    assert!(sp.prefetch.used > 0, "{:?}", sp.prefetch);
     assert_eq!(s.stats.parameter_changes, 3);
     assert_eq!(s.parameters_refused, 1, "{:?}", s.parameter_refusals);
     assert!(

@@ -381,24 +381,42 @@ fn mixed_recording() -> Vec<u8> {
 
 #[test]
 fn analysis_on_a_second_thread_gives_the_same_states() {
-    let cfg = config();
     let input = mixed_recording();
-    let (one, out_one) = replay_with(&input, &cfg, "one-thread", 0);
-    assert_eq!(one.prefetch.queued, 0);
-    for depth in [1, 8, 64] {
-        let (two, out_two) = replay_with(&input, &cfg, &format!("two-threads-{depth}"), depth);
-        assert_eq!(two.stats.updates, one.stats.updates);
-        assert_eq!(
-            states_of(&out_two),
-            states_of(&out_one),
-            "depth {depth}: the same GraspStates"
-        );
-        let p = two.prefetch;
-        // Every joint state but the first of each stretch can be analysed ahead.
-        assert!(p.used >= 100, "depth {depth}: {p:?}");
-        assert!(p.used + p.discarded <= p.queued, "{p:?}");
+    // Without and with coalesced updates (max_rate_hz 100 against joint states every
+    // 2 ms: most analyses done ahead are never asked for).
+    for max_rate_hz in [0.0, 100.0] {
+        let mut cfg = config();
+        cfg.max_rate_hz = max_rate_hz;
+        let (one, out_one) = replay_with(&input, &cfg, &format!("one-{max_rate_hz}"), 0);
+        assert_eq!(one.prefetch.queued, 0);
+        let states_one = states_of(&out_one);
+        for depth in [1, 8, 64, 128] {
+            let (two, out_two) =
+                replay_with(&input, &cfg, &format!("two-{max_rate_hz}-{depth}"), depth);
+            assert_eq!(two.stats.updates, one.stats.updates);
+            assert_eq!(
+                states_of(&out_two),
+                states_one,
+                "max_rate_hz {max_rate_hz}, depth {depth}: the same GraspStates"
+            );
+            let p = two.prefetch;
+            assert!(p.used + p.discarded <= p.queued, "{p:?}");
+            if max_rate_hz == 0.0 {
+                // Every joint state but the first of each stretch is analysed ahead.
+                assert!(p.used >= 100, "depth {depth}: {p:?}");
+            } else {
+                // The queue must not fill with analyses nobody asks for: the slot
+                // updates keep finding theirs (27 of 28 measured). Depth 1 holds
+                // one message, never the one a slot analyses next.
+                let slots = one.stats.updates - 3;
+                assert!(
+                    depth == 1 || p.used + 3 >= slots,
+                    "depth {depth}: {p:?} for {slots} updates"
+                );
+            }
+        }
+        assert!(one.stats.rejected_by_reason.values().sum::<u64>() >= 1);
     }
-    assert!(one.stats.rejected_by_reason.values().sum::<u64>() >= 1);
 }
 
 #[test]

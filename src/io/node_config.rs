@@ -500,6 +500,15 @@ impl NodeConfig {
                 return Err(invalid(name, format!("depth {} must be >= 1", q.depth)));
             }
         }
+        // The values the node declares as parameters pass the parameters' own rules,
+        // so that the node never declares a value it would refuse to set again.
+        let params = crate::node::params::RuntimeParams::from_config(self)?;
+        for (name, value) in params.declared() {
+            if let Err(m) = params.check(name, &value) {
+                let reason = m.trim_start_matches(name).trim_start_matches(": ");
+                return Err(invalid(name, reason.to_string()));
+            }
+        }
         Ok(())
     }
 

@@ -91,6 +91,12 @@ fn ros_err(e: impl std::fmt::Debug) -> NodeError {
     NodeError::Ros(format!("{e:?}"))
 }
 
+/// The fully qualified node name `namespace/name` (what `/parameter_events` carries,
+/// so recording and replay must agree on it).
+pub fn node_fqn(namespace: &str, name: &str) -> String {
+    format!("{}/{name}", namespace.trim_end_matches('/'))
+}
+
 /// `s` resolved against the node namespace: an absolute topic name.
 pub fn resolve_topic(s: &str, namespace: &str) -> String {
     let full = if s.starts_with('/') {
@@ -151,9 +157,10 @@ pub(crate) fn dds_context(domain_id: u16, networks: &[IpAddr]) -> Result<Context
     Context::from_domain_participant(participant).map_err(ros_err)
 }
 
-/// The publishers of the analysis results (GraspState, object wrench, markers when
-/// enabled), on the config's topics with its `qos.outputs`; `prefix` is put before
-/// each resolved topic name (empty for the node).
+/// The publishers of the analysis results (GraspState, object wrench, markers), on
+/// the config's topics with its `qos.outputs`; `prefix` is put before each resolved
+/// topic name (empty for the node). The markers publisher is always created (the
+/// `markers` parameter, or a recorded change of it, may turn markers on).
 pub(crate) struct ResultPublishers {
     pub(crate) state: Publisher<GraspState>,
     pub(crate) object_wrench: Publisher<WrenchStamped>,
@@ -594,10 +601,7 @@ impl NodeRecorder {
         let mut meta = recording_metadata(config, &hand, options.config_source.as_ref(), "node");
         // Replay applies the parameter events of this node only.
         let name = options.node_name.as_deref().unwrap_or(&config.node_name);
-        meta.insert(
-            "node".into(),
-            format!("{}/{name}", config.namespace.trim_end_matches('/')),
-        );
+        meta.insert("node".into(), node_fqn(&config.namespace, name));
         recorder.metadata("graspkit", meta).map_err(e)?;
         let ns = &config.namespace;
         let t = &config.topics;

@@ -437,8 +437,10 @@ pub fn node_options(
             let mut p = state
                 .lock()
                 .map_err(|_| "parameter state poisoned".to_string())?;
-            // Checked again: an atomic set validates every value before applying
-            // any, so a pair of force bounds is only checked together here.
+            // Checked again, against the values applied so far: ros2-client's atomic
+            // set validates every value against the state before the request, then
+            // applies them in turn and stops at the first refusal, so of two crossing
+            // force bounds the first may stay applied (documented in the README).
             let change = p.check(name, value)?;
             if p.apply(&change) {
                 tx.try_send(change)

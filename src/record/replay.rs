@@ -573,7 +573,7 @@ pub fn replay_with(
     let wall = Instant::now();
     let mut pacer = options.rate.and_then(Pacer::new);
     let stop = options.stop.clone().unwrap_or_default();
-    let diag_ns = (config.diagnostics_period_s * 1e9) as u64;
+    let mut diag_ns = (config.diagnostics_period_s * 1e9) as u64;
     let mut next_diag = if tap.as_deref().is_some_and(|t| t.wants_diagnostics()) && diag_ns > 0 {
         Some(0u64)
     } else {
@@ -634,11 +634,7 @@ pub fn replay_with(
     // Parameter changes: those of the recorded node (named in a graspkit
     // recording's metadata; otherwise the config's node), checked as the node
     // checks them, starting from the config's values.
-    let fqn = format!(
-        "{}/{}",
-        config.namespace.trim_end_matches('/'),
-        config.node_name
-    );
+    let fqn = crate::node::node_fqn(&config.namespace, &config.node_name);
     let param_node = reader::read_metadata(input)
         .ok()
         .and_then(|m| m.get("graspkit")?.get("node").cloned())
@@ -666,7 +662,9 @@ pub fn replay_with(
     // read, so that the joint states among them can be analysed in advance.
     let mut ahead: VecDeque<Owned> = VecDeque::new();
     let mut queued_upto = 0u64;
+    let depth = options.prefetch;
     let mut handle = |m: &Owned, ahead: &VecDeque<Owned>| {
+        let seq = m.seq;
         let m = m.as_recorded();
         'message: {
             seen += 1;
@@ -770,6 +768,12 @@ pub fn replay_with(
                             }
                         }
                         let (changes, mut refused) = runtime.changes_of_event(&event);
+                        // The node restarts its diagnostics timer on this change.
+                        for c in &changes {
+                            if let params::ParamChange::DiagnosticsPeriodS(v) = c {
+                                diag_ns = (v * 1e9) as u64;
+                            }
+                        }
                         if !changes.is_empty() {
                             if let Err(e) = core.apply_parameters(
                                 &changes,
@@ -798,6 +802,9 @@ pub fn replay_with(
         // Queue the joint states read ahead (after this message, so that the
         // predicted joint values continue from the ones just set).
         if let Some(core) = core.as_mut() {
+            if depth > 0 {
+                core.pipeline_mut().prefetch_retire_before(seq);
+            }
             for a in ahead.iter() {
                 if a.seq <= queued_upto {
                     continue;
@@ -805,13 +812,19 @@ pub fn replay_with(
                 match map.kind(&a.as_recorded()) {
                     Some((Kind::JointState, _)) => {
                         if let Ok(js) = decode_cdr::<JointState>(&a.data) {
-                            core.pipeline_mut()
-                                .prefetch_joint_positions(&js.name, &js.position);
+                            let queued = core.pipeline_mut().prefetch_joint_positions(
+                                &js.name,
+                                &js.position,
+                                a.seq,
+                            );
+                            if !queued {
+                                // Full: this message again after the next one.
+                                break;
+                            }
                         }
                     }
                     // A new contact set: what follows is analysed with it, once set.
-                    // Parameters may change the analysis too.
-                    Some((Kind::Contacts | Kind::Gazebo | Kind::Parameters, _)) => break,
+                    Some((Kind::Contacts | Kind::Gazebo, _)) => break,
                     _ => {}
                 }
                 queued_upto = a.seq;
@@ -819,8 +832,13 @@ pub fn replay_with(
         }
     };
     let mut read_seq = 0u64;
-    let depth = options.prefetch;
+    // After a stop the rest of the file is only counted: no copy, no analysis.
+    let mut skipped_unread = 0u64;
     let read = reader::read_path(input, |m| {
+        if stopped() {
+            skipped_unread += 1;
+            return;
+        }
         if depth == 0 {
             handle(&Owned::from(&m, 0), &ahead);
             return;
@@ -836,6 +854,7 @@ pub fn replay_with(
         handle(&front, &ahead);
     }
     progress(seen);
+    summary.skipped += skipped_unread;
     summary.read = read;
     if let Some(mut core) = core {
         if let Some(due) = core.pending_due() {
