@@ -606,6 +606,47 @@ fn finite(v: f64) -> f64 {
     }
 }
 
+/// Sets `q` from a joint-state message by name (see
+/// [`Pipeline::set_joint_positions`]): the whole message is checked first, so a
+/// rejected one changes nothing.
+fn apply_joint_positions<S: AsRef<str>>(
+    lookup: &HashMap<String, usize>,
+    names: &[S],
+    positions: &[f64],
+    q: &mut DVector<f64>,
+) -> Result<JointStateEffect, InputRejection> {
+    if names.len() != positions.len() {
+        return Err(reject(
+            RejectReason::LengthMismatch,
+            format!(
+                "joint state: {} names but {} positions",
+                names.len(),
+                positions.len()
+            ),
+        ));
+    }
+    let mut effect = JointStateEffect::default();
+    for (name, &v) in names.iter().zip(positions) {
+        if lookup.contains_key(name.as_ref()) {
+            if !v.is_finite() {
+                return Err(reject(
+                    RejectReason::NotFinite,
+                    format!("joint state: position of `{}` is {v}", name.as_ref()),
+                ));
+            }
+            effect.matched += 1;
+        } else {
+            effect.unknown += 1;
+        }
+    }
+    for (name, &v) in names.iter().zip(positions) {
+        if let Some(&i) = lookup.get(name.as_ref()) {
+            q[i] = v;
+        }
+    }
+    Ok(effect)
+}
+
 /// The analysed grasp of the current contact set.
 struct ActiveGrasp {
     /// Shared with the prefetch worker (immutable).
@@ -894,36 +935,7 @@ impl Pipeline {
         names: &[S],
         positions: &[f64],
     ) -> Result<JointStateEffect, InputRejection> {
-        if names.len() != positions.len() {
-            return Err(reject(
-                RejectReason::LengthMismatch,
-                format!(
-                    "joint state: {} names but {} positions",
-                    names.len(),
-                    positions.len()
-                ),
-            ));
-        }
-        let mut effect = JointStateEffect::default();
-        for (name, &v) in names.iter().zip(positions) {
-            if self.joint_lookup.contains_key(name.as_ref()) {
-                if !v.is_finite() {
-                    return Err(reject(
-                        RejectReason::NotFinite,
-                        format!("joint state: position of `{}` is {v}", name.as_ref()),
-                    ));
-                }
-                effect.matched += 1;
-            } else {
-                effect.unknown += 1;
-            }
-        }
-        for (name, &v) in names.iter().zip(positions) {
-            if let Some(&i) = self.joint_lookup.get(name.as_ref()) {
-                self.q[i] = v;
-            }
-        }
-        Ok(effect)
+        apply_joint_positions(&self.joint_lookup, names, positions, &mut self.q)
     }
 
     /// Runs the grasp analysis of the joint states to come on a second thread
@@ -955,27 +967,14 @@ impl Pipeline {
         let (Some(p), Some(g)) = (self.prefetch.as_mut(), self.grasp.as_ref()) else {
             return true;
         };
-        if names.len() != positions.len() {
-            return true;
-        }
-        let lookup = &self.joint_lookup;
-        let known = |n: &S| lookup.get(n.as_ref()).copied();
-        if names
-            .iter()
-            .zip(positions)
-            .any(|(n, v)| known(n).is_some() && !v.is_finite())
-        {
-            return true;
-        }
         let Some(predicted) = p.predicted_mut(&self.q) else {
             return false;
         };
-        for (n, &v) in names.iter().zip(positions) {
-            if let Some(i) = known(n) {
-                predicted[i] = v;
-            }
+        // The rules of `set_joint_positions`; a rejected message leaves the
+        // prediction as it was, as it leaves `q`.
+        if apply_joint_positions(&self.joint_lookup, names, positions, predicted).is_ok() {
+            p.queue(g.model_id, seq, &g.model);
         }
-        p.queue(g.model_id, seq, &g.model);
         true
     }
 
@@ -1316,17 +1315,15 @@ impl Pipeline {
         prefetch: Option<&mut Prefetcher>,
         out: &mut GraspOutput,
     ) -> bool {
-        let result = match prefetch {
-            Some(p) => match p.take(g.model_id, q) {
-                Some((mut ws, result)) => {
-                    // The worker's analysis of exactly these inputs: the same
-                    // numbers `update` would give here.
-                    std::mem::swap(&mut g.ws, &mut ws);
-                    p.recycle(g.model_id, ws);
-                    result
-                }
-                None => update(&g.model, &mut g.ws, q.as_slice()),
-            },
+        let taken = prefetch.and_then(|p| Some((p.take(g.model_id, q)?, p)));
+        let result = match taken {
+            Some(((mut ws, result), p)) => {
+                // The worker's analysis of exactly these inputs: the same numbers
+                // `update` would give here.
+                std::mem::swap(&mut g.ws, &mut ws);
+                p.recycle(g.model_id, ws);
+                result
+            }
             None => update(&g.model, &mut g.ws, q.as_slice()),
         };
         let status = match result {

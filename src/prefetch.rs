@@ -210,11 +210,7 @@ impl Drop for Prefetcher {
         // Closing the job channel ends the worker's loop; answers still owed are
         // dropped with the receiver.
         self.jobs = None;
-        while self.in_flight.pop_front().is_some() {
-            if self.done.recv().is_err() {
-                break;
-            }
-        }
+        self.clear();
         if let Some(w) = self.worker.take() {
             let _ = w.join();
         }

@@ -475,16 +475,6 @@ impl NodeConfig {
     /// # Errors
     /// Non-finite or negative rates, periods, depths.
     pub fn validate(&self) -> InputResult<()> {
-        for (name, v) in [
-            ("max_rate_hz", self.max_rate_hz),
-            ("forces.max_rate_hz", self.forces.max_rate_hz),
-            ("ferrari_canny.rate_hz", self.ferrari_canny.rate_hz),
-        ] {
-            if let Err(m) = check_rate(name, v) {
-                let reason = m.trim_start_matches(name).trim_start_matches(": ");
-                return Err(invalid(name, reason.to_string()));
-            }
-        }
         if !(self.diagnostics_period_s.is_finite() && self.diagnostics_period_s > 0.0) {
             return Err(invalid(
                 "diagnostics_period_s",
@@ -500,8 +490,9 @@ impl NodeConfig {
                 return Err(invalid(name, format!("depth {} must be >= 1", q.depth)));
             }
         }
-        // The values the node declares as parameters pass the parameters' own rules,
-        // so that the node never declares a value it would refuse to set again.
+        // The values the node declares as parameters pass the parameters' own rules
+        // (rates among them: `check_rate`), so that the node never declares a value
+        // it would refuse to set again.
         let params = crate::node::params::RuntimeParams::from_config(self)?;
         for (name, value) in params.declared() {
             if let Err(m) = params.check(name, &value) {

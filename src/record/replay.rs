@@ -663,9 +663,7 @@ pub fn replay_with(
     let mut ahead: VecDeque<Owned> = VecDeque::new();
     let mut queued_upto = 0u64;
     let depth = options.prefetch;
-    let mut handle = |m: &Owned, ahead: &VecDeque<Owned>| {
-        let seq = m.seq;
-        let m = m.as_recorded();
+    let mut handle = |m: RecordedMessage<'_>, seq: u64, ahead: &VecDeque<Owned>| {
         'message: {
             seen += 1;
             if seen.is_multiple_of(1024) {
@@ -840,18 +838,18 @@ pub fn replay_with(
             return;
         }
         if depth == 0 {
-            handle(&Owned::from(&m, 0), &ahead);
+            handle(m, 0, &ahead);
             return;
         }
         read_seq += 1;
         ahead.push_back(Owned::from(&m, read_seq));
         if ahead.len() > depth {
             let front = ahead.pop_front().expect("not empty");
-            handle(&front, &ahead);
+            handle(front.as_recorded(), front.seq, &ahead);
         }
     })?;
     while let Some(front) = ahead.pop_front() {
-        handle(&front, &ahead);
+        handle(front.as_recorded(), front.seq, &ahead);
     }
     progress(seen);
     summary.skipped += skipped_unread;
