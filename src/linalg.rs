@@ -116,7 +116,11 @@ where
     Some(())
 }
 
-/// The packed kernel, column by column.
+/// The packed kernel, column by column. Each output column is accumulated in
+/// registers, a block of rows at a time (blocks of 16 while more than 24 rows
+/// remain, then the rest in one block), over every k: the same operations on every element in the same order as a column
+/// axpy sweep (`o += (α b[k, j]) · a[i, k]` for k ascending, after `o *= β`), so
+/// the same bits, without storing and reloading the column at each k.
 #[inline(always)]
 fn skip_zeros_kernel(
     ov: &mut [f64],
@@ -127,22 +131,61 @@ fn skip_zeros_kernel(
     alpha: f64,
     beta: f64,
 ) {
+    macro_rules! rest {
+        ($oc:ident, $bc:ident, $r0:ident, $rows:expr; $($n:literal)*) => {
+            match $rows {
+                $($n => row_block::<$n>($oc, av, $bc, m, $r0, alpha, beta),)*
+                _ => unreachable!("at most 24 rows remain"),
+            }
+        };
+    }
     for (oc, bc) in ov.chunks_exact_mut(m).zip(bv.chunks_exact(k)) {
-        if beta == 0.0 {
-            oc.fill(0.0);
-        } else if beta != 1.0 {
-            oc.iter_mut().for_each(|x| *x *= beta);
+        let mut r0 = 0;
+        while m - r0 > 24 {
+            row_block::<16>(oc, av, bc, m, r0, alpha, beta);
+            r0 += 16;
         }
-        for (ac, &bkj) in av.chunks_exact(m).zip(bc) {
-            if bkj == 0.0 {
-                continue;
-            }
-            let s = alpha * bkj;
-            for (o, &x) in oc.iter_mut().zip(ac) {
-                *o += s * x;
-            }
+        // The rest of the column (the whole column of every matrix of a grasp
+        // update: 6, nl, nq or nz rows) in one pass over k, on registers.
+        rest!(oc, bc, r0, m - r0;
+            1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24);
+    }
+}
+
+/// Rows `r0 .. r0 + B` of one output column of [`skip_zeros_kernel`].
+#[inline(always)]
+fn row_block<const B: usize>(
+    oc: &mut [f64],
+    av: &[f64],
+    bc: &[f64],
+    m: usize,
+    r0: usize,
+    alpha: f64,
+    beta: f64,
+) {
+    let o: &mut [f64; B] = (&mut oc[r0..r0 + B])
+        .try_into()
+        .expect("a block of the column");
+    let mut acc = [0.0f64; B];
+    if beta == 1.0 {
+        acc.copy_from_slice(o);
+    } else if beta != 0.0 {
+        for i in 0..B {
+            acc[i] = o[i] * beta;
         }
     }
+    for (ac, &bkj) in av.chunks_exact(m).zip(bc) {
+        if bkj == 0.0 {
+            continue;
+        }
+        let s = alpha * bkj;
+        // A fixed-size view: the block's loop unrolls onto registers.
+        let a: &[f64; B] = ac[r0..r0 + B].try_into().expect("a block of the column");
+        for i in 0..B {
+            acc[i] += s * a[i];
+        }
+    }
+    *o = acc;
 }
 
 /// [`skip_zeros_kernel`] compiled for AVX2: four lanes instead of SSE2's two. AVX2
@@ -457,5 +500,73 @@ mod tests {
         let mut c = DMatrix::from_element(7, 8, f64::NAN);
         super::mul_to(&a, &b, &mut c);
         assert!((c - &a * &b).amax() < 1e-12);
+    }
+
+    /// The column-axpy sweep the blocked kernel replaced: its bits are the
+    /// reference (stored results, recordings and replays did not change).
+    fn axpy_sweep(
+        ov: &mut [f64],
+        av: &[f64],
+        bv: &[f64],
+        m: usize,
+        k: usize,
+        alpha: f64,
+        beta: f64,
+    ) {
+        for (oc, bc) in ov.chunks_exact_mut(m).zip(bv.chunks_exact(k)) {
+            if beta == 0.0 {
+                oc.fill(0.0);
+            } else if beta != 1.0 {
+                oc.iter_mut().for_each(|x| *x *= beta);
+            }
+            for (ac, &bkj) in av.chunks_exact(m).zip(bc) {
+                if bkj == 0.0 {
+                    continue;
+                }
+                let s = alpha * bkj;
+                for (o, &x) in oc.iter_mut().zip(ac) {
+                    *o += s * x;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn register_blocked_kernel_gives_the_axpy_sweeps_bits() {
+        let mut seed = 100;
+        for m in [1, 3, 4, 5, 6, 15, 16, 17, 20, 21, 36, 40] {
+            for (k, n) in [(1, 1), (6, 20), (20, 20), (15, 6), (9, 3)] {
+                for (alpha, beta) in [(1.0, 0.0), (-1.0, 1.0), (0.37, -2.5)] {
+                    seed += 1;
+                    let a = lcg_matrix(m, k, seed, false);
+                    let b = lcg_matrix(k, n, seed + 7, true);
+                    let c0 = lcg_matrix(m, n, seed + 13, false);
+                    let mut want = c0.clone();
+                    axpy_sweep(
+                        want.as_mut_slice(),
+                        a.as_slice(),
+                        b.as_slice(),
+                        m,
+                        k,
+                        alpha,
+                        beta,
+                    );
+                    let mut got = c0.clone();
+                    super::skip_zeros_kernel(
+                        got.as_mut_slice(),
+                        a.as_slice(),
+                        b.as_slice(),
+                        m,
+                        k,
+                        alpha,
+                        beta,
+                    );
+                    assert_eq!(got, want, "{m}×{k}·{k}×{n} α {alpha} β {beta}");
+                    let mut dispatched = c0.clone();
+                    super::gemm(&mut dispatched, alpha, &a, &b, beta);
+                    assert_eq!(dispatched, want, "dispatched {m}×{k}·{k}×{n}");
+                }
+            }
+        }
     }
 }

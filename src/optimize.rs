@@ -187,6 +187,11 @@ pub enum OptimizeError {
     /// The workspace holds no valid analysis (singular grasp or hand).
     #[error("the grasp analysis is not valid ({0:?}): no internal forces are defined")]
     GraspNotReady(GraspStatus),
+    /// The workspace's last update counted the internal forces without
+    /// computing their basis ([`crate::analysis::SubspaceDetail::RankOnly`]):
+    /// call [`GraspWorkspace::ensure_subspace_bases`] first.
+    #[error("the workspace holds no internal-force basis (a rank-only update): call ensure_subspace_bases")]
+    NoBasis,
     /// The workspace was not built for this model.
     #[error("the workspace does not belong to this model: {0}")]
     ModelMismatch(String),
@@ -1129,6 +1134,9 @@ impl ForceOptimizer {
         }
         if ws.status != GraspStatus::Ok {
             return Err(OptimizeError::GraspNotReady(ws.status));
+        }
+        if !ws.subspaces.has_bases() {
+            return Err(OptimizeError::NoBasis);
         }
         let w = Vector6::from_column_slice(w);
         self.particular(ws, &w)?;

@@ -21,14 +21,14 @@
 //! result with its age (`forces_age_s`, `ferrari_canny_age_s`), never a result of
 //! an older contact set.
 
-use crate::analysis::{update, GraspStatus, GraspWorkspace};
+use crate::analysis::{update_with, GraspStatus, GraspWorkspace, SubspaceDetail};
 use crate::contact::{Contact, ContactType};
 use crate::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
 use crate::hand::HandModel;
 use crate::kinematics::{forward_kinematics, HandData};
 pub use crate::optimize::ForceObjective;
 use crate::optimize::{ForceOptimizer, ForceSettings, ForceStatus};
-use crate::prefetch::{PrefetchStats, Prefetcher};
+use crate::prefetch::{AheadEpsilon, PrefetchStats, Prefetcher};
 use crate::synergy::Synergies;
 use crate::wrench_space::{ferrari_canny, EpsilonSettings, TorqueScale};
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
@@ -598,6 +598,23 @@ impl GraspOutput {
 }
 
 /// 0 for a non-finite value: outputs never carry NaN (the status explains).
+/// The ε rate bound applied ahead of the updates, to the times of the queued
+/// messages: where an evaluation will fall due (if every queued message becomes
+/// an update at its time, as in a fast replay).
+#[derive(Debug, Default)]
+struct EpsilonForecast {
+    /// The last predicted evaluation.
+    last: Option<Instant>,
+    /// An update went otherwise than predicted: start again from the real last
+    /// evaluation.
+    stale: bool,
+}
+
+/// What every update of the pipeline (and of its prefetch worker: the same
+/// numbers) computes of the subspaces: GraspState carries their dimensions; the
+/// bases (E for the force optimiser) are computed at a force solve only.
+pub(crate) const SUBSPACE_DETAIL: SubspaceDetail = SubspaceDetail::RankOnly;
+
 fn finite(v: f64) -> f64 {
     if v.is_finite() {
         v
@@ -728,6 +745,8 @@ pub struct Pipeline {
     contact_sets: u64,
     /// Last Ferrari–Canny evaluation (any contact set): the rate bound is global.
     last_epsilon: Option<Instant>,
+    /// The ε rate bound applied ahead to the queued messages (prefetch).
+    epsilon_forecast: EpsilonForecast,
     force_stage: Option<Box<dyn ForceStage>>,
     output: GraspOutput,
     /// Speculative analysis on a second thread (replay), off by default.
@@ -810,6 +829,7 @@ impl Pipeline {
             grasp: None,
             contact_sets: 0,
             last_epsilon: None,
+            epsilon_forecast: EpsilonForecast::default(),
             force_stage: None,
             output: GraspOutput::new(),
             prefetch: None,
@@ -881,6 +901,7 @@ impl Pipeline {
         }
         if epsilon_changed {
             self.last_epsilon = None;
+            self.epsilon_forecast.stale = true;
         }
         self.settings = settings;
         Ok(())
@@ -919,7 +940,10 @@ impl Pipeline {
     /// The model and workspace of the current contact set, if any (for markers).
     /// After an update whose status is not OK only the geometry is current: the
     /// stiffness and subspaces are left from an earlier update (with
-    /// [`Pipeline::enable_prefetch`], possibly another one than without).
+    /// [`Pipeline::enable_prefetch`], possibly another one than without). The
+    /// subspace bases are those of the last force solve's update, or none
+    /// ([`ControllableSubspaces::has_bases`](crate::subspace::ControllableSubspaces::has_bases)):
+    /// updates count their dimensions only.
     pub fn grasp(&self) -> Option<(&GraspModel, &GraspWorkspace)> {
         self.grasp.as_ref().map(|g| (&*g.model, &g.ws))
     }
@@ -964,6 +988,20 @@ impl Pipeline {
         positions: &[f64],
         seq: u64,
     ) -> bool {
+        self.prefetch_joint_positions_at(names, positions, seq, None)
+    }
+
+    /// [`Pipeline::prefetch_joint_positions`] for a message whose update will run
+    /// at `at` (the `now` of its [`Pipeline::update_at`]): where the ε rate bound
+    /// then says an evaluation is due, the worker evaluates it too when it has the
+    /// time (see [`crate::prefetch`]). Results are the same as without.
+    pub fn prefetch_joint_positions_at<S: AsRef<str>>(
+        &mut self,
+        names: &[S],
+        positions: &[f64],
+        seq: u64,
+        at: Option<Instant>,
+    ) -> bool {
         let (Some(p), Some(g)) = (self.prefetch.as_mut(), self.grasp.as_ref()) else {
             return true;
         };
@@ -972,9 +1010,32 @@ impl Pipeline {
         };
         // The rules of `set_joint_positions`; a rejected message leaves the
         // prediction as it was, as it leaves `q`.
-        if apply_joint_positions(&self.joint_lookup, names, positions, predicted).is_ok() {
-            p.queue(g.model_id, seq, &g.model);
+        if apply_joint_positions(&self.joint_lookup, names, positions, predicted).is_err() {
+            return true;
         }
+        let mut due = false;
+        if let (Some(at), Some(period)) = (at, self.settings.epsilon_period) {
+            let f = &mut self.epsilon_forecast;
+            let is_due = |last: Option<Instant>, t: Instant| {
+                last.is_none_or(|l| t.saturating_duration_since(l) >= period)
+            };
+            if f.stale || p.in_flight.is_empty() {
+                // From the real last evaluation, through the updates queued.
+                f.last = self.last_epsilon;
+                for t in p.in_flight.iter().filter_map(|q| q.at) {
+                    if is_due(f.last, t) {
+                        f.last = Some(t);
+                    }
+                }
+                f.stale = false;
+            }
+            due = is_due(f.last, at);
+            if due {
+                f.last = Some(at);
+            }
+        }
+        let ahead = (due && p.has_slack()).then(|| epsilon_settings(g, &self.settings));
+        p.queue(g.model_id, seq, &g.model, at, due, ahead);
         true
     }
 
@@ -995,6 +1056,7 @@ impl Pipeline {
         if let Some(p) = self.prefetch.as_mut() {
             p.clear();
         }
+        self.epsilon_forecast.stale = true;
     }
 
     /// Sets the external wrench on the object (N, N·m).
@@ -1290,9 +1352,26 @@ impl Pipeline {
             }
             Some(g) => {
                 out.contacts.clone_from(&g.contacts);
-                let analysed = Self::analyse(g, &self.q, self.prefetch.as_mut(), out);
-                if analysed {
-                    Self::epsilon(g, &self.settings, &mut self.last_epsilon, now, out);
+                let (analysed, ahead) = Self::analyse(g, &self.q, self.prefetch.as_mut(), out);
+                if !analysed {
+                    // No ε here, whatever was predicted.
+                    if let Some((due, worker_eps)) = ahead {
+                        self.epsilon_forecast.stale |= due;
+                        if let (Some(_), Some(p)) = (worker_eps, self.prefetch.as_mut()) {
+                            p.stats.epsilon_discarded += 1;
+                        }
+                    }
+                } else {
+                    Self::epsilon(
+                        g,
+                        &self.settings,
+                        &mut self.last_epsilon,
+                        now,
+                        out,
+                        ahead,
+                        &mut self.epsilon_forecast,
+                        self.prefetch.as_mut().map(|p| &mut p.stats),
+                    );
                     Self::forces(
                         g,
                         &self.settings,
@@ -1308,23 +1387,28 @@ impl Pipeline {
         &self.output
     }
 
-    /// The grasp analysis; `true` when it is complete (status `Ok`).
+    /// The grasp analysis; `true` when it is complete (status `Ok`). With the
+    /// worker's analysis, also whether ε was predicted due here and the worker's
+    /// ε, if it evaluated one.
     fn analyse(
         g: &mut ActiveGrasp,
         q: &DVector<f64>,
         prefetch: Option<&mut Prefetcher>,
         out: &mut GraspOutput,
-    ) -> bool {
+    ) -> (bool, Option<(bool, Option<AheadEpsilon>)>) {
         let taken = prefetch.and_then(|p| Some((p.take(g.model_id, q)?, p)));
-        let result = match taken {
-            Some(((mut ws, result), p)) => {
+        let (result, ahead) = match taken {
+            Some((mut t, p)) => {
                 // The worker's analysis of exactly these inputs: the same numbers
                 // `update` would give here.
-                std::mem::swap(&mut g.ws, &mut ws);
-                p.recycle(g.model_id, ws);
-                result
+                std::mem::swap(&mut g.ws, &mut t.ws);
+                p.recycle(g.model_id, t.ws);
+                (t.result, Some((t.epsilon_due, t.epsilon)))
             }
-            None => update(&g.model, &mut g.ws, q.as_slice()),
+            None => (
+                update_with(&g.model, &mut g.ws, q.as_slice(), SUBSPACE_DETAIL),
+                None,
+            ),
         };
         let status = match result {
             Ok(s) => s,
@@ -1333,7 +1417,7 @@ impl Pipeline {
                 // with the centroid as centre): no normal, no grasp.
                 out.status = OutputStatus::Singular;
                 out.message.push_str(&e.to_string());
-                return false;
+                return (false, ahead);
             }
         };
         let data = &g.ws.grasp;
@@ -1366,13 +1450,13 @@ impl Pipeline {
                 out.message.push_str(
                     "G·Kc·Gᵀ is singular: the contacts do not constrain every object motion",
                 );
-                return false;
+                return (false, ahead);
             }
             GraspStatus::SingularHand => {
                 out.status = OutputStatus::Singular;
                 out.message
                     .push_str("the hand compliance is not positive definite");
-                return false;
+                return (false, ahead);
             }
         }
         out.status = OutputStatus::Ok;
@@ -1384,36 +1468,53 @@ impl Pipeline {
         }
         out.internal_forces_dim = g.ws.subspaces.internal_forces_dim();
         out.rigid_body_motions_dim = g.ws.subspaces.rigid_body_dim();
-        true
+        (true, ahead)
     }
 
     /// Ferrari–Canny ε at most once per `epsilon_period` (Qhull allocates and takes
-    /// 0.2–1 ms: too slow for every update of a 1 kHz stream).
+    /// 0.2–1 ms: too slow for every update of a 1 kHz stream). `ahead`: whether
+    /// the prefetch predicted ε due at this update, and the worker's evaluation
+    /// if it made one (used when ε is due with the same settings: the same value).
+    #[allow(clippy::too_many_arguments)]
     fn epsilon(
         g: &mut ActiveGrasp,
         settings: &PipelineSettings,
         last: &mut Option<Instant>,
         now: Instant,
         out: &mut GraspOutput,
+        ahead: Option<(bool, Option<AheadEpsilon>)>,
+        forecast: &mut EpsilonForecast,
+        stats: Option<&mut PrefetchStats>,
     ) {
+        let (predicted, mut worker_eps) = ahead.unwrap_or((false, None));
         let Some(period) = settings.epsilon_period else {
             return;
         };
         let due = last.is_none_or(|t| now.saturating_duration_since(t) >= period);
+        if due != predicted {
+            forecast.stale = true;
+        }
         if due {
             *last = Some(now);
             out.epsilon_evaluated = true;
-            // One μ for the whole wrench space: the smallest, so ε never
-            // overstates the grasp when contacts have different friction.
-            let mu = g.friction.iter().copied().fold(f64::INFINITY, f64::min);
-            let eps = EpsilonSettings {
-                mu,
-                edges: settings.epsilon_edges,
-                torsional: mu * settings.torsional_coefficient,
-                torque_scale: TorqueScale::MaxContactDistance,
+            let eps = epsilon_settings(g, settings);
+            let (result, time_us) = match worker_eps.take() {
+                Some(a) if a.settings == eps => {
+                    if let Some(s) = stats {
+                        s.epsilon_used += 1;
+                    }
+                    (a.result, a.time_us)
+                }
+                other => {
+                    if let (Some(_), Some(s)) = (other, stats) {
+                        s.epsilon_discarded += 1;
+                    }
+                    let t = Instant::now();
+                    let r = ferrari_canny(&g.model, &g.ws.grasp, &eps);
+                    (r, t.elapsed().as_secs_f64() * 1e6)
+                }
             };
-            let t = Instant::now();
-            match ferrari_canny(&g.model, &g.ws.grasp, &eps) {
+            match result {
                 Ok(e) if e.epsilon.is_finite() => g.epsilon = Some((e.epsilon, now)),
                 Ok(_) => g.epsilon = None,
                 Err(e) => {
@@ -1421,7 +1522,9 @@ impl Pipeline {
                     push_note(&mut out.message, &format!("ferrari_canny: {e}"));
                 }
             }
-            out.epsilon_time_us = t.elapsed().as_secs_f64() * 1e6;
+            out.epsilon_time_us = time_us;
+        } else if let (Some(_), Some(s)) = (worker_eps, stats) {
+            s.epsilon_discarded += 1;
         }
         if let Some((e, at)) = g.epsilon {
             out.ferrari_canny = e;
@@ -1459,6 +1562,8 @@ impl Pipeline {
             (Some((_, at)), Some(p)) => now.saturating_duration_since(*at) >= p,
         };
         if due {
+            // The rank-only update left E for now (SUBSPACE_DETAIL).
+            g.ws.ensure_subspace_bases();
             let problem = ForceProblem {
                 external_wrench: wrench,
                 contacts: &g.contacts,
@@ -1526,6 +1631,19 @@ impl Pipeline {
                 }
             }
         }
+    }
+}
+
+/// The ε settings of an evaluation for the active grasp. One μ for the whole
+/// wrench space: the smallest, so ε never overstates the grasp when contacts have
+/// different friction.
+fn epsilon_settings(g: &ActiveGrasp, settings: &PipelineSettings) -> EpsilonSettings {
+    let mu = g.friction.iter().copied().fold(f64::INFINITY, f64::min);
+    EpsilonSettings {
+        mu,
+        edges: settings.epsilon_edges,
+        torsional: mu * settings.torsional_coefficient,
+        torque_scale: TorqueScale::MaxContactDistance,
     }
 }
 
@@ -1942,6 +2060,9 @@ mod tests {
             torsional_coefficient: 0.002,
             contact_set: 7,
         };
+        // The pipeline's updates count the internal forces only (no force stage
+        // here to ask for the basis).
+        grasp.ws.ensure_subspace_bases();
         let mut r = ForceResult::new(&grasp.model);
         for _ in 0..3 {
             let o = stage.solve(&grasp.model, &grasp.ws, &problem, &mut r);
@@ -1951,6 +2072,84 @@ mod tests {
         problem.contact_set = 8;
         stage.solve(&grasp.model, &grasp.ws, &problem, &mut r);
         assert_eq!(stage.builds(), 2);
+    }
+
+    #[test]
+    fn epsilon_evaluated_ahead_is_the_one_due() {
+        // Joint states every 10 ms along a closing motion, ε at most every 35 ms:
+        // the forecast marks the updates where ε falls due, the worker evaluates
+        // them (with at most half its queue waiting it always has the time), and
+        // the outputs equal those of a pipeline without a worker.
+        let run = |prefetch: bool, skip_first: bool| {
+            let mut p = optimizer_pipeline(PipelineSettings {
+                force_period: Some(Duration::from_millis(20)),
+                epsilon_period: Some(Duration::from_millis(35)),
+                ..PipelineSettings::default()
+            });
+            if prefetch {
+                p.enable_prefetch(64).unwrap();
+            }
+            p.set_contacts(&tripod()).unwrap();
+            let t0 = Instant::now();
+            let mut outs = vec![p.update_at(t0).clone()];
+            let names = p.joint_names().to_vec();
+            let q0 = p.joint_positions().to_vec();
+            let msgs: Vec<Vec<f64>> = (1..=20)
+                .map(|k| q0.iter().map(|v| v + 0.004 * k as f64).collect())
+                .collect();
+            let at = |k: usize| t0 + Duration::from_millis(10 * k as u64);
+            // As replay does: up to 8 messages queued ahead of the one applied.
+            let mut queued = 0;
+            for (i, q) in msgs.iter().enumerate() {
+                while prefetch && queued < msgs.len().min(i + 8) {
+                    // One message queued without a time: no forecast for it.
+                    let when = (!(skip_first && queued == 3)).then(|| at(queued + 1));
+                    let seq = queued as u64 + 1;
+                    assert!(p.prefetch_joint_positions_at(&names, &msgs[queued], seq, when));
+                    queued += 1;
+                }
+                p.set_joint_positions(&names, q).unwrap();
+                p.prefetch_retire_before(i as u64 + 1);
+                outs.push(p.update_at(at(i + 1)).clone());
+            }
+            (outs, p.prefetch_stats())
+        };
+        let (want, none) = run(false, false);
+        assert_eq!(none, PrefetchStats::default());
+        let evaluated = want.iter().filter(|o| o.epsilon_evaluated).count();
+        // t = 0, 40, 80, 120, 160, 200 ms.
+        assert_eq!(evaluated, 6);
+        for skip in [false, true] {
+            let (got, stats) = run(true, skip);
+            assert_eq!(stats.used, 20, "{stats:?}");
+            for (a, b) in got.iter().zip(&want) {
+                assert_eq!(a.epsilon_evaluated, b.epsilon_evaluated);
+                assert_eq!(a.ferrari_canny.to_bits(), b.ferrari_canny.to_bits());
+                assert_eq!(a.ferrari_canny_age_s, b.ferrari_canny_age_s);
+                assert_eq!(a.contact_forces, b.contact_forces);
+                assert_eq!(a.internal_forces_dim, b.internal_forces_dim);
+                assert_eq!(a.stiffness, b.stiffness);
+            }
+            if skip {
+                // Message 4 queued without a time: ε due there (40 ms) is evaluated
+                // on the pipeline's thread; the messages queued before that update
+                // keep the forecast's wrong phase (ε at 50 and 90 ms evaluated ahead
+                // for nothing, 80 ms on the pipeline's thread); those queued after
+                // it are right again (120, 160, 200 ms).
+                assert_eq!(
+                    (stats.epsilon_used, stats.epsilon_discarded),
+                    (3, 2),
+                    "{stats:?}"
+                );
+            } else {
+                // All but the first (the update before any message).
+                assert_eq!(
+                    (stats.epsilon_used, stats.epsilon_discarded),
+                    (5, 0),
+                    "{stats:?}"
+                );
+            }
+        }
     }
 
     #[test]

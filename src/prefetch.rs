@@ -9,18 +9,30 @@
 //! whatever the worker guessed. A wrong guess costs the worker's time, never a
 //! different result.
 //!
+//! The worker can also evaluate Ferrari–Canny ε ahead, for the messages where the
+//! pipeline predicts an evaluation falls due (its rate limit applied to the
+//! messages' times): ε is a pure function of the geometry and its settings, so
+//! the pipeline uses the worker's value when its own rule says ε is due there
+//! with the same settings, and evaluates it itself otherwise. Which thread
+//! evaluates is load balancing only: the worker takes an evaluation when it is
+//! not behind (fewer than half its queue waiting), so neither thread idles while
+//! the other has the Qhull work.
+//!
 //! The live node does not use this: it has no messages ahead of the current one.
 //!
 //! [`analysis::update`]: crate::analysis::update
 
-use crate::analysis::{update, GraspStatus, GraspWorkspace};
+use crate::analysis::{update_with, GraspStatus, GraspWorkspace};
 use crate::error::GraspResult;
 use crate::grasp::GraspModel;
+use crate::wrench_space::{ferrari_canny, Epsilon, EpsilonSettings};
 use nalgebra::DVector;
 use std::collections::VecDeque;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::sync::Arc;
 use std::thread::JoinHandle;
+use std::time::Instant;
 
 /// What the speculation did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -31,6 +43,42 @@ pub struct PrefetchStats {
     pub used: u64,
     /// Worker analyses thrown away (joint values or contact set not those analysed).
     pub discarded: u64,
+    /// Ferrari–Canny evaluations done on the worker and used.
+    pub epsilon_used: u64,
+    /// Ferrari–Canny evaluations done on the worker and not used (ε was not due
+    /// there after all, or its settings changed).
+    pub epsilon_discarded: u64,
+}
+
+/// A Ferrari–Canny evaluation done on the worker.
+#[derive(Debug, Clone)]
+pub(crate) struct AheadEpsilon {
+    /// The settings it was evaluated with.
+    pub settings: EpsilonSettings,
+    pub result: GraspResult<Epsilon>,
+    /// Its computation time, µs.
+    pub time_us: f64,
+}
+
+/// One queued analysis, as the pipeline sees it.
+pub(crate) struct InFlight {
+    epoch: u64,
+    seq: u64,
+    q: DVector<f64>,
+    /// The time of the update it is for (the message's), when known.
+    pub at: Option<Instant>,
+    /// Whether ε was predicted due at this update.
+    pub epsilon_due: bool,
+}
+
+/// What [`Prefetcher::take`] hands back.
+pub(crate) struct Taken {
+    pub ws: GraspWorkspace,
+    pub result: GraspResult<GraspStatus>,
+    /// Whether ε was predicted due at this update.
+    pub epsilon_due: bool,
+    /// ε, if the worker evaluated it.
+    pub epsilon: Option<AheadEpsilon>,
 }
 
 struct Job {
@@ -38,12 +86,14 @@ struct Job {
     model: Arc<GraspModel>,
     q: DVector<f64>,
     ws: GraspWorkspace,
+    epsilon: Option<EpsilonSettings>,
 }
 
 struct Done {
     epoch: u64,
     ws: GraspWorkspace,
     result: GraspResult<GraspStatus>,
+    epsilon: Option<AheadEpsilon>,
 }
 
 /// The worker thread and the queue of analyses it owes.
@@ -51,9 +101,11 @@ pub(crate) struct Prefetcher {
     jobs: Option<SyncSender<Job>>,
     done: Receiver<Done>,
     worker: Option<JoinHandle<()>>,
-    /// (contact set, message sequence number, q) of each queued job, oldest first:
-    /// the worker answers in order.
-    in_flight: VecDeque<(u64, u64, DVector<f64>)>,
+    /// Each queued job, oldest first: the worker answers in order.
+    pub(crate) in_flight: VecDeque<InFlight>,
+    /// Jobs the worker has finished (it counts; `stats.queued` minus this is
+    /// how far behind it is).
+    finished: Arc<AtomicU64>,
     /// Workspaces of the current contact set, free for the next job.
     spare: Vec<GraspWorkspace>,
     spare_epoch: u64,
@@ -69,16 +121,38 @@ impl Prefetcher {
         let depth = depth.max(1);
         let (jobs, jobs_rx) = sync_channel::<Job>(depth);
         let (done_tx, done) = sync_channel::<Done>(depth);
+        let finished = Arc::new(AtomicU64::new(0));
+        let finished_w = Arc::clone(&finished);
         let worker = std::thread::Builder::new()
             .name("graspkit-prefetch".into())
             .spawn(move || {
                 for mut job in jobs_rx {
-                    let result = update(&job.model, &mut job.ws, job.q.as_slice());
+                    let result = update_with(
+                        &job.model,
+                        &mut job.ws,
+                        job.q.as_slice(),
+                        crate::pipeline::SUBSPACE_DETAIL,
+                    );
+                    // As the pipeline: ε only after a complete analysis.
+                    let epsilon = match (&result, job.epsilon) {
+                        (Ok(GraspStatus::Ok), Some(settings)) => {
+                            let t = Instant::now();
+                            let result = ferrari_canny(&job.model, &job.ws.grasp, &settings);
+                            Some(AheadEpsilon {
+                                settings,
+                                result,
+                                time_us: t.elapsed().as_secs_f64() * 1e6,
+                            })
+                        }
+                        _ => None,
+                    };
                     let d = Done {
                         epoch: job.epoch,
                         ws: job.ws,
                         result,
+                        epsilon,
                     };
+                    finished_w.fetch_add(1, Ordering::Release);
                     if done_tx.send(d).is_err() {
                         break;
                     }
@@ -89,6 +163,7 @@ impl Prefetcher {
             done,
             worker: Some(worker),
             in_flight: VecDeque::with_capacity(depth),
+            finished,
             spare: Vec::new(),
             spare_epoch: 0,
             predicted: DVector::zeros(nq),
@@ -109,9 +184,29 @@ impl Prefetcher {
         Some(&mut self.predicted)
     }
 
+    /// Whether the worker has time for more than the analyses: fewer than half
+    /// of its queue still to do.
+    pub(crate) fn has_slack(&self) -> bool {
+        let behind = self
+            .stats
+            .queued
+            .saturating_sub(self.finished.load(Ordering::Acquire));
+        behind < (self.depth as u64).div_ceil(2)
+    }
+
     /// Queues the analysis of the predicted joint values for contact set `epoch`,
-    /// those after message `seq`.
-    pub(crate) fn queue(&mut self, epoch: u64, seq: u64, model: &Arc<GraspModel>) {
+    /// those after message `seq` (an update at `at`, if known), with ε evaluated
+    /// ahead when `epsilon` is given; `epsilon_due`: ε is predicted due there
+    /// (whichever thread evaluates it).
+    pub(crate) fn queue(
+        &mut self,
+        epoch: u64,
+        seq: u64,
+        model: &Arc<GraspModel>,
+        at: Option<Instant>,
+        epsilon_due: bool,
+        epsilon: Option<EpsilonSettings>,
+    ) {
         let Some(jobs) = self.jobs.as_ref() else {
             return;
         };
@@ -128,10 +223,16 @@ impl Prefetcher {
             model: Arc::clone(model),
             q: self.predicted.clone(),
             ws,
+            epsilon,
         };
         if jobs.send(job).is_ok() {
-            self.in_flight
-                .push_back((epoch, seq, self.predicted.clone()));
+            self.in_flight.push_back(InFlight {
+                epoch,
+                seq,
+                q: self.predicted.clone(),
+                at,
+                epsilon_due,
+            });
             self.stats.queued += 1;
         } else {
             // The worker is gone (it cannot panic in `update`, but never rely on
@@ -142,11 +243,7 @@ impl Prefetcher {
 
     /// The worker's analysis of `q` for contact set `epoch`, if one was queued.
     /// Older queued analyses are thrown away; later ones stay queued.
-    pub(crate) fn take(
-        &mut self,
-        epoch: u64,
-        q: &DVector<f64>,
-    ) -> Option<(GraspWorkspace, GraspResult<GraspStatus>)> {
+    pub(crate) fn take(&mut self, epoch: u64, q: &DVector<f64>) -> Option<Taken> {
         let same = |a: &DVector<f64>| {
             a.len() == q.len()
                 && a.iter()
@@ -156,33 +253,44 @@ impl Prefetcher {
         let pos = self
             .in_flight
             .iter()
-            .position(|(e, _, a)| *e == epoch && same(a))?;
+            .position(|f| f.epoch == epoch && same(&f.q))?;
         for _ in 0..pos {
             self.in_flight.pop_front();
             let d = self.done.recv().ok()?;
-            self.stats.discarded += 1;
-            self.recycle(d.epoch, d.ws);
+            self.discard(d);
         }
-        self.in_flight.pop_front();
+        let f = self.in_flight.pop_front()?;
         let d = self.done.recv().ok()?;
         debug_assert_eq!(d.epoch, epoch);
         self.stats.used += 1;
-        Some((d.ws, d.result))
+        Some(Taken {
+            ws: d.ws,
+            result: d.result,
+            epsilon_due: f.epsilon_due,
+            epsilon: d.epsilon,
+        })
     }
 
     /// Throws away the queued analyses of messages before `seq`: that message has
     /// been applied, so no later update analyses their joint values (with coalesced
     /// updates most are never asked for, and would fill the queue).
     pub(crate) fn retire_before(&mut self, seq: u64) {
-        while self.in_flight.front().is_some_and(|(_, s, _)| *s < seq) {
+        while self.in_flight.front().is_some_and(|f| f.seq < seq) {
             self.in_flight.pop_front();
             let Ok(d) = self.done.recv() else {
                 self.in_flight.clear();
                 return;
             };
-            self.stats.discarded += 1;
-            self.recycle(d.epoch, d.ws);
+            self.discard(d);
         }
+    }
+
+    fn discard(&mut self, d: Done) {
+        self.stats.discarded += 1;
+        if d.epsilon.is_some() {
+            self.stats.epsilon_discarded += 1;
+        }
+        self.recycle(d.epoch, d.ws);
     }
 
     /// Returns a workspace of contact set `epoch` for reuse.
@@ -195,11 +303,11 @@ impl Prefetcher {
     /// Throws every queued analysis away (the contact set changed).
     pub(crate) fn clear(&mut self) {
         while self.in_flight.pop_front().is_some() {
-            if self.done.recv().is_err() {
+            let Ok(d) = self.done.recv() else {
                 self.in_flight.clear();
                 break;
-            }
-            self.stats.discarded += 1;
+            };
+            self.discard(d);
         }
         self.spare.clear();
     }

@@ -1,7 +1,7 @@
 //! Subspaces of the quasi-static model: controllable internal forces R(P),
 //! rigid-body motions N(P), and SynGrasp's `SGgraspAnalysis` (E, N(J), N(Jᵀ)).
 
-use nalgebra::{DMatrix, DMatrixView, SMatrix, SVD};
+use nalgebra::{Bidiagonal, DMatrix, DMatrixView, SMatrix, SVD};
 
 /// Relative rank tolerance, times machine epsilon.
 ///
@@ -35,7 +35,9 @@ pub struct RangeNull {
     pub singular_values: Vec<f64>,
 }
 
-/// Range and null space of `m` with the tolerance `tol`.
+/// Range and null space of `m` with the tolerance `tol`: the rank is
+/// [`numerical_rank`], the bases are singular vectors of the `rank` largest
+/// singular values.
 ///
 /// A wide matrix is padded with zero rows, so that the decomposition yields a
 /// complete basis of Rⁿ and the null space is exact.
@@ -59,7 +61,7 @@ pub fn range_null(m: &DMatrix<f64>, tol: f64) -> RangeNull {
     let mut order: Vec<usize> = (0..svd.s.len()).collect();
     order.sort_unstable_by(|&i, &k| svd.s[k].total_cmp(&svd.s[i]));
     let sv: Vec<f64> = order.iter().map(|&i| svd.s[i]).collect();
-    let rank = sv.iter().filter(|&&s| s > tol).count();
+    let rank = numerical_rank(m, tol);
     let mut range = DMatrix::zeros(rows, rank);
     for (c, &i) in order.iter().take(rank).enumerate() {
         range.column_mut(c).copy_from(&u.column(i).rows(0, rows));
@@ -81,6 +83,70 @@ pub fn range_null(m: &DMatrix<f64>, tol: f64) -> RangeNull {
     }
 }
 
+/// Numerical rank of `m`: the number of its singular values above `tol`.
+///
+/// Counted without computing the singular values: a Householder
+/// bidiagonalisation B of `m` (backward stable: the singular values of B are
+/// those of `m` up to a few ε·‖m‖), then a Sturm count of the Golub–Kahan form of
+/// B, the 2k × 2k symmetric tridiagonal matrix with zero diagonal and off-diagonal
+/// (d₁, e₁, d₂, …, d_k) whose eigenvalues are ±σᵢ (Demmel & Kahan 1990, Fernando
+/// 1998). This is the one definition of rank in this module: it does not depend on
+/// nalgebra's implicit-shift QR iteration, whose singular values are sometimes
+/// wrong (dimforge/nalgebra#1172), and costs about a tenth of a full SVD.
+/// Allocates (see [`ControllableSubspaces::update_rank`] for the stack path).
+pub fn numerical_rank(m: &DMatrix<f64>, tol: f64) -> usize {
+    if m.is_empty() {
+        return 0;
+    }
+    let scale = m.amax();
+    // Negated so that NaN counts as rank 0 rather than as full rank.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    if !(scale > 0.0) || !(tol >= 0.0) {
+        return 0;
+    }
+    let bd = Bidiagonal::new(m / scale);
+    count_above(
+        bd.diagonal().as_slice(),
+        bd.off_diagonal().as_slice(),
+        tol / scale,
+    )
+}
+
+/// Number of singular values of the bidiagonal matrix with diagonal `d` and
+/// off-diagonal `e` (upper or lower: the same singular values) that are ≥ `x`.
+///
+/// The eigenvalues of the Golub–Kahan matrix T (zero diagonal, off-diagonal
+/// b = (d₁, e₁, d₂, e₂, …, d_k)) are ±σᵢ; the pivots of the LDLᵀ factorisation of
+/// T − x·I, q₁ = −x and qⱼ = −x − bⱼ₋₁² / qⱼ₋₁, have as many negative signs as T
+/// has eigenvalues below x (Sylvester's law of inertia): k + #{σᵢ < x} for x > 0.
+/// A zero pivot is replaced by a tiny negative one, as LAPACK's bisection does.
+fn count_above(d: &[f64], e: &[f64], x: f64) -> usize {
+    let k = d.len();
+    if k == 0 {
+        return 0;
+    }
+    // x = 0 would count every σ ≥ 0; a rank counts σ > 0.
+    let x = x.max(f64::MIN_POSITIVE);
+    let bmax = d.iter().chain(e.iter()).fold(0.0f64, |m, v| m.max(v.abs()));
+    let pivmin = f64::MIN_POSITIVE * bmax.max(1.0).powi(2);
+    let mut negative = 0usize;
+    let mut q = -x;
+    if q < 0.0 {
+        negative += 1;
+    }
+    for j in 1..2 * k {
+        let b = if j % 2 == 1 { d[j / 2] } else { e[j / 2 - 1] };
+        if q.abs() < pivmin {
+            q = -pivmin;
+        }
+        q = -x - b * b / q;
+        if q < 0.0 {
+            negative += 1;
+        }
+    }
+    2 * k - negative
+}
+
 /// Controllable internal forces E = R(P) and rigid-body synergy motions N(P),
 /// updated in place every configuration.
 ///
@@ -98,6 +164,9 @@ pub struct ControllableSubspaces {
     rank: usize,
     singular_values: Vec<f64>,
     class: SvdClass,
+    /// Whether range, null and corange belong to the last P (`update`) or are
+    /// stale (`update_rank`).
+    bases: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -145,22 +214,44 @@ impl ControllableSubspaces {
             rank: 0,
             singular_values: vec![0.0; nz.min(nl).max(nz)],
             class: SvdClass::for_shape(nl, nz),
+            bases: true,
         }
     }
 
+    /// Whether the bases belong to the last update: `false` after
+    /// [`update_rank`](Self::update_rank), which computes the dimensions only.
+    pub fn has_bases(&self) -> bool {
+        self.bases
+    }
+
+    fn assert_bases(&self) {
+        assert!(
+            self.bases,
+            "ControllableSubspaces: bases requested after update_rank (call update)"
+        );
+    }
+
     /// Orthonormal basis of the controllable internal forces E = R(P) (nl × nh).
+    ///
+    /// # Panics
+    /// After [`update_rank`](Self::update_rank) without a later
+    /// [`update`](Self::update) (see [`has_bases`](Self::has_bases)); likewise
+    /// [`rb_zr`](Self::rb_zr) and [`force_zr`](Self::force_zr).
     pub fn internal_forces(&self) -> DMatrixView<'_, f64> {
+        self.assert_bases();
         self.range.columns(0, self.rank)
     }
 
     /// Orthonormal basis of the synergy references moving the object rigidly,
     /// without changing contact forces: Zrb = N(P) (nz × nrb).
     pub fn rb_zr(&self) -> DMatrixView<'_, f64> {
+        self.assert_bases();
         self.null.columns(0, self.null.nrows() - self.rank)
     }
 
     /// Orthonormal basis of N(P)^⊥ (nz × nh): the references that change forces.
     pub fn force_zr(&self) -> DMatrixView<'_, f64> {
+        self.assert_bases();
         self.corange.columns(0, self.rank)
     }
 
@@ -174,28 +265,60 @@ impl ControllableSubspaces {
         self.null.nrows() - self.rank
     }
 
-    /// Recomputes both subspaces for `p` with [`rank_tolerance`].
+    /// Recomputes both subspaces for `p` with [`rank_tolerance`]: the rank by
+    /// [`numerical_rank`]'s count, the bases from an SVD.
     ///
     /// # Performance
     /// No allocation for P up to 36 × 24.
     pub fn update(&mut self, p: &DMatrix<f64>) {
         let tol = rank_tolerance(p);
+        self.rank = self.count_rank(p, tol);
+        self.bases = true;
+        let rank = self.rank;
         match self.class {
-            SvdClass::C9x4 => self.update_9x4(p, tol),
-            SvdClass::C18x4 => self.update_18x4(p, tol),
-            SvdClass::C18x6 => self.update_18x6(p, tol),
-            SvdClass::C36x6 => self.update_36x6(p, tol),
-            SvdClass::C18x12 => self.update_18x12(p, tol),
-            SvdClass::C36x12 => self.update_36x12(p, tol),
-            SvdClass::C20x20 => self.update_20x20(p, tol),
-            SvdClass::C36x24 => self.update_36x24(p, tol),
+            SvdClass::C9x4 => self.update_9x4(p, tol, rank),
+            SvdClass::C18x4 => self.update_18x4(p, tol, rank),
+            SvdClass::C18x6 => self.update_18x6(p, tol, rank),
+            SvdClass::C36x6 => self.update_36x6(p, tol, rank),
+            SvdClass::C18x12 => self.update_18x12(p, tol, rank),
+            SvdClass::C36x12 => self.update_36x12(p, tol, rank),
+            SvdClass::C20x20 => self.update_20x20(p, tol, rank),
+            SvdClass::C36x24 => self.update_36x24(p, tol, rank),
             SvdClass::Dynamic => self.update_dynamic(p, tol),
+        }
+    }
+
+    /// Recomputes the dimensions only (the rank of `p`, as [`update`](Self::update)
+    /// counts it) and marks the bases stale: a bidiagonalisation instead of a full
+    /// SVD with both factors, for callers that need the bases only now and then
+    /// (the pipeline: at force solves).
+    ///
+    /// # Performance
+    /// No allocation for P up to 36 × 24.
+    pub fn update_rank(&mut self, p: &DMatrix<f64>) {
+        self.rank = self.count_rank(p, rank_tolerance(p));
+        self.bases = false;
+    }
+
+    /// [`numerical_rank`] on a stack matrix of the model's size class.
+    fn count_rank(&self, p: &DMatrix<f64>, tol: f64) -> usize {
+        match self.class {
+            SvdClass::C9x4 => rank_9x4(p, tol),
+            SvdClass::C18x4 => rank_18x4(p, tol),
+            SvdClass::C18x6 => rank_18x6(p, tol),
+            SvdClass::C36x6 => rank_36x6(p, tol),
+            SvdClass::C18x12 => rank_18x12(p, tol),
+            SvdClass::C36x12 => rank_36x12(p, tol),
+            SvdClass::C20x20 => rank_20x20(p, tol),
+            SvdClass::C36x24 => rank_36x24(p, tol),
+            SvdClass::Dynamic => numerical_rank(p, tol),
         }
     }
 
     /// The allocating path: [`range_null`] with its checked SVD.
     fn update_dynamic(&mut self, p: &DMatrix<f64>, tol: f64) {
         let rn = range_null(p, tol);
+        debug_assert_eq!(rn.rank, self.rank, "the same count on the same P");
         self.rank = rn.rank;
         self.range.columns_mut(0, rn.rank).copy_from(&rn.range);
         self.corange.columns_mut(0, rn.rank).copy_from(&rn.corange);
@@ -209,7 +332,7 @@ impl ControllableSubspaces {
 
 macro_rules! fixed_svd_update {
     ($name:ident, $r:literal, $c:literal) => {
-        fn $name(&mut self, p: &DMatrix<f64>, tol: f64) {
+        fn $name(&mut self, p: &DMatrix<f64>, tol: f64, rank: usize) {
             const R: usize = $r;
             const C: usize = $c;
             let (nl, nz) = p.shape();
@@ -268,11 +391,12 @@ macro_rules! fixed_svd_update {
             order.sort_unstable_by(|&i, &k| {
                 svd.singular_values[k].total_cmp(&svd.singular_values[i])
             });
-            let rank = order
-                .iter()
-                .filter(|&&i| svd.singular_values[i] > tol)
-                .count();
-            self.rank = rank;
+            // The rank is the Sturm count's (`count_rank`); P has nz singular
+            // values here, so rank ≤ count unless the check above let a broken
+            // factorisation through.
+            if rank > count {
+                return self.update_dynamic(p, tol);
+            }
             for (c, &i) in order.iter().enumerate() {
                 self.singular_values[c] = svd.singular_values[i];
                 if c < rank {
@@ -300,6 +424,41 @@ impl ControllableSubspaces {
     fixed_svd_update!(update_20x20, 20, 20);
     fixed_svd_update!(update_36x24, 36, 24);
 }
+
+/// [`numerical_rank`] of `p` on a stack matrix of a size class (`p` fits: the
+/// class was chosen for its shape). A macro, as the SVD updates: nalgebra's
+/// decompositions need typenum dimensions, which const generics cannot name.
+macro_rules! fixed_rank {
+    ($name:ident, $r:literal, $c:literal) => {
+        fn $name(p: &DMatrix<f64>, tol: f64) -> usize {
+            let (nl, nz) = p.shape();
+            let scale = p.amax();
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(scale > 0.0) || !(tol >= 0.0) {
+                return 0;
+            }
+            // Zero padding adds zero singular values only.
+            let mut a = SMatrix::<f64, $r, $c>::zeros();
+            a.view_mut((0, 0), (nl, nz)).copy_from(p);
+            a /= scale;
+            let bd = Bidiagonal::new(a);
+            count_above(
+                bd.diagonal().as_slice(),
+                bd.off_diagonal().as_slice(),
+                tol / scale,
+            )
+        }
+    };
+}
+
+fixed_rank!(rank_9x4, 9, 4);
+fixed_rank!(rank_18x4, 18, 4);
+fixed_rank!(rank_18x6, 18, 6);
+fixed_rank!(rank_36x6, 36, 6);
+fixed_rank!(rank_18x12, 18, 12);
+fixed_rank!(rank_36x12, 36, 12);
+fixed_rank!(rank_20x20, 20, 20);
+fixed_rank!(rank_36x24, 36, 24);
 
 /// E = R(P) and Zrb = N(P) with [`rank_tolerance`] (allocating convenience form).
 pub fn controllable_subspaces(p: &DMatrix<f64>) -> ControllableSubspaces {
@@ -413,5 +572,84 @@ mod tests {
             assert!(d1 < 1e-9 && d2 < 1e-9, "{nl}×{nz}: {d1:e} {d2:e}");
             assert!((&p * fixed.rb_zr()).amax() < 1e-12);
         }
+    }
+
+    /// A deterministic pseudo-random matrix (entries in [−1, 1)).
+    fn noise(r: usize, c: usize, seed: u64) -> DMatrix<f64> {
+        let mut x = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        DMatrix::from_fn(r, c, |_, _| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        })
+    }
+
+    #[test]
+    fn sturm_count_agrees_with_the_checked_svd() {
+        // Products of random factors with singular values spread over 12 decades:
+        // the count at a threshold between two of them is the number above it.
+        let mut cases = 0;
+        for seed in 0..300u64 {
+            let (m, n) = [(15, 20), (9, 3), (6, 15), (30, 12), (20, 20), (4, 9)][seed as usize % 6];
+            let k = m.min(n);
+            let u = crate::linalg::checked_svd(&noise(m, k, seed)).u;
+            let v = crate::linalg::checked_svd(&noise(n, k, seed + 1000)).u;
+            let sv: Vec<f64> = (0..k)
+                .map(|i| 10f64.powf(-(12.0 * i as f64) / k as f64 + (seed % 7) as f64 - 3.0))
+                .collect();
+            let mut a = DMatrix::zeros(m, n);
+            for (i, s) in sv.iter().enumerate() {
+                a += *s * u.column(i) * v.column(i).transpose();
+            }
+            let exact = crate::linalg::checked_svd(&a).s;
+            for i in 0..k - 1 {
+                // Geometric mean of neighbours: decades away from both.
+                let tol = (sv[i] * sv[i + 1]).sqrt();
+                let want = exact.iter().filter(|&&s| s > tol).count();
+                assert_eq!(want, i + 1, "seed {seed}");
+                assert_eq!(numerical_rank(&a, tol), want, "seed {seed} {m}×{n} i {i}");
+                cases += 1;
+            }
+            assert_eq!(numerical_rank(&a, 0.5 * sv[k - 1]), k);
+            assert_eq!(numerical_rank(&a, 2.0 * sv[0]), 0);
+        }
+        assert!(cases > 1000);
+        // Exact zeros and degenerate inputs.
+        assert_eq!(numerical_rank(&DMatrix::zeros(5, 7), 1e-12), 0);
+        assert_eq!(numerical_rank(&DMatrix::zeros(0, 3), 1e-12), 0);
+        assert_eq!(numerical_rank(&DMatrix::identity(6, 6), 0.0), 6);
+        assert_eq!(numerical_rank(&DMatrix::from_element(3, 5, 1.0), 1e-9), 1);
+        assert_eq!(
+            numerical_rank(&DMatrix::from_element(3, 3, f64::NAN), 1e-9),
+            0
+        );
+    }
+
+    #[test]
+    fn rank_only_update_counts_as_the_full_one() {
+        for &(nl, nz, rank) in &[(9, 4, 3), (15, 20, 9), (30, 20, 8), (40, 30, 7), (15, 4, 4)] {
+            let a = noise(nl, rank, nl as u64);
+            let b = noise(rank, nz, nz as u64 + 7);
+            let p = &a * &b * 1e-3;
+            let mut s = ControllableSubspaces::new(nl, nz);
+            s.update_rank(&p);
+            assert!(!s.has_bases());
+            assert_eq!(s.internal_forces_dim(), rank, "{nl}×{nz}");
+            assert_eq!(s.rigid_body_dim(), nz - rank);
+            s.update(&p);
+            assert!(s.has_bases());
+            assert_eq!(s.internal_forces_dim(), rank);
+            assert!((&p * s.rb_zr()).amax() < 1e-12);
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "bases requested after update_rank")]
+    fn stale_bases_are_not_handed_out() {
+        let p = noise(15, 20, 3);
+        let mut s = ControllableSubspaces::new(15, 20);
+        s.update_rank(&p);
+        let _ = s.internal_forces();
     }
 }

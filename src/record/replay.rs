@@ -140,6 +140,8 @@ impl ReplaySummary {
                 "queued": self.prefetch.queued,
                 "used": self.prefetch.used,
                 "discarded": self.prefetch.discarded,
+                "epsilon_used": self.prefetch.epsilon_used,
+                "epsilon_discarded": self.prefetch.epsilon_discarded,
             },
             "read": self.read.to_json(),
         })
@@ -255,8 +257,8 @@ impl ReplaySummary {
             let p = &self.prefetch;
             let _ = writeln!(
                 o,
-                "  threads   2: {} analyses done ahead, {} used, {} discarded",
-                p.queued, p.used, p.discarded
+                "  threads   2: {} analyses done ahead, {} used, {} discarded; ε {} done ahead and used, {} discarded",
+                p.queued, p.used, p.discarded, p.epsilon_used, p.epsilon_discarded
             );
         }
         let _ = writeln!(
@@ -810,10 +812,18 @@ pub fn replay_with(
                 match map.kind(&a.as_recorded()) {
                     Some((Kind::JointState, _)) => {
                         if let Ok(js) = decode_cdr::<JointState>(&a.data) {
-                            let queued = core.pipeline_mut().prefetch_joint_positions(
+                            // Without a rate limit each joint state is an update at
+                            // its log time (which the ε forecast needs); coalesced
+                            // updates run at slots instead.
+                            let at = core
+                                .min_period()
+                                .is_none()
+                                .then(|| Clock::recorded(base, base_ns, a.log_time).instant);
+                            let queued = core.pipeline_mut().prefetch_joint_positions_at(
                                 &js.name,
                                 &js.position,
                                 a.seq,
+                                at,
                             );
                             if !queued {
                                 // Full: this message again after the next one.
