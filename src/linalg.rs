@@ -227,34 +227,89 @@ pub fn triangular_solve_in_place(t: &DMatrix<f64>, b: &mut DMatrix<f64>, lower: 
     triangular_kernel(tv, bv, n, lower);
 }
 
+/// The triangular sweeps on blocks of 8 rows (the last block shorter) held in
+/// registers: a block first takes the updates of every solved unknown outside it,
+/// in the sweep's order, then solves its own triangle. Each element receives the
+/// same updates in the same order as in the column sweep (`o += (−xⱼ) · tᵢⱼ`,
+/// j ascending for `lower`, descending otherwise; `xⱼ = bⱼ / tⱼⱼ`), so the same
+/// bits, without storing and reloading the right-hand side at each unknown.
 #[inline(always)]
 fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
     if n == 0 {
         return;
     }
+    macro_rules! block {
+        ($f:ident, $bc:ident, $r0:expr, $rows:expr; $($k:literal)*) => {
+            match $rows {
+                $($k => $f::<$k>(t, $bc, n, $r0),)*
+                _ => unreachable!("blocks of at most 8 rows"),
+            }
+        };
+    }
+    let blocks = n.div_ceil(8);
     for bc in b.chunks_exact_mut(n) {
         if lower {
-            for j in 0..n {
-                let col = &t[j * n..(j + 1) * n];
-                let x = bc[j] / col[j];
-                bc[j] = x;
-                let coeff = -x;
-                for (o, &l) in bc[j + 1..].iter_mut().zip(&col[j + 1..]) {
-                    *o += coeff * l;
-                }
+            for k in 0..blocks {
+                let r0 = 8 * k;
+                block!(lower_block, bc, r0, (n - r0).min(8); 1 2 3 4 5 6 7 8);
             }
         } else {
-            for j in (0..n).rev() {
-                let col = &t[j * n..(j + 1) * n];
-                let x = bc[j] / col[j];
-                bc[j] = x;
-                let coeff = -x;
-                for (o, &u) in bc[..j].iter_mut().zip(&col[..j]) {
-                    *o += coeff * u;
-                }
+            for k in (0..blocks).rev() {
+                let r0 = 8 * k;
+                block!(upper_block, bc, r0, (n - r0).min(8); 1 2 3 4 5 6 7 8);
             }
         }
     }
+}
+
+/// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular).
+#[inline(always)]
+fn lower_block<const B: usize>(t: &[f64], bc: &mut [f64], n: usize, r0: usize) {
+    let mut acc: [f64; B] = bc[r0..r0 + B].try_into().expect("a block of the column");
+    for j in 0..r0 {
+        let coeff = -bc[j];
+        let col: &[f64; B] = t[j * n + r0..j * n + r0 + B]
+            .try_into()
+            .expect("a block of the column");
+        for i in 0..B {
+            acc[i] += coeff * col[i];
+        }
+    }
+    for jj in 0..B {
+        let col = &t[(r0 + jj) * n + r0..(r0 + jj) * n + r0 + B];
+        let x = acc[jj] / col[jj];
+        acc[jj] = x;
+        let coeff = -x;
+        for i in jj + 1..B {
+            acc[i] += coeff * col[i];
+        }
+    }
+    bc[r0..r0 + B].copy_from_slice(&acc);
+}
+
+/// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular).
+#[inline(always)]
+fn upper_block<const B: usize>(t: &[f64], bc: &mut [f64], n: usize, r0: usize) {
+    let mut acc: [f64; B] = bc[r0..r0 + B].try_into().expect("a block of the column");
+    for j in (r0 + B..n).rev() {
+        let coeff = -bc[j];
+        let col: &[f64; B] = t[j * n + r0..j * n + r0 + B]
+            .try_into()
+            .expect("a block of the column");
+        for i in 0..B {
+            acc[i] += coeff * col[i];
+        }
+    }
+    for jj in (0..B).rev() {
+        let col = &t[(r0 + jj) * n + r0..(r0 + jj) * n + r0 + B];
+        let x = acc[jj] / col[jj];
+        acc[jj] = x;
+        let coeff = -x;
+        for i in 0..jj {
+            acc[i] += coeff * col[i];
+        }
+    }
+    bc[r0..r0 + B].copy_from_slice(&acc);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -565,6 +620,54 @@ mod tests {
                     let mut dispatched = c0.clone();
                     super::gemm(&mut dispatched, alpha, &a, &b, beta);
                     assert_eq!(dispatched, want, "dispatched {m}×{k}·{k}×{n}");
+                }
+            }
+        }
+    }
+
+    /// The column sweeps the blocked triangular kernel replaced.
+    fn column_sweeps(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
+        for bc in b.chunks_exact_mut(n) {
+            if lower {
+                for j in 0..n {
+                    let col = &t[j * n..(j + 1) * n];
+                    let x = bc[j] / col[j];
+                    bc[j] = x;
+                    for (o, &l) in bc[j + 1..].iter_mut().zip(&col[j + 1..]) {
+                        *o += -x * l;
+                    }
+                }
+            } else {
+                for j in (0..n).rev() {
+                    let col = &t[j * n..(j + 1) * n];
+                    let x = bc[j] / col[j];
+                    bc[j] = x;
+                    for (o, &u) in bc[..j].iter_mut().zip(&col[..j]) {
+                        *o += -x * u;
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn blocked_triangular_kernel_gives_the_column_sweeps_bits() {
+        for n in [1, 2, 5, 6, 7, 8, 9, 15, 16, 17, 20, 24, 31] {
+            for k in [1, 6, 20] {
+                let r = lcg_matrix(n, n, n as u64 * 31 + k as u64, false);
+                let spd = &r * r.transpose() + DMatrix::identity(n, n) * n as f64;
+                let l = nalgebra::Cholesky::new(spd).unwrap().unpack();
+                let u = l.transpose();
+                let b = lcg_matrix(n, k, n as u64 + 5, true);
+                for (t, lower) in [(&l, true), (&u, false)] {
+                    let mut want = b.clone();
+                    column_sweeps(t.as_slice(), want.as_mut_slice(), n, lower);
+                    let mut got = b.clone();
+                    super::triangular_kernel(t.as_slice(), got.as_mut_slice(), n, lower);
+                    assert_eq!(got, want, "n {n} k {k} lower {lower}");
+                    let mut dispatched = b.clone();
+                    super::triangular_solve_in_place(t, &mut dispatched, lower);
+                    assert_eq!(dispatched, want, "dispatched n {n} k {k} lower {lower}");
                 }
             }
         }

@@ -28,7 +28,7 @@ use crate::hand::HandModel;
 use crate::kinematics::{forward_kinematics, HandData};
 pub use crate::optimize::ForceObjective;
 use crate::optimize::{ForceOptimizer, ForceSettings, ForceStatus};
-use crate::prefetch::{AheadEpsilon, PrefetchStats, Prefetcher};
+use crate::prefetch::{Ahead, Forecast, PrefetchStats, Prefetcher};
 use crate::synergy::Synergies;
 use crate::wrench_space::{ferrari_canny, EpsilonSettings, TorqueScale};
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
@@ -598,16 +598,46 @@ impl GraspOutput {
 }
 
 /// 0 for a non-finite value: outputs never carry NaN (the status explains).
-/// The ε rate bound applied ahead of the updates, to the times of the queued
-/// messages: where an evaluation will fall due (if every queued message becomes
-/// an update at its time, as in a fast replay).
+/// A rate bound (ε, force solves) applied ahead of the updates, to the times of
+/// the queued messages: where it will fall due, if every queued message becomes
+/// an update at its time (as in a fast replay).
 #[derive(Debug, Default)]
-struct EpsilonForecast {
-    /// The last predicted evaluation.
+struct RateForecast {
+    /// The last predicted due time.
     last: Option<Instant>,
     /// An update went otherwise than predicted: start again from the real last
-    /// evaluation.
+    /// time, through the updates still queued.
     stale: bool,
+}
+
+impl RateForecast {
+    /// Whether an update at `at` falls due under `period`; `actual`: the real last
+    /// due time, `queued`: the times of the updates queued before this one.
+    fn predict(
+        &mut self,
+        actual: Option<Instant>,
+        queued: &mut dyn Iterator<Item = Instant>,
+        at: Instant,
+        period: Duration,
+    ) -> bool {
+        let is_due = |last: Option<Instant>, t: Instant| {
+            last.is_none_or(|l| t.saturating_duration_since(l) >= period)
+        };
+        if self.stale {
+            self.last = actual;
+            for t in queued {
+                if is_due(self.last, t) {
+                    self.last = Some(t);
+                }
+            }
+            self.stale = false;
+        }
+        let due = is_due(self.last, at);
+        if due {
+            self.last = Some(at);
+        }
+        due
+    }
 }
 
 /// What every update of the pipeline (and of its prefetch worker: the same
@@ -628,6 +658,7 @@ fn finite(v: f64) -> f64 {
 /// rejected one changes nothing.
 fn apply_joint_positions<S: AsRef<str>>(
     lookup: &HashMap<String, usize>,
+    cache: &mut NameCache,
     names: &[S],
     positions: &[f64],
     q: &mut DVector<f64>,
@@ -642,9 +673,10 @@ fn apply_joint_positions<S: AsRef<str>>(
             ),
         ));
     }
+    let index = cache.resolve(lookup, names);
     let mut effect = JointStateEffect::default();
-    for (name, &v) in names.iter().zip(positions) {
-        if lookup.contains_key(name.as_ref()) {
+    for ((i, &v), name) in index.iter().zip(positions).zip(names) {
+        if i.is_some() {
             if !v.is_finite() {
                 return Err(reject(
                     RejectReason::NotFinite,
@@ -656,12 +688,42 @@ fn apply_joint_positions<S: AsRef<str>>(
             effect.unknown += 1;
         }
     }
-    for (name, &v) in names.iter().zip(positions) {
-        if let Some(&i) = lookup.get(name.as_ref()) {
+    for (i, &v) in index.iter().zip(positions) {
+        if let Some(i) = *i {
             q[i] = v;
         }
     }
     Ok(effect)
+}
+
+/// The model joint of each name of the last joint-state message: a stream names
+/// the same joints in the same order in every message, so comparing the names
+/// replaces hashing them (twice per name, at 1 kHz). The lookup is fixed for the
+/// pipeline's life.
+#[derive(Debug, Default)]
+struct NameCache {
+    names: Vec<String>,
+    index: Vec<Option<usize>>,
+}
+
+impl NameCache {
+    fn resolve<S: AsRef<str>>(
+        &mut self,
+        lookup: &HashMap<String, usize>,
+        names: &[S],
+    ) -> &[Option<usize>] {
+        let same = self.names.len() == names.len()
+            && self.names.iter().zip(names).all(|(a, b)| a == b.as_ref());
+        if !same {
+            self.names.clear();
+            self.names
+                .extend(names.iter().map(|n| n.as_ref().to_owned()));
+            self.index.clear();
+            self.index
+                .extend(names.iter().map(|n| lookup.get(n.as_ref()).copied()));
+        }
+        &self.index
+    }
 }
 
 /// The analysed grasp of the current contact set.
@@ -685,6 +747,9 @@ struct ActiveGrasp {
     /// The last Ferrari–Canny ε of this contact set and when.
     epsilon: Option<(f64, Instant)>,
     wrench_out: DVector<f64>,
+    /// The last analysis computed the whole geometry (kinematics included) of
+    /// the current q.
+    geometry_current: bool,
 }
 
 /// Statistics of what a joint-state message did.
@@ -735,6 +800,9 @@ pub struct Pipeline {
     synergies: Synergies,
     settings: PipelineSettings,
     joint_lookup: HashMap<String, usize>,
+    /// Name resolution of the joint states applied, and of those queued ahead.
+    names_applied: NameCache,
+    names_ahead: NameCache,
     joint_names: Vec<String>,
     q: DVector<f64>,
     dq: DVector<f64>,
@@ -745,8 +813,10 @@ pub struct Pipeline {
     contact_sets: u64,
     /// Last Ferrari–Canny evaluation (any contact set): the rate bound is global.
     last_epsilon: Option<Instant>,
-    /// The ε rate bound applied ahead to the queued messages (prefetch).
-    epsilon_forecast: EpsilonForecast,
+    /// The ε and force-solve rate bounds applied ahead to the queued messages
+    /// (prefetch).
+    epsilon_forecast: RateForecast,
+    solve_forecast: RateForecast,
     force_stage: Option<Box<dyn ForceStage>>,
     output: GraspOutput,
     /// Speculative analysis on a second thread (replay), off by default.
@@ -820,6 +890,8 @@ impl Pipeline {
             synergies,
             settings,
             joint_lookup,
+            names_applied: NameCache::default(),
+            names_ahead: NameCache::default(),
             joint_names,
             q,
             dq: DVector::zeros(nq),
@@ -829,7 +901,8 @@ impl Pipeline {
             grasp: None,
             contact_sets: 0,
             last_epsilon: None,
-            epsilon_forecast: EpsilonForecast::default(),
+            epsilon_forecast: RateForecast::default(),
+            solve_forecast: RateForecast::default(),
             force_stage: None,
             output: GraspOutput::new(),
             prefetch: None,
@@ -901,8 +974,9 @@ impl Pipeline {
         }
         if epsilon_changed {
             self.last_epsilon = None;
-            self.epsilon_forecast.stale = true;
         }
+        self.epsilon_forecast.stale = true;
+        self.solve_forecast.stale = true;
         self.settings = settings;
         Ok(())
     }
@@ -959,7 +1033,13 @@ impl Pipeline {
         names: &[S],
         positions: &[f64],
     ) -> Result<JointStateEffect, InputRejection> {
-        apply_joint_positions(&self.joint_lookup, names, positions, &mut self.q)
+        apply_joint_positions(
+            &self.joint_lookup,
+            &mut self.names_applied,
+            names,
+            positions,
+            &mut self.q,
+        )
     }
 
     /// Runs the grasp analysis of the joint states to come on a second thread
@@ -1010,32 +1090,65 @@ impl Pipeline {
         };
         // The rules of `set_joint_positions`; a rejected message leaves the
         // prediction as it was, as it leaves `q`.
-        if apply_joint_positions(&self.joint_lookup, names, positions, predicted).is_err() {
+        if apply_joint_positions(
+            &self.joint_lookup,
+            &mut self.names_ahead,
+            names,
+            positions,
+            predicted,
+        )
+        .is_err()
+        {
             return true;
         }
-        let mut due = false;
-        if let (Some(at), Some(period)) = (at, self.settings.epsilon_period) {
-            let f = &mut self.epsilon_forecast;
-            let is_due = |last: Option<Instant>, t: Instant| {
-                last.is_none_or(|l| t.saturating_duration_since(l) >= period)
-            };
-            if f.stale || p.in_flight.is_empty() {
-                // From the real last evaluation, through the updates queued.
-                f.last = self.last_epsilon;
-                for t in p.in_flight.iter().filter_map(|q| q.at) {
-                    if is_due(f.last, t) {
-                        f.last = Some(t);
-                    }
-                }
-                f.stale = false;
+        let mut forecast = Forecast::default();
+        if let Some(at) = at {
+            if p.in_flight.is_empty() {
+                // Nothing queued: the real last times are the whole story.
+                self.epsilon_forecast.stale = true;
+                self.solve_forecast.stale = true;
             }
-            due = is_due(f.last, at);
-            if due {
-                f.last = Some(at);
+            let times =
+                |p: &Prefetcher| p.in_flight.iter().filter_map(|f| f.at).collect::<Vec<_>>();
+            if let Some(period) = self.settings.epsilon_period {
+                let queued = if self.epsilon_forecast.stale {
+                    times(p)
+                } else {
+                    Vec::new()
+                };
+                forecast.epsilon_due = self.epsilon_forecast.predict(
+                    self.last_epsilon,
+                    &mut queued.into_iter(),
+                    at,
+                    period,
+                );
+            }
+            if self.settings.optimize_forces && self.force_stage.is_some() {
+                forecast.solve_due = match self.settings.force_period {
+                    None => true,
+                    Some(period) => {
+                        let queued = if self.solve_forecast.stale {
+                            times(p)
+                        } else {
+                            Vec::new()
+                        };
+                        self.solve_forecast.predict(
+                            g.last_solve.as_ref().map(|(_, t)| *t),
+                            &mut queued.into_iter(),
+                            at,
+                            period,
+                        )
+                    }
+                };
+            }
+            if (forecast.epsilon_due || forecast.solve_due) && p.has_slack() {
+                forecast.bases = forecast.solve_due;
+                forecast.epsilon = forecast
+                    .epsilon_due
+                    .then(|| epsilon_settings(g, &self.settings));
             }
         }
-        let ahead = (due && p.has_slack()).then(|| epsilon_settings(g, &self.settings));
-        p.queue(g.model_id, seq, &g.model, at, due, ahead);
+        p.queue(g.model_id, seq, &g.model, at, forecast);
         true
     }
 
@@ -1057,6 +1170,7 @@ impl Pipeline {
             p.clear();
         }
         self.epsilon_forecast.stale = true;
+        self.solve_forecast.stale = true;
     }
 
     /// Sets the external wrench on the object (N, N·m).
@@ -1196,6 +1310,7 @@ impl Pipeline {
             last_solve: None,
             epsilon: None,
             wrench_out: DVector::zeros(6),
+            geometry_current: false,
         });
         Ok(())
     }
@@ -1333,17 +1448,6 @@ impl Pipeline {
             .extend(self.z.iter().map(|v| finite(*v)));
         out.clear_analysis();
         out.link_segments.clear();
-        // q is finite (inputs are checked), so this cannot fail; links stay empty if
-        // it ever did.
-        if forward_kinematics(&self.hand, &mut self.kin, self.q.as_slice()).is_ok() {
-            out.link_segments
-                .extend(self.kin.link_segments.iter().map(|(a, b)| {
-                    [
-                        [finite(a.x), finite(a.y), finite(a.z)],
-                        [finite(b.x), finite(b.y), finite(b.z)],
-                    ]
-                }));
-        }
         match self.grasp.as_mut() {
             None => {
                 out.contacts.clear();
@@ -1353,13 +1457,18 @@ impl Pipeline {
             Some(g) => {
                 out.contacts.clone_from(&g.contacts);
                 let (analysed, ahead) = Self::analyse(g, &self.q, self.prefetch.as_mut(), out);
+                // The analysis ran the kinematics of this q (here or on the worker:
+                // the same numbers) unless its geometry failed.
+                if g.geometry_current {
+                    link_segments(&g.ws.grasp.kin, &mut out.link_segments);
+                }
+                let mut ahead = ahead.unwrap_or_default();
                 if !analysed {
-                    // No ε here, whatever was predicted.
-                    if let Some((due, worker_eps)) = ahead {
-                        self.epsilon_forecast.stale |= due;
-                        if let (Some(_), Some(p)) = (worker_eps, self.prefetch.as_mut()) {
-                            p.stats.epsilon_discarded += 1;
-                        }
+                    // No ε and no solve here, whatever was predicted.
+                    self.epsilon_forecast.stale |= ahead.forecast.epsilon_due;
+                    self.solve_forecast.stale |= ahead.forecast.solve_due;
+                    if let (Some(_), Some(p)) = (ahead.epsilon, self.prefetch.as_mut()) {
+                        p.stats.epsilon_discarded += 1;
                     }
                 } else {
                     Self::epsilon(
@@ -1368,11 +1477,12 @@ impl Pipeline {
                         &mut self.last_epsilon,
                         now,
                         out,
-                        ahead,
+                        &mut ahead,
                         &mut self.epsilon_forecast,
                         self.prefetch.as_mut().map(|p| &mut p.stats),
                     );
-                    Self::forces(
+                    let had_bases = g.ws.subspaces.has_bases();
+                    let solved = Self::forces(
                         g,
                         &self.settings,
                         &self.wrench,
@@ -1380,22 +1490,37 @@ impl Pipeline {
                         now,
                         out,
                     );
+                    if solved != ahead.forecast.solve_due {
+                        self.solve_forecast.stale = true;
+                    }
+                    if let (true, true, Some(p)) = (solved, had_bases, self.prefetch.as_mut()) {
+                        // The pipeline's own updates count the dimensions only.
+                        p.stats.bases_used += 1;
+                    }
                 }
             }
         }
+        if !self.grasp.as_ref().is_some_and(|g| g.geometry_current) {
+            // q is finite (inputs are checked), so this cannot fail; links stay
+            // empty if it ever did.
+            if forward_kinematics(&self.hand, &mut self.kin, self.q.as_slice()).is_ok() {
+                link_segments(&self.kin, &mut self.output.link_segments);
+            }
+        }
+        let out = &mut self.output;
         out.compute_time_us = t0.elapsed().as_secs_f64() * 1e6;
         &self.output
     }
 
     /// The grasp analysis; `true` when it is complete (status `Ok`). With the
-    /// worker's analysis, also whether ε was predicted due here and the worker's
-    /// ε, if it evaluated one.
+    /// worker's analysis, also what was predicted for this update and what the
+    /// worker did of it.
     fn analyse(
         g: &mut ActiveGrasp,
         q: &DVector<f64>,
         prefetch: Option<&mut Prefetcher>,
         out: &mut GraspOutput,
-    ) -> (bool, Option<(bool, Option<AheadEpsilon>)>) {
+    ) -> (bool, Option<Ahead>) {
         let taken = prefetch.and_then(|p| Some((p.take(g.model_id, q)?, p)));
         let (result, ahead) = match taken {
             Some((mut t, p)) => {
@@ -1403,13 +1528,14 @@ impl Pipeline {
                 // `update` would give here.
                 std::mem::swap(&mut g.ws, &mut t.ws);
                 p.recycle(g.model_id, t.ws);
-                (t.result, Some((t.epsilon_due, t.epsilon)))
+                (t.result, Some(t.ahead))
             }
             None => (
                 update_with(&g.model, &mut g.ws, q.as_slice(), SUBSPACE_DETAIL),
                 None,
             ),
         };
+        g.geometry_current = result.is_ok();
         let status = match result {
             Ok(s) => s,
             Err(e) => {
@@ -1474,7 +1600,8 @@ impl Pipeline {
     /// Ferrari–Canny ε at most once per `epsilon_period` (Qhull allocates and takes
     /// 0.2–1 ms: too slow for every update of a 1 kHz stream). `ahead`: whether
     /// the prefetch predicted ε due at this update, and the worker's evaluation
-    /// if it made one (used when ε is due with the same settings: the same value).
+    /// if it made one (used when ε is due with the same settings: the same value);
+    /// a wrong prediction makes `forecast` start again.
     #[allow(clippy::too_many_arguments)]
     fn epsilon(
         g: &mut ActiveGrasp,
@@ -1482,11 +1609,12 @@ impl Pipeline {
         last: &mut Option<Instant>,
         now: Instant,
         out: &mut GraspOutput,
-        ahead: Option<(bool, Option<AheadEpsilon>)>,
-        forecast: &mut EpsilonForecast,
+        ahead: &mut Ahead,
+        forecast: &mut RateForecast,
         stats: Option<&mut PrefetchStats>,
     ) {
-        let (predicted, mut worker_eps) = ahead.unwrap_or((false, None));
+        let predicted = ahead.forecast.epsilon_due;
+        let mut worker_eps = ahead.epsilon.take();
         let Some(period) = settings.epsilon_period else {
             return;
         };
@@ -1534,7 +1662,7 @@ impl Pipeline {
 
     /// The force stage, at most once per `force_period` (the first update of a
     /// contact set always solves); between solves the last result is reported
-    /// with its age.
+    /// with its age. `true` when it solved.
     fn forces(
         g: &mut ActiveGrasp,
         settings: &PipelineSettings,
@@ -1542,27 +1670,28 @@ impl Pipeline {
         stage: Option<&mut (dyn ForceStage + 'static)>,
         now: Instant,
         out: &mut GraspOutput,
-    ) {
+    ) -> bool {
         if !settings.optimize_forces {
             push_note(
                 &mut out.message,
                 "contact forces not computed: force optimisation is off",
             );
-            return;
+            return false;
         }
         let Some(stage) = stage else {
             push_note(
                 &mut out.message,
                 "contact forces not computed: no force optimiser in this build",
             );
-            return;
+            return false;
         };
         let due = match (&g.last_solve, settings.force_period) {
             (None, _) | (_, None) => true,
             (Some((_, at)), Some(p)) => now.saturating_duration_since(*at) >= p,
         };
         if due {
-            // The rank-only update left E for now (SUBSPACE_DETAIL).
+            // The rank-only update left E for now (SUBSPACE_DETAIL), unless the
+            // worker computed it ahead.
             g.ws.ensure_subspace_bases();
             let problem = ForceProblem {
                 external_wrench: wrench,
@@ -1594,7 +1723,7 @@ impl Pipeline {
         }
         out.force_solve_time_us = finite(g.force.solve_time_us);
         let Some((outcome, at)) = &g.last_solve else {
-            return;
+            return due;
         };
         match outcome {
             ForceOutcome::Infeasible(why) => {
@@ -1631,6 +1760,7 @@ impl Pipeline {
                 }
             }
         }
+        due
     }
 }
 
@@ -1645,6 +1775,16 @@ fn epsilon_settings(g: &ActiveGrasp, settings: &PipelineSettings) -> EpsilonSett
         torsional: mu * settings.torsional_coefficient,
         torque_scale: TorqueScale::MaxContactDistance,
     }
+}
+
+/// The links of `kin` as output segments.
+fn link_segments(kin: &HandData, out: &mut Vec<[[f64; 3]; 2]>) {
+    out.extend(kin.link_segments.iter().map(|(a, b)| {
+        [
+            [finite(a.x), finite(a.y), finite(a.z)],
+            [finite(b.x), finite(b.y), finite(b.z)],
+        ]
+    }));
 }
 
 /// Appends a note to a status message ("; " between notes).
@@ -2130,6 +2270,12 @@ mod tests {
                 assert_eq!(a.internal_forces_dim, b.internal_forces_dim);
                 assert_eq!(a.stiffness, b.stiffness);
             }
+            // Solves at 0 (the update before any message), 20, 40, … 200 ms: the
+            // worker computed the bases of all but the first; with message 4 (a
+            // solve at 40 ms) queued without a time, the solve forecast is out of
+            // phase for the messages queued before it (50 … 110 ms), and right
+            // again for 120 … 200 ms.
+            assert_eq!(stats.bases_used, if skip { 6 } else { 10 }, "{stats:?}");
             if skip {
                 // Message 4 queued without a time: ε due there (40 ms) is evaluated
                 // on the pipeline's thread; the messages queued before that update

@@ -9,14 +9,15 @@
 //! whatever the worker guessed. A wrong guess costs the worker's time, never a
 //! different result.
 //!
-//! The worker can also evaluate Ferrari–Canny ε ahead, for the messages where the
-//! pipeline predicts an evaluation falls due (its rate limit applied to the
-//! messages' times): ε is a pure function of the geometry and its settings, so
-//! the pipeline uses the worker's value when its own rule says ε is due there
-//! with the same settings, and evaluates it itself otherwise. Which thread
-//! evaluates is load balancing only: the worker takes an evaluation when it is
-//! not behind (fewer than half its queue waiting), so neither thread idles while
-//! the other has the Qhull work.
+//! The worker can also do ahead what the rate-limited stages of an update need,
+//! for the messages where the pipeline predicts they fall due (the rate limits
+//! applied to the messages' times): Ferrari–Canny ε, and the subspace bases a
+//! force solve needs (the updates count only their dimensions). Both are pure
+//! functions of the analysis and their settings, so the pipeline uses the
+//! worker's results when its own rules say they are due there (ε: with the same
+//! settings), and computes them itself otherwise. Which thread computes is load
+//! balancing only: the worker takes the extra work when it is not behind (fewer
+//! than half its queue waiting), so neither thread idles while the other has it.
 //!
 //! The live node does not use this: it has no messages ahead of the current one.
 //!
@@ -48,6 +49,8 @@ pub struct PrefetchStats {
     /// Ferrari–Canny evaluations done on the worker and not used (ε was not due
     /// there after all, or its settings changed).
     pub epsilon_discarded: u64,
+    /// Force solves whose subspace bases the worker computed.
+    pub bases_used: u64,
 }
 
 /// A Ferrari–Canny evaluation done on the worker.
@@ -60,6 +63,19 @@ pub(crate) struct AheadEpsilon {
     pub time_us: f64,
 }
 
+/// What the pipeline predicted for one queued update, and asks the worker to do.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Forecast {
+    /// ε falls due at this update.
+    pub epsilon_due: bool,
+    /// A force solve falls due at this update.
+    pub solve_due: bool,
+    /// Evaluate ε with these settings.
+    pub epsilon: Option<EpsilonSettings>,
+    /// Compute the subspace bases.
+    pub bases: bool,
+}
+
 /// One queued analysis, as the pipeline sees it.
 pub(crate) struct InFlight {
     epoch: u64,
@@ -67,16 +83,21 @@ pub(crate) struct InFlight {
     q: DVector<f64>,
     /// The time of the update it is for (the message's), when known.
     pub at: Option<Instant>,
-    /// Whether ε was predicted due at this update.
-    pub epsilon_due: bool,
+    pub forecast: Forecast,
 }
 
 /// What [`Prefetcher::take`] hands back.
 pub(crate) struct Taken {
     pub ws: GraspWorkspace,
     pub result: GraspResult<GraspStatus>,
-    /// Whether ε was predicted due at this update.
-    pub epsilon_due: bool,
+    /// The worker's part of the update beyond the analysis.
+    pub ahead: Ahead,
+}
+
+/// What was predicted for an update and what the worker did of it.
+#[derive(Debug, Default)]
+pub(crate) struct Ahead {
+    pub forecast: Forecast,
     /// ε, if the worker evaluated it.
     pub epsilon: Option<AheadEpsilon>,
 }
@@ -86,7 +107,7 @@ struct Job {
     model: Arc<GraspModel>,
     q: DVector<f64>,
     ws: GraspWorkspace,
-    epsilon: Option<EpsilonSettings>,
+    forecast: Forecast,
 }
 
 struct Done {
@@ -133,8 +154,12 @@ impl Prefetcher {
                         job.q.as_slice(),
                         crate::pipeline::SUBSPACE_DETAIL,
                     );
-                    // As the pipeline: ε only after a complete analysis.
-                    let epsilon = match (&result, job.epsilon) {
+                    // As the pipeline: ε and the bases only after a complete
+                    // analysis.
+                    if job.forecast.bases && matches!(result, Ok(GraspStatus::Ok)) {
+                        job.ws.ensure_subspace_bases();
+                    }
+                    let epsilon = match (&result, job.forecast.epsilon) {
                         (Ok(GraspStatus::Ok), Some(settings)) => {
                             let t = Instant::now();
                             let result = ferrari_canny(&job.model, &job.ws.grasp, &settings);
@@ -195,17 +220,15 @@ impl Prefetcher {
     }
 
     /// Queues the analysis of the predicted joint values for contact set `epoch`,
-    /// those after message `seq` (an update at `at`, if known), with ε evaluated
-    /// ahead when `epsilon` is given; `epsilon_due`: ε is predicted due there
-    /// (whichever thread evaluates it).
+    /// those after message `seq` (an update at `at`, if known), with the extra
+    /// work of `forecast`.
     pub(crate) fn queue(
         &mut self,
         epoch: u64,
         seq: u64,
         model: &Arc<GraspModel>,
         at: Option<Instant>,
-        epsilon_due: bool,
-        epsilon: Option<EpsilonSettings>,
+        forecast: Forecast,
     ) {
         let Some(jobs) = self.jobs.as_ref() else {
             return;
@@ -223,7 +246,7 @@ impl Prefetcher {
             model: Arc::clone(model),
             q: self.predicted.clone(),
             ws,
-            epsilon,
+            forecast,
         };
         if jobs.send(job).is_ok() {
             self.in_flight.push_back(InFlight {
@@ -231,7 +254,7 @@ impl Prefetcher {
                 seq,
                 q: self.predicted.clone(),
                 at,
-                epsilon_due,
+                forecast,
             });
             self.stats.queued += 1;
         } else {
@@ -266,8 +289,10 @@ impl Prefetcher {
         Some(Taken {
             ws: d.ws,
             result: d.result,
-            epsilon_due: f.epsilon_due,
-            epsilon: d.epsilon,
+            ahead: Ahead {
+                forecast: f.forecast,
+                epsilon: d.epsilon,
+            },
         })
     }
 

@@ -142,6 +142,7 @@ impl ReplaySummary {
                 "discarded": self.prefetch.discarded,
                 "epsilon_used": self.prefetch.epsilon_used,
                 "epsilon_discarded": self.prefetch.epsilon_discarded,
+                "bases_used": self.prefetch.bases_used,
             },
             "read": self.read.to_json(),
         })
@@ -257,8 +258,8 @@ impl ReplaySummary {
             let p = &self.prefetch;
             let _ = writeln!(
                 o,
-                "  threads   2: {} analyses done ahead, {} used, {} discarded; ε {} done ahead and used, {} discarded",
-                p.queued, p.used, p.discarded, p.epsilon_used, p.epsilon_discarded
+                "  threads   2: {} analyses done ahead, {} used, {} discarded; ε {} done ahead and used, {} discarded; bases of {} solves done ahead",
+                p.queued, p.used, p.discarded, p.epsilon_used, p.epsilon_discarded, p.bases_used
             );
         }
         let _ = writeln!(
