@@ -302,16 +302,19 @@ impl ControllableSubspaces {
 
     /// [`numerical_rank`] on a stack matrix of the model's size class.
     fn count_rank(&self, p: &DMatrix<f64>, tol: f64) -> usize {
-        match self.class {
-            SvdClass::C9x4 => rank_9x4(p, tol),
-            SvdClass::C18x4 => rank_18x4(p, tol),
-            SvdClass::C18x6 => rank_18x6(p, tol),
-            SvdClass::C36x6 => rank_36x6(p, tol),
-            SvdClass::C18x12 => rank_18x12(p, tol),
-            SvdClass::C36x12 => rank_36x12(p, tol),
-            SvdClass::C20x20 => rank_20x20(p, tol),
-            SvdClass::C36x24 => rank_36x24(p, tol),
-            SvdClass::Dynamic => numerical_rank(p, tol),
+        let (nl, nz) = p.shape();
+        match (nl.max(nz), nl.min(nz)) {
+            (r, c) if r <= 9 && c <= 4 => rank_9x4(p, tol),
+            (r, c) if r <= 18 && c <= 4 => rank_18x4(p, tol),
+            (r, c) if r <= 18 && c <= 6 => rank_18x6(p, tol),
+            (r, c) if r <= 36 && c <= 6 => rank_36x6(p, tol),
+            (r, c) if r <= 18 && c <= 12 => rank_18x12(p, tol),
+            // A fully actuated 20-joint hand with 5 hard contacts (P 15 × 20).
+            (r, c) if r <= 20 && c <= 15 => rank_20x15(p, tol),
+            (r, c) if r <= 36 && c <= 12 => rank_36x12(p, tol),
+            (r, c) if r <= 20 && c <= 20 => rank_20x20(p, tol),
+            (r, c) if r <= 36 && c <= 24 => rank_36x24(p, tol),
+            _ => numerical_rank(p, tol),
         }
     }
 
@@ -425,9 +428,12 @@ impl ControllableSubspaces {
     fixed_svd_update!(update_36x24, 36, 24);
 }
 
-/// [`numerical_rank`] of `p` on a stack matrix of a size class (`p` fits: the
-/// class was chosen for its shape). A macro, as the SVD updates: nalgebra's
-/// decompositions need typenum dimensions, which const generics cannot name.
+/// [`numerical_rank`] of `p` on an R × C stack matrix (R ≥ C), `p` or its
+/// transpose, whichever is tall (`p` fits: the class was chosen for its shape):
+/// the bidiagonalisation of the tall shape is the cheaper, and the smallest class
+/// that fits is taken (classes of their own, not the SVD's: no padding block is
+/// needed for a count). A macro, as the SVD updates: nalgebra's decompositions
+/// need typenum dimensions, which const generics cannot name.
 macro_rules! fixed_rank {
     ($name:ident, $r:literal, $c:literal) => {
         fn $name(p: &DMatrix<f64>, tol: f64) -> usize {
@@ -439,7 +445,11 @@ macro_rules! fixed_rank {
             }
             // Zero padding adds zero singular values only.
             let mut a = SMatrix::<f64, $r, $c>::zeros();
-            a.view_mut((0, 0), (nl, nz)).copy_from(p);
+            if nl >= nz {
+                a.view_mut((0, 0), (nl, nz)).copy_from(p);
+            } else {
+                a.view_mut((0, 0), (nz, nl)).tr_copy_from(p);
+            }
             a /= scale;
             let bd = Bidiagonal::new(a);
             count_above(
@@ -456,6 +466,7 @@ fixed_rank!(rank_18x4, 18, 4);
 fixed_rank!(rank_18x6, 18, 6);
 fixed_rank!(rank_36x6, 36, 6);
 fixed_rank!(rank_18x12, 18, 12);
+fixed_rank!(rank_20x15, 20, 15);
 fixed_rank!(rank_36x12, 36, 12);
 fixed_rank!(rank_20x20, 20, 20);
 fixed_rank!(rank_36x24, 36, 24);

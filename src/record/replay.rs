@@ -323,6 +323,9 @@ struct Owned {
     log_time: u64,
     publish_time: u64,
     data: Vec<u8>,
+    /// The joint state decoded when it was queued for analysis ahead (decoded
+    /// once, not again when it is fed).
+    joint_state: Option<JointState>,
 }
 
 impl Owned {
@@ -335,6 +338,7 @@ impl Owned {
             log_time: m.log_time,
             publish_time: m.publish_time,
             data: m.data.to_vec(),
+            joint_state: None,
         }
     }
 
@@ -666,7 +670,10 @@ pub fn replay_with(
     let mut ahead: VecDeque<Owned> = VecDeque::new();
     let mut queued_upto = 0u64;
     let depth = options.prefetch;
-    let mut handle = |m: RecordedMessage<'_>, seq: u64, ahead: &VecDeque<Owned>| {
+    let mut handle = |m: RecordedMessage<'_>,
+                      seq: u64,
+                      decoded: Option<JointState>,
+                      ahead: &mut VecDeque<Owned>| {
         'message: {
             seen += 1;
             if seen.is_multiple_of(1024) {
@@ -736,7 +743,10 @@ pub fn replay_with(
             }
             macro_rules! feed {
                 ($t:ty, $on:ident, $variant:ident) => {
-                    match decode_cdr::<$t>(m.data) {
+                    feed!($t, $on, $variant, decode_cdr::<$t>(m.data))
+                };
+                ($t:ty, $on:ident, $variant:ident, $decoded:expr) => {
+                    match $decoded {
                         Ok(msg) => {
                             if let Some(t) = tap.as_deref_mut() {
                                 t.input(&clock, topic, InputMessage::$variant(&msg));
@@ -757,7 +767,12 @@ pub fn replay_with(
                 };
             }
             match kind {
-                Kind::JointState => feed!(JointState, on_joint_state, JointState),
+                Kind::JointState => feed!(
+                    JointState,
+                    on_joint_state,
+                    JointState,
+                    decoded.map_or_else(|| decode_cdr::<JointState>(m.data), Ok)
+                ),
                 Kind::Contacts => feed!(HandContactArray, on_contacts, Contacts),
                 Kind::Wrench => feed!(WrenchStamped, on_wrench, Wrench),
                 Kind::Gazebo => feed!(GzContacts, on_gz_contacts, Gazebo),
@@ -806,13 +821,16 @@ pub fn replay_with(
             if depth > 0 {
                 core.pipeline_mut().prefetch_retire_before(seq);
             }
-            for a in ahead.iter() {
+            for a in ahead.iter_mut() {
                 if a.seq <= queued_upto {
                     continue;
                 }
                 match map.kind(&a.as_recorded()) {
                     Some((Kind::JointState, _)) => {
-                        if let Ok(js) = decode_cdr::<JointState>(&a.data) {
+                        if a.joint_state.is_none() {
+                            a.joint_state = decode_cdr::<JointState>(&a.data).ok();
+                        }
+                        if let Some(js) = a.joint_state.as_ref() {
                             // Without a rate limit each joint state is an update at
                             // its log time (which the ε forecast needs); coalesced
                             // updates run at slots instead.
@@ -849,18 +867,20 @@ pub fn replay_with(
             return;
         }
         if depth == 0 {
-            handle(m, 0, &ahead);
+            handle(m, 0, None, &mut ahead);
             return;
         }
         read_seq += 1;
         ahead.push_back(Owned::from(&m, read_seq));
         if ahead.len() > depth {
-            let front = ahead.pop_front().expect("not empty");
-            handle(front.as_recorded(), front.seq, &ahead);
+            let mut front = ahead.pop_front().expect("not empty");
+            let decoded = front.joint_state.take();
+            handle(front.as_recorded(), front.seq, decoded, &mut ahead);
         }
     })?;
-    while let Some(front) = ahead.pop_front() {
-        handle(front.as_recorded(), front.seq, &ahead);
+    while let Some(mut front) = ahead.pop_front() {
+        let decoded = front.joint_state.take();
+        handle(front.as_recorded(), front.seq, decoded, &mut ahead);
     }
     progress(seen);
     summary.skipped += skipped_unread;
