@@ -171,6 +171,59 @@ impl std::str::FromStr for ParticularSolution {
     }
 }
 
+/// Iterative refinement of clarabel's KKT solves
+/// ([`ForceSettings::iterative_refinement`]).
+///
+/// clarabel factors a regularised KKT matrix (a static shift of 1e-8 on its
+/// diagonal, needed because the cost has no quadratic term) and by default
+/// refines every solve with it against the unshifted matrix. That refinement
+/// is a third of a margin solve's instructions (3.01 M → 2.04 M per
+/// solve on the replay benchmark's grasp, callgrind; `examples/force_tuning.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Refinement {
+    /// Off for [`ForceObjective::Margin`], on for the other objectives; a
+    /// margin solve that clarabel does not finish (numerical error,
+    /// insufficient progress, iteration limit, a point with reduced accuracy) is
+    /// solved again with refinement on. Default.
+    ///
+    /// Measured on the replay benchmark's grasp (paradigmatic hand, 5
+    /// fingertip contacts, 300 configurations along Santello synergy 1, with and
+    /// without a load): the same iterations and statuses, the same residuals
+    /// (primal 2.0e-11 vs 2.1e-11, dual 8.9e-11, relative gap 1.0e-8, largest
+    /// cone or bound violation 5.0e-10 vs 4.9e-10 N), the margin within 5e-10 N
+    /// and λ within 2.3e-7 N of the refined solve: the refined solve itself lies
+    /// 4.8e-4 N (λ) and 6e-8 N (margin) from a solve at 1e-11 tolerances, so the
+    /// difference is far below the optimum's own accuracy. Without refinement
+    /// `min_torque` ends in `NumericalError` or `InsufficientProgress` on some
+    /// grasps of the test suite, so it keeps it.
+    #[default]
+    Auto,
+    /// Always on (clarabel's default).
+    On,
+    /// Always off.
+    Off,
+}
+
+impl Refinement {
+    /// The name used in reports (`auto`, `on`, `off`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Refinement::Auto => "auto",
+            Refinement::On => "on",
+            Refinement::Off => "off",
+        }
+    }
+
+    /// Whether the first solve of `objective` refines.
+    pub fn enabled_for(self, objective: ForceObjective) -> bool {
+        match self {
+            Refinement::Auto => objective != ForceObjective::Margin,
+            Refinement::On => true,
+            Refinement::Off => false,
+        }
+    }
+}
+
 /// Errors: input that does not describe a valid force problem. An infeasible
 /// problem is not an error but a [`ForceStatus`].
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -248,11 +301,10 @@ pub struct ForceSettings {
     pub tol_feas: f64,
     /// clarabel's iteration limit. Default 100.
     pub max_iter: u32,
-    /// clarabel's iterative refinement of each KKT solve. Default on (clarabel's
-    /// default). Off saves about 40 % of the solve time on fingertip grasps, but
-    /// then `min_torque` on some of the test suite's grasps ends in clarabel's
-    /// `NumericalError` / `InsufficientProgress`.
-    pub iterative_refinement: bool,
+    /// clarabel's iterative refinement of each KKT solve. Default
+    /// [`Refinement::Auto`]: off for the margin objective (a third of its cost,
+    /// no loss of accuracy measured), on for the others.
+    pub iterative_refinement: Refinement,
     /// Time limit per solve, seconds (infinite: none). Default infinite.
     pub time_limit: f64,
 }
@@ -272,7 +324,7 @@ impl Default for ForceSettings {
             tol_gap_rel: 1e-8,
             tol_feas: 1e-8,
             max_iter: 100,
-            iterative_refinement: true,
+            iterative_refinement: Refinement::Auto,
             time_limit: f64::INFINITY,
         }
     }
@@ -378,7 +430,7 @@ impl ForceSettings {
             .tol_gap_abs(self.tol_gap_abs)
             .tol_gap_rel(self.tol_gap_rel)
             .tol_feas(self.tol_feas)
-            .iterative_refinement_enable(self.iterative_refinement)
+            .iterative_refinement_enable(self.iterative_refinement.enabled_for(self.objective))
             .build()
             .unwrap_or_default()
     }
@@ -461,7 +513,7 @@ impl ForceSettingsBuilder {
     );
     setter!(
         /// Sets [`ForceSettings::iterative_refinement`].
-        iterative_refinement: bool
+        iterative_refinement: Refinement
     );
     setter!(
         /// Sets [`ForceSettings::time_limit`] (seconds).
@@ -617,7 +669,8 @@ pub struct ForceSolution {
     pub friction_margin: f64,
     /// clarabel accepted the point only at its reduced tolerances.
     pub reduced_accuracy: bool,
-    /// Interior-point iterations.
+    /// Interior-point iterations (of both solves when a solve without
+    /// refinement was repeated with it: [`ForceOptimizer::refinement_retries`]).
     pub iterations: u32,
     /// Time of the whole solve (λ₀, data update, clarabel, post-processing).
     pub solve_time: Duration,
@@ -707,6 +760,8 @@ pub struct ForceOptimizer {
     clarabel_settings: DefaultSettings<f64>,
     structure: Option<Structure>,
     builds: usize,
+    /// Solves repeated with refinement on ([`Refinement::Auto`]).
+    refinement_retries: usize,
     /// Contact models of the model the optimiser was built for.
     kinds: Vec<ContactType>,
     /// Slack coefficients on λ, one row per constraint row (m × nl).
@@ -772,6 +827,7 @@ impl ForceOptimizer {
             settings,
             structure: None,
             builds: 0,
+            refinement_retries: 0,
             kinds: model.contacts.iter().map(|c| c.kind).collect(),
             c: DMatrix::zeros(0, nl),
             e: Vec::new(),
@@ -792,6 +848,22 @@ impl ForceOptimizer {
         &self.settings
     }
 
+    /// clarabel's settings, before the first solve (experiments only, as in
+    /// `examples/force_tuning.rs`: they bypass [`ForceSettings::validate`]).
+    #[doc(hidden)]
+    pub fn clarabel_settings_mut(&mut self) -> &mut DefaultSettings<f64> {
+        &mut self.clarabel_settings
+    }
+
+    /// clarabel's information on the last solve (experiments only).
+    #[doc(hidden)]
+    pub fn clarabel_info(&self) -> Option<&clarabel::solver::DefaultInfo<f64>> {
+        self.structure
+            .as_ref()
+            .and_then(|s| s.solver.as_ref())
+            .map(|s| &s.info)
+    }
+
     /// The last solution.
     pub fn solution(&self) -> &ForceSolution {
         &self.solution
@@ -801,6 +873,12 @@ impl ForceOptimizer {
     /// per change of the internal-force dimension nh).
     pub fn builds(&self) -> usize {
         self.builds
+    }
+
+    /// How many solves without iterative refinement ([`Refinement::Auto`], margin
+    /// objective) clarabel did not finish, so that they were repeated with it.
+    pub fn refinement_retries(&self) -> usize {
+        self.refinement_retries
     }
 
     /// Rows and cones of the problem for nh internal-force directions.
@@ -1186,8 +1264,35 @@ impl ForceOptimizer {
         let st = self.structure.as_mut().expect("structure built");
         let solver = st.solver.as_mut().expect("solver built");
         solver.solve();
-        let status = solver.solution.status;
-        self.solution.iterations = solver.solution.iterations;
+        let mut status = solver.solution.status;
+        let mut iterations = solver.solution.iterations;
+        // Refinement off (Auto, margin objective) is as accurate where clarabel
+        // finishes; where it does not, solve again as clarabel's default would.
+        let retry = matches!(
+            status,
+            SolverStatus::NumericalError
+                | SolverStatus::InsufficientProgress
+                | SolverStatus::MaxIterations
+                | SolverStatus::AlmostSolved
+                | SolverStatus::AlmostPrimalInfeasible
+                | SolverStatus::AlmostDualInfeasible
+        );
+        if retry
+            && self.settings.iterative_refinement == Refinement::Auto
+            && !self.clarabel_settings.iterative_refinement_enable
+        {
+            let mut refined = self.clarabel_settings.clone();
+            refined.iterative_refinement_enable = true;
+            // Only the refinement differs, which clarabel accepts as an update.
+            if solver.update_settings(refined).is_ok() {
+                solver.solve();
+                status = solver.solution.status;
+                iterations += solver.solution.iterations;
+                self.refinement_retries += 1;
+                let _ = solver.update_settings(self.clarabel_settings.clone());
+            }
+        }
+        self.solution.iterations = iterations;
         self.solution.objective = self.settings.objective;
         self.solution.reduced_accuracy = status == SolverStatus::AlmostSolved;
         enum Next {
