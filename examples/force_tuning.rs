@@ -126,9 +126,9 @@ impl Trajectory {
     }
 
     /// Configuration `i` of `n`: make_recording's closure over half a cycle (1 s at
-    /// a 2 s cycle), open to closed.
+    /// a 2 s cycle), open to closed, both ends included.
     fn set(&mut self, i: usize, n: usize) -> (&GraspModel, &GraspWorkspace) {
-        let t = i as f64 / n as f64;
+        let t = i as f64 / (n - 1) as f64;
         let closure = 0.5 - 0.5 * (std::f64::consts::TAU * t / 2.0).cos();
         let open = 1.5 * (1.0 - closure);
         let q: Vec<f64> = self

@@ -62,7 +62,12 @@
 //! three runs while other builds shared the machine): the margin solve takes
 //! 72–98 µs for 3 and 149–217 µs for 5 fingertip contacts (SynGrasp's
 //! fminsearch: 118 ms); a fresh set-up adds up to about 60 µs. Most of the time
-//! is clarabel's 8–13 interior-point iterations.
+//! is clarabel's 8–13 interior-point iterations. The margin objective solves
+//! without clarabel's iterative refinement ([`Refinement::Auto`]): on the replay
+//! benchmark's grasp (paradigmatic hand, 5 fingertip contacts) 2.04 M instead of
+//! 3.01 M instructions per solve (callgrind, `examples/force_tuning.rs`) with the
+//! same residuals; `tests/optimize_refinement.rs` pins the forces to the refined
+//! solve's.
 //!
 //! # Infeasibility
 //! When no force satisfies the constraints, clarabel returns a Farkas
@@ -187,15 +192,20 @@ pub enum Refinement {
     /// solved again with refinement on. Default.
     ///
     /// Measured on the replay benchmark's grasp (paradigmatic hand, 5
-    /// fingertip contacts, 300 configurations along Santello synergy 1, with and
-    /// without a load): the same iterations and statuses, the same residuals
-    /// (primal 2.0e-11 vs 2.1e-11, dual 8.9e-11, relative gap 1.0e-8, largest
-    /// cone or bound violation 5.0e-10 vs 4.9e-10 N), the margin within 5e-10 N
-    /// and λ within 2.3e-7 N of the refined solve: the refined solve itself lies
-    /// 4.8e-4 N (λ) and 6e-8 N (margin) from a solve at 1e-11 tolerances, so the
-    /// difference is far below the optimum's own accuracy. Without refinement
-    /// `min_torque` ends in `NumericalError` or `InsufficientProgress` on some
-    /// grasps of the test suite, so it keeps it.
+    /// fingertip contacts, 1000 configurations along Santello synergy 1, with
+    /// and without a load: 2000 solves, `examples/force_tuning.rs`): the same
+    /// iterations and statuses, residuals no larger (worst primal residual
+    /// 3.8e-11 vs 1.1e-9, worst cone or bound violation 6.6e-10 vs 5.3e-8 N,
+    /// dual residual 9.3e-11 and relative gap 1.0e-8 for both), the margin
+    /// within 7.6e-9 N and λ within 4.1e-6 N of the refined solve (the replay
+    /// benchmark's 1002 solves: 3.5e-9 and 2.2e-6 N). The refined solve itself
+    /// lies 5.5e-4 N (λ) and 7.6e-8 N (margin) from a solve at 1e-10
+    /// tolerances: the margin objective is flat in λ near its optimum (λ moves
+    /// 10⁴ times more than the margin), so clarabel's 1e-8 tolerances fix λ only
+    /// to about 5e-4 N, and the difference is far below that. Without
+    /// refinement `min_torque` ends in `NumericalError` or
+    /// `InsufficientProgress` on some grasps of the test suite, so it and
+    /// `min_normal` keep it.
     #[default]
     Auto,
     /// Always on (clarabel's default).

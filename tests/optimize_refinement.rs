@@ -17,13 +17,15 @@ use graspkit::optimize::{
 use graspkit::pipeline::Pipeline;
 use std::path::Path;
 
-/// Largest accepted |Δλ| between a solve without and with refinement, N. Measured
-/// over 600 solves (examples/force_tuning.rs): 2.3e-7 N; the refined solve itself
-/// lies 4.6e-4 N from a solve at 1e-10 tolerances (the optimal forces of the
-/// margin objective are not unique to better than that at clarabel's 1e-8).
-const LAMBDA_TOL: f64 = 1e-5;
-/// Largest accepted difference of the friction margin, N (measured 4.8e-10 N).
-const MARGIN_TOL: f64 = 1e-8;
+/// Largest accepted |Δλ| between a solve without and with refinement, N.
+/// Measured (examples/force_tuning.rs, 2000 solves along this trajectory):
+/// 4.1e-6 N; the refined solve itself lies 5.5e-4 N from a solve at 1e-10
+/// tolerances (the margin objective is flat in λ near its optimum, so
+/// clarabel's 1e-8 tolerances fix λ only to about that).
+const LAMBDA_TOL: f64 = 2e-5;
+/// Largest accepted difference of the friction margin, N (measured 7.6e-9 N;
+/// the refined solve is 7.6e-8 N from the 1e-10 solve's).
+const MARGIN_TOL: f64 = 3e-8;
 
 const W_ZERO: [f64; 6] = [0.0; 6];
 /// A load on the object (N, N·m).
@@ -52,9 +54,10 @@ impl Trajectory {
         }
     }
 
-    /// Configuration `i` of `n` over the closing half of make_recording's cycle.
+    /// Configuration `i` of `n` over the closing half of make_recording's cycle
+    /// (open to closed, both ends included).
     fn set(&mut self, i: usize, n: usize) -> (&GraspModel, &GraspWorkspace) {
-        let t = i as f64 / n as f64;
+        let t = i as f64 / (n - 1) as f64;
         let open = 1.5 * (0.5 + 0.5 * (std::f64::consts::PI * t).cos());
         let q: Vec<f64> = self
             .q0
