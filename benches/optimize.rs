@@ -102,5 +102,46 @@ fn bench_optimize(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_optimize);
+/// The replay benchmark's force problem (bags/bench_paradigmatic_5contacts.yaml:
+/// paradigmatic hand in SI, full actuation, 5 fingertip hard contacts, μ 0.5,
+/// fmin 1 N, fmax 30 N, no load) at the Santello mean posture, with the default
+/// refinement (off for the margin objective) and with clarabel's refinement on.
+fn bench_replay_problem(c: &mut Criterion) {
+    use graspkit::io::node_config::NodeConfig;
+    use graspkit::optimize::Refinement;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("bags/bench_paradigmatic_5contacts.yaml");
+    let mut pipeline = NodeConfig::from_path(&path)
+        .unwrap()
+        .build_pipeline()
+        .unwrap();
+    pipeline.update();
+    let (model, ws) = pipeline.grasp().unwrap();
+    let mut group = c.benchmark_group("margin_replay_benchmark_grasp");
+    for refinement in [Refinement::Auto, Refinement::On] {
+        let settings = ForceSettings {
+            mu: 0.5,
+            contact_mu: Some(vec![0.5; 5]),
+            fmin: 1.0,
+            fmax: 30.0,
+            torsional_coefficient: 0.002,
+            iterative_refinement: refinement,
+            ..ForceSettings::default()
+        };
+        let mut opt = ForceOptimizer::new(model, settings).unwrap();
+        assert!(opt.solve(model, ws, &[0.0; 6]).unwrap().is_optimal());
+        group.bench_function(format!("refinement_{}/solve", refinement.as_str()), |b| {
+            b.iter(|| {
+                black_box(
+                    opt.solve(model, ws, black_box(&[0.0; 6]))
+                        .unwrap()
+                        .friction_margin,
+                )
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_optimize, bench_replay_problem);
 criterion_main!(benches);
