@@ -228,88 +228,119 @@ pub fn triangular_solve_in_place(t: &DMatrix<f64>, b: &mut DMatrix<f64>, lower: 
 }
 
 /// The triangular sweeps on blocks of 8 rows (the last block shorter) held in
-/// registers: a block first takes the updates of every solved unknown outside it,
-/// in the sweep's order, then solves its own triangle. Each element receives the
-/// same updates in the same order as in the column sweep (`o += (−xⱼ) · tᵢⱼ`,
-/// j ascending for `lower`, descending otherwise; `xⱼ = bⱼ / tⱼⱼ`), so the same
-/// bits, without storing and reloading the right-hand side at each unknown.
+/// registers, for 4 right-hand sides at a time: a block first takes the updates
+/// of every solved unknown outside it, in the sweep's order, then solves its own
+/// triangle. Each element receives the same updates in the same order as in the
+/// column sweep (`o += (−xⱼ) · tᵢⱼ`, j ascending for `lower`, descending
+/// otherwise; `xⱼ = bⱼ / tⱼⱼ`), so the same bits, without storing and reloading
+/// the right-hand side at each unknown; the 4 columns' divisions, each a chain
+/// within its column, overlap.
 #[inline(always)]
 fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
     if n == 0 {
         return;
     }
     macro_rules! block {
-        ($f:ident, $bc:ident, $r0:expr, $rows:expr; $($k:literal)*) => {
+        ($f:ident, $g:literal, $bg:ident, $r0:expr, $rows:expr; $($k:literal)*) => {
             match $rows {
-                $($k => $f::<$k>(t, $bc, n, $r0),)*
+                $($k => $f::<$k, $g>(t, $bg, n, $r0),)*
                 _ => unreachable!("blocks of at most 8 rows"),
             }
         };
     }
-    let blocks = n.div_ceil(8);
-    for bc in b.chunks_exact_mut(n) {
-        if lower {
-            for k in 0..blocks {
-                let r0 = 8 * k;
-                block!(lower_block, bc, r0, (n - r0).min(8); 1 2 3 4 5 6 7 8);
+    macro_rules! sweep {
+        ($g:literal, $bg:ident) => {
+            let blocks = n.div_ceil(8);
+            if lower {
+                for k in 0..blocks {
+                    let r0 = 8 * k;
+                    block!(lower_block, $g, $bg, r0, (n - r0).min(8); 1 2 3 4 5 6 7 8);
+                }
+            } else {
+                for k in (0..blocks).rev() {
+                    let r0 = 8 * k;
+                    block!(upper_block, $g, $bg, r0, (n - r0).min(8); 1 2 3 4 5 6 7 8);
+                }
             }
-        } else {
-            for k in (0..blocks).rev() {
-                let r0 = 8 * k;
-                block!(upper_block, bc, r0, (n - r0).min(8); 1 2 3 4 5 6 7 8);
-            }
-        }
+        };
+    }
+    let mut groups = b.chunks_exact_mut(4 * n);
+    for bg in &mut groups {
+        sweep!(4, bg);
+    }
+    for bg in groups.into_remainder().chunks_exact_mut(n) {
+        sweep!(1, bg);
     }
 }
 
-/// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular).
+/// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular) for the
+/// G columns of `bg`.
 #[inline(always)]
-fn lower_block<const B: usize>(t: &[f64], bc: &mut [f64], n: usize, r0: usize) {
-    let mut acc: [f64; B] = bc[r0..r0 + B].try_into().expect("a block of the column");
+fn lower_block<const B: usize, const G: usize>(t: &[f64], bg: &mut [f64], n: usize, r0: usize) {
+    let mut acc = [[0.0f64; B]; G];
+    for (g, a) in acc.iter_mut().enumerate() {
+        a.copy_from_slice(&bg[g * n + r0..g * n + r0 + B]);
+    }
     for j in 0..r0 {
-        let coeff = -bc[j];
         let col: &[f64; B] = t[j * n + r0..j * n + r0 + B]
             .try_into()
             .expect("a block of the column");
-        for i in 0..B {
-            acc[i] += coeff * col[i];
+        for (g, a) in acc.iter_mut().enumerate() {
+            let coeff = -bg[g * n + j];
+            for i in 0..B {
+                a[i] += coeff * col[i];
+            }
         }
     }
     for jj in 0..B {
         let col = &t[(r0 + jj) * n + r0..(r0 + jj) * n + r0 + B];
-        let x = acc[jj] / col[jj];
-        acc[jj] = x;
-        let coeff = -x;
-        for i in jj + 1..B {
-            acc[i] += coeff * col[i];
+        for a in acc.iter_mut() {
+            let x = a[jj] / col[jj];
+            a[jj] = x;
+            let coeff = -x;
+            for i in jj + 1..B {
+                a[i] += coeff * col[i];
+            }
         }
     }
-    bc[r0..r0 + B].copy_from_slice(&acc);
+    for (g, a) in acc.iter().enumerate() {
+        bg[g * n + r0..g * n + r0 + B].copy_from_slice(a);
+    }
 }
 
-/// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular).
+/// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular) for the G
+/// columns of `bg`.
 #[inline(always)]
-fn upper_block<const B: usize>(t: &[f64], bc: &mut [f64], n: usize, r0: usize) {
-    let mut acc: [f64; B] = bc[r0..r0 + B].try_into().expect("a block of the column");
+fn upper_block<const B: usize, const G: usize>(t: &[f64], bg: &mut [f64], n: usize, r0: usize) {
+    let mut acc = [[0.0f64; B]; G];
+    for (g, a) in acc.iter_mut().enumerate() {
+        a.copy_from_slice(&bg[g * n + r0..g * n + r0 + B]);
+    }
     for j in (r0 + B..n).rev() {
-        let coeff = -bc[j];
         let col: &[f64; B] = t[j * n + r0..j * n + r0 + B]
             .try_into()
             .expect("a block of the column");
-        for i in 0..B {
-            acc[i] += coeff * col[i];
+        for (g, a) in acc.iter_mut().enumerate() {
+            let coeff = -bg[g * n + j];
+            for i in 0..B {
+                a[i] += coeff * col[i];
+            }
         }
     }
     for jj in (0..B).rev() {
         let col = &t[(r0 + jj) * n + r0..(r0 + jj) * n + r0 + B];
-        let x = acc[jj] / col[jj];
-        acc[jj] = x;
-        let coeff = -x;
-        for i in 0..jj {
-            acc[i] += coeff * col[i];
+        for a in acc.iter_mut() {
+            let x = a[jj] / col[jj];
+            a[jj] = x;
+            let coeff = -x;
+            for i in 0..jj {
+                a[i] += coeff * col[i];
+            }
         }
     }
-    bc[r0..r0 + B].copy_from_slice(&acc);
+    for (g, a) in acc.iter().enumerate() {
+        bg[g * n + r0..g * n + r0 + B].copy_from_slice(a);
+    }
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Joint states analysed ahead by `replay` on its second thread.
-const PREFETCH_DEPTH: usize = 128;
+const PREFETCH_DEPTH: usize = 192;
 
 #[derive(Parser)]
 #[command(

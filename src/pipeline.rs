@@ -2218,8 +2218,8 @@ mod tests {
     fn epsilon_evaluated_ahead_is_the_one_due() {
         // Joint states every 10 ms along a closing motion, ε at most every 35 ms:
         // the forecast marks the updates where ε falls due, the worker evaluates
-        // them (with at most half its queue waiting it always has the time), and
-        // the outputs equal those of a pipeline without a worker.
+        // them (told to take every extra piece of work), and the outputs equal
+        // those of a pipeline without a worker.
         let run = |prefetch: bool, skip_first: bool| {
             let mut p = optimizer_pipeline(PipelineSettings {
                 force_period: Some(Duration::from_millis(20)),
@@ -2228,6 +2228,8 @@ mod tests {
             });
             if prefetch {
                 p.enable_prefetch(64).unwrap();
+                // Whatever the worker's pace: the load rule is timing.
+                p.prefetch.as_mut().unwrap().always_extra = true;
             }
             p.set_contacts(&tripod()).unwrap();
             let t0 = Instant::now();

@@ -16,8 +16,9 @@
 //! functions of the analysis and their settings, so the pipeline uses the
 //! worker's results when its own rules say they are due there (ε: with the same
 //! settings), and computes them itself otherwise. Which thread computes is load
-//! balancing only: the worker takes the extra work when it is not behind (fewer
-//! than half its queue waiting), so neither thread idles while the other has it.
+//! balancing only: the worker takes the extra work when it is well ahead (three
+//! quarters of its queue done and waiting), so neither thread idles while the
+//! other has it.
 //!
 //! The live node does not use this: it has no messages ahead of the current one.
 //!
@@ -134,6 +135,9 @@ pub(crate) struct Prefetcher {
     predicted: DVector<f64>,
     depth: usize,
     pub(crate) stats: PrefetchStats,
+    /// Tests: hand the worker every extra piece of work (the load rule depends on
+    /// timing).
+    pub(crate) always_extra: bool,
 }
 
 impl Prefetcher {
@@ -194,6 +198,7 @@ impl Prefetcher {
             predicted: DVector::zeros(nq),
             depth,
             stats: PrefetchStats::default(),
+            always_extra: false,
         })
     }
 
@@ -209,14 +214,21 @@ impl Prefetcher {
         Some(&mut self.predicted)
     }
 
-    /// Whether the worker has time for more than the analyses: fewer than half
-    /// of its queue still to do.
+    /// Whether the worker has time for more than the analyses: at least three
+    /// quarters of the queue done and waiting for the pipeline. An ε evaluation
+    /// takes as long as about a hundred analyses; with fewer results in hand the
+    /// pipeline would run dry while the worker is on it (measured: a half-full
+    /// queue as the bar left each thread waiting 12 % of the time).
     pub(crate) fn has_slack(&self) -> bool {
+        if self.always_extra {
+            return true;
+        }
         let behind = self
             .stats
             .queued
             .saturating_sub(self.finished.load(Ordering::Acquire));
-        behind < (self.depth as u64).div_ceil(2)
+        let ready = (self.in_flight.len() as u64).saturating_sub(behind);
+        4 * ready >= 3 * self.depth as u64
     }
 
     /// Queues the analysis of the predicted joint values for contact set `epoch`,
