@@ -227,120 +227,148 @@ pub fn triangular_solve_in_place(t: &DMatrix<f64>, b: &mut DMatrix<f64>, lower: 
     triangular_kernel(tv, bv, n, lower);
 }
 
-/// The triangular sweeps on blocks of 8 rows (the last block shorter) held in
-/// registers, for 4 right-hand sides at a time: a block first takes the updates
-/// of every solved unknown outside it, in the sweep's order, then solves its own
-/// triangle. Each element receives the same updates in the same order as in the
-/// column sweep (`o += (−xⱼ) · tᵢⱼ`, j ascending for `lower`, descending
-/// otherwise; `xⱼ = bⱼ / tⱼⱼ`), so the same bits, without storing and reloading
-/// the right-hand side at each unknown; the 4 columns' divisions, each a chain
-/// within its column, overlap.
+/// The triangular sweeps for 4 right-hand sides at a time, in lanes: the group
+/// is transposed into rows of 4 (one value per right-hand side), and each step
+/// of the sweep (`o += (−xⱼ) · tᵢⱼ`, j ascending for `lower`, descending
+/// otherwise; `xⱼ = bⱼ / tⱼⱼ`) runs on all 4 at once, on blocks of 8 rows held in
+/// registers. Each element receives the same operations in the same order as in
+/// the column sweep of one right-hand side, so the same bits; the divisions, a
+/// chain within each column, go 4 to an instruction. The columns left over (and
+/// systems larger than the stack buffer) take the one-column path.
 #[inline(always)]
 fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
     if n == 0 {
         return;
     }
     macro_rules! block {
-        ($f:ident, $g:literal, $bg:ident, $r0:expr, $rows:expr; $($k:literal)*) => {
+        ($f:ident, $xt:expr, $r0:expr, $rows:expr; $($k:literal)*) => {
             match $rows {
-                $($k => $f::<$k, $g>(t, $bg, n, $r0),)*
+                $($k => $f::<$k>(t, $xt, n, $r0),)*
                 _ => unreachable!("blocks of at most 8 rows"),
             }
         };
     }
-    macro_rules! sweep {
-        ($g:literal, $bg:ident) => {
-            let blocks = n.div_ceil(8);
+    const MAX_N: usize = 64;
+    let blocks = n.div_ceil(8);
+    let mut rest = b;
+    if n <= MAX_N {
+        let mut xt = [[0.0f64; 4]; MAX_N];
+        let mut groups = rest.chunks_exact_mut(4 * n);
+        for bg in &mut groups {
+            for (i, row) in xt[..n].iter_mut().enumerate() {
+                for (g, v) in row.iter_mut().enumerate() {
+                    *v = bg[g * n + i];
+                }
+            }
+            let xt = &mut xt[..n];
             if lower {
                 for k in 0..blocks {
-                    let r0 = 8 * k;
-                    block!(lower_block, $g, $bg, r0, (n - r0).min(8); 1 2 3 4 5 6 7 8);
+                    block!(lower_lanes, xt, 8 * k, (n - 8 * k).min(8); 1 2 3 4 5 6 7 8);
                 }
             } else {
                 for k in (0..blocks).rev() {
-                    let r0 = 8 * k;
-                    block!(upper_block, $g, $bg, r0, (n - r0).min(8); 1 2 3 4 5 6 7 8);
+                    block!(upper_lanes, xt, 8 * k, (n - 8 * k).min(8); 1 2 3 4 5 6 7 8);
                 }
             }
-        };
+            for (i, row) in xt.iter().enumerate() {
+                for (g, v) in row.iter().enumerate() {
+                    bg[g * n + i] = *v;
+                }
+            }
+        }
+        rest = groups.into_remainder();
     }
-    let mut groups = b.chunks_exact_mut(4 * n);
-    for bg in &mut groups {
-        sweep!(4, bg);
-    }
-    for bg in groups.into_remainder().chunks_exact_mut(n) {
-        sweep!(1, bg);
+    for bc in rest.chunks_exact_mut(n) {
+        column_sweep(t, bc, n, lower);
     }
 }
 
-/// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular) for the
-/// G columns of `bg`.
+/// One right-hand side, the plain column sweep.
 #[inline(always)]
-fn lower_block<const B: usize, const G: usize>(t: &[f64], bg: &mut [f64], n: usize, r0: usize) {
-    let mut acc = [[0.0f64; B]; G];
-    for (g, a) in acc.iter_mut().enumerate() {
-        a.copy_from_slice(&bg[g * n + r0..g * n + r0 + B]);
+fn column_sweep(t: &[f64], bc: &mut [f64], n: usize, lower: bool) {
+    if lower {
+        for j in 0..n {
+            let col = &t[j * n..(j + 1) * n];
+            let x = bc[j] / col[j];
+            bc[j] = x;
+            let coeff = -x;
+            for (o, &l) in bc[j + 1..].iter_mut().zip(&col[j + 1..]) {
+                *o += coeff * l;
+            }
+        }
+    } else {
+        for j in (0..n).rev() {
+            let col = &t[j * n..(j + 1) * n];
+            let x = bc[j] / col[j];
+            bc[j] = x;
+            let coeff = -x;
+            for (o, &u) in bc[..j].iter_mut().zip(&col[..j]) {
+                *o += coeff * u;
+            }
+        }
     }
+}
+
+/// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular), 4
+/// right-hand sides in lanes (`xt[i]`: row i of each).
+#[inline(always)]
+fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usize) {
+    let mut acc: [[f64; 4]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
     for j in 0..r0 {
+        let coeff = xt[j].map(|x| -x);
         let col: &[f64; B] = t[j * n + r0..j * n + r0 + B]
             .try_into()
             .expect("a block of the column");
-        for (g, a) in acc.iter_mut().enumerate() {
-            let coeff = -bg[g * n + j];
-            for i in 0..B {
-                a[i] += coeff * col[i];
+        for i in 0..B {
+            for g in 0..4 {
+                acc[i][g] += coeff[g] * col[i];
             }
         }
     }
     for jj in 0..B {
         let col = &t[(r0 + jj) * n + r0..(r0 + jj) * n + r0 + B];
-        for a in acc.iter_mut() {
-            let x = a[jj] / col[jj];
-            a[jj] = x;
-            let coeff = -x;
-            for i in jj + 1..B {
-                a[i] += coeff * col[i];
+        let d = col[jj];
+        let x = acc[jj].map(|v| v / d);
+        acc[jj] = x;
+        let coeff = x.map(|v| -v);
+        for i in jj + 1..B {
+            for g in 0..4 {
+                acc[i][g] += coeff[g] * col[i];
             }
         }
     }
-    for (g, a) in acc.iter().enumerate() {
-        bg[g * n + r0..g * n + r0 + B].copy_from_slice(a);
-    }
+    xt[r0..r0 + B].copy_from_slice(&acc);
 }
 
-/// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular) for the G
-/// columns of `bg`.
+/// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular), 4
+/// right-hand sides in lanes.
 #[inline(always)]
-fn upper_block<const B: usize, const G: usize>(t: &[f64], bg: &mut [f64], n: usize, r0: usize) {
-    let mut acc = [[0.0f64; B]; G];
-    for (g, a) in acc.iter_mut().enumerate() {
-        a.copy_from_slice(&bg[g * n + r0..g * n + r0 + B]);
-    }
+fn upper_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usize) {
+    let mut acc: [[f64; 4]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
     for j in (r0 + B..n).rev() {
+        let coeff = xt[j].map(|x| -x);
         let col: &[f64; B] = t[j * n + r0..j * n + r0 + B]
             .try_into()
             .expect("a block of the column");
-        for (g, a) in acc.iter_mut().enumerate() {
-            let coeff = -bg[g * n + j];
-            for i in 0..B {
-                a[i] += coeff * col[i];
+        for i in 0..B {
+            for g in 0..4 {
+                acc[i][g] += coeff[g] * col[i];
             }
         }
     }
     for jj in (0..B).rev() {
         let col = &t[(r0 + jj) * n + r0..(r0 + jj) * n + r0 + B];
-        for a in acc.iter_mut() {
-            let x = a[jj] / col[jj];
-            a[jj] = x;
-            let coeff = -x;
-            for i in 0..jj {
-                a[i] += coeff * col[i];
+        let d = col[jj];
+        let x = acc[jj].map(|v| v / d);
+        acc[jj] = x;
+        let coeff = x.map(|v| -v);
+        for i in 0..jj {
+            for g in 0..4 {
+                acc[i][g] += coeff[g] * col[i];
             }
         }
     }
-    for (g, a) in acc.iter().enumerate() {
-        bg[g * n + r0..g * n + r0 + B].copy_from_slice(a);
-    }
+    xt[r0..r0 + B].copy_from_slice(&acc);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -683,7 +711,7 @@ mod tests {
 
     #[test]
     fn blocked_triangular_kernel_gives_the_column_sweeps_bits() {
-        for n in [1, 2, 5, 6, 7, 8, 9, 15, 16, 17, 20, 24, 31] {
+        for n in [1, 2, 5, 6, 7, 8, 9, 15, 16, 17, 20, 24, 31, 64, 70] {
             for k in [1, 6, 20] {
                 let r = lcg_matrix(n, n, n as u64 * 31 + k as u64, false);
                 let spd = &r * r.transpose() + DMatrix::identity(n, n) * n as f64;
