@@ -730,7 +730,8 @@ impl NameCache {
 struct ActiveGrasp {
     /// Shared with the prefetch worker (immutable).
     model: Arc<GraspModel>,
-    ws: GraspWorkspace,
+    // Boxed: swapped with the prefetch worker's at every update.
+    ws: Box<GraspWorkspace>,
     contacts: Vec<ContactInput>,
     friction: Vec<f64>,
     /// Which contacts take the default friction (input friction <= 0), so that a
@@ -1019,7 +1020,7 @@ impl Pipeline {
     /// ([`ControllableSubspaces::has_bases`](crate::subspace::ControllableSubspaces::has_bases)):
     /// updates count their dimensions only.
     pub fn grasp(&self) -> Option<(&GraspModel, &GraspWorkspace)> {
-        self.grasp.as_ref().map(|g| (&*g.model, &g.ws))
+        self.grasp.as_ref().map(|g| (&*g.model, &*g.ws))
     }
 
     /// Sets joint values by name. Unknown names are ignored; model joints not in
@@ -1295,7 +1296,7 @@ impl Pipeline {
             &self.settings.stiffness,
         )
         .map_err(|e| reject(RejectReason::InvalidGrasp, format!("contacts: {e}")))?;
-        let ws = GraspWorkspace::new(&model);
+        let ws = Box::new(GraspWorkspace::new(&model));
         self.contact_sets += 1;
         self.clear_prefetch();
         self.grasp = Some(ActiveGrasp {

@@ -89,7 +89,7 @@ pub(crate) struct InFlight {
 
 /// What [`Prefetcher::take`] hands back.
 pub(crate) struct Taken {
-    pub ws: GraspWorkspace,
+    pub ws: Box<GraspWorkspace>,
     pub result: GraspResult<GraspStatus>,
     /// The worker's part of the update beyond the analysis.
     pub ahead: Ahead,
@@ -107,13 +107,15 @@ struct Job {
     epoch: u64,
     model: Arc<GraspModel>,
     q: DVector<f64>,
-    ws: GraspWorkspace,
+    // Boxed: a workspace is 2.8 kB of matrix headers, moved through two channels
+    // and the spare list at every message.
+    ws: Box<GraspWorkspace>,
     forecast: Forecast,
 }
 
 struct Done {
     epoch: u64,
-    ws: GraspWorkspace,
+    ws: Box<GraspWorkspace>,
     result: GraspResult<GraspStatus>,
     epsilon: Option<AheadEpsilon>,
 }
@@ -129,7 +131,7 @@ pub(crate) struct Prefetcher {
     /// how far behind it is).
     finished: Arc<AtomicU64>,
     /// Workspaces of the current contact set, free for the next job.
-    spare: Vec<GraspWorkspace>,
+    spare: Vec<Box<GraspWorkspace>>,
     spare_epoch: u64,
     /// The joint values after every queued message.
     predicted: DVector<f64>,
@@ -252,7 +254,7 @@ impl Prefetcher {
         let ws = self
             .spare
             .pop()
-            .unwrap_or_else(|| GraspWorkspace::new(model));
+            .unwrap_or_else(|| Box::new(GraspWorkspace::new(model)));
         let job = Job {
             epoch,
             model: Arc::clone(model),
@@ -331,7 +333,7 @@ impl Prefetcher {
     }
 
     /// Returns a workspace of contact set `epoch` for reuse.
-    pub(crate) fn recycle(&mut self, epoch: u64, ws: GraspWorkspace) {
+    pub(crate) fn recycle(&mut self, epoch: u64, ws: Box<GraspWorkspace>) {
         if epoch == self.spare_epoch && self.spare.len() <= self.depth {
             self.spare.push(ws);
         }
