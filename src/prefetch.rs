@@ -131,6 +131,8 @@ pub(crate) struct Prefetcher {
     /// how far behind it is).
     finished: Arc<AtomicU64>,
     /// Workspaces of the current contact set, free for the next job.
+    // Boxes, not values: each moves on into a job as a pointer.
+    #[allow(clippy::vec_box)]
     spare: Vec<Box<GraspWorkspace>>,
     spare_epoch: u64,
     /// The joint values after every queued message.

@@ -33,6 +33,9 @@ const W_LOAD: [f64; 6] = [0.5, -0.3, -2.0, 0.01, -0.005, 0.002];
 
 struct Trajectory {
     pipeline: Pipeline,
+    /// The pipeline's workspace with the subspace bases (its updates count the
+    /// internal forces only).
+    ws: Option<GraspWorkspace>,
     names: Vec<String>,
     q0: Vec<f64>,
     s1: Vec<f64>,
@@ -48,6 +51,7 @@ impl Trajectory {
         let hand = builtin::hand("paradigmatic").unwrap();
         Trajectory {
             pipeline: cfg.build_pipeline().unwrap(),
+            ws: None,
             names: hand.joint_names().map(str::to_string).collect(),
             q0: syn.q0.clone(),
             s1: syn.s.iter().map(|r| r[0]).collect(),
@@ -67,7 +71,10 @@ impl Trajectory {
             .collect();
         self.pipeline.set_joint_positions(&self.names, &q).unwrap();
         self.pipeline.update();
-        self.pipeline.grasp().expect("analysed grasp")
+        let (m, ws) = self.pipeline.grasp().expect("analysed grasp");
+        let ws = self.ws.insert(ws.clone());
+        ws.ensure_subspace_bases();
+        (m, ws)
     }
 }
 
