@@ -358,7 +358,8 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
     let nc = model.nc();
     let o = data.object_center;
     // G̃ = [I … 0; [p−o]× … I]
-    data.gtilde.fill(0.0);
+    // Slice fills: a memset, where the matrix fill walks its elements one by one.
+    data.gtilde.as_mut_slice().fill(0.0);
     for (i, p) in data.contact_points.iter().enumerate() {
         let r = p - o;
         for k in 0..3 {
@@ -375,7 +376,7 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
         data.gtilde[(5, c + 1)] = r.x;
     }
     // H
-    data.h.fill(0.0);
+    data.h.as_mut_slice().fill(0.0);
     for i in 0..nc {
         for k in 0..3 {
             data.h[(3 * i + k, 3 * i + k)] = 1.0;
@@ -410,7 +411,7 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
     );
     data.g.transpose_to(&mut data.gt);
     // J̃
-    data.jtilde.fill(0.0);
+    data.jtilde.as_mut_slice().fill(0.0);
     for (i, c) in model.contacts.iter().enumerate() {
         if c.is_on_palm() {
             // No joint moves the palm: the contact's rows stay zero.
@@ -438,8 +439,8 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
     data.j.transpose_to(&mut data.jt);
     // (J S)ᵀ = Sᵀ Jᵀ: the sparse Jᵀ as right factor lets the kernel skip its zeros.
     if model.synergies.is_identity() {
-        data.jst.copy_from(&data.jt);
-        data.js.copy_from(&data.j);
+        crate::linalg::copy_to(&data.jt, &mut data.jst);
+        crate::linalg::copy_to(&data.j, &mut data.js);
     } else {
         crate::linalg::mul_to(model.synergies.st(), &data.jt, &mut data.jst);
         data.jst.transpose_to(&mut data.js);

@@ -377,6 +377,28 @@ unsafe fn triangular_kernel_avx2(t: &[f64], b: &mut [f64], n: usize, lower: bool
     triangular_kernel(t, b, n, lower)
 }
 
+/// `dst = src` for two owned matrices of the same shape, as one slice copy
+/// (nalgebra's `copy_from` walks the elements one by one).
+///
+/// # Panics
+/// Different shapes (a programming error).
+pub fn copy_to(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
+    assert_eq!(src.shape(), dst.shape(), "copy_to: shapes");
+    dst.as_mut_slice().copy_from_slice(src.as_slice());
+}
+
+/// `dst += src` for two owned matrices of the same shape, element by element on
+/// the slices.
+///
+/// # Panics
+/// Different shapes (a programming error).
+pub fn add_to(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
+    assert_eq!(src.shape(), dst.shape(), "add_to: shapes");
+    for (d, s) in dst.as_mut_slice().iter_mut().zip(src.as_slice()) {
+        *d += *s;
+    }
+}
+
 /// `out = a · b`, without allocating.
 pub fn mul_to<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
     a: &Matrix<f64, R2, C2, S2>,

@@ -184,7 +184,7 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     crate::linalg::mul_to(&qs.gkg_inv, &qs.gkcj, &mut qs.vq);
     // Pq = Kc J − Kc Gᵀ (G Kc Gᵀ)⁻¹ (G Kc J)
     crate::linalg::mul_to(&qs.kc_gt, &qs.gkg_inv, &mut qs.pinv_gk);
-    qs.pq.copy_from(&qs.kc_j);
+    crate::linalg::copy_to(&qs.kc_j, &mut qs.pq);
     crate::linalg::gemm(&mut qs.pq, -1.0, &qs.pinv_gk, &qs.gkcj, 1.0);
     // Uq = Jᵀ Pq ; X = (Uq + Kq)⁻¹ Kq
     // Uq = Jᵀ Kc' J with Kc' = Kc − Kc Gᵀ(G Kc Gᵀ)⁻¹G Kc symmetric, so Uq = Pqᵀ J:
@@ -194,22 +194,22 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     crate::linalg::mul_to(&qs.pqt, &grasp.j, &mut qs.uq);
     // X S = (Uq + Kq)⁻¹ Kq S: solving for the nz columns of X S rather than the
     // nq columns of X (which `joint_map` computes on request).
-    qs.chol_q.copy_from(&qs.uq);
-    qs.chol_q += &model.kq;
-    qs.xs.copy_from(&model.kq_s);
+    crate::linalg::copy_to(&qs.uq, &mut qs.chol_q);
+    crate::linalg::add_to(&model.kq, &mut qs.chol_q);
+    crate::linalg::copy_to(&model.kq_s, &mut qs.xs);
     if !spd_solve_in_place(&mut qs.chol_q, &mut qs.xs) {
         return QuasiStaticStatus::SingularHand;
     }
     // Z = Sᵀ Uq X S ; Y = (Z + Kz)⁻¹ Kz
     crate::linalg::mul_to(&qs.uq, &qs.xs, &mut qs.uq_xs);
     if model.synergies.is_identity() {
-        qs.z.copy_from(&qs.uq_xs);
+        crate::linalg::copy_to(&qs.uq_xs, &mut qs.z);
     } else {
         crate::linalg::mul_to(model.synergies.st(), &qs.uq_xs, &mut qs.z);
     }
-    qs.chol_z.copy_from(&qs.z);
-    qs.chol_z += &model.kz;
-    qs.y.copy_from(&model.kz);
+    crate::linalg::copy_to(&qs.z, &mut qs.chol_z);
+    crate::linalg::add_to(&model.kz, &mut qs.chol_z);
+    crate::linalg::copy_to(&model.kz, &mut qs.y);
     if !spd_solve_in_place(&mut qs.chol_z, &mut qs.y) {
         return QuasiStaticStatus::SingularHand;
     }

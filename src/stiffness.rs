@@ -39,13 +39,13 @@ impl StiffnessData {
 /// # Performance
 /// No allocation.
 pub fn grasp_stiffness(model: &GraspModel, grasp: &GraspData, out: &mut StiffnessData) -> bool {
-    out.compliance.copy_from(&model.kc_inv);
+    crate::linalg::copy_to(&model.kc_inv, &mut out.compliance);
     crate::linalg::mul_to(&grasp.j, &model.kq_inv, &mut out.j_kq);
     crate::linalg::gemm(&mut out.compliance, 1.0, &out.j_kq, &grasp.jt, 1.0);
     crate::linalg::mul_to(&grasp.js, &model.kz_inv, &mut out.js_kz);
     crate::linalg::gemm(&mut out.compliance, 1.0, &out.js_kz, &grasp.jst, 1.0);
-    out.chol.copy_from(&out.compliance);
-    out.solved.copy_from(&grasp.gt);
+    crate::linalg::copy_to(&out.compliance, &mut out.chol);
+    crate::linalg::copy_to(&grasp.gt, &mut out.solved);
     if !spd_solve_in_place(&mut out.chol, &mut out.solved) {
         out.k = Matrix6::zeros();
         return false;
