@@ -20,12 +20,8 @@
 
 use graspkit::analysis::GraspWorkspace;
 use graspkit::grasp::GraspModel;
-use graspkit::io::builtin;
-use graspkit::io::node_config::NodeConfig;
 use graspkit::optimize::{ForceOptimizer, ForceSettings, ForceSolution};
-use graspkit::pipeline::Pipeline;
 use std::hint::black_box;
-use std::path::Path;
 use std::time::Instant;
 
 const W_ZERO: [f64; 6] = [0.0; 6];
@@ -100,48 +96,9 @@ fn optimizer(model: &GraspModel, c: &Candidate) -> ForceOptimizer {
     o
 }
 
-/// The benchmark's hand and contacts, joint values along synergy 1.
-struct Trajectory {
-    pipeline: Pipeline,
-    names: Vec<String>,
-    q0: Vec<f64>,
-    s1: Vec<f64>,
-}
-
-impl Trajectory {
-    fn new() -> Self {
-        let cfg = NodeConfig::from_path(
-            &Path::new(env!("CARGO_MANIFEST_DIR")).join("bags/bench_paradigmatic_5contacts.yaml"),
-        )
-        .unwrap();
-        let pipeline = cfg.build_pipeline().unwrap();
-        let syn = builtin::synergies("santello").unwrap();
-        let hand = builtin::hand("paradigmatic").unwrap();
-        Trajectory {
-            pipeline,
-            names: hand.joint_names().map(str::to_string).collect(),
-            q0: syn.q0.clone(),
-            s1: syn.s.iter().map(|r| r[0]).collect(),
-        }
-    }
-
-    /// Configuration `i` of `n`: make_recording's closure over half a cycle (1 s at
-    /// a 2 s cycle), open to closed, both ends included.
-    fn set(&mut self, i: usize, n: usize) -> (&GraspModel, &GraspWorkspace) {
-        let t = i as f64 / (n - 1) as f64;
-        let closure = 0.5 - 0.5 * (std::f64::consts::TAU * t / 2.0).cos();
-        let open = 1.5 * (1.0 - closure);
-        let q: Vec<f64> = self
-            .q0
-            .iter()
-            .zip(&self.s1)
-            .map(|(q, s)| q - open * s)
-            .collect();
-        self.pipeline.set_joint_positions(&self.names, &q).unwrap();
-        self.pipeline.update();
-        self.pipeline.grasp().expect("analysed grasp")
-    }
-}
+#[path = "support/bench_grasp.rs"]
+mod bench_grasp;
+use bench_grasp::Trajectory;
 
 #[inline(never)]
 fn measured_solve(o: &mut ForceOptimizer, m: &GraspModel, ws: &GraspWorkspace, w: &[f64]) -> u32 {

@@ -706,31 +706,6 @@ mod tests {
         }
     }
 
-    /// The column sweeps the blocked triangular kernel replaced.
-    fn column_sweeps(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
-        for bc in b.chunks_exact_mut(n) {
-            if lower {
-                for j in 0..n {
-                    let col = &t[j * n..(j + 1) * n];
-                    let x = bc[j] / col[j];
-                    bc[j] = x;
-                    for (o, &l) in bc[j + 1..].iter_mut().zip(&col[j + 1..]) {
-                        *o += -x * l;
-                    }
-                }
-            } else {
-                for j in (0..n).rev() {
-                    let col = &t[j * n..(j + 1) * n];
-                    let x = bc[j] / col[j];
-                    bc[j] = x;
-                    for (o, &u) in bc[..j].iter_mut().zip(&col[..j]) {
-                        *o += -x * u;
-                    }
-                }
-            }
-        }
-    }
-
     #[test]
     fn blocked_triangular_kernel_gives_the_column_sweeps_bits() {
         for n in [1, 2, 5, 6, 7, 8, 9, 15, 16, 17, 20, 24, 31, 64, 70] {
@@ -742,7 +717,11 @@ mod tests {
                 let b = lcg_matrix(n, k, n as u64 + 5, true);
                 for (t, lower) in [(&l, true), (&u, false)] {
                     let mut want = b.clone();
-                    column_sweeps(t.as_slice(), want.as_mut_slice(), n, lower);
+                    // The one-column sweep (the kernel before the lanes) on each
+                    // right-hand side.
+                    for bc in want.as_mut_slice().chunks_exact_mut(n) {
+                        super::column_sweep(t.as_slice(), bc, n, lower);
+                    }
                     let mut got = b.clone();
                     super::triangular_kernel(t.as_slice(), got.as_mut_slice(), n, lower);
                     assert_eq!(got, want, "n {n} k {k} lower {lower}");

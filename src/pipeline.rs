@@ -616,7 +616,7 @@ impl RateForecast {
     fn predict(
         &mut self,
         actual: Option<Instant>,
-        queued: &mut dyn Iterator<Item = Instant>,
+        queued: impl Iterator<Item = Instant>,
         at: Instant,
         period: Duration,
     ) -> bool {
@@ -1109,37 +1109,22 @@ impl Pipeline {
                 self.epsilon_forecast.stale = true;
                 self.solve_forecast.stale = true;
             }
-            let times =
-                |p: &Prefetcher| p.in_flight.iter().filter_map(|f| f.at).collect::<Vec<_>>();
+            // The queued updates' times, walked only when a forecast starts again.
+            let queued = || p.in_flight.iter().filter_map(|f| f.at);
             if let Some(period) = self.settings.epsilon_period {
-                let queued = if self.epsilon_forecast.stale {
-                    times(p)
-                } else {
-                    Vec::new()
-                };
-                forecast.epsilon_due = self.epsilon_forecast.predict(
-                    self.last_epsilon,
-                    &mut queued.into_iter(),
-                    at,
-                    period,
-                );
+                forecast.epsilon_due =
+                    self.epsilon_forecast
+                        .predict(self.last_epsilon, queued(), at, period);
             }
             if self.settings.optimize_forces && self.force_stage.is_some() {
                 forecast.solve_due = match self.settings.force_period {
                     None => true,
-                    Some(period) => {
-                        let queued = if self.solve_forecast.stale {
-                            times(p)
-                        } else {
-                            Vec::new()
-                        };
-                        self.solve_forecast.predict(
-                            g.last_solve.as_ref().map(|(_, t)| *t),
-                            &mut queued.into_iter(),
-                            at,
-                            period,
-                        )
-                    }
+                    Some(period) => self.solve_forecast.predict(
+                        g.last_solve.as_ref().map(|(_, t)| *t),
+                        queued(),
+                        at,
+                        period,
+                    ),
                 };
             }
             if (forecast.epsilon_due || forecast.solve_due) && p.has_slack() {

@@ -162,7 +162,6 @@ pub struct ControllableSubspaces {
     null: DMatrix<f64>,
     corange: DMatrix<f64>,
     rank: usize,
-    singular_values: Vec<f64>,
     class: SvdClass,
     /// Whether range, null and corange belong to the last P (`update`) or are
     /// stale (`update_rank`).
@@ -212,7 +211,6 @@ impl ControllableSubspaces {
             null: DMatrix::zeros(nz, nz),
             corange: DMatrix::zeros(nz, nz),
             rank: 0,
-            singular_values: vec![0.0; nz.min(nl).max(nz)],
             class: SvdClass::for_shape(nl, nz),
             bases: true,
         }
@@ -327,9 +325,6 @@ impl ControllableSubspaces {
         self.corange.columns_mut(0, rn.rank).copy_from(&rn.corange);
         let nrb = rn.null.ncols();
         self.null.columns_mut(0, nrb).copy_from(&rn.null);
-        for (d, s) in self.singular_values.iter_mut().zip(&rn.singular_values) {
-            *d = *s;
-        }
     }
 }
 
@@ -401,7 +396,6 @@ macro_rules! fixed_svd_update {
                 return self.update_dynamic(p, tol);
             }
             for (c, &i) in order.iter().enumerate() {
-                self.singular_values[c] = svd.singular_values[i];
                 if c < rank {
                     self.range.column_mut(c).copy_from(&u.column(i).rows(0, nl));
                     self.corange

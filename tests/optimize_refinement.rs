@@ -8,14 +8,9 @@
 //! does not finish without refinement are repeated with it.
 
 use graspkit::analysis::GraspWorkspace;
-use graspkit::grasp::GraspModel;
-use graspkit::io::builtin;
-use graspkit::io::node_config::NodeConfig;
 use graspkit::optimize::{
     ForceObjective, ForceOptimizer, ForceSettings, ForceSettingsBuilder, ForceSolution, Refinement,
 };
-use graspkit::pipeline::Pipeline;
-use std::path::Path;
 
 /// Largest accepted |Δλ| between a solve without and with refinement, N.
 /// Measured (examples/force_tuning.rs, 2000 solves along this trajectory):
@@ -31,52 +26,9 @@ const W_ZERO: [f64; 6] = [0.0; 6];
 /// A load on the object (N, N·m).
 const W_LOAD: [f64; 6] = [0.5, -0.3, -2.0, 0.01, -0.005, 0.002];
 
-struct Trajectory {
-    pipeline: Pipeline,
-    /// The pipeline's workspace with the subspace bases (its updates count the
-    /// internal forces only).
-    ws: Option<GraspWorkspace>,
-    names: Vec<String>,
-    q0: Vec<f64>,
-    s1: Vec<f64>,
-}
-
-impl Trajectory {
-    fn new() -> Self {
-        let cfg = NodeConfig::from_path(
-            &Path::new(env!("CARGO_MANIFEST_DIR")).join("bags/bench_paradigmatic_5contacts.yaml"),
-        )
-        .unwrap();
-        let syn = builtin::synergies("santello").unwrap();
-        let hand = builtin::hand("paradigmatic").unwrap();
-        Trajectory {
-            pipeline: cfg.build_pipeline().unwrap(),
-            ws: None,
-            names: hand.joint_names().map(str::to_string).collect(),
-            q0: syn.q0.clone(),
-            s1: syn.s.iter().map(|r| r[0]).collect(),
-        }
-    }
-
-    /// Configuration `i` of `n` over the closing half of make_recording's cycle
-    /// (open to closed, both ends included).
-    fn set(&mut self, i: usize, n: usize) -> (&GraspModel, &GraspWorkspace) {
-        let t = i as f64 / (n - 1) as f64;
-        let open = 1.5 * (0.5 + 0.5 * (std::f64::consts::PI * t).cos());
-        let q: Vec<f64> = self
-            .q0
-            .iter()
-            .zip(&self.s1)
-            .map(|(q, s)| q - open * s)
-            .collect();
-        self.pipeline.set_joint_positions(&self.names, &q).unwrap();
-        self.pipeline.update();
-        let (m, ws) = self.pipeline.grasp().expect("analysed grasp");
-        let ws = self.ws.insert(ws.clone());
-        ws.ensure_subspace_bases();
-        (m, ws)
-    }
-}
+#[path = "../examples/support/bench_grasp.rs"]
+mod bench_grasp;
+use bench_grasp::Trajectory;
 
 /// The settings the pipeline's force stage builds from the benchmark config.
 fn settings(objective: ForceObjective, refinement: Refinement) -> ForceSettings {

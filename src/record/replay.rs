@@ -172,19 +172,14 @@ impl ReplaySummary {
                 let _ = writeln!(o, "            {p}");
             }
         }
-        let inputs: Vec<String> = self
-            .inputs
-            .iter()
-            .map(|(t, n)| format!("{t} {n}"))
-            .collect();
         let _ = writeln!(
             o,
             "  inputs    {} used ({}), {} other, {} undecodable",
             self.inputs_total(),
-            if inputs.is_empty() {
+            if self.inputs.is_empty() {
                 "none".to_string()
             } else {
-                inputs.join(", ")
+                counts(&self.inputs)
             },
             self.other_messages,
             self.undecodable
@@ -215,16 +210,11 @@ impl ReplaySummary {
             self.written
         );
         if !self.published.is_empty() || self.publish_failures > 0 {
-            let p: Vec<String> = self
-                .published
-                .iter()
-                .map(|(t, n)| format!("{t} {n}"))
-                .collect();
             let _ = writeln!(
                 o,
                 "  published {} messages ({}), {} failed",
                 self.published.values().sum::<u64>(),
-                p.join(", "),
+                counts(&self.published),
                 self.publish_failures
             );
         }
@@ -247,12 +237,7 @@ impl ReplaySummary {
             );
         }
         if !s.rejected_by_reason.is_empty() {
-            let r: Vec<String> = s
-                .rejected_by_reason
-                .iter()
-                .map(|(k, n)| format!("{k} {n}"))
-                .collect();
-            let _ = writeln!(o, "  rejected  {}", r.join(", "));
+            let _ = writeln!(o, "  rejected  {}", counts(&s.rejected_by_reason));
         }
         if self.prefetch.queued > 0 {
             let p = &self.prefetch;
@@ -270,6 +255,14 @@ impl ReplaySummary {
         );
         o
     }
+}
+
+/// `name n, name n, …` of a summary's counts.
+fn counts<'a, K: std::fmt::Display + 'a>(by: impl IntoIterator<Item = (K, &'a u64)>) -> String {
+    by.into_iter()
+        .map(|(k, n)| format!("{k} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The node config recorded in a graspkit file's metadata (`config_yaml`, its hand

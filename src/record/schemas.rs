@@ -225,16 +225,20 @@ mod tests {
         }
     }
 
+    /// The `MSG:` types of a schema text, in order.
+    fn dependencies(s: &str) -> Vec<&str> {
+        let sep = format!("{}\nMSG: ", "=".repeat(80));
+        s.split(&sep)
+            .skip(1)
+            .map(|b| b.lines().next().unwrap())
+            .collect()
+    }
+
     #[test]
     fn joint_state_schema_has_header_and_time_once() {
         let s = schema_text("sensor_msgs/JointState").unwrap();
         assert!(s.starts_with(definition("sensor_msgs/msg/JointState").unwrap()));
-        let sep = format!("{}\nMSG: ", "=".repeat(80));
-        let deps: Vec<&str> = s
-            .split(&sep)
-            .skip(1)
-            .map(|b| b.lines().next().unwrap())
-            .collect();
+        let deps = dependencies(&s);
         assert_eq!(deps, ["std_msgs/msg/Header", "builtin_interfaces/msg/Time"]);
     }
 
@@ -266,12 +270,7 @@ mod tests {
     #[test]
     fn parameter_event_schema_has_its_dependencies() {
         let s = schema_text("rcl_interfaces/msg/ParameterEvent").unwrap();
-        let sep = format!("{}\nMSG: ", "=".repeat(80));
-        let deps: Vec<&str> = s
-            .split(&sep)
-            .skip(1)
-            .map(|b| b.lines().next().unwrap())
-            .collect();
+        let deps = dependencies(&s);
         assert_eq!(
             deps,
             [
