@@ -64,9 +64,9 @@ forces:
   # carries the last forces with forces_age_s > 0 and object_wrench is not published.
   max_rate_hz: 100
 
-# Ferrari–Canny ε (L1 grasp wrench space, GraspIt!'s metric; Qhull, 0.2–1 ms): at most
-# rate_hz evaluations per second (0: never), the last value in GraspState with
-# ferrari_canny_age_s. μ is the smallest of the contacts'.
+# Ferrari–Canny ε (L1 grasp wrench space, GraspIt!'s metric; ≈ 0.45 ms for 5 contacts ×
+# 8 edges): at most rate_hz evaluations per second (0: never), the last value in
+# GraspState with ferrari_canny_age_s. μ is the smallest of the contacts'.
 ferrari_canny:
   rate_hz: 10
   edges: 8

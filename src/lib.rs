@@ -26,6 +26,7 @@ pub mod error;
 pub mod force;
 pub mod grasp;
 pub mod hand;
+pub mod hull_distance;
 pub mod io;
 pub mod kinematics;
 pub mod linalg;

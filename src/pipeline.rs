@@ -1583,8 +1583,9 @@ impl Pipeline {
         (true, ahead)
     }
 
-    /// Ferrari–Canny ε at most once per `epsilon_period` (Qhull allocates and takes
-    /// 0.2–1 ms: too slow for every update of a 1 kHz stream). `ahead`: whether
+    /// Ferrari–Canny ε at most once per `epsilon_period` (the nearest-facet search
+    /// allocates and takes ≈ 0.45 ms for 40 primitive wrenches: too slow for every
+    /// update of a 1 kHz stream). `ahead`: whether
     /// the prefetch predicted ε due at this update, and the worker's evaluation
     /// if it made one (used when ε is due with the same settings: the same value);
     /// a wrong prediction makes `forecast` start again.

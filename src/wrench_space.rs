@@ -14,12 +14,14 @@
 //! (ε looks at the contact points and normals only, not at J).
 //!
 //! SynGrasp 2.2 documents this metric but does not implement it. It is computed on
-//! request, not in the allocation-free update: the hull (Qhull) allocates and costs
-//! far more than the matrix metrics.
+//! request, not in the allocation-free update: the nearest-facet search (and the
+//! Qhull hull it falls back to) allocates and costs far more than the matrix
+//! metrics.
 
 use crate::contact::ContactType;
 use crate::error::{GraspError, GraspResult};
 use crate::grasp::{GraspData, GraspModel};
+use crate::hull_distance::{hull_distance, HullDistance};
 use nalgebra::{DMatrix, Point3, Vector3, Vector6};
 
 /// How torques are made commensurate with forces.
@@ -73,7 +75,8 @@ pub struct Epsilon {
     pub weakest_direction: Vector6<f64>,
     /// Number of primitive wrenches.
     pub primitive_wrenches: usize,
-    /// Number of hull facets.
+    /// Number of facets of the polytope searched (see [`epsilon`]): part of the
+    /// hull, or all of it when the search fell back to Qhull.
     pub facets: usize,
 }
 
@@ -165,20 +168,52 @@ pub fn primitive_wrenches(
 /// origin to the nearest facet of their convex hull, zero when the origin is not
 /// strictly inside. Returns `(ε, force_closure, weakest direction, facets)`.
 ///
+/// The nearest facet is found by an expanding polytope search
+/// ([`crate::hull_distance`]), which builds only the part of the hull near the
+/// origin; `facets` counts that polytope's facets. When round-off makes the search
+/// undecided, the whole hull is built ([`hull_epsilon`]) and `facets` counts its
+/// facets. Both agree to about 1e-11 relative (Qhull joggles its input).
+///
+/// # Errors
+/// [`GraspError::Geometry`] when the fallback hull fails on a full-rank set.
+pub fn epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>, usize)> {
+    if !spans_wrench_space(wrenches) {
+        return Ok((0.0, false, Vector6::zeros(), 0));
+    }
+    match hull_distance(wrenches) {
+        HullDistance::Inside {
+            distance,
+            normal,
+            facets,
+            ..
+        } => Ok((distance, true, normal, facets)),
+        HullDistance::NotInside => Ok((0.0, false, Vector6::zeros(), 0)),
+        HullDistance::Undecided => hull_epsilon(wrenches),
+    }
+}
+
+/// Whether the columns span R⁶: a set that does not cannot contain a ball around
+/// the origin (and Qhull would fail on its flat initial simplex).
+fn spans_wrench_space(wrenches: &DMatrix<f64>) -> bool {
+    if wrenches.nrows() != 6 || wrenches.ncols() < 7 {
+        return false;
+    }
+    let scale = wrenches.amax();
+    let sv = crate::linalg::checked_svd(wrenches).s;
+    sv.min() > 1e-9 * scale
+}
+
+/// [`epsilon`] from the whole convex hull (Qhull): the reference the search is
+/// tested against, and its fallback. `facets` counts the hull's facets.
+///
 /// # Errors
 /// [`GraspError::Geometry`] when Qhull fails on a full-rank set.
 pub fn hull_epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>, usize)> {
     let none = (0.0, false, Vector6::zeros(), 0);
-    if wrenches.nrows() != 6 || wrenches.ncols() < 7 {
+    if !spans_wrench_space(wrenches) {
         return Ok(none);
     }
-    // A set that does not span R⁶ cannot contain a ball around the origin; Qhull
-    // would fail on its flat initial simplex, so say "no force closure" first.
     let scale = wrenches.amax();
-    let sv = crate::linalg::checked_svd(wrenches).s;
-    if sv.min() <= 1e-9 * scale {
-        return Ok(none);
-    }
     let points = wrenches
         .column_iter()
         .map(|c| c.iter().copied().collect::<Vec<f64>>());
@@ -244,7 +279,7 @@ pub fn ferrari_canny(
         &data.object_center,
         settings,
     )?;
-    let (epsilon, force_closure, weakest_direction, facets) = hull_epsilon(&w)?;
+    let (epsilon, force_closure, weakest_direction, facets) = epsilon(&w)?;
     Ok(Epsilon {
         epsilon,
         force_closure,

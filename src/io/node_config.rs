@@ -115,8 +115,8 @@ fn default_torsional() -> f64 {
     0.002
 }
 
-/// The Ferrari–Canny ε of GraspState (Qhull; 0.2–1 ms per evaluation, so at a
-/// bounded rate).
+/// The Ferrari–Canny ε of GraspState (a nearest-facet search of the wrench-space
+/// hull, ≈ 0.45 ms per evaluation for 5 contacts × 8 edges, so at a bounded rate).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct EpsilonConfig {

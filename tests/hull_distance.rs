@@ -1,0 +1,246 @@
+//! The expanding polytope search (graspkit::hull_distance) against the whole hull
+//! (Qhull, `wrench_space::hull_epsilon`): random point clouds around and away from
+//! the origin, grasp wrench sets of random contacts on a sphere, polytopes with a
+//! closed-form inradius, and inputs it must refuse.
+
+use graspkit::contact::ContactType;
+use graspkit::hull_distance::{hull_distance, HullDistance};
+use graspkit::wrench_space::{epsilon, hull_epsilon, primitive_wrenches, EpsilonSettings};
+use nalgebra::{DMatrix, Point3, Vector3};
+
+/// splitmix64: a seeded, dependency-free generator.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+    fn unit3(&mut self) -> Vector3<f64> {
+        loop {
+            let v = Vector3::new(
+                self.uniform(-1.0, 1.0),
+                self.uniform(-1.0, 1.0),
+                self.uniform(-1.0, 1.0),
+            );
+            let n = v.norm();
+            if n > 0.1 && n <= 1.0 {
+                return v / n;
+            }
+        }
+    }
+}
+
+/// Compares the search with Qhull on one set; returns (decided, inside).
+fn agree(w: &DMatrix<f64>, what: &str) -> (bool, bool) {
+    let (eps, closure, dir, _) = hull_epsilon(w).unwrap();
+    match hull_distance(w) {
+        HullDistance::Inside {
+            distance, normal, ..
+        } => {
+            assert!(
+                closure,
+                "{what}: search says inside, Qhull says not (ε {distance})"
+            );
+            let support = |n: &nalgebra::Vector6<f64>| {
+                w.column_iter().map(|c| n.dot(&c)).fold(f64::MIN, f64::max)
+            };
+            let tol = 1e-12 * w.amax();
+            // The search's certificate: its facet supports the set (distance is
+            // the support value along its normal, an upper bound of ε) ...
+            assert!(
+                support(&normal) - distance <= tol,
+                "{what}: facet at {distance} not supporting ({})",
+                support(&normal)
+            );
+            // ... and no lower than any other upper bound, such as the support
+            // along Qhull's nearest-facet normal.
+            assert!(distance <= support(&dir) + tol, "{what}");
+            // Qhull's facets move with its joggle (~1e-11 of the largest
+            // coordinate, ten times more on each of its retries).
+            assert!(
+                (distance - eps).abs() <= 1e-8 * w.amax(),
+                "{what}: search ε {distance}, Qhull ε {eps}"
+            );
+            assert!((normal.norm() - 1.0).abs() < 1e-12);
+            // The weakest direction is unique for generic sets.
+            assert!(
+                (normal - dir).norm() < 1e-6,
+                "{what}: normal {normal:?} vs Qhull {dir:?}"
+            );
+            (true, true)
+        }
+        HullDistance::NotInside => {
+            assert!(!closure, "{what}: search says outside, Qhull ε = {eps}");
+            (true, false)
+        }
+        HullDistance::Undecided => (false, closure),
+    }
+}
+
+#[test]
+fn random_clouds_match_the_whole_hull() {
+    let mut rng = Rng(7);
+    let (mut inside, mut outside, mut undecided) = (0, 0, 0);
+    for case in 0..300 {
+        let m = [7, 8, 12, 20, 40, 60][case % 6];
+        // Offsets from zero to past the cloud's half-width: both outcomes.
+        let shift = rng.uniform(0.0, 1.2);
+        let scale = [1e-3, 1.0, 1e3][case % 3];
+        let w = DMatrix::from_fn(6, m, |r, _| {
+            scale * (rng.uniform(-1.0, 1.0) + if r == 0 { shift } else { 0.0 })
+        });
+        match agree(&w, &format!("cloud {case} (m = {m}, shift {shift:.2})")) {
+            (true, true) => inside += 1,
+            (true, false) => outside += 1,
+            (false, _) => undecided += 1,
+        }
+    }
+    eprintln!("clouds: {inside} inside, {outside} not, {undecided} undecided");
+    assert_eq!(undecided, 0, "generic clouds must not need the fallback");
+    assert!(
+        inside >= 50 && outside >= 50,
+        "{inside} inside, {outside} outside"
+    );
+}
+
+#[test]
+fn grasp_wrench_sets_match_the_whole_hull() {
+    // Contacts on a sphere of radius 40 (mm) with inward normals, 3–6 contacts,
+    // hard and soft fingers, μ 0.2–1, 4–12 cone edges.
+    let mut rng = Rng(11);
+    let (mut inside, mut outside, mut undecided) = (0, 0, 0);
+    let mut facets = Vec::new();
+    for case in 0..200 {
+        let nc = 3 + case % 4;
+        let centre = Point3::new(5.0, -3.0, 2.0);
+        let mut points = Vec::new();
+        let mut normals = Vec::new();
+        let mut kinds = Vec::new();
+        for i in 0..nc {
+            let u = rng.unit3();
+            points.push(centre + 40.0 * u);
+            normals.push(-u);
+            kinds.push(if (case + i) % 3 == 0 {
+                ContactType::SoftFinger
+            } else {
+                ContactType::HardFinger
+            });
+        }
+        let s = EpsilonSettings {
+            mu: rng.uniform(0.2, 1.0),
+            edges: 4 + case % 9,
+            torsional: 2.0,
+            ..Default::default()
+        };
+        let (w, _) = primitive_wrenches(&points, &normals, &kinds, &centre, &s).unwrap();
+        let what = format!(
+            "grasp {case} ({nc} contacts, μ {:.2}, {} edges)",
+            s.mu, s.edges
+        );
+        match agree(&w, &what) {
+            (true, true) => {
+                inside += 1;
+                if let HullDistance::Inside { facets: f, .. } = hull_distance(&w) {
+                    let (_, _, _, all) = hull_epsilon(&w).unwrap();
+                    facets.push((f, all));
+                }
+            }
+            (true, false) => outside += 1,
+            (false, _) => undecided += 1,
+        }
+        // The public entry point gives the same answer whichever path it takes.
+        let (e, c, _, _) = epsilon(&w).unwrap();
+        let (q, qc, _, _) = hull_epsilon(&w).unwrap();
+        assert_eq!(c, qc, "{what}");
+        assert!((e - q).abs() <= 1e-8 * w.amax(), "{what}: {e} vs {q}");
+    }
+    let built: usize = facets.iter().map(|f| f.0).sum();
+    let whole: usize = facets.iter().map(|f| f.1).sum();
+    eprintln!(
+        "grasps: {inside} force closure, {outside} not, {undecided} undecided; \
+         search facets {built} vs whole hulls {whole}"
+    );
+    assert!(undecided <= 2, "{undecided} undecided grasps");
+    assert!(
+        inside >= 40 && outside >= 20,
+        "{inside} inside, {outside} outside"
+    );
+    // The point of the search: it builds a fraction of the hull.
+    assert!(
+        built * 2 < whole,
+        "search built {built} facets, hulls have {whole}"
+    );
+}
+
+#[test]
+fn closed_form_polytopes() {
+    // Cross-polytope ±a eₖ: inradius a/√6.
+    let a = 2.5;
+    let mut pts = Vec::new();
+    for k in 0..6 {
+        for s in [-1.0, 1.0] {
+            let mut p = [0.0; 6];
+            p[k] = s * a;
+            pts.push(p);
+        }
+    }
+    let cross = DMatrix::from_fn(6, pts.len(), |r, c| pts[c][r]);
+    match hull_distance(&cross) {
+        HullDistance::Inside { distance, .. } => {
+            assert!((distance - a / 6f64.sqrt()).abs() < 1e-12 * a, "{distance}")
+        }
+        other => panic!("cross-polytope: {other:?}"),
+    }
+    // Hypercube [−1, 1]⁶: 64 vertices, 32 on each facet, so every simplex the
+    // search builds on a facet lies flat against its neighbours. Inradius 1.
+    let cube = DMatrix::from_fn(6, 64, |r, c| if c >> r & 1 == 1 { 1.0 } else { -1.0 });
+    match hull_distance(&cube) {
+        HullDistance::Inside { distance, .. } => assert!((distance - 1.0).abs() < 1e-12),
+        other => panic!("cube: {other:?}"),
+    }
+    let (e, closure, _, _) = epsilon(&cube).unwrap();
+    assert!(closure && (e - 1.0).abs() < 1e-9, "{e}");
+    // The cube shifted by 1.5 along x: the origin is outside.
+    let shifted = cube.map_with_location(|r, _, v| if r == 0 { v + 1.5 } else { v });
+    assert!(matches!(
+        hull_distance(&shifted),
+        HullDistance::NotInside | HullDistance::Undecided
+    ));
+    assert_eq!(epsilon(&shifted).unwrap().0, 0.0);
+    // Shifted by exactly 1: the origin is on a facet, not strictly inside.
+    let touching = cube.map_with_location(|r, _, v| if r == 0 { v + 1.0 } else { v });
+    assert!(!matches!(
+        hull_distance(&touching),
+        HullDistance::Inside { .. }
+    ));
+    assert!(!epsilon(&touching).unwrap().1);
+}
+
+#[test]
+fn flat_short_and_non_finite_sets_are_refused() {
+    let mut rng = Rng(3);
+    // Rank 5: every point has a zero last coordinate.
+    let flat = DMatrix::from_fn(
+        6,
+        20,
+        |r, _| if r == 5 { 0.0 } else { rng.uniform(-1.0, 1.0) },
+    );
+    assert_eq!(hull_distance(&flat), HullDistance::Undecided);
+    assert_eq!(epsilon(&flat).unwrap().0, 0.0);
+    let short = DMatrix::from_fn(6, 6, |_, _| rng.uniform(-1.0, 1.0));
+    assert_eq!(hull_distance(&short), HullDistance::Undecided);
+    let wrong_rows = DMatrix::from_fn(5, 20, |_, _| rng.uniform(-1.0, 1.0));
+    assert_eq!(hull_distance(&wrong_rows), HullDistance::Undecided);
+    let mut nan = DMatrix::from_fn(6, 20, |_, _| rng.uniform(-1.0, 1.0));
+    nan[(2, 7)] = f64::NAN;
+    assert_eq!(hull_distance(&nan), HullDistance::Undecided);
+    let zero = DMatrix::zeros(6, 20);
+    assert_eq!(hull_distance(&zero), HullDistance::Undecided);
+}
