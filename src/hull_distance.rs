@@ -59,7 +59,8 @@ struct Facet {
 
 /// Relative tolerance: of the support gap that counts as convergence, of the
 /// distance beyond a facet that counts as seeing it, in units of the largest
-/// coordinate. Qhull's joggle moves facets by about ten times as much.
+/// coordinate: far below what Qhull's joggle moves its facets by (up to 1e-9 of
+/// the largest coordinate in tests/hull_distance.rs).
 const TOL: f64 = 1e-12;
 
 /// The distance from the origin to the boundary of the convex hull of the columns

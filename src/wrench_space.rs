@@ -172,7 +172,9 @@ pub fn primitive_wrenches(
 /// ([`crate::hull_distance`]), which builds only the part of the hull near the
 /// origin; `facets` counts that polytope's facets. When round-off makes the search
 /// undecided, the whole hull is built ([`hull_epsilon`]) and `facets` counts its
-/// facets. Both agree to about 1e-11 relative (Qhull joggles its input).
+/// facets. Both agree to within Qhull's joggle of its input (at most 1e-9 of the
+/// largest coordinate in tests/hull_distance.rs, 4e-11 on the replay benchmark's
+/// grasp); the search's answer carries a certificate (its facet supports the set).
 ///
 /// # Errors
 /// [`GraspError::Geometry`] when the fallback hull fails on a full-rank set.
