@@ -8,6 +8,9 @@ use graspkit::hull_distance::{hull_distance, HullDistance};
 use graspkit::wrench_space::{epsilon, hull_epsilon, primitive_wrenches, EpsilonSettings};
 use nalgebra::{DMatrix, Point3, Vector3};
 
+#[path = "../examples/support/bench_grasp.rs"]
+mod bench_grasp;
+
 /// splitmix64: a seeded, dependency-free generator.
 struct Rng(u64);
 
@@ -177,6 +180,32 @@ fn grasp_wrench_sets_match_the_whole_hull() {
         built * 2 < whole,
         "search built {built} facets, hulls have {whole}"
     );
+}
+
+#[test]
+fn the_replay_benchmark_grasp_is_decided_along_its_trajectory() {
+    // What the replay benchmark evaluates: 5 fingertips, μ = 0.5, 8 edges, at 101
+    // configurations from open to closed. The search must decide each one itself.
+    let mut t = bench_grasp::Trajectory::new();
+    let s = EpsilonSettings::default();
+    let mut closures = 0;
+    for i in 0..101 {
+        let (model, ws) = t.set(i, 101);
+        let kinds: Vec<ContactType> = model.contacts.iter().map(|c| c.kind).collect();
+        let g = &ws.grasp;
+        let (w, _) = primitive_wrenches(
+            &g.contact_points,
+            &g.contact_normals,
+            &kinds,
+            &g.object_center,
+            &s,
+        )
+        .unwrap();
+        let (decided, inside) = agree(&w, &format!("configuration {i}"));
+        assert!(decided, "configuration {i} needed the fallback");
+        closures += inside as usize;
+    }
+    assert!(closures > 50, "{closures} force-closure configurations");
 }
 
 #[test]
