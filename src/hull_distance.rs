@@ -217,16 +217,18 @@ pub fn hull_distance(points: &DMatrix<f64>) -> HullDistance {
                 }
             }
         }
-        // New facets meet in pairs along ridges through `q`.
+        // New facets meet in pairs along ridges through `q`: each key exactly twice.
         sides.sort_unstable_by_key(|s| s.0);
         if !sides.len().is_multiple_of(2) {
             return HullDistance::Undecided;
         }
+        let mut last_key = None;
         for pair in sides.chunks_exact(2) {
             let (a, b) = (pair[0], pair[1]);
-            if a.0 != b.0 || a.1 == b.1 {
+            if a.0 != b.0 || a.1 == b.1 || last_key == Some(a.0) {
                 return HullDistance::Undecided;
             }
+            last_key = Some(a.0);
             facets[a.1].nb[a.2] = b.1;
             facets[b.1].nb[b.2] = a.1;
         }
@@ -242,9 +244,10 @@ pub fn hull_distance(points: &DMatrix<f64>) -> HullDistance {
     HullDistance::Undecided
 }
 
-/// Seven affinely independent points, chosen greedily for volume (column-pivoted
-/// QR of the differences to the point farthest from the mean), or `None` when the
-/// points are (nearly) flat.
+/// Seven affinely independent points, or `None` when the points are (nearly)
+/// flat: the point farthest from the mean and six more picked by a column-pivoted
+/// QR of the differences to it (nalgebra pivots on the largest remaining entry, a
+/// greedy choice for a well-shaped simplex).
 fn initial_simplex(points: &DMatrix<f64>, scale: f64) -> Option<[usize; 7]> {
     let m = points.ncols();
     let mean = points.column_mean();

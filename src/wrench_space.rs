@@ -281,9 +281,9 @@ pub fn ferrari_canny(
         &data.object_center,
         settings,
     )?;
-    let (epsilon, force_closure, weakest_direction, facets) = epsilon(&w)?;
+    let (value, force_closure, weakest_direction, facets) = epsilon(&w)?;
     Ok(Epsilon {
-        epsilon,
+        epsilon: value,
         force_closure,
         characteristic_length: length,
         weakest_direction,
