@@ -12,7 +12,7 @@ use super::msgs::*;
 use super::{contact_set, fill_grasp_state, gz_located_contacts, markers};
 use crate::io::node_config::{GazeboConfig, NodeConfig};
 use crate::pipeline::{ForcesStatus, InputRejection, OutputStatus, Pipeline, RejectReason};
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::time::{Duration as StdDuration, Instant};
 
 /// The time of an event: a monotonic instant for rate limits and the ROS time
@@ -121,9 +121,9 @@ impl Input {
 #[derive(Debug, Default, Clone)]
 #[allow(missing_docs)]
 pub struct Stats {
-    pub received: HashMap<&'static str, u64>,
-    pub rejected_by_input: HashMap<&'static str, u64>,
-    pub rejected_by_reason: HashMap<&'static str, u64>,
+    pub received: BTreeMap<&'static str, u64>,
+    pub rejected_by_input: BTreeMap<&'static str, u64>,
+    pub rejected_by_reason: BTreeMap<&'static str, u64>,
     pub undecodable: u64,
     pub unknown_joint_names: u64,
     pub gz_ignored_contacts: u64,
