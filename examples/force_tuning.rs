@@ -20,7 +20,7 @@
 
 use graspkit::analysis::GraspWorkspace;
 use graspkit::grasp::GraspModel;
-use graspkit::optimize::{ForceOptimizer, ForceSettings, ForceSolution};
+use graspkit::optimize::{ForceOptimizer, ForceSolution};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -46,17 +46,6 @@ fn parse(s: &str) -> Candidate {
     Candidate {
         name: name.to_string(),
         spec,
-    }
-}
-
-fn settings() -> ForceSettings {
-    ForceSettings {
-        mu: 0.5,
-        contact_mu: Some(vec![0.5; 5]),
-        fmin: 1.0,
-        fmax: 30.0,
-        torsional_coefficient: 0.002,
-        ..ForceSettings::default()
     }
 }
 
@@ -98,7 +87,7 @@ fn optimizer(model: &GraspModel, c: &Candidate) -> ForceOptimizer {
 
 #[path = "support/bench_grasp.rs"]
 mod bench_grasp;
-use bench_grasp::Trajectory;
+use bench_grasp::{equilibrium, force_settings as settings, violation, Trajectory};
 
 #[inline(never)]
 fn measured_solve(o: &mut ForceOptimizer, m: &GraspModel, ws: &GraspWorkspace, w: &[f64]) -> u32 {
@@ -108,30 +97,6 @@ fn measured_solve(o: &mut ForceOptimizer, m: &GraspModel, ws: &GraspWorkspace, w
 #[inline(never)]
 fn setup_solve(o: &mut ForceOptimizer, m: &GraspModel, ws: &GraspWorkspace, w: &[f64]) -> u32 {
     o.solve(m, ws, w).unwrap().iterations
-}
-
-/// ‖Gλ + w‖∞ (N and N·m).
-fn equilibrium(ws: &GraspWorkspace, sol: &ForceSolution, w: &[f64]) -> f64 {
-    let r = &ws.grasp.g * &sol.lambda;
-    (0..6).map(|k| (r[k] + w[k]).abs()).fold(0.0, f64::max)
-}
-
-/// Largest violation of the SOCP's own constraints at (λ, s): the margin cones
-/// ‖λₜ‖ ≤ μλₙ − s, λₙ ≥ fmin, ‖f‖ ≤ fmax, s ≥ 0.
-fn violation(sol: &ForceSolution, s: &ForceSettings) -> f64 {
-    let t = sol.objective_value;
-    let mut v = (-t).max(0.0);
-    for (i, c) in sol.contacts.iter().enumerate() {
-        v = v.max(t - c.margin.unwrap());
-        v = v.max(s.fmin - c.normal_force);
-        let f = nalgebra::Vector3::new(
-            sol.lambda[3 * i],
-            sol.lambda[3 * i + 1],
-            sol.lambda[3 * i + 2],
-        );
-        v = v.max(f.norm() - s.fmax);
-    }
-    v
 }
 
 #[derive(Default)]

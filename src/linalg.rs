@@ -309,21 +309,35 @@ fn column_sweep(t: &[f64], bc: &mut [f64], n: usize, lower: bool) {
     }
 }
 
+/// Subtracts solved row `j` (`xj`, 4 lanes) times rows `r0 .. r0 + B` of column `j`
+/// of `t` from the block's accumulators.
+#[inline(always)]
+fn eliminate_lanes<const B: usize>(
+    acc: &mut [[f64; 4]; B],
+    t: &[f64],
+    xj: [f64; 4],
+    n: usize,
+    j: usize,
+    r0: usize,
+) {
+    let coeff = xj.map(|x| -x);
+    let col: &[f64; B] = t[j * n + r0..j * n + r0 + B]
+        .try_into()
+        .expect("a block of the column");
+    for i in 0..B {
+        for g in 0..4 {
+            acc[i][g] += coeff[g] * col[i];
+        }
+    }
+}
+
 /// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular), 4
 /// right-hand sides in lanes (`xt[i]`: row i of each).
 #[inline(always)]
 fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usize) {
     let mut acc: [[f64; 4]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
-    for j in 0..r0 {
-        let coeff = xt[j].map(|x| -x);
-        let col: &[f64; B] = t[j * n + r0..j * n + r0 + B]
-            .try_into()
-            .expect("a block of the column");
-        for i in 0..B {
-            for g in 0..4 {
-                acc[i][g] += coeff[g] * col[i];
-            }
-        }
+    for (j, &xj) in xt[..r0].iter().enumerate() {
+        eliminate_lanes(&mut acc, t, xj, n, j, r0);
     }
     for jj in 0..B {
         let col = &t[(r0 + jj) * n + r0..(r0 + jj) * n + r0 + B];
@@ -346,15 +360,7 @@ fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usi
 fn upper_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usize) {
     let mut acc: [[f64; 4]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
     for j in (r0 + B..n).rev() {
-        let coeff = xt[j].map(|x| -x);
-        let col: &[f64; B] = t[j * n + r0..j * n + r0 + B]
-            .try_into()
-            .expect("a block of the column");
-        for i in 0..B {
-            for g in 0..4 {
-                acc[i][g] += coeff[g] * col[i];
-            }
-        }
+        eliminate_lanes(&mut acc, t, xt[j], n, j, r0);
     }
     for jj in (0..B).rev() {
         let col = &t[(r0 + jj) * n + r0..(r0 + jj) * n + r0 + B];

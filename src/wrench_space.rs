@@ -190,7 +190,7 @@ pub fn epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>,
             ..
         } => Ok((distance, true, normal, facets)),
         HullDistance::NotInside => Ok((0.0, false, Vector6::zeros(), 0)),
-        HullDistance::Undecided => hull_epsilon(wrenches),
+        HullDistance::Undecided => whole_hull_epsilon(wrenches),
     }
 }
 
@@ -211,10 +211,14 @@ fn spans_wrench_space(wrenches: &DMatrix<f64>) -> bool {
 /// # Errors
 /// [`GraspError::Geometry`] when Qhull fails on a full-rank set.
 pub fn hull_epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>, usize)> {
-    let none = (0.0, false, Vector6::zeros(), 0);
     if !spans_wrench_space(wrenches) {
-        return Ok(none);
+        return Ok((0.0, false, Vector6::zeros(), 0));
     }
+    whole_hull_epsilon(wrenches)
+}
+
+/// [`hull_epsilon`] of a set known to span R⁶.
+fn whole_hull_epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>, usize)> {
     let scale = wrenches.amax();
     let points = wrenches
         .column_iter()

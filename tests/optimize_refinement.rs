@@ -7,10 +7,7 @@
 //! trajectory (Santello synergy 1, open to closed), and that solves clarabel
 //! does not finish without refinement are repeated with it.
 
-use graspkit::analysis::GraspWorkspace;
-use graspkit::optimize::{
-    ForceObjective, ForceOptimizer, ForceSettings, ForceSettingsBuilder, ForceSolution, Refinement,
-};
+use graspkit::optimize::{ForceObjective, ForceOptimizer, ForceSettings, Refinement};
 
 /// Largest accepted |Δλ| between a solve without and with refinement, N.
 /// Measured (examples/force_tuning.rs, 2000 solves along this trajectory):
@@ -28,37 +25,15 @@ const W_LOAD: [f64; 6] = [0.5, -0.3, -2.0, 0.01, -0.005, 0.002];
 
 #[path = "../examples/support/bench_grasp.rs"]
 mod bench_grasp;
-use bench_grasp::Trajectory;
+use bench_grasp::{equilibrium, violation, Trajectory};
 
-/// The settings the pipeline's force stage builds from the benchmark config.
+/// The benchmark config's force settings with `objective` and `refinement`.
 fn settings(objective: ForceObjective, refinement: Refinement) -> ForceSettings {
-    ForceSettingsBuilder::default()
-        .objective(objective)
-        .mu(0.5)
-        .contact_mu(vec![0.5; 5])
-        .fmin(1.0)
-        .fmax(30.0)
-        .torsional_coefficient(0.002)
-        .iterative_refinement(refinement)
-        .build()
-        .unwrap()
-}
-
-fn equilibrium(ws: &GraspWorkspace, sol: &ForceSolution, w: &[f64]) -> f64 {
-    let r = &ws.grasp.g * &sol.lambda;
-    (0..6).map(|k| (r[k] + w[k]).abs()).fold(0.0, f64::max)
-}
-
-/// Largest violation of the margin SOCP's constraints at (λ, s), N.
-fn violation(sol: &ForceSolution, s: &ForceSettings) -> f64 {
-    let t = sol.objective_value;
-    let mut v = (-t).max(0.0);
-    for c in &sol.contacts {
-        v = v.max(t - c.margin.unwrap());
-        v = v.max(s.fmin - c.normal_force);
-        v = v.max((c.normal_force.powi(2) + c.tangential_force.norm_squared()).sqrt() - s.fmax);
+    ForceSettings {
+        objective,
+        iterative_refinement: refinement,
+        ..bench_grasp::force_settings()
     }
-    v
 }
 
 #[test]

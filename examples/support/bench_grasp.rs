@@ -2,12 +2,15 @@
 //! paradigmatic hand, full actuation, 5 fingertip hard contacts) along its
 //! trajectory, Santello synergy 1 from open to closed. Shared by
 //! `examples/force_tuning.rs` and `tests/optimize_refinement.rs` (included with
-//! `#[path]`, as `support/mod.rs` is).
+//! `#[path]`, as `support/mod.rs` is), and by the ε bench and test; each uses a
+//! part of it.
+#![allow(dead_code)]
 
 use graspkit::analysis::{update, GraspWorkspace};
 use graspkit::grasp::GraspModel;
 use graspkit::io::builtin;
 use graspkit::io::node_config::NodeConfig;
+use graspkit::optimize::{ForceSettings, ForceSolution};
 use std::path::Path;
 
 /// The benchmark's grasp model and a workspace for it.
@@ -51,4 +54,36 @@ impl Trajectory {
         update(&self.model, &mut self.ws, &q).expect("the benchmark grasp");
         (&self.model, &self.ws)
     }
+}
+
+/// The force settings the pipeline's force stage builds from the benchmark config
+/// (margin objective, default refinement).
+pub fn force_settings() -> ForceSettings {
+    ForceSettings {
+        mu: 0.5,
+        contact_mu: Some(vec![0.5; 5]),
+        fmin: 1.0,
+        fmax: 30.0,
+        torsional_coefficient: 0.002,
+        ..ForceSettings::default()
+    }
+}
+
+/// ‖Gλ + w‖∞ (N and N·m).
+pub fn equilibrium(ws: &GraspWorkspace, sol: &ForceSolution, w: &[f64]) -> f64 {
+    let r = &ws.grasp.g * &sol.lambda;
+    (0..6).map(|k| (r[k] + w[k]).abs()).fold(0.0, f64::max)
+}
+
+/// Largest violation of the margin SOCP's own constraints at (λ, s), N: the
+/// margin cones ‖λₜ‖ ≤ μλₙ − s, λₙ ≥ fmin, ‖f‖ ≤ fmax, s ≥ 0.
+pub fn violation(sol: &ForceSolution, s: &ForceSettings) -> f64 {
+    let t = sol.objective_value;
+    let mut v = (-t).max(0.0);
+    for c in &sol.contacts {
+        v = v.max(t - c.margin.unwrap());
+        v = v.max(s.fmin - c.normal_force);
+        v = v.max((c.normal_force.powi(2) + c.tangential_force.norm_squared()).sqrt() - s.fmax);
+    }
+    v
 }
