@@ -120,7 +120,7 @@ pub enum GraspError {
         /// The underlying failure.
         reason: String,
     },
-    /// A URDF hand that cannot be converted ([`crate::urdf`]).
+    /// A URDF hand that cannot be converted ([`crate::formats::urdf`]).
     #[error("URDF: {0}")]
     Urdf(UrdfError),
 }

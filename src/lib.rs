@@ -10,7 +10,7 @@
 //! [`grasp::GraspModel`] and a reusable [`analysis::GraspWorkspace`].
 //!
 //! ```
-//! use graspkit::io::scenario::Scenario;
+//! use graspkit::formats::scenario::Scenario;
 //! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json")).unwrap();
 //! let scenario = Scenario::from_json(&text).unwrap();
 //! let (model, q) = scenario.build().unwrap();
@@ -21,33 +21,61 @@
 //! ```
 
 pub mod analysis;
-pub mod contact;
 pub mod error;
-pub mod force;
-pub mod grasp;
-pub mod hand;
-pub mod hull_distance;
-pub mod io;
-pub mod kinematics;
-pub mod linalg;
-pub mod manipulability;
+pub mod forces;
+pub mod formats;
 pub mod mapping;
-pub mod node;
-pub mod object;
-pub mod optimize;
-pub mod pipeline;
-pub mod planner;
+pub mod math;
+pub mod model;
+pub mod planning;
+#[cfg(feature = "plot")]
 pub mod plot;
-pub mod prefetch;
 pub mod quality;
-pub mod quasistatic;
+#[cfg(feature = "mcap")]
 pub mod record;
-pub mod slide;
-pub mod stiffness;
-pub mod subspace;
-pub mod synergy;
-pub mod underactuation;
-pub mod urdf;
-pub mod wrench_space;
+#[cfg(feature = "ros")]
+pub mod replay;
+pub mod report;
+#[cfg(feature = "ros")]
+pub mod ros;
+pub mod stream;
 
 pub use error::{GraspError, GraspResult};
+
+// Old paths, kept while callers move to the folders above.
+#[doc(hidden)]
+pub use analysis::{manipulability, quasistatic, slide, stiffness, subspace};
+#[doc(hidden)]
+pub use forces as optimize;
+#[doc(hidden)]
+pub use forces::checks as force;
+#[doc(hidden)]
+pub use formats::urdf;
+#[doc(hidden)]
+pub use math::linalg;
+#[doc(hidden)]
+pub use model::{contact, grasp, hand, kinematics, object, synergy, underactuation};
+#[doc(hidden)]
+pub use planning as planner;
+#[doc(hidden)]
+pub use quality::{epsilon as wrench_space, hull_distance};
+#[cfg(feature = "ros")]
+#[doc(hidden)]
+pub use ros as node;
+#[doc(hidden)]
+pub use stream as pipeline;
+#[doc(hidden)]
+pub use stream::prefetch;
+#[doc(hidden)]
+pub mod io {
+    pub use crate::formats::urdf_file as urdf_hand;
+    pub use crate::formats::*;
+    pub use crate::report::analyze as report;
+    pub use crate::report::{bench, optimize, plan};
+    pub mod mapping {
+        pub use crate::formats::synergy_file::*;
+        pub use crate::report::mapping::*;
+    }
+    #[cfg(feature = "ros")]
+    pub use crate::ros::config as node_config;
+}

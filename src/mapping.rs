@@ -41,9 +41,9 @@
 //! follow large motions, map again at the new postures.
 
 use crate::error::{GraspError, GraspResult};
-use crate::hand::HandModel;
-use crate::kinematics::{forward_kinematics, HandData};
-use crate::synergy::Synergies;
+use crate::model::hand::HandModel;
+use crate::model::kinematics::{forward_kinematics, HandData};
+use crate::model::synergy::Synergies;
 use nalgebra::{DMatrix, DVector, Matrix3, Point3, Vector3};
 
 /// A point of a hand that defines the virtual object: on link `link` of finger
@@ -268,9 +268,7 @@ pub fn min_bounding_sphere(points: &[Point3<f64>]) -> GraspResult<BoundingSphere
 }
 
 /// Skew-symmetric matrix `[v]×` (`[v]× u = v × u`).
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
+use crate::math::frames::skew;
 
 /// The sphere motion matrix `A` (3n × 7): rows `A_i = [I₃, −[p_i − o]×, p_i − o]`,
 /// so that `A (ȯ, ω, ρ)` are the velocities of points moving with a sphere of centre
@@ -371,7 +369,7 @@ pub fn scale_matrix(method: MappingMethod, k: f64) -> DMatrix<f64> {
     m
 }
 
-/// Moore–Penrose pseudo-inverse by [`crate::linalg::checked_svd`], with singular
+/// Moore–Penrose pseudo-inverse by [`crate::math::linalg::checked_svd`], with singular
 /// values at most `tol` treated as zero; returns it and the rank. With `tol = None`,
 /// MATLAB's `pinv` default `max(m, n) · ε · σ_max`.
 pub fn pseudo_inverse(m: &DMatrix<f64>, tol: Option<f64>) -> (DMatrix<f64>, usize) {
@@ -379,7 +377,7 @@ pub fn pseudo_inverse(m: &DMatrix<f64>, tol: Option<f64>) -> (DMatrix<f64>, usiz
     if rows == 0 || cols == 0 {
         return (DMatrix::zeros(cols, rows), 0);
     }
-    let svd = crate::linalg::checked_svd(m);
+    let svd = crate::math::linalg::checked_svd(m);
     let smax = svd.s.iter().copied().fold(0.0_f64, f64::max);
     let tol = tol.unwrap_or(rows.max(cols) as f64 * f64::EPSILON * smax);
     let mut out = DMatrix::zeros(cols, rows);
@@ -413,7 +411,7 @@ pub fn reference_positions(
 
 /// Translational Jacobian of reference points (3n × nq): `∂p_i/∂q`, world-aligned,
 /// the translational rows of the hand Jacobian of hard-finger contacts at the same
-/// points (as [`crate::grasp::grasp_matrices`] builds them).
+/// points (as [`crate::model::grasp::grasp_matrices`] builds them).
 ///
 /// # Panics
 /// For a point outside the hand.
@@ -638,7 +636,11 @@ fn normalized_singular_values(obj: &VirtualObject) -> Vec<f64> {
     for c in 3..m.ncols() {
         m.column_mut(c).scale_mut(1.0 / r);
     }
-    crate::linalg::checked_svd(&m).s.iter().copied().collect()
+    crate::math::linalg::checked_svd(&m)
+        .s
+        .iter()
+        .copied()
+        .collect()
 }
 
 fn relative_rank(sv: &[f64], tol: f64) -> usize {
@@ -712,7 +714,7 @@ pub fn map_synergies(
     let js_h = &h.jacobian * human_synergies;
     let human_object_motion = &a_h_pinv * &js_h;
     let robot_point_velocities = &r.motion_matrix * (&k * &human_object_motion);
-    let jr_max = crate::linalg::checked_svd(&r.jacobian)
+    let jr_max = crate::math::linalg::checked_svd(&r.jacobian)
         .s
         .iter()
         .copied()

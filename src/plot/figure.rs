@@ -7,17 +7,17 @@
 use super::draw::{Figure, AXIS_X, AXIS_Y, AXIS_Z};
 use super::scene::{circle, Color, Layer, LegendKind, Scene, Shape};
 use super::{PlotError, PlotOptions, Show};
+use crate::analysis::manipulability::{homogeneous_solution, kinematic_manipulability};
+use crate::analysis::quasistatic::quasistatic_solution;
 use crate::analysis::{update, GraspStatus, GraspWorkspace};
-use crate::contact::ContactType;
-use crate::grasp::GraspModel;
-use crate::hand::HandModel;
-use crate::io::scenario::Scenario;
-use crate::io::InputError;
-use crate::kinematics::{forward_kinematics, HandData};
-use crate::manipulability::{homogeneous_solution, kinematic_manipulability};
-use crate::object::ObjectKind;
-use crate::optimize::{ForceObjective, ForceOptimizer, ForceSettings, ForceStatus};
-use crate::quasistatic::quasistatic_solution;
+use crate::forces::{ForceObjective, ForceOptimizer, ForceSettings, ForceStatus};
+use crate::formats::scenario::Scenario;
+use crate::formats::InputError;
+use crate::model::contact::ContactType;
+use crate::model::grasp::GraspModel;
+use crate::model::hand::HandModel;
+use crate::model::kinematics::{forward_kinematics, HandData};
+use crate::model::object::ObjectKind;
 use nalgebra::{DVector, Isometry3, Matrix3, Point3, Vector3};
 
 /// Finger colours (Okabe–Ito, colour-blind safe), cycled.
@@ -248,7 +248,7 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
             ..ForceSettings::default()
         };
         let w = force.w.clone().unwrap_or_else(|| vec![0.0; 6]);
-        let invalid = |e: crate::optimize::OptimizeError| InputError::Invalid {
+        let invalid = |e: crate::forces::OptimizeError| InputError::Invalid {
             field: e.field().map_or("force".into(), |f| format!("force.{f}")),
             message: e.to_string(),
         };

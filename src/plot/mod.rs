@@ -36,9 +36,9 @@ pub mod scene;
 pub use draw::{Figure, ImageFormat, Panel};
 pub use projection::{PixelRect, Projection, View};
 
-use crate::io::InputError;
-use crate::object::ObjectKind;
-use crate::optimize::ForceObjective;
+use crate::forces::ForceObjective;
+use crate::formats::InputError;
+use crate::model::object::ObjectKind;
 use thiserror::Error;
 
 /// Errors of building or drawing a figure.

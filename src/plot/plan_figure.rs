@@ -7,10 +7,10 @@ use super::figure::{
 };
 use super::scene::{Layer, LegendKind, Scene, Shape};
 use super::View;
-use crate::hand::HandModel;
-use crate::kinematics::{forward_kinematics, HandData};
-use crate::object::{GraspObject, ObjectKind};
-use crate::planner::{Metric, PlannedGrasp};
+use crate::model::hand::HandModel;
+use crate::model::kinematics::{forward_kinematics, HandData};
+use crate::model::object::{GraspObject, ObjectKind};
+use crate::planning::{Metric, PlannedGrasp};
 use nalgebra::Point3;
 
 /// Adds `object` with its pose: a primitive through [`add_object_shape`], a mesh as

@@ -245,14 +245,7 @@ impl Scene {
 
 /// Two unit vectors completing `n` (unit) to a right-handed orthonormal basis.
 pub fn orthonormal_complement(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let helper = if n.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let u = n.cross(&helper).normalize();
-    let v = n.cross(&u);
-    (u, v)
+    crate::math::frames::tangent_basis(n)
 }
 
 /// Points of a circle of radius `r` about `center` in the plane normal to `n` (unit).

@@ -18,11 +18,9 @@
 //! - a metadata record `graspkit` (version, hand model, config used).
 //!
 //! [`replay`] feeds a recording through the node's message → pipeline → message
-//! conversion ([`crate::node::core::NodeCore`]).
+//! conversion ([`crate::ros::processor::NodeCore`]).
 
-pub mod pace;
 pub mod reader;
-pub mod replay;
 pub mod schemas;
 pub mod writer;
 
@@ -118,67 +116,34 @@ pub fn decode_cdr<T: serde::de::DeserializeOwned>(data: &[u8]) -> RecordResult<T
     r.map_err(|e| err(e.to_string()))
 }
 
-/// Nanoseconds since the epoch of a ROS time (negative times clamp to 0).
-pub fn time_ns(t: &crate::node::msgs::Time) -> u64 {
-    (t.sec.max(0) as u64) * 1_000_000_000 + u64::from(t.nanosec)
-}
-
-/// The ROS time of nanoseconds since the epoch.
-pub fn ns_time(ns: u64) -> crate::node::msgs::Time {
-    crate::node::msgs::Time {
-        sec: i32::try_from(ns / 1_000_000_000).unwrap_or(i32::MAX),
-        nanosec: (ns % 1_000_000_000) as u32,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::node::msgs::*;
-
-    #[test]
-    fn cdr_round_trip_of_grasp_state() {
-        let mut m = GraspState {
-            status_message: "ok".into(),
-            grasp_matrix: vec![1.0, 2.0, 3.0],
-            contacts: vec![HandContact {
-                finger: "thumb".into(),
-                link: 3,
-                alpha: 1.0,
-                kind: 1,
-                friction: 0.5,
-            }],
-            ..GraspState::default()
-        };
-        m.stiffness.0[35] = 7.0;
-        m.header.stamp = Time { sec: 5, nanosec: 6 };
-        let mut buf = Vec::new();
-        encode_cdr(&m, &mut buf).unwrap();
-        assert_eq!(&buf[..4], &CDR_LE_HEADER);
-        let back: GraspState = decode_cdr(&buf).unwrap();
-        assert_eq!(back, m);
-    }
 
     #[test]
     fn truncated_cdr_is_an_error() {
-        let m = JointState {
+        #[derive(serde::Serialize, serde::Deserialize, Debug, Default)]
+        struct Named {
+            name: Vec<String>,
+            position: Vec<f64>,
+        }
+        let m = Named {
             name: vec!["a".into(), "b".into()],
             position: vec![1.0, 2.0],
-            ..JointState::default()
         };
         let mut buf = Vec::new();
         encode_cdr(&m, &mut buf).unwrap();
+        assert_eq!(&buf[..4], &CDR_LE_HEADER);
         for n in 0..buf.len() {
-            assert!(decode_cdr::<JointState>(&buf[..n]).is_err(), "{n} bytes");
+            assert!(decode_cdr::<Named>(&buf[..n]).is_err(), "{n} bytes");
         }
     }
-
-    #[test]
-    fn time_conversions_round_trip() {
-        let t = Time {
-            sec: 1_700_000_000,
-            nanosec: 123_456_789,
-        };
-        assert_eq!(ns_time(time_ns(&t)), t);
-    }
 }
+
+// Old paths, kept while callers move to `crate::replay` and `crate::ros::msgs`.
+#[cfg(feature = "ros")]
+#[doc(hidden)]
+pub use crate::replay::{self, pace};
+#[cfg(feature = "ros")]
+#[doc(hidden)]
+pub use crate::ros::msgs::{ns_time, time_ns};

@@ -1,0 +1,144 @@
+//! One grasp update, end to end: kinematics → contacts, H, G, J → quasi-static
+//! maps → controllable internal forces → stiffness → quality metrics.
+//!
+//! [`GraspWorkspace`] bundles the per-stage data; [`update`] runs every stage
+//! ([`update_with`] can leave the subspace bases for later).
+
+pub mod manipulability;
+pub mod quasistatic;
+pub mod slide;
+pub mod stiffness;
+pub mod subspace;
+
+use crate::analysis::quasistatic::{
+    quasistatic_maps, spd_inverse6, QuasiStaticData, QuasiStaticStatus,
+};
+use crate::analysis::stiffness::{grasp_stiffness, StiffnessData};
+use crate::analysis::subspace::ControllableSubspaces;
+use crate::error::GraspResult;
+use crate::model::grasp::{update_geometry, GraspData, GraspModel};
+use crate::quality::{quality_metrics, QualityData, QualityMetrics};
+
+/// Outcome of an update. A singular grasp is an outcome, not an error: the
+/// geometry (points, normals, G, J) is valid, the maps and stiffness are not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GraspStatus {
+    /// Everything computed.
+    Ok,
+    /// G·Kc·Gᵀ is singular: the contacts leave some object motion unconstrained.
+    SingularGrasp,
+    /// The hand's compliance matrices are not positive definite.
+    SingularHand,
+}
+
+/// How much of the controllable subspaces an update computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SubspaceDetail {
+    /// The bases of R(P), N(P) and N(P)^⊥ (an SVD of P with both factors).
+    #[default]
+    Bases,
+    /// Their dimensions only (the rank of P: a bidiagonalisation and a count,
+    /// about a tenth of the SVD of a 15 × 20 P); the bases follow on request,
+    /// [`GraspWorkspace::ensure_subspace_bases`]. For a stream that publishes the
+    /// dimensions at every update and needs E only at its force solves.
+    RankOnly,
+}
+
+/// Every buffer of an update.
+#[derive(Debug, Clone)]
+pub struct GraspWorkspace {
+    /// Geometry: kinematics, contacts, H, G, J.
+    pub grasp: GraspData,
+    /// Quasi-static maps.
+    pub qs: QuasiStaticData,
+    /// Grasp stiffness.
+    pub stiffness: StiffnessData,
+    /// Quality metrics buffers and results.
+    pub quality: QualityData,
+    /// Controllable internal forces and rigid-body synergy motions.
+    pub subspaces: ControllableSubspaces,
+    /// Status of the last update.
+    pub status: GraspStatus,
+}
+
+impl GraspWorkspace {
+    /// Allocates every buffer for `model`.
+    pub fn new(model: &GraspModel) -> Self {
+        GraspWorkspace {
+            grasp: GraspData::new(model),
+            qs: QuasiStaticData::new(model),
+            stiffness: StiffnessData::new(model),
+            quality: QualityData::new(model.nq()),
+            subspaces: ControllableSubspaces::new(model.nl, model.nz()),
+            status: GraspStatus::Ok,
+        }
+    }
+
+    /// Computes the subspace bases for the last update if it was a
+    /// [`SubspaceDetail::RankOnly`] one (nothing to do otherwise, or when the
+    /// update was not `Ok`: there are no maps). The rank stays what the update
+    /// counted (the same count on the same P).
+    pub fn ensure_subspace_bases(&mut self) {
+        if self.status == GraspStatus::Ok && !self.subspaces.has_bases() {
+            self.subspaces.update(&self.qs.p);
+        }
+    }
+
+    /// Quality metrics of the last update.
+    pub fn metrics(&self) -> QualityMetrics {
+        self.quality.metrics
+    }
+}
+
+/// Runs the analysis stages after the geometry (which `update` computes first).
+pub fn update_analysis(model: &GraspModel, ws: &mut GraspWorkspace) -> GraspStatus {
+    update_analysis_with(model, ws, SubspaceDetail::Bases)
+}
+
+/// [`update_analysis`] computing the subspaces to `detail`.
+pub fn update_analysis_with(
+    model: &GraspModel,
+    ws: &mut GraspWorkspace,
+    detail: SubspaceDetail,
+) -> GraspStatus {
+    let ggt_inv = spd_inverse6(&ws.grasp.ggt);
+    quality_metrics(&ws.grasp, ggt_inv.as_ref(), &ws.grasp.j, &mut ws.quality);
+    ws.status = match quasistatic_maps(model, &ws.grasp, &mut ws.qs) {
+        QuasiStaticStatus::Ok => GraspStatus::Ok,
+        QuasiStaticStatus::SingularGrasp => GraspStatus::SingularGrasp,
+        QuasiStaticStatus::SingularHand => GraspStatus::SingularHand,
+    };
+    if ws.status != GraspStatus::Ok {
+        return ws.status;
+    }
+    match detail {
+        SubspaceDetail::Bases => ws.subspaces.update(&ws.qs.p),
+        SubspaceDetail::RankOnly => ws.subspaces.update_rank(&ws.qs.p),
+    }
+    if !grasp_stiffness(model, &ws.grasp, &mut ws.stiffness) {
+        ws.status = GraspStatus::SingularHand;
+    }
+    ws.status
+}
+
+/// Full update for joint values `q`.
+///
+/// # Errors
+/// `q` of the wrong size or not finite; a contact at the object centre.
+pub fn update(model: &GraspModel, ws: &mut GraspWorkspace, q: &[f64]) -> GraspResult<GraspStatus> {
+    update_with(model, ws, q, SubspaceDetail::Bases)
+}
+
+/// [`update`] computing the subspaces to `detail`.
+///
+/// # Errors
+/// As [`update`].
+pub fn update_with(
+    model: &GraspModel,
+    ws: &mut GraspWorkspace,
+    q: &[f64],
+    detail: SubspaceDetail,
+) -> GraspResult<GraspStatus> {
+    update_geometry(model, &mut ws.grasp, q)?;
+    Ok(update_analysis_with(model, ws, detail))
+}

@@ -1,0 +1,660 @@
+//! Subspaces of the quasi-static model: controllable internal forces R(P),
+//! rigid-body motions N(P), and SynGrasp's `SGgraspAnalysis` (E, N(J), N(Jᵀ)).
+
+use nalgebra::{Bidiagonal, DMatrix, DMatrixView, SMatrix, SVD};
+
+/// Relative rank tolerance, times machine epsilon.
+///
+/// P is a product of several stiffness-weighted inverses (G Kc Gᵀ, Uq + Kq,
+/// Z + Kz); its "zero" singular values carry the round-off of all of them,
+/// around 1e-13 · ‖P‖ in the reference cases, far above the LAPACK/Octave default
+/// `max(m, n) · ε · σ_max`, which therefore counts spurious internal forces. A
+/// threshold of `1e6 · ε · ‖P‖_F` (SynGrasp's own choice for the reference data)
+/// scales with P and sits between round-off and the smallest physical singular
+/// value (≥ 1e-6 · ‖P‖ for any grasp whose stiffness ratios stay below 1e6).
+pub const RANK_TOL_FACTOR: f64 = 1e6;
+
+/// Absolute rank tolerance for `m`: `1e6 · ε · ‖m‖_F`.
+pub fn rank_tolerance(m: &DMatrix<f64>) -> f64 {
+    RANK_TOL_FACTOR * f64::EPSILON * m.norm()
+}
+
+/// Full singular value decomposition data of a matrix: left singular vectors of
+/// its nonzero singular values and a complete set of right singular vectors.
+#[derive(Debug, Clone)]
+pub struct RangeNull {
+    /// Orthonormal basis of the range (m × r).
+    pub range: DMatrix<f64>,
+    /// Orthonormal basis of the row space, N(m)^⊥ (n × r).
+    pub corange: DMatrix<f64>,
+    /// Orthonormal basis of the null space (n × (n − r)).
+    pub null: DMatrix<f64>,
+    /// Numerical rank r.
+    pub rank: usize,
+    /// Singular values, descending.
+    pub singular_values: Vec<f64>,
+}
+
+/// Range and null space of `m` with the tolerance `tol`: the rank is
+/// [`numerical_rank`], the bases are singular vectors of the `rank` largest
+/// singular values.
+///
+/// A wide matrix is padded with zero rows, so that the decomposition yields a
+/// complete basis of Rⁿ and the null space is exact.
+pub fn range_null(m: &DMatrix<f64>, tol: f64) -> RangeNull {
+    let (rows, cols) = m.shape();
+    if rows == 0 || cols == 0 {
+        return RangeNull {
+            range: DMatrix::zeros(rows, 0),
+            corange: DMatrix::zeros(cols, 0),
+            null: DMatrix::identity(cols, cols),
+            rank: 0,
+            singular_values: vec![],
+        };
+    }
+    let padded_rows = rows.max(cols);
+    let mut a = DMatrix::zeros(padded_rows, cols);
+    a.view_mut((0, 0), (rows, cols)).copy_from(m);
+    let svd = crate::math::linalg::checked_svd(&a);
+    let (u, vt) = (&svd.u, &svd.vt);
+    // nalgebra returns singular values unordered: sort descending.
+    let mut order: Vec<usize> = (0..svd.s.len()).collect();
+    order.sort_unstable_by(|&i, &k| svd.s[k].total_cmp(&svd.s[i]));
+    let sv: Vec<f64> = order.iter().map(|&i| svd.s[i]).collect();
+    let rank = numerical_rank(m, tol);
+    let mut range = DMatrix::zeros(rows, rank);
+    for (c, &i) in order.iter().take(rank).enumerate() {
+        range.column_mut(c).copy_from(&u.column(i).rows(0, rows));
+    }
+    let mut corange = DMatrix::zeros(cols, rank);
+    for (c, &i) in order.iter().take(rank).enumerate() {
+        corange.column_mut(c).copy_from(&vt.row(i).transpose());
+    }
+    let mut null = DMatrix::zeros(cols, cols - rank);
+    for (c, &i) in order.iter().skip(rank).enumerate() {
+        null.column_mut(c).copy_from(&vt.row(i).transpose());
+    }
+    RangeNull {
+        range,
+        corange,
+        null,
+        rank,
+        singular_values: sv,
+    }
+}
+
+/// Numerical rank of `m`: the number of its singular values above `tol`.
+///
+/// Counted without computing the singular values: a Householder
+/// bidiagonalisation B of `m` (backward stable: the singular values of B are
+/// those of `m` up to a few ε·‖m‖), then a Sturm count of the Golub–Kahan form of
+/// B, the 2k × 2k symmetric tridiagonal matrix with zero diagonal and off-diagonal
+/// (d₁, e₁, d₂, …, d_k) whose eigenvalues are ±σᵢ (Demmel & Kahan 1990, Fernando
+/// 1998). This is the one definition of rank in this module: it does not depend on
+/// nalgebra's implicit-shift QR iteration, whose singular values are sometimes
+/// wrong (dimforge/nalgebra#1172), and costs about a tenth of a full SVD.
+/// Allocates (see [`ControllableSubspaces::update_rank`] for the stack path).
+pub fn numerical_rank(m: &DMatrix<f64>, tol: f64) -> usize {
+    if m.is_empty() {
+        return 0;
+    }
+    let scale = m.amax();
+    // Negated so that NaN counts as rank 0 rather than as full rank.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    if !(scale > 0.0) || !(tol >= 0.0) {
+        return 0;
+    }
+    let bd = Bidiagonal::new(m / scale);
+    count_above(
+        bd.diagonal().as_slice(),
+        bd.off_diagonal().as_slice(),
+        tol / scale,
+    )
+}
+
+/// Number of singular values of the bidiagonal matrix with diagonal `d` and
+/// off-diagonal `e` (upper or lower: the same singular values) that are ≥ `x`.
+///
+/// The eigenvalues of the Golub–Kahan matrix T (zero diagonal, off-diagonal
+/// b = (d₁, e₁, d₂, e₂, …, d_k)) are ±σᵢ; the pivots of the LDLᵀ factorisation of
+/// T − x·I, q₁ = −x and qⱼ = −x − bⱼ₋₁² / qⱼ₋₁, have as many negative signs as T
+/// has eigenvalues below x (Sylvester's law of inertia): k + #{σᵢ < x} for x > 0.
+/// A zero pivot is replaced by a tiny negative one, as LAPACK's bisection does.
+fn count_above(d: &[f64], e: &[f64], x: f64) -> usize {
+    let k = d.len();
+    if k == 0 {
+        return 0;
+    }
+    // x = 0 would count every σ ≥ 0; a rank counts σ > 0.
+    let x = x.max(f64::MIN_POSITIVE);
+    let bmax = d.iter().chain(e.iter()).fold(0.0f64, |m, v| m.max(v.abs()));
+    let pivmin = f64::MIN_POSITIVE * bmax.max(1.0).powi(2);
+    let mut negative = 0usize;
+    let mut q = -x;
+    if q < 0.0 {
+        negative += 1;
+    }
+    for j in 1..2 * k {
+        let b = if j % 2 == 1 { d[j / 2] } else { e[j / 2 - 1] };
+        if q.abs() < pivmin {
+            q = -pivmin;
+        }
+        q = -x - b * b / q;
+        if q < 0.0 {
+            negative += 1;
+        }
+    }
+    2 * k - negative
+}
+
+/// Controllable internal forces E = R(P) and rigid-body synergy motions N(P),
+/// updated in place every configuration.
+///
+/// The SVD of P runs on a stack matrix of a fixed size class, chosen once for
+/// the model's nl × nz (nalgebra's SVD of a dynamically sized matrix allocates on
+/// every call). P is embedded block-diagonally as `[P 0; 0 s·I]` with `s` far
+/// above ‖P‖_F: the padding then has its own singular values and vectors, exactly
+/// separated from P's (zero padding would mix padding directions into N(P)).
+/// Larger grasps than the classes cover fall back to the allocating SVD.
+#[derive(Debug, Clone)]
+pub struct ControllableSubspaces {
+    range: DMatrix<f64>,
+    null: DMatrix<f64>,
+    corange: DMatrix<f64>,
+    rank: usize,
+    class: SvdClass,
+    /// Whether range, null and corange belong to the last P (`update`) or are
+    /// stale (`update_rank`).
+    bases: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum SvdClass {
+    C9x4,
+    C18x4,
+    C18x6,
+    C36x6,
+    C18x12,
+    C36x12,
+    C20x20,
+    C36x24,
+    Dynamic,
+}
+
+impl SvdClass {
+    fn for_shape(nl: usize, nz: usize) -> Self {
+        // [P 0; 0 s·I] needs nz ≤ C and nl + (C − nz) ≤ R.
+        let fits = |r: usize, c: usize| nz <= c && nl + (c - nz) <= r;
+        [
+            (9, 4, SvdClass::C9x4),
+            (18, 4, SvdClass::C18x4),
+            (18, 6, SvdClass::C18x6),
+            (36, 6, SvdClass::C36x6),
+            (18, 12, SvdClass::C18x12),
+            (36, 12, SvdClass::C36x12),
+            // A fully actuated 20-joint hand with 5 hard contacts (15 × 20): the
+            // 36 × 24 class would cost about 2.5 times as much.
+            (20, 20, SvdClass::C20x20),
+            (36, 24, SvdClass::C36x24),
+        ]
+        .into_iter()
+        .find(|&(r, c, _)| fits(r, c))
+        .map_or(SvdClass::Dynamic, |(_, _, class)| class)
+    }
+}
+
+impl ControllableSubspaces {
+    /// Buffers for a P of size nl × nz.
+    pub fn new(nl: usize, nz: usize) -> Self {
+        ControllableSubspaces {
+            range: DMatrix::zeros(nl, nz.min(nl)),
+            null: DMatrix::zeros(nz, nz),
+            corange: DMatrix::zeros(nz, nz),
+            rank: 0,
+            class: SvdClass::for_shape(nl, nz),
+            bases: true,
+        }
+    }
+
+    /// Whether the bases belong to the last update: `false` after
+    /// [`update_rank`](Self::update_rank), which computes the dimensions only.
+    pub fn has_bases(&self) -> bool {
+        self.bases
+    }
+
+    fn assert_bases(&self) {
+        assert!(
+            self.bases,
+            "ControllableSubspaces: bases requested after update_rank (call update)"
+        );
+    }
+
+    /// Orthonormal basis of the controllable internal forces E = R(P) (nl × nh).
+    ///
+    /// # Panics
+    /// After [`update_rank`](Self::update_rank) without a later
+    /// [`update`](Self::update) (see [`has_bases`](Self::has_bases)); likewise
+    /// [`rb_zr`](Self::rb_zr) and [`force_zr`](Self::force_zr).
+    pub fn internal_forces(&self) -> DMatrixView<'_, f64> {
+        self.assert_bases();
+        self.range.columns(0, self.rank)
+    }
+
+    /// Orthonormal basis of the synergy references moving the object rigidly,
+    /// without changing contact forces: Zrb = N(P) (nz × nrb).
+    pub fn rb_zr(&self) -> DMatrixView<'_, f64> {
+        self.assert_bases();
+        self.null.columns(0, self.null.nrows() - self.rank)
+    }
+
+    /// Orthonormal basis of N(P)^⊥ (nz × nh): the references that change forces.
+    pub fn force_zr(&self) -> DMatrixView<'_, f64> {
+        self.assert_bases();
+        self.corange.columns(0, self.rank)
+    }
+
+    /// Dimension of the controllable internal forces (rank of P).
+    pub fn internal_forces_dim(&self) -> usize {
+        self.rank
+    }
+
+    /// Dimension of the rigid-body motions.
+    pub fn rigid_body_dim(&self) -> usize {
+        self.null.nrows() - self.rank
+    }
+
+    /// Recomputes both subspaces for `p` with [`rank_tolerance`]: the rank by
+    /// [`numerical_rank`]'s count, the bases from an SVD.
+    ///
+    /// # Performance
+    /// No allocation for P up to 36 × 24.
+    pub fn update(&mut self, p: &DMatrix<f64>) {
+        let tol = rank_tolerance(p);
+        self.rank = self.count_rank(p, tol);
+        self.bases = true;
+        let rank = self.rank;
+        match self.class {
+            SvdClass::C9x4 => self.update_9x4(p, tol, rank),
+            SvdClass::C18x4 => self.update_18x4(p, tol, rank),
+            SvdClass::C18x6 => self.update_18x6(p, tol, rank),
+            SvdClass::C36x6 => self.update_36x6(p, tol, rank),
+            SvdClass::C18x12 => self.update_18x12(p, tol, rank),
+            SvdClass::C36x12 => self.update_36x12(p, tol, rank),
+            SvdClass::C20x20 => self.update_20x20(p, tol, rank),
+            SvdClass::C36x24 => self.update_36x24(p, tol, rank),
+            SvdClass::Dynamic => self.update_dynamic(p, tol),
+        }
+    }
+
+    /// Recomputes the dimensions only (the rank of `p`, as [`update`](Self::update)
+    /// counts it) and marks the bases stale: a bidiagonalisation instead of a full
+    /// SVD with both factors, for callers that need the bases only now and then
+    /// (the pipeline: at force solves).
+    ///
+    /// # Performance
+    /// No allocation for P up to 36 × 24.
+    pub fn update_rank(&mut self, p: &DMatrix<f64>) {
+        self.rank = self.count_rank(p, rank_tolerance(p));
+        self.bases = false;
+    }
+
+    /// [`numerical_rank`] on a stack matrix of the model's size class.
+    fn count_rank(&self, p: &DMatrix<f64>, tol: f64) -> usize {
+        let (nl, nz) = p.shape();
+        match (nl.max(nz), nl.min(nz)) {
+            (r, c) if r <= 9 && c <= 4 => rank_9x4(p, tol),
+            (r, c) if r <= 18 && c <= 4 => rank_18x4(p, tol),
+            (r, c) if r <= 18 && c <= 6 => rank_18x6(p, tol),
+            (r, c) if r <= 36 && c <= 6 => rank_36x6(p, tol),
+            (r, c) if r <= 18 && c <= 12 => rank_18x12(p, tol),
+            // A fully actuated 20-joint hand with 5 hard contacts (P 15 × 20).
+            (r, c) if r <= 20 && c <= 15 => rank_20x15(p, tol),
+            (r, c) if r <= 36 && c <= 12 => rank_36x12(p, tol),
+            (r, c) if r <= 20 && c <= 20 => rank_20x20(p, tol),
+            (r, c) if r <= 36 && c <= 24 => rank_36x24(p, tol),
+            _ => numerical_rank(p, tol),
+        }
+    }
+
+    /// The allocating path: [`range_null`] with its checked SVD.
+    fn update_dynamic(&mut self, p: &DMatrix<f64>, tol: f64) {
+        let rn = range_null(p, tol);
+        debug_assert_eq!(rn.rank, self.rank, "the same count on the same P");
+        self.rank = rn.rank;
+        self.range.columns_mut(0, rn.rank).copy_from(&rn.range);
+        self.corange.columns_mut(0, rn.rank).copy_from(&rn.corange);
+        let nrb = rn.null.ncols();
+        self.null.columns_mut(0, nrb).copy_from(&rn.null);
+    }
+}
+
+macro_rules! fixed_svd_update {
+    ($name:ident, $r:literal, $c:literal) => {
+        fn $name(&mut self, p: &DMatrix<f64>, tol: f64, rank: usize) {
+            const R: usize = $r;
+            const C: usize = $c;
+            let (nl, nz) = p.shape();
+            let mut a = SMatrix::<f64, R, C>::zeros();
+            a.view_mut((0, 0), (nl, nz)).copy_from(p);
+            // Relative to ‖P‖ (not ‖P‖ + 1): the padding sets the scale of the
+            // decomposition's round-off, which must stay far below the rank tolerance.
+            let pn = p.norm();
+            let pad = if pn > 0.0 { 1e3 * pn } else { 1.0 };
+            for k in 0..C - nz {
+                a[(nl + k, nz + k)] = pad;
+            }
+            // Bounded iterations (nalgebra's default never gives up), then a check
+            // of the factors: nalgebra 0.34's SVD occasionally returns factors that
+            // do not reproduce the input (see `linalg::checked_svd`). Either
+            // failure takes the checked, allocating path; it is rare.
+            let Some(svd) = SVD::try_new(a, true, true, f64::EPSILON, 200 * R) else {
+                return self.update_dynamic(p, tol);
+            };
+            let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+                unreachable!("u and v requested")
+            };
+            {
+                let mut us = u;
+                for i in 0..C {
+                    let sv = svd.singular_values[i];
+                    us.column_mut(i).scale_mut(sv);
+                }
+                let rec = us * vt;
+                let mut err = 0.0f64;
+                for j in 0..nz {
+                    for i in 0..nl {
+                        err = err.max((rec[(i, j)] - p[(i, j)]).abs());
+                    }
+                }
+                let ou = (u.transpose() * u - SMatrix::<f64, C, C>::identity()).amax();
+                let ov = (vt * vt.transpose() - SMatrix::<f64, C, C>::identity()).amax();
+                let accept = (0.25 * tol).max(1e-14 * pad);
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
+                if !(err <= accept && ou <= 1e-10 && ov <= 1e-10) {
+                    return self.update_dynamic(p, tol);
+                }
+            }
+            // The C − nz padding singular values (= pad) have right vectors on the
+            // padding coordinates; keep the nz that live on P's columns.
+            let mut order = [0usize; C];
+            let mut count = 0;
+            for i in 0..C {
+                let in_domain = vt.row(i).columns(nz, C - nz).amax() < 0.5;
+                if in_domain && count < nz {
+                    order[count] = i;
+                    count += 1;
+                }
+            }
+            let order = &mut order[..count];
+            order.sort_unstable_by(|&i, &k| {
+                svd.singular_values[k].total_cmp(&svd.singular_values[i])
+            });
+            // The rank is the Sturm count's (`count_rank`); P has nz singular
+            // values here, so rank ≤ count unless the check above let a broken
+            // factorisation through.
+            if rank > count {
+                return self.update_dynamic(p, tol);
+            }
+            for (c, &i) in order.iter().enumerate() {
+                if c < rank {
+                    self.range.column_mut(c).copy_from(&u.column(i).rows(0, nl));
+                    self.corange
+                        .column_mut(c)
+                        .tr_copy_from(&vt.row(i).columns(0, nz));
+                } else {
+                    self.null
+                        .column_mut(c - rank)
+                        .tr_copy_from(&vt.row(i).columns(0, nz));
+                }
+            }
+        }
+    };
+}
+
+impl ControllableSubspaces {
+    fixed_svd_update!(update_9x4, 9, 4);
+    fixed_svd_update!(update_18x4, 18, 4);
+    fixed_svd_update!(update_18x6, 18, 6);
+    fixed_svd_update!(update_36x6, 36, 6);
+    fixed_svd_update!(update_18x12, 18, 12);
+    fixed_svd_update!(update_36x12, 36, 12);
+    fixed_svd_update!(update_20x20, 20, 20);
+    fixed_svd_update!(update_36x24, 36, 24);
+}
+
+/// [`numerical_rank`] of `p` on an R × C stack matrix (R ≥ C), `p` or its
+/// transpose, whichever is tall (`p` fits: the class was chosen for its shape):
+/// the bidiagonalisation of the tall shape is the cheaper, and the smallest class
+/// that fits is taken (classes of their own, not the SVD's: no padding block is
+/// needed for a count). A macro, as the SVD updates: nalgebra's decompositions
+/// need typenum dimensions, which const generics cannot name.
+macro_rules! fixed_rank {
+    ($name:ident, $r:literal, $c:literal) => {
+        fn $name(p: &DMatrix<f64>, tol: f64) -> usize {
+            let (nl, nz) = p.shape();
+            let scale = p.amax();
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(scale > 0.0) || !(tol >= 0.0) {
+                return 0;
+            }
+            // Zero padding adds zero singular values only.
+            let mut a = SMatrix::<f64, $r, $c>::zeros();
+            if nl >= nz {
+                a.view_mut((0, 0), (nl, nz)).copy_from(p);
+            } else {
+                a.view_mut((0, 0), (nz, nl)).tr_copy_from(p);
+            }
+            a /= scale;
+            let bd = Bidiagonal::new(a);
+            count_above(
+                bd.diagonal().as_slice(),
+                bd.off_diagonal().as_slice(),
+                tol / scale,
+            )
+        }
+    };
+}
+
+fixed_rank!(rank_9x4, 9, 4);
+fixed_rank!(rank_18x4, 18, 4);
+fixed_rank!(rank_18x6, 18, 6);
+fixed_rank!(rank_36x6, 36, 6);
+fixed_rank!(rank_18x12, 18, 12);
+fixed_rank!(rank_20x15, 20, 15);
+fixed_rank!(rank_36x12, 36, 12);
+fixed_rank!(rank_20x20, 20, 20);
+fixed_rank!(rank_36x24, 36, 24);
+
+/// E = R(P) and Zrb = N(P) with [`rank_tolerance`] (allocating convenience form).
+pub fn controllable_subspaces(p: &DMatrix<f64>) -> ControllableSubspaces {
+    let mut s = ControllableSubspaces::new(p.nrows(), p.ncols());
+    s.update(p);
+    s
+}
+
+/// Rigid-body motions (SynGrasp's `SGrbMotions`) for a basis Zrb of N(P).
+#[derive(Debug, Clone)]
+pub struct RigidBodyMotions {
+    /// Synergy reference variations (nz × nrb).
+    pub zrb: DMatrix<f64>,
+    /// Object motions V Zrb (6 × nrb).
+    pub urb: DMatrix<f64>,
+    /// Joint motions Q Zrb (nq × nrb).
+    pub qrb: DMatrix<f64>,
+    /// Actual synergy motions Y Zrb (equal to Zrb).
+    pub zarb: DMatrix<f64>,
+    /// Contact force variations P Zrb (zero: a check).
+    pub lrb: DMatrix<f64>,
+    /// Joint torque variations T Zrb (zero: a check).
+    pub trb: DMatrix<f64>,
+}
+
+/// Images of `zrb` under the maps.
+pub fn rigid_body_motions(
+    qs: &crate::analysis::quasistatic::QuasiStaticData,
+    zrb: &DMatrix<f64>,
+) -> RigidBodyMotions {
+    let zrb = zrb.clone();
+    RigidBodyMotions {
+        urb: &qs.v * &zrb,
+        qrb: &qs.q * &zrb,
+        zarb: &qs.y * &zrb,
+        lrb: &qs.p * &zrb,
+        trb: &qs.t * &zrb,
+        zrb,
+    }
+}
+
+/// SynGrasp's `SGgraspAnalysis` for a hand with all joints actuated and unit
+/// stiffness: active internal forces, internal joint motions and structural forces.
+#[derive(Debug, Clone)]
+pub struct GraspAnalysisBases {
+    /// Active internal forces E: internal forces (in N(G)) that joint torques
+    /// can generate with the hand at equilibrium (nl × ·).
+    pub active_internal_forces: DMatrix<f64>,
+    /// N(J): joint motions that do not move the contact points (nq × ·).
+    pub internal_motions: DMatrix<f64>,
+    /// N(Jᵀ): contact forces that load no joint (structural forces) (nl × ·).
+    pub structural_forces: DMatrix<f64>,
+}
+
+/// `[E, V, N] = SGgraspAnalysis(hand)`: with A = N(G), B = N([A, −J, Gᵀ]),
+/// E = orth(A B₁) (B₁ the first columns(A) rows of B), V = N(J), N = N(Jᵀ).
+pub fn grasp_analysis(g: &DMatrix<f64>, j: &DMatrix<f64>) -> GraspAnalysisBases {
+    let tol_of = |m: &DMatrix<f64>| {
+        m.shape().0.max(m.shape().1) as f64 * f64::EPSILON * m.amax().max(1.0) * 1e3
+    };
+    let a = range_null(g, tol_of(g)).null;
+    let (nl, nq) = j.shape();
+    let na = a.ncols();
+    let mut qm = DMatrix::zeros(nl, na + nq + 6);
+    qm.view_mut((0, 0), (nl, na)).copy_from(&a);
+    qm.view_mut((0, na), (nl, nq)).copy_from(&(-j));
+    qm.view_mut((0, na + nq), (nl, 6)).copy_from(&g.transpose());
+    let b = range_null(&qm, tol_of(&qm)).null;
+    let b1 = b.rows(0, na).into_owned();
+    let ab1 = &a * b1;
+    let e = range_null(&ab1, tol_of(&ab1).max(1e-12)).range;
+    GraspAnalysisBases {
+        active_internal_forces: e,
+        internal_motions: range_null(j, tol_of(j)).null,
+        structural_forces: range_null(&j.transpose(), tol_of(j)).null,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn projector(b: &DMatrix<f64>) -> DMatrix<f64> {
+        b * b.transpose()
+    }
+
+    #[test]
+    fn fixed_classes_match_the_dynamic_svd_on_rank_deficient_matrices() {
+        // Shapes hitting every class and the fallback; rank-deficient by construction.
+        for &(nl, nz, rank) in &[
+            (9, 4, 3),
+            (15, 4, 2),
+            (12, 6, 4),
+            (30, 4, 3),
+            (15, 10, 6),
+            (30, 12, 5),
+            (15, 20, 9),
+            (30, 20, 8),
+            (40, 30, 7),
+        ] {
+            let a = DMatrix::from_fn(nl, rank, |i, j| ((i * 31 + j * 17) % 13) as f64 - 6.0);
+            let b = DMatrix::from_fn(rank, nz, |i, j| ((i * 7 + j * 11) % 5) as f64 - 2.0);
+            let p = &a * &b * 1e-3;
+            let dynamic = range_null(&p, rank_tolerance(&p));
+            let fixed = controllable_subspaces(&p);
+            assert_eq!(fixed.internal_forces_dim(), dynamic.rank, "{nl}×{nz}");
+            assert_eq!(fixed.rigid_body_dim(), nz - dynamic.rank, "{nl}×{nz}");
+            let d1 = (projector(&fixed.internal_forces().into_owned()) - projector(&dynamic.range))
+                .amax();
+            let d2 = (projector(&fixed.rb_zr().into_owned()) - projector(&dynamic.null)).amax();
+            assert!(d1 < 1e-9 && d2 < 1e-9, "{nl}×{nz}: {d1:e} {d2:e}");
+            assert!((&p * fixed.rb_zr()).amax() < 1e-12);
+        }
+    }
+
+    /// A deterministic pseudo-random matrix (entries in [−1, 1)).
+    fn noise(r: usize, c: usize, seed: u64) -> DMatrix<f64> {
+        let mut x = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        DMatrix::from_fn(r, c, |_, _| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        })
+    }
+
+    #[test]
+    fn sturm_count_agrees_with_the_checked_svd() {
+        // Products of random factors with singular values spread over 12 decades:
+        // the count at a threshold between two of them is the number above it.
+        let mut cases = 0;
+        for seed in 0..300u64 {
+            let (m, n) = [(15, 20), (9, 3), (6, 15), (30, 12), (20, 20), (4, 9)][seed as usize % 6];
+            let k = m.min(n);
+            let u = crate::math::linalg::checked_svd(&noise(m, k, seed)).u;
+            let v = crate::math::linalg::checked_svd(&noise(n, k, seed + 1000)).u;
+            let sv: Vec<f64> = (0..k)
+                .map(|i| 10f64.powf(-(12.0 * i as f64) / k as f64 + (seed % 7) as f64 - 3.0))
+                .collect();
+            let mut a = DMatrix::zeros(m, n);
+            for (i, s) in sv.iter().enumerate() {
+                a += *s * u.column(i) * v.column(i).transpose();
+            }
+            let exact = crate::math::linalg::checked_svd(&a).s;
+            for i in 0..k - 1 {
+                // Geometric mean of neighbours: decades away from both.
+                let tol = (sv[i] * sv[i + 1]).sqrt();
+                let want = exact.iter().filter(|&&s| s > tol).count();
+                assert_eq!(want, i + 1, "seed {seed}");
+                assert_eq!(numerical_rank(&a, tol), want, "seed {seed} {m}×{n} i {i}");
+                cases += 1;
+            }
+            assert_eq!(numerical_rank(&a, 0.5 * sv[k - 1]), k);
+            assert_eq!(numerical_rank(&a, 2.0 * sv[0]), 0);
+        }
+        assert!(cases > 1000);
+        // Exact zeros and degenerate inputs.
+        assert_eq!(numerical_rank(&DMatrix::zeros(5, 7), 1e-12), 0);
+        assert_eq!(numerical_rank(&DMatrix::zeros(0, 3), 1e-12), 0);
+        assert_eq!(numerical_rank(&DMatrix::identity(6, 6), 0.0), 6);
+        assert_eq!(numerical_rank(&DMatrix::from_element(3, 5, 1.0), 1e-9), 1);
+        assert_eq!(
+            numerical_rank(&DMatrix::from_element(3, 3, f64::NAN), 1e-9),
+            0
+        );
+    }
+
+    #[test]
+    fn rank_only_update_counts_as_the_full_one() {
+        for &(nl, nz, rank) in &[(9, 4, 3), (15, 20, 9), (30, 20, 8), (40, 30, 7), (15, 4, 4)] {
+            let a = noise(nl, rank, nl as u64);
+            let b = noise(rank, nz, nz as u64 + 7);
+            let p = &a * &b * 1e-3;
+            let mut s = ControllableSubspaces::new(nl, nz);
+            s.update_rank(&p);
+            assert!(!s.has_bases());
+            assert_eq!(s.internal_forces_dim(), rank, "{nl}×{nz}");
+            assert_eq!(s.rigid_body_dim(), nz - rank);
+            s.update(&p);
+            assert!(s.has_bases());
+            assert_eq!(s.internal_forces_dim(), rank);
+            assert!((&p * s.rb_zr()).amax() < 1e-12);
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "bases requested after update_rank")]
+    fn stale_bases_are_not_handed_out() {
+        let p = noise(15, 20, 3);
+        let mut s = ControllableSubspaces::new(15, 20);
+        s.update_rank(&p);
+        let _ = s.internal_forces();
+    }
+}

@@ -1,0 +1,21 @@
+//! `graspkit bench`: the median time of each stage of one update of a scenario.
+
+use anyhow::Context;
+use graspkit::formats::scenario::Scenario;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario file.
+    scenario: PathBuf,
+    /// Number of timed updates.
+    #[arg(long, default_value_t = 2000)]
+    iterations: usize,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let s = Scenario::from_path(&a.scenario)?;
+    let report = graspkit::report::bench::bench(&s, a.iterations)
+        .with_context(|| format!("scenario {}", a.scenario.display()))?;
+    super::print_json(&report, true)
+}

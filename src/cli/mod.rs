@@ -1,0 +1,37 @@
+//! The commands of the `graspkit` binary, one file each: its arguments (`Args`, parsed
+//! by clap in `main.rs`) and `run`, which calls the library and prints or writes the
+//! answer. Errors are `anyhow` errors with context; `main` turns them into exit status 2.
+
+pub mod analyze;
+pub mod bench;
+pub mod map_synergies;
+pub mod node;
+pub mod optimize;
+pub mod plan;
+pub mod plot;
+pub mod replay;
+
+/// Prints a JSON value on standard output, pretty or on one line.
+fn print_json(value: &serde_json::Value, pretty: bool) -> anyhow::Result<()> {
+    let text = if pretty {
+        serde_json::to_string_pretty(value)?
+    } else {
+        serde_json::to_string(value)?
+    };
+    println!("{text}");
+    Ok(())
+}
+
+/// The DDS domain: ROS_DOMAIN_ID, default 0 (ros2-client does not read it).
+fn domain_id_from_env() -> anyhow::Result<u16> {
+    use anyhow::Context;
+    Ok(match std::env::var("ROS_DOMAIN_ID") {
+        Ok(s) if !s.trim().is_empty() => s
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .with_context(|| format!("ROS_DOMAIN_ID `{s}` is not a domain id (0..=232)"))?,
+        _ => 0,
+    })
+}

@@ -1,0 +1,222 @@
+//! URDF hand files: a `.urdf` file (palm = the root link, fingers found), or a
+//! hand description file (YAML/JSON) that names the URDF and the chains:
+//!
+//! ```yaml
+//! urdf: three_fingered.urdf      # path, relative to this file
+//! name: three_fingered_urdf      # optional; default: the robot name
+//! palm: palm                     # optional; default: the root link
+//! tips:                          # optional; default: every leaf below the palm
+//!   - finger0_tip                #   reached through a movable joint
+//!   - {link: finger1_tip, name: finger1, point: [0.0, 0.0, 0.01]}
+//! length_unit: m                 # optional: m (default, URDF's unit) or mm
+//! link_radius: 0.008             # optional, metres
+//! ```
+//!
+//! `point` is the fingertip in the tip link frame, metres (default: its origin).
+//! Every command that takes a hand (`--hand`, a scenario's `hand`, the node's
+//! `hand`) accepts both forms. See [`crate::formats::urdf`] for the conversion.
+
+use super::{InputError, InputResult};
+use crate::formats::urdf::{hand_from_urdf, TipSpec, UrdfOptions};
+use crate::model::hand::{GeometryShape, HandModel};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A tip entry: a link name, or a link with finger name and tip point.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum TipEntry {
+    /// Just the tip link.
+    Link(String),
+    /// Tip link, finger name, tip point.
+    Full {
+        /// Tip link name.
+        link: String,
+        /// Finger name; absent: the link name.
+        #[serde(default)]
+        name: Option<String>,
+        /// Fingertip in the tip link frame, metres.
+        #[serde(default)]
+        point: Option<[f64; 3]>,
+    },
+}
+
+impl TipEntry {
+    fn spec(&self) -> TipSpec {
+        match self {
+            TipEntry::Link(l) => TipSpec::link(l),
+            TipEntry::Full { link, name, point } => TipSpec {
+                link: link.clone(),
+                name: name.clone(),
+                point: *point,
+            },
+        }
+    }
+}
+
+/// Palm, tips and options of a URDF hand (the description file without `urdf`,
+/// as also used by the node's `robot_description` source).
+#[derive(Debug, Clone, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct UrdfHandOptions {
+    /// Model name; absent: the robot name.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Palm link; absent: the root link.
+    #[serde(default)]
+    pub palm: Option<String>,
+    /// Tip links in finger order; absent or empty: found from the palm.
+    #[serde(default)]
+    pub tips: Vec<TipEntry>,
+    /// `m` (default) or `mm`: the model's length unit.
+    #[serde(default)]
+    pub length_unit: Option<String>,
+    /// Link radius, metres.
+    #[serde(default)]
+    pub link_radius: Option<f64>,
+}
+
+/// A hand description file.
+// The option fields repeat those of `UrdfHandOptions` rather than
+// `#[serde(flatten)]` it: serde ignores `deny_unknown_fields` under flatten, and a
+// misspelt key in a description file must stay an error.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct UrdfHandFile {
+    /// Path of the URDF file, relative to the description file.
+    pub urdf: String,
+    /// Model name; absent: the robot name.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Palm link; absent: the root link.
+    #[serde(default)]
+    pub palm: Option<String>,
+    /// Tip links in finger order; absent or empty: found from the palm.
+    #[serde(default)]
+    pub tips: Vec<TipEntry>,
+    /// `m` (default) or `mm`.
+    #[serde(default)]
+    pub length_unit: Option<String>,
+    /// Link radius, metres.
+    #[serde(default)]
+    pub link_radius: Option<f64>,
+}
+
+impl UrdfHandFile {
+    /// The options part.
+    pub fn options(&self) -> UrdfHandOptions {
+        UrdfHandOptions {
+            name: self.name.clone(),
+            palm: self.palm.clone(),
+            tips: self.tips.clone(),
+            length_unit: self.length_unit.clone(),
+            link_radius: self.link_radius,
+        }
+    }
+}
+
+/// Builds a hand from URDF text. `what` names the source in errors; relative mesh
+/// paths are made absolute against `base_dir` when given.
+///
+/// # Errors
+/// [`InputError::Grasp`] with the [`crate::error::UrdfError`] naming the link or
+/// joint; [`InputError::Invalid`] for a bad `length_unit` or `link_radius`.
+pub fn urdf_hand(
+    text: &str,
+    options: &UrdfHandOptions,
+    base_dir: Option<&Path>,
+    what: &str,
+) -> InputResult<HandModel> {
+    let opts = UrdfOptions {
+        name: options.name.clone(),
+        palm: options.palm.clone(),
+        tips: options.tips.iter().map(TipEntry::spec).collect(),
+        link_radius: options.link_radius,
+    };
+    let mut hand = hand_from_urdf(text, &opts).map_err(|e| InputError::Invalid {
+        field: what.to_string(),
+        message: e.to_string(),
+    })?;
+    if let Some(dir) = base_dir {
+        for g in &mut hand.geometry {
+            if let GeometryShape::Mesh { filename, .. } = &mut g.shape {
+                *filename = resolve_mesh(filename, dir);
+            }
+        }
+    }
+    match options.length_unit.as_deref() {
+        None | Some("m") => Ok(hand),
+        Some("mm") => Ok(hand.scaled(1e3, "mm")),
+        Some(other) => Err(InputError::Invalid {
+            field: format!("{what}: length_unit"),
+            message: format!("`{other}` is not supported (m or mm)"),
+        }),
+    }
+}
+
+/// `file://` URIs lose the scheme; relative paths are joined to `dir`; other URIs
+/// (`package://`) are kept as given.
+fn resolve_mesh(filename: &str, dir: &Path) -> String {
+    if let Some(p) = filename.strip_prefix("file://") {
+        return p.to_string();
+    }
+    if filename.contains("://") || Path::new(filename).is_absolute() {
+        return filename.to_string();
+    }
+    dir.join(filename).display().to_string()
+}
+
+/// Loads a `.urdf` file with the default options (palm = root, fingers found).
+///
+/// # Errors
+/// Unreadable file, or see [`urdf_hand`].
+pub fn load_urdf_file(path: &Path) -> InputResult<HandModel> {
+    let text = super::hand_file::read(path)?;
+    urdf_hand(
+        &text,
+        &UrdfHandOptions::default(),
+        path.parent(),
+        &path.display().to_string(),
+    )
+}
+
+/// Whether hand-file text is a URDF hand description (a map with an `urdf` key).
+pub fn is_description(text: &str) -> bool {
+    let value: Option<serde_json::Value> = if text.trim_start().starts_with('{') {
+        serde_json::from_str(text).ok()
+    } else {
+        serde_saphyr::from_str(text).ok()
+    };
+    value.is_some_and(|v| v.get("urdf").is_some())
+}
+
+/// Loads a hand description file whose text is `text`, read from `path`.
+///
+/// # Errors
+/// Parse errors with position, an unreadable URDF, or see [`urdf_hand`].
+pub fn load_description(text: &str, path: &Path) -> InputResult<HandModel> {
+    let what = path.display().to_string();
+    let file: UrdfHandFile = if text.trim_start().starts_with('{') {
+        serde_json::from_str(text).map_err(|e| InputError::Parse {
+            what: what.clone(),
+            message: e.to_string(),
+        })?
+    } else {
+        serde_saphyr::from_str(text).map_err(|e| InputError::Parse {
+            what: what.clone(),
+            message: e.to_string(),
+        })?
+    };
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut urdf_path = PathBuf::from(&file.urdf);
+    if urdf_path.is_relative() {
+        urdf_path = dir.join(urdf_path);
+    }
+    let urdf = super::hand_file::read(&urdf_path)?;
+    urdf_hand(
+        &urdf,
+        &file.options(),
+        urdf_path.parent(),
+        &urdf_path.display().to_string(),
+    )
+}

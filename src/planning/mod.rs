@@ -1,0 +1,737 @@
+//! Grasp planning (SynGrasp's `SGgraspPlanner`, `SGcloseHand`, `SGgenerateCloud`,
+//! `SGevaluateOffset`), with parry3d contact queries.
+//!
+//! Links are capsules around their kinematic segments (radius from the hand
+//! model). A pregrasp places the hand on a sphere around the object with its
+//! approach axis toward the centre and a random roll; the hand then moves along the
+//! approach axis until a link touches the object (a shape cast, not fixed steps),
+//! backs off by a clearance, and closes: each finger's active joints rotate toward
+//! their upper limits in increments; when a link touches, the step is refined by
+//! bisection to the contact tolerance, the joints proximal to that link stop, and
+//! the distal joints go on closing (the finger wraps), until every joint of the
+//! finger is stopped or at its limit. The contacts found define a hard-finger grasp
+//! that every analysis accepts; the planner scores it with a chosen metric and ranks
+//! the pregrasps in the metric's own direction (SynGrasp 2.2 sorts ascending and
+//! keeps the last entry for every metric, which picks the worst grasp for metrics
+//! where smaller is better, and lets an empty grasp scoring Inf win).
+//!
+//! Not modelled: the palm's own geometry and finger–finger collisions.
+
+use crate::analysis::{update, GraspStatus, GraspWorkspace};
+use crate::error::{GraspError, GraspResult};
+use crate::forces::{optimize_forces, ForceSettings, ForceStatus};
+use crate::model::contact::{Contact, ContactType};
+use crate::model::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
+use crate::model::hand::HandModel;
+use crate::model::kinematics::{forward_kinematics, HandData};
+use crate::model::object::GraspObject;
+use crate::model::synergy::Synergies;
+use crate::quality::epsilon::{ferrari_canny, EpsilonSettings};
+use crate::quality::QualityMetrics;
+use nalgebra::{DVector, Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+use parry3d_f64::query::{self, ShapeCastOptions};
+use parry3d_f64::shape::Capsule;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+
+/// A grasp quality metric the planner can rank by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Metric {
+    /// σ_min(G) (SynGrasp MSVG); larger is better.
+    MinSingularValue,
+    /// Grasp isotropy index (GII); larger is better.
+    Isotropy,
+    /// Manipulability ellipsoid volume (MEV); larger is better.
+    EllipsoidVolume,
+    /// Distance to singular configurations (DTSC); larger is better.
+    DistSingular,
+    /// Uniformity of transformation (UOT); smaller is better (1 is ideal).
+    Uniformity,
+    /// Ferrari–Canny ε; larger is better.
+    Epsilon,
+    /// Friction margin of the optimal internal forces (the `margin` force
+    /// optimisation with no external load, fmin ≤ λₙ, ‖λ‖ ≤ fmax): how far the
+    /// best squeeze stays inside every friction cone; larger is better. Grasps
+    /// with no feasible squeeze have none.
+    ForceMargin,
+}
+
+impl Metric {
+    /// Every metric, in report order.
+    pub const ALL: [Metric; 7] = [
+        Metric::MinSingularValue,
+        Metric::Isotropy,
+        Metric::EllipsoidVolume,
+        Metric::DistSingular,
+        Metric::Uniformity,
+        Metric::Epsilon,
+        Metric::ForceMargin,
+    ];
+
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::MinSingularValue => "min_singular_value",
+            Metric::Isotropy => "isotropy",
+            Metric::EllipsoidVolume => "ellipsoid_volume",
+            Metric::DistSingular => "dist_singular",
+            Metric::Uniformity => "uniformity",
+            Metric::Epsilon => "epsilon",
+            Metric::ForceMargin => "force_margin",
+        }
+    }
+
+    /// Parses a metric name (also SynGrasp's abbreviations MSVG, GII, MEV, DTSC, UOT).
+    pub fn parse(s: &str) -> Option<Metric> {
+        let s = s.to_ascii_lowercase();
+        Metric::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .or(match s.as_str() {
+                "msvg" => Some(Metric::MinSingularValue),
+                "gii" => Some(Metric::Isotropy),
+                "mev" => Some(Metric::EllipsoidVolume),
+                "dtsc" => Some(Metric::DistSingular),
+                "uot" => Some(Metric::Uniformity),
+                "ferrari_canny" | "eps" => Some(Metric::Epsilon),
+                "margin" => Some(Metric::ForceMargin),
+                _ => None,
+            })
+    }
+
+    /// Whether larger values are better.
+    pub fn larger_is_better(self) -> bool {
+        !matches!(self, Metric::Uniformity)
+    }
+}
+
+/// Settings of the planner (builder style, as Clarabel's settings).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannerSettings {
+    /// Number of pregrasps.
+    pub samples: usize,
+    /// RNG seed: the same seed gives the same plan.
+    pub seed: u64,
+    /// Metric to rank by.
+    pub metric: Metric,
+    /// Joint increment while closing (rad).
+    pub step: f64,
+    /// Contact tolerance: a link touches when its distance to the object is at most
+    /// this (model length unit); penetration is at most this after closing.
+    pub tolerance: f64,
+    /// Gap kept between the hand and the object after the approach (length unit).
+    pub clearance: f64,
+    /// Minimum number of contacts for a grasp to be kept.
+    pub min_contacts: usize,
+    /// Friction coefficient (for ε and the force margin).
+    pub mu: f64,
+    /// Minimum normal force of the force margin (force unit of the model).
+    pub fmin: f64,
+    /// Maximum contact force of the force margin.
+    pub fmax: f64,
+    /// Active joints to close; `None`: the hand model's active mask.
+    pub active: Option<Vec<bool>>,
+}
+
+impl Default for PlannerSettings {
+    fn default() -> Self {
+        PlannerSettings {
+            samples: 100,
+            seed: 1,
+            metric: Metric::Isotropy,
+            step: 0.02,
+            tolerance: 0.05,
+            clearance: 1.0,
+            min_contacts: 2,
+            mu: 0.5,
+            fmin: 1.0,
+            fmax: 30.0,
+            active: None,
+        }
+    }
+}
+
+/// A contact found by closing the hand.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectedContact {
+    /// Finger index.
+    pub finger: usize,
+    /// Link index in the finger.
+    pub link: usize,
+    /// Position along the link's kinematic segment, in [0, 1].
+    pub alpha: f64,
+    /// Contact point on the link's axis (the point the grasp model uses).
+    pub link_point: Point3<f64>,
+    /// Contact point on the object surface.
+    pub object_point: Point3<f64>,
+    /// Outward surface normal of the object there.
+    pub object_normal: Vector3<f64>,
+    /// Signed gap between link surface and object (≤ tolerance).
+    pub gap: f64,
+}
+
+/// A hand configuration after closing, with its contacts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedHand {
+    /// World pose of the hand frame.
+    pub pose: Isometry3<f64>,
+    /// Joint values.
+    pub q: DVector<f64>,
+    /// Contacts, at most one per link.
+    pub contacts: Vec<DetectedContact>,
+}
+
+/// One evaluated pregrasp.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedGrasp {
+    /// Pregrasp index (order of generation).
+    pub index: usize,
+    /// The closed hand.
+    pub hand: ClosedHand,
+    /// The five matrix metrics (None when the grasp was dropped before analysis).
+    pub quality: Option<QualityMetrics>,
+    /// Ferrari–Canny ε.
+    pub epsilon: Option<f64>,
+    /// Friction margin of the optimal internal forces (None: no feasible force).
+    pub force_margin: Option<f64>,
+    /// Why the grasp was dropped, if it was.
+    pub dropped: Option<String>,
+}
+
+impl PlannedGrasp {
+    /// The value of `metric`, if evaluated.
+    pub fn metric(&self, metric: Metric) -> Option<f64> {
+        let q = self.quality.as_ref();
+        match metric {
+            Metric::MinSingularValue => q.map(|q| q.min_singular_value_g),
+            Metric::Isotropy => q.map(|q| q.isotropy_index),
+            Metric::EllipsoidVolume => q.map(|q| q.manipulability_ellipsoid_volume),
+            Metric::DistSingular => q.map(|q| q.dist_singular_configuration),
+            Metric::Uniformity => q.and_then(|q| {
+                // Zero marks a singular H_O (undefined ratio), the worst case.
+                (q.uniformity_of_transformation > 0.0).then_some(q.uniformity_of_transformation)
+            }),
+            Metric::Epsilon => self.epsilon,
+            Metric::ForceMargin => self.force_margin,
+        }
+    }
+}
+
+/// The planner's result: kept grasps best first, then dropped ones.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Evaluated grasps, ranked best first by the chosen metric.
+    pub ranked: Vec<PlannedGrasp>,
+    /// Dropped pregrasps (too few contacts, singular grasp), in generation order.
+    pub dropped: Vec<PlannedGrasp>,
+    /// Metric ranked by.
+    pub metric: Metric,
+}
+
+impl Plan {
+    /// The best grasp, if any was kept.
+    pub fn best(&self) -> Option<&PlannedGrasp> {
+        self.ranked.first()
+    }
+}
+
+/// Link capsules of the current kinematics: `(finger, link, capsule)` for every
+/// link with a non-degenerate segment.
+fn link_capsules(hand: &HandModel, kin: &HandData) -> Vec<(usize, usize, Capsule)> {
+    let mut out = Vec::new();
+    for (f, finger) in hand.fingers.iter().enumerate() {
+        for l in 0..finger.joints.len() {
+            let (a, b) = kin.link_segments[finger.first_joint + l];
+            if (b - a).norm() > 1e-9 {
+                out.push((f, l, Capsule::new(a, b, finger.link_radius)));
+            }
+        }
+    }
+    out
+}
+
+fn segment_alpha(a: &Point3<f64>, b: &Point3<f64>, p: &Point3<f64>) -> f64 {
+    let d = b - a;
+    ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
+}
+
+/// Gap between one link's capsule and the object: (signed distance, contact).
+fn link_contact(
+    capsule: &Capsule,
+    object: &GraspObject,
+    prediction: f64,
+) -> Option<parry3d_f64::query::Contact> {
+    query::contact(
+        &Isometry3::identity(),
+        capsule,
+        &object.shape_pose(),
+        object.shape(),
+        prediction,
+    )
+    .ok()
+    .flatten()
+}
+
+/// The links of one finger within `tol` of the object, with their contacts (one
+/// contact query per link, `tol` as prediction distance).
+fn finger_touches(
+    hand: &HandModel,
+    kin: &HandData,
+    finger: usize,
+    object: &GraspObject,
+    tol: f64,
+) -> Vec<(usize, parry3d_f64::query::Contact)> {
+    let f = &hand.fingers[finger];
+    (0..f.joints.len())
+        .filter_map(|l| {
+            let (a, b) = kin.link_segments[f.first_joint + l];
+            if (b - a).norm() <= 1e-9 {
+                return None;
+            }
+            let cap = Capsule::new(a, b, f.link_radius);
+            link_contact(&cap, object, tol).map(|c| (l, c))
+        })
+        .collect()
+}
+
+/// The smallest signed gap between the finger's links and the object, if some link
+/// is within `tol` of it (`None`: every link is farther than `tol`).
+fn finger_gap(
+    hand: &HandModel,
+    kin: &HandData,
+    finger: usize,
+    object: &GraspObject,
+    tol: f64,
+) -> Option<f64> {
+    finger_touches(hand, kin, finger, object, tol)
+        .into_iter()
+        .map(|(_, c)| c.dist)
+        .reduce(f64::min)
+}
+
+/// The joints to close: the settings' mask, else the hand's active mask.
+///
+/// # Errors
+/// A mask of the wrong length, or one with no active joint.
+fn active_joints<'a>(
+    hand: &'a HandModel,
+    settings: &'a PlannerSettings,
+) -> GraspResult<&'a [bool]> {
+    let active = settings.active.as_deref().unwrap_or(&hand.active);
+    crate::error::check_len("active joints", active.len(), hand.nq)?;
+    if !active.iter().any(|&a| a) {
+        return Err(GraspError::InvalidParameter {
+            name: "active joints".into(),
+            reason: format!("hand `{}` has no active joint to close", hand.name),
+        });
+    }
+    Ok(active)
+}
+
+/// Closes the hand at `pose` from `q_open` onto `object` (SGcloseHand).
+///
+/// # Errors
+/// No active joint to close, or `q_open` of the wrong size.
+pub fn close_hand(
+    hand: &HandModel,
+    object: &GraspObject,
+    pose: Isometry3<f64>,
+    q_open: &[f64],
+    settings: &PlannerSettings,
+) -> GraspResult<ClosedHand> {
+    let active = active_joints(hand, settings)?;
+    let mut kin = HandData::new(hand);
+    kin.world_from_hand = pose;
+    let mut q = q_open.to_vec();
+    forward_kinematics(hand, &mut kin, &q)?;
+    let tol = settings.tolerance;
+    for (fi, finger) in hand.fingers.iter().enumerate() {
+        let joints: Vec<usize> = (0..finger.joints.len())
+            .map(|k| finger.first_joint + k)
+            .collect();
+        // Joints still closing.
+        let mut moving: Vec<bool> = joints.iter().map(|&j| active[j]).collect();
+        // A finger already touching at the open pose does not close.
+        if finger_gap(hand, &kin, fi, object, tol).is_some() {
+            continue;
+        }
+        let max_iter = 4 * (std::f64::consts::PI / settings.step).ceil() as usize + 8;
+        for _ in 0..max_iter {
+            if !moving.iter().any(|&m| m) {
+                break;
+            }
+            let before = q.clone();
+            let mut changed = false;
+            for (k, &j) in joints.iter().enumerate() {
+                if moving[k] {
+                    let hi = finger.joints[k].limits.1;
+                    let next = (q[j] + settings.step).min(hi);
+                    if next > q[j] {
+                        q[j] = next;
+                        changed = true;
+                    } else {
+                        moving[k] = false;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+            forward_kinematics(hand, &mut kin, &q)?;
+            if finger_gap(hand, &kin, fi, object, tol).is_none() {
+                continue;
+            }
+            // Touch or penetration: bisect the step to |gap| ≤ tol, from the last
+            // free configuration (gap > tol) toward the penetrating one.
+            let after = q.clone();
+            let (mut lo, mut hi) = (0.0, 1.0);
+            let mut converged = false;
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                for &j in &joints {
+                    q[j] = before[j] + mid * (after[j] - before[j]);
+                }
+                forward_kinematics(hand, &mut kin, &q)?;
+                match finger_gap(hand, &kin, fi, object, tol) {
+                    None => lo = mid,
+                    Some(g) if g < -tol => hi = mid,
+                    Some(_) => {
+                        converged = true;
+                        break;
+                    }
+                }
+            }
+            if !converged {
+                // The gap jumped past the tolerance band (a link sweeping through a
+                // thin feature): keep the last free configuration and stop.
+                for &j in &joints {
+                    q[j] = before[j] + lo * (after[j] - before[j]);
+                }
+                forward_kinematics(hand, &mut kin, &q)?;
+                break;
+            }
+            // Stop the touching links' joints and all proximal ones.
+            let deepest_touch = finger_touches(hand, &kin, fi, object, tol)
+                .into_iter()
+                .filter(|(_, c)| c.dist <= tol)
+                .map(|(l, _)| l)
+                .max();
+            match deepest_touch {
+                Some(l) => moving.iter_mut().take(l + 1).for_each(|m| *m = false),
+                None => break,
+            }
+        }
+    }
+    forward_kinematics(hand, &mut kin, &q)?;
+    let mut contacts = Vec::new();
+    for (f, l, cap) in link_capsules(hand, &kin) {
+        if let Some(c) = link_contact(&cap, object, tol) {
+            if c.dist <= tol {
+                let (a, b) = (cap.segment.a, cap.segment.b);
+                let alpha = segment_alpha(&a, &b, &c.point1);
+                contacts.push(DetectedContact {
+                    finger: f,
+                    link: l,
+                    alpha,
+                    link_point: a + (b - a) * alpha,
+                    object_point: c.point2,
+                    object_normal: c.normal2.into_inner(),
+                    gap: c.dist,
+                });
+            }
+        }
+    }
+    Ok(ClosedHand {
+        pose,
+        q: DVector::from_vec(q),
+        contacts,
+    })
+}
+
+/// The hand's approach geometry in its own frame: the grasp centre (centroid of the
+/// fingertips half-way through their closing range) and the approach axis (from
+/// the palm centre, the centroid of the finger bases, toward the grasp centre).
+pub fn approach_geometry(
+    hand: &HandModel,
+    q_open: &[f64],
+) -> GraspResult<(Point3<f64>, Unit<Vector3<f64>>)> {
+    let mut kin = HandData::new(hand);
+    let q_mid: Vec<f64> = hand
+        .joint_limits()
+        .iter()
+        .zip(q_open)
+        .map(|(&(_, hi), &q0)| 0.5 * (q0 + hi))
+        .collect();
+    forward_kinematics(hand, &mut kin, &q_mid)?;
+    let n = hand.fingers.len() as f64;
+    let grasp_center = Point3::from(
+        kin.fingertips
+            .iter()
+            .map(|p| p.coords)
+            .sum::<Vector3<f64>>()
+            / n,
+    );
+    let palm = hand
+        .fingers
+        .iter()
+        .map(|f| f.hand_from_base.fixed_view::<3, 1>(0, 3).into_owned())
+        .sum::<Vector3<f64>>()
+        / n;
+    let axis = Unit::try_new(grasp_center.coords - palm, 1e-9).unwrap_or(Vector3::z_axis());
+    Ok((grasp_center, axis))
+}
+
+/// Pregrasp hand poses (SGgenerateCloud): directions uniform on the sphere, the
+/// approach axis toward the object centre, a uniform roll, the grasp centre at
+/// `offset` from the object centre (SGevaluateOffset: the object's bounding radius
+/// plus the hand's reach from its grasp centre, so the open hand starts clear).
+pub fn pregrasp_poses(
+    hand: &HandModel,
+    object: &GraspObject,
+    q_open: &[f64],
+    samples: usize,
+    seed: u64,
+) -> GraspResult<(Vec<Isometry3<f64>>, f64)> {
+    let (gc, axis) = approach_geometry(hand, q_open)?;
+    let mut kin = HandData::new(hand);
+    forward_kinematics(hand, &mut kin, q_open)?;
+    let reach = kin
+        .link_segments
+        .iter()
+        .flat_map(|(a, b)| [(a - gc).norm(), (b - gc).norm()])
+        .fold(0.0, f64::max)
+        + hand
+            .fingers
+            .iter()
+            .map(|f| f.link_radius)
+            .fold(0.0, f64::max);
+    let offset = object.bounding_radius() + reach;
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut poses = Vec::with_capacity(samples);
+    for _ in 0..samples {
+        // Uniform direction: z uniform in [−1, 1], azimuth uniform.
+        let z: f64 = rng.random_range(-1.0..=1.0);
+        let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let d = Vector3::new(r * phi.cos(), r * phi.sin(), z);
+        let roll: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        // Rotate the approach axis onto −d (toward the centre), then roll about it.
+        let align = UnitQuaternion::rotation_between(&axis, &(-d)).unwrap_or_else(|| {
+            UnitQuaternion::from_axis_angle(&orthogonal(&axis), std::f64::consts::PI)
+        });
+        let rot = UnitQuaternion::from_axis_angle(&Unit::new_normalize(-d), roll) * align;
+        let target = object.center() + d * offset;
+        let t = target.coords - rot * gc.coords;
+        poses.push(Isometry3::from_parts(Translation3::from(t), rot));
+    }
+    Ok((poses, offset))
+}
+
+fn orthogonal(v: &Vector3<f64>) -> Unit<Vector3<f64>> {
+    Unit::new_normalize(crate::math::frames::tangent_basis(v).0)
+}
+
+/// Moves the open hand from `pose` along its approach axis (`axis`, hand frame:
+/// see [`approach_geometry`]) until a link touches the object (a shape cast per
+/// link), then backs off by the clearance; at most `travel`.
+pub fn approach(
+    hand: &HandModel,
+    object: &GraspObject,
+    pose: Isometry3<f64>,
+    q_open: &[f64],
+    axis: &Unit<Vector3<f64>>,
+    travel: f64,
+    clearance: f64,
+) -> GraspResult<Isometry3<f64>> {
+    let dir = pose.rotation * axis.into_inner();
+    let mut kin = HandData::new(hand);
+    kin.world_from_hand = pose;
+    forward_kinematics(hand, &mut kin, q_open)?;
+    let mut toi = travel;
+    for (_, _, cap) in link_capsules(hand, &kin) {
+        let hit = query::cast_shapes(
+            &Isometry3::identity(),
+            &dir,
+            &cap,
+            &object.shape_pose(),
+            &Vector3::zeros(),
+            object.shape(),
+            ShapeCastOptions::with_max_time_of_impact(travel),
+        )
+        .ok()
+        .flatten();
+        if let Some(h) = hit {
+            toi = toi.min(h.time_of_impact);
+        }
+    }
+    let s = (toi - clearance).max(0.0);
+    Ok(Isometry3::from_parts(
+        Translation3::from(pose.translation.vector + dir * s),
+        pose.rotation,
+    ))
+}
+
+/// Builds the hard-finger grasp of a closed hand and evaluates it. Returns the five
+/// matrix metrics, ε and the force margin, or why the grasp is dropped.
+pub fn evaluate(
+    hand: &HandModel,
+    object: &GraspObject,
+    closed: &ClosedHand,
+    settings: &PlannerSettings,
+) -> Result<(QualityMetrics, f64, Option<f64>), String> {
+    if closed.contacts.len() < settings.min_contacts {
+        return Err(format!(
+            "{} contact(s), fewer than {}",
+            closed.contacts.len(),
+            settings.min_contacts
+        ));
+    }
+    let mut h = hand.clone();
+    h.active = vec![true; h.nq];
+    let contacts: Vec<Contact> = closed
+        .contacts
+        .iter()
+        .map(|c| Contact::on_link(c.finger, c.link, c.alpha, ContactType::HardFinger))
+        .collect();
+    let object_spec = ObjectSpec {
+        center: Some(object.center()),
+        normals: Some(closed.contacts.iter().map(|c| -c.object_normal).collect()),
+    };
+    let model = GraspModel::new(
+        h,
+        Synergies::identity(closed.q.clone()),
+        contacts,
+        object_spec,
+        &StiffnessSpec::default(),
+    )
+    .map_err(|e| e.to_string())?;
+    let mut ws = GraspWorkspace::new(&model);
+    ws.grasp.kin.world_from_hand = closed.pose;
+    match update(&model, &mut ws, closed.q.as_slice()).map_err(|e| e.to_string())? {
+        GraspStatus::Ok => {}
+        other => return Err(format!("{other:?}")),
+    }
+    let eps = ferrari_canny(
+        &model,
+        &ws.grasp,
+        &EpsilonSettings {
+            mu: settings.mu,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    let force = ForceSettings {
+        mu: settings.mu,
+        fmin: settings.fmin,
+        fmax: settings.fmax,
+        ..Default::default()
+    };
+    let margin = match optimize_forces(&model, &ws, &[0.0; 6], force) {
+        Ok(sol) if sol.status == ForceStatus::Optimal => Some(sol.friction_margin),
+        // No feasible squeeze, or no force problem to pose: no margin; the
+        // grasp keeps its other metrics.
+        _ => None,
+    };
+    Ok((ws.metrics(), eps.epsilon, margin))
+}
+
+/// Runs the planner (SGgraspPlanner): pregrasps, approach, closing, evaluation and
+/// ranking; parallel over pregrasps. `progress` is called once per evaluated
+/// pregrasp (from worker threads).
+///
+/// # Errors
+/// Invalid settings or hand (no active joints, `q_open` of the wrong size).
+pub fn plan(
+    hand: &HandModel,
+    object: &GraspObject,
+    q_open: &[f64],
+    settings: &PlannerSettings,
+    progress: &(dyn Fn() + Sync),
+) -> GraspResult<Plan> {
+    crate::error::check_len("q_open", q_open.len(), hand.nq)?;
+    crate::error::check_finite("q_open", q_open)?;
+    let positive = |name: &str, v: f64| {
+        if v > 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(GraspError::InvalidParameter {
+                name: name.into(),
+                reason: format!("must be positive, is {v}"),
+            })
+        }
+    };
+    positive("step", settings.step)?;
+    positive("tolerance", settings.tolerance)?;
+    if settings.samples == 0 {
+        return Err(GraspError::InvalidParameter {
+            name: "samples".into(),
+            reason: "must be at least 1".into(),
+        });
+    }
+    active_joints(hand, settings)?;
+    let (_, axis) = approach_geometry(hand, q_open)?;
+    let (poses, offset) = pregrasp_poses(hand, object, q_open, settings.samples, settings.seed)?;
+    let results: Vec<GraspResult<PlannedGrasp>> = poses
+        .par_iter()
+        .enumerate()
+        .map(|(index, pose)| {
+            let start = approach(
+                hand,
+                object,
+                *pose,
+                q_open,
+                &axis,
+                offset + object.bounding_radius(),
+                settings.clearance,
+            )?;
+            let closed = close_hand(hand, object, start, q_open, settings)?;
+            let (quality, epsilon, force_margin, dropped) =
+                match evaluate(hand, object, &closed, settings) {
+                    Ok((m, e, f)) => (Some(m), Some(e), f, None),
+                    Err(reason) => (None, None, None, Some(reason)),
+                };
+            progress();
+            Ok(PlannedGrasp {
+                index,
+                hand: closed,
+                quality,
+                epsilon,
+                force_margin,
+                dropped,
+            })
+        })
+        .collect();
+    let mut ranked = Vec::new();
+    let mut dropped = Vec::new();
+    for r in results {
+        let g = r?;
+        if g.dropped.is_some() || g.metric(settings.metric).is_none() {
+            dropped.push(g);
+        } else {
+            ranked.push(g);
+        }
+    }
+    rank(&mut ranked, settings.metric);
+    Ok(Plan {
+        ranked,
+        dropped,
+        metric: settings.metric,
+    })
+}
+
+/// Sorts best first in the metric's direction; ties keep generation order.
+pub fn rank(grasps: &mut [PlannedGrasp], metric: Metric) {
+    grasps.sort_by(|a, b| {
+        let (x, y) = (
+            a.metric(metric).unwrap_or(f64::NAN),
+            b.metric(metric).unwrap_or(f64::NAN),
+        );
+        let ord = if metric.larger_is_better() {
+            y.total_cmp(&x)
+        } else {
+            x.total_cmp(&y)
+        };
+        ord.then(a.index.cmp(&b.index))
+    });
+}

@@ -1,0 +1,321 @@
+//! The grasp wrench space and the Ferrari–Canny ε metric (Ferrari & Canny 1992,
+//! the L1 variant of Miller & Allen 1999, as GraspIt! computes it).
+//!
+//! Each contact's friction cone is linearised by `s` edges with unit normal force,
+//! `f_j = n + μ (cos θ_j t₁ + sin θ_j t₂)`; a soft-finger contact adds two torsional
+//! edges `(n, ±μ_t n)` (points of the boundary of its elliptic limit surface, so the
+//! linearisation stays inside the true limit surface). A primitive wrench is
+//! `[f; ((p − c) × f + m n) / L]` with `L` a characteristic length, so forces and
+//! scaled torques share one unit. The L1 grasp wrench space is the convex hull of
+//! all primitive wrenches: the wrenches the grasp resists when the contact normal
+//! forces sum to at most one. ε is the radius of the largest origin-centred ball
+//! inside it (the weakest wrench direction), zero when the origin is not strictly
+//! inside (no force closure). A palm contact counts like any contact of its type
+//! (ε looks at the contact points and normals only, not at J).
+//!
+//! SynGrasp 2.2 documents this metric but does not implement it. It is computed on
+//! request, not in the allocation-free update: the nearest-facet search (and the
+//! Qhull hull it falls back to) allocates and costs far more than the matrix
+//! metrics.
+
+use crate::error::{GraspError, GraspResult};
+use crate::model::contact::ContactType;
+use crate::model::grasp::{GraspData, GraspModel};
+use crate::quality::hull_distance::{hull_distance, HullDistance};
+use nalgebra::{DMatrix, Point3, Vector3, Vector6};
+
+/// How torques are made commensurate with forces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TorqueScale {
+    /// `L` = the largest contact distance from the object centre (GraspIt! uses the
+    /// object's largest radius; with only contacts known this is its best proxy).
+    MaxContactDistance,
+    /// A given characteristic length, in the model's length unit.
+    Length(f64),
+}
+
+/// Settings of the Ferrari–Canny metric.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpsilonSettings {
+    /// Coulomb friction coefficient μ ≥ 0.
+    pub mu: f64,
+    /// Number of friction-cone edges per contact, `s` ≥ 3 (GraspIt! default 8).
+    pub edges: usize,
+    /// Torsional friction coefficient of soft-finger contacts (a length: the largest
+    /// torsional moment per unit normal force). Also used for complete contacts.
+    pub torsional: f64,
+    /// Torque scaling.
+    pub torque_scale: TorqueScale,
+}
+
+impl Default for EpsilonSettings {
+    fn default() -> Self {
+        EpsilonSettings {
+            mu: 0.5,
+            edges: 8,
+            torsional: 0.0,
+            torque_scale: TorqueScale::MaxContactDistance,
+        }
+    }
+}
+
+/// The Ferrari–Canny metric of one grasp.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Epsilon {
+    /// ε: the radius of the largest origin-centred ball inside the L1 grasp wrench
+    /// space (forces and torques/L); zero without force closure. Larger is better.
+    pub epsilon: f64,
+    /// Whether the origin lies strictly inside the wrench space (force closure of
+    /// the linearised cones).
+    pub force_closure: bool,
+    /// The characteristic length `L` used.
+    pub characteristic_length: f64,
+    /// Outward unit normal of the hull facet nearest the origin (the weakest wrench
+    /// direction); zero without force closure.
+    pub weakest_direction: Vector6<f64>,
+    /// Number of primitive wrenches.
+    pub primitive_wrenches: usize,
+    /// Number of facets of the polytope searched (see [`epsilon`]): part of the
+    /// hull, or all of it when the search fell back to Qhull.
+    pub facets: usize,
+}
+
+/// The primitive wrenches of a grasp: one column per cone edge (6 × m).
+///
+/// `points` and `normals` (inward, unit) are per contact; `center` is the torque
+/// reference. Returns the wrench matrix and the characteristic length used.
+///
+/// # Errors
+/// Invalid settings (μ < 0, fewer than 3 edges, non-positive length, negative
+/// torsional coefficient), mismatched lengths, or non-finite input.
+pub fn primitive_wrenches(
+    points: &[Point3<f64>],
+    normals: &[Vector3<f64>],
+    kinds: &[ContactType],
+    center: &Point3<f64>,
+    settings: &EpsilonSettings,
+) -> GraspResult<(DMatrix<f64>, f64)> {
+    validate(settings)?;
+    let nc = points.len();
+    if nc == 0 {
+        return Err(GraspError::NoContacts);
+    }
+    crate::error::check_len("normals", normals.len(), nc)?;
+    crate::error::check_len("contact types", kinds.len(), nc)?;
+    for (i, (p, n)) in points.iter().zip(normals).enumerate() {
+        crate::error::check_finite(&format!("contact {i} point"), p.coords.as_slice())?;
+        crate::error::check_finite(&format!("contact {i} normal"), n.as_slice())?;
+        if n.norm() < 1e-12 {
+            return Err(GraspError::InvalidParameter {
+                name: format!("contact {i} normal"),
+                reason: "zero vector".into(),
+            });
+        }
+    }
+    let length = match settings.torque_scale {
+        TorqueScale::Length(l) => l,
+        TorqueScale::MaxContactDistance => points
+            .iter()
+            .map(|p| (p - center).norm())
+            .fold(0.0, f64::max),
+    };
+    if !(length > 0.0 && length.is_finite()) {
+        return Err(GraspError::InvalidParameter {
+            name: "characteristic length".into(),
+            reason: format!("must be positive, is {length} (all contacts at the centre?)"),
+        });
+    }
+    let s = settings.edges;
+    let per_contact = |k: ContactType| match k {
+        ContactType::HardFinger => s,
+        ContactType::SoftFinger | ContactType::Complete => s + 2,
+    };
+    let m: usize = kinds.iter().map(|&k| per_contact(k)).sum();
+    let mut w = DMatrix::zeros(6, m);
+    let mut col = 0;
+    for i in 0..nc {
+        let n = normals[i].normalize();
+        // Any tangent basis: the cone is symmetric, and ε is independent of the
+        // edges' phase only in the limit s → ∞; fix it deterministically.
+        let (t1, t2) = crate::math::frames::tangent_basis(&n);
+        let r = points[i] - center;
+        let mut push = |f: Vector3<f64>, moment: f64, col: &mut usize| {
+            let tau = (r.cross(&f) + n * moment) / length;
+            w.fixed_view_mut::<3, 1>(0, *col).copy_from(&f);
+            w.fixed_view_mut::<3, 1>(3, *col).copy_from(&tau);
+            *col += 1;
+        };
+        for j in 0..s {
+            let th = 2.0 * std::f64::consts::PI * j as f64 / s as f64;
+            let f = n + settings.mu * (th.cos() * t1 + th.sin() * t2);
+            push(f, 0.0, &mut col);
+        }
+        if kinds[i] != ContactType::HardFinger {
+            push(n, settings.torsional, &mut col);
+            push(n, -settings.torsional, &mut col);
+        }
+    }
+    Ok((w, length))
+}
+
+/// ε of a wrench set given as the columns of a 6 × m matrix: the distance from the
+/// origin to the nearest facet of their convex hull, zero when the origin is not
+/// strictly inside. Returns `(ε, force_closure, weakest direction, facets)`.
+///
+/// The nearest facet is found by an expanding polytope search
+/// ([`crate::quality::hull_distance`]), which builds only the part of the hull near the
+/// origin; `facets` counts that polytope's facets. When round-off makes the search
+/// undecided, the whole hull is built ([`hull_epsilon`]) and `facets` counts its
+/// facets. Both agree to within Qhull's joggle of its input (at most 1e-9 of the
+/// largest coordinate in tests/hull_distance.rs, 4e-11 on the replay benchmark's
+/// grasp); the search's answer carries a certificate (its facet supports the set).
+///
+/// # Errors
+/// [`GraspError::Geometry`] when the fallback hull fails on a full-rank set.
+pub fn epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>, usize)> {
+    if !spans_wrench_space(wrenches) {
+        return Ok((0.0, false, Vector6::zeros(), 0));
+    }
+    match hull_distance(wrenches) {
+        HullDistance::Inside {
+            distance,
+            normal,
+            facets,
+            ..
+        } => Ok((distance, true, normal, facets)),
+        HullDistance::NotInside => Ok((0.0, false, Vector6::zeros(), 0)),
+        HullDistance::Undecided => whole_hull_epsilon(wrenches),
+    }
+}
+
+/// Whether the columns span R⁶: a set that does not cannot contain a ball around
+/// the origin (and Qhull would fail on its flat initial simplex).
+fn spans_wrench_space(wrenches: &DMatrix<f64>) -> bool {
+    if wrenches.nrows() != 6 || wrenches.ncols() < 7 {
+        return false;
+    }
+    let scale = wrenches.amax();
+    let sv = crate::math::linalg::checked_svd(wrenches).s;
+    sv.min() > 1e-9 * scale
+}
+
+/// [`epsilon`] from the whole convex hull (Qhull): the reference the search is
+/// tested against, and its fallback. `facets` counts the hull's facets.
+///
+/// # Errors
+/// [`GraspError::Geometry`] when Qhull fails on a full-rank set.
+pub fn hull_epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>, usize)> {
+    if !spans_wrench_space(wrenches) {
+        return Ok((0.0, false, Vector6::zeros(), 0));
+    }
+    whole_hull_epsilon(wrenches)
+}
+
+/// [`hull_epsilon`] of a set known to span R⁶.
+fn whole_hull_epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>, usize)> {
+    let scale = wrenches.amax();
+    let points = wrenches
+        .column_iter()
+        .map(|c| c.iter().copied().collect::<Vec<f64>>());
+    // QJ: joggle the input (by ~1e-11 relative) instead of merging coplanar facets:
+    // every facet is simplicial, no precision error is possible, and it is a fifth
+    // faster; ε moves by the joggle only. Standard output is not used (no capture
+    // file); errors are captured into the returned message.
+    let qh = qhull::Qh::builder()
+        .capture_stdout(false)
+        .capture_stderr(true)
+        .qhull_args(["QJ"])
+        .map_err(|e| GraspError::Geometry {
+            what: "grasp wrench space hull".into(),
+            reason: e.to_string(),
+        })?
+        .build_from_iter(points)
+        .map_err(|e| GraspError::Geometry {
+            what: "grasp wrench space hull".into(),
+            reason: e.to_string(),
+        })?;
+    let mut best = f64::INFINITY;
+    let mut dir = Vector6::zeros();
+    let mut facets = 0;
+    for f in qh.facets() {
+        let Some(normal) = f.normal() else { continue };
+        facets += 1;
+        // Qhull's facet plane: normal·x + offset = 0, outward unit normal, so the
+        // origin's signed distance below the facet is −offset.
+        let d = -f.offset();
+        if d < best {
+            best = d;
+            dir = Vector6::from_iterator(normal.iter().copied());
+        }
+    }
+    if facets == 0 || !best.is_finite() {
+        return Err(GraspError::Geometry {
+            what: "grasp wrench space hull".into(),
+            reason: "Qhull returned no facets".into(),
+        });
+    }
+    // The origin on (or within round-off of) the boundary is not force closure.
+    if best <= 1e-12 * scale {
+        return Ok((0.0, false, Vector6::zeros(), facets));
+    }
+    Ok((best, true, dir, facets))
+}
+
+/// The Ferrari–Canny ε of the grasp in `data` (contact points, inward normals and
+/// object centre of the last update).
+///
+/// # Errors
+/// Invalid settings or a hull failure (see [`primitive_wrenches`], [`hull_epsilon`]).
+pub fn ferrari_canny(
+    model: &GraspModel,
+    data: &GraspData,
+    settings: &EpsilonSettings,
+) -> GraspResult<Epsilon> {
+    let kinds: Vec<ContactType> = model.contacts.iter().map(|c| c.kind).collect();
+    let (w, length) = primitive_wrenches(
+        &data.contact_points,
+        &data.contact_normals,
+        &kinds,
+        &data.object_center,
+        settings,
+    )?;
+    let (value, force_closure, weakest_direction, facets) = epsilon(&w)?;
+    Ok(Epsilon {
+        epsilon: value,
+        force_closure,
+        characteristic_length: length,
+        weakest_direction,
+        primitive_wrenches: w.ncols(),
+        facets,
+    })
+}
+
+fn validate(s: &EpsilonSettings) -> GraspResult<()> {
+    let bad = |name: &str, reason: String| {
+        Err(GraspError::InvalidParameter {
+            name: name.into(),
+            reason,
+        })
+    };
+    if !(s.mu >= 0.0 && s.mu.is_finite()) {
+        return bad("mu", format!("must be a finite value ≥ 0, is {}", s.mu));
+    }
+    if s.edges < 3 {
+        return bad(
+            "edges",
+            format!("a cone needs at least 3 edges, got {}", s.edges),
+        );
+    }
+    if !(s.torsional >= 0.0 && s.torsional.is_finite()) {
+        return bad(
+            "torsional",
+            format!("must be a finite value ≥ 0, is {}", s.torsional),
+        );
+    }
+    if let TorqueScale::Length(l) = s.torque_scale {
+        if !(l > 0.0 && l.is_finite()) {
+            return bad("characteristic length", format!("must be positive, is {l}"));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,924 @@
+//! Offline replay (`graspkit replay`): the joint states, contact reports (graspkit or
+//! ros_gz) and external wrenches of a recording, fed through the node's own
+//! [`NodeCore`] on the recorded timeline, the results written to an MCAP file.
+//!
+//! Topic and type mapping come from the node config: a channel is an input when its
+//! topic is the config's (resolved against its namespace) and its schema the
+//! topic's type. Time is the recorded log (receive) time, so the rate limits decide
+//! as they did in the node and the same input and config give the same messages
+//! (only the measured `compute_time_us`/`force_solve_time_us` differ).
+//!
+//! With a rate, messages are fed at their recorded log time scaled by the rate on the
+//! wall clock ([`Pacer`]); a [`ReplayTap`] given to [`replay_with`] sees the inputs
+//! and results as they are played (`graspkit replay --publish`:
+//! [`crate::replay::publish::ReplayPublisher`]). Pacing changes when messages are
+//! played, never what the core computes: it runs on recorded time either way.
+
+pub mod pace;
+pub mod publish;
+
+use crate::record::reader::{self, ReadReport, RecordedMessage};
+use crate::record::schemas::full_type_name;
+use crate::record::writer::ChannelId;
+use crate::record::{decode_cdr, RecordError, RecordResult, Recorder, RecorderOptions};
+use crate::ros::config::NodeConfig;
+use crate::ros::msgs::*;
+use crate::ros::params;
+use crate::ros::processor::{Clock, NodeCore, OutputSink, Stats};
+use crate::ros::{recording_metadata, resolve_topic};
+use crate::stream::Pipeline;
+use pace::Pacer;
+use std::collections::{BTreeMap, VecDeque};
+use std::io::{Seek, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How to replay.
+#[derive(Debug, Clone, Default)]
+pub struct ReplayOptions {
+    /// Play at the recorded timing scaled by this factor (2: twice as fast), paced
+    /// by [`Pacer`] from the first input; `None`: as fast as possible.
+    pub rate: Option<f64>,
+    /// Write the inputs used and every result to this MCAP file.
+    pub out: Option<PathBuf>,
+    /// Where the config came from and its text (the output's metadata).
+    pub config_source: Option<(String, String)>,
+    /// Analyse joint states up to this many messages ahead on a second thread
+    /// ([`crate::stream::prefetch`]); 0: one thread. The results are the same either way.
+    pub prefetch: usize,
+    /// Set to true (for example on Ctrl-C) to stop: the messages still to come are
+    /// not fed (a paced wait ends within 50 ms), `--out` is finished and the summary
+    /// says how many were skipped.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+}
+
+/// What a replay did.
+#[derive(Debug, Clone, Default)]
+pub struct ReplaySummary {
+    /// What reading the input found (damage, unfinished file).
+    pub read: ReadReport,
+    /// Input messages used, by topic.
+    pub inputs: BTreeMap<String, u64>,
+    /// Messages on other topics or of other types (for example recorded outputs).
+    pub other_messages: u64,
+    /// Input messages whose CDR could not be decoded.
+    pub undecodable: u64,
+    /// The node core's counters (updates, statuses, rejections, solves).
+    pub stats: Stats,
+    /// Messages written to `--out`.
+    pub written: u64,
+    /// Messages published on ROS topics (`--publish`, see [`replay_with`]), by topic.
+    pub published: BTreeMap<String, u64>,
+    /// Messages that could not be published.
+    pub publish_failures: u64,
+    /// Whether [`ReplayOptions::stop`] stopped the replay.
+    pub stopped: bool,
+    /// Messages read after the stop, not fed.
+    pub skipped: u64,
+    /// Recorded parameter values refused by the checks the node applies.
+    pub parameters_refused: u64,
+    /// Why, for the first few of them.
+    pub parameter_refusals: Vec<String>,
+    /// Wall time of the replay, s.
+    pub wall_s: f64,
+    /// What the analysis on the second thread did ([`ReplayOptions::prefetch`]).
+    pub prefetch: crate::stream::prefetch::PrefetchStats,
+}
+
+impl ReplaySummary {
+    /// Input messages used.
+    pub fn inputs_total(&self) -> u64 {
+        self.inputs.values().sum()
+    }
+
+    /// Input messages per wall second.
+    pub fn rate(&self) -> f64 {
+        if self.wall_s > 0.0 {
+            self.inputs_total() as f64 / self.wall_s
+        } else {
+            0.0
+        }
+    }
+}
+
+impl ReplaySummary {
+    /// The summary as JSON.
+    pub fn to_json(&self) -> serde_json::Value {
+        let s = &self.stats;
+        let by_status: BTreeMap<&str, u64> = s
+            .states_by_status
+            .iter()
+            .map(|(c, n)| (status_name(*c), *n))
+            .collect();
+        serde_json::json!({
+            "messages_read": self.read.messages,
+            "inputs": self.inputs,
+            "inputs_total": self.inputs_total(),
+            "other_messages": self.other_messages,
+            "undecodable": self.undecodable,
+            "analyses": s.updates,
+            "coalesced": s.coalesced,
+            "grasp_states": s.states_published,
+            "object_wrenches": s.wrenches_published,
+            "markers": s.markers_published,
+            "states_by_status": by_status,
+            "rejected_by_reason": s.rejected_by_reason,
+            "force_solves": s.force_solves,
+            "forces_optimal": s.forces_optimal,
+            "forces_infeasible": s.forces_infeasible,
+            "forces_numerical_failure": s.forces_failed,
+            "ferrari_canny_evaluations": s.epsilon_evaluations,
+            "parameter_changes": s.parameter_changes,
+            "parameters_refused": self.parameters_refused,
+            "parameter_refusals": self.parameter_refusals,
+            "written": self.written,
+            "published": self.published,
+            "published_total": self.published.values().sum::<u64>(),
+            "publish_failures": self.publish_failures,
+            "stopped": self.stopped,
+            "skipped": self.skipped,
+            "wall_s": self.wall_s,
+            "inputs_per_s": self.rate(),
+            "prefetch": {
+                "queued": self.prefetch.queued,
+                "used": self.prefetch.used,
+                "discarded": self.prefetch.discarded,
+                "epsilon_used": self.prefetch.epsilon_used,
+                "epsilon_discarded": self.prefetch.epsilon_discarded,
+                "bases_used": self.prefetch.bases_used,
+            },
+            "read": self.read.to_json(),
+        })
+    }
+
+    /// The human-readable summary (several lines).
+    pub fn report(&self, config_source: &str) -> String {
+        use std::fmt::Write as _;
+        let s = &self.stats;
+        let mut o = String::new();
+        let _ = writeln!(o, "replay: config {config_source}");
+        let _ = writeln!(
+            o,
+            "  read      {} messages in {} file(s), {} chunks{}",
+            self.read.messages,
+            self.read.files,
+            self.read.chunks,
+            if self.read.finished {
+                ""
+            } else {
+                " (unfinished file)"
+            }
+        );
+        if let Some(d) = self.read.damage_summary() {
+            let _ = writeln!(o, "  damage    {d}");
+            for p in self.read.problems.iter().take(5) {
+                let _ = writeln!(o, "            {p}");
+            }
+        }
+        let _ = writeln!(
+            o,
+            "  inputs    {} used ({}), {} other, {} undecodable",
+            self.inputs_total(),
+            if self.inputs.is_empty() {
+                "none".to_string()
+            } else {
+                counts(&self.inputs)
+            },
+            self.other_messages,
+            self.undecodable
+        );
+        let _ = writeln!(
+            o,
+            "  analyses  {} ({} coalesced), force solves {} (optimal {}, infeasible {}, failed {}), ε {}",
+            s.updates,
+            s.coalesced,
+            s.force_solves,
+            s.forces_optimal,
+            s.forces_infeasible,
+            s.forces_failed,
+            s.epsilon_evaluations
+        );
+        let statuses: Vec<String> = s
+            .states_by_status
+            .iter()
+            .map(|(c, n)| format!("{} {n}", status_name(*c)))
+            .collect();
+        let _ = writeln!(
+            o,
+            "  outputs   {} GraspState ({}), {} object wrench, {} markers; {} messages written",
+            s.states_published,
+            statuses.join(", "),
+            s.wrenches_published,
+            s.markers_published,
+            self.written
+        );
+        if !self.published.is_empty() || self.publish_failures > 0 {
+            let _ = writeln!(
+                o,
+                "  published {} messages ({}), {} failed",
+                self.published.values().sum::<u64>(),
+                counts(&self.published),
+                self.publish_failures
+            );
+        }
+        if self.stopped {
+            let _ = writeln!(
+                o,
+                "  stopped   before the end: {} messages not played",
+                self.skipped
+            );
+        }
+        if s.parameter_changes > 0 || self.parameters_refused > 0 {
+            let _ = writeln!(
+                o,
+                "  params    {} changes applied, {} refused{}",
+                s.parameter_changes,
+                self.parameters_refused,
+                self.parameter_refusals
+                    .first()
+                    .map_or(String::new(), |r| format!(" (first: {r})"))
+            );
+        }
+        if !s.rejected_by_reason.is_empty() {
+            let _ = writeln!(o, "  rejected  {}", counts(&s.rejected_by_reason));
+        }
+        if self.prefetch.queued > 0 {
+            let p = &self.prefetch;
+            let _ = writeln!(
+                o,
+                "  threads   2: {} analyses done ahead, {} used, {} discarded; ε {} done ahead and used, {} discarded; bases of {} solves done ahead",
+                p.queued, p.used, p.discarded, p.epsilon_used, p.epsilon_discarded, p.bases_used
+            );
+        }
+        let _ = writeln!(
+            o,
+            "  time      {:.3} s wall, {:.0} input messages/s",
+            self.wall_s,
+            self.rate()
+        );
+        o
+    }
+}
+
+/// `name n, name n, …` of a summary's counts.
+fn counts<'a, K: std::fmt::Display + 'a>(by: impl IntoIterator<Item = (K, &'a u64)>) -> String {
+    by.into_iter()
+        .map(|(k, n)| format!("{k} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The node config recorded in a graspkit file's metadata (`config_yaml`, its hand
+/// file resolved against the recorded `config_dir`), with its text; `None` when the
+/// input has none (a rosbag2 bag).
+///
+/// # Errors
+/// The input cannot be read; the recorded config does not parse.
+pub fn recorded_config(path: &Path) -> RecordResult<Option<(NodeConfig, String)>> {
+    let meta = reader::read_metadata(path)?;
+    let Some(text) = meta.get("graspkit").and_then(|m| m.get("config_yaml")) else {
+        return Ok(None);
+    };
+    let mut cfg = NodeConfig::from_yaml(text, "the config recorded in the input").map_err(|e| {
+        RecordError::Format {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        }
+    })?;
+    cfg.base_dir = meta["graspkit"].get("config_dir").map(PathBuf::from);
+    Ok(Some((cfg, text.clone())))
+}
+
+/// The name of a GraspState status code.
+pub fn status_name(code: u8) -> &'static str {
+    match code {
+        0 => "OK",
+        1 => "NO_CONTACTS",
+        2 => "SINGULAR",
+        3 => "FORCE_INFEASIBLE",
+        4 => "INVALID_INPUT",
+        _ => "UNKNOWN",
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    JointState,
+    Contacts,
+    Wrench,
+    Gazebo,
+    Parameters,
+}
+
+/// A message read ahead (owned: the reader's buffers move on).
+struct Owned {
+    seq: u64,
+    topic: String,
+    schema: String,
+    encoding: String,
+    log_time: u64,
+    publish_time: u64,
+    data: Vec<u8>,
+    /// The joint state decoded when it was queued for analysis ahead (decoded
+    /// once, not again when it is fed).
+    joint_state: Option<JointState>,
+}
+
+impl Owned {
+    fn from(m: &RecordedMessage<'_>, seq: u64) -> Self {
+        Owned {
+            seq,
+            topic: m.topic.to_string(),
+            schema: m.schema.to_string(),
+            encoding: m.encoding.to_string(),
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+            data: m.data.to_vec(),
+            joint_state: None,
+        }
+    }
+
+    fn as_recorded(&self) -> RecordedMessage<'_> {
+        RecordedMessage {
+            topic: &self.topic,
+            schema: &self.schema,
+            encoding: &self.encoding,
+            log_time: self.log_time,
+            publish_time: self.publish_time,
+            data: &self.data,
+        }
+    }
+}
+
+/// Topic → input kind, from the config.
+struct InputMap {
+    entries: Vec<(String, &'static str, Kind)>,
+}
+
+impl InputMap {
+    fn new(config: &NodeConfig) -> Self {
+        let ns = &config.namespace;
+        let t = &config.topics;
+        let mut entries = vec![
+            (
+                resolve_topic(&t.joint_states, ns),
+                JointState::TYPE,
+                Kind::JointState,
+            ),
+            (
+                resolve_topic(&t.contacts, ns),
+                HandContactArray::TYPE,
+                Kind::Contacts,
+            ),
+            (
+                resolve_topic(&t.external_wrench, ns),
+                WrenchStamped::TYPE,
+                Kind::Wrench,
+            ),
+        ];
+        if let Some(gz) = &config.gazebo {
+            entries.push((resolve_topic(&gz.topic, ns), GzContacts::TYPE, Kind::Gazebo));
+        }
+        entries.push((
+            params::PARAMETER_EVENTS_TOPIC.to_string(),
+            params::PARAMETER_EVENT_TYPE,
+            Kind::Parameters,
+        ));
+        InputMap { entries }
+    }
+
+    fn kind(&self, m: &RecordedMessage<'_>) -> Option<(Kind, &str)> {
+        // rosbag2 writes topics absolute; other writers may not.
+        let topic = if m.topic.starts_with('/') {
+            std::borrow::Cow::Borrowed(m.topic)
+        } else {
+            std::borrow::Cow::Owned(format!("/{}", m.topic))
+        };
+        self.entries
+            .iter()
+            .find(|(t, ty, _)| {
+                *t == topic && (m.schema.is_empty() || full_type_name(m.schema) == *ty)
+            })
+            .map(|(t, _, k)| (*k, t.as_str()))
+    }
+}
+
+/// Writes the replay's inputs and outputs.
+struct McapSink<W: Write + Seek> {
+    recorder: Recorder<W>,
+    inputs: [Option<ChannelId>; 5],
+    state: ChannelId,
+    object_wrench: ChannelId,
+    markers: Option<ChannelId>,
+    /// For a markers channel created when the `markers` parameter turns them on.
+    markers_topic: String,
+    error: Option<RecordError>,
+}
+
+impl<W: Write + Seek> McapSink<W> {
+    fn put<T: serde::Serialize>(
+        &mut self,
+        ch: ChannelId,
+        clock: &Clock,
+        stamp: Time,
+        msg: &T,
+    ) -> Result<(), String> {
+        let publish = if stamp.is_zero() {
+            clock.time_ns
+        } else {
+            crate::ros::msgs::time_ns(&stamp)
+        };
+        match self.recorder.write(ch, clock.time_ns, publish, msg) {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                let s = e.to_string();
+                self.error.get_or_insert(e);
+                Err(s)
+            }
+        }
+    }
+}
+
+impl<W: Write + Seek> OutputSink for McapSink<W> {
+    fn grasp_state(&mut self, clock: &Clock, msg: &GraspState) -> Result<(), String> {
+        self.put(self.state, clock, msg.header.stamp, msg)
+    }
+    fn object_wrench(&mut self, clock: &Clock, msg: &WrenchStamped) -> Result<(), String> {
+        self.put(self.object_wrench, clock, msg.header.stamp, msg)
+    }
+    fn markers(&mut self, clock: &Clock, msg: &MarkerArray) -> Result<(), String> {
+        let ch = match self.markers {
+            Some(ch) => ch,
+            None => match self
+                .recorder
+                .channel(&self.markers_topic, MarkerArray::TYPE)
+            {
+                Ok(ch) => *self.markers.insert(ch),
+                Err(e) => {
+                    let s = e.to_string();
+                    self.error.get_or_insert(e);
+                    return Err(s);
+                }
+            },
+        };
+        let stamp = msg
+            .markers
+            .first()
+            .map(|m| m.header.stamp)
+            .unwrap_or_default();
+        self.put(ch, clock, stamp, msg)
+    }
+}
+
+/// An input message as replay feeds it to the node core.
+#[derive(Debug, Clone, Copy)]
+pub enum InputMessage<'a> {
+    /// On the config's `topics.joint_states`.
+    JointState(&'a JointState),
+    /// On `topics.contacts`.
+    Contacts(&'a HandContactArray),
+    /// On `topics.external_wrench`.
+    Wrench(&'a WrenchStamped),
+    /// On `gazebo.topic`.
+    Gazebo(&'a GzContacts),
+}
+
+/// A second destination of a replay besides `--out`: it sees every input just before
+/// the node core does, and every result (as an [`OutputSink`]) as the core produces
+/// it, on the paced timeline when [`ReplayOptions::rate`] is set.
+/// [`crate::replay::publish::ReplayPublisher`] plays them on ROS topics.
+pub trait ReplayTap: OutputSink {
+    /// An input about to be analysed; `topic` is its resolved topic name.
+    fn input(&mut self, clock: &Clock, topic: &str, msg: InputMessage<'_>);
+    /// Messages sent so far, by topic, and the number of failed sends.
+    fn sent(&self) -> (BTreeMap<String, u64>, u64);
+    /// Whether the tap takes the core's diagnostics (default: no).
+    fn wants_diagnostics(&self) -> bool {
+        false
+    }
+    /// The core's diagnostics, every `diagnostics_period_s` of recorded time as the
+    /// node publishes them (when [`ReplayTap::wants_diagnostics`]).
+    fn diagnostics(&mut self, _clock: &Clock, _msg: &DiagnosticArray) {}
+}
+
+/// The outputs of one replay step: `--out`, the tap, or nothing.
+struct Tee<'a, W: Write + Seek> {
+    mcap: Option<&'a mut McapSink<W>>,
+    tap: Option<&'a mut dyn ReplayTap>,
+}
+
+impl<W: Write + Seek> Tee<'_, W> {
+    fn both(
+        &mut self,
+        f: impl Fn(&mut dyn OutputSink) -> Result<(), String>,
+    ) -> Result<(), String> {
+        let a = self.mcap.as_deref_mut().map_or(Ok(()), |s| f(s));
+        let b = self
+            .tap
+            .as_deref_mut()
+            .map_or(Ok(()), |s| f(s as &mut dyn OutputSink));
+        a.and(b)
+    }
+}
+
+impl<W: Write + Seek> OutputSink for Tee<'_, W> {
+    fn grasp_state(&mut self, clock: &Clock, msg: &GraspState) -> Result<(), String> {
+        self.both(|s| s.grasp_state(clock, msg))
+    }
+    fn object_wrench(&mut self, clock: &Clock, msg: &WrenchStamped) -> Result<(), String> {
+        self.both(|s| s.object_wrench(clock, msg))
+    }
+    fn markers(&mut self, clock: &Clock, msg: &MarkerArray) -> Result<(), String> {
+        self.both(|s| s.markers(clock, msg))
+    }
+}
+
+/// Counts the messages of `path` (for a progress bar; a first pass over the file).
+///
+/// # Errors
+/// As [`reader::read_path`].
+pub fn count_messages(path: &Path) -> RecordResult<u64> {
+    Ok(reader::read_path(path, |_| {})?.messages)
+}
+
+/// Replays `input` (an MCAP file or a rosbag2 directory) through a node core built
+/// from `config` with `pipeline`; `progress` is called with the number of messages
+/// read so far (every 1024 and at the end).
+///
+/// # Errors
+/// The input is not MCAP at all or cannot be read; the output cannot be written.
+/// Damage inside the input is not an error: see [`ReplaySummary::read`].
+pub fn replay(
+    input: &Path,
+    config: &NodeConfig,
+    pipeline: Pipeline,
+    options: &ReplayOptions,
+    progress: &mut dyn FnMut(u64),
+) -> RecordResult<ReplaySummary> {
+    replay_with(input, config, pipeline, options, progress, None)
+}
+
+/// [`replay`], also sending every input and result to `tap` (for example ROS
+/// publishers) as it is fed or produced; with [`ReplayOptions::rate`], on the
+/// recorded timeline scaled by the rate (a coalesced update waits for its slot).
+/// [`ReplaySummary::published`] is the tap's count.
+///
+/// # Errors
+/// As [`replay`].
+pub fn replay_with(
+    input: &Path,
+    config: &NodeConfig,
+    pipeline: Pipeline,
+    options: &ReplayOptions,
+    progress: &mut dyn FnMut(u64),
+    mut tap: Option<&mut dyn ReplayTap>,
+) -> RecordResult<ReplaySummary> {
+    let wall = Instant::now();
+    let mut pacer = options.rate.and_then(Pacer::new);
+    let stop = options.stop.clone().unwrap_or_default();
+    let mut diag_ns = (config.diagnostics_period_s * 1e9) as u64;
+    let mut next_diag = if tap.as_deref().is_some_and(|t| t.wants_diagnostics()) && diag_ns > 0 {
+        Some(0u64)
+    } else {
+        None
+    };
+    let stopped = || stop.load(std::sync::atomic::Ordering::Relaxed);
+    // A paced wait in slices, so that a stop ends it.
+    let pace = |p: &mut Pacer, t_ns: u64| loop {
+        let d = p.delay(t_ns, Instant::now());
+        if d.is_zero() || stopped() {
+            break;
+        }
+        std::thread::sleep(d.min(std::time::Duration::from_millis(50)));
+    };
+    let map = InputMap::new(config);
+    let hand = pipeline.hand().clone();
+    let mut sink = match &options.out {
+        Some(path) => {
+            let mut recorder = Recorder::create(
+                path,
+                RecorderOptions {
+                    flush_interval: None,
+                    ..RecorderOptions::default()
+                },
+            )?;
+            let mut meta =
+                recording_metadata(config, &hand, options.config_source.as_ref(), "replay");
+            meta.insert("replay_input".into(), input.display().to_string());
+            recorder.metadata("graspkit", meta)?;
+            let ns = &config.namespace;
+            let t = &config.topics;
+            // Inputs first, so that the output can be replayed again.
+            let mut inputs = [None; 5];
+            for (topic, ty, kind) in &map.entries {
+                inputs[*kind as usize] = Some(recorder.channel(topic, ty)?);
+            }
+            let state = recorder.channel(&resolve_topic(&t.state, ns), GraspState::TYPE)?;
+            let object_wrench =
+                recorder.channel(&resolve_topic(&t.object_wrench, ns), WrenchStamped::TYPE)?;
+            let markers = if config.markers {
+                Some(recorder.channel(&resolve_topic(&t.markers, ns), MarkerArray::TYPE)?)
+            } else {
+                None
+            };
+            Some(McapSink {
+                recorder,
+                inputs,
+                state,
+                object_wrench,
+                markers,
+                markers_topic: resolve_topic(&t.markers, ns),
+                error: None,
+            })
+        }
+        None => None,
+    };
+    let mut summary = ReplaySummary::default();
+    // Parameter changes: those of the recorded node (named in a graspkit
+    // recording's metadata; otherwise the config's node), checked as the node
+    // checks them, starting from the config's values.
+    let fqn = crate::ros::node_fqn(&config.namespace, &config.node_name);
+    let param_node = reader::read_metadata(input)
+        .ok()
+        .and_then(|m| m.get("graspkit")?.get("node").cloned())
+        .unwrap_or_else(|| fqn.clone());
+    let mut runtime =
+        params::RuntimeParams::from_config(config).map_err(|e| RecordError::Format {
+            path: "config".into(),
+            message: e.to_string(),
+        })?;
+    let base = Instant::now();
+    let mut core: Option<NodeCore> = None;
+    let mut pipeline = pipeline;
+    if options.prefetch > 0 {
+        pipeline
+            .enable_prefetch(options.prefetch)
+            .map_err(|source| RecordError::Io {
+                path: "prefetch thread".into(),
+                source,
+            })?;
+    }
+    let mut pipeline = Some(pipeline);
+    let mut base_ns = 0u64;
+    let mut seen = 0u64;
+    // With prefetch, messages wait in `ahead` until `prefetch` later ones have been
+    // read, so that the joint states among them can be analysed in advance.
+    let mut ahead: VecDeque<Owned> = VecDeque::new();
+    let mut queued_upto = 0u64;
+    let depth = options.prefetch;
+    let mut handle = |m: RecordedMessage<'_>,
+                      seq: u64,
+                      decoded: Option<JointState>,
+                      ahead: &mut VecDeque<Owned>| {
+        'message: {
+            seen += 1;
+            if seen.is_multiple_of(1024) {
+                progress(seen);
+            }
+            if stopped() {
+                summary.skipped += 1;
+                break 'message;
+            }
+            let Some((kind, topic)) = map.kind(&m) else {
+                summary.other_messages += 1;
+                break 'message;
+            };
+            // The core starts at the first input, with the default contact set analysed
+            // as the node does at start.
+            if core.is_none() {
+                base_ns = m.log_time;
+                let clock = Clock::recorded(base, base_ns, m.log_time);
+                let mut c = NodeCore::new(
+                    pipeline.take().expect("taken once"),
+                    config,
+                    fqn.clone(),
+                    &clock,
+                );
+                c.set_quiet(true);
+                c.run_update(Time::default(), &clock, &mut tee(&mut sink, &mut tap));
+                core = Some(c);
+            }
+            let Some(core) = core.as_mut() else {
+                break 'message;
+            };
+            let clock = Clock::recorded(base, base_ns, m.log_time);
+            // A coalesced update whose slot has passed runs first, at its slot.
+            if let Some(due) = core.pending_due() {
+                if due <= clock.instant {
+                    let at = Clock {
+                        instant: due,
+                        time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
+                    };
+                    if let Some(p) = pacer.as_mut() {
+                        pace(p, at.time_ns);
+                    }
+                    core.run_pending(&at, &mut tee(&mut sink, &mut tap));
+                }
+            }
+            if let Some(p) = pacer.as_mut() {
+                // Recorded timing, scaled.
+                pace(p, m.log_time);
+                if stopped() {
+                    summary.skipped += 1;
+                    break 'message;
+                }
+            }
+            // Diagnostics every period of recorded time, as the node's timer does (the
+            // first one a period after the start).
+            if let (Some(next), Some(t)) = (next_diag.as_mut(), tap.as_deref_mut()) {
+                if *next == 0 {
+                    *next = base_ns + diag_ns;
+                }
+                if m.log_time >= *next {
+                    let d = core.diagnostics(&clock);
+                    t.diagnostics(&clock, &d);
+                    while *next <= m.log_time {
+                        *next += diag_ns;
+                    }
+                }
+            }
+            macro_rules! feed {
+                ($t:ty, $on:ident, $variant:ident) => {
+                    feed!($t, $on, $variant, decode_cdr::<$t>(m.data))
+                };
+                ($t:ty, $on:ident, $variant:ident, $decoded:expr) => {
+                    match $decoded {
+                        Ok(msg) => {
+                            if let Some(t) = tap.as_deref_mut() {
+                                t.input(&clock, topic, InputMessage::$variant(&msg));
+                            }
+                            if let Some(s) = sink.as_mut() {
+                                if let Some(ch) = s.inputs[kind as usize] {
+                                    let _ = s.put(ch, &clock, msg.header.stamp, &msg);
+                                }
+                            }
+                            core.$on(&msg, &clock, &mut tee(&mut sink, &mut tap));
+                            *summary.inputs.entry(topic.to_string()).or_default() += 1;
+                        }
+                        Err(e) => {
+                            summary.undecodable += 1;
+                            core.on_undecodable(topic, &e);
+                        }
+                    }
+                };
+            }
+            match kind {
+                Kind::JointState => feed!(
+                    JointState,
+                    on_joint_state,
+                    JointState,
+                    decoded.map_or_else(|| decode_cdr::<JointState>(m.data), Ok)
+                ),
+                Kind::Contacts => feed!(HandContactArray, on_contacts, Contacts),
+                Kind::Wrench => feed!(WrenchStamped, on_wrench, Wrench),
+                Kind::Gazebo => feed!(GzContacts, on_gz_contacts, Gazebo),
+                Kind::Parameters => match decode_cdr::<params::ParameterEvent>(m.data) {
+                    Ok(event) if event.node == param_node => {
+                        if let Some(s) = sink.as_mut() {
+                            if let Some(ch) = s.inputs[kind as usize] {
+                                let _ = s.put(ch, &clock, Time::default(), &event);
+                            }
+                        }
+                        let (changes, mut refused) = runtime.changes_of_event(&event);
+                        // The node restarts its diagnostics timer on this change.
+                        for c in &changes {
+                            if let params::ParamChange::DiagnosticsPeriodS(v) = c {
+                                diag_ns = (v * 1e9) as u64;
+                            }
+                        }
+                        if !changes.is_empty() {
+                            if let Err(e) = core.apply_parameters(
+                                &changes,
+                                &clock,
+                                &mut tee(&mut sink, &mut tap),
+                            ) {
+                                refused.push(e);
+                            }
+                        }
+                        summary.parameters_refused += refused.len() as u64;
+                        let room = 10usize.saturating_sub(summary.parameter_refusals.len());
+                        summary
+                            .parameter_refusals
+                            .extend(refused.into_iter().take(room));
+                        *summary.inputs.entry(topic.to_string()).or_default() += 1;
+                    }
+                    // Another node's parameters.
+                    Ok(_) => summary.other_messages += 1,
+                    Err(e) => {
+                        summary.undecodable += 1;
+                        core.on_undecodable(topic, &e);
+                    }
+                },
+            }
+        }
+        // Queue the joint states read ahead (after this message, so that the
+        // predicted joint values continue from the ones just set).
+        if let Some(core) = core.as_mut() {
+            if depth > 0 {
+                core.pipeline_mut().prefetch_retire_before(seq);
+            }
+            for a in ahead.iter_mut() {
+                if a.seq <= queued_upto {
+                    continue;
+                }
+                match map.kind(&a.as_recorded()) {
+                    Some((Kind::JointState, _)) => {
+                        if a.joint_state.is_none() {
+                            a.joint_state = decode_cdr::<JointState>(&a.data).ok();
+                        }
+                        if let Some(js) = a.joint_state.as_ref() {
+                            // Without a rate limit each joint state is an update at
+                            // its log time (which the ε forecast needs); coalesced
+                            // updates run at slots instead.
+                            let at = core
+                                .min_period()
+                                .is_none()
+                                .then(|| Clock::recorded(base, base_ns, a.log_time).instant);
+                            let queued = core.pipeline_mut().prefetch_joint_positions_at(
+                                &js.name,
+                                &js.position,
+                                a.seq,
+                                at,
+                            );
+                            if !queued {
+                                // Full: this message again after the next one.
+                                break;
+                            }
+                        }
+                    }
+                    // A new contact set: what follows is analysed with it, once set.
+                    Some((Kind::Contacts | Kind::Gazebo, _)) => break,
+                    _ => {}
+                }
+                queued_upto = a.seq;
+            }
+        }
+    };
+    let mut read_seq = 0u64;
+    // After a stop the rest of the file is only counted: no copy, no analysis.
+    let mut skipped_unread = 0u64;
+    let read = reader::read_path(input, |m| {
+        if stopped() {
+            skipped_unread += 1;
+            return;
+        }
+        if depth == 0 {
+            handle(m, 0, None, &mut ahead);
+            return;
+        }
+        read_seq += 1;
+        ahead.push_back(Owned::from(&m, read_seq));
+        if ahead.len() > depth {
+            let mut front = ahead.pop_front().expect("not empty");
+            let decoded = front.joint_state.take();
+            handle(front.as_recorded(), front.seq, decoded, &mut ahead);
+        }
+    })?;
+    while let Some(mut front) = ahead.pop_front() {
+        let decoded = front.joint_state.take();
+        handle(front.as_recorded(), front.seq, decoded, &mut ahead);
+    }
+    progress(seen);
+    summary.skipped += skipped_unread;
+    summary.read = read;
+    if let Some(mut core) = core {
+        if let Some(due) = core.pending_due() {
+            let at = Clock {
+                instant: due,
+                time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
+            };
+            if let Some(p) = pacer.as_mut() {
+                pace(p, at.time_ns);
+            }
+            core.run_pending(&at, &mut tee(&mut sink, &mut tap));
+        }
+        summary.stats = core.stats.clone();
+        summary.prefetch = core.pipeline().prefetch_stats();
+    }
+    summary.stopped = stopped();
+    if let Some(t) = tap.as_deref() {
+        (summary.published, summary.publish_failures) = t.sent();
+    }
+    if let Some(s) = sink {
+        if let Some(e) = s.error {
+            return Err(e);
+        }
+        summary.written = s.recorder.messages();
+        s.recorder.finish()?;
+    }
+    summary.wall_s = wall.elapsed().as_secs_f64();
+    Ok(summary)
+}
+
+fn tee<'a, W: Write + Seek>(
+    mcap: &'a mut Option<McapSink<W>>,
+    tap: &'a mut Option<&mut dyn ReplayTap>,
+) -> Tee<'a, W> {
+    Tee {
+        mcap: mcap.as_mut(),
+        tap: match tap {
+            Some(t) => Some(&mut **t),
+            None => None,
+        },
+    }
+}

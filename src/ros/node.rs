@@ -1,0 +1,710 @@
+//! The running node: DDS entities, subscriptions, publishers, recording and the one loop
+//! that feeds messages to the [`NodeCore`].
+
+use super::config::{NodeConfig, QosConfig, Reliability};
+use super::msgs::*;
+use super::processor::{Clock, NodeCore, OutputSink};
+use super::{params, robot_description};
+use crate::formats::InputError;
+use crate::record::writer::ChannelId;
+use crate::record::{Recorder, RecorderOptions};
+use crate::stream::Pipeline;
+use futures::{FutureExt, StreamExt};
+use ros2_client::{
+    qos::History, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
+    QosProfile,
+};
+use std::collections::BTreeMap;
+use std::net::IpAddr;
+use std::path::PathBuf;
+use std::time::Duration as StdDuration;
+use thiserror::Error;
+
+/// Errors that stop the node from starting.
+#[derive(Debug, Error)]
+pub enum NodeError {
+    /// The configuration is invalid.
+    #[error("config: {0}")]
+    Config(#[from] InputError),
+    /// A name (node, namespace, topic) is not a valid ROS 2 name.
+    #[error("invalid ROS 2 name `{name}`: {reason}")]
+    Name {
+        /// The name.
+        name: String,
+        /// Why.
+        reason: String,
+    },
+    /// DDS or ros2-client failed to create an entity.
+    #[error("ROS 2: {0}")]
+    Ros(String),
+    /// The recording could not be created or closed.
+    #[error("recording: {0}")]
+    Record(String),
+}
+
+/// How to run the node, beyond the config file.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Overrides `node_name` of the config.
+    pub node_name: Option<String>,
+    /// DDS domain (the binary reads `ROS_DOMAIN_ID`).
+    pub domain_id: u16,
+    /// Network interfaces DDS may use (default: loopback only).
+    pub networks: Vec<IpAddr>,
+    /// Record every input used and every output published to this MCAP file.
+    pub record: Option<PathBuf>,
+    /// The config text and where it came from, for the recording's metadata.
+    pub config_source: Option<(String, String)>,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            node_name: None,
+            domain_id: 0,
+            networks: vec![IpAddr::from([127, 0, 0, 1])],
+            record: None,
+            config_source: None,
+        }
+    }
+}
+
+pub(crate) fn ros_err(e: impl std::fmt::Debug) -> NodeError {
+    NodeError::Ros(format!("{e:?}"))
+}
+
+/// The fully qualified node name `namespace/name` (what `/parameter_events` carries,
+/// so recording and replay must agree on it).
+pub fn node_fqn(namespace: &str, name: &str) -> String {
+    format!("{}/{name}", namespace.trim_end_matches('/'))
+}
+
+/// `s` resolved against the node namespace: an absolute topic name.
+pub fn resolve_topic(s: &str, namespace: &str) -> String {
+    let full = if s.starts_with('/') {
+        s.to_string()
+    } else {
+        format!("{}/{s}", namespace.trim_end_matches('/'))
+    };
+    if full.starts_with('/') {
+        full
+    } else {
+        format!("/{full}")
+    }
+}
+
+/// Resolves `s` against the node namespace and parses it as an absolute name.
+/// (ros2-client 0.12 turns a relative name in the root namespace into `rt//name`,
+/// which no other ROS 2 node matches.)
+pub(crate) fn topic_name(s: &str, namespace: &str) -> Result<Name, NodeError> {
+    let full = resolve_topic(s, namespace);
+    Name::parse(&full).map_err(|e| NodeError::Name {
+        name: s.into(),
+        reason: format!("{e:?}"),
+    })
+}
+
+pub(crate) fn qos(c: QosConfig, publisher: bool) -> QosProfile {
+    let base = if publisher {
+        QosProfile::publisher_default()
+    } else {
+        QosProfile::subscription_default()
+    };
+    let base = match c.reliability {
+        Reliability::Reliable => base.reliability_reliable(ros2_client::qos::WhenFull::DEFAULT),
+        Reliability::BestEffort => base.reliability_best_effort(),
+    };
+    base.history(History::KeepLast {
+        depth: c.depth as usize,
+    })
+}
+
+/// A ros2-client context on a DDS participant of `domain_id` that uses only
+/// `networks` (the node and `graspkit replay --publish`).
+///
+/// An address that is not one of this machine's is refused here: RustDDS would
+/// start without a usable interface and never discover anything.
+pub(crate) fn dds_context(domain_id: u16, networks: &[IpAddr]) -> Result<Context, NodeError> {
+    for a in networks {
+        std::net::UdpSocket::bind((*a, 0)).map_err(|e| {
+            NodeError::Ros(format!(
+                "network {a} is not usable for DDS (not an address of this machine?): {e}"
+            ))
+        })?;
+    }
+    let participant = rustdds::DomainParticipantBuilder::new(domain_id)
+        .with_only_networks(networks.iter().copied())
+        .build()
+        .map_err(ros_err)?;
+    Context::from_domain_participant(participant).map_err(ros_err)
+}
+
+/// The publishers of the analysis results (GraspState, object wrench, markers), on
+/// the config's topics with its `qos.outputs`; `prefix` is put before each resolved
+/// topic name (empty for the node). The markers publisher is always created (the
+/// `markers` parameter, or a recorded change of it, may turn markers on).
+pub(crate) struct ResultPublishers {
+    pub(crate) state: Publisher<GraspState>,
+    pub(crate) object_wrench: Publisher<WrenchStamped>,
+    pub(crate) markers: Option<Publisher<MarkerArray>>,
+}
+
+/// Creates the [`ResultPublishers`] of `config` on `node`.
+pub(crate) fn result_publishers(
+    node: &mut Node,
+    config: &NodeConfig,
+    prefix: &str,
+) -> Result<ResultPublishers, NodeError> {
+    let t = &config.topics;
+    let q = qos(config.qos.outputs, true);
+    let create = |name: &str, ty: MessageTypeName| {
+        let name = topic_name(
+            &format!("{prefix}{}", resolve_topic(name, &config.namespace)),
+            "/",
+        )?;
+        node.create_topic(&name, ty, &q).map_err(ros_err)
+    };
+    let state = create(&t.state, GraspState::type_name())?;
+    let object_wrench = create(&t.object_wrench, WrenchStamped::type_name())?;
+    // Always created: the `markers` parameter (or a recorded change of it) may turn
+    // markers on.
+    let markers = Some(create(&t.markers, MarkerArray::type_name())?);
+    Ok(ResultPublishers {
+        state: node
+            .create_publisher(&state, Some(q.clone()))
+            .map_err(ros_err)?,
+        object_wrench: node
+            .create_publisher(&object_wrench, Some(q.clone()))
+            .map_err(ros_err)?,
+        markers: match markers {
+            Some(m) => Some(node.create_publisher(&m, Some(q)).map_err(ros_err)?),
+            None => None,
+        },
+    })
+}
+
+/// The node's inputs and outputs, as recorded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum In {
+    JointState,
+    Contacts,
+    Wrench,
+    Gazebo,
+}
+
+/// The recording of a running node: one channel per topic it uses.
+pub struct NodeRecorder {
+    recorder: Recorder,
+    inputs: [Option<ChannelId>; 4],
+    state: ChannelId,
+    object_wrench: ChannelId,
+    markers: Option<ChannelId>,
+    diagnostics: ChannelId,
+    /// Topic of the markers channel, created at the first markers message when
+    /// `markers` was off at start (the parameter may turn it on).
+    markers_topic: String,
+    /// `/parameter_events`, created at the first parameter change.
+    parameters: Option<ChannelId>,
+}
+
+/// The metadata record `graspkit` of a recording or replay output.
+pub fn recording_metadata(
+    config: &NodeConfig,
+    hand: &crate::model::hand::HandModel,
+    config_source: Option<&(String, String)>,
+    kind: &str,
+) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("graspkit_version".into(), env!("CARGO_PKG_VERSION").into());
+    m.insert("kind".into(), kind.into());
+    m.insert("hand".into(), config.hand.clone());
+    m.insert("hand_name".into(), hand.name.clone());
+    m.insert("hand_joints".into(), hand.nq.to_string());
+    m.insert(
+        "joint_names".into(),
+        hand.joint_names().collect::<Vec<_>>().join(","),
+    );
+    if let Some((source, text)) = config_source {
+        m.insert("config_source".into(), source.clone());
+        m.insert("config_yaml".into(), text.clone());
+    }
+    if let Some(dir) = &config.base_dir {
+        m.insert("config_dir".into(), dir.display().to_string());
+    }
+    m
+}
+
+impl NodeRecorder {
+    /// Creates the recording `path` for a node with `config`: metadata, then one
+    /// channel per input and output topic.
+    ///
+    /// # Errors
+    /// The file cannot be created or written.
+    pub fn create(
+        path: &std::path::Path,
+        config: &NodeConfig,
+        options: &RunOptions,
+    ) -> Result<Self, NodeError> {
+        let e = |e: crate::record::RecordError| NodeError::Record(e.to_string());
+        let mut recorder = Recorder::create(path, RecorderOptions::default()).map_err(e)?;
+        let hand = config.hand_si()?;
+        let mut meta = recording_metadata(config, &hand, options.config_source.as_ref(), "node");
+        // Replay applies the parameter events of this node only.
+        let name = options.node_name.as_deref().unwrap_or(&config.node_name);
+        meta.insert("node".into(), node_fqn(&config.namespace, name));
+        recorder.metadata("graspkit", meta).map_err(e)?;
+        let ns = &config.namespace;
+        let t = &config.topics;
+        let mut ch = |topic: &str, ty: &str| recorder.channel(&resolve_topic(topic, ns), ty);
+        let inputs = [
+            Some(ch(&t.joint_states, JointState::TYPE).map_err(e)?),
+            Some(ch(&t.contacts, HandContactArray::TYPE).map_err(e)?),
+            Some(ch(&t.external_wrench, WrenchStamped::TYPE).map_err(e)?),
+            match &config.gazebo {
+                Some(gz) => Some(ch(&gz.topic, GzContacts::TYPE).map_err(e)?),
+                None => None,
+            },
+        ];
+        let state = ch(&t.state, GraspState::TYPE).map_err(e)?;
+        let object_wrench = ch(&t.object_wrench, WrenchStamped::TYPE).map_err(e)?;
+        let markers = if config.markers {
+            Some(ch(&t.markers, MarkerArray::TYPE).map_err(e)?)
+        } else {
+            None
+        };
+        let diagnostics = ch(&t.diagnostics, DiagnosticArray::TYPE).map_err(e)?;
+        recorder.flush().map_err(e)?;
+        Ok(NodeRecorder {
+            recorder,
+            inputs,
+            state,
+            object_wrench,
+            markers,
+            diagnostics,
+            markers_topic: resolve_topic(&t.markers, ns),
+            parameters: None,
+        })
+    }
+
+    fn write<T: serde::Serialize>(
+        &mut self,
+        channel: ChannelId,
+        clock: &Clock,
+        stamp: Time,
+        msg: &T,
+    ) -> Result<(), String> {
+        let publish = if stamp.is_zero() {
+            clock.time_ns
+        } else {
+            crate::ros::msgs::time_ns(&stamp)
+        };
+        self.recorder
+            .write(channel, clock.time_ns, publish, msg)
+            .map_err(|e| format!("recording: {e}"))
+    }
+
+    /// Writes the summary and closes the file; returns the number of messages.
+    ///
+    /// # Errors
+    /// Write failure.
+    pub fn finish(self) -> Result<u64, crate::record::RecordError> {
+        let n = self.recorder.messages();
+        self.recorder.finish()?;
+        Ok(n)
+    }
+}
+
+struct Outputs<'r> {
+    state: Publisher<GraspState>,
+    object_wrench: Publisher<WrenchStamped>,
+    markers: Option<Publisher<MarkerArray>>,
+    diagnostics: Publisher<DiagnosticArray>,
+    recorder: Option<&'r mut NodeRecorder>,
+}
+
+impl Outputs<'_> {
+    fn record_input<T: serde::Serialize>(
+        &mut self,
+        input: In,
+        clock: &Clock,
+        stamp: Time,
+        msg: &T,
+    ) {
+        if let Some(r) = self.recorder.as_deref_mut() {
+            if let Some(ch) = r.inputs[input as usize] {
+                if let Err(e) = r.write(ch, clock, stamp, msg) {
+                    eprintln!("[graspkit] warning: {e}");
+                }
+            }
+        }
+    }
+
+    fn diagnostics(&mut self, clock: &Clock, msg: DiagnosticArray) -> Result<(), String> {
+        if let Some(r) = self.recorder.as_deref_mut() {
+            let ch = r.diagnostics;
+            r.write(ch, clock, msg.header.stamp, &msg)?;
+        }
+        self.diagnostics
+            .publish(msg)
+            .map_err(|e| format!("cannot publish diagnostics: {e:?}"))
+    }
+
+    /// Records applied parameter changes as one `rcl_interfaces/msg/ParameterEvent`.
+    fn record_parameters(
+        &mut self,
+        clock: &Clock,
+        node: &str,
+        changes: &[params::ParamChange],
+    ) -> Result<(), String> {
+        let Some(r) = self.recorder.as_deref_mut() else {
+            return Ok(());
+        };
+        let ch = match r.parameters {
+            Some(ch) => ch,
+            None => {
+                let ch = r
+                    .recorder
+                    .channel(params::PARAMETER_EVENTS_TOPIC, params::PARAMETER_EVENT_TYPE)
+                    .map_err(|e| format!("recording: {e}"))?;
+                r.parameters = Some(ch);
+                ch
+            }
+        };
+        let event = params::ParameterEvent {
+            stamp: ros2_client::ROSTime::from_nanos(clock.time_ns as i64).into(),
+            node: node.into(),
+            new_parameters: Vec::new(),
+            changed_parameters: changes.iter().map(params::ParamChange::to_raw).collect(),
+            deleted_parameters: Vec::new(),
+        };
+        r.write(ch, clock, Time::default(), &event)
+    }
+
+    fn flush_recording(&mut self) -> Result<(), String> {
+        match self.recorder.as_deref_mut() {
+            Some(r) => r
+                .recorder
+                .flush_if_due()
+                .map_err(|e| format!("recording: {e}")),
+            None => Ok(()),
+        }
+    }
+}
+
+impl OutputSink for Outputs<'_> {
+    fn grasp_state(&mut self, clock: &Clock, msg: &GraspState) -> Result<(), String> {
+        if let Some(r) = self.recorder.as_deref_mut() {
+            let ch = r.state;
+            r.write(ch, clock, msg.header.stamp, msg)?;
+        }
+        self.state
+            .publish(msg.clone())
+            .map_err(|e| format!("{e:?}"))
+    }
+
+    fn object_wrench(&mut self, clock: &Clock, msg: &WrenchStamped) -> Result<(), String> {
+        if let Some(r) = self.recorder.as_deref_mut() {
+            let ch = r.object_wrench;
+            r.write(ch, clock, msg.header.stamp, msg)?;
+        }
+        self.object_wrench
+            .publish(msg.clone())
+            .map_err(|e| format!("{e:?}"))
+    }
+
+    fn markers(&mut self, clock: &Clock, msg: &MarkerArray) -> Result<(), String> {
+        if let Some(r) = self.recorder.as_deref_mut() {
+            let ch = match r.markers {
+                Some(ch) => ch,
+                None => {
+                    let ch = r
+                        .recorder
+                        .channel(&r.markers_topic, MarkerArray::TYPE)
+                        .map_err(|e| format!("recording: {e}"))?;
+                    r.markers = Some(ch);
+                    ch
+                }
+            };
+            let stamp = msg
+                .markers
+                .first()
+                .map(|m| m.header.stamp)
+                .unwrap_or_default();
+            r.write(ch, clock, stamp, msg)?;
+        }
+        match &self.markers {
+            Some(p) => p.publish(msg.clone()).map_err(|e| format!("{e:?}")),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Runs the node until SIGINT or SIGTERM, with the pipeline of `config`.
+///
+/// # Errors
+/// Invalid configuration or names; DDS failures at start-up.
+pub fn run(config: &NodeConfig, options: &RunOptions) -> Result<(), NodeError> {
+    let pipeline = if config.hand_from_robot_description() {
+        robot_description::pipeline(config, options)?
+    } else {
+        config.build_pipeline()?
+    };
+    run_with_pipeline(pipeline, config, options)
+}
+
+/// Runs the node with a prepared pipeline (for example one with a force optimiser
+/// plugged in with [`Pipeline::set_force_stage`]), built from `config`.
+///
+/// # Errors
+/// Invalid names or Gazebo collision map; DDS failures at start-up.
+pub fn run_with_pipeline(
+    pipeline: Pipeline,
+    config: &NodeConfig,
+    options: &RunOptions,
+) -> Result<(), NodeError> {
+    if config.forces.optimize && !pipeline.has_force_stage() {
+        eprintln!(
+            "[graspkit] note: forces.optimize is on but the pipeline has no force stage: \
+             GraspState.forces_status = FORCES_NOT_COMPUTED, grasp/object_wrench is not published"
+        );
+    }
+    if let Some(gz) = &config.gazebo {
+        let hand = pipeline.hand();
+        for (name, l) in &gz.collisions {
+            let bad = |message: String| {
+                NodeError::Config(InputError::Invalid {
+                    field: format!("gazebo.collisions.{name}"),
+                    message,
+                })
+            };
+            let f = hand
+                .finger_by_name(&l.finger)
+                .ok_or_else(|| bad(format!("hand `{}` has no finger `{}`", hand.name, l.finger)))?;
+            if l.link >= hand.fingers[f].joints.len() {
+                return Err(bad(format!(
+                    "finger `{}` has {} links (0-based), got {}",
+                    l.finger,
+                    hand.fingers[f].joints.len(),
+                    l.link
+                )));
+            }
+        }
+    }
+    let node_name = options
+        .node_name
+        .clone()
+        .unwrap_or_else(|| config.node_name.clone());
+    let context = dds_context(options.domain_id, &options.networks)?;
+    let name = NodeName::new(&config.namespace, &node_name).map_err(|e| NodeError::Name {
+        name: format!("{}/{node_name}", config.namespace),
+        reason: format!("{e:?}"),
+    })?;
+    let runtime = params::RuntimeParams::from_config(config)?;
+    let (node_options, param_rx) =
+        params::node_options(NodeOptions::new().enable_rosout(true), runtime);
+    let mut node: Node = context.new_node(name, node_options).map_err(ros_err)?;
+
+    let t = &config.topics;
+    let q_js = qos(config.qos.joint_states, false);
+    let q_in = qos(config.qos.contacts, false);
+    let q_out = qos(config.qos.outputs, true);
+    let topic = |name: &str, ty: MessageTypeName, q: &QosProfile| {
+        node.create_topic(&topic_name(name, &config.namespace)?, ty, q)
+            .map_err(ros_err)
+    };
+    let js_topic = topic(&t.joint_states, JointState::type_name(), &q_js)?;
+    let contacts_topic = topic(&t.contacts, HandContactArray::type_name(), &q_in)?;
+    let wrench_topic = topic(&t.external_wrench, WrenchStamped::type_name(), &q_in)?;
+    let diag_topic = topic(&t.diagnostics, DiagnosticArray::type_name(), &q_out)?;
+
+    let gz_sub = match &config.gazebo {
+        Some(gz) => {
+            let gz_topic = topic(&gz.topic, GzContacts::type_name(), &q_js)?;
+            Some(
+                node.create_subscription::<GzContacts>(&gz_topic, Some(q_js.clone()))
+                    .map_err(ros_err)?,
+            )
+        }
+        None => None,
+    };
+    let js_sub = node
+        .create_subscription::<JointState>(&js_topic, Some(q_js))
+        .map_err(ros_err)?;
+    let contacts_sub = node
+        .create_subscription::<HandContactArray>(&contacts_topic, Some(q_in.clone()))
+        .map_err(ros_err)?;
+    let wrench_sub = node
+        .create_subscription::<WrenchStamped>(&wrench_topic, Some(q_in))
+        .map_err(ros_err)?;
+    let mut recorder = match &options.record {
+        Some(path) => Some(NodeRecorder::create(path, config, options)?),
+        None => None,
+    };
+    let results = result_publishers(&mut node, config, "")?;
+    let mut outputs = Outputs {
+        state: results.state,
+        object_wrench: results.object_wrench,
+        markers: results.markers,
+        diagnostics: node
+            .create_publisher(&diag_topic, Some(q_out))
+            .map_err(ros_err)?,
+        recorder: recorder.as_mut(),
+    };
+
+    let (stop_tx, stop_rx) = smol::channel::bounded::<()>(1);
+    ctrlc::set_handler(move || {
+        let _ = stop_tx.try_send(());
+    })
+    .map_err(ros_err)?;
+
+    let start = Clock::now();
+    let mut core = NodeCore::new(pipeline, config, node.fully_qualified_name(), &start);
+
+    // A local executor, so that the spinner is dropped before the context and the
+    // DomainParticipant can announce its departure (ros2-client's examples).
+    let executor = smol::LocalExecutor::new();
+    let spinner = node.spinner().map_err(ros_err)?;
+    executor.spawn(spinner.spin()).detach();
+    eprintln!(
+        "[graspkit] node {} on domain {} ({} joints, hand `{}`){}",
+        node.fully_qualified_name(),
+        options.domain_id,
+        core.pipeline().hand().nq,
+        core.pipeline().hand().name,
+        options
+            .record
+            .as_ref()
+            .map_or(String::new(), |p| format!(", recording to {}", p.display()))
+    );
+    // The default contact set, analysed once at start.
+    core.run_update(Time::default(), &start, &mut outputs);
+
+    let diag_period = StdDuration::from_secs_f64(config.diagnostics_period_s);
+    let slot = core.min_period().unwrap_or(StdDuration::from_secs(3600));
+    let flush_period = RecorderOptions::default()
+        .flush_interval
+        .unwrap_or(StdDuration::from_secs(1));
+    smol::block_on(executor.run(async {
+        let mut js = std::pin::pin!(js_sub.async_stream());
+        let mut contacts = std::pin::pin!(contacts_sub.async_stream());
+        let mut wrench = std::pin::pin!(wrench_sub.async_stream());
+        // Without a Gazebo input, a stream that never yields.
+        let mut gz = std::pin::pin!(match &gz_sub {
+            Some(s) => s.async_stream().left_stream(),
+            None => futures::stream::pending().right_stream(),
+        }
+        .fuse());
+        let mut diag_timer = StreamExt::fuse(smol::Timer::interval(diag_period));
+        let mut slot_timer = StreamExt::fuse(smol::Timer::interval(slot));
+        let mut flush_timer = StreamExt::fuse(smol::Timer::interval(flush_period));
+        let mut stop = std::pin::pin!(stop_rx.recv().fuse());
+        let mut param_changes = std::pin::pin!(param_rx.clone().fuse());
+        let node_fqn = node.fully_qualified_name();
+        loop {
+            let mut new_diag_period = None;
+            let mut new_slot = None;
+            futures::select! {
+                m = js.select_next_some() => {
+                    let clock = Clock::now();
+                    match m {
+                        Ok((msg, _)) => {
+                            outputs.record_input(In::JointState, &clock, msg.header.stamp, &msg);
+                            core.on_joint_state(&msg, &clock, &mut outputs);
+                        }
+                        Err(e) => core.on_undecodable("joint_states", &e),
+                    }
+                },
+                m = contacts.select_next_some() => {
+                    let clock = Clock::now();
+                    match m {
+                        Ok((msg, _)) => {
+                            outputs.record_input(In::Contacts, &clock, msg.header.stamp, &msg);
+                            core.on_contacts(&msg, &clock, &mut outputs);
+                        }
+                        Err(e) => core.on_undecodable("contacts", &e),
+                    }
+                },
+                m = wrench.select_next_some() => {
+                    let clock = Clock::now();
+                    match m {
+                        Ok((msg, _)) => {
+                            outputs.record_input(In::Wrench, &clock, msg.header.stamp, &msg);
+                            core.on_wrench(&msg, &clock, &mut outputs);
+                        }
+                        Err(e) => core.on_undecodable("external_wrench", &e),
+                    }
+                },
+                m = gz.select_next_some() => {
+                    let clock = Clock::now();
+                    match m {
+                        Ok((msg, _)) => {
+                            outputs.record_input(In::Gazebo, &clock, msg.header.stamp, &msg);
+                            core.on_gz_contacts(&msg, &clock, &mut outputs);
+                        }
+                        Err(e) => core.on_undecodable("gz_contacts", &e),
+                    }
+                },
+                _ = diag_timer.select_next_some() => {
+                    let clock = Clock::now();
+                    let d = core.diagnostics(&clock);
+                    if let Err(e) = outputs.diagnostics(&clock, d) {
+                        core.warn("publish", &e);
+                    }
+                },
+                _ = slot_timer.select_next_some() => {
+                    core.run_pending(&Clock::now(), &mut outputs);
+                },
+                _ = flush_timer.select_next_some() => {
+                    if let Err(e) = outputs.flush_recording() {
+                        core.warn("record", &e);
+                    }
+                },
+                c = param_changes.select_next_some() => {
+                    // One event and one update for the changes of one request.
+                    let mut changes = vec![c];
+                    while let Ok(c) = param_rx.try_recv() {
+                        changes.push(c);
+                    }
+                    let clock = Clock::now();
+                    if let Err(e) = outputs.record_parameters(&clock, &node_fqn, &changes) {
+                        core.warn("record", &e);
+                    }
+                    match core.apply_parameters(&changes, &clock, &mut outputs) {
+                        Ok(()) => {
+                            let list: Vec<String> = changes
+                                .iter()
+                                .map(|c| format!("{} = {:?}", c.name(), c.value()))
+                                .collect();
+                            eprintln!("[graspkit] parameters set: {}", list.join(", "));
+                        }
+                        Err(e) => core.warn("parameters", &format!("parameters not applied: {e}")),
+                    }
+                    for c in &changes {
+                        match c {
+                            params::ParamChange::DiagnosticsPeriodS(v) => new_diag_period = Some(*v),
+                            params::ParamChange::MaxRateHz(_) => new_slot = Some(()),
+                            _ => {}
+                        }
+                    }
+                },
+                _ = stop => break,
+            }
+            // The timers change outside select!, which borrows them.
+            if let Some(v) = new_diag_period {
+                diag_timer = StreamExt::fuse(smol::Timer::interval(StdDuration::from_secs_f64(v)));
+            }
+            if new_slot.is_some() {
+                let slot = core.min_period().unwrap_or(StdDuration::from_secs(3600));
+                slot_timer = StreamExt::fuse(smol::Timer::interval(slot));
+            }
+        }
+    }));
+    eprintln!("[graspkit] shutting down ({} updates)", core.stats.updates);
+    node.stop_spinner();
+    drop(outputs);
+    if let Some(r) = recorder {
+        let n = r.finish().map_err(|e| NodeError::Record(e.to_string()))?;
+        eprintln!("[graspkit] recording closed ({n} messages)");
+    }
+    Ok(())
+}

@@ -1,0 +1,641 @@
+//! ROS 2 parameters of the node: the config values that may change at run time,
+//! declared with the config's values, checked before they are accepted and applied
+//! to the [`NodeCore`](super::processor::NodeCore) between messages.
+//!
+//! The rules are here, without ROS: [`RuntimeParams::check`] maps a
+//! `(name, value)` to a [`ParamChange`] or a message naming the parameter, and
+//! [`ParamChange::apply`] turns accepted changes into pipeline settings. The node
+//! calls `check` from ros2-client's parameter validator and set action (so a bad
+//! value is refused through `rcl_interfaces/srv/SetParameters` with that message),
+//! and replay calls the same functions on the `rcl_interfaces/msg/ParameterEvent`s
+//! of a recording.
+//!
+//! Names are the YAML keys of the config (`forces.max_rate_hz`, …), the ROS
+//! convention for nested parameters. Settings that need a new grasp model or new
+//! ROS entities (hand, synergies, stiffness, topics, QoS) are not parameters.
+
+use crate::forces::ForceObjective;
+use crate::formats::InputResult;
+use crate::ros::config::NodeConfig;
+use crate::stream::PipelineSettings;
+use ros2_client::parameters::raw;
+use ros2_client::ParameterValue;
+use std::time::Duration;
+
+/// MCAP topic of recorded parameter changes (the standard ROS 2 topic).
+pub const PARAMETER_EVENTS_TOPIC: &str = "/parameter_events";
+
+/// `rcl_interfaces/msg/ParameterEvent`: the message of a recorded change.
+pub type ParameterEvent = raw::ParameterEvent;
+
+/// Schema name of [`ParameterEvent`].
+pub const PARAMETER_EVENT_TYPE: &str = "rcl_interfaces/msg/ParameterEvent";
+
+/// Every run-time parameter: name, description (README and `check` messages).
+pub const PARAMETERS: &[(&str, &str)] = &[
+    (
+        "max_rate_hz",
+        "most analysis updates per second (double >= 0; 0: one per input message)",
+    ),
+    (
+        "friction",
+        "default Coulomb friction coefficient of contacts without their own (double > 0)",
+    ),
+    ("forces.optimize", "optimise contact forces (bool)"),
+    (
+        "forces.objective",
+        "force objective (string: margin, min_normal, min_torque)",
+    ),
+    (
+        "forces.min_normal",
+        "minimum normal force per contact, N (double >= 0, < forces.max)",
+    ),
+    (
+        "forces.max",
+        "maximum force per contact, N (double > forces.min_normal)",
+    ),
+    (
+        "forces.torsional_coefficient",
+        "torsional coefficient of soft fingers, m (double > 0)",
+    ),
+    (
+        "forces.max_rate_hz",
+        "most force solves per second (double >= 0; 0: one per update)",
+    ),
+    (
+        "ferrari_canny.rate_hz",
+        "most Ferrari-Canny evaluations per second (double >= 0; 0: never)",
+    ),
+    (
+        "ferrari_canny.edges",
+        "friction-cone edges of the epsilon linearisation (integer, 3 to 1000)",
+    ),
+    ("markers", "publish visualization_msgs/MarkerArray (bool)"),
+    (
+        "diagnostics_period_s",
+        "period of /diagnostics, s (double, 0.01 to 3600)",
+    ),
+];
+
+/// One accepted parameter change, typed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamChange {
+    /// `max_rate_hz`.
+    MaxRateHz(f64),
+    /// `friction`.
+    Friction(f64),
+    /// `forces.optimize`.
+    ForcesOptimize(bool),
+    /// `forces.objective`.
+    ForcesObjective(ForceObjective),
+    /// `forces.min_normal`, N.
+    ForcesMinNormal(f64),
+    /// `forces.max`, N.
+    ForcesMax(f64),
+    /// `forces.torsional_coefficient`, m.
+    ForcesTorsionalCoefficient(f64),
+    /// `forces.max_rate_hz`.
+    ForcesMaxRateHz(f64),
+    /// `ferrari_canny.rate_hz`.
+    EpsilonRateHz(f64),
+    /// `ferrari_canny.edges`.
+    EpsilonEdges(usize),
+    /// `markers`.
+    Markers(bool),
+    /// `diagnostics_period_s` (the node's timer; no effect on the analysis).
+    DiagnosticsPeriodS(f64),
+}
+
+/// What a [`ParamChange`] changes besides the pipeline settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoreSettings {
+    /// Shortest time between updates (`max_rate_hz`); `None`: no limit.
+    pub min_period: Option<Duration>,
+    /// Publish markers.
+    pub markers: bool,
+}
+
+use crate::ros::config::{check_rate, period};
+
+impl ParamChange {
+    /// The parameter's name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ParamChange::MaxRateHz(_) => "max_rate_hz",
+            ParamChange::Friction(_) => "friction",
+            ParamChange::ForcesOptimize(_) => "forces.optimize",
+            ParamChange::ForcesObjective(_) => "forces.objective",
+            ParamChange::ForcesMinNormal(_) => "forces.min_normal",
+            ParamChange::ForcesMax(_) => "forces.max",
+            ParamChange::ForcesTorsionalCoefficient(_) => "forces.torsional_coefficient",
+            ParamChange::ForcesMaxRateHz(_) => "forces.max_rate_hz",
+            ParamChange::EpsilonRateHz(_) => "ferrari_canny.rate_hz",
+            ParamChange::EpsilonEdges(_) => "ferrari_canny.edges",
+            ParamChange::Markers(_) => "markers",
+            ParamChange::DiagnosticsPeriodS(_) => "diagnostics_period_s",
+        }
+    }
+
+    /// The value as a ROS parameter value.
+    pub fn value(&self) -> ParameterValue {
+        use ParameterValue as V;
+        match *self {
+            ParamChange::MaxRateHz(v)
+            | ParamChange::Friction(v)
+            | ParamChange::ForcesMinNormal(v)
+            | ParamChange::ForcesMax(v)
+            | ParamChange::ForcesTorsionalCoefficient(v)
+            | ParamChange::ForcesMaxRateHz(v)
+            | ParamChange::EpsilonRateHz(v)
+            | ParamChange::DiagnosticsPeriodS(v) => V::Double(v),
+            ParamChange::ForcesOptimize(b) | ParamChange::Markers(b) => V::Boolean(b),
+            ParamChange::ForcesObjective(o) => V::String(o.as_str().into()),
+            ParamChange::EpsilonEdges(n) => V::Integer(n as i64),
+        }
+    }
+
+    /// The change as an `rcl_interfaces/msg/Parameter`.
+    pub fn to_raw(&self) -> raw::Parameter {
+        raw::Parameter {
+            name: self.name().into(),
+            value: self.value().into(),
+        }
+    }
+
+    /// Applies the change to the pipeline settings and the core's own settings.
+    pub fn apply(&self, settings: &mut PipelineSettings, core: &mut CoreSettings) {
+        match *self {
+            ParamChange::MaxRateHz(v) => core.min_period = period(v),
+            ParamChange::Friction(v) => settings.friction = v,
+            ParamChange::ForcesOptimize(b) => settings.optimize_forces = b,
+            ParamChange::ForcesObjective(o) => settings.objective = o,
+            ParamChange::ForcesMinNormal(v) => settings.force_min = v,
+            ParamChange::ForcesMax(v) => settings.force_max = v,
+            ParamChange::ForcesTorsionalCoefficient(v) => settings.torsional_coefficient = v,
+            ParamChange::ForcesMaxRateHz(v) => settings.force_period = period(v),
+            ParamChange::EpsilonRateHz(v) => settings.epsilon_period = period(v),
+            ParamChange::EpsilonEdges(n) => settings.epsilon_edges = n,
+            ParamChange::Markers(b) => core.markers = b,
+            ParamChange::DiagnosticsPeriodS(_) => {}
+        }
+    }
+}
+
+/// The current values of the run-time parameters: what a new value is checked
+/// against (`forces.min_normal < forces.max`) and what the node declares.
+#[derive(Debug, Clone, PartialEq)]
+#[allow(missing_docs)]
+pub struct RuntimeParams {
+    pub max_rate_hz: f64,
+    pub friction: f64,
+    pub forces_optimize: bool,
+    pub forces_objective: ForceObjective,
+    pub forces_min_normal: f64,
+    pub forces_max: f64,
+    pub forces_torsional_coefficient: f64,
+    pub forces_max_rate_hz: f64,
+    pub epsilon_rate_hz: f64,
+    pub epsilon_edges: usize,
+    pub markers: bool,
+    pub diagnostics_period_s: f64,
+}
+
+fn want_double(name: &str, value: &ParameterValue) -> Result<f64, String> {
+    match value {
+        ParameterValue::Double(v) if v.is_finite() => Ok(*v),
+        ParameterValue::Double(v) => Err(format!("{name}: {v} is not finite")),
+        other => Err(format!(
+            "{name}: expected a double, got {:?}",
+            other.to_parameter_type()
+        )),
+    }
+}
+
+fn want_bool(name: &str, value: &ParameterValue) -> Result<bool, String> {
+    match value {
+        ParameterValue::Boolean(b) => Ok(*b),
+        other => Err(format!(
+            "{name}: expected a bool, got {:?}",
+            other.to_parameter_type()
+        )),
+    }
+}
+
+fn at_least(name: &str, v: f64, min: f64) -> Result<f64, String> {
+    if v >= min {
+        Ok(v)
+    } else {
+        Err(format!("{name}: {v} must be >= {min}"))
+    }
+}
+
+fn positive(name: &str, v: f64) -> Result<f64, String> {
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{name}: {v} must be > 0"))
+    }
+}
+
+impl RuntimeParams {
+    /// The values of `config`.
+    ///
+    /// # Errors
+    /// An unknown force objective.
+    pub fn from_config(config: &NodeConfig) -> InputResult<Self> {
+        Ok(RuntimeParams {
+            max_rate_hz: config.max_rate_hz,
+            friction: config.friction,
+            forces_optimize: config.forces.optimize,
+            forces_objective: config.objective()?,
+            forces_min_normal: config.forces.min_normal,
+            forces_max: config.forces.max,
+            forces_torsional_coefficient: config.forces.torsional_coefficient,
+            forces_max_rate_hz: config.forces.max_rate_hz,
+            epsilon_rate_hz: config.ferrari_canny.rate_hz,
+            epsilon_edges: config.ferrari_canny.edges,
+            markers: config.markers,
+            diagnostics_period_s: config.diagnostics_period_s,
+        })
+    }
+
+    /// Every parameter with its current value, in [`PARAMETERS`] order.
+    pub fn declared(&self) -> Vec<(&'static str, ParameterValue)> {
+        use ParamChange as C;
+        [
+            C::MaxRateHz(self.max_rate_hz),
+            C::Friction(self.friction),
+            C::ForcesOptimize(self.forces_optimize),
+            C::ForcesObjective(self.forces_objective),
+            C::ForcesMinNormal(self.forces_min_normal),
+            C::ForcesMax(self.forces_max),
+            C::ForcesTorsionalCoefficient(self.forces_torsional_coefficient),
+            C::ForcesMaxRateHz(self.forces_max_rate_hz),
+            C::EpsilonRateHz(self.epsilon_rate_hz),
+            C::EpsilonEdges(self.epsilon_edges),
+            C::Markers(self.markers),
+            C::DiagnosticsPeriodS(self.diagnostics_period_s),
+        ]
+        .iter()
+        .map(|c| (c.name(), c.value()))
+        .collect()
+    }
+
+    /// Checks `value` for parameter `name` against the current values: the typed
+    /// change, or why it is refused (the message starts with the name).
+    ///
+    /// # Errors
+    /// An unknown name, a wrong type, a value out of range, a force bound that
+    /// would cross the other.
+    pub fn check(&self, name: &str, value: &ParameterValue) -> Result<ParamChange, String> {
+        let d = || want_double(name, value);
+        Ok(match name {
+            "max_rate_hz" => ParamChange::MaxRateHz(check_rate(name, d()?)?),
+            "friction" => ParamChange::Friction(positive(name, d()?)?),
+            "forces.optimize" => ParamChange::ForcesOptimize(want_bool(name, value)?),
+            "forces.objective" => match value {
+                ParameterValue::String(s) => {
+                    ParamChange::ForcesObjective(s.parse().map_err(|e| format!("{name}: {e}"))?)
+                }
+                other => {
+                    return Err(format!(
+                        "{name}: expected a string (margin, min_normal, min_torque), got {:?}",
+                        other.to_parameter_type()
+                    ))
+                }
+            },
+            "forces.min_normal" => {
+                let v = at_least(name, d()?, 0.0)?;
+                if v >= self.forces_max {
+                    return Err(format!(
+                        "{name}: {v} must be < forces.max ({})",
+                        self.forces_max
+                    ));
+                }
+                ParamChange::ForcesMinNormal(v)
+            }
+            "forces.max" => {
+                let v = d()?;
+                if v <= self.forces_min_normal {
+                    return Err(format!(
+                        "{name}: {v} must be > forces.min_normal ({})",
+                        self.forces_min_normal
+                    ));
+                }
+                ParamChange::ForcesMax(v)
+            }
+            "forces.torsional_coefficient" => {
+                ParamChange::ForcesTorsionalCoefficient(positive(name, d()?)?)
+            }
+            "forces.max_rate_hz" => ParamChange::ForcesMaxRateHz(check_rate(name, d()?)?),
+            "ferrari_canny.rate_hz" => ParamChange::EpsilonRateHz(check_rate(name, d()?)?),
+            "ferrari_canny.edges" => match value {
+                ParameterValue::Integer(n) if (3..=1000).contains(n) => {
+                    ParamChange::EpsilonEdges(*n as usize)
+                }
+                ParameterValue::Integer(n) => {
+                    return Err(format!("{name}: {n} must be between 3 and 1000"))
+                }
+                other => {
+                    return Err(format!(
+                        "{name}: expected an integer, got {:?}",
+                        other.to_parameter_type()
+                    ))
+                }
+            },
+            "markers" => ParamChange::Markers(want_bool(name, value)?),
+            "diagnostics_period_s" => {
+                let v = d()?;
+                if !(0.01..=3600.0).contains(&v) {
+                    return Err(format!("{name}: {v} must be between 0.01 and 3600 s"));
+                }
+                ParamChange::DiagnosticsPeriodS(v)
+            }
+            _ => {
+                let known: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
+                return Err(format!(
+                    "{name}: not a run-time parameter of graspkit (known: {})",
+                    known.join(", ")
+                ));
+            }
+        })
+    }
+
+    /// Records an accepted change; `false` when the value was already in force.
+    pub fn apply(&mut self, change: &ParamChange) -> bool {
+        let before = self.clone();
+        match *change {
+            ParamChange::MaxRateHz(v) => self.max_rate_hz = v,
+            ParamChange::Friction(v) => self.friction = v,
+            ParamChange::ForcesOptimize(b) => self.forces_optimize = b,
+            ParamChange::ForcesObjective(o) => self.forces_objective = o,
+            ParamChange::ForcesMinNormal(v) => self.forces_min_normal = v,
+            ParamChange::ForcesMax(v) => self.forces_max = v,
+            ParamChange::ForcesTorsionalCoefficient(v) => self.forces_torsional_coefficient = v,
+            ParamChange::ForcesMaxRateHz(v) => self.forces_max_rate_hz = v,
+            ParamChange::EpsilonRateHz(v) => self.epsilon_rate_hz = v,
+            ParamChange::EpsilonEdges(n) => self.epsilon_edges = n,
+            ParamChange::Markers(b) => self.markers = b,
+            ParamChange::DiagnosticsPeriodS(v) => self.diagnostics_period_s = v,
+        }
+        *self != before
+    }
+
+    /// The changes of a recorded `ParameterEvent` (new and changed parameters, in
+    /// order), checked and applied to `self` one after the other as the node did;
+    /// the refused ones with their messages. Deleted parameters are ignored (the
+    /// node never deletes one).
+    pub fn changes_of_event(&mut self, event: &ParameterEvent) -> (Vec<ParamChange>, Vec<String>) {
+        let mut changes = Vec::new();
+        let mut refused = Vec::new();
+        for p in event.new_parameters.iter().chain(&event.changed_parameters) {
+            if p.name == "use_sim_time" {
+                continue;
+            }
+            let value = ParameterValue::from(p.value.clone());
+            match self.check(&p.name, &value) {
+                Ok(c) => {
+                    if self.apply(&c) {
+                        changes.push(c);
+                    }
+                }
+                Err(e) => refused.push(e),
+            }
+        }
+        (changes, refused)
+    }
+}
+
+/// `options` with every run-time parameter declared at its value in `params`, a
+/// validator that refuses what [`RuntimeParams::check`] refuses (the reason goes
+/// back to the SetParameters caller), and a set action that sends each accepted
+/// change on the returned channel, for the node's loop to apply between
+/// messages. The validator and the action run on ros2-client's spinner.
+pub fn node_options(
+    options: ros2_client::NodeOptions,
+    params: RuntimeParams,
+) -> (
+    ros2_client::NodeOptions,
+    smol::channel::Receiver<ParamChange>,
+) {
+    use std::sync::{Arc, Mutex};
+    let mut options = options;
+    for (name, value) in params.declared() {
+        options = options.declare_parameter(name, value);
+    }
+    let state = Arc::new(Mutex::new(params));
+    let (tx, rx) = smol::channel::unbounded();
+    let check = state.clone();
+    let options = options
+        .parameter_validator(Box::new(move |name, value| {
+            let p = check
+                .lock()
+                .map_err(|_| "parameter state poisoned".to_string())?;
+            p.check(name, value).map(|_| ())
+        }))
+        .parameter_set_action(Box::new(move |name, value| {
+            let mut p = state
+                .lock()
+                .map_err(|_| "parameter state poisoned".to_string())?;
+            // Checked again, against the values applied so far: ros2-client's atomic
+            // set validates every value against the state before the request, then
+            // applies them in turn and stops at the first refusal, so of two crossing
+            // force bounds the first may stay applied (documented in the README).
+            let change = p.check(name, value)?;
+            if p.apply(&change) {
+                tx.try_send(change)
+                    .map_err(|e| format!("{name}: the node is shutting down ({e})"))?;
+            }
+            Ok(())
+        }));
+    (options, rx)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ParameterValue as V;
+
+    fn params() -> RuntimeParams {
+        let c = NodeConfig::from_yaml(NodeConfig::DEFAULT_YAML, "default").unwrap();
+        RuntimeParams::from_config(&c).unwrap()
+    }
+
+    #[test]
+    fn declared_values_are_the_config_and_pass_their_own_check() {
+        let p = params();
+        let d = p.declared();
+        assert_eq!(d.len(), PARAMETERS.len());
+        for ((name, value), (listed, _)) in d.iter().zip(PARAMETERS) {
+            assert_eq!(name, listed);
+            let c = p.check(name, value).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(c.value(), *value, "{name}");
+            assert_eq!(c.name(), *name);
+        }
+        assert!(d.contains(&("friction", V::Double(0.5))));
+        assert!(d.contains(&("forces.objective", V::String("margin".into()))));
+        assert!(d.contains(&("ferrari_canny.edges", V::Integer(8))));
+        assert!(d.contains(&("forces.max_rate_hz", V::Double(100.0))));
+    }
+
+    #[test]
+    fn values_map_to_typed_changes() {
+        let p = params();
+        assert_eq!(
+            p.check("friction", &V::Double(0.8)),
+            Ok(ParamChange::Friction(0.8))
+        );
+        assert_eq!(
+            p.check("forces.objective", &V::String("min_normal".into())),
+            Ok(ParamChange::ForcesObjective(ForceObjective::MinNormal))
+        );
+        assert_eq!(
+            p.check("ferrari_canny.edges", &V::Integer(12)),
+            Ok(ParamChange::EpsilonEdges(12))
+        );
+        assert_eq!(
+            p.check("max_rate_hz", &V::Double(0.0)),
+            Ok(ParamChange::MaxRateHz(0.0))
+        );
+        assert_eq!(
+            p.check("markers", &V::Boolean(true)),
+            Ok(ParamChange::Markers(true))
+        );
+    }
+
+    #[test]
+    fn bad_values_are_refused_naming_the_parameter() {
+        let p = params();
+        for (name, value, expect) in [
+            ("friction", V::Double(0.0), "must be > 0"),
+            ("friction", V::Double(-1.0), "must be > 0"),
+            ("friction", V::Double(f64::NAN), "not finite"),
+            ("friction", V::Integer(1), "expected a double"),
+            ("friction", V::String("high".into()), "expected a double"),
+            (
+                "max_rate_hz",
+                V::Double(-5.0),
+                "must be 0 or at least 1e-6 Hz",
+            ),
+            // Positive but so small that its period overflows Duration or Instant.
+            (
+                "max_rate_hz",
+                V::Double(1e-20),
+                "must be 0 or at least 1e-6 Hz",
+            ),
+            (
+                "forces.max_rate_hz",
+                V::Double(1e-19),
+                "must be 0 or at least",
+            ),
+            (
+                "ferrari_canny.rate_hz",
+                V::Double(5e-324),
+                "must be 0 or at least",
+            ),
+            ("forces.max_rate_hz", V::Double(f64::INFINITY), "not finite"),
+            ("forces.optimize", V::Integer(1), "expected a bool"),
+            (
+                "forces.objective",
+                V::String("fastest".into()),
+                "unknown objective",
+            ),
+            ("forces.objective", V::Double(1.0), "expected a string"),
+            (
+                "forces.min_normal",
+                V::Double(30.0),
+                "must be < forces.max (30)",
+            ),
+            (
+                "forces.max",
+                V::Double(0.5),
+                "must be > forces.min_normal (1)",
+            ),
+            (
+                "forces.torsional_coefficient",
+                V::Double(0.0),
+                "must be > 0",
+            ),
+            ("ferrari_canny.edges", V::Integer(2), "between 3 and 1000"),
+            ("ferrari_canny.edges", V::Double(8.0), "expected an integer"),
+            (
+                "diagnostics_period_s",
+                V::Double(0.0),
+                "between 0.01 and 3600",
+            ),
+            (
+                "hand",
+                V::String("dlr_ii".into()),
+                "not a run-time parameter",
+            ),
+        ] {
+            let e = p.check(name, &value).unwrap_err();
+            assert!(e.starts_with(&format!("{name}: ")), "{e}");
+            assert!(e.contains(expect), "{name} = {value:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn bounds_are_checked_against_the_current_values() {
+        let mut p = params();
+        // max 30 → 10 is fine, then min 20 is not.
+        let c = p.check("forces.max", &V::Double(10.0)).unwrap();
+        assert!(p.apply(&c));
+        assert!(!p.apply(&c), "same value again: no change");
+        assert!(p.check("forces.min_normal", &V::Double(20.0)).is_err());
+        assert!(p.check("forces.min_normal", &V::Double(5.0)).is_ok());
+    }
+
+    #[test]
+    fn changes_reach_the_pipeline_settings() {
+        let c = NodeConfig::from_yaml(NodeConfig::DEFAULT_YAML, "default").unwrap();
+        let mut s = c.build_pipeline().unwrap().settings().clone();
+        let mut core = CoreSettings {
+            min_period: None,
+            markers: false,
+        };
+        for ch in [
+            ParamChange::Friction(0.9),
+            ParamChange::ForcesMaxRateHz(0.0),
+            ParamChange::EpsilonRateHz(4.0),
+            ParamChange::ForcesObjective(ForceObjective::MinTorque),
+            ParamChange::MaxRateHz(250.0),
+            ParamChange::Markers(true),
+            ParamChange::ForcesOptimize(false),
+        ] {
+            ch.apply(&mut s, &mut core);
+        }
+        assert_eq!(s.friction, 0.9);
+        assert_eq!(s.force_period, None);
+        assert_eq!(s.epsilon_period, Some(Duration::from_millis(250)));
+        assert_eq!(s.objective, ForceObjective::MinTorque);
+        assert!(!s.optimize_forces);
+        assert_eq!(core.min_period, Some(Duration::from_millis(4)));
+        assert!(core.markers);
+    }
+
+    #[test]
+    fn recorded_events_replay_in_order_and_refusals_are_reported() {
+        let mut p = params();
+        let event = ParameterEvent {
+            stamp: ros2_client::ROSTime::from_nanos(1_000_000_000).into(),
+            node: "/graspkit".into(),
+            new_parameters: vec![],
+            changed_parameters: vec![
+                ParamChange::ForcesMax(10.0).to_raw(),
+                // Refused after the first: min must stay below the new max.
+                ParamChange::ForcesMinNormal(12.0).to_raw(),
+                ParamChange::Friction(0.5).to_raw(), // unchanged: not a change
+                ParamChange::Friction(0.7).to_raw(),
+            ],
+            deleted_parameters: vec![],
+        };
+        let (changes, refused) = p.changes_of_event(&event);
+        assert_eq!(
+            changes,
+            [ParamChange::ForcesMax(10.0), ParamChange::Friction(0.7)]
+        );
+        assert_eq!(refused.len(), 1);
+        assert!(refused[0].starts_with("forces.min_normal: "), "{refused:?}");
+    }
+}

@@ -1,0 +1,664 @@
+//! The node's message → pipeline → message conversion, without ROS I/O: the node
+//! ([`super::run_with_pipeline`]) and offline replay ([`crate::replay`]) both
+//! drive a [`NodeCore`], so both give the same GraspState for the same inputs.
+//!
+//! Time comes in from outside as a [`Clock`]: the node passes the wall clock, replay
+//! the recorded receive time, so the rate limits (`max_rate_hz`, `forces.max_rate_hz`,
+//! `ferrari_canny.rate_hz`) behave in replay as they did when recording and a replay
+//! is deterministic. (Only the measured durations `compute_time_us` and
+//! `force_solve_time_us` differ between runs.)
+
+use super::msgs::*;
+use super::{contact_set, fill_grasp_state, gz_located_contacts, markers};
+use crate::ros::config::{GazeboConfig, NodeConfig};
+use crate::stream::{ForcesStatus, InputRejection, OutputStatus, Pipeline, RejectReason};
+use std::collections::{BTreeMap, HashMap};
+use std::time::{Duration as StdDuration, Instant};
+
+/// The time of an event: a monotonic instant for rate limits and the ROS time
+/// (ns since the epoch) for stamps.
+#[derive(Debug, Clone, Copy)]
+pub struct Clock {
+    /// Monotonic time, for rate limits.
+    pub instant: Instant,
+    /// ROS time, ns since the epoch: the stamp of outputs whose input had none, and
+    /// the log time of recorded messages.
+    pub time_ns: u64,
+}
+
+impl Clock {
+    /// Now: the monotonic clock, and the ROS time derived from it (the system time at
+    /// the first call plus the monotonic time since), so that differences of
+    /// recorded times are exactly the differences the rate limits saw and a replay
+    /// takes the same decisions.
+    pub fn now() -> Self {
+        static BASE: std::sync::OnceLock<(Instant, u64)> = std::sync::OnceLock::new();
+        let (i0, t0) =
+            *BASE.get_or_init(|| (Instant::now(), crate::ros::msgs::time_ns(&Time::now())));
+        let instant = Instant::now();
+        Clock {
+            instant,
+            time_ns: t0 + instant.duration_since(i0).as_nanos() as u64,
+        }
+    }
+
+    /// A clock at `time_ns`, its instant `base` + (`time_ns` − `base_ns`): the
+    /// recorded timeline of a replay.
+    pub fn recorded(base: Instant, base_ns: u64, time_ns: u64) -> Self {
+        Clock {
+            instant: base + StdDuration::from_nanos(time_ns.saturating_sub(base_ns)),
+            time_ns,
+        }
+    }
+}
+
+/// Where a [`NodeCore`]'s outputs go (ROS publishers, an MCAP file).
+pub trait OutputSink {
+    /// A GraspState (every update).
+    ///
+    /// # Errors
+    /// A description of why it could not be sent (logged, rate-limited).
+    fn grasp_state(&mut self, clock: &Clock, msg: &GraspState) -> Result<(), String>;
+    /// The net contact wrench G·λ (updates with fresh optimal forces).
+    ///
+    /// # Errors
+    /// As [`OutputSink::grasp_state`].
+    fn object_wrench(&mut self, clock: &Clock, msg: &WrenchStamped) -> Result<(), String>;
+    /// Markers (when the config enables them).
+    ///
+    /// # Errors
+    /// As [`OutputSink::grasp_state`].
+    fn markers(&mut self, clock: &Clock, msg: &MarkerArray) -> Result<(), String>;
+}
+
+/// An [`OutputSink`] that drops everything (counts only).
+#[derive(Debug, Default)]
+pub struct NullSink {
+    /// GraspStates received.
+    pub states: u64,
+}
+
+impl OutputSink for NullSink {
+    fn grasp_state(&mut self, _: &Clock, _: &GraspState) -> Result<(), String> {
+        self.states += 1;
+        Ok(())
+    }
+    fn object_wrench(&mut self, _: &Clock, _: &WrenchStamped) -> Result<(), String> {
+        Ok(())
+    }
+    fn markers(&mut self, _: &Clock, _: &MarkerArray) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Which input a rejection came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) enum Input {
+    JointState,
+    Contacts,
+    Wrench,
+    Gazebo,
+}
+
+impl Input {
+    pub(crate) const ALL: [Input; 4] = [
+        Input::JointState,
+        Input::Contacts,
+        Input::Wrench,
+        Input::Gazebo,
+    ];
+
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Input::JointState => "joint_states",
+            Input::Contacts => "contacts",
+            Input::Wrench => "external_wrench",
+            Input::Gazebo => "gz_contacts",
+        }
+    }
+}
+
+/// Counters for `/diagnostics` and the replay summary.
+#[derive(Debug, Default, Clone)]
+#[allow(missing_docs)]
+pub struct Stats {
+    pub received: BTreeMap<&'static str, u64>,
+    pub rejected_by_input: BTreeMap<&'static str, u64>,
+    pub rejected_by_reason: BTreeMap<&'static str, u64>,
+    pub undecodable: u64,
+    pub unknown_joint_names: u64,
+    pub gz_ignored_contacts: u64,
+    pub updates: u64,
+    pub coalesced: u64,
+    // since the last diagnostics message
+    pub window_updates: u64,
+    pub window_compute_sum: f64,
+    pub window_compute_max: f64,
+    pub window_publish_sum: f64,
+    pub window_publish_max: f64,
+    pub last_compute: f64,
+    pub window_start: Option<Instant>,
+    // force stage and ε, since start
+    pub force_solves: u64,
+    pub forces_optimal: u64,
+    pub forces_infeasible: u64,
+    pub forces_failed: u64,
+    pub epsilon_evaluations: u64,
+    // since the last diagnostics message
+    pub window_solves: u64,
+    pub window_solve_sum: f64,
+    pub window_solve_max: f64,
+    pub window_epsilon_max: f64,
+    // outputs, since start
+    pub states_published: u64,
+    pub states_by_status: std::collections::BTreeMap<u8, u64>,
+    pub wrenches_published: u64,
+    pub markers_published: u64,
+    /// Run-time parameter changes applied.
+    pub parameter_changes: u64,
+}
+
+/// At most one log line per kind per period, with a count of the suppressed ones.
+struct RateLimitedLog {
+    last: HashMap<String, (Instant, u64)>,
+    period: StdDuration,
+    quiet: bool,
+}
+
+impl RateLimitedLog {
+    fn log(&mut self, kind: &str, message: &str) {
+        if self.quiet {
+            return;
+        }
+        let now = Instant::now();
+        match self.last.get_mut(kind) {
+            Some((t, suppressed)) if now.duration_since(*t) < self.period => *suppressed += 1,
+            Some((t, suppressed)) => {
+                eprintln!("[graspkit] warning: {message} ({suppressed} similar suppressed)");
+                *t = now;
+                *suppressed = 0;
+            }
+            None => {
+                eprintln!("[graspkit] warning: {message}");
+                self.last.insert(kind.to_string(), (now, 0));
+            }
+        }
+    }
+}
+
+/// The node's state between messages: the pipeline and what the node adds around
+/// it (rate limit of updates, counters, reused output messages).
+pub struct NodeCore {
+    pipeline: Pipeline,
+    frame_id: String,
+    node_name: String,
+    state_msg: GraspState,
+    /// Counters (diagnostics, replay summary).
+    pub stats: Stats,
+    log: RateLimitedLog,
+    min_period: Option<StdDuration>,
+    last_update: Option<Instant>,
+    /// A coalesced update waiting for its slot: the stamp of its last input.
+    pending: Option<Time>,
+    gazebo: Option<GazeboConfig>,
+    optimize_forces: bool,
+    markers: bool,
+    /// Force arrows in the last marker message.
+    force_arrows: usize,
+}
+
+impl NodeCore {
+    /// A core around `pipeline` (built from `config`), starting at `clock`.
+    pub fn new(pipeline: Pipeline, config: &NodeConfig, node_name: String, clock: &Clock) -> Self {
+        NodeCore {
+            pipeline,
+            frame_id: config.frame_id.clone(),
+            node_name,
+            state_msg: GraspState::default(),
+            stats: Stats {
+                window_start: Some(clock.instant),
+                ..Stats::default()
+            },
+            log: RateLimitedLog {
+                last: HashMap::new(),
+                period: StdDuration::from_secs(5),
+                quiet: false,
+            },
+            min_period: crate::ros::config::period(config.max_rate_hz),
+            last_update: None,
+            pending: None,
+            gazebo: config.gazebo.clone(),
+            optimize_forces: config.forces.optimize,
+            markers: config.markers,
+            force_arrows: 0,
+        }
+    }
+
+    /// Silences the warning lines (replay reports counts instead).
+    pub fn set_quiet(&mut self, quiet: bool) {
+        self.log.quiet = quiet;
+    }
+
+    /// The pipeline.
+    pub fn pipeline(&self) -> &Pipeline {
+        &self.pipeline
+    }
+
+    /// The pipeline, to queue speculative analyses (replay).
+    pub fn pipeline_mut(&mut self) -> &mut Pipeline {
+        &mut self.pipeline
+    }
+
+    /// The analysis rate limit's period (`max_rate_hz`), if any.
+    pub fn min_period(&self) -> Option<StdDuration> {
+        self.min_period
+    }
+
+    /// The stamp of a coalesced update waiting for its slot.
+    pub fn pending(&self) -> Option<Time> {
+        self.pending
+    }
+
+    /// When the waiting update's slot opens (`None`: nothing waits).
+    pub fn pending_due(&self) -> Option<Instant> {
+        self.pending?;
+        Some(match (self.last_update, self.min_period) {
+            // `p` is at most 10⁶ s (`check_rate`); an overflow would mean never.
+            (Some(t), Some(p)) => return t.checked_add(p),
+            (Some(t), None) => t,
+            (None, _) => return None,
+        })
+    }
+
+    /// Logs a warning (rate-limited per kind).
+    pub fn warn(&mut self, kind: &str, message: &str) {
+        self.log.log(kind, message);
+    }
+
+    fn header(&self, stamp: Time, clock: &Clock) -> Header {
+        Header {
+            stamp: if stamp.is_zero() {
+                crate::ros::msgs::ns_time(clock.time_ns)
+            } else {
+                stamp
+            },
+            frame_id: self.frame_id.clone(),
+        }
+    }
+
+    fn publish_state(&mut self, header: &Header, clock: &Clock, sink: &mut dyn OutputSink) {
+        let out = self.pipeline.output();
+        fill_grasp_state(
+            out,
+            self.pipeline.joint_names(),
+            header,
+            &mut self.state_msg,
+        );
+        self.stats.states_published += 1;
+        *self
+            .stats
+            .states_by_status
+            .entry(out.status.code())
+            .or_default() += 1;
+        if let Err(e) = sink.grasp_state(clock, &self.state_msg) {
+            self.log
+                .log("publish", &format!("cannot publish GraspState: {e}"));
+        }
+        if let Some(w) = out.object_wrench {
+            let msg = WrenchStamped {
+                header: header.clone(),
+                wrench: Wrench {
+                    force: [w[0], w[1], w[2]].into(),
+                    torque: [w[3], w[4], w[5]].into(),
+                },
+            };
+            self.stats.wrenches_published += 1;
+            if let Err(e) = sink.object_wrench(clock, &msg) {
+                self.log
+                    .log("publish", &format!("cannot publish object wrench: {e}"));
+            }
+        }
+        if self.markers {
+            let m = markers(out, header, self.force_arrows);
+            self.force_arrows = out.contact_forces.len();
+            self.stats.markers_published += 1;
+            if let Err(e) = sink.markers(clock, &m) {
+                self.log
+                    .log("publish", &format!("cannot publish markers: {e}"));
+            }
+        }
+    }
+
+    /// An input changed: update now, or at the next slot under the rate limit.
+    fn request_update(&mut self, stamp: Time, clock: &Clock, sink: &mut dyn OutputSink) {
+        if let (Some(period), Some(last)) = (self.min_period, self.last_update) {
+            if clock.instant.saturating_duration_since(last) < period {
+                if self.pending.is_some() {
+                    self.stats.coalesced += 1;
+                }
+                self.pending = Some(stamp);
+                return;
+            }
+        }
+        self.run_update(stamp, clock, sink);
+    }
+
+    /// Runs the waiting coalesced update, if any (at its slot).
+    pub fn run_pending(&mut self, clock: &Clock, sink: &mut dyn OutputSink) {
+        if let Some(stamp) = self.pending {
+            self.run_update(stamp, clock, sink);
+        }
+    }
+
+    /// Runs one update now and publishes its outputs (stamp: of the input that
+    /// caused it; zero: the clock's time).
+    pub fn run_update(&mut self, stamp: Time, clock: &Clock, sink: &mut dyn OutputSink) {
+        let t0 = Instant::now();
+        self.pending = None;
+        self.last_update = Some(clock.instant);
+        let header = self.header(stamp, clock);
+        let compute = self.pipeline.update_at(clock.instant).compute_time_us;
+        self.publish_state(&header, clock, sink);
+        let total = t0.elapsed().as_secs_f64() * 1e6;
+        let s = &mut self.stats;
+        s.updates += 1;
+        s.window_updates += 1;
+        s.last_compute = compute;
+        s.window_compute_sum += compute;
+        s.window_compute_max = s.window_compute_max.max(compute);
+        s.window_publish_sum += total;
+        s.window_publish_max = s.window_publish_max.max(total);
+        let out = self.pipeline.output();
+        if out.forces_solved {
+            s.force_solves += 1;
+            s.window_solves += 1;
+            s.window_solve_sum += out.force_solve_time_us;
+            s.window_solve_max = s.window_solve_max.max(out.force_solve_time_us);
+            match out.forces_status {
+                ForcesStatus::Optimal => s.forces_optimal += 1,
+                ForcesStatus::Infeasible => s.forces_infeasible += 1,
+                ForcesStatus::NumericalFailure => s.forces_failed += 1,
+                ForcesStatus::NotComputed => {}
+            }
+            if out.forces_status == ForcesStatus::NumericalFailure {
+                let m = out.message.clone();
+                self.log.log("forces:numerical_failure", &m);
+            }
+        }
+        if out.epsilon_evaluated {
+            s.epsilon_evaluations += 1;
+            s.window_epsilon_max = s.window_epsilon_max.max(out.epsilon_time_us);
+        }
+    }
+
+    fn rejected(
+        &mut self,
+        input: Input,
+        stamp: Time,
+        r: &InputRejection,
+        clock: &Clock,
+        sink: &mut dyn OutputSink,
+    ) {
+        *self
+            .stats
+            .rejected_by_input
+            .entry(input.name())
+            .or_default() += 1;
+        *self
+            .stats
+            .rejected_by_reason
+            .entry(r.reason.name())
+            .or_default() += 1;
+        self.log.log(
+            &format!("{}:{}", input.name(), r.reason.name()),
+            &format!("rejected {} message: {}", input.name(), r.message),
+        );
+        let header = self.header(stamp, clock);
+        self.pipeline.reject_output(r);
+        self.publish_state(&header, clock, sink);
+    }
+
+    /// A `sensor_msgs/JointState`.
+    pub fn on_joint_state(&mut self, msg: &JointState, clock: &Clock, sink: &mut dyn OutputSink) {
+        *self.stats.received.entry("joint_states").or_default() += 1;
+        match self.pipeline.set_joint_positions(&msg.name, &msg.position) {
+            Ok(effect) => {
+                self.stats.unknown_joint_names += effect.unknown as u64;
+                self.request_update(msg.header.stamp, clock, sink);
+            }
+            Err(r) => self.rejected(Input::JointState, msg.header.stamp, &r, clock, sink),
+        }
+    }
+
+    /// A `graspkit_msgs/HandContactArray`.
+    pub fn on_contacts(
+        &mut self,
+        msg: &HandContactArray,
+        clock: &Clock,
+        sink: &mut dyn OutputSink,
+    ) {
+        *self.stats.received.entry("contacts").or_default() += 1;
+        let result = contact_set(msg).and_then(|set| self.pipeline.set_contacts(&set));
+        match result {
+            // A contact change is analysed at once, whatever the rate limit.
+            Ok(()) => self.run_update(msg.header.stamp, clock, sink),
+            Err(r) => self.rejected(Input::Contacts, msg.header.stamp, &r, clock, sink),
+        }
+    }
+
+    /// A `ros_gz_interfaces/Contacts` (ignored without a `gazebo` config).
+    pub fn on_gz_contacts(&mut self, msg: &GzContacts, clock: &Clock, sink: &mut dyn OutputSink) {
+        *self.stats.received.entry("gz_contacts").or_default() += 1;
+        let Some(gz) = &self.gazebo else { return };
+        let kind = gz.contact_type;
+        let friction = gz.friction;
+        let result = gz_located_contacts(msg, gz).and_then(|(located, ignored)| {
+            self.stats.gz_ignored_contacts += ignored as u64;
+            self.pipeline.set_located_contacts(&located, kind, friction)
+        });
+        match result {
+            // Gazebo reports at the simulation rate: subject to the rate limit.
+            Ok(()) => self.request_update(msg.header.stamp, clock, sink),
+            Err(r) => self.rejected(Input::Gazebo, msg.header.stamp, &r, clock, sink),
+        }
+    }
+
+    /// A `geometry_msgs/WrenchStamped` external load.
+    pub fn on_wrench(&mut self, msg: &WrenchStamped, clock: &Clock, sink: &mut dyn OutputSink) {
+        *self.stats.received.entry("external_wrench").or_default() += 1;
+        let (f, t) = (msg.wrench.force, msg.wrench.torque);
+        match self
+            .pipeline
+            .set_external_wrench([f.x, f.y, f.z, t.x, t.y, t.z])
+        {
+            Ok(()) => {
+                // Only the force stage depends on the load.
+                if self.optimize_forces && self.pipeline.has_force_stage() {
+                    self.request_update(msg.header.stamp, clock, sink);
+                }
+            }
+            Err(r) => self.rejected(Input::Wrench, msg.header.stamp, &r, clock, sink),
+        }
+    }
+
+    /// A message on `topic` that could not be decoded (counted, logged).
+    pub fn on_undecodable(&mut self, topic: &str, e: &dyn std::fmt::Debug) {
+        self.stats.undecodable += 1;
+        self.log.log(
+            &format!("undecodable:{topic}"),
+            &format!("cannot decode a message on {topic}: {e:?}"),
+        );
+    }
+
+    /// Applies accepted run-time parameter changes ([`super::params`]) and analyses
+    /// at once with the new settings, whatever the rate limit (as a contact change
+    /// is). Turning force optimisation on plugs in the built-in optimiser if the
+    /// pipeline has no force stage.
+    ///
+    /// # Errors
+    /// Settings the pipeline refuses (nothing changes then, nothing is published).
+    pub fn apply_parameters(
+        &mut self,
+        changes: &[super::params::ParamChange],
+        clock: &Clock,
+        sink: &mut dyn OutputSink,
+    ) -> Result<(), String> {
+        let mut settings = self.pipeline.settings().clone();
+        let mut own = super::params::CoreSettings {
+            min_period: self.min_period,
+            markers: self.markers,
+        };
+        for c in changes {
+            c.apply(&mut settings, &mut own);
+        }
+        let optimize = settings.optimize_forces;
+        self.pipeline
+            .set_settings(settings)
+            .map_err(|e| e.message)?;
+        if optimize && !self.pipeline.has_force_stage() {
+            self.pipeline
+                .set_force_stage(Box::new(crate::stream::OptimizerStage::new()));
+        }
+        self.optimize_forces = optimize;
+        self.min_period = own.min_period;
+        self.markers = own.markers;
+        self.stats.parameter_changes += changes.len() as u64;
+        self.run_update(Time::default(), clock, sink);
+        Ok(())
+    }
+
+    /// The diagnostics message of the window since the last call.
+    pub fn diagnostics(&mut self, clock: &Clock) -> DiagnosticArray {
+        let now = clock.instant;
+        let s = &mut self.stats;
+        let elapsed = s
+            .window_start
+            .map_or(0.0, |t| now.duration_since(t).as_secs_f64());
+        let rate = if elapsed > 0.0 {
+            s.window_updates as f64 / elapsed
+        } else {
+            0.0
+        };
+        let n = s.window_updates.max(1) as f64;
+        let out = self.pipeline.output();
+        let level = match (out.status, out.forces_status) {
+            (OutputStatus::Ok, ForcesStatus::NumericalFailure) => DiagnosticStatus::WARN,
+            (OutputStatus::Ok, _) => DiagnosticStatus::OK,
+            _ => DiagnosticStatus::WARN,
+        };
+        let kv = |k: &str, v: String| KeyValue {
+            key: k.into(),
+            value: v,
+        };
+        let mut values = vec![
+            kv("status", format!("{:?}", out.status)),
+            kv("status_code", out.status.code().to_string()),
+            kv("updates", s.updates.to_string()),
+            kv("update_rate_hz", format!("{rate:.3}")),
+            kv("compute_time_us_last", format!("{:.1}", s.last_compute)),
+            kv(
+                "compute_time_us_mean",
+                format!("{:.1}", s.window_compute_sum / n),
+            ),
+            kv(
+                "compute_time_us_max",
+                format!("{:.1}", s.window_compute_max),
+            ),
+            kv(
+                "update_and_publish_us_mean",
+                format!("{:.1}", s.window_publish_sum / n),
+            ),
+            kv(
+                "update_and_publish_us_max",
+                format!("{:.1}", s.window_publish_max),
+            ),
+            kv("coalesced_updates", s.coalesced.to_string()),
+            kv("undecodable_messages", s.undecodable.to_string()),
+            kv("unknown_joint_names", s.unknown_joint_names.to_string()),
+            kv("gz_ignored_contacts", s.gz_ignored_contacts.to_string()),
+            kv(
+                "forces",
+                if !self.optimize_forces {
+                    "not computed: force optimisation is off".into()
+                } else if self.pipeline.has_force_stage() {
+                    "optimised".into()
+                } else {
+                    "not computed: no force optimiser in this build".into()
+                },
+            ),
+            kv("forces_status", format!("{:?}", out.forces_status)),
+            kv("force_solves", s.force_solves.to_string()),
+            kv("forces_optimal", s.forces_optimal.to_string()),
+            kv("forces_infeasible", s.forces_infeasible.to_string()),
+            kv("forces_numerical_failure", s.forces_failed.to_string()),
+            kv(
+                "force_solve_us_mean",
+                format!("{:.1}", s.window_solve_sum / s.window_solves.max(1) as f64),
+            ),
+            kv("force_solve_us_max", format!("{:.1}", s.window_solve_max)),
+            kv(
+                "ferrari_canny_evaluations",
+                s.epsilon_evaluations.to_string(),
+            ),
+            kv("parameter_changes", s.parameter_changes.to_string()),
+            kv(
+                "ferrari_canny_time_us_max",
+                format!("{:.1}", s.window_epsilon_max),
+            ),
+        ];
+        for input in Input::ALL {
+            let name = input.name();
+            values.push(kv(
+                &format!("received_{name}"),
+                s.received.get(name).copied().unwrap_or(0).to_string(),
+            ));
+            values.push(kv(
+                &format!("rejected_{name}"),
+                s.rejected_by_input
+                    .get(name)
+                    .copied()
+                    .unwrap_or(0)
+                    .to_string(),
+            ));
+        }
+        let total: u64 = s.rejected_by_input.values().sum();
+        values.push(kv("rejected_total", total.to_string()));
+        for r in RejectReason::ALL {
+            values.push(kv(
+                &format!("rejected_{}", r.name()),
+                s.rejected_by_reason
+                    .get(r.name())
+                    .copied()
+                    .unwrap_or(0)
+                    .to_string(),
+            ));
+        }
+        s.window_updates = 0;
+        s.window_compute_sum = 0.0;
+        s.window_compute_max = 0.0;
+        s.window_publish_sum = 0.0;
+        s.window_publish_max = 0.0;
+        s.window_solves = 0;
+        s.window_solve_sum = 0.0;
+        s.window_solve_max = 0.0;
+        s.window_epsilon_max = 0.0;
+        s.window_start = Some(now);
+        DiagnosticArray {
+            header: Header {
+                stamp: crate::ros::msgs::ns_time(clock.time_ns),
+                frame_id: String::new(),
+            },
+            status: vec![DiagnosticStatus {
+                level,
+                name: format!("{}: grasp analysis", self.node_name),
+                message: if out.message.is_empty() {
+                    format!("{:?}", out.status)
+                } else {
+                    out.message.clone()
+                },
+                hardware_id: String::new(),
+                values,
+            }],
+        }
+    }
+}
