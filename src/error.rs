@@ -208,6 +208,175 @@ impl GraspError {
     }
 }
 
+/// A setting value that breaks its rule: the typed error of the settings structs'
+/// `validate` ([`crate::forces::ForceSettings::validate`],
+/// [`crate::quality::epsilon::EpsilonSettings::validate`],
+/// [`crate::planning::PlannerSettings::validate`]).
+///
+/// `field` is the struct's field name; a front end that exposes the setting under
+/// another name (a config key, a ROS parameter, a command-line flag) reports it with
+/// [`SettingError::renamed`].
+#[derive(Debug, Error, Clone, PartialEq)]
+#[error("{field}: {}", self.message())]
+pub struct SettingError {
+    /// The setting (`mu`, `contact_mu[2]`, `fmin`, `edges`, …).
+    pub field: String,
+    /// The value given (a count as a float).
+    pub value: f64,
+    /// The rule it breaks.
+    pub rule: Rule,
+}
+
+/// The rule a setting value must satisfy.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Rule {
+    /// Finite and ≥ 0.
+    NonNegative,
+    /// Finite and > 0.
+    Positive,
+    /// > 0, infinite allowed (no limit).
+    PositiveOrInfinite,
+    /// In (0, 1).
+    OpenUnitInterval,
+    /// An angle in [0, π/2) radians.
+    AcuteAngle,
+    /// An integer in `min..=max`.
+    Count {
+        /// Smallest value.
+        min: usize,
+        /// Largest value (`usize::MAX`: no upper bound).
+        max: usize,
+    },
+    /// Not larger than the setting `other`, whose value is `limit`.
+    NotAbove {
+        /// The other setting.
+        other: String,
+        /// Its value.
+        limit: f64,
+    },
+    /// Not smaller than the setting `other`, whose value is `limit`.
+    NotBelow {
+        /// The other setting.
+        other: String,
+        /// Its value.
+        limit: f64,
+    },
+}
+
+impl Rule {
+    /// Whether `value` satisfies the rule.
+    pub fn holds(&self, value: f64) -> bool {
+        match self {
+            Rule::NonNegative => value.is_finite() && value >= 0.0,
+            Rule::Positive => value.is_finite() && value > 0.0,
+            Rule::PositiveOrInfinite => value > 0.0,
+            Rule::OpenUnitInterval => value.is_finite() && value > 0.0 && value < 1.0,
+            Rule::AcuteAngle => {
+                value.is_finite() && value >= 0.0 && value < std::f64::consts::FRAC_PI_2
+            }
+            Rule::Count { min, max } => value >= *min as f64 && value <= *max as f64,
+            Rule::NotAbove { limit, .. } => value <= *limit,
+            Rule::NotBelow { limit, .. } => value >= *limit,
+        }
+    }
+
+    /// `Ok` when `value` satisfies the rule, else the error naming `field`.
+    ///
+    /// # Errors
+    /// A [`SettingError`] for `field`.
+    pub fn check(self, field: &str, value: f64) -> Result<(), SettingError> {
+        if self.holds(value) {
+            Ok(())
+        } else {
+            Err(SettingError {
+                field: field.into(),
+                value,
+                rule: self,
+            })
+        }
+    }
+}
+
+impl SettingError {
+    /// What is wrong, without the field name.
+    pub fn message(&self) -> String {
+        let v = self.value;
+        match &self.rule {
+            Rule::NonNegative => format!("must be finite and ≥ 0, got {v}"),
+            Rule::Positive => format!("must be finite and > 0, got {v}"),
+            Rule::PositiveOrInfinite => format!("must be > 0 (infinite: no limit), got {v}"),
+            Rule::OpenUnitInterval => format!("must be in (0, 1), got {v}"),
+            Rule::AcuteAngle => format!("must be in [0, π/2) radians, got {v}"),
+            Rule::Count { min, max } if *max == usize::MAX => {
+                format!("must be at least {min}, got {v}")
+            }
+            Rule::Count { min, max } => format!("must be between {min} and {max}, got {v}"),
+            Rule::NotAbove { other, limit } => format!("{v} exceeds {other} = {limit}"),
+            Rule::NotBelow { other, limit } => format!("{v} is below {other} = {limit}"),
+        }
+    }
+
+    /// The error with the settings named as the front end names them: `name` maps
+    /// a field (`fmin`) to its name there (`forces.fmin`, `--fmin`); an indexed
+    /// field keeps its index (`contact_mu[2]`).
+    pub fn renamed(self, name: impl Fn(&str) -> String) -> SettingError {
+        let rename = |f: &str| match f.find('[') {
+            Some(i) => format!("{}{}", name(&f[..i]), &f[i..]),
+            None => name(f),
+        };
+        let rule = match self.rule {
+            Rule::NotAbove { other, limit } => Rule::NotAbove {
+                other: rename(&other),
+                limit,
+            },
+            Rule::NotBelow { other, limit } => Rule::NotBelow {
+                other: rename(&other),
+                limit,
+            },
+            r => r,
+        };
+        SettingError {
+            field: rename(&self.field),
+            value: self.value,
+            rule,
+        }
+    }
+
+    /// The same broken rule stated for `field` when `field` is the other side of
+    /// an order between two settings (`fmax` = 0.5 when `fmin` = 1 exceeds it: "0.5
+    /// is below fmin = 1"); otherwise the error itself.
+    pub fn seen_from(self, field: &str) -> SettingError {
+        match &self.rule {
+            Rule::NotAbove { other, limit } if other == field => SettingError {
+                field: other.clone(),
+                value: *limit,
+                rule: Rule::NotBelow {
+                    other: self.field,
+                    limit: self.value,
+                },
+            },
+            Rule::NotBelow { other, limit } if other == field => SettingError {
+                field: other.clone(),
+                value: *limit,
+                rule: Rule::NotAbove {
+                    other: self.field,
+                    limit: self.value,
+                },
+            },
+            _ => self,
+        }
+    }
+}
+
+impl From<SettingError> for GraspError {
+    fn from(e: SettingError) -> Self {
+        GraspError::InvalidParameter {
+            reason: e.message(),
+            name: e.field,
+        }
+    }
+}
+
 /// Result alias of the library.
 pub type GraspResult<T> = Result<T, GraspError>;
 
@@ -233,5 +402,36 @@ pub(crate) fn check_len(input: &str, actual: usize, required: usize) -> GraspRes
             required,
             actual,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn setting_errors_are_named_as_the_front_end_names_them() {
+        let e = Rule::NotAbove {
+            other: "fmax".into(),
+            limit: 30.0,
+        }
+        .check("fmin", 40.0)
+        .unwrap_err();
+        assert_eq!(e.to_string(), "fmin: 40 exceeds fmax = 30");
+        let node = e
+            .clone()
+            .renamed(|f| format!("forces.{f}"))
+            .seen_from("forces.fmax");
+        assert_eq!(node.to_string(), "forces.fmax: 30 is below forces.fmin = 40");
+        let flag = e.renamed(|f| format!("--{f}"));
+        assert_eq!(flag.to_string(), "--fmin: 40 exceeds --fmax = 30");
+        let e = Rule::NonNegative.check("contact_mu[2]", -1.0).unwrap_err();
+        assert_eq!(
+            e.renamed(|f| format!("x.{f}")).to_string(),
+            "x.contact_mu[2]: must be finite and ≥ 0, got -1"
+        );
+        assert!(Rule::PositiveOrInfinite.holds(f64::INFINITY));
+        assert!(!Rule::PositiveOrInfinite.holds(f64::NAN));
+        assert!(!Rule::Positive.holds(f64::INFINITY));
     }
 }

@@ -40,13 +40,24 @@ fn vec(v: &DVector<f64>) -> Value {
 
 fn input_error(e: OptimizeError) -> InputError {
     match e {
-        OptimizeError::Invalid { field, message } => {
-            // Settings that come from the scenario's force block are named there.
-            let field = match field.as_str() {
-                "mu" | "fmin" | "fmax" | "w" => format!("force.{field}"),
-                f if f.starts_with("w[") => format!("force.{f}"),
+        // Settings from the scenario's force block are named there, the others
+        // by their flags.
+        OptimizeError::Setting(e) => {
+            let e = e.renamed(|f| match f {
+                "mu" | "fmin" | "fmax" => format!("force.{f}"),
                 "safety_angle" => "--safety-angle".into(),
                 "torsional_coefficient" => "--torsional-coefficient".into(),
+                other => other.into(),
+            });
+            InputError::Invalid {
+                message: e.message(),
+                field: e.field,
+            }
+        }
+        OptimizeError::Invalid { field, message } => {
+            let field = match field.as_str() {
+                "w" => "force.w".into(),
+                f if f.starts_with("w[") => format!("force.{f}"),
                 _ => field,
             };
             InputError::Invalid { field, message }

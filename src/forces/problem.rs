@@ -1,0 +1,358 @@
+//! The conic program of one contact set, objective and internal-force dimension
+//! nh: its rows (one [`Block`] per constraint), cones and the sparsity pattern of
+//! A, built once, and the numbers of A and b, refilled for every solve.
+//!
+//! Every row's slack is C λ + d t + e (λ = λ₀ + E y, t the objective variable),
+//! so A = [−C E, −d] and b = C λ₀ + e.
+
+use super::ForceObjective;
+use super::ForceSettings;
+use crate::analysis::GraspWorkspace;
+use crate::model::contact::ContactType;
+use crate::model::grasp::GraspModel;
+use clarabel::solver::SupportedConeT;
+use nalgebra::{DMatrix, DMatrixView, DVector, Vector3};
+
+/// Which constraint of the force problem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ConstraintKind {
+    /// λₙᵢ ≥ fmin.
+    MinNormalForce,
+    /// ‖fᵢ‖ ≤ fmax.
+    MaxForce,
+    /// The friction cone (soft finger: with the torsional moment), with the
+    /// margin s for the margin objective.
+    FrictionCone,
+    /// s ≥ 0 of the margin objective: every force inside its cone.
+    MarginNonnegative,
+    /// The objective's epigraph (min_normal, min_torque).
+    Objective,
+}
+
+impl ConstraintKind {
+    /// Name used in reports (`min_normal_force`, `max_force`, `friction_cone`, …).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ConstraintKind::MinNormalForce => "min_normal_force",
+            ConstraintKind::MaxForce => "max_force",
+            ConstraintKind::FrictionCone => "friction_cone",
+            ConstraintKind::MarginNonnegative => "margin_nonnegative",
+            ConstraintKind::Objective => "objective",
+        }
+    }
+}
+
+/// One conic constraint block.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Block {
+    pub kind: ConstraintKind,
+    pub contact: Option<usize>,
+    pub start: usize,
+    pub len: usize,
+    pub soc: bool,
+}
+
+/// Whether a contact has a friction cone (a bonded, complete contact has none).
+pub(super) fn frictional(kind: ContactType) -> bool {
+    kind != ContactType::Complete
+}
+
+fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    // Cross with the axis least aligned with n: well conditioned.
+    let a = n.iamin();
+    let mut axis = Vector3::zeros();
+    axis[a] = 1.0;
+    let t1 = n.cross(&axis).normalize();
+    let t2 = n.cross(&t1);
+    (t1, t2)
+}
+
+/// The problem for one structure: rows, cones, A's pattern and the data buffers.
+pub(super) struct Problem {
+    /// Internal-force directions (columns of E).
+    pub nh: usize,
+    /// Rows.
+    pub m: usize,
+    pub blocks: Vec<Block>,
+    /// Rows whose slack depends on λ (they get a nonzero per y column).
+    lam_rows: Vec<usize>,
+    /// Coefficient of t in each row's slack (structurally nonzero where ≠ 0).
+    d: Vec<f64>,
+    pub cones: Vec<SupportedConeT<f64>>,
+    /// Slack coefficients on λ, one row per constraint row (m × nl).
+    c: DMatrix<f64>,
+    /// Constant of each row's slack.
+    e: Vec<f64>,
+    ce: DMatrix<f64>,
+    /// The nonzeros of A, column by column.
+    pub a_nz: Vec<f64>,
+    pub b: Vec<f64>,
+    /// The linear cost (y costs nothing; ±t).
+    pub q: Vec<f64>,
+}
+
+impl Problem {
+    /// Rows, cones and buffers of the problem for nh internal-force directions.
+    pub fn new(model: &GraspModel, objective: ForceObjective, nh: usize) -> Self {
+        let obj = objective;
+        let mut blocks = Vec::new();
+        let mut d = Vec::new();
+        let mut lam = Vec::new();
+        let mut push = |blocks: &mut Vec<Block>,
+                        kind,
+                        contact,
+                        len: usize,
+                        soc: bool,
+                        dt: &[f64],
+                        lr: &[bool]| {
+            let start = d.len();
+            blocks.push(Block {
+                kind,
+                contact,
+                start,
+                len,
+                soc,
+            });
+            d.extend_from_slice(dt);
+            lam.extend_from_slice(lr);
+        };
+        // Scalar rows first (one nonnegative cone), then the second-order cones.
+        for (i, c) in model.contacts.iter().enumerate() {
+            if frictional(c.kind) {
+                push(
+                    &mut blocks,
+                    ConstraintKind::MinNormalForce,
+                    Some(i),
+                    1,
+                    false,
+                    &[0.0],
+                    &[true],
+                );
+            }
+        }
+        match obj {
+            ForceObjective::Margin => push(
+                &mut blocks,
+                ConstraintKind::MarginNonnegative,
+                None,
+                1,
+                false,
+                &[1.0],
+                &[false],
+            ),
+            ForceObjective::MinNormal => push(
+                &mut blocks,
+                ConstraintKind::Objective,
+                None,
+                1,
+                false,
+                &[1.0],
+                &[true],
+            ),
+            ForceObjective::MinTorque => {}
+        }
+        let n_nonneg = blocks.iter().map(|b: &Block| b.len).sum::<usize>();
+        for (i, c) in model.contacts.iter().enumerate() {
+            if frictional(c.kind) {
+                let len = if c.kind == ContactType::SoftFinger {
+                    4
+                } else {
+                    3
+                };
+                let mut dt = vec![0.0; len];
+                if obj == ForceObjective::Margin {
+                    dt[0] = -1.0;
+                }
+                push(
+                    &mut blocks,
+                    ConstraintKind::FrictionCone,
+                    Some(i),
+                    len,
+                    true,
+                    &dt,
+                    &vec![true; len],
+                );
+            }
+            push(
+                &mut blocks,
+                ConstraintKind::MaxForce,
+                Some(i),
+                4,
+                true,
+                &[0.0; 4],
+                &[false, true, true, true],
+            );
+        }
+        if obj == ForceObjective::MinTorque {
+            let nq = model.nq();
+            let mut dt = vec![0.0; nq + 1];
+            dt[0] = 1.0;
+            let mut lr = vec![true; nq + 1];
+            lr[0] = false;
+            push(
+                &mut blocks,
+                ConstraintKind::Objective,
+                None,
+                nq + 1,
+                true,
+                &dt,
+                &lr,
+            );
+        }
+        let m = d.len();
+        let mut cones = Vec::new();
+        if n_nonneg > 0 {
+            cones.push(SupportedConeT::NonnegativeConeT(n_nonneg));
+        }
+        for b in blocks.iter().filter(|b| b.soc) {
+            cones.push(SupportedConeT::SecondOrderConeT(b.len));
+        }
+        let lam_rows: Vec<usize> = (0..m).filter(|&r| lam[r]).collect();
+        let nnz_t = d.iter().filter(|&&v| v != 0.0).count();
+        let mut q = vec![0.0; nh + 1];
+        q[nh] = if obj == ForceObjective::Margin {
+            -1.0
+        } else {
+            1.0
+        };
+        Problem {
+            nh,
+            m,
+            a_nz: vec![0.0; nh * lam_rows.len() + nnz_t],
+            blocks,
+            lam_rows,
+            d,
+            cones,
+            c: DMatrix::zeros(m, model.nl),
+            e: vec![0.0; m],
+            ce: DMatrix::zeros(m, nh),
+            b: vec![0.0; m],
+            q,
+        }
+    }
+
+    /// Fills the λ-coefficients `c` and constants `e` of every row for the
+    /// current geometry.
+    pub fn fill_rows(&mut self, model: &GraspModel, ws: &GraspWorkspace, s: &ForceSettings) {
+        self.c.fill(0.0);
+        self.e.iter_mut().for_each(|v| *v = 0.0);
+        let shrink = s.objective != ForceObjective::Margin;
+        for b in &self.blocks {
+            let r = b.start;
+            match (b.kind, b.contact) {
+                (ConstraintKind::MinNormalForce, Some(i)) => {
+                    let n = ws.grasp.contact_normals[i];
+                    for k in 0..3 {
+                        self.c[(r, 3 * i + k)] = n[k];
+                    }
+                    self.e[r] = -s.fmin;
+                }
+                (ConstraintKind::FrictionCone, Some(i)) => {
+                    let n = ws.grasp.contact_normals[i];
+                    let mu = s.mu_of(i);
+                    let mu_eff = if shrink {
+                        (mu.atan() - s.safety_angle).max(0.0).tan()
+                    } else {
+                        mu
+                    };
+                    let (t1, t2) = tangent_basis(&n);
+                    for k in 0..3 {
+                        self.c[(r, 3 * i + k)] = mu_eff * n[k];
+                        self.c[(r + 1, 3 * i + k)] = t1[k];
+                        self.c[(r + 2, 3 * i + k)] = t2[k];
+                    }
+                    if b.len == 4 {
+                        self.c[(r + 3, model.moment_offsets[i])] = 1.0 / s.torsional_coefficient;
+                    }
+                }
+                (ConstraintKind::MaxForce, Some(i)) => {
+                    self.e[r] = s.fmax;
+                    for k in 0..3 {
+                        self.c[(r + 1 + k, 3 * i + k)] = 1.0;
+                    }
+                }
+                (ConstraintKind::Objective, None) if !b.soc => {
+                    // t − Σ λₙ ≥ 0 over the frictional contacts.
+                    for (i, c) in model.contacts.iter().enumerate() {
+                        if frictional(c.kind) {
+                            let n = ws.grasp.contact_normals[i];
+                            for k in 0..3 {
+                                self.c[(r, 3 * i + k)] = -n[k];
+                            }
+                        }
+                    }
+                }
+                (ConstraintKind::Objective, None) => {
+                    // (t, Jᵀλ) in the second-order cone.
+                    for k in 0..model.nq() {
+                        for l in 0..model.nl {
+                            self.c[(r + 1 + k, l)] = ws.grasp.j[(l, k)];
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// A = [−C E, −d] (its nonzeros, in the pattern's order) and b = C λ₀ + e,
+    /// for the basis E (nl × nh) and the particular solution λ₀.
+    pub fn fill_data(&mut self, basis: &DMatrixView<'_, f64>, lambda0: &DVector<f64>) {
+        crate::math::linalg::mul_to(&self.c, basis, &mut self.ce);
+        let mut k = 0;
+        for j in 0..self.nh {
+            for &r in &self.lam_rows {
+                self.a_nz[k] = -self.ce[(r, j)];
+                k += 1;
+            }
+        }
+        for r in 0..self.m {
+            if self.d[r] != 0.0 {
+                self.a_nz[k] = -self.d[r];
+                k += 1;
+            }
+        }
+        for r in 0..self.m {
+            self.b[r] = self.c.row(r).tr_dot(lambda0) + self.e[r];
+        }
+    }
+
+    /// The CSC pattern of A.
+    pub fn pattern(&self) -> (Vec<usize>, Vec<usize>) {
+        let mut colptr = Vec::with_capacity(self.nh + 2);
+        let mut rowval = Vec::with_capacity(self.a_nz.len());
+        colptr.push(0);
+        for _ in 0..self.nh {
+            rowval.extend_from_slice(&self.lam_rows);
+            colptr.push(rowval.len());
+        }
+        rowval.extend((0..self.m).filter(|&r| self.d[r] != 0.0));
+        colptr.push(rowval.len());
+        (colptr, rowval)
+    }
+
+    /// Largest violation of any cone or bound at the forces λ and objective
+    /// variable t, from the rows themselves (slack = C λ + d t + e).
+    pub fn max_violation(&self, lambda: &DVector<f64>, t: f64) -> f64 {
+        let slack = |r: usize| self.c.row(r).tr_dot(lambda) + self.d[r] * t + self.e[r];
+        let mut worst = 0.0_f64;
+        for b in &self.blocks {
+            let v = if b.soc {
+                let head = slack(b.start);
+                let tail = (1..b.len)
+                    .map(|k| slack(b.start + k).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                tail - head
+            } else {
+                -slack(b.start)
+            };
+            // Negated so that NaN counts as a violation.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(v <= worst) {
+                worst = if v.is_nan() { f64::INFINITY } else { v };
+            }
+        }
+        worst
+    }
+}

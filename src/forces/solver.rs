@@ -1,0 +1,450 @@
+//! The reusable optimiser: the particular solution λ₀, the orthonormal basis E
+//! of the controllable internal forces, clarabel set up once per structure and
+//! re-solved with data updates.
+
+use super::certificate::{certificate, BindingConstraint};
+use super::error::invalid;
+use super::problem::{frictional, Problem};
+use super::{
+    ForceObjective, ForceSettings, ForceSolution, ForceStatus, OptimizeError, ParticularSolution,
+    Refinement,
+};
+use crate::analysis::quasistatic::{spd_inverse6, spd_solve_in_place};
+use crate::analysis::{GraspStatus, GraspWorkspace};
+use crate::model::contact::ContactType;
+use crate::model::grasp::GraspModel;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus};
+use nalgebra::{DMatrix, DVector, Vector6};
+use std::time::Instant;
+
+/// Largest accepted constraint violation of an optimum, relative to 1 + fmax.
+pub const ACCEPT_VIOLATION: f64 = 1e-6;
+
+/// A reusable internal-force optimiser for one grasp model and settings.
+///
+/// # Re-solving
+/// The optimiser builds the problem structure (cones and the sparsity pattern of
+/// A) once per contact set, objective and nh, and for later updates only
+/// overwrites the numbers of A and b through clarabel's `update_A` / `update_b`
+/// (presolve off, structural zeros kept). A change of nh (the rank of P changes
+/// with the configuration, rarely) rebuilds it; [`ForceOptimizer::builds`]
+/// counts those. clarabel keeps the equilibration (row and column scaling) it
+/// computed at set-up; the tests check that later solves stay as exact as a
+/// fresh set-up when the load changes by orders of magnitude.
+///
+/// Measured on the project's 2-core machine (`benches/optimize.rs`, medians of
+/// three runs while other builds shared the machine): the margin solve takes
+/// 72–98 µs for 3 and 149–217 µs for 5 fingertip contacts (SynGrasp's
+/// fminsearch: 118 ms); a fresh set-up adds up to about 60 µs. Most of the time
+/// is clarabel's 8–13 interior-point iterations. The margin objective solves
+/// without clarabel's iterative refinement ([`Refinement::Auto`]): on the replay
+/// benchmark's grasp (paradigmatic hand, 5 fingertip contacts) 2.04 M instead of
+/// 3.01 M instructions per solve (callgrind, `examples/force_tuning.rs`) with the
+/// same residuals; `tests/optimize_refinement.rs` pins the forces to the refined
+/// solve's.
+///
+/// # Example
+/// ```
+/// use graspkit::analysis::{update, GraspWorkspace};
+/// use graspkit::io::scenario::Scenario;
+/// use graspkit::optimize::{ForceOptimizer, ForceSettings};
+/// let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json")).unwrap();
+/// let (model, q) = Scenario::from_json(&text).unwrap().build().unwrap();
+/// let mut ws = GraspWorkspace::new(&model);
+/// update(&model, &mut ws, q.as_slice()).unwrap();
+/// let mut opt = ForceOptimizer::new(&model, ForceSettings::default()).unwrap();
+/// let sol = opt.solve(&model, &ws, &[0.0; 6]).unwrap();
+/// assert!(sol.is_optimal());
+/// assert!(sol.friction_margin > 0.0);
+/// ```
+pub struct ForceOptimizer {
+    settings: ForceSettings,
+    clarabel_settings: DefaultSettings<f64>,
+    /// The problem of the current nh; `None` before the first solve.
+    problem: Option<Problem>,
+    /// clarabel set up for `problem`; `None` until the first solve of it.
+    solver: Option<DefaultSolver<f64>>,
+    builds: usize,
+    /// Solves repeated with refinement on ([`Refinement::Auto`]).
+    refinement_retries: usize,
+    /// Contact models of the model the optimiser was built for.
+    kinds: Vec<ContactType>,
+    comp: DMatrix<f64>,
+    x6: DMatrix<f64>,
+    /// Orthonormal basis of R(P) used for λ = λ₀ + E y (nl × nh, in the first
+    /// nh columns of an nl × nz buffer).
+    basis: DMatrix<f64>,
+    /// P V = E R: R upper triangular (nh × nh block of an nz × nz buffer).
+    r: DMatrix<f64>,
+    /// R⁻¹ y.
+    u: DVector<f64>,
+    solution: ForceSolution,
+}
+
+impl std::fmt::Debug for ForceOptimizer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ForceOptimizer")
+            .field("settings", &self.settings)
+            .field("builds", &self.builds)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ForceOptimizer {
+    /// An optimiser for `model` with `settings`.
+    ///
+    /// # Errors
+    /// Invalid settings ([`ForceSettings::validate`]), a `contact_mu` whose
+    /// length is not the number of contacts, or
+    /// [`OptimizeError::NoFrictionalContact`] for the margin objective on a grasp
+    /// of bonded contacts only.
+    pub fn new(model: &GraspModel, settings: ForceSettings) -> Result<Self, OptimizeError> {
+        settings.validate()?;
+        if let Some(m) = &settings.contact_mu {
+            if m.len() != model.nc() {
+                return Err(invalid(
+                    "contact_mu",
+                    format!(
+                        "has {} values, the grasp has {} contacts",
+                        m.len(),
+                        model.nc()
+                    ),
+                ));
+            }
+        }
+        if settings.objective == ForceObjective::Margin
+            && !model.contacts.iter().any(|c| frictional(c.kind))
+        {
+            return Err(OptimizeError::NoFrictionalContact);
+        }
+        let nl = model.nl;
+        Ok(ForceOptimizer {
+            clarabel_settings: settings.clarabel(),
+            solution: ForceSolution::new(model, settings.objective),
+            settings,
+            problem: None,
+            solver: None,
+            builds: 0,
+            refinement_retries: 0,
+            kinds: model.contacts.iter().map(|c| c.kind).collect(),
+            comp: DMatrix::zeros(nl, nl),
+            x6: DMatrix::zeros(nl, 6),
+            basis: DMatrix::zeros(nl, model.nz()),
+            r: DMatrix::zeros(model.nz(), model.nz()),
+            u: DVector::zeros(model.nz()),
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &ForceSettings {
+        &self.settings
+    }
+
+    /// clarabel's settings, before the first solve (experiments only, as in
+    /// `examples/force_tuning.rs`: they bypass [`ForceSettings::validate`]).
+    #[doc(hidden)]
+    pub fn clarabel_settings_mut(&mut self) -> &mut DefaultSettings<f64> {
+        &mut self.clarabel_settings
+    }
+
+    /// clarabel's information on the last solve (experiments only).
+    #[doc(hidden)]
+    pub fn clarabel_info(&self) -> Option<&clarabel::solver::DefaultInfo<f64>> {
+        self.solver.as_ref().map(|s| &s.info)
+    }
+
+    /// The last solution.
+    pub fn solution(&self) -> &ForceSolution {
+        &self.solution
+    }
+
+    /// How many times the conic problem was set up from scratch (once, plus once
+    /// per change of the internal-force dimension nh).
+    pub fn builds(&self) -> usize {
+        self.builds
+    }
+
+    /// How many solves without iterative refinement ([`Refinement::Auto`], margin
+    /// objective) clarabel did not finish, so that they were repeated with it.
+    pub fn refinement_retries(&self) -> usize {
+        self.refinement_retries
+    }
+
+    /// Builds (or rebuilds) the problem for `nh` and sizes the solution's `y`
+    /// and basis.
+    fn ensure_problem(&mut self, model: &GraspModel, nh: usize) {
+        if self.problem.as_ref().is_some_and(|p| p.nh == nh) {
+            return;
+        }
+        self.problem = Some(Problem::new(model, self.settings.objective, nh));
+        self.solver = None;
+        self.solution.y = DVector::zeros(nh);
+        self.solution.basis = DMatrix::zeros(model.nl, nh);
+    }
+
+    /// λ₀ for the wrench `w` into `self.solution.lambda0`.
+    fn particular(&mut self, ws: &GraspWorkspace, w: &Vector6<f64>) -> Result<(), OptimizeError> {
+        let l0 = &mut self.solution.lambda0;
+        if w.iter().all(|&v| v == 0.0) {
+            l0.fill(0.0);
+            return Ok(());
+        }
+        let singular = || OptimizeError::GraspNotReady(GraspStatus::SingularGrasp);
+        match self.settings.particular {
+            ParticularSolution::PseudoInverse => {
+                let inv = spd_inverse6(&ws.grasp.ggt).ok_or_else(singular)?;
+                let v = inv * w;
+                ws.grasp.gt.mul_to(&v, l0);
+            }
+            ParticularSolution::ContactStiffness => {
+                let v = ws.qs.gkg_inv * w;
+                ws.qs.kc_gt.mul_to(&v, l0);
+            }
+            ParticularSolution::GraspStiffness => {
+                // X = Ceq⁻¹ Gᵀ, K = G X (the grasp stiffness), λ₀ = −X K⁻¹ w.
+                self.comp.copy_from(&ws.stiffness.compliance);
+                self.x6.copy_from(&ws.grasp.gt);
+                if !spd_solve_in_place(&mut self.comp, &mut self.x6) {
+                    return Err(OptimizeError::GraspNotReady(GraspStatus::SingularHand));
+                }
+                let mut k = nalgebra::Matrix6::zeros();
+                crate::math::linalg::mul_to(&ws.grasp.g, &self.x6, &mut k);
+                let k = (k + k.transpose()) * 0.5;
+                let inv = spd_inverse6(&k).ok_or_else(singular)?;
+                let v = inv * w;
+                self.x6.mul_to(&v, l0);
+            }
+        }
+        l0.neg_mut();
+        Ok(())
+    }
+
+    /// Solves the force problem for the grasp analysed in `ws` (by
+    /// [`crate::analysis::update`] with `model`) under the external wrench `w`
+    /// (6: force, then moment about the object centre, in the model's units).
+    ///
+    /// # Errors
+    /// A wrench of the wrong length or not finite (field `w`), a workspace without
+    /// a valid analysis, or a workspace of another model. An infeasible problem
+    /// is a [`ForceStatus`], not an error.
+    ///
+    /// # Performance
+    /// The first call, and a call after the dimension of the internal forces
+    /// changed, sets clarabel up; every other call only overwrites its data and
+    /// allocates once, inside clarabel's own `solve` (as a bare clarabel re-solve
+    /// does; `tests/optimize_alloc.rs` counts it). An infeasible result also
+    /// allocates its list of constraints.
+    pub fn solve(
+        &mut self,
+        model: &GraspModel,
+        ws: &GraspWorkspace,
+        w: &[f64],
+    ) -> Result<&ForceSolution, OptimizeError> {
+        let start = Instant::now();
+        if w.len() != 6 {
+            return Err(invalid(
+                "w",
+                format!("has {} values, a wrench has 6", w.len()),
+            ));
+        }
+        if let Some(i) = w.iter().position(|v| !v.is_finite()) {
+            return Err(invalid(format!("w[{i}]"), format!("not finite ({})", w[i])));
+        }
+        if ws.grasp.g.ncols() != model.nl
+            || ws.grasp.contact_normals.len() != model.nc()
+            || ws.grasp.j.ncols() != model.nq()
+            || ws.qs.p.ncols() != model.nz()
+            || self.solution.lambda.len() != model.nl
+            || !model
+                .contacts
+                .iter()
+                .map(|c| c.kind)
+                .eq(self.kinds.iter().copied())
+        {
+            return Err(OptimizeError::ModelMismatch(format!(
+                "the optimiser was built for {} contacts of types {:?}; model has {} contacts, nl = {}, nq = {}, nz = {}, workspace nl = {}",
+                self.kinds.len(),
+                self.kinds,
+                model.nc(),
+                model.nl,
+                model.nq(),
+                model.nz(),
+                ws.grasp.g.ncols()
+            )));
+        }
+        if ws.status != GraspStatus::Ok {
+            return Err(OptimizeError::GraspNotReady(ws.status));
+        }
+        if !ws.subspaces.has_bases() {
+            return Err(OptimizeError::NoBasis);
+        }
+        let w = Vector6::from_column_slice(w);
+        self.particular(ws, &w)?;
+        let nh = ws.subspaces.internal_forces_dim();
+        if !self.orthonormal_basis(ws, nh) {
+            self.ensure_problem(model, nh);
+            self.solution
+                .fail("the internal-force basis P·V is rank deficient".into());
+            self.solution.solve_time = start.elapsed();
+            return Ok(&self.solution);
+        }
+        self.ensure_problem(model, nh);
+        let problem = self.problem.as_mut().expect("problem built");
+        problem.fill_rows(model, ws, &self.settings);
+        problem.fill_data(&self.basis.columns(0, nh), &self.solution.lambda0);
+        let solver_ready = match self.solver.as_mut() {
+            Some(solver) => {
+                solver.update_A(&problem.a_nz).is_ok() && solver.update_b(&problem.b).is_ok()
+            }
+            None => false,
+        };
+        if !solver_ready {
+            let (colptr, rowval) = problem.pattern();
+            let n = nh + 1;
+            let a = CscMatrix::new(problem.m, n, colptr, rowval, problem.a_nz.clone());
+            let p = CscMatrix::zeros((n, n));
+            let solver = DefaultSolver::new(
+                &p,
+                &problem.q,
+                &a,
+                &problem.b,
+                &problem.cones,
+                self.clarabel_settings.clone(),
+            )
+            .map_err(|e| OptimizeError::Solver(e.to_string()))?;
+            self.solver = Some(solver);
+            self.builds += 1;
+        }
+        let solver = self.solver.as_mut().expect("solver built");
+        solver.solve();
+        let mut status = solver.solution.status;
+        let mut iterations = solver.solution.iterations;
+        // Refinement off (Auto, margin objective) is as accurate where clarabel
+        // finishes; where it does not, solve again as clarabel's default would.
+        let retry = matches!(
+            status,
+            SolverStatus::NumericalError
+                | SolverStatus::InsufficientProgress
+                | SolverStatus::MaxIterations
+                | SolverStatus::AlmostSolved
+                | SolverStatus::AlmostPrimalInfeasible
+                | SolverStatus::AlmostDualInfeasible
+        );
+        if retry
+            && self.settings.iterative_refinement == Refinement::Auto
+            && !self.clarabel_settings.iterative_refinement_enable
+        {
+            let mut refined = self.clarabel_settings.clone();
+            refined.iterative_refinement_enable = true;
+            // Only the refinement differs, which clarabel accepts as an update.
+            if solver.update_settings(refined).is_ok() {
+                solver.solve();
+                status = solver.solution.status;
+                iterations += solver.solution.iterations;
+                self.refinement_retries += 1;
+                let _ = solver.update_settings(self.clarabel_settings.clone());
+            }
+        }
+        self.solution.iterations = iterations;
+        self.solution.objective = self.settings.objective;
+        self.solution.reduced_accuracy = status == SolverStatus::AlmostSolved;
+        enum Next {
+            Optimal,
+            Infeasible(Vec<BindingConstraint>),
+            Fail(String),
+        }
+        let next = match status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                let x = &solver.solution.x;
+                if x.iter().any(|v| !v.is_finite()) {
+                    Next::Fail("solver returned a non-finite point".into())
+                } else {
+                    self.solution.y.as_mut_slice().copy_from_slice(&x[..nh]);
+                    self.solution.objective_value = x[nh];
+                    Next::Optimal
+                }
+            }
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                let problem = self.problem.as_ref().expect("problem built");
+                Next::Infeasible(certificate(&problem.blocks, &solver.solution.z))
+            }
+            other => Next::Fail(format!("clarabel stopped with status {other:?}")),
+        };
+        match next {
+            Next::Optimal => {
+                self.solution.fill_from_y(
+                    model,
+                    ws,
+                    &self.settings,
+                    self.basis.columns(0, nh),
+                    &self.r,
+                    &mut self.u,
+                );
+                // Accept only a point that meets every cone and bound: clarabel's
+                // "almost solved" (reduced tolerances) in particular.
+                let violation = self.problem.as_ref().map_or(f64::INFINITY, |p| {
+                    p.max_violation(&self.solution.lambda, self.solution.objective_value)
+                });
+                let limit = ACCEPT_VIOLATION * (1.0 + self.settings.fmax);
+                if violation <= limit {
+                    self.solution.status = ForceStatus::Optimal;
+                } else {
+                    self.solution.fail(format!(
+                        "clarabel's point violates a constraint by {violation:.3e} (limit {limit:.3e})"
+                    ));
+                }
+            }
+            Next::Infeasible(binding) => {
+                self.solution.clear();
+                self.solution.status = ForceStatus::Infeasible { binding };
+            }
+            Next::Fail(reason) => self.solution.fail(reason),
+        }
+        self.solution.solve_time = start.elapsed();
+        Ok(&self.solution)
+    }
+
+    /// E R = P V by modified Gram–Schmidt, twice (re-orthogonalisation keeps E
+    /// orthonormal to rounding). `false` if a column of P V vanishes.
+    fn orthonormal_basis(&mut self, ws: &GraspWorkspace, nh: usize) -> bool {
+        let v = ws.subspaces.force_zr();
+        let mut e = self.basis.columns_mut(0, nh);
+        crate::math::linalg::mul_to(&ws.qs.p, &v, &mut e);
+        self.r.fill(0.0);
+        let scale = ws.qs.p.norm();
+        for j in 0..nh {
+            for _pass in 0..2 {
+                for k in 0..j {
+                    let d = e.column(k).dot(&e.column(j));
+                    self.r[(k, j)] += d;
+                    let (ek, mut ej) = e.columns_range_pair_mut(k, j);
+                    ej.axpy(-d, &ek, 1.0);
+                }
+            }
+            let norm = e.column(j).norm();
+            // Negated so that NaN also fails.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(norm > 1e-12 * scale) {
+                return false;
+            }
+            self.r[(j, j)] = norm;
+            e.column_mut(j).unscale_mut(norm);
+        }
+        true
+    }
+}
+
+/// One-shot convenience: builds a [`ForceOptimizer`] and solves once.
+///
+/// # Errors
+/// As [`ForceOptimizer::new`] and [`ForceOptimizer::solve`].
+pub fn optimize_forces(
+    model: &GraspModel,
+    ws: &GraspWorkspace,
+    w: &[f64],
+    settings: ForceSettings,
+) -> Result<ForceSolution, OptimizeError> {
+    let mut opt = ForceOptimizer::new(model, settings)?;
+    opt.solve(model, ws, w).cloned()
+}
