@@ -60,6 +60,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         step: a.step,
         ..Default::default()
     };
+    // The library's rules, naming the flags.
+    settings.validate().map_err(|e| {
+        e.renamed(|f| match f {
+            "samples" | "seed" | "mu" | "fmin" | "fmax" | "step" => format!("--{f}"),
+            other => other.into(),
+        })
+    })?;
     // A progress bar on a terminal; indicatif hides it when stderr is not one.
     let bar = indicatif::ProgressBar::new(a.samples as u64);
     bar.set_style(

@@ -4,6 +4,7 @@
 
 use super::hand_file::load_hand;
 use super::{builtin, InputError, InputResult};
+use crate::forces::ForceSettings;
 use crate::model::contact::{Contact, ContactType};
 use crate::model::grasp::{GraspModel, ObjectSpec, Stiffness, StiffnessSpec};
 use crate::model::synergy::Synergies;
@@ -69,14 +70,15 @@ pub struct ObjectBlock {
 }
 
 /// Force block: SynGrasp's force-closure cost parameters and given contact forces.
+/// `mu`, `fmin` and `fmax` follow the rules of [`ForceSettings::validate`].
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ForceBlock {
-    /// Friction coefficient.
+    /// Friction coefficient μ.
     pub mu: f64,
     /// Minimum normal force.
     pub fmin: f64,
-    /// Maximum force.
+    /// Maximum force magnitude.
     pub fmax: f64,
     /// Barrier parameter of SGVcost (default 0.01).
     #[serde(default = "default_k")]
@@ -91,6 +93,19 @@ pub struct ForceBlock {
 
 fn default_k() -> f64 {
     0.01
+}
+
+impl ForceBlock {
+    /// The force optimisation's settings of the block: `mu`, `fmin`, `fmax`, the
+    /// rest at their defaults.
+    pub fn force_settings(&self) -> ForceSettings {
+        ForceSettings {
+            mu: self.mu,
+            fmin: self.fmin,
+            fmax: self.fmax,
+            ..ForceSettings::default()
+        }
+    }
 }
 
 /// A contact entry: on a finger link (`finger`, `link`, `alpha`, SynGrasp's
@@ -423,13 +438,18 @@ impl Scenario {
                     });
                 }
             }
-            for (name, v) in [("mu", f.mu), ("fmin", f.fmin), ("fmax", f.fmax), ("k", f.k)] {
-                if !v.is_finite() {
-                    return Err(InputError::Invalid {
-                        field: format!("force.{name}"),
-                        message: "not finite".into(),
-                    });
-                }
+            // The block's own names for the other settings of a rule (`fmax`).
+            f.force_settings()
+                .validate()
+                .map_err(|e| InputError::Invalid {
+                    field: format!("force.{}", e.field),
+                    message: e.message(),
+                })?;
+            if !f.k.is_finite() {
+                return Err(InputError::Invalid {
+                    field: "force.k".into(),
+                    message: "not finite".into(),
+                });
             }
         }
         Ok((model, q))

@@ -18,7 +18,7 @@
 //! Not modelled: the palm's own geometry and finger–finger collisions.
 
 use crate::analysis::{update, GraspStatus, GraspWorkspace};
-use crate::error::{GraspError, GraspResult};
+use crate::error::{GraspError, GraspResult, Rule, SettingError};
 use crate::forces::{optimize_forces, ForceSettings, ForceStatus};
 use crate::model::contact::{Contact, ContactType};
 use crate::model::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
@@ -149,6 +149,45 @@ impl Default for PlannerSettings {
             fmax: 30.0,
             active: None,
         }
+    }
+}
+
+impl PlannerSettings {
+    /// The force settings of the force margin: the margin objective with `mu`,
+    /// `fmin` and `fmax`, the rest at their defaults.
+    pub fn force_settings(&self) -> ForceSettings {
+        ForceSettings {
+            mu: self.mu,
+            fmin: self.fmin,
+            fmax: self.fmax,
+            ..Default::default()
+        }
+    }
+
+    /// The settings of ε: `mu`, the rest at their defaults.
+    pub fn epsilon_settings(&self) -> EpsilonSettings {
+        EpsilonSettings {
+            mu: self.mu,
+            ..Default::default()
+        }
+    }
+
+    /// Checks every value against its rule: `samples` ≥ 1, `step` and
+    /// `tolerance` finite and > 0, and `mu`, `fmin`, `fmax` by the rules of
+    /// [`ForceSettings::validate`].
+    ///
+    /// # Errors
+    /// The first value that breaks its rule, naming the field.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        Rule::Count {
+            min: 1,
+            max: usize::MAX,
+        }
+        .check("samples", self.samples as f64)?;
+        Rule::Positive.check("step", self.step)?;
+        Rule::Positive.check("tolerance", self.tolerance)?;
+        self.force_settings().validate()?;
+        self.epsilon_settings().validate()
     }
 }
 
@@ -612,22 +651,9 @@ pub fn evaluate(
         GraspStatus::Ok => {}
         other => return Err(format!("{other:?}")),
     }
-    let eps = ferrari_canny(
-        &model,
-        &ws.grasp,
-        &EpsilonSettings {
-            mu: settings.mu,
-            ..Default::default()
-        },
-    )
-    .map_err(|e| e.to_string())?;
-    let force = ForceSettings {
-        mu: settings.mu,
-        fmin: settings.fmin,
-        fmax: settings.fmax,
-        ..Default::default()
-    };
-    let margin = match optimize_forces(&model, &ws, &[0.0; 6], force) {
+    let eps = ferrari_canny(&model, &ws.grasp, &settings.epsilon_settings())
+        .map_err(|e| e.to_string())?;
+    let margin = match optimize_forces(&model, &ws, &[0.0; 6], settings.force_settings()) {
         Ok(sol) if sol.status == ForceStatus::Optimal => Some(sol.friction_margin),
         // No feasible squeeze, or no force problem to pose: no margin; the
         // grasp keeps its other metrics.
@@ -651,24 +677,7 @@ pub fn plan(
 ) -> GraspResult<Plan> {
     crate::error::check_len("q_open", q_open.len(), hand.nq)?;
     crate::error::check_finite("q_open", q_open)?;
-    let positive = |name: &str, v: f64| {
-        if v > 0.0 && v.is_finite() {
-            Ok(())
-        } else {
-            Err(GraspError::InvalidParameter {
-                name: name.into(),
-                reason: format!("must be positive, is {v}"),
-            })
-        }
-    };
-    positive("step", settings.step)?;
-    positive("tolerance", settings.tolerance)?;
-    if settings.samples == 0 {
-        return Err(GraspError::InvalidParameter {
-            name: "samples".into(),
-            reason: "must be at least 1".into(),
-        });
-    }
+    settings.validate()?;
     active_joints(hand, settings)?;
     let (_, axis) = approach_geometry(hand, q_open)?;
     let (poses, offset) = pregrasp_poses(hand, object, q_open, settings.samples, settings.seed)?;

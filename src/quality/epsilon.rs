@@ -18,7 +18,7 @@
 //! Qhull hull it falls back to) allocates and costs far more than the matrix
 //! metrics.
 
-use crate::error::{GraspError, GraspResult};
+use crate::error::{GraspError, GraspResult, Rule, SettingError};
 use crate::model::contact::ContactType;
 use crate::model::grasp::{GraspData, GraspModel};
 use crate::quality::hull_distance::{hull_distance, HullDistance};
@@ -290,32 +290,32 @@ pub fn ferrari_canny(
     })
 }
 
-fn validate(s: &EpsilonSettings) -> GraspResult<()> {
-    let bad = |name: &str, reason: String| {
-        Err(GraspError::InvalidParameter {
-            name: name.into(),
-            reason,
-        })
-    };
-    if !(s.mu >= 0.0 && s.mu.is_finite()) {
-        return bad("mu", format!("must be a finite value ≥ 0, is {}", s.mu));
-    }
-    if s.edges < 3 {
-        return bad(
-            "edges",
-            format!("a cone needs at least 3 edges, got {}", s.edges),
-        );
-    }
-    if !(s.torsional >= 0.0 && s.torsional.is_finite()) {
-        return bad(
-            "torsional",
-            format!("must be a finite value ≥ 0, is {}", s.torsional),
-        );
-    }
-    if let TorqueScale::Length(l) = s.torque_scale {
-        if !(l > 0.0 && l.is_finite()) {
-            return bad("characteristic length", format!("must be positive, is {l}"));
+impl EpsilonSettings {
+    /// Most friction-cone edges per contact (a hull of 1000 edges per contact is
+    /// already far slower than the node's rates allow).
+    pub const MAX_EDGES: usize = 1000;
+
+    /// Checks every value against its rule: `mu` and `torsional` finite and ≥ 0,
+    /// `edges` between 3 and [`EpsilonSettings::MAX_EDGES`], a given characteristic
+    /// length finite and > 0.
+    ///
+    /// # Errors
+    /// The first value that breaks its rule, naming the field.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        Rule::NonNegative.check("mu", self.mu)?;
+        Rule::Count {
+            min: 3,
+            max: Self::MAX_EDGES,
         }
+        .check("edges", self.edges as f64)?;
+        Rule::NonNegative.check("torsional", self.torsional)?;
+        if let TorqueScale::Length(l) = self.torque_scale {
+            Rule::Positive.check("characteristic length", l)?;
+        }
+        Ok(())
     }
-    Ok(())
+}
+
+fn validate(s: &EpsilonSettings) -> GraspResult<()> {
+    Ok(s.validate()?)
 }

@@ -90,10 +90,7 @@ pub fn optimize(scenario: &Scenario, options: &OptimizeOptions) -> InputResult<V
     let mut settings = ForceSettings {
         objective: options.objective,
         particular: options.particular,
-        mu: force.mu,
-        fmin: force.fmin,
-        fmax: force.fmax,
-        ..ForceSettings::default()
+        ..force.force_settings()
     };
     if let Some(a) = options.safety_angle {
         settings.safety_angle = a;

@@ -24,6 +24,7 @@
 pub mod prefetch;
 
 use crate::analysis::{update_with, GraspStatus, GraspWorkspace, SubspaceDetail};
+use crate::error::SettingError;
 pub use crate::forces::ForceObjective;
 use crate::forces::{ForceOptimizer, ForceSettings, ForceStatus};
 use crate::model::contact::{Contact, ContactType};
@@ -270,6 +271,49 @@ impl Default for PipelineSettings {
             epsilon_period: None,
             epsilon_edges: 8,
         }
+    }
+}
+
+/// The node's name (config key and ROS parameter) of a [`ForceSettings`] or
+/// [`EpsilonSettings`] field: `mu`, `forces.fmin`, `forces.fmax`,
+/// `forces.torsional_coefficient`, `forces.objective`, `ferrari_canny.edges`.
+pub fn setting_key(field: &str) -> String {
+    match field {
+        "fmin" | "fmax" | "torsional_coefficient" | "objective" => format!("forces.{field}"),
+        "edges" => "ferrari_canny.edges".into(),
+        other => other.into(),
+    }
+}
+
+impl PipelineSettings {
+    /// The force settings of the force stage (without the contacts' own μ).
+    pub fn force_settings(&self) -> ForceSettings {
+        ForceSettings {
+            objective: self.objective,
+            mu: self.friction,
+            fmin: self.force_min,
+            fmax: self.force_max,
+            torsional_coefficient: self.torsional_coefficient,
+            ..ForceSettings::default()
+        }
+    }
+
+    /// Checks the values by the rules of the settings that own them
+    /// ([`ForceSettings::validate`], [`EpsilonSettings::validate`]), naming them
+    /// as the node does ([`setting_key`]).
+    ///
+    /// # Errors
+    /// The first value that breaks its rule.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        self.force_settings()
+            .validate()
+            .map_err(|e| e.renamed(setting_key))?;
+        EpsilonSettings {
+            edges: self.epsilon_edges,
+            ..EpsilonSettings::default()
+        }
+        .validate()
+        .map_err(|e| e.renamed(setting_key))
     }
 }
 
@@ -764,35 +808,9 @@ pub struct JointStateEffect {
     pub unknown: usize,
 }
 
-/// Checks settings a pipeline can run with: positive friction and torsional
-/// coefficient, 0 <= min < max force, at least 3 cone edges.
+/// Checks settings a pipeline can run with ([`PipelineSettings::validate`]).
 fn check_settings(settings: &PipelineSettings) -> Result<(), String> {
-    if !(settings.friction.is_finite() && settings.friction > 0.0) {
-        return Err(format!("friction: {} must be positive", settings.friction));
-    }
-    if !(settings.force_min.is_finite()
-        && settings.force_max.is_finite()
-        && settings.force_min >= 0.0
-        && settings.force_max > settings.force_min)
-    {
-        return Err(format!(
-            "forces: need 0 <= min ({}) < max ({})",
-            settings.force_min, settings.force_max
-        ));
-    }
-    if !(settings.torsional_coefficient.is_finite() && settings.torsional_coefficient > 0.0) {
-        return Err(format!(
-            "forces.torsional_coefficient: {} must be positive (m)",
-            settings.torsional_coefficient
-        ));
-    }
-    if settings.epsilon_edges < 3 {
-        return Err(format!(
-            "ferrari_canny.edges: {} must be >= 3",
-            settings.epsilon_edges
-        ));
-    }
-    Ok(())
+    settings.validate().map_err(|e| e.to_string())
 }
 
 /// The online pipeline: current joint values, contact set and wrench, and the
