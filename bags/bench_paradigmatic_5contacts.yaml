@@ -29,7 +29,7 @@ joint_map: {}
 
 # The contact set in force until the first graspkit_msgs/HandContactArray arrives.
 # finger: finger name; link: 0-based; alpha: 0 = link base, 1 = link end;
-# type: hard_finger | soft_finger | complete; friction: <= 0 or absent = `friction`.
+# type: hard_finger | soft_finger | complete; mu: friction coefficient, <= 0 or absent = `mu`.
 contacts:
   - {finger: thumb, link: 3, alpha: 1.0, type: hard_finger}
   - {finger: index, link: 3, alpha: 1.0, type: hard_finger}
@@ -47,18 +47,18 @@ stiffness:
   wrist: 1.0        # Kw (6×6), for environment-constrained analyses
 
 # The Gazebo path: ros_gz_interfaces/Contacts with these (test) collision names.
-friction: 0.5
+mu: 0.5
 
 # Contact force optimisation (graspkit::optimize: a clarabel SOCP, global optimum or a
 # certificate of infeasibility): forces that balance the external wrench w of
 # grasp/external_wrench (G·λ = −w), inside the friction cones, with
-# min_normal <= normal force and |force| <= max. GraspState carries the optimal force
+# fmin <= normal force and |force| <= fmax. GraspState carries the optimal force
 # (and moment) of each contact and forces_status; grasp/object_wrench carries G·λ.
 forces:
   optimize: true              # false: forces_status = FORCES_NOT_COMPUTED
   objective: margin           # margin (max. smallest friction margin) | min_normal | min_torque
-  min_normal: 1.0             # N
-  max: 30.0                   # N
+  fmin: 1.0                   # N, minimum normal force
+  fmax: 30.0                  # N, maximum force magnitude
   torsional_coefficient: 0.002  # m, soft fingers: |(f_t, m/e)| <= mu·f_n
   # Most solves per second; 0: solve at every update. Between solves GraspState
   # carries the last forces with forces_age_s > 0 and object_wrench is not published.

@@ -16,17 +16,17 @@ stiffness:
 gazebo:
   topic: grasp/gz_contacts
   contact_type: hard_finger
-  friction: 0
+  mu: 0
   collisions:
     "hand::finger0_distal::collision": {finger: finger0, link: 1}
     "hand::finger1_distal::collision": {finger: finger1, link: 1}
     "hand::finger2_distal::collision": {finger: finger2, link: 1}
-friction: 0.5
+mu: 0.5
 forces:
   optimize: true
   objective: margin
-  min_normal: 1.0
-  max: 30.0
+  fmin: 1.0
+  fmax: 30.0
   torsional_coefficient: 0.002
   max_rate_hz: 100
 ferrari_canny:

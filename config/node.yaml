@@ -1,8 +1,8 @@
 # Configuration of `graspkit node` (the default; `graspkit node --config FILE`).
 # Every quantity is SI (REP-103): metres, radians, newtons, N/m, N·m/rad.
 # Built-in SynGrasp hands are in millimetres and are converted to metres at load.
-# The rates, friction, force settings, ferrari_canny, markers and diagnostics_period_s
-# are also ROS 2 parameters of the node (`ros2 param set /graspkit friction 0.8`): the
+# The rates, mu, force settings, ferrari_canny, markers and diagnostics_period_s
+# are also ROS 2 parameters of the node (`ros2 param set /graspkit mu 0.8`): the
 # values here are their start values (README, "Parameters").
 
 # ROS node name and namespace (the command line's --node-name overrides node_name).
@@ -46,7 +46,7 @@ joint_map: {}
 
 # The contact set in force until the first graspkit_msgs/HandContactArray arrives.
 # finger: finger name; link: 0-based; alpha: 0 = link base, 1 = link end;
-# type: hard_finger | soft_finger | complete; friction: <= 0 or absent = `friction`.
+# type: hard_finger | soft_finger | complete; mu: friction coefficient, <= 0 or absent = `mu`.
 contacts:
   - {finger: thumb, link: 3, alpha: 1.0, type: hard_finger}
   - {finger: index, link: 3, alpha: 1.0, type: hard_finger}
@@ -69,23 +69,23 @@ stiffness:
 # gazebo:
 #   topic: grasp/gz_contacts
 #   contact_type: hard_finger
-#   friction: 0          # <= 0: `friction`
+#   mu: 0                # <= 0: `mu`
 #   collisions:
 #     "hand::index_distal::collision": {finger: index, link: 3}
 
-# Default Coulomb friction coefficient of every contact.
-friction: 0.5
+# Default Coulomb friction coefficient μ of every contact without its own.
+mu: 0.5
 
 # Contact force optimisation (graspkit::optimize: a clarabel SOCP, global optimum or a
 # certificate of infeasibility): forces that balance the external wrench w of
 # grasp/external_wrench (G·λ = −w), inside the friction cones, with
-# min_normal <= normal force and |force| <= max. GraspState carries the optimal force
+# fmin <= normal force and |force| <= fmax. GraspState carries the optimal force
 # (and moment) of each contact and forces_status; grasp/object_wrench carries G·λ.
 forces:
   optimize: true              # false: forces_status = FORCES_NOT_COMPUTED
   objective: margin           # margin (max. smallest friction margin) | min_normal | min_torque
-  min_normal: 1.0             # N
-  max: 30.0                   # N
+  fmin: 1.0                   # N, minimum normal force
+  fmax: 30.0                  # N, maximum force magnitude
   torsional_coefficient: 0.002  # m, soft fingers: |(f_t, m/e)| <= mu·f_n
   # Most solves per second; 0: solve at every update. Between solves GraspState
   # carries the last forces with forces_age_s > 0 and object_wrench is not published;

@@ -83,7 +83,11 @@ fn bad_config_and_domain_are_reported() {
             default.replace("hand: paradigmatic", "hand: nohand"),
             "unknown hand `nohand`",
         ),
-        (default.replace("friction: 0.5", "fricton: 0.5"), "fricton"),
+        (default.replace("\nmu: 0.5", "\nmus: 0.5"), "mus"),
+        (
+            default.replace("\nmu: 0.5", "\nfriction: 0.5"),
+            "`friction` is renamed to `mu`",
+        ),
         (
             default.replace("{finger: index, link: 3,", "{finger: index, link: 9,"),
             "contacts[1].link",

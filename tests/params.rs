@@ -107,7 +107,7 @@ fn recording(with_events: bool) -> Vec<u8> {
             let e = event(
                 "/graspkit",
                 &[
-                    ParamChange::Friction(0.9),
+                    ParamChange::Mu(0.9),
                     ParamChange::ForcesMaxRateHz(50.0),
                     ParamChange::Markers(true),
                 ],
@@ -115,11 +115,11 @@ fn recording(with_events: bool) -> Vec<u8> {
             );
             r.write(pe, T_EVENT, T_EVENT, &e).unwrap();
             // Another node's parameters are not the node's.
-            let other = event("/other_node", &[ParamChange::Friction(0.1)], T_EVENT + 1);
+            let other = event("/other_node", &[ParamChange::Mu(0.1)], T_EVENT + 1);
             r.write(pe, T_EVENT + 1, T_EVENT + 1, &other).unwrap();
         }
         if with_events && k == 79 {
-            let mut bad = event("/graspkit", &[ParamChange::Friction(0.9)], t + 1);
+            let mut bad = event("/graspkit", &[ParamChange::Mu(0.9)], t + 1);
             bad.changed_parameters[0].value.double_value = -1.0;
             r.write(pe, t + 1, t + 1, &bad).unwrap();
         }
@@ -187,7 +187,7 @@ fn recorded_parameter_changes_apply_at_their_time() {
     assert_eq!(s.stats.parameter_changes, 3);
     assert_eq!(s.parameters_refused, 1, "{:?}", s.parameter_refusals);
     assert!(
-        s.parameter_refusals[0].starts_with("friction: -1 must be > 0"),
+        s.parameter_refusals[0].starts_with("mu: must be finite and ≥ 0, got -1"),
         "{:?}",
         s.parameter_refusals
     );
@@ -224,7 +224,7 @@ fn recorded_parameter_changes_apply_at_their_time() {
     // The forces after the change are those of a replay configured with μ = 0.9
     // from the start, at every fresh solve.
     let mut cfg09 = config();
-    cfg09.friction = 0.9;
+    cfg09.mu = 0.9;
     let (_, out09) = replay_to(&recording(false), &cfg09, "mu09");
     let (ref09, _) = outputs(&out09);
     let mut compared = 0;

@@ -5,6 +5,12 @@
 //! Units are SI. Built-in SynGrasp hands are in millimetres and are converted to
 //! metres at load ([`crate::model::hand::HandModel::scaled`]); so is a hand file whose
 //! `length_unit` is `mm`.
+//!
+//! The values that are also ROS parameters are checked by the parameters' rules
+//! ([`NodeConfig::validate`], [`crate::ros::params`]), which are those of the
+//! library settings that own them. A renamed key ([`crate::ros::params::RENAMED`]:
+//! `friction`, `forces.min_normal`, `forces.max`) is refused naming its new key,
+//! with its line; any other unknown key is refused with its line.
 
 use crate::formats::hand_file::load_hand;
 use crate::formats::scenario::{JointValues, StiffnessValue, SynergySpec};
@@ -17,7 +23,7 @@ use crate::stream::{
     ContactInput, ContactSetInput, ForceObjective, OptimizerStage, Pipeline, PipelineSettings,
 };
 use nalgebra::{DMatrix, DVector};
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -35,10 +41,31 @@ pub struct ContactConfig {
     /// Contact type (`hard_finger`, `soft_finger`, `complete`).
     #[serde(rename = "type", default = "default_contact_type")]
     pub kind: ContactType,
-    /// Friction coefficient; absent or `<= 0`: `friction`.
+    /// Friction coefficient; absent or `<= 0`: the default `mu`.
     #[serde(default)]
-    pub friction: f64,
+    pub mu: f64,
+    #[serde(default, rename = "friction", deserialize_with = "friction_is_mu")]
+    _friction: Option<()>,
 }
+
+/// Refuses a renamed key, naming the new one (serde adds the line and column).
+macro_rules! renamed_key {
+    ($fn:ident, $old:literal, $new:literal) => {
+        fn $fn<'de, D: Deserializer<'de>>(_: D) -> Result<Option<()>, D::Error> {
+            Err(serde::de::Error::custom(concat!(
+                "`",
+                $old,
+                "` is renamed to `",
+                $new,
+                "`"
+            )))
+        }
+    };
+}
+
+renamed_key!(friction_is_mu, "friction", "mu");
+renamed_key!(min_normal_is_fmin, "forces.min_normal", "forces.fmin");
+renamed_key!(max_is_fmax, "forces.max", "forces.fmax");
 
 fn default_contact_type() -> ContactType {
     ContactType::HardFinger
@@ -64,9 +91,11 @@ pub struct GazeboConfig {
     /// Contact model of every Gazebo contact.
     #[serde(default = "default_contact_type")]
     pub contact_type: ContactType,
-    /// Friction coefficient; absent or `<= 0`: `friction`.
+    /// Friction coefficient; absent or `<= 0`: the default `mu`.
     #[serde(default)]
-    pub friction: f64,
+    pub mu: f64,
+    #[serde(default, rename = "friction", deserialize_with = "friction_is_mu")]
+    _friction: Option<()>,
     /// Scoped collision name (e.g. `hand::index_distal::collision`) → hand link.
     /// Contacts whose collisions are all unknown (object on the table) are ignored.
     pub collisions: HashMap<String, LinkRef>,
@@ -100,9 +129,17 @@ pub struct ForcesConfig {
     /// `margin`, `min_normal` or `min_torque` ([`ForceObjective`]).
     pub objective: String,
     /// Minimum normal force per contact, N.
-    pub min_normal: f64,
+    pub fmin: f64,
     /// Maximum force per contact, N.
-    pub max: f64,
+    pub fmax: f64,
+    #[serde(
+        default,
+        rename = "min_normal",
+        deserialize_with = "min_normal_is_fmin"
+    )]
+    _min_normal: Option<()>,
+    #[serde(default, rename = "max", deserialize_with = "max_is_fmax")]
+    _max: Option<()>,
     /// Torsional coefficient e of soft-finger contacts, m (‖(λₜ, m/e)‖ ≤ μλₙ).
     #[serde(default = "default_torsional")]
     pub torsional_coefficient: f64,
@@ -227,8 +264,10 @@ pub struct NodeConfig {
     /// Gazebo contacts input; absent: none.
     #[serde(default)]
     pub gazebo: Option<GazeboConfig>,
-    /// Default friction coefficient.
-    pub friction: f64,
+    /// Default friction coefficient μ of contacts without their own.
+    pub mu: f64,
+    #[serde(default, rename = "friction", deserialize_with = "friction_is_mu")]
+    _friction: Option<()>,
     /// Force optimisation.
     pub forces: ForcesConfig,
     /// Ferrari–Canny ε; absent: 10 Hz, 8 edges.
@@ -461,7 +500,7 @@ impl NodeConfig {
                     link: c.link,
                     alpha: c.alpha,
                     kind: c.kind,
-                    friction: c.friction,
+                    friction: c.mu,
                     offset: [0.0; 3],
                 })
                 .collect(),
@@ -473,14 +512,9 @@ impl NodeConfig {
     /// Checks the node-level settings.
     ///
     /// # Errors
-    /// Non-finite or negative rates, periods, depths.
+    /// A value that breaks its rule (a rate, a force bound, a period, a QoS
+    /// depth), naming the key.
     pub fn validate(&self) -> InputResult<()> {
-        if !(self.diagnostics_period_s.is_finite() && self.diagnostics_period_s > 0.0) {
-            return Err(invalid(
-                "diagnostics_period_s",
-                format!("{} must be > 0", self.diagnostics_period_s),
-            ));
-        }
         for (name, q) in [
             ("qos.joint_states", self.qos.joint_states),
             ("qos.contacts", self.qos.contacts),
@@ -490,17 +524,12 @@ impl NodeConfig {
                 return Err(invalid(name, format!("depth {} must be >= 1", q.depth)));
             }
         }
-        // The values the node declares as parameters pass the parameters' own rules
-        // (rates among them: `check_rate`), so that the node never declares a value
-        // it would refuse to set again.
-        let params = crate::ros::params::RuntimeParams::from_config(self)?;
-        for (name, value) in params.declared() {
-            if let Err(m) = params.check(name, &value) {
-                let reason = m.trim_start_matches(name).trim_start_matches(": ");
-                return Err(invalid(name, reason.to_string()));
-            }
-        }
-        Ok(())
+        // The values the node declares as parameters pass the parameters' rules
+        // (the library settings' rules, and `check_rate`), so that the node never
+        // declares a value it would refuse to set again.
+        crate::ros::params::RuntimeParams::from_config(self)?
+            .validate()
+            .map_err(|(name, reason)| invalid(&name, reason))
     }
 
     /// Builds the pipeline with the default contact set applied.
@@ -602,9 +631,9 @@ impl NodeConfig {
                 synergy: stiffness(&s.synergy, "stiffness.synergy")?,
                 wrist: stiffness(&s.wrist, "stiffness.wrist")?,
             },
-            friction: self.friction,
-            force_min: self.forces.min_normal,
-            force_max: self.forces.max,
+            friction: self.mu,
+            force_min: self.forces.fmin,
+            force_max: self.forces.fmax,
             objective: self.objective()?,
             torsional_coefficient: self.forces.torsional_coefficient,
             optimize_forces: self.forces.optimize,
@@ -643,9 +672,9 @@ mod tests {
 
     #[test]
     fn bad_keys_are_named() {
-        let text = NodeConfig::DEFAULT_YAML.replace("friction: 0.5", "fricton: 0.5");
+        let text = NodeConfig::DEFAULT_YAML.replace("\nmu: 0.5", "\nmus: 0.5");
         let e = NodeConfig::from_yaml(&text, "x").unwrap_err().to_string();
-        assert!(e.contains("fricton"), "{e}");
+        assert!(e.contains("mus"), "{e}");
         let text = NodeConfig::DEFAULT_YAML.replace("hand: paradigmatic", "hand: nohand");
         let e = NodeConfig::from_yaml(&text, "x")
             .unwrap()
@@ -653,6 +682,74 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("nohand"), "{e}");
+    }
+
+    #[test]
+    fn renamed_keys_are_refused_naming_the_new_key() {
+        // Every rename of the parameters' table, as a config key.
+        for (old, new) in crate::ros::params::RENAMED {
+            let (from, to) = match *old {
+                "friction" => ("\nmu: 0.5", "\nfriction: 0.5"),
+                "forces.min_normal" => ("  fmin: 1.0", "  min_normal: 1.0"),
+                "forces.max" => ("  fmax: 30.0", "  max: 30.0"),
+                other => panic!("no config case for {other}"),
+            };
+            let text = NodeConfig::DEFAULT_YAML.replacen(from, to, 1);
+            assert_ne!(text, NodeConfig::DEFAULT_YAML, "{from}");
+            let e = NodeConfig::from_yaml(&text, "x").unwrap_err().to_string();
+            assert!(e.contains(&format!("renamed to `{new}`")), "{e}");
+            assert!(e.contains("line"), "{e}");
+        }
+        // Also in a contact and in the Gazebo block.
+        let text = NodeConfig::DEFAULT_YAML.replacen(
+            "type: hard_finger}",
+            "type: hard_finger, friction: 0.8}",
+            1,
+        );
+        let e = NodeConfig::from_yaml(&text, "x").unwrap_err().to_string();
+        assert!(e.contains("renamed to `mu`"), "{e}");
+    }
+
+    #[test]
+    fn force_values_are_checked_by_the_force_settings_rules() {
+        for (from, to, expect) in [
+            ("\nmu: 0.5", "\nmu: -0.5", "mu: must be finite and ≥ 0"),
+            (
+                "  fmin: 1.0",
+                "  fmin: 31.0",
+                "forces.fmin: 31 exceeds forces.fmax = 30",
+            ),
+            (
+                "  fmax: 30.0",
+                "  fmax: 0.0",
+                "forces.fmax: must be finite and > 0",
+            ),
+            (
+                "torsional_coefficient: 0.002",
+                "torsional_coefficient: 0",
+                "forces.torsional_coefficient: must be finite and > 0",
+            ),
+            (
+                "  edges: 8",
+                "  edges: 2",
+                "ferrari_canny.edges: must be between 3 and 1000",
+            ),
+            (
+                "diagnostics_period_s: 1.0",
+                "diagnostics_period_s: 0",
+                "diagnostics_period_s: 0 must be between 0.01 and 3600 s",
+            ),
+        ] {
+            let text = NodeConfig::DEFAULT_YAML.replacen(from, to, 1);
+            assert_ne!(text, NodeConfig::DEFAULT_YAML, "{from}");
+            let e = NodeConfig::from_yaml(&text, "x")
+                .unwrap()
+                .build_pipeline()
+                .map(|_| ())
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with(expect), "{e}");
+        }
     }
 
     #[test]

@@ -13,11 +13,20 @@
 //! Names are the YAML keys of the config (`forces.max_rate_hz`, …), the ROS
 //! convention for nested parameters. Settings that need a new grasp model or new
 //! ROS entities (hand, synergies, stiffness, topics, QoS) are not parameters.
+//!
+//! The rules are those of the library settings that own the values
+//! ([`ForceSettings::validate`] for `mu` and the `forces.*` values,
+//! [`EpsilonSettings::validate`] for `ferrari_canny.edges`), checked on the
+//! parameters as they would be after the change; the rates follow
+//! [`check_rate`]. A renamed parameter ([`RENAMED`]) is refused naming its new
+//! name; in a recorded event it is read under the new name (the node that
+//! recorded it accepted it).
 
-use crate::forces::ForceObjective;
+use crate::forces::{ForceObjective, ForceSettings};
 use crate::formats::InputResult;
+use crate::quality::epsilon::EpsilonSettings;
 use crate::ros::config::NodeConfig;
-use crate::stream::PipelineSettings;
+use crate::stream::{setting_key, PipelineSettings};
 use ros2_client::parameters::raw;
 use ros2_client::ParameterValue;
 use std::time::Duration;
@@ -38,8 +47,8 @@ pub const PARAMETERS: &[(&str, &str)] = &[
         "most analysis updates per second (double >= 0; 0: one per input message)",
     ),
     (
-        "friction",
-        "default Coulomb friction coefficient of contacts without their own (double > 0)",
+        "mu",
+        "default Coulomb friction coefficient of contacts without their own (double >= 0)",
     ),
     ("forces.optimize", "optimise contact forces (bool)"),
     (
@@ -47,12 +56,12 @@ pub const PARAMETERS: &[(&str, &str)] = &[
         "force objective (string: margin, min_normal, min_torque)",
     ),
     (
-        "forces.min_normal",
-        "minimum normal force per contact, N (double >= 0, < forces.max)",
+        "forces.fmin",
+        "minimum normal force per contact, N (double >= 0, <= forces.fmax)",
     ),
     (
-        "forces.max",
-        "maximum force per contact, N (double > forces.min_normal)",
+        "forces.fmax",
+        "maximum force per contact, N (double > 0, >= forces.fmin)",
     ),
     (
         "forces.torsional_coefficient",
@@ -77,21 +86,34 @@ pub const PARAMETERS: &[(&str, &str)] = &[
     ),
 ];
 
+/// Renamed parameters and config keys: (old name, new name). The old name is
+/// refused naming the new one.
+pub const RENAMED: &[(&str, &str)] = &[
+    ("friction", "mu"),
+    ("forces.min_normal", "forces.fmin"),
+    ("forces.max", "forces.fmax"),
+];
+
+/// The new name of a renamed parameter or config key ([`RENAMED`]).
+pub fn renamed(old: &str) -> Option<&'static str> {
+    RENAMED.iter().find(|(o, _)| *o == old).map(|(_, n)| *n)
+}
+
 /// One accepted parameter change, typed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ParamChange {
     /// `max_rate_hz`.
     MaxRateHz(f64),
-    /// `friction`.
-    Friction(f64),
+    /// `mu`.
+    Mu(f64),
     /// `forces.optimize`.
     ForcesOptimize(bool),
     /// `forces.objective`.
     ForcesObjective(ForceObjective),
-    /// `forces.min_normal`, N.
-    ForcesMinNormal(f64),
-    /// `forces.max`, N.
-    ForcesMax(f64),
+    /// `forces.fmin`, N.
+    ForcesFmin(f64),
+    /// `forces.fmax`, N.
+    ForcesFmax(f64),
     /// `forces.torsional_coefficient`, m.
     ForcesTorsionalCoefficient(f64),
     /// `forces.max_rate_hz`.
@@ -122,11 +144,11 @@ impl ParamChange {
     pub fn name(&self) -> &'static str {
         match self {
             ParamChange::MaxRateHz(_) => "max_rate_hz",
-            ParamChange::Friction(_) => "friction",
+            ParamChange::Mu(_) => "mu",
             ParamChange::ForcesOptimize(_) => "forces.optimize",
             ParamChange::ForcesObjective(_) => "forces.objective",
-            ParamChange::ForcesMinNormal(_) => "forces.min_normal",
-            ParamChange::ForcesMax(_) => "forces.max",
+            ParamChange::ForcesFmin(_) => "forces.fmin",
+            ParamChange::ForcesFmax(_) => "forces.fmax",
             ParamChange::ForcesTorsionalCoefficient(_) => "forces.torsional_coefficient",
             ParamChange::ForcesMaxRateHz(_) => "forces.max_rate_hz",
             ParamChange::EpsilonRateHz(_) => "ferrari_canny.rate_hz",
@@ -141,9 +163,9 @@ impl ParamChange {
         use ParameterValue as V;
         match *self {
             ParamChange::MaxRateHz(v)
-            | ParamChange::Friction(v)
-            | ParamChange::ForcesMinNormal(v)
-            | ParamChange::ForcesMax(v)
+            | ParamChange::Mu(v)
+            | ParamChange::ForcesFmin(v)
+            | ParamChange::ForcesFmax(v)
             | ParamChange::ForcesTorsionalCoefficient(v)
             | ParamChange::ForcesMaxRateHz(v)
             | ParamChange::EpsilonRateHz(v)
@@ -166,11 +188,11 @@ impl ParamChange {
     pub fn apply(&self, settings: &mut PipelineSettings, core: &mut CoreSettings) {
         match *self {
             ParamChange::MaxRateHz(v) => core.min_period = period(v),
-            ParamChange::Friction(v) => settings.friction = v,
+            ParamChange::Mu(v) => settings.friction = v,
             ParamChange::ForcesOptimize(b) => settings.optimize_forces = b,
             ParamChange::ForcesObjective(o) => settings.objective = o,
-            ParamChange::ForcesMinNormal(v) => settings.force_min = v,
-            ParamChange::ForcesMax(v) => settings.force_max = v,
+            ParamChange::ForcesFmin(v) => settings.force_min = v,
+            ParamChange::ForcesFmax(v) => settings.force_max = v,
             ParamChange::ForcesTorsionalCoefficient(v) => settings.torsional_coefficient = v,
             ParamChange::ForcesMaxRateHz(v) => settings.force_period = period(v),
             ParamChange::EpsilonRateHz(v) => settings.epsilon_period = period(v),
@@ -182,16 +204,16 @@ impl ParamChange {
 }
 
 /// The current values of the run-time parameters: what a new value is checked
-/// against (`forces.min_normal < forces.max`) and what the node declares.
+/// against (`forces.fmin <= forces.fmax`) and what the node declares.
 #[derive(Debug, Clone, PartialEq)]
 #[allow(missing_docs)]
 pub struct RuntimeParams {
     pub max_rate_hz: f64,
-    pub friction: f64,
+    pub mu: f64,
     pub forces_optimize: bool,
     pub forces_objective: ForceObjective,
-    pub forces_min_normal: f64,
-    pub forces_max: f64,
+    pub forces_fmin: f64,
+    pub forces_fmax: f64,
     pub forces_torsional_coefficient: f64,
     pub forces_max_rate_hz: f64,
     pub epsilon_rate_hz: f64,
@@ -221,19 +243,12 @@ fn want_bool(name: &str, value: &ParameterValue) -> Result<bool, String> {
     }
 }
 
-fn at_least(name: &str, v: f64, min: f64) -> Result<f64, String> {
-    if v >= min {
-        Ok(v)
+/// The period of `/diagnostics`, s: the node's own rule (no library setting owns it).
+fn check_diagnostics_period(name: &str, v: f64) -> Result<(), String> {
+    if (0.01..=3600.0).contains(&v) {
+        Ok(())
     } else {
-        Err(format!("{name}: {v} must be >= {min}"))
-    }
-}
-
-fn positive(name: &str, v: f64) -> Result<f64, String> {
-    if v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!("{name}: {v} must be > 0"))
+        Err(format!("{name}: {v} must be between 0.01 and 3600 s"))
     }
 }
 
@@ -245,11 +260,11 @@ impl RuntimeParams {
     pub fn from_config(config: &NodeConfig) -> InputResult<Self> {
         Ok(RuntimeParams {
             max_rate_hz: config.max_rate_hz,
-            friction: config.friction,
+            mu: config.mu,
             forces_optimize: config.forces.optimize,
             forces_objective: config.objective()?,
-            forces_min_normal: config.forces.min_normal,
-            forces_max: config.forces.max,
+            forces_fmin: config.forces.fmin,
+            forces_fmax: config.forces.fmax,
             forces_torsional_coefficient: config.forces.torsional_coefficient,
             forces_max_rate_hz: config.forces.max_rate_hz,
             epsilon_rate_hz: config.ferrari_canny.rate_hz,
@@ -264,11 +279,11 @@ impl RuntimeParams {
         use ParamChange as C;
         [
             C::MaxRateHz(self.max_rate_hz),
-            C::Friction(self.friction),
+            C::Mu(self.mu),
             C::ForcesOptimize(self.forces_optimize),
             C::ForcesObjective(self.forces_objective),
-            C::ForcesMinNormal(self.forces_min_normal),
-            C::ForcesMax(self.forces_max),
+            C::ForcesFmin(self.forces_fmin),
+            C::ForcesFmax(self.forces_fmax),
             C::ForcesTorsionalCoefficient(self.forces_torsional_coefficient),
             C::ForcesMaxRateHz(self.forces_max_rate_hz),
             C::EpsilonRateHz(self.epsilon_rate_hz),
@@ -281,17 +296,75 @@ impl RuntimeParams {
         .collect()
     }
 
+    /// The force settings of these values (the force stage's, without the
+    /// contacts' own μ).
+    pub fn force_settings(&self) -> ForceSettings {
+        ForceSettings {
+            objective: self.forces_objective,
+            mu: self.mu,
+            fmin: self.forces_fmin,
+            fmax: self.forces_fmax,
+            torsional_coefficient: self.forces_torsional_coefficient,
+            ..ForceSettings::default()
+        }
+    }
+
+    /// Checks the current value of parameter `name` by its rule: the refused
+    /// parameter (`name`, or another one of the same rule: `forces.fmax` when
+    /// `forces.fmin` exceeds it) and why.
+    fn check_value(&self, name: &str) -> Result<(), (String, String)> {
+        let own = |r: Result<(), String>| {
+            r.map_err(|m| {
+                let reason = m.strip_prefix(name).and_then(|r| r.strip_prefix(": "));
+                (name.to_string(), reason.unwrap_or(&m).to_string())
+            })
+        };
+        let named = |e: crate::error::SettingError| {
+            let e = e.renamed(setting_key).seen_from(name);
+            (e.field.clone(), e.message())
+        };
+        match name {
+            "max_rate_hz" => own(check_rate(name, self.max_rate_hz).map(|_| ())),
+            "forces.max_rate_hz" => own(check_rate(name, self.forces_max_rate_hz).map(|_| ())),
+            "ferrari_canny.rate_hz" => own(check_rate(name, self.epsilon_rate_hz).map(|_| ())),
+            "mu" | "forces.fmin" | "forces.fmax" | "forces.torsional_coefficient" => {
+                self.force_settings().validate().map_err(named)
+            }
+            "ferrari_canny.edges" => EpsilonSettings {
+                edges: self.epsilon_edges,
+                ..EpsilonSettings::default()
+            }
+            .validate()
+            .map_err(named),
+            "diagnostics_period_s" => {
+                own(check_diagnostics_period(name, self.diagnostics_period_s))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Checks every value by its rule, in [`PARAMETERS`] order.
+    ///
+    /// # Errors
+    /// The first refusal: the parameter's name and why.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        PARAMETERS
+            .iter()
+            .try_for_each(|(name, _)| self.check_value(name))
+    }
+
     /// Checks `value` for parameter `name` against the current values: the typed
     /// change, or why it is refused (the message starts with the name).
     ///
     /// # Errors
-    /// An unknown name, a wrong type, a value out of range, a force bound that
-    /// would cross the other.
+    /// An unknown or renamed name, a wrong type, a value that breaks its rule
+    /// with the other values as they are (a force bound that would cross the
+    /// other).
     pub fn check(&self, name: &str, value: &ParameterValue) -> Result<ParamChange, String> {
         let d = || want_double(name, value);
-        Ok(match name {
-            "max_rate_hz" => ParamChange::MaxRateHz(check_rate(name, d()?)?),
-            "friction" => ParamChange::Friction(positive(name, d()?)?),
+        let change = match name {
+            "max_rate_hz" => ParamChange::MaxRateHz(d()?),
+            "mu" => ParamChange::Mu(d()?),
             "forces.optimize" => ParamChange::ForcesOptimize(want_bool(name, value)?),
             "forces.objective" => match value {
                 ParameterValue::String(s) => {
@@ -304,38 +377,26 @@ impl RuntimeParams {
                     ))
                 }
             },
-            "forces.min_normal" => {
-                let v = at_least(name, d()?, 0.0)?;
-                if v >= self.forces_max {
-                    return Err(format!(
-                        "{name}: {v} must be < forces.max ({})",
-                        self.forces_max
-                    ));
-                }
-                ParamChange::ForcesMinNormal(v)
-            }
-            "forces.max" => {
-                let v = d()?;
-                if v <= self.forces_min_normal {
-                    return Err(format!(
-                        "{name}: {v} must be > forces.min_normal ({})",
-                        self.forces_min_normal
-                    ));
-                }
-                ParamChange::ForcesMax(v)
-            }
-            "forces.torsional_coefficient" => {
-                ParamChange::ForcesTorsionalCoefficient(positive(name, d()?)?)
-            }
-            "forces.max_rate_hz" => ParamChange::ForcesMaxRateHz(check_rate(name, d()?)?),
-            "ferrari_canny.rate_hz" => ParamChange::EpsilonRateHz(check_rate(name, d()?)?),
+            "forces.fmin" => ParamChange::ForcesFmin(d()?),
+            "forces.fmax" => ParamChange::ForcesFmax(d()?),
+            "forces.torsional_coefficient" => ParamChange::ForcesTorsionalCoefficient(d()?),
+            "forces.max_rate_hz" => ParamChange::ForcesMaxRateHz(d()?),
+            "ferrari_canny.rate_hz" => ParamChange::EpsilonRateHz(d()?),
             "ferrari_canny.edges" => match value {
-                ParameterValue::Integer(n) if (3..=1000).contains(n) => {
-                    ParamChange::EpsilonEdges(*n as usize)
-                }
-                ParameterValue::Integer(n) => {
-                    return Err(format!("{name}: {n} must be between 3 and 1000"))
-                }
+                ParameterValue::Integer(n) => match usize::try_from(*n) {
+                    Ok(n) => ParamChange::EpsilonEdges(n),
+                    Err(_) => {
+                        // Below the rule's minimum, as every negative count.
+                        let mut e = EpsilonSettings {
+                            edges: 0,
+                            ..EpsilonSettings::default()
+                        }
+                        .validate()
+                        .expect_err("0 edges break the rule");
+                        e.value = *n as f64;
+                        return Err(e.renamed(setting_key).to_string());
+                    }
+                },
                 other => {
                     return Err(format!(
                         "{name}: expected an integer, got {:?}",
@@ -344,21 +405,23 @@ impl RuntimeParams {
                 }
             },
             "markers" => ParamChange::Markers(want_bool(name, value)?),
-            "diagnostics_period_s" => {
-                let v = d()?;
-                if !(0.01..=3600.0).contains(&v) {
-                    return Err(format!("{name}: {v} must be between 0.01 and 3600 s"));
-                }
-                ParamChange::DiagnosticsPeriodS(v)
-            }
+            "diagnostics_period_s" => ParamChange::DiagnosticsPeriodS(d()?),
             _ => {
+                if let Some(new) = renamed(name) {
+                    return Err(format!("{name}: renamed to `{new}`"));
+                }
                 let known: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
                 return Err(format!(
                     "{name}: not a run-time parameter of graspkit (known: {})",
                     known.join(", ")
                 ));
             }
-        })
+        };
+        let mut next = self.clone();
+        next.apply(&change);
+        next.check_value(name)
+            .map_err(|(field, reason)| format!("{field}: {reason}"))?;
+        Ok(change)
     }
 
     /// Records an accepted change; `false` when the value was already in force.
@@ -366,11 +429,11 @@ impl RuntimeParams {
         let before = self.clone();
         match *change {
             ParamChange::MaxRateHz(v) => self.max_rate_hz = v,
-            ParamChange::Friction(v) => self.friction = v,
+            ParamChange::Mu(v) => self.mu = v,
             ParamChange::ForcesOptimize(b) => self.forces_optimize = b,
             ParamChange::ForcesObjective(o) => self.forces_objective = o,
-            ParamChange::ForcesMinNormal(v) => self.forces_min_normal = v,
-            ParamChange::ForcesMax(v) => self.forces_max = v,
+            ParamChange::ForcesFmin(v) => self.forces_fmin = v,
+            ParamChange::ForcesFmax(v) => self.forces_fmax = v,
             ParamChange::ForcesTorsionalCoefficient(v) => self.forces_torsional_coefficient = v,
             ParamChange::ForcesMaxRateHz(v) => self.forces_max_rate_hz = v,
             ParamChange::EpsilonRateHz(v) => self.epsilon_rate_hz = v,
@@ -384,7 +447,7 @@ impl RuntimeParams {
     /// The changes of a recorded `ParameterEvent` (new and changed parameters, in
     /// order), checked and applied to `self` one after the other as the node did;
     /// the refused ones with their messages. Deleted parameters are ignored (the
-    /// node never deletes one).
+    /// node never deletes one); a renamed parameter is read under its new name.
     pub fn changes_of_event(&mut self, event: &ParameterEvent) -> (Vec<ParamChange>, Vec<String>) {
         let mut changes = Vec::new();
         let mut refused = Vec::new();
@@ -392,8 +455,9 @@ impl RuntimeParams {
             if p.name == "use_sim_time" {
                 continue;
             }
+            let name = renamed(&p.name).unwrap_or(&p.name);
             let value = ParameterValue::from(p.value.clone());
-            match self.check(&p.name, &value) {
+            match self.check(name, &value) {
                 Ok(c) => {
                     if self.apply(&c) {
                         changes.push(c);
@@ -472,7 +536,7 @@ mod tests {
             assert_eq!(c.value(), *value, "{name}");
             assert_eq!(c.name(), *name);
         }
-        assert!(d.contains(&("friction", V::Double(0.5))));
+        assert!(d.contains(&("mu", V::Double(0.5))));
         assert!(d.contains(&("forces.objective", V::String("margin".into()))));
         assert!(d.contains(&("ferrari_canny.edges", V::Integer(8))));
         assert!(d.contains(&("forces.max_rate_hz", V::Double(100.0))));
@@ -481,9 +545,12 @@ mod tests {
     #[test]
     fn values_map_to_typed_changes() {
         let p = params();
+        assert_eq!(p.check("mu", &V::Double(0.8)), Ok(ParamChange::Mu(0.8)));
+        // μ = 0: frictionless contacts, as ForceSettings allows.
+        assert_eq!(p.check("mu", &V::Double(0.0)), Ok(ParamChange::Mu(0.0)));
         assert_eq!(
-            p.check("friction", &V::Double(0.8)),
-            Ok(ParamChange::Friction(0.8))
+            p.check("forces.fmin", &V::Double(30.0)),
+            Ok(ParamChange::ForcesFmin(30.0))
         );
         assert_eq!(
             p.check("forces.objective", &V::String("min_normal".into())),
@@ -507,11 +574,17 @@ mod tests {
     fn bad_values_are_refused_naming_the_parameter() {
         let p = params();
         for (name, value, expect) in [
-            ("friction", V::Double(0.0), "must be > 0"),
-            ("friction", V::Double(-1.0), "must be > 0"),
-            ("friction", V::Double(f64::NAN), "not finite"),
-            ("friction", V::Integer(1), "expected a double"),
-            ("friction", V::String("high".into()), "expected a double"),
+            ("mu", V::Double(-1.0), "must be finite and ≥ 0, got -1"),
+            ("mu", V::Double(f64::NAN), "not finite"),
+            ("mu", V::Integer(1), "expected a double"),
+            ("mu", V::String("high".into()), "expected a double"),
+            ("friction", V::Double(0.5), "renamed to `mu`"),
+            (
+                "forces.min_normal",
+                V::Double(1.0),
+                "renamed to `forces.fmin`",
+            ),
+            ("forces.max", V::Double(30.0), "renamed to `forces.fmax`"),
             (
                 "max_rate_hz",
                 V::Double(-5.0),
@@ -542,21 +615,33 @@ mod tests {
             ),
             ("forces.objective", V::Double(1.0), "expected a string"),
             (
-                "forces.min_normal",
-                V::Double(30.0),
-                "must be < forces.max (30)",
+                "forces.fmin",
+                V::Double(30.5),
+                "30.5 exceeds forces.fmax = 30",
             ),
+            ("forces.fmin", V::Double(-1.0), "must be finite and ≥ 0"),
             (
-                "forces.max",
+                "forces.fmax",
                 V::Double(0.5),
-                "must be > forces.min_normal (1)",
+                "0.5 is below forces.fmin = 1",
             ),
+            ("forces.fmax", V::Double(0.0), "must be finite and > 0"),
             (
                 "forces.torsional_coefficient",
                 V::Double(0.0),
-                "must be > 0",
+                "must be finite and > 0",
             ),
             ("ferrari_canny.edges", V::Integer(2), "between 3 and 1000"),
+            (
+                "ferrari_canny.edges",
+                V::Integer(1001),
+                "between 3 and 1000",
+            ),
+            (
+                "ferrari_canny.edges",
+                V::Integer(-4),
+                "between 3 and 1000, got -4",
+            ),
             ("ferrari_canny.edges", V::Double(8.0), "expected an integer"),
             (
                 "diagnostics_period_s",
@@ -579,11 +664,11 @@ mod tests {
     fn bounds_are_checked_against_the_current_values() {
         let mut p = params();
         // max 30 → 10 is fine, then min 20 is not.
-        let c = p.check("forces.max", &V::Double(10.0)).unwrap();
+        let c = p.check("forces.fmax", &V::Double(10.0)).unwrap();
         assert!(p.apply(&c));
         assert!(!p.apply(&c), "same value again: no change");
-        assert!(p.check("forces.min_normal", &V::Double(20.0)).is_err());
-        assert!(p.check("forces.min_normal", &V::Double(5.0)).is_ok());
+        assert!(p.check("forces.fmin", &V::Double(20.0)).is_err());
+        assert!(p.check("forces.fmin", &V::Double(5.0)).is_ok());
     }
 
     #[test]
@@ -595,7 +680,7 @@ mod tests {
             markers: false,
         };
         for ch in [
-            ParamChange::Friction(0.9),
+            ParamChange::Mu(0.9),
             ParamChange::ForcesMaxRateHz(0.0),
             ParamChange::EpsilonRateHz(4.0),
             ParamChange::ForcesObjective(ForceObjective::MinTorque),
@@ -622,20 +707,50 @@ mod tests {
             node: "/graspkit".into(),
             new_parameters: vec![],
             changed_parameters: vec![
-                ParamChange::ForcesMax(10.0).to_raw(),
+                ParamChange::ForcesFmax(10.0).to_raw(),
                 // Refused after the first: min must stay below the new max.
-                ParamChange::ForcesMinNormal(12.0).to_raw(),
-                ParamChange::Friction(0.5).to_raw(), // unchanged: not a change
-                ParamChange::Friction(0.7).to_raw(),
+                ParamChange::ForcesFmin(12.0).to_raw(),
+                ParamChange::Mu(0.5).to_raw(), // unchanged: not a change
+                ParamChange::Mu(0.7).to_raw(),
             ],
             deleted_parameters: vec![],
         };
         let (changes, refused) = p.changes_of_event(&event);
         assert_eq!(
             changes,
-            [ParamChange::ForcesMax(10.0), ParamChange::Friction(0.7)]
+            [ParamChange::ForcesFmax(10.0), ParamChange::Mu(0.7)]
         );
         assert_eq!(refused.len(), 1);
-        assert!(refused[0].starts_with("forces.min_normal: "), "{refused:?}");
+        assert!(refused[0].starts_with("forces.fmin: "), "{refused:?}");
+    }
+
+    #[test]
+    fn recorded_events_under_renamed_parameters_apply_under_the_new_names() {
+        let mut p = params();
+        let old = |name: &str, v: f64| raw::Parameter {
+            name: name.into(),
+            value: ParameterValue::Double(v).into(),
+        };
+        let event = ParameterEvent {
+            stamp: ros2_client::ROSTime::from_nanos(1_000_000_000).into(),
+            node: "/graspkit".into(),
+            new_parameters: vec![],
+            changed_parameters: vec![
+                old("friction", 0.8),
+                old("forces.max", 20.0),
+                old("forces.min_normal", 2.0),
+            ],
+            deleted_parameters: vec![],
+        };
+        let (changes, refused) = p.changes_of_event(&event);
+        assert!(refused.is_empty(), "{refused:?}");
+        assert_eq!(
+            changes,
+            [
+                ParamChange::Mu(0.8),
+                ParamChange::ForcesFmax(20.0),
+                ParamChange::ForcesFmin(2.0)
+            ]
+        );
     }
 }

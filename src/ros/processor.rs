@@ -451,7 +451,7 @@ impl NodeCore {
         *self.stats.received.entry("gz_contacts").or_default() += 1;
         let Some(gz) = &self.gazebo else { return };
         let kind = gz.contact_type;
-        let friction = gz.friction;
+        let friction = gz.mu;
         let result = gz_located_contacts(msg, gz).and_then(|(located, ignored)| {
             self.stats.gz_ignored_contacts += ignored as u64;
             self.pipeline.set_located_contacts(&located, kind, friction)

@@ -29,7 +29,7 @@ joint_map: {}
 
 # The contact set in force until the first graspkit_msgs/HandContactArray arrives.
 # finger: finger name; link: 0-based; alpha: 0 = link base, 1 = link end;
-# type: hard_finger | soft_finger | complete; friction: <= 0 or absent = `friction`.
+# type: hard_finger | soft_finger | complete; mu: friction coefficient, <= 0 or absent = `mu`.
 contacts: []
 # Object centre (m, hand frame) of that set; absent: the centroid of the contacts.
 # object_center: [0.0, 0.05, 0.05]
@@ -50,19 +50,19 @@ gazebo:
     "hand::index_distal::collision": {finger: index, link: 3}
     "hand::middle_distal::collision": {finger: middle, link: 3}
 
-# Default Coulomb friction coefficient of every contact.
-friction: 0.5
+# Default Coulomb friction coefficient μ of every contact without its own.
+mu: 0.5
 
 # Contact force optimisation (graspkit::optimize: a clarabel SOCP, global optimum or a
 # certificate of infeasibility): forces that balance the external wrench w of
 # grasp/external_wrench (G·λ = −w), inside the friction cones, with
-# min_normal <= normal force and |force| <= max. GraspState carries the optimal force
+# fmin <= normal force and |force| <= fmax. GraspState carries the optimal force
 # (and moment) of each contact and forces_status; grasp/object_wrench carries G·λ.
 forces:
   optimize: true              # false: forces_status = FORCES_NOT_COMPUTED
   objective: margin           # margin (max. smallest friction margin) | min_normal | min_torque
-  min_normal: 1.0             # N
-  max: 30.0                   # N
+  fmin: 1.0                   # N, minimum normal force
+  fmax: 30.0                  # N, maximum force magnitude
   torsional_coefficient: 0.002  # m, soft fingers: |(f_t, m/e)| <= mu·f_n
   # Most solves per second; 0: solve at every update. Between solves GraspState
   # carries the last forces with forces_age_s > 0 and object_wrench is not published.

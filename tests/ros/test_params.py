@@ -20,8 +20,8 @@ from test_record import TIMING_FIELDS, as_ros_dict, assert_same, decoded, replay
 
 NODE = "/graspkit"
 OURS = {
-    "max_rate_hz", "friction", "forces.optimize", "forces.objective", "forces.min_normal",
-    "forces.max", "forces.torsional_coefficient", "forces.max_rate_hz",
+    "max_rate_hz", "mu", "forces.optimize", "forces.objective", "forces.fmin",
+    "forces.fmax", "forces.torsional_coefficient", "forces.max_rate_hz",
     "ferrari_canny.rate_hz", "ferrari_canny.edges", "markers", "diagnostics_period_s",
 }
 
@@ -72,12 +72,12 @@ def test_parameters_through_the_services(harness, node_process, tripod_reference
     h.node.create_subscription(ParameterEvent, "/parameter_events", events.append, qos)
     names = set(call(h, c.list_parameters(), "ListParameters").result.names)
     assert OURS <= names, OURS - names
-    values = call(h, c.get_parameters(["friction", "forces.objective", "ferrari_canny.edges"]), "GetParameters").values
+    values = call(h, c.get_parameters(["mu", "forces.objective", "ferrari_canny.edges"]), "GetParameters").values
     assert values[0].type == ParameterType.PARAMETER_DOUBLE and values[0].double_value == 0.5
     assert values[1].type == ParameterType.PARAMETER_STRING and values[1].string_value == "margin"
     assert values[2].type == ParameterType.PARAMETER_INTEGER and values[2].integer_value == 8
-    described = call(h, c.describe_parameters(["friction", "markers"]), "DescribeParameters").descriptors
-    assert [d.name for d in described] == ["friction", "markers"]
+    described = call(h, c.describe_parameters(["mu", "markers"]), "DescribeParameters").descriptors
+    assert [d.name for d in described] == ["mu", "markers"]
     assert [d.type for d in described] == [ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_BOOL]
 
     h.send_contacts(TRIPOD)
@@ -88,7 +88,7 @@ def test_parameters_through_the_services(harness, node_process, tripod_reference
 
     # μ 0.5 → 1.0: an update at once, with the new friction and a larger margin.
     n = len(h.states)
-    results = set_params(h, c, [Parameter("friction", Parameter.Type.DOUBLE, 1.0)])
+    results = set_params(h, c, [Parameter("mu", Parameter.Type.DOUBLE, 1.0)])
     assert results[0].successful, results[0].reason
     after = wait_state(h, lambda s: [k.friction for k in s.contacts] == [1.0] * 3, "GraspState with μ = 1", n)
     assert after.forces_status == after.FORCES_OPTIMAL and after.forces_age_s == 0.0
@@ -98,10 +98,10 @@ def test_parameters_through_the_services(harness, node_process, tripod_reference
     # ros2-client announces the change on /parameter_events.
     def announced():
         return any(
-            e.node == NODE and any(p.name == "friction" and p.value.double_value == 1.0 for p in e.changed_parameters)
+            e.node == NODE and any(p.name == "mu" and p.value.double_value == 1.0 for p in e.changed_parameters)
             for e in events
         )
-    h.spin_until(announced, what="ParameterEvent for friction on /parameter_events")
+    h.spin_until(announced, what="ParameterEvent for mu on /parameter_events")
     _, values = h.wait_diagnostics(lambda v: int(v.get("parameter_changes", 0)) >= 1, "parameter_changes in /diagnostics")
     # Later joint states keep it.
     s = h.send_joints(JOINT_NAMES, tripod_reference["q"])
@@ -110,9 +110,10 @@ def test_parameters_through_the_services(harness, node_process, tripod_reference
 
     # Bad values: refused with a reason naming the parameter; nothing changes.
     for p, words in [
-        (Parameter("friction", Parameter.Type.DOUBLE, -0.2), ["friction", "> 0"]),
-        (Parameter("friction", Parameter.Type.INTEGER, 1), ["friction"]),
-        (Parameter("forces.min_normal", Parameter.Type.DOUBLE, 40.0), ["forces.min_normal", "forces.max (30)"]),
+        (Parameter("mu", Parameter.Type.DOUBLE, -0.2), ["mu", "≥ 0"]),
+        (Parameter("mu", Parameter.Type.INTEGER, 1), ["mu"]),
+        (Parameter("friction", Parameter.Type.DOUBLE, 0.8), ["friction", "renamed to `mu`"]),
+        (Parameter("forces.fmin", Parameter.Type.DOUBLE, 40.0), ["forces.fmin", "forces.fmax = 30"]),
         (Parameter("forces.objective", Parameter.Type.STRING, "fastest"), ["forces.objective", "margin"]),
         (Parameter("ferrari_canny.edges", Parameter.Type.INTEGER, 2), ["ferrari_canny.edges", "3"]),
         (Parameter("stiffness.contact", Parameter.Type.DOUBLE, 10.0), ["stiffness.contact"]),
@@ -121,7 +122,7 @@ def test_parameters_through_the_services(harness, node_process, tripod_reference
         assert not r.successful, p.name
         for w in words:
             assert w in r.reason, (p.name, r.reason)
-    values = call(h, c.get_parameters(["friction", "forces.min_normal"]), "GetParameters").values
+    values = call(h, c.get_parameters(["mu", "forces.fmin"]), "GetParameters").values
     assert values[0].double_value == 1.0 and values[1].double_value == 1.0
     assert node_process.alive()
     s = h.send_joints(JOINT_NAMES, tripod_reference["q"])
@@ -178,11 +179,11 @@ def test_parameter_change_is_recorded_and_replayed(tmp_path, tripod_reference):
         for k in range(4):
             h.send_joints(JOINT_NAMES, q + 0.01 * k)
         results = set_params(h, c, [
-            Parameter("friction", Parameter.Type.DOUBLE, 0.8),
-            Parameter("forces.min_normal", Parameter.Type.DOUBLE, 2.0),
+            Parameter("mu", Parameter.Type.DOUBLE, 0.8),
+            Parameter("forces.fmin", Parameter.Type.DOUBLE, 2.0),
         ])
         assert all(r.successful for r in results), [r.reason for r in results]
-        refused = set_params(h, c, [Parameter("friction", Parameter.Type.DOUBLE, 0.0)])
+        refused = set_params(h, c, [Parameter("mu", Parameter.Type.DOUBLE, -1.0)])
         assert not refused[0].successful
         wait_state(h, lambda s: s.contacts and s.contacts[0].friction == 0.8, "GraspState with μ = 0.8", 0)
         after = [h.send_joints(JOINT_NAMES, q + 0.01 * k) for k in range(4)]
@@ -199,9 +200,9 @@ def test_parameter_change_is_recorded_and_replayed(tmp_path, tripod_reference):
     log, ev = events[0]
     assert ev.node == NODE
     changed = {p.name: p.value for p in ev.changed_parameters}
-    assert set(changed) == {"friction", "forces.min_normal"}
-    assert changed["friction"].type == ParameterType.PARAMETER_DOUBLE and changed["friction"].double_value == 0.8
-    assert changed["forces.min_normal"].double_value == 2.0
+    assert set(changed) == {"mu", "forces.fmin"}
+    assert changed["mu"].type == ParameterType.PARAMETER_DOUBLE and changed["mu"].double_value == 0.8
+    assert changed["forces.fmin"].double_value == 2.0
     assert ev.stamp.sec * 10**9 + ev.stamp.nanosec == log
     # The recorded states: μ 0.5 before the event, 0.8 from the event on.
     states = [(lg, m) for t, _, lg, _, m in msgs if t == "/grasp/state" and m.contacts]

@@ -33,7 +33,7 @@ def config_text():
         text = text.replace(old, new)
     # No Gazebo input (its collision map names the paradigmatic hand's fingers).
     start = text.index("\ngazebo:")
-    end = text.index("\nfriction:")
+    end = text.index("\nmu:")
     return text[:start] + text[end:]
 
 
