@@ -207,9 +207,9 @@ fn underactuated_hands_follow_their_actuation_and_stay_in_equilibrium() {
         assert!((t - &ws.qs.t).amax() < 1e-9 * ws.qs.t.amax().max(1.0));
         // K = G (Kc⁻¹ + J Kq⁻¹ Jᵀ + J S Kz⁻¹ Sᵀ Jᵀ)⁻¹ Gᵀ, SynGrasp's formula in the examples.
         let (j, s, g) = (&ws.grasp.j, m.synergies.s(), &ws.grasp.g);
-        let c = &m.kc_inv
-            + j * &m.kq_inv * j.transpose()
-            + j * s * &m.kz_inv * s.transpose() * j.transpose();
+        let c = m.kc_inv()
+            + j * m.kq_inv() * j.transpose()
+            + j * s * m.kz_inv() * s.transpose() * j.transpose();
         let k = g * c.try_inverse().unwrap() * g.transpose();
         let got = DMatrix::from_fn(6, 6, |r, c| ws.stiffness.k[(r, c)]);
         assert!((&got - &k).amax() < 1e-9 * k.amax(), "{}: K", u.title);

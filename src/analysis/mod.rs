@@ -59,6 +59,8 @@ pub struct GraspWorkspace {
     pub subspaces: ControllableSubspaces,
     /// Status of the last update.
     pub status: GraspStatus,
+    /// [`GraspModel`]'s identity: the workspace is sized for that model only.
+    model_id: u64,
 }
 
 impl GraspWorkspace {
@@ -71,7 +73,13 @@ impl GraspWorkspace {
             quality: QualityData::new(model.nq()),
             subspaces: ControllableSubspaces::new(model.nl, model.nz()),
             status: GraspStatus::Ok,
+            model_id: model.id(),
         }
+    }
+
+    /// Whether this workspace was built for `model` (or a clone of it).
+    pub fn belongs_to(&self, model: &GraspModel) -> bool {
+        self.model_id == model.id()
     }
 
     /// Computes the subspace bases for the last update if it was a
@@ -139,6 +147,40 @@ pub fn update_with(
     q: &[f64],
     detail: SubspaceDetail,
 ) -> GraspResult<GraspStatus> {
+    debug_assert!(
+        ws.belongs_to(model),
+        "GraspWorkspace used with a GraspModel it was not built for"
+    );
     update_geometry(model, &mut ws.grasp, q)?;
     Ok(update_analysis_with(model, ws, detail))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tripod() -> GraspModel {
+        let text = include_str!("../../config/scenarios/tripod.json");
+        let scenario = crate::formats::scenario::Scenario::from_json(text).unwrap();
+        scenario.build().unwrap().0
+    }
+
+    #[test]
+    fn a_workspace_belongs_to_its_model_and_its_clones() {
+        let model = tripod();
+        let ws = GraspWorkspace::new(&model);
+        assert!(ws.belongs_to(&model));
+        assert!(ws.belongs_to(&model.clone()));
+        assert!(!ws.belongs_to(&tripod()));
+    }
+
+    #[test]
+    #[cfg(debug_assertions)]
+    #[should_panic(expected = "not built for")]
+    fn an_update_with_another_models_workspace_is_caught_in_debug_builds() {
+        let (a, b) = (tripod(), tripod());
+        let mut ws = GraspWorkspace::new(&a);
+        let q = vec![0.0; b.nq()];
+        let _ = update(&b, &mut ws, &q);
+    }
 }

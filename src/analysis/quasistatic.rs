@@ -196,7 +196,7 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     // nq columns of X (which `joint_map` computes on request).
     crate::math::linalg::copy_to(&qs.uq, &mut qs.chol_q);
     crate::math::linalg::add_to(&model.kq, &mut qs.chol_q);
-    crate::math::linalg::copy_to(&model.kq_s, &mut qs.xs);
+    crate::math::linalg::copy_to(model.kq_s(), &mut qs.xs);
     if !spd_solve_in_place(&mut qs.chol_q, &mut qs.xs) {
         return QuasiStaticStatus::SingularHand;
     }

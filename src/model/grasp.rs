@@ -98,24 +98,27 @@ pub struct GraspModel {
     pub object: ObjectSpec,
     /// Contact stiffness Kc (nl × nl).
     pub kc: DMatrix<f64>,
-    /// Kc⁻¹.
-    pub kc_inv: DMatrix<f64>,
+    /// Kc⁻¹ (cached: [`GraspModel::kc_inv`]).
+    kc_inv: DMatrix<f64>,
     /// Joint stiffness Kq (nq × nq).
     pub kq: DMatrix<f64>,
-    /// Kq⁻¹.
-    pub kq_inv: DMatrix<f64>,
+    /// Kq⁻¹ (cached: [`GraspModel::kq_inv`]).
+    kq_inv: DMatrix<f64>,
     /// Synergy stiffness Kz (nz × nz).
     pub kz: DMatrix<f64>,
-    /// Kz⁻¹.
-    pub kz_inv: DMatrix<f64>,
+    /// Kz⁻¹ (cached: [`GraspModel::kz_inv`]).
+    kz_inv: DMatrix<f64>,
     /// Wrist stiffness Kw (6 × 6).
     pub kw: DMatrix<f64>,
     /// Kq S (nq × nz), constant, so the update does not recompute it.
-    pub kq_s: DMatrix<f64>,
+    kq_s: DMatrix<f64>,
     /// Number of contact force/moment components: the rows of H.
     pub nl: usize,
     /// Row offset in λ of each contact's moment components (after all force rows).
     pub moment_offsets: Vec<usize>,
+    /// Identity of this model (kept by clones), so that an update can check in debug
+    /// builds that a workspace was built for it.
+    id: u64,
 }
 
 impl GraspModel {
@@ -224,7 +227,36 @@ impl GraspModel {
             kq_s,
             nl,
             moment_offsets,
+            id: {
+                static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+                NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+            },
         })
+    }
+
+    /// Kc⁻¹, the contact compliance (computed once when the model is built).
+    pub fn kc_inv(&self) -> &DMatrix<f64> {
+        &self.kc_inv
+    }
+
+    /// Kq⁻¹, the joint compliance.
+    pub fn kq_inv(&self) -> &DMatrix<f64> {
+        &self.kq_inv
+    }
+
+    /// Kz⁻¹, the synergy compliance.
+    pub fn kz_inv(&self) -> &DMatrix<f64> {
+        &self.kz_inv
+    }
+
+    /// Kq S (nq × nz).
+    pub fn kq_s(&self) -> &DMatrix<f64> {
+        &self.kq_s
+    }
+
+    /// The identity a workspace built for this model (or a clone of it) records.
+    pub(crate) fn id(&self) -> u64 {
+        self.id
     }
 
     /// Number of joints.
