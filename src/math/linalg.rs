@@ -15,7 +15,7 @@ const BLOCK: usize = 5;
 ///
 /// # Panics
 /// On inconsistent dimensions (a programming error: sizes are fixed by the model).
-pub fn gemm<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
+pub(crate) fn gemm<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
     out: &mut Matrix<f64, R1, C1, S1>,
     alpha: f64,
     a: &Matrix<f64, R2, C2, S2>,
@@ -214,7 +214,7 @@ unsafe fn skip_zeros_kernel_avx2(
 ///
 /// # Panics
 /// `t` not square or `b` with another row count (a programming error).
-pub fn triangular_solve_in_place(t: &DMatrix<f64>, b: &mut DMatrix<f64>, lower: bool) {
+pub(crate) fn triangular_solve_in_place(t: &DMatrix<f64>, b: &mut DMatrix<f64>, lower: bool) {
     let n = t.nrows();
     assert!(t.ncols() == n && b.nrows() == n, "triangular solve: sizes");
     let (tv, bv) = (t.as_slice(), b.as_mut_slice());
@@ -388,7 +388,7 @@ unsafe fn triangular_kernel_avx2(t: &[f64], b: &mut [f64], n: usize, lower: bool
 ///
 /// # Panics
 /// Different shapes (a programming error).
-pub fn copy_to(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
+pub(crate) fn copy_to(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
     assert_eq!(src.shape(), dst.shape(), "copy_to: shapes");
     dst.as_mut_slice().copy_from_slice(src.as_slice());
 }
@@ -398,7 +398,7 @@ pub fn copy_to(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
 ///
 /// # Panics
 /// Different shapes (a programming error).
-pub fn add_to(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
+pub(crate) fn add_to(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
     assert_eq!(src.shape(), dst.shape(), "add_to: shapes");
     for (d, s) in dst.as_mut_slice().iter_mut().zip(src.as_slice()) {
         *d += *s;
@@ -406,7 +406,7 @@ pub fn add_to(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
 }
 
 /// `out = a · b`, without allocating.
-pub fn mul_to<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
+pub(crate) fn mul_to<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
     a: &Matrix<f64, R2, C2, S2>,
     b: &Matrix<f64, R3, C3, S3>,
     out: &mut Matrix<f64, R1, C1, S1>,
