@@ -6,9 +6,10 @@
 //! ```sh
 //! # accuracy of candidates against the defaults and a tight reference solve
 //! cargo run --release --example force_tuning -- compare 'ir2:ir_max=2' 'rel10:ir_rel=1e-10'
-//! # instructions per solve of one candidate
+//! # instructions per solve of one candidate (release code with debug info)
+//! cargo build --profile profiling --example force_tuning
 //! valgrind --tool=callgrind --toggle-collect='*measured_solve*' \
-//!   target/release/examples/force_tuning measure 'ir2:ir_max=2'
+//!   target/profiling/examples/force_tuning measure 'ir2:ir_max=2'
 //! ```
 //!
 //! A candidate is `NAME:key=value,...` on top of the optimiser's defaults; keys:
