@@ -67,7 +67,7 @@ pub fn plan_figure(
     grasp: &PlannedGrasp,
     metric: Metric,
     views: Vec<View>,
-) -> crate::GraspResult<Figure> {
+) -> crate::error::GraspResult<Figure> {
     let mut kin = HandData::new(hand);
     kin.world_from_hand = grasp.hand.pose;
     forward_kinematics(hand, &mut kin, grasp.hand.q.as_slice())?;
