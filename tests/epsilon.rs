@@ -302,7 +302,7 @@ fn reference_grasps_match_a_brute_force_hull() {
     let dir = std::env::var_os("GRASPKIT_REFERENCE")
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|| {
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference")
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/syngrasp")
         });
     let mut checked = 0;
     let mut closures = 0;

@@ -1,7 +1,7 @@
 //! The worked examples of `examples/` (SynGrasp's user guide): each example's
 //! computation runs here and its physics is checked — equilibrium, null-space
 //! properties, finite differences, and SynGrasp's own numbers where it published
-//! them (`../shared/reference`, or `$GRASPKIT_REFERENCE`).
+//! them (the reference cases in tests/data/syngrasp, or `$GRASPKIT_REFERENCE`).
 
 // Each example includes `examples/support/mod.rs` itself so that it stays a
 // self-contained file; included together here, that module appears once per example.
@@ -33,7 +33,7 @@ fn reference_dir() -> PathBuf {
     if let Ok(dir) = std::env::var("GRASPKIT_REFERENCE") {
         return PathBuf::from(dir);
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/syngrasp")
 }
 
 fn matrix(v: &Value) -> DMatrix<f64> {
@@ -70,8 +70,7 @@ fn projector(basis: &DMatrix<f64>) -> DMatrix<f64> {
 fn tripod_agrees_with_syngrasp_and_is_in_equilibrium() {
     let t = tripod::compute().unwrap();
     let path = reference_dir().join("paradigmatic_tripod_santello4.expected.json");
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("{}: {e} (set GRASPKIT_REFERENCE)", path.display()));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let r: Value = serde_json::from_str(&text).unwrap();
     assert_close("G", &t.ws.grasp.g, &matrix(&r["G"]));
     assert_close("V", &t.ws.qs.v, &matrix(&r["V"]));

@@ -54,7 +54,7 @@ fn reference_dir() -> PathBuf {
     if let Ok(dir) = std::env::var("GRASPKIT_REFERENCE") {
         return PathBuf::from(dir);
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/syngrasp")
 }
 
 fn reference_scenarios() -> Vec<(String, Scenario)> {

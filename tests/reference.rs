@@ -1,20 +1,21 @@
-//! SynGrasp 2.2 parity: every case in `../shared/reference` (or `$GRASPKIT_REFERENCE`)
-//! runs through the same code path as `graspkit analyze` and must agree with
-//! SynGrasp's own results to 1e-6 relative to the largest entry of each reference
-//! matrix (min 1). Subspaces are compared as subspaces (projectors; images
-//! through the basis change), per the reference README.
+//! SynGrasp 2.2 parity: every reference case (tests/data/syngrasp, or
+//! `$GRASPKIT_REFERENCE`) runs through the same code path as `graspkit analyze` and
+//! must agree with SynGrasp's own results to 1e-6 relative to the largest entry of
+//! each reference matrix (min 1). Subspaces are compared as subspaces (projectors;
+//! images through the basis change), per the reference README.
 
 use graspkit::io::report::analyze;
 use graspkit::io::scenario::Scenario;
 use nalgebra::DMatrix;
 use serde_json::Value;
-use std::path::PathBuf;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 
 fn reference_dir() -> PathBuf {
     if let Ok(dir) = std::env::var("GRASPKIT_REFERENCE") {
         return PathBuf::from(dir);
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/syngrasp")
 }
 
 fn to_matrix(v: &Value) -> DMatrix<f64> {
@@ -215,5 +216,53 @@ fn every_reference_case_matches_syngrasp() {
         "{} mismatches:\n{}",
         failures.len(),
         failures.join("\n")
+    );
+}
+
+/// The names of the entries of `dir`.
+fn entries(dir: &Path) -> BTreeSet<String> {
+    std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect()
+}
+
+/// The copy in tests/data/syngrasp is ../shared/reference beside the checkout, when
+/// that exists: the same files with the same bytes, so that an update there is
+/// noticed. Without it there is nothing to compare (a plain clone).
+#[test]
+fn reference_copy_equals_shared_reference() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shared = root.join("../shared/reference");
+    if !shared.is_dir() {
+        println!(
+            "skipped: no {} beside the checkout to compare tests/data/syngrasp with",
+            shared.display()
+        );
+        return;
+    }
+    let copy = root.join("tests/data/syngrasp");
+    let (theirs, ours) = (entries(&shared), entries(&copy));
+    assert_eq!(
+        theirs,
+        ours,
+        "tests/data/syngrasp and {} hold different files: make it a copy of that again",
+        shared.display()
+    );
+    let differing: Vec<&String> = theirs
+        .iter()
+        .filter(|name| {
+            std::fs::read(shared.join(name)).unwrap() != std::fs::read(copy.join(name)).unwrap()
+        })
+        .collect();
+    assert!(
+        differing.is_empty(),
+        "tests/data/syngrasp differs from {} in {differing:?}: make it a copy of that again",
+        shared.display()
+    );
+    println!(
+        "tests/data/syngrasp equals {} ({} files)",
+        shared.display(),
+        ours.len()
     );
 }

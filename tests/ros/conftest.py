@@ -36,7 +36,7 @@ TIMEOUT = 10.0
 
 def reference_dir():
     env = os.environ.get("GRASPKIT_REFERENCE")
-    return pathlib.Path(env) if env else ROOT.parent / "shared" / "reference"
+    return pathlib.Path(env) if env else ROOT / "tests" / "data" / "syngrasp"
 
 
 def load_reference(name):

@@ -1,6 +1,6 @@
 """rclpy tests of `graspkit node`: the reference tripod grasp in SI, and one test per
 robustness case. Numbers are checked against SynGrasp's own results
-(shared/reference/paradigmatic_tripod_santello4.expected.json, in mm) converted to SI
+(tests/data/syngrasp/paradigmatic_tripod_santello4.expected.json, in mm) converted to SI
 here, and against numpy computations of the same quantities."""
 
 import math
