@@ -1,7 +1,7 @@
 //! The replay benchmark's grasp (bags/bench_paradigmatic_5contacts.yaml:
 //! paradigmatic hand, full actuation, 5 fingertip hard contacts) along its
 //! trajectory, Santello synergy 1 from open to closed. Shared by
-//! `examples/force_tuning.rs` and `tests/optimize_refinement.rs` (included with
+//! `examples/force_tuning.rs` and `tests/core/optimize_refinement.rs` (included with
 //! `#[path]`, as `support/mod.rs` is), and by the ε bench and test; each uses a
 //! part of it.
 #![allow(dead_code)]

@@ -1,7 +1,7 @@
 //! Printing and output helpers shared by the examples (not an example itself).
 //!
 //! Each example includes this file with `#[path = "support/mod.rs"] mod support;`,
-//! so the examples stay self-contained and `tests/examples.rs` can include them.
+//! so the examples stay self-contained and `tests/cli/examples.rs` can include them.
 
 #![allow(dead_code)]
 

@@ -1,7 +1,8 @@
 """Fixtures of the rclpy tests of `graspkit node`.
 
-Run by tests/node.rs (cargo test), which sets GRASPKIT_BIN (the built binary),
-ROS_DOMAIN_ID (random per run) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
+Run by tests/ros/node.rs (`cargo test --test ros`), which sets GRASPKIT_BIN (the
+built binary), ROS_DOMAIN_ID (random per run) and
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
 Each test gets its own node process and its own rclpy node; discovery is awaited by
 match counts, and each input is re-sent until the GraspState answering it (same
 stamp) arrives, so no test relies on a sleep.
@@ -66,7 +67,7 @@ class NodeProcess:
 
     def __init__(self, config=CONFIG, extra=()):
         binary = os.environ.get("GRASPKIT_BIN")
-        assert binary, "GRASPKIT_BIN is not set (run through `cargo test --test node`)"
+        assert binary, "GRASPKIT_BIN is not set (run through `cargo test --test ros node::`)"
         self.log_path = pathlib.Path(os.environ.get("TMPDIR", "/tmp")) / f"graspkit-node-{os.getpid()}-{time.monotonic_ns()}.log"
         self.log = open(self.log_path, "w+")
         self.proc = subprocess.Popen(

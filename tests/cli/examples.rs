@@ -7,19 +7,19 @@
 // self-contained file; included together here, that module appears once per example.
 #![allow(clippy::duplicate_mod)]
 
-#[path = "../examples/pen_writing.rs"]
+#[path = "../../examples/pen_writing.rs"]
 #[allow(dead_code)]
 mod pen_writing;
-#[path = "../examples/planner.rs"]
+#[path = "../../examples/planner.rs"]
 #[allow(dead_code)]
 mod planner;
-#[path = "../examples/slide.rs"]
+#[path = "../../examples/slide.rs"]
 #[allow(dead_code)]
 mod slide;
-#[path = "../examples/tripod.rs"]
+#[path = "../../examples/tripod.rs"]
 #[allow(dead_code)]
 mod tripod;
-#[path = "../examples/underactuated.rs"]
+#[path = "../../examples/underactuated.rs"]
 #[allow(dead_code)]
 mod underactuated;
 

@@ -23,9 +23,7 @@ const W_ZERO: [f64; 6] = [0.0; 6];
 /// A load on the object (N, N·m).
 const W_LOAD: [f64; 6] = [0.5, -0.3, -2.0, 0.01, -0.005, 0.002];
 
-#[path = "../examples/support/bench_grasp.rs"]
-mod bench_grasp;
-use bench_grasp::{equilibrium, violation, Trajectory};
+use crate::bench_grasp::{self, equilibrium, violation, Trajectory};
 
 /// The benchmark config's force settings with `objective` and `refinement`.
 fn settings(objective: ForceObjective, refinement: Refinement) -> ForceSettings {

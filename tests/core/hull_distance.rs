@@ -3,13 +3,11 @@
 //! the origin, grasp wrench sets of random contacts on a sphere, polytopes with a
 //! closed-form inradius, and inputs it must refuse.
 
+use crate::bench_grasp;
 use graspkit::contact::ContactType;
 use graspkit::hull_distance::{hull_distance, HullDistance};
 use graspkit::wrench_space::{epsilon, hull_epsilon, primitive_wrenches, EpsilonSettings};
 use nalgebra::{DMatrix, Point3, Vector3};
-
-#[path = "../examples/support/bench_grasp.rs"]
-mod bench_grasp;
 
 /// splitmix64: a seeded, dependency-free generator.
 struct Rng(u64);

@@ -1,0 +1,217 @@
+//! The `graspkit` binary: the default scenario, and bad scenarios exiting with
+//! status 2 and a message that names the problem.
+
+use std::io::Write;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_graspkit"))
+}
+
+fn tripod() -> serde_json::Value {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/scenarios/tripod.json"
+    ))
+    .unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn run_scenario(value: &serde_json::Value) -> (i32, String, String) {
+    let mut f = tempfile();
+    f.1.write_all(value.to_string().as_bytes()).unwrap();
+    let out = bin().arg("analyze").arg(&f.0).output().unwrap();
+    let _ = std::fs::remove_file(&f.0);
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn tempfile() -> (std::path::PathBuf, std::fs::File) {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let p = std::env::temp_dir().join(format!(
+        "graspkit-cli-{}-{}.json",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
+    let f = std::fs::File::create(&p).unwrap();
+    (p, f)
+}
+
+#[test]
+fn default_scenario_prints_every_reference_key() {
+    let out = bin()
+        .args([
+            "analyze",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json"),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "q",
+        "fingertips",
+        "contact_points",
+        "contact_normals",
+        "object_center",
+        "H",
+        "G",
+        "J",
+        "S",
+        "JS",
+        "V",
+        "P",
+        "Q",
+        "T",
+        "Y",
+        "delta_u",
+        "delta_lambda",
+        "delta_tau",
+        "delta_q",
+        "delta_sigma",
+        "delta_z",
+        "delta_qr",
+        "internal_forces_basis",
+        "internal_forces_dim",
+        "rb_Zrb",
+        "rb_Urb",
+        "rb_Qrb",
+        "rb_dim",
+        "K",
+        "quality",
+        "force_check",
+        "kin_manipulability_eigenvalues",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["internal_forces_dim"], 3);
+    // The Ferrari–Canny ε with the scenario's μ (0.5): the tripod is force closure.
+    let fc = &v["ferrari_canny"];
+    assert_eq!(fc["mu"], 0.5);
+    assert_eq!(fc["force_closure"], true);
+    let eps = fc["epsilon"].as_f64().unwrap();
+    assert!(eps > 0.0 && eps < 1.0, "ε = {eps}");
+    let dir: Vec<f64> = fc["weakest_direction"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(dir.len(), 6);
+    assert!((dir.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-9);
+}
+
+fn expect_error(value: serde_json::Value, needles: &[&str]) {
+    let (code, _, err) = run_scenario(&value);
+    assert_eq!(code, 2, "stderr: {err}");
+    for n in needles {
+        assert!(err.contains(n), "message `{err}` lacks `{n}`");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!err.to_lowercase().contains("nan"), "{err}");
+}
+
+#[test]
+fn unknown_hand() {
+    let mut s = tripod();
+    s["hand"] = "robotiq".into();
+    expect_error(s, &["unknown hand `robotiq`", "paradigmatic"]);
+}
+
+#[test]
+fn wrong_q_length() {
+    let mut s = tripod();
+    s["q"] = serde_json::json!([0.1, 0.2, 0.3]);
+    s["synergies"] = serde_json::Value::Null;
+    expect_error(s, &["q:", "20 joints", "3 values"]);
+}
+
+#[test]
+fn finger_out_of_range() {
+    let mut s = tripod();
+    s["contacts"][1]["finger"] = 7.into();
+    expect_error(s, &["contacts[1].finger", "finger 7 does not exist"]);
+}
+
+#[test]
+fn link_out_of_range() {
+    let mut s = tripod();
+    s["contacts"][2]["link"] = 4.into();
+    expect_error(s, &["contacts[2].link", "link 4 does not exist"]);
+}
+
+#[test]
+fn alpha_out_of_range() {
+    let mut s = tripod();
+    s["contacts"][0]["alpha"] = 1.5.into();
+    expect_error(s, &["contacts[0].alpha", "outside [0, 1]"]);
+}
+
+#[test]
+fn no_contacts() {
+    let mut s = tripod();
+    s["contacts"] = serde_json::json!([]);
+    expect_error(s, &["no contacts"]);
+}
+
+#[test]
+fn singular_grasp_is_reported_as_such() {
+    // Two point contacts cannot resist a torque about the line through them.
+    let mut s = tripod();
+    s["contacts"].as_array_mut().unwrap().truncate(2);
+    s.as_object_mut().unwrap().remove("force");
+    expect_error(s, &["singular grasp"]);
+}
+
+#[test]
+fn unknown_field_and_bad_type_are_named() {
+    let mut s = tripod();
+    s["stifness"] = 3.into();
+    expect_error(s, &["unknown field `stifness`"]);
+    let mut s = tripod();
+    s["contacts"][0]["type"] = "sticky".into();
+    expect_error(s, &["sticky"]);
+}
+
+#[test]
+fn missing_file() {
+    let out = bin()
+        .args(["analyze", "/nonexistent/scenario.json"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read /nonexistent/scenario.json"));
+}
+
+#[test]
+fn bench_reports_every_stage() {
+    let out = bin()
+        .args([
+            "bench",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json"),
+            "--iterations",
+            "50",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "kinematics",
+        "contacts_h_g_j",
+        "quasistatic_maps_and_e",
+        "stiffness",
+        "metrics",
+        "total",
+    ] {
+        assert!(v["median_ns"][k].as_u64().unwrap() > 0, "{k}");
+    }
+}

@@ -1,0 +1,28 @@
+//! The library's analyses in one test binary: SynGrasp parity, property tests, the
+//! Ferrari–Canny ε and the hull distance, force optimisation, synergy mapping,
+//! palm contacts, the planner and URDF hands (one module each in tests/core/).
+
+// The replay benchmark's grasp, shared by the hull-distance and refinement tests.
+#[path = "../examples/support/bench_grasp.rs"]
+mod bench_grasp;
+
+#[path = "core/epsilon.rs"]
+mod epsilon;
+#[path = "core/hull_distance.rs"]
+mod hull_distance;
+#[path = "core/mapping.rs"]
+mod mapping;
+#[path = "core/optimize.rs"]
+mod optimize;
+#[path = "core/optimize_refinement.rs"]
+mod optimize_refinement;
+#[path = "core/palm.rs"]
+mod palm;
+#[path = "core/planner.rs"]
+mod planner;
+#[path = "core/properties.rs"]
+mod properties;
+#[path = "core/reference.rs"]
+mod reference;
+#[path = "core/urdf.rs"]
+mod urdf;
