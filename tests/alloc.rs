@@ -3,6 +3,8 @@
 //! the node's per-joint-state path through the pipeline. `ALLOC_TRACE=1 cargo test
 //! --test alloc pipeline` prints the backtraces of the first allocations counted.
 
+mod common;
+
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
 use graspkit::io::scenario::Scenario;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -53,12 +55,7 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn scenario(contacts: usize, kind: &str) -> Scenario {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/config/scenarios/tripod.json"
-    ))
-    .unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut v = common::tripod_json();
     v["contacts"] = (0..contacts)
         .map(|f| serde_json::json!({"finger": f, "link": 3, "alpha": 1.0, "type": kind}))
         .collect();

@@ -1,6 +1,8 @@
 //! The `graspkit` command line, figures and the worked examples in one test binary
 //! (one module each in tests/cli/).
 
+mod common;
+
 #[path = "cli/cli.rs"]
 mod cli;
 #[path = "cli/cli_optimize.rs"]

@@ -2,6 +2,8 @@
 //! Ferrari–Canny ε and the hull distance, force optimisation, synergy mapping,
 //! palm contacts, the planner and URDF hands (one module each in tests/core/).
 
+mod common;
+
 // The replay benchmark's grasp, shared by the hull-distance and refinement tests.
 #[path = "../examples/support/bench_grasp.rs"]
 mod bench_grasp;

@@ -2,6 +2,8 @@
 //! global allocator (a measurement the report quotes; the assertion is only
 //! that the data-update path allocates no more than a fresh set-up).
 
+mod common;
+
 use graspkit::analysis::{update, GraspWorkspace};
 use graspkit::io::scenario::Scenario;
 use graspkit::optimize::{ForceOptimizer, ForceSettings};
@@ -30,12 +32,7 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn allocations_per_solve() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/config/scenarios/tripod.json"
-    ))
-    .unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut v = common::tripod_json();
     v.as_object_mut().unwrap().remove("force");
     let s: Scenario = serde_json::from_value(v).unwrap();
     let (model, q) = s.build().unwrap();

@@ -2,6 +2,8 @@
 //! tests/ros/*.py, run-time parameters, MCAP recording and replay (one module each
 //! in tests/ros/).
 
+mod common;
+
 #[path = "ros/node.rs"]
 mod node;
 #[path = "ros/params.rs"]

@@ -1,53 +1,19 @@
 //! The `graspkit` binary: the default scenario, and bad scenarios exiting with
 //! status 2 and a message that names the problem.
 
-use std::io::Write;
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_graspkit"))
-}
-
-fn tripod() -> serde_json::Value {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/config/scenarios/tripod.json"
-    ))
-    .unwrap();
-    serde_json::from_str(&text).unwrap()
-}
+use crate::common;
 
 fn run_scenario(value: &serde_json::Value) -> (i32, String, String) {
-    let mut f = tempfile();
-    f.1.write_all(value.to_string().as_bytes()).unwrap();
-    let out = bin().arg("analyze").arg(&f.0).output().unwrap();
-    let _ = std::fs::remove_file(&f.0);
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn tempfile() -> (std::path::PathBuf, std::fs::File) {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let p = std::env::temp_dir().join(format!(
-        "graspkit-cli-{}-{}.json",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let f = std::fs::File::create(&p).unwrap();
-    (p, f)
+    let path = common::write_temp("cli.json", value.to_string());
+    let out = common::output(common::graspkit().arg("analyze").arg(&path));
+    let _ = std::fs::remove_file(&path);
+    out
 }
 
 #[test]
 fn default_scenario_prints_every_reference_key() {
-    let out = bin()
-        .args([
-            "analyze",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json"),
-        ])
+    let out = common::graspkit()
+        .args(["analyze", common::TRIPOD])
         .output()
         .unwrap();
     assert!(
@@ -121,14 +87,14 @@ fn expect_error(value: serde_json::Value, needles: &[&str]) {
 
 #[test]
 fn unknown_hand() {
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["hand"] = "robotiq".into();
     expect_error(s, &["unknown hand `robotiq`", "paradigmatic"]);
 }
 
 #[test]
 fn wrong_q_length() {
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["q"] = serde_json::json!([0.1, 0.2, 0.3]);
     s["synergies"] = serde_json::Value::Null;
     expect_error(s, &["q:", "20 joints", "3 values"]);
@@ -136,28 +102,28 @@ fn wrong_q_length() {
 
 #[test]
 fn finger_out_of_range() {
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["contacts"][1]["finger"] = 7.into();
     expect_error(s, &["contacts[1].finger", "finger 7 does not exist"]);
 }
 
 #[test]
 fn link_out_of_range() {
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["contacts"][2]["link"] = 4.into();
     expect_error(s, &["contacts[2].link", "link 4 does not exist"]);
 }
 
 #[test]
 fn alpha_out_of_range() {
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["contacts"][0]["alpha"] = 1.5.into();
     expect_error(s, &["contacts[0].alpha", "outside [0, 1]"]);
 }
 
 #[test]
 fn no_contacts() {
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["contacts"] = serde_json::json!([]);
     expect_error(s, &["no contacts"]);
 }
@@ -165,7 +131,7 @@ fn no_contacts() {
 #[test]
 fn singular_grasp_is_reported_as_such() {
     // Two point contacts cannot resist a torque about the line through them.
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["contacts"].as_array_mut().unwrap().truncate(2);
     s.as_object_mut().unwrap().remove("force");
     expect_error(s, &["singular grasp"]);
@@ -173,17 +139,17 @@ fn singular_grasp_is_reported_as_such() {
 
 #[test]
 fn unknown_field_and_bad_type_are_named() {
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["stifness"] = 3.into();
     expect_error(s, &["unknown field `stifness`"]);
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["contacts"][0]["type"] = "sticky".into();
     expect_error(s, &["sticky"]);
 }
 
 #[test]
 fn missing_file() {
-    let out = bin()
+    let out = common::graspkit()
         .args(["analyze", "/nonexistent/scenario.json"])
         .output()
         .unwrap();
@@ -193,13 +159,8 @@ fn missing_file() {
 
 #[test]
 fn bench_reports_every_stage() {
-    let out = bin()
-        .args([
-            "bench",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json"),
-            "--iterations",
-            "50",
-        ])
+    let out = common::graspkit()
+        .args(["bench", common::TRIPOD, "--iterations", "50"])
         .output()
         .unwrap();
     assert!(out.status.success());

@@ -2,45 +2,14 @@
 //! every objective, infeasible problems (status 0, `"status": "infeasible"`)
 //! and bad input (status 2, a message naming the field).
 
-use std::io::Write;
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_graspkit"))
-}
-
-const TRIPOD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json");
-
-fn tripod() -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(TRIPOD).unwrap()).unwrap()
-}
-
-fn write_temp(value: &serde_json::Value) -> std::path::PathBuf {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let p = std::env::temp_dir().join(format!(
-        "graspkit-cli-opt-{}-{}.json",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    std::fs::File::create(&p)
-        .unwrap()
-        .write_all(value.to_string().as_bytes())
-        .unwrap();
-    p
-}
+use crate::common::{self, TRIPOD};
 
 fn run(path: &std::path::Path, args: &[&str]) -> (i32, String, String) {
-    let out = bin().arg("optimize").arg(path).args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    common::output(common::graspkit().arg("optimize").arg(path).args(args))
 }
 
 fn run_value(value: &serde_json::Value, args: &[&str]) -> (i32, String, String) {
-    let p = write_temp(value);
+    let p = common::write_temp("cli-opt.json", value.to_string());
     let r = run(&p, args);
     let _ = std::fs::remove_file(&p);
     r
@@ -129,7 +98,7 @@ fn margin_is_the_default_and_beats_the_other_objectives_on_margin() {
 
 #[test]
 fn infeasible_problem_is_a_result_with_status_zero() {
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["force"]["w"] = serde_json::json!([0.0, 0.0, 100.0, 0.0, 0.0, 0.0]);
     let (code, out, err) = run_value(&s, &[]);
     assert_eq!(code, 0, "{err}");
@@ -143,7 +112,7 @@ fn infeasible_problem_is_a_result_with_status_zero() {
     );
     assert!(!out.to_lowercase().contains("nan"));
     // μ = 0 under a moment about the centre.
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["force"]["mu"] = 0.0.into();
     s["force"]["w"] = serde_json::json!([0.0, 0.0, 0.0, 0.0, 0.0, 50.0]);
     let (code, out, _) = run_value(&s, &["--objective", "min_normal"]);
@@ -169,28 +138,32 @@ fn expect_error(value: serde_json::Value, args: &[&str], needles: &[&str]) {
 
 #[test]
 fn bad_input_exits_2_naming_the_field() {
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["force"]["mu"] = (-0.5).into();
     expect_error(s, &[], &["force.mu", "≥ 0"]);
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["force"]["fmin"] = 40.0.into();
     expect_error(s, &[], &["force.fmin", "exceeds fmax"]);
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["force"]["w"] = serde_json::json!([0.0, 1.0]);
     expect_error(s, &[], &["force.w", "6"]);
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s.as_object_mut().unwrap().remove("force");
     expect_error(s, &[], &["force", "needs a force block"]);
-    expect_error(tripod(), &["--safety-angle", "3"], &["--safety-angle"]);
     expect_error(
-        tripod(),
+        common::tripod_json(),
+        &["--safety-angle", "3"],
+        &["--safety-angle"],
+    );
+    expect_error(
+        common::tripod_json(),
         &["--torsional-coefficient=-1"],
         &["--torsional-coefficient"],
     );
     let (code, _, err) = run(std::path::Path::new(TRIPOD), &["--objective", "max_grip"]);
     assert_eq!(code, 2);
     assert!(err.contains("unknown objective `max_grip`"), "{err}");
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     s["contacts"].as_array_mut().unwrap().truncate(2);
     s["force"].as_object_mut().unwrap().remove("lambda");
     expect_error(s, &[], &["singular grasp"]);
@@ -198,7 +171,7 @@ fn bad_input_exits_2_naming_the_field() {
 
 #[test]
 fn particular_solutions_agree_without_load_and_differ_under_load() {
-    let mut s = tripod();
+    let mut s = common::tripod_json();
     // A non-scalar contact stiffness separates the three particular solutions.
     let diag: Vec<Vec<f64>> = (0..9)
         .map(|r| {

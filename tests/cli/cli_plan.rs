@@ -1,19 +1,10 @@
 //! `graspkit plan`: a JSON plan, best first, every metric per grasp; bad input
 //! exits with status 2 and a message naming the problem.
 
-use std::process::Command;
+use crate::common;
 
 fn plan(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_graspkit"))
-        .arg("plan")
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    common::output(common::graspkit().arg("plan").args(args))
 }
 
 #[test]
@@ -63,7 +54,7 @@ fn plan_prints_ranked_grasps_with_every_metric() {
 
 #[test]
 fn plan_writes_the_file_given_by_out() {
-    let path = std::env::temp_dir().join(format!("graspkit-plan-{}.json", std::process::id()));
+    let path = common::temp_path("plan.json");
     let (code, out, err) = plan(&[
         "--hand",
         "three_fingered",
@@ -128,9 +119,8 @@ fn bad_plan_input_exits_2_with_a_message() {
 
 #[test]
 fn plan_draws_the_best_grasp_with_figure() {
-    let dir = std::env::temp_dir();
-    let png = dir.join(format!("graspkit-plan-best-{}.png", std::process::id()));
-    let svg = dir.join(format!("graspkit-plan-best-{}.svg", std::process::id()));
+    let png = common::temp_path("plan-best.png");
+    let svg = common::temp_path("plan-best.svg");
     for path in [&png, &svg] {
         let (code, _, err) = plan(&[
             "--hand",

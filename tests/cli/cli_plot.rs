@@ -1,20 +1,14 @@
 //! `graspkit plot`: files written in both formats, deterministic, errors exit 2
 //! with a message naming the problem.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-const TRIPOD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json");
+use crate::common::{self, TRIPOD};
+use std::process::Output;
 
 fn graspkit(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_graspkit"))
+    common::graspkit()
         .args(args)
         .output()
         .expect("run graspkit")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("graspkit-cli-plot-{}-{name}", std::process::id()))
 }
 
 fn stderr(o: &Output) -> String {
@@ -24,8 +18,8 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn writes_svg_and_png_deterministically() {
     for ext in ["svg", "png"] {
-        let a = tmp(&format!("a.{ext}"));
-        let b = tmp(&format!("b.{ext}"));
+        let a = common::temp_path(&format!("a.{ext}"));
+        let b = common::temp_path(&format!("b.{ext}"));
         for path in [&a, &b] {
             let o = graspkit(&[
                 "plot",
@@ -62,7 +56,7 @@ fn writes_svg_and_png_deterministically() {
 
 #[test]
 fn size_option_sets_the_image_size() {
-    let out = tmp("size.png");
+    let out = common::temp_path("size.png");
     let o = graspkit(&[
         "plot",
         TRIPOD,
@@ -82,7 +76,7 @@ fn size_option_sets_the_image_size() {
 
 #[test]
 fn bad_arguments_exit_2_naming_the_problem() {
-    let out = tmp("x.jpg");
+    let out = common::temp_path("x.jpg");
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["--out", out.to_str().unwrap()], ".svg or .png"),
         (
@@ -113,16 +107,14 @@ fn bad_arguments_exit_2_naming_the_problem() {
     }
     assert!(!out.exists());
     // A scenario without delta_zr cannot show the quasi-static motion.
-    let text = std::fs::read_to_string(TRIPOD).unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut v = common::tripod_json();
     v.as_object_mut().unwrap().remove("delta_zr");
-    let scenario = tmp("no-dzr.json");
-    std::fs::write(&scenario, v.to_string()).unwrap();
+    let scenario = common::write_temp("no-dzr.json", v.to_string());
     let o = graspkit(&[
         "plot",
         scenario.to_str().unwrap(),
         "--out",
-        tmp("m.svg").to_str().unwrap(),
+        common::temp_path("m.svg").to_str().unwrap(),
         "--show",
         "motion",
     ]);
@@ -134,7 +126,7 @@ fn bad_arguments_exit_2_naming_the_problem() {
 /// The README's figure is what the README's command makes today.
 #[test]
 fn readme_figure_is_current() {
-    let out = tmp("readme.png");
+    let out = common::temp_path("readme.png");
     let o = graspkit(&[
         "plot",
         TRIPOD,
@@ -164,7 +156,7 @@ fn readme_figure_is_current() {
 fn objective_and_given_forces_options() {
     let mut outs = Vec::new();
     for objective in ["margin", "min_normal", "min_torque"] {
-        let out = tmp(&format!("obj-{objective}.svg"));
+        let out = common::temp_path(&format!("obj-{objective}.svg"));
         let o = graspkit(&[
             "plot",
             TRIPOD,

@@ -23,18 +23,11 @@ mod tripod;
 #[allow(dead_code)]
 mod underactuated;
 
+use crate::common;
 use graspkit::grasp::update_geometry;
 use graspkit::planner::Metric;
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 use serde_json::Value;
-use std::path::PathBuf;
-
-fn reference_dir() -> PathBuf {
-    if let Ok(dir) = std::env::var("GRASPKIT_REFERENCE") {
-        return PathBuf::from(dir);
-    }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/syngrasp")
-}
 
 fn matrix(v: &Value) -> DMatrix<f64> {
     let rows = v.as_array().unwrap();
@@ -69,9 +62,7 @@ fn projector(basis: &DMatrix<f64>) -> DMatrix<f64> {
 #[test]
 fn tripod_agrees_with_syngrasp_and_is_in_equilibrium() {
     let t = tripod::compute().unwrap();
-    let path = reference_dir().join("paradigmatic_tripod_santello4.expected.json");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let r: Value = serde_json::from_str(&text).unwrap();
+    let r = common::reference_expected("paradigmatic_tripod_santello4");
     assert_close("G", &t.ws.grasp.g, &matrix(&r["G"]));
     assert_close("V", &t.ws.qs.v, &matrix(&r["V"]));
     assert_close("P", &t.ws.qs.p, &matrix(&r["P"]));

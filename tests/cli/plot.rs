@@ -1,6 +1,7 @@
 //! Figures of the built-in tripod scenario: every figure kind to SVG and PNG,
 //! valid and non-trivial files, the projection math, determinism.
 
+use crate::common;
 use graspkit::analysis::{update, GraspWorkspace};
 use graspkit::io::scenario::Scenario;
 use graspkit::plot::figure::{scenario_figure, FINGERTIP};
@@ -9,15 +10,6 @@ use graspkit::plot::{
     parse_show, parse_views, Figure, PixelRect, PlotError, PlotOptions, Projection, Show, View,
 };
 use nalgebra::{Point3, Vector3};
-
-fn tripod() -> Scenario {
-    Scenario::from_path(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("config/scenarios/tripod.json")
-            .as_path(),
-    )
-    .unwrap()
-}
 
 fn fingertips(s: &Scenario) -> Vec<Point3<f64>> {
     let (model, q) = s.build().unwrap();
@@ -80,7 +72,7 @@ fn options(show: Vec<Show>, views: Vec<View>) -> PlotOptions {
 /// and the PNG has ink where each fingertip projects.
 #[test]
 fn every_figure_kind_renders_to_svg_and_png() {
-    let s = tripod();
+    let s = common::tripod();
     let tips = fingertips(&s);
     for item in Show::ALL {
         let show = if item == Show::Hand {
@@ -139,7 +131,7 @@ fn dist_to_segment(q: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
 #[test]
 fn fingertip_markers_land_on_projected_fingertips() {
     use graspkit::plot::draw::Prim;
-    let s = tripod();
+    let s = common::tripod();
     let tips = fingertips(&s);
     let fig = scenario_figure(&s, &options(vec![Show::Hand], View::ALL.to_vec())).unwrap();
     let img = decode_png(&fig.to_png().unwrap());
@@ -302,7 +294,7 @@ fn a_dot_is_drawn_at_its_projected_pixel() {
 
 #[test]
 fn figures_are_deterministic() {
-    let s = tripod();
+    let s = common::tripod();
     let opts = options(Show::ALL.to_vec(), View::ALL.to_vec());
     let a = scenario_figure(&s, &opts).unwrap();
     let b = scenario_figure(&s, &opts).unwrap();
@@ -312,7 +304,7 @@ fn figures_are_deterministic() {
 
 #[test]
 fn views_share_one_scale_and_fit_the_content() {
-    let s = tripod();
+    let s = common::tripod();
     let fig = scenario_figure(&s, &options(Show::defaults(), View::ALL.to_vec())).unwrap();
     let panels = fig.layout();
     assert_eq!(panels.len(), 4);
@@ -338,7 +330,7 @@ fn views_share_one_scale_and_fit_the_content() {
 
 #[test]
 fn synergy_figure_moves_the_hand() {
-    let s = tripod();
+    let s = common::tripod();
     let tips0 = fingertips(&s);
     let opts = PlotOptions {
         show: vec![Show::Synergy],
@@ -377,7 +369,7 @@ fn synergy_figure_moves_the_hand() {
 
 #[test]
 fn planner_object_shapes_are_drawn() {
-    let s = tripod();
+    let s = common::tripod();
     for spec in ["box:40,30,20", "sphere:20", "cylinder:15,40"] {
         let kind = graspkit::object::GraspObject::parse(spec).unwrap().kind;
         let opts = PlotOptions {
@@ -426,7 +418,7 @@ fn bad_names_are_errors_naming_them() {
 
 #[test]
 fn analysis_items_need_their_inputs() {
-    let mut s = tripod();
+    let mut s = common::tripod();
     s.delta_zr = None;
     let e = scenario_figure(&s, &options(vec![Show::Motion], vec![View::Iso]))
         .unwrap_err()
@@ -446,7 +438,7 @@ fn analysis_items_need_their_inputs() {
 fn drawn_results_match_the_analysis() {
     use graspkit::manipulability::{homogeneous_solution, kinematic_manipulability};
     use graspkit::quasistatic::quasistatic_solution;
-    let s = tripod();
+    let s = common::tripod();
     let (model, q) = s.build().unwrap();
     let mut ws = GraspWorkspace::new(&model);
     update(&model, &mut ws, q.as_slice()).unwrap();
@@ -511,7 +503,7 @@ fn drawn_results_match_the_analysis() {
 
 /// The tripod with a soft-finger and a complete contact.
 fn mixed_tripod() -> Scenario {
-    let mut s = tripod();
+    let mut s = common::tripod();
     s.name = "mixed_tripod".into();
     s.contacts[1].kind = graspkit::contact::ContactType::SoftFinger;
     s.contacts[2].kind = graspkit::contact::ContactType::Complete;
@@ -643,7 +635,7 @@ fn contact_types_are_distinguished_and_moments_drawn() {
 fn objective_chooses_the_drawn_optimal_forces() {
     use graspkit::optimize::{ForceObjective, ForceOptimizer, ForceSettings};
     use graspkit::plot::figure::FORCE;
-    let s = tripod();
+    let s = common::tripod();
     let (model, q) = s.build().unwrap();
     let mut ws = GraspWorkspace::new(&model);
     update(&model, &mut ws, q.as_slice()).unwrap();
@@ -706,7 +698,7 @@ fn objective_chooses_the_drawn_optimal_forces() {
 #[test]
 fn given_forces_are_drawn() {
     use graspkit::plot::figure::{FORCE, GIVEN_FORCE};
-    let mut s = tripod();
+    let mut s = common::tripod();
     let tips = fingertips(&s);
     let lambda = s.force.as_ref().unwrap().lambda.clone().unwrap();
     let fig = scenario_figure(
@@ -767,7 +759,7 @@ fn given_forces_are_drawn() {
 fn rotational_manipulability_ellipsoid_is_drawn_distinctly() {
     use graspkit::manipulability::{homogeneous_solution, kinematic_manipulability};
     use graspkit::plot::figure::{ELLIPSOID, ROT_ELLIPSOID};
-    let s = tripod();
+    let s = common::tripod();
     let (model, q) = s.build().unwrap();
     let mut ws = GraspWorkspace::new(&model);
     update(&model, &mut ws, q.as_slice()).unwrap();
@@ -920,7 +912,7 @@ fn occlusion_follows_depth_per_piece() {
 #[test]
 fn object_frame_is_drawn_at_the_centre() {
     use graspkit::plot::draw::{AXIS_X, AXIS_Z};
-    let s = tripod();
+    let s = common::tripod();
     let (model, q) = s.build().unwrap();
     let mut ws = GraspWorkspace::new(&model);
     update(&model, &mut ws, q.as_slice()).unwrap();
@@ -957,7 +949,7 @@ fn object_frame_is_drawn_at_the_centre() {
 #[test]
 fn frames_item_draws_every_joint_frame() {
     use graspkit::plot::draw::{AXIS_X, AXIS_Y, AXIS_Z};
-    let s = tripod();
+    let s = common::tripod();
     let (model, q) = s.build().unwrap();
     let mut ws = GraspWorkspace::new(&model);
     update(&model, &mut ws, q.as_slice()).unwrap();

@@ -2,6 +2,7 @@
 //! closed-form inradius, and a brute-force hull (every hyperplane through six
 //! primitive wrenches that leaves all others on one side) on real grasps.
 
+use crate::common;
 use graspkit::analysis::{update, GraspWorkspace};
 use graspkit::contact::ContactType;
 use graspkit::io::scenario::Scenario;
@@ -150,22 +151,9 @@ fn primitive_wrenches_follow_the_cone_edge_formula() {
     assert!((w[(5, 4)] - 0.05).abs() < 1e-15 && (w[(5, 5)] + 0.05).abs() < 1e-15);
 }
 
-fn tripod() -> (graspkit::grasp::GraspModel, GraspWorkspace) {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/config/scenarios/tripod.json"
-    ))
-    .unwrap();
-    let sc = Scenario::from_json(&text).unwrap();
-    let (model, q) = sc.build().unwrap();
-    let mut ws = GraspWorkspace::new(&model);
-    update(&model, &mut ws, q.as_slice()).unwrap();
-    (model, ws)
-}
-
 #[test]
 fn tripod_epsilon_matches_a_brute_force_hull() {
-    let (model, ws) = tripod();
+    let (model, ws) = common::tripod_analysed();
     for (edges, mu) in [(4, 0.5), (6, 0.8), (5, 1.2)] {
         let s = EpsilonSettings {
             mu,
@@ -205,7 +193,7 @@ fn tripod_epsilon_matches_a_brute_force_hull() {
 
 #[test]
 fn epsilon_grows_with_friction_and_vanishes_without_it() {
-    let (model, ws) = tripod();
+    let (model, ws) = common::tripod_analysed();
     let eps = |mu: f64| {
         ferrari_canny(
             &model,
@@ -229,7 +217,7 @@ fn epsilon_grows_with_friction_and_vanishes_without_it() {
 fn epsilon_is_independent_of_the_length_unit() {
     // The same grasp in mm and in m: with L taken from the grasp, ε is unitless
     // (forces are unit normal forces, torques are divided by L).
-    let (model, ws) = tripod();
+    let (model, ws) = common::tripod_analysed();
     let g = &ws.grasp;
     let kinds: Vec<_> = model.contacts.iter().map(|c| c.kind).collect();
     let s = EpsilonSettings::default();
@@ -258,7 +246,7 @@ fn epsilon_is_independent_of_the_length_unit() {
 
 #[test]
 fn invalid_settings_are_errors_naming_the_parameter() {
-    let (model, ws) = tripod();
+    let (model, ws) = common::tripod_analysed();
     for (s, name) in [
         (
             EpsilonSettings {
@@ -299,21 +287,9 @@ fn reference_grasps_match_a_brute_force_hull() {
     // Every scenario of the reference set (all hands, hard/soft/complete contacts),
     // with s = 4 edges so that the brute force stays small; soft and complete
     // contacts carry torsional edges.
-    let dir = std::env::var_os("GRASPKIT_REFERENCE")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/syngrasp")
-        });
     let mut checked = 0;
     let mut closures = 0;
-    let mut entries: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("reference folder {}: {e}", dir.display()))
-        .filter_map(|e| e.ok())
-        .map(|e| e.path())
-        .filter(|p| p.to_string_lossy().ends_with(".scenario.json"))
-        .collect();
-    entries.sort();
-    for case in entries {
+    for (_, case) in common::reference_cases() {
         let text = std::fs::read_to_string(&case).unwrap();
         let sc = Scenario::from_json(&text).unwrap();
         let Ok((model, q)) = sc.build() else { continue };

@@ -5,6 +5,7 @@
 //! human's up to k, the transformation variant, bad input, and the command line
 //! (`--out` loads as the synergies of a scenario and of the node).
 
+use crate::common;
 use graspkit::io::builtin;
 use graspkit::kinematics::{forward_kinematics, HandData};
 use graspkit::mapping::{
@@ -15,7 +16,6 @@ use graspkit::GraspError;
 use nalgebra::{DMatrix, DVector, Matrix3, Point3, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use std::process::Command;
 
 // The example posture exactly as typed on the command line (π/4, π/3
 // rounded), so that the library and the CLI see the same numbers.
@@ -775,22 +775,15 @@ fn a_two_finger_robot_follows_what_its_points_can_show() {
 
 // ---------------------------------------------------------------- command line
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_graspkit"))
-}
-
-fn temp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("graspkit-mapping-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
 const ROBOT_Q_ARG: &str = "0.7854,1.0472,1.0472,0.7854,1.0472,1.0472,0.7854,1.0472,1.0472";
 
 #[test]
 fn cli_prints_the_mapping_and_writes_a_synergy_file_scenarios_and_the_node_load() {
-    let out_file = temp("mapped.yaml");
-    let out = bin()
+    // One directory: the scenario and the node config name the synergy file
+    // relative to themselves.
+    let dir = common::temp_dir("mapping");
+    let out_file = dir.join("mapped.yaml");
+    let out = common::graspkit()
         .args([
             "map-synergies",
             "--human",
@@ -851,13 +844,17 @@ fn cli_prints_the_mapping_and_writes_a_synergy_file_scenarios_and_the_node_load(
             {"finger": 2, "link": 2, "alpha": 1.0, "type": "hard_finger"}
         ]
     });
-    let scen_path = temp("mapped_scenario.json");
+    let scen_path = dir.join("mapped_scenario.json");
     std::fs::write(&scen_path, scenario.to_string()).unwrap();
     let s = graspkit::io::scenario::Scenario::from_path(&scen_path).unwrap();
     let (model, _) = s.build().unwrap();
     assert_eq!(model.nz(), 15);
     assert_eq!(model.synergies.s(), &m.s_r);
-    let out = bin().arg("analyze").arg(&scen_path).output().unwrap();
+    let out = common::graspkit()
+        .arg("analyze")
+        .arg(&scen_path)
+        .output()
+        .unwrap();
     assert!(
         out.status.success(),
         "{}",
@@ -875,7 +872,7 @@ fn cli_prints_the_mapping_and_writes_a_synergy_file_scenarios_and_the_node_load(
         .replace("finger: thumb, link: 3", "finger: finger0, link: 2")
         .replace("finger: index, link: 3", "finger: finger1, link: 2")
         .replace("finger: middle, link: 3", "finger: finger2, link: 2");
-    let cfg_path = temp("node.yaml");
+    let cfg_path = dir.join("node.yaml");
     std::fs::write(&cfg_path, &cfg_text).unwrap();
     let cfg = graspkit::io::node_config::NodeConfig::from_path(&cfg_path).unwrap();
     assert!(matches!(
@@ -899,8 +896,8 @@ fn cli_prints_the_mapping_and_writes_a_synergy_file_scenarios_and_the_node_load(
     assert!(e.to_string().contains("hand `modular`"), "{e}");
 
     // The transformation method and JSON output.
-    let json_file = temp("mapped.json");
-    let out = bin()
+    let json_file = dir.join("mapped.json");
+    let out = common::graspkit()
         .args([
             "map-synergies",
             "--robot",
@@ -1003,7 +1000,11 @@ fn cli_bad_input_exits_2_naming_the_flag() {
         ),
     ];
     for (args, expected) in cases {
-        let out = bin().arg("map-synergies").args(*args).output().unwrap();
+        let out = common::graspkit()
+            .arg("map-synergies")
+            .args(*args)
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(

@@ -14,6 +14,7 @@
 //!   that of SynGrasp's own procedure (its barrier cost V(y) minimised by a
 //!   Nelder–Mead written here).
 
+use crate::common;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -33,7 +34,6 @@ use graspkit::synergy::Synergies;
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use std::path::PathBuf;
 
 const HANDS: [&str; 6] = [
     "paradigmatic",
@@ -50,45 +50,17 @@ const OBJECTIVES: [ForceObjective; 3] = [
     ForceObjective::MinTorque,
 ];
 
-fn reference_dir() -> PathBuf {
-    if let Ok(dir) = std::env::var("GRASPKIT_REFERENCE") {
-        return PathBuf::from(dir);
-    }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/syngrasp")
-}
-
 fn reference_scenarios() -> Vec<(String, Scenario)> {
-    let dir = reference_dir();
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("reference cases at {}: {e}", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.to_string_lossy().ends_with(".scenario.json"))
-        .collect();
-    paths.sort();
+    let cases = common::reference_cases();
     assert!(
-        paths.len() >= 10,
+        cases.len() >= 10,
         "too few reference cases in {}",
-        dir.display()
+        common::reference_dir().display()
     );
-    paths
+    cases
         .into_iter()
-        .map(|p| {
-            let name = p
-                .file_name()
-                .unwrap()
-                .to_string_lossy()
-                .replace(".scenario.json", "");
-            (name, Scenario::from_path(&p).unwrap())
-        })
+        .map(|(name, p)| (name, Scenario::from_path(&p).unwrap()))
         .collect()
-}
-
-fn tripod() -> Scenario {
-    reference_scenarios()
-        .into_iter()
-        .find(|(n, _)| n == "paradigmatic_tripod_santello4")
-        .expect("tripod reference case")
-        .1
 }
 
 fn analysed(model: &GraspModel, q: &[f64]) -> Option<GraspWorkspace> {
@@ -762,12 +734,6 @@ fn random_grasps_of_all_six_hands() {
     assert!(optimal >= 40, "only {optimal} optimal solves");
 }
 
-fn tripod_setup() -> (GraspModel, GraspWorkspace) {
-    let (model, q) = tripod().build().unwrap();
-    let ws = analysed(&model, q.as_slice()).unwrap();
-    (model, ws)
-}
-
 fn tripod_settings(objective: ForceObjective) -> ForceSettings {
     ForceSettingsBuilder::default()
         .objective(objective)
@@ -780,7 +746,7 @@ fn tripod_settings(objective: ForceObjective) -> ForceSettings {
 
 #[test]
 fn fmax_too_small_for_the_load_is_infeasible_and_names_max_force() {
-    let (model, ws) = tripod_setup();
+    let (model, ws) = common::tripod_analysed();
     // 100 N along z: three contacts of at most 30 N cannot carry it.
     let w = [0.0, 0.0, 100.0, 0.0, 0.0, 0.0];
     for objective in OBJECTIVES {
@@ -810,7 +776,7 @@ fn fmax_too_small_for_the_load_is_infeasible_and_names_max_force() {
 
 #[test]
 fn frictionless_contacts_under_a_moment_are_infeasible_and_name_the_cones() {
-    let (model, ws) = tripod_setup();
+    let (model, ws) = common::tripod_analysed();
     // The normals meet at the object centre: without friction no moment about it.
     let w = [0.0, 0.0, 0.0, 0.0, 0.0, 50.0];
     for objective in OBJECTIVES {
@@ -839,7 +805,7 @@ fn frictionless_contacts_under_a_moment_are_infeasible_and_name_the_cones() {
 
 #[test]
 fn bad_input_is_a_typed_error_naming_the_field() {
-    let (model, ws) = tripod_setup();
+    let (model, ws) = common::tripod_analysed();
     let field =
         |r: Result<ForceSettings, OptimizeError>| r.unwrap_err().field().unwrap().to_string();
     assert_eq!(
@@ -898,7 +864,7 @@ fn bad_input_is_a_typed_error_naming_the_field() {
         Some("w[2]")
     );
     // A workspace of another grasp.
-    let mut other = tripod();
+    let mut other = common::tripod();
     other.force = None;
     other.contacts.truncate(2);
     other.contacts.push(other.contacts[0].clone());
@@ -912,7 +878,7 @@ fn bad_input_is_a_typed_error_naming_the_field() {
         Err(OptimizeError::ModelMismatch(_))
     ));
     // A model of the same size with other contact types.
-    let mut soft = tripod();
+    let mut soft = common::tripod();
     soft.force = None;
     for c in &mut soft.contacts {
         c.kind = ContactType::Complete;
@@ -925,7 +891,7 @@ fn bad_input_is_a_typed_error_naming_the_field() {
         Err(OptimizeError::ModelMismatch(_))
     ));
     // A singular grasp is an error, not a status of the force problem.
-    let mut two = tripod();
+    let mut two = common::tripod();
     two.force = None;
     two.contacts.truncate(2);
     let (m4, q4) = two.build().unwrap();
@@ -945,7 +911,7 @@ fn bad_input_is_a_typed_error_naming_the_field() {
 
 #[test]
 fn the_pattern_is_built_once_and_data_updates_track_the_configuration() {
-    let (model, q) = tripod().build().unwrap();
+    let (model, q) = common::tripod().build().unwrap();
     let mut ws = GraspWorkspace::new(&model);
     let s = tripod_settings(ForceObjective::Margin);
     let mut opt = ForceOptimizer::new(&model, s.clone()).unwrap();
@@ -1137,7 +1103,7 @@ fn margin_of(lambda: &[f64], normals: &[Vector3<f64>], mu: f64) -> f64 {
 
 #[test]
 fn tripod_margin_optimum_beats_syngrasp_fminsearch() {
-    let (model, ws) = tripod_setup();
+    let (model, ws) = common::tripod_analysed();
     let s = tripod_settings(ForceObjective::Margin);
     let mut opt = ForceOptimizer::new(&model, s.clone()).unwrap();
     let w = [0.0; 6];
@@ -1255,7 +1221,7 @@ fn a_change_of_internal_force_dimension_rebuilds_the_problem() {
 fn data_updates_stay_exact_when_the_load_changes_by_orders_of_magnitude() {
     // clarabel keeps the equilibration of the first data it was set up with; the
     // later solves must still be as exact as a fresh set-up.
-    let (model, ws) = tripod_setup();
+    let (model, ws) = common::tripod_analysed();
     let s = ForceSettings {
         fmax: 300.0,
         ..tripod_settings(ForceObjective::Margin)
@@ -1285,7 +1251,7 @@ fn data_updates_stay_exact_when_the_load_changes_by_orders_of_magnitude() {
 
 #[test]
 fn an_iteration_limit_is_a_numerical_failure_without_nan() {
-    let (model, ws) = tripod_setup();
+    let (model, ws) = common::tripod_analysed();
     let s = ForceSettingsBuilder::default().max_iter(2).build().unwrap();
     let mut opt = ForceOptimizer::new(&model, s).unwrap();
     let sol = opt

@@ -4,6 +4,7 @@
 //! handle it; the scenario form `{"palm": [x, y, z], "type": …}` reaches it
 //! through `graspkit analyze`.
 
+use crate::common;
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
 use graspkit::contact::{Contact, ContactSite, ContactType};
 use graspkit::error::GraspError;
@@ -15,8 +16,6 @@ use graspkit::io::scenario::Scenario;
 use graspkit::optimize::{optimize_forces, ForceObjective, ForceSettingsBuilder};
 use graspkit::wrench_space::{ferrari_canny, EpsilonSettings, TorqueScale};
 use nalgebra::{DMatrix, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use std::io::Write;
-use std::process::Command;
 
 /// A point on the paradigmatic hand's palm (hand frame, mm): between the index
 /// and middle finger bases (y = 73) and the wrist, on the palm's face (z = 0).
@@ -25,13 +24,7 @@ const PALM: [f64; 3] = [-16.0, 45.0, 0.0];
 /// The tripod of the reference case (thumb, index, middle fingertips) plus a
 /// palm contact, at the Santello mean posture with four synergies.
 fn tripod_with_palm(kind: ContactType, kc: Stiffness) -> (GraspModel, Vec<f64>) {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/config/scenarios/tripod.json"
-    ))
-    .unwrap();
-    let scenario = Scenario::from_json(&text).unwrap();
-    let (base, q) = scenario.build().unwrap();
+    let (base, q) = common::tripod().build().unwrap();
     let mut contacts = base.contacts.clone();
     contacts.push(Contact::on_palm(Point3::from(PALM), kind));
     let model = GraspModel::new(
@@ -195,14 +188,7 @@ fn quasistatic_maps_with_a_palm_contact_are_finite_and_consistent() {
         assert!((g.columns(9, 3).transpose() * u).amax() < 1e-9 * qs.v.amax());
     }
     // The palm contact makes the grasp stiffer than the fingertips alone.
-    let (base, _) = {
-        let text = std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/config/scenarios/tripod.json"
-        ))
-        .unwrap();
-        Scenario::from_json(&text).unwrap().build().unwrap()
-    };
+    let (base, _) = common::tripod().build().unwrap();
     let mut wb = GraspWorkspace::new(&base);
     update(&base, &mut wb, &q).unwrap();
     assert_eq!(wb.subspaces.internal_forces_dim(), 3);
@@ -363,42 +349,15 @@ fn bad_palm_contacts_are_rejected_naming_the_field() {
 }
 
 fn analyze(scenario: &serde_json::Value) -> (i32, String, String) {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let path = std::env::temp_dir().join(format!(
-        "graspkit-palm-{}-{}.json",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    std::fs::File::create(&path)
-        .unwrap()
-        .write_all(scenario.to_string().as_bytes())
-        .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_graspkit"))
-        .arg("analyze")
-        .arg(&path)
-        .output()
-        .unwrap();
+    let path = common::write_temp("palm.json", scenario.to_string());
+    let out = common::output(common::graspkit().arg("analyze").arg(&path));
     let _ = std::fs::remove_file(&path);
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn tripod_json() -> serde_json::Value {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/config/scenarios/tripod.json"
-    ))
-    .unwrap();
-    serde_json::from_str(&text).unwrap()
+    out
 }
 
 #[test]
 fn analyze_reports_a_scenario_with_a_palm_contact() {
-    let mut s = tripod_json();
+    let mut s = common::tripod_json();
     s["contacts"]
         .as_array_mut()
         .unwrap()
@@ -434,7 +393,7 @@ fn analyze_reports_a_scenario_with_a_palm_contact() {
 
 #[test]
 fn scenario_palm_entries_are_checked() {
-    let mut s = tripod_json();
+    let mut s = common::tripod_json();
     s["contacts"][2] = serde_json::json!({"palm": PALM, "finger": 1, "type": "hard_finger"});
     let (code, _, err) = analyze(&s);
     assert_eq!(code, 2, "{err}");
@@ -465,7 +424,7 @@ fn plot_marks_the_palm_contact_at_its_point_and_graspkit_plot_draws_it() {
     use graspkit::plot::figure::{scenario_figure, PALM_CONTACT};
     use graspkit::plot::scene::{Layer, Shape};
     use graspkit::plot::PlotOptions;
-    let mut s = tripod_json();
+    let mut s = common::tripod_json();
     s["contacts"]
         .as_array_mut()
         .unwrap()
@@ -499,10 +458,9 @@ fn plot_marks_the_palm_contact_at_its_point_and_graspkit_plot_draws_it() {
         .iter()
         .any(|e| e.label.starts_with("soft-finger contacts")));
     // Through the binary.
-    let path = std::env::temp_dir().join(format!("graspkit-palm-plot-{}.json", std::process::id()));
-    std::fs::write(&path, s.to_string()).unwrap();
+    let path = common::write_temp("palm-plot.json", s.to_string());
     let svg = path.with_extension("svg");
-    let out = Command::new(env!("CARGO_BIN_EXE_graspkit"))
+    let out = common::graspkit()
         .arg("plot")
         .arg(&path)
         .arg("--out")

@@ -2,6 +2,7 @@
 //! ranking in each metric's direction, reproducibility, force-closure grasps of a
 //! cube, a sphere and a cylinder, and clear errors for bad input.
 
+use crate::common;
 use graspkit::io::builtin;
 use graspkit::io::plan::open_configuration;
 use graspkit::kinematics::{forward_kinematics, HandData};
@@ -209,16 +210,10 @@ fn cube_obj() -> String {
     s
 }
 
-fn temp(name: &str, text: &str) -> std::path::PathBuf {
-    let p = std::env::temp_dir().join(format!("graspkit-planner-{}-{name}", std::process::id()));
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
 #[test]
 fn meshes_and_object_files_plan_like_the_primitive() {
     let hand = builtin::hand("three_fingered").unwrap();
-    let obj = temp("cube.obj", &cube_obj());
+    let obj = common::write_temp("cube.obj", cube_obj());
     // The same cube as ASCII STL.
     let mut stl = String::from("solid cube\n");
     let v: Vec<[f64; 3]> = cube_obj()
@@ -241,15 +236,15 @@ fn meshes_and_object_files_plan_like_the_primitive() {
         stl += "endloop\nendfacet\n";
     }
     stl += "endsolid cube\n";
-    let stl = temp("cube.stl", &stl);
-    let yaml = temp(
+    let stl = common::write_temp("cube.stl", &stl);
+    let yaml = common::write_temp(
         "cube.yaml",
-        &format!(
+        format!(
             "shape: mesh\nmesh: {}\nconvex: true\nposition: [0, 0, 0]\n",
             obj.file_name().unwrap().to_string_lossy()
         ),
     );
-    let prim = temp("box.json", r#"{"shape": "box", "size": [50, 50, 50]}"#);
+    let prim = common::write_temp("box.json", r#"{"shape": "box", "size": [50, 50, 50]}"#);
     for arg in [&obj, &stl, &yaml, &prim] {
         let o = GraspObject::from_arg(arg.to_str().unwrap()).unwrap();
         assert!(
@@ -284,14 +279,14 @@ fn meshes_and_object_files_plan_like_the_primitive() {
 
 #[test]
 fn bad_meshes_and_object_files_are_clear_errors() {
-    let missing = std::env::temp_dir().join("graspkit-no-such-mesh.stl");
-    let garbage = temp("garbage.obj", "this is not an obj file\nv 1 2\n");
-    let flat = temp(
+    let missing = common::temp_path("no-such-mesh.stl");
+    let garbage = common::write_temp("garbage.obj", "this is not an obj file\nv 1 2\n");
+    let flat = common::write_temp(
         "flat.obj",
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n",
     );
-    let unknown = temp("thing.yaml", "shape: torus\nradius: 3\n");
-    let typo = temp("typo.yaml", "shape: box\nsise: [1, 2, 3]\n");
+    let unknown = common::write_temp("thing.yaml", "shape: torus\nradius: 3\n");
+    let typo = common::write_temp("typo.yaml", "shape: box\nsise: [1, 2, 3]\n");
     for (arg, needle) in [
         (missing.to_str().unwrap().to_string(), "cannot open"),
         (garbage.to_str().unwrap().to_string(), "mesh"),
@@ -304,9 +299,9 @@ fn bad_meshes_and_object_files_are_clear_errors() {
         let err = GraspObject::from_arg(&arg).unwrap_err().to_string();
         assert!(err.contains(needle), "{arg}: {err}");
     }
-    let flat_yaml = temp(
+    let flat_yaml = common::write_temp(
         "flat.yaml",
-        &format!(
+        format!(
             "shape: mesh\nmesh: {}\nconvex: true\n",
             flat.file_name().unwrap().to_string_lossy()
         ),

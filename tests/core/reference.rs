@@ -4,19 +4,13 @@
 //! each reference matrix (min 1). Subspaces are compared as subspaces (projectors;
 //! images through the basis change), per the reference README.
 
+use crate::common;
 use graspkit::io::report::analyze;
 use graspkit::io::scenario::Scenario;
 use nalgebra::DMatrix;
 use serde_json::Value;
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
-
-fn reference_dir() -> PathBuf {
-    if let Ok(dir) = std::env::var("GRASPKIT_REFERENCE") {
-        return PathBuf::from(dir);
-    }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/syngrasp")
-}
+use std::path::Path;
 
 fn to_matrix(v: &Value) -> DMatrix<f64> {
     match v {
@@ -182,27 +176,15 @@ fn compare_case(name: &str, ours: &Value, expected: &Value) -> Vec<String> {
 
 #[test]
 fn every_reference_case_matches_syngrasp() {
-    let dir = reference_dir();
-    let mut cases: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("reference folder {} not readable: {e}", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.to_string_lossy().ends_with(".scenario.json"))
-        .collect();
-    cases.sort();
+    let dir = common::reference_dir();
+    let cases = common::reference_cases();
     assert!(!cases.is_empty(), "no reference cases in {}", dir.display());
     let mut failures = Vec::new();
-    for path in &cases {
-        let name = path
-            .file_name()
-            .unwrap()
-            .to_string_lossy()
-            .replace(".scenario.json", "");
-        let expected_path = path.with_file_name(format!("{name}.expected.json"));
-        let expected: Value =
-            serde_json::from_str(&std::fs::read_to_string(&expected_path).unwrap()).unwrap();
+    for (name, path) in &cases {
+        let expected = common::reference_expected(name);
         let scenario = Scenario::from_path(path).unwrap();
         match analyze(&scenario) {
-            Ok(report) => failures.extend(compare_case(&name, &report, &expected)),
+            Ok(report) => failures.extend(compare_case(name, &report, &expected)),
             Err(e) => failures.push(format!("{name}: analysis failed: {e}")),
         }
     }
@@ -232,7 +214,7 @@ fn entries(dir: &Path) -> BTreeSet<String> {
 /// noticed. Without it there is nothing to compare (a plain clone).
 #[test]
 fn reference_copy_equals_shared_reference() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(common::ROOT);
     let shared = root.join("../shared/reference");
     if !shared.is_dir() {
         println!(

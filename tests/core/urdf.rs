@@ -2,6 +2,7 @@
 //! G, J, K), chain discovery, arbitrary axes against finite differences, geometry,
 //! and the documented errors.
 
+use crate::common;
 use graspkit::analysis::{update, GraspWorkspace};
 use graspkit::contact::{Contact, ContactType};
 use graspkit::error::{GraspError, UrdfError};
@@ -147,8 +148,7 @@ fn urdf_three_fingered_matches_dh_in_metres() {
 
 #[test]
 fn urdf_three_fingered_matches_dh_in_millimetres() {
-    let dir = std::env::temp_dir().join(format!("graspkit-urdf-mm-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("urdf-mm");
     let desc = dir.join("hand.yaml");
     std::fs::write(
         &desc,
@@ -590,8 +590,7 @@ fn bad_joints_and_trees_are_named() {
 
 #[test]
 fn description_file_errors_name_the_file() {
-    let dir = std::env::temp_dir().join(format!("graspkit-urdf-desc-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("urdf-desc");
     let desc = dir.join("hand.yaml");
     std::fs::write(
         &desc,
@@ -623,12 +622,8 @@ fn description_file_errors_name_the_file() {
 }
 
 fn analyze(scenario: &serde_json::Value, tag: &str) -> serde_json::Value {
-    let path = std::env::temp_dir().join(format!(
-        "graspkit-urdf-cli-{}-{tag}.json",
-        std::process::id()
-    ));
-    std::fs::write(&path, scenario.to_string()).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_graspkit"))
+    let path = common::write_temp(&format!("urdf-cli-{tag}.json"), scenario.to_string());
+    let out = common::graspkit()
         .arg("analyze")
         .arg(&path)
         .output()
@@ -677,8 +672,7 @@ fn cli_analyze_runs_a_scenario_with_the_urdf_hand() {
         1e-9,
     );
     // In millimetres, G, J and K equal the DH hand's.
-    let dir = std::env::temp_dir().join(format!("graspkit-urdf-cli-mm-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("urdf-cli-mm");
     let desc = dir.join("hand_mm.yaml");
     std::fs::write(
         &desc,
@@ -695,8 +689,7 @@ fn cli_analyze_runs_a_scenario_with_the_urdf_hand() {
 
 #[test]
 fn cli_reports_a_missing_tip() {
-    let dir = std::env::temp_dir().join(format!("graspkit-urdf-cli-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("urdf-cli-bad");
     let desc = dir.join("bad.yaml");
     std::fs::write(
         &desc,
@@ -709,7 +702,7 @@ fn cli_reports_a_missing_tip() {
     });
     let path = dir.join("s.json");
     std::fs::write(&path, scenario.to_string()).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_graspkit"))
+    let out = common::graspkit()
         .arg("analyze")
         .arg(&path)
         .output()

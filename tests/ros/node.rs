@@ -4,11 +4,11 @@
 //!
 //! Fails (never skips) when the venv cannot be made, for example without network.
 
+use crate::common::{self, ROOT};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 /// Bound of the whole pytest run (the suite takes about 40 s here).
 const PYTEST_TIMEOUT: Duration = Duration::from_secs(300);
 
@@ -75,8 +75,7 @@ fn rclpy_suite() {
 /// message naming the field, and exit status 2.
 #[test]
 fn bad_config_and_domain_are_reported() {
-    let dir = std::env::temp_dir().join(format!("graspkit-node-cfg-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("node-cfg");
     let default = std::fs::read_to_string(Path::new(ROOT).join("config/node.yaml")).unwrap();
     let cases = [
         (
@@ -108,7 +107,7 @@ fn bad_config_and_domain_are_reported() {
     for (i, (text, expected)) in cases.iter().enumerate() {
         let path = dir.join(format!("case{i}.yaml"));
         std::fs::write(&path, text).unwrap();
-        let out = Command::new(env!("CARGO_BIN_EXE_graspkit"))
+        let out = common::graspkit()
             .args(["node", "--config"])
             .arg(&path)
             .env("ROS_DOMAIN_ID", "150")
@@ -121,7 +120,7 @@ fn bad_config_and_domain_are_reported() {
             "case {i}: expected `{expected}` in: {stderr}"
         );
     }
-    let out = Command::new(env!("CARGO_BIN_EXE_graspkit"))
+    let out = common::graspkit()
         .args(["node"])
         .env("ROS_DOMAIN_ID", "999")
         .output()

@@ -2,43 +2,18 @@
 //! replays with the changes applied at their recorded time, checked as the node
 //! checks them (a refused value is reported, another node's event is ignored).
 
+use crate::common;
 use graspkit::io::node_config::NodeConfig;
 use graspkit::node::msgs::*;
 use graspkit::node::params::{ParamChange, ParameterEvent, PARAMETER_EVENT_TYPE};
 use graspkit::record::replay::{replay, ReplayOptions, ReplaySummary};
 use graspkit::record::{decode_cdr, read_messages, Recorder, RecorderOptions};
 use std::io::Cursor;
-use std::path::PathBuf;
 
 fn config() -> NodeConfig {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/ros/node_test.yaml");
-    let mut c = NodeConfig::from_path(&path).unwrap();
+    let mut c = common::node_test_config();
     c.markers = false;
     c
-}
-
-fn tripod() -> HandContactArray {
-    HandContactArray {
-        header: Header {
-            stamp: Time {
-                sec: 1000,
-                nanosec: 0,
-            },
-            frame_id: "hand".into(),
-        },
-        contacts: ["thumb", "index", "middle"]
-            .iter()
-            .map(|f| HandContact {
-                finger: (*f).into(),
-                link: 3,
-                alpha: 1.0,
-                kind: HandContact::HARD_FINGER,
-                friction: 0.0,
-            })
-            .collect(),
-        has_object_center: false,
-        object_center: Point::default(),
-    }
 }
 
 const T0: u64 = 1_000_000_000_000;
@@ -84,7 +59,7 @@ fn recording(with_events: bool) -> Vec<u8> {
     let pe = r
         .channel("/parameter_events", PARAMETER_EVENT_TYPE)
         .unwrap();
-    r.write(ct, T0, T0, &tripod()).unwrap();
+    r.write(ct, T0, T0, &common::tripod_contacts()).unwrap();
     let q = graspkit::io::builtin::synergies("santello").unwrap().q0;
     let names: Vec<String> = ["thumb", "index", "middle", "ring", "little"]
         .iter()
@@ -137,8 +112,7 @@ fn replay_prefetch(
     name: &str,
     prefetch: usize,
 ) -> (ReplaySummary, Vec<u8>) {
-    let dir = std::env::temp_dir().join(format!("graspkit-params-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir(&format!("params-{name}"));
     let inp = dir.join("in.mcap");
     let out = dir.join("out.mcap");
     std::fs::write(&inp, input).unwrap();

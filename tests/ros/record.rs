@@ -2,6 +2,7 @@
 //! corrupted files (a seeded mutation test bounded in count), replay determinism and
 //! rate limits on recorded time.
 
+use crate::common;
 use graspkit::io::node_config::NodeConfig;
 use graspkit::node::msgs::*;
 use graspkit::record::replay::{replay, ReplayOptions};
@@ -19,35 +20,6 @@ fn joint_names() -> Vec<String> {
         .collect()
 }
 
-fn config() -> NodeConfig {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/ros/node_test.yaml");
-    NodeConfig::from_path(&path).unwrap()
-}
-
-fn tripod() -> HandContactArray {
-    HandContactArray {
-        header: Header {
-            stamp: Time {
-                sec: 1000,
-                nanosec: 0,
-            },
-            frame_id: "hand".into(),
-        },
-        contacts: ["thumb", "index", "middle"]
-            .iter()
-            .map(|f| HandContact {
-                finger: (*f).into(),
-                link: 3,
-                alpha: 1.0,
-                kind: HandContact::HARD_FINGER,
-                friction: 0.0,
-            })
-            .collect(),
-        has_object_center: false,
-        object_center: Point::default(),
-    }
-}
-
 /// The tripod grasp posture (config/scenarios/tripod.json: the Santello mean).
 fn tripod_q() -> Vec<f64> {
     graspkit::io::builtin::synergies("santello").unwrap().q0
@@ -62,7 +34,7 @@ fn recording(n: usize, hz: f64, options: RecorderOptions) -> Vec<u8> {
         .channel("/grasp/contacts", HandContactArray::TYPE)
         .unwrap();
     let t0 = 1_000_000_000_000u64;
-    r.write(ct, t0, t0, &tripod()).unwrap();
+    r.write(ct, t0, t0, &common::tripod_contacts()).unwrap();
     let q = tripod_q();
     let names = joint_names();
     for k in 0..n {
@@ -181,9 +153,8 @@ fn seeded_mutations_never_panic() {
     let totals: Vec<u64> = bases.iter().map(|b| log_times(b).1.len() as u64).collect();
     assert!(log_times(&bases[2]).0.partial_chunk_messages > 0);
     let mut rng = rand::rngs::StdRng::seed_from_u64(0x6d636170);
-    let dir = std::env::temp_dir().join(format!("graspkit-mutations-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cfg = config();
+    let dir = common::temp_dir("mutations");
+    let cfg = common::node_test_config();
     for case in 0..400 {
         let which = (case / 5) % bases.len();
         let mut m = bases[which].clone();
@@ -276,8 +247,7 @@ fn replay_with(
     name: &str,
     prefetch: usize,
 ) -> (graspkit::record::replay::ReplaySummary, Vec<u8>) {
-    let dir = std::env::temp_dir().join(format!("graspkit-replay-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir(&format!("replay-{name}"));
     let inp = dir.join("in.mcap");
     let out = dir.join("out.mcap");
     std::fs::write(&inp, input).unwrap();
@@ -300,7 +270,7 @@ fn replay_with(
 
 #[test]
 fn replay_is_deterministic_and_analyses_every_joint_state() {
-    let cfg = config();
+    let cfg = common::node_test_config();
     let input = recording(100, 200.0, small_chunks());
     let (a, out_a) = replay_to(&input, &cfg, "a");
     let (b, out_b) = replay_to(&input, &cfg, "b");
@@ -328,7 +298,7 @@ fn mixed_recording() -> Vec<u8> {
         .unwrap();
     let t0 = 1_000_000_000_000u64;
     let mut t = t0;
-    r.write(ct, t, t, &tripod()).unwrap();
+    r.write(ct, t, t, &common::tripod_contacts()).unwrap();
     let q = tripod_q();
     let names = joint_names();
     let joint_state = |t: u64, names: Vec<String>, position: Vec<f64>| JointState {
@@ -347,7 +317,7 @@ fn mixed_recording() -> Vec<u8> {
         r.write(js, t, t, &msg).unwrap();
     }
     t += 1_000_000;
-    let mut four = tripod();
+    let mut four = common::tripod_contacts();
     four.contacts.push(HandContact {
         finger: "ring".into(),
         ..four.contacts[0].clone()
@@ -366,7 +336,7 @@ fn mixed_recording() -> Vec<u8> {
         r.write(js, t, t, &joint_state(t, thumb, position)).unwrap();
     }
     t += 1_000_000;
-    r.write(ct, t, t, &tripod()).unwrap();
+    r.write(ct, t, t, &common::tripod_contacts()).unwrap();
     for k in 0..30 {
         t += 2_000_000;
         let msg = joint_state(
@@ -385,7 +355,7 @@ fn analysis_on_a_second_thread_gives_the_same_states() {
     // Without and with coalesced updates (max_rate_hz 100 against joint states every
     // 2 ms: most analyses done ahead are never asked for).
     for max_rate_hz in [0.0, 100.0] {
-        let mut cfg = config();
+        let mut cfg = common::node_test_config();
         cfg.max_rate_hz = max_rate_hz;
         let (one, out_one) = replay_with(&input, &cfg, &format!("one-{max_rate_hz}"), 0);
         assert_eq!(one.prefetch.queued, 0);
@@ -423,7 +393,7 @@ fn analysis_on_a_second_thread_gives_the_same_states() {
 fn rate_limits_use_recorded_time() {
     // 1 kHz joint states for 0.5 s of recorded time, forces at most 100 Hz, ε 10 Hz:
     // replayed in far less than 0.5 s, the solves follow the recorded clock.
-    let mut cfg = config();
+    let mut cfg = common::node_test_config();
     cfg.forces.max_rate_hz = 100.0;
     let input = recording(500, 1000.0, small_chunks());
     let (s, out) = replay_to(&input, &cfg, "rate");
@@ -443,9 +413,8 @@ fn rate_limits_use_recorded_time() {
 
 #[test]
 fn recorded_config_is_in_the_metadata() {
-    let cfg = config();
-    let dir = std::env::temp_dir().join(format!("graspkit-meta-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = common::node_test_config();
+    let dir = common::temp_dir("meta");
     let inp = dir.join("in.mcap");
     std::fs::write(&inp, recording(3, 100.0, small_chunks())).unwrap();
     let out = dir.join("out.mcap");
@@ -667,7 +636,7 @@ fn chunked_recording(n: u64, chunk_size: u64) -> (Vec<u8>, Vec<u64>) {
         .unwrap();
     let js = r.channel("/joint_states", JointState::TYPE).unwrap();
     let t0 = 1_000_000_000_000u64 - 1;
-    r.write(ct, t0, t0, &tripod()).unwrap();
+    r.write(ct, t0, t0, &common::tripod_contacts()).unwrap();
     let mut times = vec![t0];
     let mut rng = rand::rngs::StdRng::seed_from_u64(11);
     for k in 0..n {

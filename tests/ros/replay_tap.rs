@@ -3,6 +3,7 @@
 //! it is produced, at the recorded log time scaled by the rate, and the same results
 //! as an unpaced replay.
 
+use crate::common;
 use graspkit::io::node_config::NodeConfig;
 use graspkit::node::core::{Clock, OutputSink};
 use graspkit::node::msgs::*;
@@ -237,8 +238,7 @@ fn coalesced_updates_are_paced_at_their_slot_time() {
 #[test]
 fn a_stop_ends_the_replay_with_a_finished_output_and_a_count() {
     let (path, cfg) = bag();
-    let dir = std::env::temp_dir().join(format!("graspkit-replay-stop-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("replay-stop");
     let out = dir.join("out.mcap");
     let flag = Arc::new(AtomicBool::new(false));
     let mut tap = RecordingTap {
