@@ -1,0 +1,160 @@
+//! `graspkit plan`: a JSON plan, best first, every metric per grasp; bad input
+//! exits with status 2 and a message naming the problem.
+
+use crate::common;
+
+fn plan(args: &[&str]) -> (i32, String, String) {
+    common::output(common::graspkit().arg("plan").args(args))
+}
+
+#[test]
+fn plan_prints_ranked_grasps_with_every_metric() {
+    let (code, out, err) = plan(&[
+        "--hand",
+        "three_fingered",
+        "--object",
+        "box:50,50,50",
+        "--samples",
+        "12",
+        "--metric",
+        "uot",
+        "--seed",
+        "7",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["metric"], "uniformity");
+    assert_eq!(v["larger_is_better"], false);
+    let grasps = v["grasps"].as_array().unwrap();
+    assert!(!grasps.is_empty());
+    assert_eq!(v["best_index"], grasps[0]["index"]);
+    let uot: Vec<f64> = grasps
+        .iter()
+        .map(|g| g["metrics"]["uniformity"].as_f64().unwrap())
+        .collect();
+    assert!(uot.windows(2).all(|w| w[0] <= w[1]), "{uot:?}");
+    for key in [
+        "min_singular_value",
+        "isotropy",
+        "ellipsoid_volume",
+        "dist_singular",
+        "uniformity",
+        "epsilon",
+    ] {
+        assert!(grasps[0]["metrics"][key].is_number(), "{key}");
+    }
+    // The force margin is a number, or null when no squeeze is feasible.
+    assert!(grasps.iter().all(|g| {
+        let m = &g["metrics"]["force_margin"];
+        m.is_null() || m.is_number()
+    }));
+    assert_eq!(grasps[0]["q"].as_array().unwrap().len(), 8);
+    assert!(grasps[0]["contacts"].as_array().unwrap().len() >= 2);
+}
+
+#[test]
+fn plan_writes_the_file_given_by_out() {
+    let path = common::temp_path("plan.json");
+    let (code, out, err) = plan(&[
+        "--hand",
+        "three_fingered",
+        "--object",
+        "sphere:40",
+        "--samples",
+        "4",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.is_empty());
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(v["samples"], 4);
+}
+
+#[test]
+fn bad_plan_input_exits_2_with_a_message() {
+    for (args, needle) in [
+        (
+            vec!["--hand", "three_fingered", "--object", "torus:3"],
+            "unknown shape `torus`",
+        ),
+        (
+            vec!["--hand", "three_fingered", "--object", "box:50,0,50"],
+            "size[1]",
+        ),
+        (
+            vec!["--hand", "nohand", "--object", "box:50,50,50"],
+            "nohand",
+        ),
+        (
+            vec![
+                "--hand",
+                "three_fingered",
+                "--object",
+                "box:5,5,5",
+                "--metric",
+                "best",
+            ],
+            "unknown metric `best`",
+        ),
+        (
+            vec![
+                "--hand",
+                "three_fingered",
+                "--object",
+                "box:5,5,5",
+                "--samples",
+                "0",
+            ],
+            "samples",
+        ),
+    ] {
+        let (code, _, err) = plan(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn plan_draws_the_best_grasp_with_figure() {
+    let png = common::temp_path("plan-best.png");
+    let svg = common::temp_path("plan-best.svg");
+    for path in [&png, &svg] {
+        let (code, _, err) = plan(&[
+            "--hand",
+            "three_fingered",
+            "--object",
+            "cylinder:20,80",
+            "--samples",
+            "8",
+            "--figure",
+            path.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+    }
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(bytes.len() > 10_000, "PNG of {} bytes", bytes.len());
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.starts_with("<svg") && text.contains("best grasp"),
+        "{}",
+        &text[..80]
+    );
+    let _ = std::fs::remove_file(&png);
+    let _ = std::fs::remove_file(&svg);
+    let (code, _, err) = plan(&[
+        "--hand",
+        "three_fingered",
+        "--object",
+        "box:50,50,50",
+        "--samples",
+        "2",
+        "--figure",
+        "best.jpg",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--figure best.jpg"), "{err}");
+}
