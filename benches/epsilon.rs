@@ -9,8 +9,8 @@
 mod bench_grasp;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use graspkit::contact::ContactType;
-use graspkit::wrench_space::{epsilon, hull_epsilon, primitive_wrenches, EpsilonSettings};
+use graspkit::model::contact::ContactType;
+use graspkit::quality::epsilon::{epsilon, hull_epsilon, primitive_wrenches, EpsilonSettings};
 use nalgebra::DMatrix;
 use std::hint::black_box;
 

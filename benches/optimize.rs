@@ -16,8 +16,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use graspkit::analysis::{update, GraspWorkspace};
-use graspkit::io::scenario::Scenario;
-use graspkit::optimize::{ForceOptimizer, ForceSettings};
+use graspkit::forces::{ForceOptimizer, ForceSettings};
+use graspkit::formats::scenario::Scenario;
 use std::hint::black_box;
 
 fn scenario(contacts: usize) -> Scenario {
@@ -107,8 +107,8 @@ fn bench_optimize(c: &mut Criterion) {
 /// fmin 1 N, fmax 30 N, no load) at the Santello mean posture, with the default
 /// refinement (off for the margin objective) and with clarabel's refinement on.
 fn bench_replay_problem(c: &mut Criterion) {
-    use graspkit::io::node_config::NodeConfig;
-    use graspkit::optimize::Refinement;
+    use graspkit::forces::Refinement;
+    use graspkit::ros::config::NodeConfig;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("bags/bench_paradigmatic_5contacts.yaml");
     let mut pipeline = NodeConfig::from_path(&path)

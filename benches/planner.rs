@@ -5,10 +5,10 @@
 //! project's machine (10 pregrasps = 7.24 s, figures from issue 6).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use graspkit::io::builtin;
-use graspkit::io::plan::open_configuration;
-use graspkit::object::GraspObject;
-use graspkit::planner::{plan, Metric, PlannerSettings};
+use graspkit::formats::builtin;
+use graspkit::model::object::GraspObject;
+use graspkit::planning::{plan, Metric, PlannerSettings};
+use graspkit::report::plan::open_configuration;
 use std::hint::black_box;
 
 fn bench_planner(c: &mut Criterion) {

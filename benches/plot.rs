@@ -3,7 +3,7 @@
 //! default items and for four views with every item.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use graspkit::io::scenario::Scenario;
+use graspkit::formats::scenario::Scenario;
 use graspkit::plot::figure::scenario_figure;
 use graspkit::plot::{PlotOptions, Show, View};
 use std::hint::black_box;

@@ -7,7 +7,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use graspkit::analysis::{update, GraspWorkspace};
-use graspkit::io::scenario::Scenario;
+use graspkit::formats::scenario::Scenario;
 use std::hint::black_box;
 
 fn scenario(contacts: usize) -> Scenario {

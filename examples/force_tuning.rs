@@ -20,8 +20,8 @@
 //! reference (tolerances 1e-10, refinement to 1e-16; or `$TIGHT`).
 
 use graspkit::analysis::GraspWorkspace;
-use graspkit::grasp::GraspModel;
-use graspkit::optimize::{ForceOptimizer, ForceSolution};
+use graspkit::forces::{ForceOptimizer, ForceSolution};
+use graspkit::model::grasp::GraspModel;
 use std::hint::black_box;
 use std::time::Instant;
 

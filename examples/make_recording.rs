@@ -13,10 +13,11 @@
 //! Joint states are stamped and logged on one recorded clock starting at
 //! 2026-01-01T00:00:00Z; the header stamp is the publish time.
 
-use graspkit::io::builtin;
-use graspkit::kinematics::{forward_kinematics, HandData};
-use graspkit::node::msgs::*;
-use graspkit::record::{ns_time, Recorder, RecorderOptions};
+use graspkit::formats::builtin;
+use graspkit::model::kinematics::{forward_kinematics, HandData};
+use graspkit::record::{Recorder, RecorderOptions};
+use graspkit::ros::msgs::ns_time;
+use graspkit::ros::msgs::*;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 

@@ -40,15 +40,17 @@
 mod support;
 
 use anyhow::{anyhow, Result};
+use graspkit::analysis::manipulability::{
+    homogeneous_solution, kinematic_manipulability, Manipulability,
+};
+use graspkit::analysis::subspace::{rigid_body_motions, RigidBodyMotions};
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
-use graspkit::contact::ContactType;
-use graspkit::grasp::GraspModel;
-use graspkit::io::scenario::{ContactEntry, JointValues, ObjectBlock, Scenario, SynergySpec};
-use graspkit::manipulability::{homogeneous_solution, kinematic_manipulability, Manipulability};
+use graspkit::formats::scenario::{ContactEntry, JointValues, ObjectBlock, Scenario, SynergySpec};
+use graspkit::model::contact::ContactType;
+use graspkit::model::grasp::GraspModel;
 use graspkit::plot::figure::scenario_figure;
 use graspkit::plot::scene::{Color, Layer, LegendKind, Shape};
 use graspkit::plot::{Figure, PlotOptions, Show, View};
-use graspkit::subspace::{rigid_body_motions, RigidBodyMotions};
 use nalgebra::{DMatrix, Point3, Vector3};
 use std::f64::consts::PI;
 

@@ -14,18 +14,18 @@ mod support;
 
 use anyhow::{anyhow, Result};
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
-use graspkit::contact::{Contact, ContactType};
-use graspkit::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
-use graspkit::hand::HandModel;
-use graspkit::io::builtin;
-use graspkit::io::plan::open_configuration;
-use graspkit::object::GraspObject;
-use graspkit::optimize::{ForceOptimizer, ForceSettings, ForceSolution};
-use graspkit::planner::{plan, Metric, Plan, PlannedGrasp, PlannerSettings};
+use graspkit::forces::{ForceOptimizer, ForceSettings, ForceSolution};
+use graspkit::formats::builtin;
+use graspkit::model::contact::{Contact, ContactType};
+use graspkit::model::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
+use graspkit::model::hand::HandModel;
+use graspkit::model::object::GraspObject;
+use graspkit::model::synergy::Synergies;
+use graspkit::planning::{plan, Metric, Plan, PlannedGrasp, PlannerSettings};
 use graspkit::plot::plan_figure::plan_figure;
 use graspkit::plot::scene::{Color, Layer, LegendKind, Shape};
 use graspkit::plot::{Figure, View};
-use graspkit::synergy::Synergies;
+use graspkit::report::plan::open_configuration;
 use nalgebra::Vector3;
 
 /// The hand, object and settings of the example.

@@ -4,7 +4,7 @@
 //! surface normal is opposite to the mean direction of the three distal phalanges.
 //! The wrist reference moves 2 mm into the surface and 0.5 mm along it; the
 //! joint references stay. The compliant equilibrium
-//! (`graspkit::slide::slide`) gives the joint and wrist displacements and the
+//! (`graspkit::analysis::slide::slide`) gives the joint and wrist displacements and the
 //! contact forces, and each contact sticks or slides by its friction cone (μ = 0.8, the value of SynGrasp's `example.m`).
 //!
 //! Stiffness: contacts 1 N/mm, joints 1000 N·mm/rad, wrist 5 N/mm in translation
@@ -18,13 +18,15 @@
 mod support;
 
 use anyhow::{anyhow, Result};
-use graspkit::contact::{Contact, ContactType};
-use graspkit::grasp::{update_geometry, GraspData, GraspModel, ObjectSpec, StiffnessSpec};
-use graspkit::io::builtin;
+use graspkit::analysis::slide::{
+    friction_state, slide, wrist_jacobian, ContactFriction, SlideSolution,
+};
+use graspkit::formats::builtin;
+use graspkit::model::contact::{Contact, ContactType};
+use graspkit::model::grasp::{update_geometry, GraspData, GraspModel, ObjectSpec, StiffnessSpec};
 use graspkit::plot::figure::{add_hand, hand_size, CONTACT};
 use graspkit::plot::scene::{Color, Layer, LegendKind, Scene, Shape};
 use graspkit::plot::{Figure, View};
-use graspkit::slide::{friction_state, slide, wrist_jacobian, ContactFriction, SlideSolution};
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
 
 /// Friction coefficient of the surface.
@@ -83,7 +85,7 @@ pub fn compute() -> Result<Slide> {
     let nq = hand.nq;
     let model = GraspModel::new(
         hand,
-        graspkit::synergy::Synergies::identity(q.clone()),
+        graspkit::model::synergy::Synergies::identity(q.clone()),
         contacts,
         ObjectSpec::default(),
         &StiffnessSpec::default(),

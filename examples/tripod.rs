@@ -15,18 +15,18 @@
 mod support;
 
 use anyhow::{anyhow, Result};
-use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
-use graspkit::grasp::GraspModel;
-use graspkit::io::scenario::Scenario;
-use graspkit::manipulability::{
+use graspkit::analysis::manipulability::{
     force_manipulability, homogeneous_solution, kinematic_manipulability, HomogeneousSolution,
     Manipulability,
 };
-use graspkit::optimize::{ForceOptimizer, ForceSettings, ForceSolution};
+use graspkit::analysis::quasistatic::{quasistatic_solution, QuasiStaticSolution};
+use graspkit::analysis::subspace::{rigid_body_motions, RigidBodyMotions};
+use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
+use graspkit::forces::{ForceOptimizer, ForceSettings, ForceSolution};
+use graspkit::formats::scenario::Scenario;
+use graspkit::model::grasp::GraspModel;
 use graspkit::plot::figure::scenario_figure;
 use graspkit::plot::{Figure, PlotOptions, Show, View};
-use graspkit::quasistatic::{quasistatic_solution, QuasiStaticSolution};
-use graspkit::subspace::{rigid_body_motions, RigidBodyMotions};
 use nalgebra::{DMatrix, DVector};
 
 /// The scenario of the example (the project's default, `config/scenarios/tripod.json`).

@@ -3,13 +3,13 @@
 //! `SGunderActuated1` hand grasps an object with its fingertips in two versions:
 //!
 //! 1. **Tendon-driven**: one tendon per finger on pulleys of radii r₁ = r₂ = 10 mm.
-//!    The actuation matrix S (from [`graspkit::underactuation::TendonActuation`])
+//!    The actuation matrix S (from [`graspkit::model::underactuation::TendonActuation`])
 //!    has one active column per tendon and passive columns spanning the null
 //!    space of the tendon constraint R q = z_a; unit stiffness, as in SynGrasp.
 //! 2. **Four-bar linkage**: the distal joint of each finger is driven through a
 //!    four-bar linkage (a₁ = 38, a₂ = 20, a₃ = 35, a₄ = 15 mm, α = 3π/4) at
 //!    z_a = π/10, z_p = 3π/4; S(z_p) = [1 dγ/dz_p; 0 1] per finger
-//!    ([`graspkit::underactuation::FourBarLinkage`]), Kq = 100 I, Kc = I,
+//!    ([`graspkit::model::underactuation::FourBarLinkage`]), Kq = 100 I, Kc = I,
 //!    Kz = diag(1, 1, 1, 100, 100, 100) (actuators, then passive springs).
 //!
 //! For each: S, the grasp stiffness K, the contact forces and joint motions the
@@ -25,15 +25,15 @@ mod support;
 
 use anyhow::{anyhow, Result};
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
-use graspkit::contact::ContactType;
-use graspkit::grasp::GraspModel;
-use graspkit::io::builtin;
-use graspkit::io::scenario::{
+use graspkit::formats::builtin;
+use graspkit::formats::scenario::{
     ContactEntry, JointValues, Scenario, StiffnessBlock, StiffnessValue, SynergySpec,
 };
+use graspkit::model::contact::ContactType;
+use graspkit::model::grasp::GraspModel;
+use graspkit::model::underactuation::{FourBarLinkage, LinkageActuation, TendonActuation};
 use graspkit::plot::figure::scenario_figure;
 use graspkit::plot::{Figure, PlotOptions, Show, View};
-use graspkit::underactuation::{FourBarLinkage, LinkageActuation, TendonActuation};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
 

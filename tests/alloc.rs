@@ -6,7 +6,7 @@
 mod common;
 
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
-use graspkit::io::scenario::Scenario;
+use graspkit::formats::scenario::Scenario;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -104,17 +104,17 @@ fn the_counter_sees_allocations_on_this_thread() {
 /// clarabel; between solves nothing does).
 #[test]
 fn pipeline_joint_state_update_does_not_allocate() {
-    use graspkit::grasp::{Stiffness, StiffnessSpec};
-    use graspkit::pipeline::{
+    use graspkit::model::grasp::{Stiffness, StiffnessSpec};
+    use graspkit::stream::{
         ContactInput, ContactSetInput, OptimizerStage, OutputStatus, Pipeline, PipelineSettings,
     };
     use std::collections::HashMap;
     use std::time::{Duration, Instant};
 
-    let hand = graspkit::io::builtin::hand("paradigmatic")
+    let hand = graspkit::formats::builtin::hand("paradigmatic")
         .unwrap()
         .scaled(0.001, "m");
-    let syn = graspkit::io::builtin::synergies("santello")
+    let syn = graspkit::formats::builtin::synergies("santello")
         .unwrap()
         .synergies(Some(4))
         .unwrap();
@@ -135,7 +135,7 @@ fn pipeline_joint_state_update_does_not_allocate() {
                 finger: f.to_string(),
                 link: 3,
                 alpha: 1.0,
-                kind: graspkit::contact::ContactType::HardFinger,
+                kind: graspkit::model::contact::ContactType::HardFinger,
                 friction: 0.0,
                 offset: [0.0; 3],
             })

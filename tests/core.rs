@@ -1,6 +1,7 @@
 //! The library's analyses in one test binary: SynGrasp parity, property tests, the
 //! Ferrari–Canny ε and the hull distance, force optimisation, synergy mapping,
-//! palm contacts, the planner and URDF hands (one module each in tests/core/).
+//! palm contacts, the planner, URDF hands and the layout of src/ (one module each in
+//! tests/core/).
 
 mod common;
 
@@ -12,6 +13,8 @@ mod bench_grasp;
 mod epsilon;
 #[path = "core/hull_distance.rs"]
 mod hull_distance;
+#[path = "core/layout.rs"]
+mod layout;
 #[path = "core/mapping.rs"]
 mod mapping;
 #[path = "core/optimize.rs"]

@@ -5,8 +5,8 @@
 mod common;
 
 use graspkit::analysis::{update, GraspWorkspace};
-use graspkit::io::scenario::Scenario;
-use graspkit::optimize::{ForceOptimizer, ForceSettings};
+use graspkit::forces::{ForceOptimizer, ForceSettings};
+use graspkit::formats::scenario::Scenario;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 

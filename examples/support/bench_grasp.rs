@@ -7,10 +7,10 @@
 #![allow(dead_code)]
 
 use graspkit::analysis::{update, GraspWorkspace};
-use graspkit::grasp::GraspModel;
-use graspkit::io::builtin;
-use graspkit::io::node_config::NodeConfig;
-use graspkit::optimize::{ForceSettings, ForceSolution};
+use graspkit::forces::{ForceSettings, ForceSolution};
+use graspkit::formats::builtin;
+use graspkit::model::grasp::GraspModel;
+use graspkit::ros::config::NodeConfig;
 use std::path::Path;
 
 /// The benchmark's grasp model and a workspace for it.

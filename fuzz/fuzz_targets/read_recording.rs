@@ -2,7 +2,7 @@
 //! never a panic; every delivered message decodes or fails cleanly as each input type.
 #![no_main]
 
-use graspkit::node::msgs::{GzContacts, HandContactArray, JointState, WrenchStamped};
+use graspkit::ros::msgs::{GzContacts, HandContactArray, JointState, WrenchStamped};
 use graspkit::record::{decode_cdr, read_messages};
 use libfuzzer_sys::fuzz_target;
 

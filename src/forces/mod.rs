@@ -457,7 +457,7 @@ impl ForceSettings {
 /// what differs, [`build`](ForceSettingsBuilder::build) validates.
 ///
 /// ```
-/// use graspkit::optimize::{ForceObjective, ForceSettingsBuilder};
+/// use graspkit::forces::{ForceObjective, ForceSettingsBuilder};
 /// let s = ForceSettingsBuilder::default()
 ///     .objective(ForceObjective::MinNormal)
 ///     .mu(0.8)
@@ -761,8 +761,8 @@ struct Structure {
 /// # Example
 /// ```
 /// use graspkit::analysis::{update, GraspWorkspace};
-/// use graspkit::io::scenario::Scenario;
-/// use graspkit::optimize::{ForceOptimizer, ForceSettings};
+/// use graspkit::formats::scenario::Scenario;
+/// use graspkit::forces::{ForceOptimizer, ForceSettings};
 /// let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json")).unwrap();
 /// let (model, q) = Scenario::from_json(&text).unwrap().build().unwrap();
 /// let mut ws = GraspWorkspace::new(&model);

@@ -631,7 +631,7 @@ fn close_link(joint: &mut Joint, rotated_from_next: Isometry3<f64>) {
 ///   <joint name="t" type="fixed"><parent link="l1"/><child link="tip"/>
 ///     <origin xyz="0.05 0 0"/></joint>
 /// </robot>"#;
-/// let hand = graspkit::urdf::hand_from_urdf(urdf, &Default::default()).unwrap();
+/// let hand = graspkit::formats::urdf::hand_from_urdf(urdf, &Default::default()).unwrap();
 /// assert_eq!(hand.nq, 1);
 /// assert_eq!(hand.fingers[0].name, "tip");
 /// assert_eq!(hand.length_unit, "m");

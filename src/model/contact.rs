@@ -107,7 +107,7 @@ impl Contact {
     ///
     /// # Example
     /// ```
-    /// use graspkit::contact::{Contact, ContactType};
+    /// use graspkit::model::contact::{Contact, ContactType};
     /// use nalgebra::Point3;
     /// let c = Contact::on_palm(Point3::new(10.0, 20.0, -5.0), ContactType::HardFinger);
     /// assert_eq!(c.palm_point(), Some(Point3::new(10.0, 20.0, -5.0)));

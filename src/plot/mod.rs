@@ -19,7 +19,7 @@
 //! to PNG, wall time of one run on the loaded machine (load average 10).
 //!
 //! ```no_run
-//! use graspkit::io::scenario::Scenario;
+//! use graspkit::formats::scenario::Scenario;
 //! use graspkit::plot::{figure::scenario_figure, PlotOptions, Show, View};
 //! let s = Scenario::from_path("config/scenarios/tripod.json".as_ref()).unwrap();
 //! let opts = PlotOptions { views: View::ALL.to_vec(), show: vec![Show::Hand, Show::Contacts], ..Default::default() };

@@ -139,11 +139,3 @@ mod tests {
         }
     }
 }
-
-// Old paths, kept while callers move to `crate::replay` and `crate::ros::msgs`.
-#[cfg(feature = "ros")]
-#[doc(hidden)]
-pub use crate::replay::{self, pace};
-#[cfg(feature = "ros")]
-#[doc(hidden)]
-pub use crate::ros::msgs::{ns_time, time_ns};

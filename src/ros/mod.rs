@@ -22,9 +22,3 @@ pub mod robot_description;
 pub use convert::{contact_set, fill_grasp_state, gz_located_contacts};
 pub use markers::markers;
 pub use node::*;
-
-// Old paths, kept while callers move.
-#[doc(hidden)]
-pub use crate::replay::publish;
-#[doc(hidden)]
-pub use processor as core;

@@ -24,8 +24,8 @@ mod tripod;
 mod underactuated;
 
 use crate::common;
-use graspkit::grasp::update_geometry;
-use graspkit::planner::Metric;
+use graspkit::model::grasp::update_geometry;
+use graspkit::planning::Metric;
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 use serde_json::Value;
 
@@ -119,7 +119,8 @@ fn tripod_agrees_with_syngrasp_and_is_in_equilibrium() {
     let pe = projector(&t.internal_forces);
     assert!((&pe * &dl - &dl).amax() < 1e-6 * dl.amax().max(1.0));
     // Γ solves the quasi-static equations.
-    let res = graspkit::manipulability::equation_residual(&t.model, &t.ws.grasp, &t.gamma.all);
+    let res =
+        graspkit::analysis::manipulability::equation_residual(&t.model, &t.ws.grasp, &t.gamma.all);
     assert!(res.amax() < 1e-8 * t.gamma.all.amax());
     assert!(t.force.eigenvalues.iter().all(|v| *v >= -1e-9));
     let text = tripod::report(&t);
@@ -262,7 +263,7 @@ fn pen_rigid_body_motions_move_the_contacts_with_the_pen() {
 
 #[test]
 fn pen_palm_contact_locks_the_pen_with_six_synergies_and_pivots_it_with_nine() {
-    use graspkit::contact::ContactSite;
+    use graspkit::model::contact::ContactSite;
     let base = pen_writing::compute().unwrap();
     let six = pen_writing::compute_with_palm(pen_writing::SYNERGIES).unwrap();
     // The stylus frame stays SynGrasp's: the centroid of the three finger contacts.

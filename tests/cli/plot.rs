@@ -3,7 +3,7 @@
 
 use crate::common;
 use graspkit::analysis::{update, GraspWorkspace};
-use graspkit::io::scenario::Scenario;
+use graspkit::formats::scenario::Scenario;
 use graspkit::plot::figure::{scenario_figure, FINGERTIP};
 use graspkit::plot::scene::{Color, Layer, Scene, Shape};
 use graspkit::plot::{
@@ -371,7 +371,9 @@ fn synergy_figure_moves_the_hand() {
 fn planner_object_shapes_are_drawn() {
     let s = common::tripod();
     for spec in ["box:40,30,20", "sphere:20", "cylinder:15,40"] {
-        let kind = graspkit::object::GraspObject::parse(spec).unwrap().kind;
+        let kind = graspkit::model::object::GraspObject::parse(spec)
+            .unwrap()
+            .kind;
         let opts = PlotOptions {
             show: vec![Show::Object],
             views: vec![View::Iso],
@@ -436,8 +438,8 @@ fn analysis_items_need_their_inputs() {
 /// translation of the rigid-body motion reachable by the synergies.
 #[test]
 fn drawn_results_match_the_analysis() {
-    use graspkit::manipulability::{homogeneous_solution, kinematic_manipulability};
-    use graspkit::quasistatic::quasistatic_solution;
+    use graspkit::analysis::manipulability::{homogeneous_solution, kinematic_manipulability};
+    use graspkit::analysis::quasistatic::quasistatic_solution;
     let s = common::tripod();
     let (model, q) = s.build().unwrap();
     let mut ws = GraspWorkspace::new(&model);
@@ -505,8 +507,8 @@ fn drawn_results_match_the_analysis() {
 fn mixed_tripod() -> Scenario {
     let mut s = common::tripod();
     s.name = "mixed_tripod".into();
-    s.contacts[1].kind = graspkit::contact::ContactType::SoftFinger;
-    s.contacts[2].kind = graspkit::contact::ContactType::Complete;
+    s.contacts[1].kind = graspkit::model::contact::ContactType::SoftFinger;
+    s.contacts[2].kind = graspkit::model::contact::ContactType::Complete;
     s
 }
 
@@ -540,7 +542,7 @@ fn attr_f(n: &roxmltree::Node, a: &str) -> f64 {
 /// drawn as double-headed arrows equal (up to the drawing scale) to the optimiser's.
 #[test]
 fn contact_types_are_distinguished_and_moments_drawn() {
-    use graspkit::optimize::{ForceOptimizer, ForceSettings};
+    use graspkit::forces::{ForceOptimizer, ForceSettings};
     use graspkit::plot::figure::{COMPLETE_CONTACT, CONTACT, MOMENT, SOFT_CONTACT};
     let s = mixed_tripod();
     let (model, q) = s.build().unwrap();
@@ -633,7 +635,7 @@ fn contact_types_are_distinguished_and_moments_drawn() {
 /// `objective` selects the optimiser's objective; the drawn forces are its optimum.
 #[test]
 fn objective_chooses_the_drawn_optimal_forces() {
-    use graspkit::optimize::{ForceObjective, ForceOptimizer, ForceSettings};
+    use graspkit::forces::{ForceObjective, ForceOptimizer, ForceSettings};
     use graspkit::plot::figure::FORCE;
     let s = common::tripod();
     let (model, q) = s.build().unwrap();
@@ -757,7 +759,7 @@ fn given_forces_are_drawn() {
 /// colours, each along the rigid-body motion's own part.
 #[test]
 fn rotational_manipulability_ellipsoid_is_drawn_distinctly() {
-    use graspkit::manipulability::{homogeneous_solution, kinematic_manipulability};
+    use graspkit::analysis::manipulability::{homogeneous_solution, kinematic_manipulability};
     use graspkit::plot::figure::{ELLIPSOID, ROT_ELLIPSOID};
     let s = common::tripod();
     let (model, q) = s.build().unwrap();

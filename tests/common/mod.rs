@@ -4,10 +4,10 @@
 #![allow(dead_code)]
 
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
-use graspkit::grasp::GraspModel;
-use graspkit::io::node_config::NodeConfig;
-use graspkit::io::scenario::Scenario;
-use graspkit::node::msgs::{HandContact, HandContactArray, Header, Point, Time};
+use graspkit::formats::scenario::Scenario;
+use graspkit::model::grasp::GraspModel;
+use graspkit::ros::config::NodeConfig;
+use graspkit::ros::msgs::{HandContact, HandContactArray, Header, Point, Time};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};

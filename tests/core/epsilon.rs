@@ -4,9 +4,9 @@
 
 use crate::common;
 use graspkit::analysis::{update, GraspWorkspace};
-use graspkit::contact::ContactType;
-use graspkit::io::scenario::Scenario;
-use graspkit::wrench_space::{
+use graspkit::formats::scenario::Scenario;
+use graspkit::model::contact::ContactType;
+use graspkit::quality::epsilon::{
     ferrari_canny, hull_epsilon, primitive_wrenches, EpsilonSettings, TorqueScale,
 };
 use nalgebra::{DMatrix, Matrix6, Point3, Vector3, Vector6};

@@ -1,12 +1,12 @@
-//! The expanding polytope search (graspkit::hull_distance) against the whole hull
+//! The expanding polytope search (graspkit::quality::hull_distance) against the whole hull
 //! (Qhull, `wrench_space::hull_epsilon`): random point clouds around and away from
 //! the origin, grasp wrench sets of random contacts on a sphere, polytopes with a
 //! closed-form inradius, and inputs it must refuse.
 
 use crate::bench_grasp;
-use graspkit::contact::ContactType;
-use graspkit::hull_distance::{hull_distance, HullDistance};
-use graspkit::wrench_space::{epsilon, hull_epsilon, primitive_wrenches, EpsilonSettings};
+use graspkit::model::contact::ContactType;
+use graspkit::quality::epsilon::{epsilon, hull_epsilon, primitive_wrenches, EpsilonSettings};
+use graspkit::quality::hull_distance::{hull_distance, HullDistance};
 use nalgebra::{DMatrix, Point3, Vector3};
 
 /// splitmix64: a seeded, dependency-free generator.

@@ -6,12 +6,12 @@
 //! (`--out` loads as the synergies of a scenario and of the node).
 
 use crate::common;
-use graspkit::io::builtin;
-use graspkit::kinematics::{forward_kinematics, HandData};
+use graspkit::formats::builtin;
 use graspkit::mapping::{
     map_synergies, min_bounding_sphere, reference_jacobian, MappingMethod, MappingSettings,
     MappingSide, ReferencePoint,
 };
+use graspkit::model::kinematics::{forward_kinematics, HandData};
 use graspkit::GraspError;
 use nalgebra::{DMatrix, DVector, Matrix3, Point3, Vector3};
 use rand::rngs::StdRng;
@@ -233,8 +233,8 @@ fn sphere_matches_brute_force_on_degenerate_sets() {
 // ------------------------------------------------------- the example
 
 struct Hands {
-    human: graspkit::hand::HandModel,
-    robot: graspkit::hand::HandModel,
+    human: graspkit::model::hand::HandModel,
+    robot: graspkit::model::hand::HandModel,
     q_h: Vec<f64>,
     s_h: DMatrix<f64>,
 }
@@ -252,7 +252,7 @@ fn hands() -> Hands {
     }
 }
 
-fn tips(hand: &graspkit::hand::HandModel, q: &[f64]) -> Vec<Point3<f64>> {
+fn tips(hand: &graspkit::model::hand::HandModel, q: &[f64]) -> Vec<Point3<f64>> {
     let mut d = HandData::new(hand);
     forward_kinematics(hand, &mut d, q).unwrap();
     d.fingertips.clone()
@@ -263,7 +263,7 @@ fn stack(p: &[Point3<f64>]) -> DVector<f64> {
 }
 
 /// Central-difference Jacobian of the fingertips.
-fn fd_jacobian(hand: &graspkit::hand::HandModel, q: &[f64]) -> DMatrix<f64> {
+fn fd_jacobian(hand: &graspkit::model::hand::HandModel, q: &[f64]) -> DMatrix<f64> {
     let n = hand.fingers.len();
     let h = 1e-6;
     let mut j = DMatrix::zeros(3 * n, q.len());
@@ -278,7 +278,11 @@ fn fd_jacobian(hand: &graspkit::hand::HandModel, q: &[f64]) -> DMatrix<f64> {
 }
 
 /// Fingertip velocity along joint direction `dq`, by central differences.
-fn fd_velocity(hand: &graspkit::hand::HandModel, q: &[f64], dq: &DVector<f64>) -> DVector<f64> {
+fn fd_velocity(
+    hand: &graspkit::model::hand::HandModel,
+    q: &[f64],
+    dq: &DVector<f64>,
+) -> DVector<f64> {
     let h = 1e-6;
     let qp: Vec<f64> = q.iter().zip(dq.iter()).map(|(a, b)| a + h * b).collect();
     let qm: Vec<f64> = q.iter().zip(dq.iter()).map(|(a, b)| a - h * b).collect();
@@ -344,7 +348,7 @@ fn run(h: &Hands, method: MappingMethod) -> graspkit::mapping::SynergyMapping {
 /// DLR Hand II at 0.4 rad in every joint: its fingertip Jacobian has full row
 /// rank, so the robot realises the target fingertip velocities exactly (the
 /// modular hand's fingers are planar: rank 6 of 9).
-fn dlr() -> (graspkit::hand::HandModel, Vec<f64>) {
+fn dlr() -> (graspkit::model::hand::HandModel, Vec<f64>) {
     let hand = builtin::hand("dlr_ii").unwrap();
     let q = vec![0.4; hand.nq];
     (hand, q)
@@ -352,7 +356,7 @@ fn dlr() -> (graspkit::hand::HandModel, Vec<f64>) {
 
 fn run_on(
     h: &Hands,
-    robot: &graspkit::hand::HandModel,
+    robot: &graspkit::model::hand::HandModel,
     q_r: &[f64],
     method: MappingMethod,
 ) -> graspkit::mapping::SynergyMapping {
@@ -573,8 +577,10 @@ fn transformation_variant_imposes_the_human_transformation_on_the_robot() {
 
 #[test]
 fn reference_jacobian_is_the_hand_jacobian_of_hard_contacts() {
-    use graspkit::contact::{Contact, ContactType};
-    use graspkit::grasp::{update_geometry, GraspData, GraspModel, ObjectSpec, StiffnessSpec};
+    use graspkit::model::contact::{Contact, ContactType};
+    use graspkit::model::grasp::{
+        update_geometry, GraspData, GraspModel, ObjectSpec, StiffnessSpec,
+    };
     let h = hands();
     let pts = [
         ReferencePoint {
@@ -599,7 +605,7 @@ fn reference_jacobian_is_the_hand_jacobian_of_hard_contacts() {
         .collect();
     let model = GraspModel::new(
         h.human.clone(),
-        graspkit::synergy::Synergies::identity(DVector::from_vec(h.q_h.clone())),
+        graspkit::model::synergy::Synergies::identity(DVector::from_vec(h.q_h.clone())),
         contacts,
         ObjectSpec::default(),
         &StiffnessSpec::default(),
@@ -846,7 +852,7 @@ fn cli_prints_the_mapping_and_writes_a_synergy_file_scenarios_and_the_node_load(
     });
     let scen_path = dir.join("mapped_scenario.json");
     std::fs::write(&scen_path, scenario.to_string()).unwrap();
-    let s = graspkit::io::scenario::Scenario::from_path(&scen_path).unwrap();
+    let s = graspkit::formats::scenario::Scenario::from_path(&scen_path).unwrap();
     let (model, _) = s.build().unwrap();
     assert_eq!(model.nz(), 15);
     assert_eq!(model.synergies.s(), &m.s_r);
@@ -862,7 +868,7 @@ fn cli_prints_the_mapping_and_writes_a_synergy_file_scenarios_and_the_node_load(
     );
 
     // The node config accepts it too.
-    let cfg_text = graspkit::io::node_config::NodeConfig::DEFAULT_YAML
+    let cfg_text = graspkit::ros::config::NodeConfig::DEFAULT_YAML
         .replace("hand: paradigmatic", "hand: modular")
         .replace(
             "synergies:\n  santello: 4",
@@ -874,10 +880,10 @@ fn cli_prints_the_mapping_and_writes_a_synergy_file_scenarios_and_the_node_load(
         .replace("finger: middle, link: 3", "finger: finger2, link: 2");
     let cfg_path = dir.join("node.yaml");
     std::fs::write(&cfg_path, &cfg_text).unwrap();
-    let cfg = graspkit::io::node_config::NodeConfig::from_path(&cfg_path).unwrap();
+    let cfg = graspkit::ros::config::NodeConfig::from_path(&cfg_path).unwrap();
     assert!(matches!(
         cfg.synergies,
-        Some(graspkit::io::scenario::SynergySpec::File(_))
+        Some(graspkit::formats::scenario::SynergySpec::File(_))
     ));
     cfg.build_pipeline().unwrap();
 
@@ -888,7 +894,7 @@ fn cli_prints_the_mapping_and_writes_a_synergy_file_scenarios_and_the_node_load(
         "contacts": [{"finger": 0, "link": 0, "alpha": 1.0, "type": "hard_finger"}]
     });
     std::fs::write(&scen_path, wrong.to_string()).unwrap();
-    let e = graspkit::io::scenario::Scenario::from_path(&scen_path)
+    let e = graspkit::formats::scenario::Scenario::from_path(&scen_path)
         .unwrap()
         .build()
         .unwrap_err();
@@ -918,7 +924,7 @@ fn cli_prints_the_mapping_and_writes_a_synergy_file_scenarios_and_the_node_load(
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let file = graspkit::io::hand_file::parse_synergies(
+    let file = graspkit::formats::hand_file::parse_synergies(
         &std::fs::read_to_string(&json_file).unwrap(),
         "json",
     )

@@ -1,4 +1,4 @@
-//! Internal-force optimisation (`graspkit::optimize`) on every reference
+//! Internal-force optimisation (`graspkit::forces`) on every reference
 //! scenario and on random grasps of all six hands:
 //!
 //! * every optimum satisfies G λ = −w (1e-8 relative), lies in λ₀ + R(E), meets
@@ -20,17 +20,17 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
-use graspkit::contact::{Contact, ContactType};
-use graspkit::force::{contact_angles, vcost, VcostParams};
-use graspkit::grasp::{GraspModel, ObjectSpec, Stiffness, StiffnessSpec};
-use graspkit::hand::HandModel;
-use graspkit::io::builtin;
-use graspkit::io::scenario::Scenario;
-use graspkit::optimize::{
+use graspkit::forces::checks::{contact_angles, vcost, VcostParams};
+use graspkit::forces::{
     ConstraintKind, ForceObjective, ForceOptimizer, ForceSettings, ForceSettingsBuilder,
     ForceSolution, ForceStatus, OptimizeError, ParticularSolution,
 };
-use graspkit::synergy::Synergies;
+use graspkit::formats::builtin;
+use graspkit::formats::scenario::Scenario;
+use graspkit::model::contact::{Contact, ContactType};
+use graspkit::model::grasp::{GraspModel, ObjectSpec, Stiffness, StiffnessSpec};
+use graspkit::model::hand::HandModel;
+use graspkit::model::synergy::Synergies;
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -923,7 +923,7 @@ fn the_pattern_is_built_once_and_data_updates_track_the_configuration() {
         let sol = opt.solve(&model, &ws, &w).unwrap().clone();
         check_optimal(&format!("step {k}"), &model, &ws, &s, &w, &sol);
         // A fresh optimiser (new pattern, new equilibration) agrees.
-        let fresh = graspkit::optimize::optimize_forces(&model, &ws, &w, s.clone()).unwrap();
+        let fresh = graspkit::forces::optimize_forces(&model, &ws, &w, s.clone()).unwrap();
         assert!(
             (fresh.objective_value - sol.objective_value).abs() < 1e-6 * s.fmax,
             "step {k}: {} vs {}",
@@ -1199,7 +1199,7 @@ fn a_change_of_internal_force_dimension_rebuilds_the_problem() {
     let w = [0.0; 6];
     for (k, ws) in [&ws1, &ws0, &ws0, &ws1, &ws1].into_iter().enumerate() {
         let sol = opt.solve(&model, ws, &w).unwrap().clone();
-        let fresh = graspkit::optimize::optimize_forces(&model, ws, &w, s.clone()).unwrap();
+        let fresh = graspkit::forces::optimize_forces(&model, ws, &w, s.clone()).unwrap();
         assert_eq!(sol.status.as_str(), fresh.status.as_str(), "step {k}");
         assert_eq!(sol.y.len(), ws.subspaces.internal_forces_dim());
         eprintln!(
@@ -1236,7 +1236,7 @@ fn data_updates_stay_exact_when_the_load_changes_by_orders_of_magnitude() {
             .map(|v| v * scale)
             .collect();
         let sol = opt.solve(&model, &ws, &w).unwrap().clone();
-        let fresh = graspkit::optimize::optimize_forces(&model, &ws, &w, s.clone()).unwrap();
+        let fresh = graspkit::forces::optimize_forces(&model, &ws, &w, s.clone()).unwrap();
         assert_eq!(sol.status.as_str(), fresh.status.as_str(), "scale {scale}");
         if sol.is_optimal() {
             check_optimal(&format!("scale {scale}"), &model, &ws, &s, &w, &sol);
@@ -1321,7 +1321,7 @@ fn grasp_stiffness_particular_solution_is_the_quasistatic_response_to_the_load()
                 objective: ForceObjective::MinTorque,
                 ..ForceSettings::default()
             };
-            let sol = graspkit::optimize::optimize_forces(&model, &ws, &w, settings).unwrap();
+            let sol = graspkit::forces::optimize_forces(&model, &ws, &w, settings).unwrap();
             let d = (&lam - &sol.lambda0).norm();
             assert!(
                 d <= 1e-8 * (1.0 + lam.norm()),

@@ -7,7 +7,7 @@
 //! trajectory (Santello synergy 1, open to closed), and that solves clarabel
 //! does not finish without refinement are repeated with it.
 
-use graspkit::optimize::{ForceObjective, ForceOptimizer, ForceSettings, Refinement};
+use graspkit::forces::{ForceObjective, ForceOptimizer, ForceSettings, Refinement};
 
 /// Largest accepted |Δλ| between a solve without and with refinement, N.
 /// Measured (examples/force_tuning.rs, 2000 solves along this trajectory):

@@ -6,15 +6,15 @@
 
 use crate::common;
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
-use graspkit::contact::{Contact, ContactSite, ContactType};
 use graspkit::error::GraspError;
-use graspkit::grasp::{
+use graspkit::forces::{optimize_forces, ForceObjective, ForceSettingsBuilder};
+use graspkit::formats::builtin;
+use graspkit::formats::scenario::Scenario;
+use graspkit::model::contact::{Contact, ContactSite, ContactType};
+use graspkit::model::grasp::{
     update_geometry, GraspData, GraspModel, ObjectSpec, Stiffness, StiffnessSpec,
 };
-use graspkit::io::builtin;
-use graspkit::io::scenario::Scenario;
-use graspkit::optimize::{optimize_forces, ForceObjective, ForceSettingsBuilder};
-use graspkit::wrench_space::{ferrari_canny, EpsilonSettings, TorqueScale};
+use graspkit::quality::epsilon::{ferrari_canny, EpsilonSettings, TorqueScale};
 use nalgebra::{DMatrix, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// A point on the paradigmatic hand's palm (hand frame, mm): between the index
@@ -297,7 +297,7 @@ fn bad_palm_contacts_are_rejected_naming_the_field() {
     let build = |c: Contact| {
         GraspModel::new(
             hand.clone(),
-            graspkit::synergy::Synergies::identity(q.clone()),
+            graspkit::model::synergy::Synergies::identity(q.clone()),
             vec![
                 Contact::on_link(0, 1, 1.0, ContactType::HardFinger),
                 Contact::on_link(1, 1, 1.0, ContactType::HardFinger),

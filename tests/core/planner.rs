@@ -3,11 +3,11 @@
 //! cube, a sphere and a cylinder, and clear errors for bad input.
 
 use crate::common;
-use graspkit::io::builtin;
-use graspkit::io::plan::open_configuration;
-use graspkit::kinematics::{forward_kinematics, HandData};
-use graspkit::object::GraspObject;
-use graspkit::planner::{plan, Metric, Plan, PlannerSettings};
+use graspkit::formats::builtin;
+use graspkit::model::kinematics::{forward_kinematics, HandData};
+use graspkit::model::object::GraspObject;
+use graspkit::planning::{plan, Metric, Plan, PlannerSettings};
+use graspkit::report::plan::open_configuration;
 use parry3d_f64::query;
 use parry3d_f64::shape::Capsule;
 

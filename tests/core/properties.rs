@@ -2,14 +2,14 @@
 //! is the derivative of the contact motion, internal forces are internal, the
 //! stiffness is symmetric PSD, and the maps solve the quasi-static equations.
 
+use graspkit::analysis::manipulability::{equation_residual, homogeneous_solution};
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
-use graspkit::contact::{Contact, ContactType};
-use graspkit::grasp::{GraspModel, ObjectSpec, Stiffness, StiffnessSpec};
-use graspkit::hand::HandModel;
-use graspkit::io::builtin;
-use graspkit::kinematics::{forward_kinematics, HandData};
-use graspkit::manipulability::{equation_residual, homogeneous_solution};
-use graspkit::synergy::Synergies;
+use graspkit::formats::builtin;
+use graspkit::model::contact::{Contact, ContactType};
+use graspkit::model::grasp::{GraspModel, ObjectSpec, Stiffness, StiffnessSpec};
+use graspkit::model::hand::HandModel;
+use graspkit::model::kinematics::{forward_kinematics, HandData};
+use graspkit::model::synergy::Synergies;
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, SymmetricEigen};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -168,9 +168,9 @@ fn subspaces_stay_accurate_where_nalgebras_svd_is_not() {
             );
             let pn = (p * ws.subspaces.rb_zr()).amax();
             assert!(pn <= 1e-9 * p.amax(), "seed {seed} {name}: P Zrb = {pn:e}");
-            let svd = graspkit::linalg::checked_svd(p);
+            let svd = graspkit::math::linalg::checked_svd(p);
             assert!(
-                svd.residual <= graspkit::linalg::SVD_ACCEPT,
+                svd.residual <= graspkit::math::linalg::SVD_ACCEPT,
                 "seed {seed} {name}: SVD residual {:e}",
                 svd.residual
             );
@@ -271,7 +271,7 @@ fn reflected_bases_keep_fingertips() {
         .find(|(n, _)| *n == "three_fingered")
         .unwrap()
         .1;
-    let spec: graspkit::hand::HandSpec = serde_saphyr::from_str(text).unwrap();
+    let spec: graspkit::model::hand::HandSpec = serde_saphyr::from_str(text).unwrap();
     let hand = HandModel::from_spec(&spec).unwrap();
     assert!(hand.fingers.iter().filter(|f| f.reflected).count() == 2);
     let mut rng = StdRng::seed_from_u64(3);

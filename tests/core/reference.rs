@@ -5,8 +5,8 @@
 //! images through the basis change), per the reference README.
 
 use crate::common;
-use graspkit::io::report::analyze;
-use graspkit::io::scenario::Scenario;
+use graspkit::formats::scenario::Scenario;
+use graspkit::report::analyze::analyze;
 use nalgebra::DMatrix;
 use serde_json::Value;
 use std::collections::BTreeSet;

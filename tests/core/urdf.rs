@@ -4,14 +4,14 @@
 
 use crate::common;
 use graspkit::analysis::{update, GraspWorkspace};
-use graspkit::contact::{Contact, ContactType};
 use graspkit::error::{GraspError, UrdfError};
-use graspkit::grasp::{GraspModel, ObjectSpec, Stiffness, StiffnessSpec};
-use graspkit::hand::{GeometryFrame, GeometryRole, GeometryShape, HandModel};
-use graspkit::io::hand_file::load_hand;
-use graspkit::kinematics::{forward_kinematics, HandData};
-use graspkit::synergy::Synergies;
-use graspkit::urdf::{finger_chains, hand_from_urdf, parse_robot, TipSpec, UrdfOptions};
+use graspkit::formats::hand_file::load_hand;
+use graspkit::formats::urdf::{finger_chains, hand_from_urdf, parse_robot, TipSpec, UrdfOptions};
+use graspkit::model::contact::{Contact, ContactType};
+use graspkit::model::grasp::{GraspModel, ObjectSpec, Stiffness, StiffnessSpec};
+use graspkit::model::hand::{GeometryFrame, GeometryRole, GeometryShape, HandModel};
+use graspkit::model::kinematics::{forward_kinematics, HandData};
+use graspkit::model::synergy::Synergies;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use std::f64::consts::PI;
 
@@ -533,9 +533,9 @@ fn continuous_joints_are_revolute_with_a_full_turn() {
     let hand = hand_from_urdf(&text, &UrdfOptions::default()).unwrap();
     assert_eq!(hand.joint_limits()[0], (-PI, PI));
     // The planner's open posture and approach geometry stay finite.
-    let q_open = graspkit::io::plan::open_configuration(&hand);
+    let q_open = graspkit::report::plan::open_configuration(&hand);
     assert_eq!(q_open, vec![0.0, 0.0, 0.0]);
-    let (centre, axis) = graspkit::planner::approach_geometry(&hand, &q_open).unwrap();
+    let (centre, axis) = graspkit::planning::approach_geometry(&hand, &q_open).unwrap();
     assert!(centre.coords.iter().all(|v| v.is_finite()));
     assert!(axis.iter().all(|v| v.is_finite()));
 }

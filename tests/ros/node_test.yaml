@@ -53,7 +53,7 @@ gazebo:
 # Default Coulomb friction coefficient of every contact.
 friction: 0.5
 
-# Contact force optimisation (graspkit::optimize: a clarabel SOCP, global optimum or a
+# Contact force optimisation (graspkit::forces: a clarabel SOCP, global optimum or a
 # certificate of infeasibility): forces that balance the external wrench w of
 # grasp/external_wrench (G·λ = −w), inside the friction cones, with
 # min_normal <= normal force and |force| <= max. GraspState carries the optimal force

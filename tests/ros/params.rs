@@ -3,11 +3,11 @@
 //! checks them (a refused value is reported, another node's event is ignored).
 
 use crate::common;
-use graspkit::io::node_config::NodeConfig;
-use graspkit::node::msgs::*;
-use graspkit::node::params::{ParamChange, ParameterEvent, PARAMETER_EVENT_TYPE};
-use graspkit::record::replay::{replay, ReplayOptions, ReplaySummary};
 use graspkit::record::{decode_cdr, read_messages, Recorder, RecorderOptions};
+use graspkit::replay::{replay, ReplayOptions, ReplaySummary};
+use graspkit::ros::config::NodeConfig;
+use graspkit::ros::msgs::*;
+use graspkit::ros::params::{ParamChange, ParameterEvent, PARAMETER_EVENT_TYPE};
 use std::io::Cursor;
 
 fn config() -> NodeConfig {
@@ -22,7 +22,7 @@ const T_EVENT: u64 = T0 + 50_500_000;
 
 fn event(node: &str, changes: &[ParamChange], t: u64) -> ParameterEvent {
     ParameterEvent {
-        stamp: graspkit::record::ns_time(t).into_ros(),
+        stamp: graspkit::ros::msgs::ns_time(t).into_ros(),
         node: node.into(),
         new_parameters: vec![],
         changed_parameters: changes.iter().map(ParamChange::to_raw).collect(),
@@ -36,7 +36,7 @@ trait IntoRos {
 
 impl IntoRos for Time {
     fn into_ros(self) -> ros2_client::builtin_interfaces::Time {
-        ros2_client::ROSTime::from_nanos(graspkit::record::time_ns(&self) as i64).into()
+        ros2_client::ROSTime::from_nanos(graspkit::ros::msgs::time_ns(&self) as i64).into()
     }
 }
 
@@ -60,7 +60,9 @@ fn recording(with_events: bool) -> Vec<u8> {
         .channel("/parameter_events", PARAMETER_EVENT_TYPE)
         .unwrap();
     r.write(ct, T0, T0, &common::tripod_contacts()).unwrap();
-    let q = graspkit::io::builtin::synergies("santello").unwrap().q0;
+    let q = graspkit::formats::builtin::synergies("santello")
+        .unwrap()
+        .q0;
     let names: Vec<String> = ["thumb", "index", "middle", "ring", "little"]
         .iter()
         .flat_map(|f| (0..4).map(move |k| format!("{f}_j{k}")))
@@ -70,7 +72,7 @@ fn recording(with_events: bool) -> Vec<u8> {
         let s = 0.8 + 0.2 * (k as f64 / 100.0);
         let msg = JointState {
             header: Header {
-                stamp: graspkit::record::ns_time(t),
+                stamp: graspkit::ros::msgs::ns_time(t),
                 frame_id: String::new(),
             },
             name: names.clone(),
@@ -176,7 +178,7 @@ fn recorded_parameter_changes_apply_at_their_time() {
     assert_eq!(states.len(), 103);
     let at_event = states.iter().position(|(t, _)| *t == T_EVENT).unwrap();
     let ev = &states[at_event].1;
-    assert_eq!(graspkit::record::time_ns(&ev.header.stamp), T_EVENT);
+    assert_eq!(graspkit::ros::msgs::time_ns(&ev.header.stamp), T_EVENT);
     assert_eq!(ev.forces_age_s, 0.0, "a friction change solves at once");
     for (t, st) in &states[1..] {
         let mu = if *t >= T_EVENT { 0.9 } else { 0.5 };

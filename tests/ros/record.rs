@@ -3,10 +3,10 @@
 //! rate limits on recorded time.
 
 use crate::common;
-use graspkit::io::node_config::NodeConfig;
-use graspkit::node::msgs::*;
-use graspkit::record::replay::{replay, ReplayOptions};
 use graspkit::record::{decode_cdr, read_messages, Recorder, RecorderOptions};
+use graspkit::replay::{replay, ReplayOptions};
+use graspkit::ros::config::NodeConfig;
+use graspkit::ros::msgs::*;
 use rand::{Rng, SeedableRng};
 use std::io::Cursor;
 use std::path::PathBuf;
@@ -22,7 +22,9 @@ fn joint_names() -> Vec<String> {
 
 /// The tripod grasp posture (config/scenarios/tripod.json: the Santello mean).
 fn tripod_q() -> Vec<f64> {
-    graspkit::io::builtin::synergies("santello").unwrap().q0
+    graspkit::formats::builtin::synergies("santello")
+        .unwrap()
+        .q0
 }
 
 /// A recording: the tripod contacts, then `n` joint states at `hz`, closing onto the
@@ -42,7 +44,7 @@ fn recording(n: usize, hz: f64, options: RecorderOptions) -> Vec<u8> {
         let s = 0.8 + 0.2 * (k as f64 / n.max(1) as f64);
         let msg = JointState {
             header: Header {
-                stamp: graspkit::record::ns_time(t),
+                stamp: graspkit::ros::msgs::ns_time(t),
                 frame_id: String::new(),
             },
             name: names.clone(),
@@ -71,7 +73,10 @@ fn round_trip_decodes_every_message() {
             assert_eq!(m.schema, "sensor_msgs/msg/JointState");
             assert_eq!(m.encoding, "cdr");
             let msg: JointState = decode_cdr(m.data).unwrap();
-            assert_eq!(graspkit::record::time_ns(&msg.header.stamp), m.publish_time);
+            assert_eq!(
+                graspkit::ros::msgs::time_ns(&msg.header.stamp),
+                m.publish_time
+            );
             js.push(msg);
         }
     })
@@ -237,7 +242,7 @@ fn replay_to(
     input: &[u8],
     cfg: &NodeConfig,
     name: &str,
-) -> (graspkit::record::replay::ReplaySummary, Vec<u8>) {
+) -> (graspkit::replay::ReplaySummary, Vec<u8>) {
     replay_with(input, cfg, name, 0)
 }
 
@@ -246,7 +251,7 @@ fn replay_with(
     cfg: &NodeConfig,
     name: &str,
     prefetch: usize,
-) -> (graspkit::record::replay::ReplaySummary, Vec<u8>) {
+) -> (graspkit::replay::ReplaySummary, Vec<u8>) {
     let dir = common::temp_dir(&format!("replay-{name}"));
     let inp = dir.join("in.mcap");
     let out = dir.join("out.mcap");
@@ -303,7 +308,7 @@ fn mixed_recording() -> Vec<u8> {
     let names = joint_names();
     let joint_state = |t: u64, names: Vec<String>, position: Vec<f64>| JointState {
         header: Header {
-            stamp: graspkit::record::ns_time(t),
+            stamp: graspkit::ros::msgs::ns_time(t),
             frame_id: String::new(),
         },
         name: names,
@@ -522,7 +527,7 @@ fn joint_state(k: u64, rng: &mut rand::rngs::StdRng) -> (u64, JointState) {
     let t = 1_000_000_000_000 + k * 1_000_000;
     let msg = JointState {
         header: Header {
-            stamp: graspkit::record::ns_time(t),
+            stamp: graspkit::ros::msgs::ns_time(t),
             frame_id: String::new(),
         },
         name: joint_names(),

@@ -4,12 +4,10 @@
 //! as an unpaced replay.
 
 use crate::common;
-use graspkit::io::node_config::NodeConfig;
-use graspkit::node::core::{Clock, OutputSink};
-use graspkit::node::msgs::*;
-use graspkit::record::replay::{
-    replay_with, InputMessage, ReplayOptions, ReplaySummary, ReplayTap,
-};
+use graspkit::replay::{replay_with, InputMessage, ReplayOptions, ReplaySummary, ReplayTap};
+use graspkit::ros::config::NodeConfig;
+use graspkit::ros::msgs::*;
+use graspkit::ros::processor::{Clock, OutputSink};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -9,7 +9,12 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 /// The folder (`math/`) or top-level file (`mapping.rs`) a path of `src/` belongs to.
 fn unit_of(rel: &Path) -> String {
     let mut parts = rel.components();
-    let first = parts.next().unwrap().as_os_str().to_string_lossy().to_string();
+    let first = parts
+        .next()
+        .unwrap()
+        .as_os_str()
+        .to_string_lossy()
+        .to_string();
     if parts.next().is_some() {
         format!("{first}/")
     } else {
