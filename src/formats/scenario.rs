@@ -1,4 +1,4 @@
-//! The scenario format of the SynGrasp parity cases (`../shared/reference/README.md`),
+//! The scenario format of the SynGrasp parity cases (`tests/data/syngrasp/README.md`, `docs/user-guide.md`),
 //! with two extensions: `hand` may be a path to a hand file, and stiffness values
 //! may be full matrices.
 
