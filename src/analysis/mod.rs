@@ -1,5 +1,5 @@
-//! One grasp update, end to end: kinematics → contacts, H, G, J → quasi-static
-//! maps → controllable internal forces → stiffness → quality metrics.
+//! One grasp update, end to end: kinematics → contacts, H, G, J → quality metrics →
+//! quasi-static maps and controllable internal forces → stiffness ([`Stage`]).
 //!
 //! [`GraspWorkspace`] bundles the per-stage data; [`update`] runs every stage
 //! ([`update_with`] can leave the subspace bases for later).
@@ -16,7 +16,8 @@ use crate::analysis::quasistatic::{
 use crate::analysis::stiffness::{grasp_stiffness, StiffnessData};
 use crate::analysis::subspace::ControllableSubspaces;
 use crate::error::GraspResult;
-use crate::model::grasp::{update_geometry, GraspData, GraspModel};
+use crate::model::grasp::{contact_geometry, grasp_matrices, GraspData, GraspModel};
+use crate::model::kinematics::forward_kinematics;
 use crate::quality::{quality_metrics, QualityData, QualityMetrics};
 
 /// Outcome of an update. A singular grasp is an outcome, not an error: the
@@ -98,35 +99,89 @@ impl GraspWorkspace {
     }
 }
 
-/// Runs the analysis stages after the geometry (which `update` computes first).
-pub fn update_analysis(model: &GraspModel, ws: &mut GraspWorkspace) -> GraspStatus {
-    update_analysis_with(model, ws, SubspaceDetail::Bases)
+/// The stages of one update, in the order [`update`] runs them; `graspkit bench` times
+/// each one through [`run_stage`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// Forward kinematics: joint frames and link points.
+    Kinematics,
+    /// Contact points and normals, H, G and J.
+    Contacts,
+    /// The matrix quality metrics.
+    Metrics,
+    /// The quasi-static maps and the controllable subspaces (E).
+    QuasiStatic,
+    /// The grasp stiffness K.
+    Stiffness,
 }
 
-/// [`update_analysis`] computing the subspaces to `detail`.
-pub fn update_analysis_with(
+impl Stage {
+    /// Every stage, in order.
+    pub const ALL: [Stage; 5] = [
+        Stage::Kinematics,
+        Stage::Contacts,
+        Stage::Metrics,
+        Stage::QuasiStatic,
+        Stage::Stiffness,
+    ];
+
+    /// The stage's name in `graspkit bench`'s report.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Kinematics => "kinematics",
+            Stage::Contacts => "contacts_h_g_j",
+            Stage::Metrics => "metrics",
+            Stage::QuasiStatic => "quasistatic_maps_and_e",
+            Stage::Stiffness => "stiffness",
+        }
+    }
+}
+
+/// Runs one stage of the update for joint values `q` (read by
+/// [`Stage::Kinematics`] only), on the results of the stages before it. The
+/// quasi-static stage sets `ws.status`; the stiffness stage runs only when that is
+/// `Ok` (there are no maps otherwise) and may turn it into `SingularHand`.
+///
+/// # Errors
+/// As [`update`], from the kinematics and contacts stages.
+pub fn run_stage(
     model: &GraspModel,
     ws: &mut GraspWorkspace,
+    q: &[f64],
+    stage: Stage,
     detail: SubspaceDetail,
-) -> GraspStatus {
-    let ggt_inv = spd_inverse6(&ws.grasp.ggt);
-    quality_metrics(&ws.grasp, ggt_inv.as_ref(), &ws.grasp.j, &mut ws.quality);
-    ws.status = match quasistatic_maps(model, &ws.grasp, &mut ws.qs) {
-        QuasiStaticStatus::Ok => GraspStatus::Ok,
-        QuasiStaticStatus::SingularGrasp => GraspStatus::SingularGrasp,
-        QuasiStaticStatus::SingularHand => GraspStatus::SingularHand,
-    };
-    if ws.status != GraspStatus::Ok {
-        return ws.status;
+) -> GraspResult<()> {
+    match stage {
+        Stage::Kinematics => forward_kinematics(&model.hand, &mut ws.grasp.kin, q)?,
+        Stage::Contacts => {
+            contact_geometry(model, &mut ws.grasp)?;
+            grasp_matrices(model, &mut ws.grasp);
+        }
+        Stage::Metrics => {
+            let ggt_inv = spd_inverse6(&ws.grasp.ggt);
+            quality_metrics(&ws.grasp, ggt_inv.as_ref(), &ws.grasp.j, &mut ws.quality);
+        }
+        Stage::QuasiStatic => {
+            ws.status = match quasistatic_maps(model, &ws.grasp, &mut ws.qs) {
+                QuasiStaticStatus::Ok => GraspStatus::Ok,
+                QuasiStaticStatus::SingularGrasp => GraspStatus::SingularGrasp,
+                QuasiStaticStatus::SingularHand => GraspStatus::SingularHand,
+            };
+            if ws.status == GraspStatus::Ok {
+                match detail {
+                    SubspaceDetail::Bases => ws.subspaces.update(&ws.qs.p),
+                    SubspaceDetail::RankOnly => ws.subspaces.update_rank(&ws.qs.p),
+                }
+            }
+        }
+        Stage::Stiffness => {
+            if ws.status == GraspStatus::Ok && !grasp_stiffness(model, &ws.grasp, &mut ws.stiffness)
+            {
+                ws.status = GraspStatus::SingularHand;
+            }
+        }
     }
-    match detail {
-        SubspaceDetail::Bases => ws.subspaces.update(&ws.qs.p),
-        SubspaceDetail::RankOnly => ws.subspaces.update_rank(&ws.qs.p),
-    }
-    if !grasp_stiffness(model, &ws.grasp, &mut ws.stiffness) {
-        ws.status = GraspStatus::SingularHand;
-    }
-    ws.status
+    Ok(())
 }
 
 /// Full update for joint values `q`.
@@ -151,8 +206,10 @@ pub fn update_with(
         ws.belongs_to(model),
         "GraspWorkspace used with a GraspModel it was not built for"
     );
-    update_geometry(model, &mut ws.grasp, q)?;
-    Ok(update_analysis_with(model, ws, detail))
+    for stage in Stage::ALL {
+        run_stage(model, ws, q, stage, detail)?;
+    }
+    Ok(ws.status)
 }
 
 #[cfg(test)]
