@@ -14,9 +14,8 @@
 //! (ε looks at the contact points and normals only, not at J).
 //!
 //! SynGrasp 2.2 documents this metric but does not implement it. It is computed on
-//! request, not in the allocation-free update: the nearest-facet search (and the
-//! Qhull hull it falls back to) allocates and costs far more than the matrix
-//! metrics.
+//! request, not in the allocation-free update: the nearest-facet search allocates
+//! and costs far more than the matrix metrics.
 
 use crate::contact::ContactType;
 use crate::error::{GraspError, GraspResult};
@@ -76,7 +75,7 @@ pub struct Epsilon {
     /// Number of primitive wrenches.
     pub primitive_wrenches: usize,
     /// Number of facets of the polytope searched (see [`epsilon`]): part of the
-    /// hull, or all of it when the search fell back to Qhull.
+    /// hull (all of it when Qhull's hull was the fallback, feature `qhull`).
     pub facets: usize,
 }
 
@@ -170,17 +169,45 @@ pub fn primitive_wrenches(
 ///
 /// The nearest facet is found by an expanding polytope search
 /// ([`crate::hull_distance`]), which builds only the part of the hull near the
-/// origin; `facets` counts that polytope's facets. When round-off makes the search
-/// undecided, the whole hull is built ([`hull_epsilon`]) and `facets` counts its
-/// facets. Both agree to within Qhull's joggle of its input (at most 1e-9 of the
-/// largest coordinate in tests/hull_distance.rs, 4e-11 on the replay benchmark's
-/// grasp); the search's answer carries a certificate (its facet supports the set).
+/// origin; `facets` counts that polytope's facets. Its answer carries a
+/// certificate (its facet supports the set). When round-off makes the
+/// floating-point search undecided, the same search runs in exact arithmetic
+/// ([`HullDistance::exact`]), which decides every finite set; its ε is the exact
+/// one rounded to `f64`, counted as no force closure at or below 1e-12 of the
+/// largest coordinate (the floating-point search's tolerance). See
+/// [`epsilon_with_path`] for which of them answered.
 ///
 /// # Errors
-/// [`GraspError::Geometry`] when the fallback hull fails on a full-rank set.
+/// [`GraspError::Geometry`] if neither search decides (not expected: the exact
+/// search decides every finite set; with the `qhull` feature, Qhull's whole hull
+/// is tried first).
 pub fn epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>, usize)> {
+    epsilon_with_path(wrenches).map(|(e, _)| e)
+}
+
+/// Which computation decided [`epsilon`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EpsilonPath {
+    /// The wrenches do not span R⁶: ε = 0 without a search.
+    Rank,
+    /// The floating-point nearest-facet search.
+    Search,
+    /// The exact search, after the floating-point one was undecided.
+    Exact,
+    /// Qhull's whole hull, after both searches were undecided (feature `qhull`).
+    #[cfg(feature = "qhull")]
+    Qhull,
+}
+
+/// [`epsilon`] and the computation that decided it.
+///
+/// # Errors
+/// As [`epsilon`].
+pub fn epsilon_with_path(
+    wrenches: &DMatrix<f64>,
+) -> GraspResult<((f64, bool, Vector6<f64>, usize), EpsilonPath)> {
     if !spans_wrench_space(wrenches) {
-        return Ok((0.0, false, Vector6::zeros(), 0));
+        return Ok(((0.0, false, Vector6::zeros(), 0), EpsilonPath::Rank));
     }
     match hull_distance(wrenches) {
         HullDistance::Inside {
@@ -188,14 +215,35 @@ pub fn epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>,
             normal,
             facets,
             ..
-        } => Ok((distance, true, normal, facets)),
-        HullDistance::NotInside => Ok((0.0, false, Vector6::zeros(), 0)),
-        HullDistance::Undecided => whole_hull_epsilon(wrenches),
+        } => Ok(((distance, true, normal, facets), EpsilonPath::Search)),
+        HullDistance::NotInside => Ok(((0.0, false, Vector6::zeros(), 0), EpsilonPath::Search)),
+        HullDistance::Undecided => match HullDistance::exact(wrenches) {
+            HullDistance::Inside {
+                distance,
+                normal,
+                facets,
+                ..
+            } if distance > 1e-12 * wrenches.amax() => {
+                Ok(((distance, true, normal, facets), EpsilonPath::Exact))
+            }
+            HullDistance::Inside { .. } | HullDistance::NotInside => {
+                Ok(((0.0, false, Vector6::zeros(), 0), EpsilonPath::Exact))
+            }
+            #[cfg(feature = "qhull")]
+            HullDistance::Undecided => {
+                whole_hull_epsilon(wrenches).map(|e| (e, EpsilonPath::Qhull))
+            }
+            #[cfg(not(feature = "qhull"))]
+            HullDistance::Undecided => Err(GraspError::Geometry {
+                what: "grasp wrench space".into(),
+                reason: "the nearest-facet search is undecided, also in exact arithmetic".into(),
+            }),
+        },
     }
 }
 
 /// Whether the columns span R⁶: a set that does not cannot contain a ball around
-/// the origin (and Qhull would fail on its flat initial simplex).
+/// the origin (and a hull of a flat set has no facets).
 fn spans_wrench_space(wrenches: &DMatrix<f64>) -> bool {
     if wrenches.nrows() != 6 || wrenches.ncols() < 7 {
         return false;
@@ -205,11 +253,14 @@ fn spans_wrench_space(wrenches: &DMatrix<f64>) -> bool {
     sv.min() > 1e-9 * scale
 }
 
-/// [`epsilon`] from the whole convex hull (Qhull): the reference the search is
-/// tested against, and its fallback. `facets` counts the hull's facets.
+/// [`epsilon`] from the whole convex hull (Qhull, feature `qhull`): a reference the
+/// search is tested against, and the last fallback. `facets` counts the hull's
+/// facets. Qhull joggles its input (option QJ), so its ε differs from the
+/// search's by up to about 1e-9 of the largest coordinate.
 ///
 /// # Errors
 /// [`GraspError::Geometry`] when Qhull fails on a full-rank set.
+#[cfg(feature = "qhull")]
 pub fn hull_epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>, usize)> {
     if !spans_wrench_space(wrenches) {
         return Ok((0.0, false, Vector6::zeros(), 0));
@@ -218,6 +269,7 @@ pub fn hull_epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<
 }
 
 /// [`hull_epsilon`] of a set known to span R⁶.
+#[cfg(feature = "qhull")]
 fn whole_hull_epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector6<f64>, usize)> {
     let scale = wrenches.amax();
     let points = wrenches
@@ -271,7 +323,7 @@ fn whole_hull_epsilon(wrenches: &DMatrix<f64>) -> GraspResult<(f64, bool, Vector
 /// object centre of the last update).
 ///
 /// # Errors
-/// Invalid settings or a hull failure (see [`primitive_wrenches`], [`hull_epsilon`]).
+/// Invalid settings (see [`primitive_wrenches`]) or an undecided search (see [`epsilon`]).
 pub fn ferrari_canny(
     model: &GraspModel,
     data: &GraspData,

@@ -1,14 +1,22 @@
 //! The Ferrari–Canny ε against independent computations: polytopes with a
-//! closed-form inradius, and a brute-force hull (every hyperplane through six
-//! primitive wrenches that leaves all others on one side) on real grasps.
+//! closed-form inradius, a brute-force hull (every hyperplane through six
+//! primitive wrenches that leaves all others on one side) on real grasps and on
+//! random sets for the exact search, and random grasps of the built-in hands
+//! against the exact search (`examples/epsilon_census.rs` runs more of them).
 
 use graspkit::analysis::{update, GraspWorkspace};
 use graspkit::contact::ContactType;
+use graspkit::hull_distance::HullDistance;
 use graspkit::io::scenario::Scenario;
+#[cfg(feature = "qhull")]
+use graspkit::wrench_space::hull_epsilon;
 use graspkit::wrench_space::{
-    ferrari_canny, hull_epsilon, primitive_wrenches, EpsilonSettings, TorqueScale,
+    epsilon, ferrari_canny, primitive_wrenches, EpsilonPath, EpsilonSettings, TorqueScale,
 };
 use nalgebra::{DMatrix, Matrix6, Point3, Vector3, Vector6};
+
+#[path = "../examples/support/random_grasps.rs"]
+mod random_grasps;
 
 /// ε by brute force: over all 6-subsets of the points, the hyperplanes through
 /// them that have every point on the origin's side are the hull's facet planes;
@@ -57,6 +65,54 @@ fn columns(points: &[[f64; 6]]) -> DMatrix<f64> {
 
 #[test]
 fn cross_polytope_and_cube_have_closed_form_inradius() {
+    // Cross-polytope ±a eₖ: facets x·(±1,…,±1) = a, distance a/√6.
+    let a = 2.5;
+    let mut pts = Vec::new();
+    for k in 0..6 {
+        for s in [-1.0, 1.0] {
+            let mut p = [0.0; 6];
+            p[k] = s * a;
+            pts.push(p);
+        }
+    }
+    let (eps, closure, dir, _) = epsilon(&columns(&pts)).unwrap();
+    assert!(closure);
+    assert!((eps - a / 6f64.sqrt()).abs() < 1e-12 * eps, "ε = {eps}");
+    // The weakest direction of a cross-polytope is a (±1,…,±1)/√6 diagonal.
+    assert!(dir
+        .iter()
+        .all(|v| (v.abs() - 1.0 / 6f64.sqrt()).abs() < 1e-12));
+
+    // Hypercube [−1, 1]⁶ (64 vertices): inradius 1.
+    let mut cube = Vec::new();
+    for bits in 0..64u32 {
+        let mut p = [0.0; 6];
+        for (k, v) in p.iter_mut().enumerate() {
+            *v = if bits >> k & 1 == 1 { 1.0 } else { -1.0 };
+        }
+        cube.push(p);
+    }
+    let (eps, closure, _, _) = epsilon(&columns(&cube)).unwrap();
+    assert!(closure);
+    assert!((eps - 1.0).abs() < 1e-12, "ε = {eps}");
+
+    // Shifted so the origin is outside: no force closure, ε = 0.
+    let shifted: Vec<[f64; 6]> = cube
+        .iter()
+        .map(|p| {
+            let mut q = *p;
+            q[0] += 1.5;
+            q
+        })
+        .collect();
+    let (eps, closure, _, _) = epsilon(&columns(&shifted)).unwrap();
+    assert!(!closure);
+    assert_eq!(eps, 0.0);
+}
+
+#[cfg(feature = "qhull")]
+#[test]
+fn qhull_hulls_of_the_cross_polytope_and_cube() {
     // Cross-polytope ±a eₖ: facets x·(±1,…,±1) = a, distance a/√6.
     let a = 2.5;
     let mut pts = Vec::new();
@@ -186,7 +242,7 @@ fn tripod_epsilon_matches_a_brute_force_hull() {
         assert!(e.force_closure, "tripod with μ = {mu} is force closure");
         assert!(
             (e.epsilon - brute).abs() <= 1e-9 * brute.max(1.0),
-            "s = {edges}, μ = {mu}: qhull ε = {}, brute force ε = {brute}",
+            "s = {edges}, μ = {mu}: ε = {}, brute force ε = {brute}",
             e.epsilon
         );
         // The support function in the weakest direction equals ε: the facet
@@ -251,8 +307,8 @@ fn epsilon_is_independent_of_the_length_unit() {
     )
     .unwrap();
     assert!((l_mm * 1e-3 - l_m).abs() < 1e-12);
-    let (e_mm, ..) = hull_epsilon(&w_mm).unwrap();
-    let (e_m, ..) = hull_epsilon(&w_m).unwrap();
+    let (e_mm, ..) = epsilon(&w_mm).unwrap();
+    let (e_m, ..) = epsilon(&w_m).unwrap();
     assert!((e_mm - e_m).abs() < 1e-12, "{e_mm} vs {e_m}");
 }
 
@@ -343,7 +399,7 @@ fn reference_grasps_match_a_brute_force_hull() {
             closures += 1;
             assert!(
                 (e.epsilon - brute).abs() <= 1e-9 * brute.max(1.0),
-                "{}: qhull ε = {}, brute force ε = {brute}",
+                "{}: ε = {}, brute force ε = {brute}",
                 case.display(),
                 e.epsilon
             );
@@ -359,4 +415,138 @@ fn reference_grasps_match_a_brute_force_hull() {
     }
     assert!(checked >= 10, "only {checked} reference grasps checked");
     assert!(closures >= 5, "only {closures} force-closure grasps");
+}
+
+/// The origin's signed distance below the nearest facet of the hull of the
+/// columns of `w`, by brute force: every hyperplane through six affinely
+/// independent columns with all columns on one side is a facet plane (the planes
+/// through the origin included, unlike [`brute_force_epsilon`]). `None` when no six
+/// columns are independent.
+fn brute_force_signed_distance(w: &DMatrix<f64>) -> Option<f64> {
+    let m = w.ncols();
+    let scale = w.amax();
+    let pts: Vec<Vector6<f64>> = (0..m).map(|j| w.fixed_view::<6, 1>(0, j).into()).collect();
+    let mut best: Option<f64> = None;
+    let mut idx = [0usize; 6];
+    fn rec(
+        start: usize,
+        depth: usize,
+        idx: &mut [usize; 6],
+        pts: &[Vector6<f64>],
+        scale: f64,
+        best: &mut Option<f64>,
+    ) {
+        if depth == 6 {
+            // The normal: cofactors of the five edges (exact for small integers).
+            let e = nalgebra::Matrix5x6::from_fn(|r, c| pts[idx[r + 1]][c] - pts[idx[0]][c]);
+            let n = Vector6::from_fn(|i, _| {
+                let minor = nalgebra::Matrix5::from_fn(|r, c| e[(r, if c < i { c } else { c + 1 })]);
+                if i % 2 == 0 {
+                    minor.determinant()
+                } else {
+                    -minor.determinant()
+                }
+            });
+            if n.norm() <= 1e-9 * scale.powi(5) {
+                return;
+            }
+            let n = n.normalize();
+            let off = n.dot(&pts[idx[0]]);
+            let tol = 1e-9 * scale;
+            let (above, below) = pts.iter().fold((false, false), |(a, b), p| {
+                let d = n.dot(p) - off;
+                (a || d > tol, b || d < -tol)
+            });
+            let d = match (above, below) {
+                (false, _) => off,
+                (true, false) => -off,
+                (true, true) => return,
+            };
+            if best.is_none_or(|b| d < b) {
+                *best = Some(d);
+            }
+            return;
+        }
+        for i in start..pts.len() {
+            idx[depth] = i;
+            rec(i + 1, depth + 1, idx, pts, scale, best);
+        }
+    }
+    rec(0, 0, &mut idx, &pts, scale, &mut best);
+    best
+}
+
+#[test]
+fn the_exact_search_matches_a_brute_force_hull_on_random_sets() {
+    // Random sets of 10–15 points around and away from the origin, with real and
+    // with small-integer coordinates (many points on each facet's plane, facets
+    // through the origin), all decided exactly.
+    let mut rng = random_grasps::Rng(5);
+    let (mut inside, mut outside) = (0, 0);
+    for case in 0..240 {
+        let m = 10 + case % 6;
+        let integer = case % 2 == 1;
+        let shift = rng.uniform(0.0, 0.6);
+        let w = DMatrix::from_fn(6, m, |r, _| {
+            let x = rng.uniform(-1.0, 1.0) + if r == 0 { shift } else { 0.0 };
+            if integer {
+                (2.0 * x).round()
+            } else {
+                x
+            }
+        });
+        let what = format!("set {case} (m = {m}, shift {shift:.2}, integer {integer})");
+        let brute = brute_force_signed_distance(&w);
+        match HullDistance::exact(&w) {
+            HullDistance::Inside { distance, .. } => {
+                let b = brute.unwrap_or_else(|| panic!("{what}: brute force found no facet"));
+                assert!(
+                    (distance - b).abs() <= 1e-12 * w.amax(),
+                    "{what}: exact {distance}, brute force {b}"
+                );
+                inside += 1;
+            }
+            HullDistance::NotInside => {
+                assert!(
+                    brute.is_none_or(|b| b <= 1e-12 * w.amax()),
+                    "{what}: exact: not inside, brute force {brute:?}"
+                );
+                outside += 1;
+            }
+            HullDistance::Undecided => panic!("{what}: undecided"),
+        }
+    }
+    assert!(inside >= 40 && outside >= 40, "{inside} inside, {outside} not");
+}
+
+#[test]
+fn random_grasps_of_the_builtin_hands_match_the_exact_search() {
+    // The first 500 grasps of `cargo run --release --example epsilon_census`
+    // (seed 15): ε through whichever path decides it, against the exact search
+    // run on its own, and against the brute-force hull where the set is small.
+    let mut grasps = random_grasps::Grasps::new(15);
+    let (mut exact_path, mut closures, mut brute_checked) = (0, 0, 0);
+    for i in 0..500 {
+        let g = grasps.next_grasp();
+        let c = random_grasps::check(&g.wrenches);
+        let what = format!("grasp {i} ({}, {} wrenches)", g.hand, g.wrenches.ncols());
+        let path = c.path.unwrap_or_else(|e| panic!("{what}: {e}"));
+        assert!(c.wrong.is_none(), "{what}: {}", c.wrong.unwrap());
+        exact_path += usize::from(path == EpsilonPath::Exact);
+        closures += usize::from(c.epsilon > 0.0);
+        if g.wrenches.ncols() <= 16 && c.reference > 0.0 {
+            let brute = brute_force_epsilon(&g.wrenches);
+            assert!(
+                (c.reference - brute).abs() <= 1e-9 * g.wrenches.amax(),
+                "{what}: exact ε {}, brute force {brute}",
+                c.reference
+            );
+            brute_checked += 1;
+        }
+    }
+    eprintln!(
+        "500 grasps: {closures} force closure, {exact_path} decided by the exact search, \
+         {brute_checked} checked by brute force"
+    );
+    assert!(closures >= 100, "{closures} force-closure grasps");
 }

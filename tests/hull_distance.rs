@@ -1,12 +1,16 @@
-//! The expanding polytope search (graspkit::hull_distance) against the whole hull
-//! (Qhull, `wrench_space::hull_epsilon`): random point clouds around and away from
-//! the origin, grasp wrench sets of random contacts on a sphere, polytopes with a
-//! closed-form inradius, and inputs it must refuse.
+//! The expanding polytope search (graspkit::hull_distance) in floating point
+//! against the same search in exact arithmetic (`HullDistance::exact`) and, with
+//! the `qhull` feature, against the whole hull (Qhull, `wrench_space::hull_epsilon`):
+//! random point clouds around and away from the origin, grasp wrench sets of random
+//! contacts on a sphere, polytopes with a closed-form inradius, and inputs it must
+//! refuse. tests/epsilon.rs checks the exact search against a brute-force hull.
 
 use graspkit::contact::ContactType;
 use graspkit::hull_distance::{hull_distance, HullDistance};
-use graspkit::wrench_space::{epsilon, hull_epsilon, primitive_wrenches, EpsilonSettings};
-use nalgebra::{DMatrix, Point3, Vector3};
+#[cfg(feature = "qhull")]
+use graspkit::wrench_space::hull_epsilon;
+use graspkit::wrench_space::{epsilon, epsilon_with_path, primitive_wrenches, EpsilonSettings};
+use nalgebra::{DMatrix, Point3, Vector3, Vector6};
 
 #[path = "../examples/support/bench_grasp.rs"]
 mod bench_grasp;
@@ -40,55 +44,101 @@ impl Rng {
     }
 }
 
-/// Compares the search with Qhull on one set; returns (decided, inside).
+/// The largest support value of the columns of `w` along `n`.
+fn support(w: &DMatrix<f64>, n: &Vector6<f64>) -> f64 {
+    w.column_iter().map(|c| n.dot(&c)).fold(f64::MIN, f64::max)
+}
+
+/// The exact search's ε (zero when the origin is not strictly inside) and normal,
+/// checked against its certificate (its facet supports the set) and, with the
+/// `qhull` feature, against Qhull's whole hull.
+fn exact_reference(w: &DMatrix<f64>, what: &str) -> (f64, Vector6<f64>) {
+    let (eps, dir) = match HullDistance::exact(w) {
+        HullDistance::Inside {
+            distance, normal, ..
+        } => {
+            assert!(distance > 0.0, "{what}: exact distance {distance}");
+            assert!((normal.norm() - 1.0).abs() < 1e-12, "{what}");
+            // Rounded from the exact plane: a few units in the last place.
+            assert!(
+                (support(w, &normal) - distance).abs() <= 1e-14 * w.amax(),
+                "{what}: exact facet at {distance} not supporting ({})",
+                support(w, &normal)
+            );
+            (distance, normal)
+        }
+        HullDistance::NotInside => (0.0, Vector6::zeros()),
+        HullDistance::Undecided => panic!("{what}: the exact search is undecided"),
+    };
+    #[cfg(feature = "qhull")]
+    {
+        let (q, closure, qdir, _) = hull_epsilon(w).unwrap();
+        // Qhull's facets move with its joggle (~1e-11 of the largest coordinate,
+        // ten times more on each of its retries).
+        assert!(
+            (eps - q).abs() <= 1e-8 * w.amax(),
+            "{what}: exact ε {eps}, Qhull ε {q}"
+        );
+        if eps > 1e-8 * w.amax() {
+            assert!(closure, "{what}: exact ε {eps}, Qhull: no force closure");
+            // The weakest direction is unique for generic sets.
+            assert!(
+                (dir - qdir).norm() < 1e-6,
+                "{what}: normal {dir:?} vs Qhull {qdir:?}"
+            );
+        }
+    }
+    (eps, dir)
+}
+
+/// Compares the floating-point search with the exact one on one set; returns
+/// (decided, inside).
 fn agree(w: &DMatrix<f64>, what: &str) -> (bool, bool) {
-    let (eps, closure, dir, _) = hull_epsilon(w).unwrap();
+    let (eps, dir) = exact_reference(w, what);
+    let tol = 1e-12 * w.amax();
     match hull_distance(w) {
         HullDistance::Inside {
             distance, normal, ..
         } => {
             assert!(
-                closure,
-                "{what}: search says inside, Qhull says not (ε {distance})"
+                eps > 0.0,
+                "{what}: search says inside, the exact search says not (ε {distance})"
             );
-            let support = |n: &nalgebra::Vector6<f64>| {
-                w.column_iter().map(|c| n.dot(&c)).fold(f64::MIN, f64::max)
-            };
-            let tol = 1e-12 * w.amax();
             // The search's certificate: its facet supports the set (distance is
             // the support value along its normal, an upper bound of ε) ...
             assert!(
-                support(&normal) - distance <= tol,
+                support(w, &normal) - distance <= tol,
                 "{what}: facet at {distance} not supporting ({})",
-                support(&normal)
+                support(w, &normal)
             );
             // ... and no lower than any other upper bound, such as the support
-            // along Qhull's nearest-facet normal.
-            assert!(distance <= support(&dir) + tol, "{what}");
-            // Qhull's facets move with its joggle (~1e-11 of the largest
-            // coordinate, ten times more on each of its retries).
+            // along the exact nearest-facet normal.
+            assert!(distance <= support(w, &dir) + tol, "{what}");
+            // Its tolerance: a support gap of 1e-12 of the largest coordinate.
             assert!(
-                (distance - eps).abs() <= 1e-8 * w.amax(),
-                "{what}: search ε {distance}, Qhull ε {eps}"
+                (distance - eps).abs() <= 1e-10 * w.amax(),
+                "{what}: search ε {distance}, exact ε {eps}"
             );
             assert!((normal.norm() - 1.0).abs() < 1e-12);
-            // The weakest direction is unique for generic sets.
             assert!(
                 (normal - dir).norm() < 1e-6,
-                "{what}: normal {normal:?} vs Qhull {dir:?}"
+                "{what}: normal {normal:?} vs exact {dir:?}"
             );
             (true, true)
         }
         HullDistance::NotInside => {
-            assert!(!closure, "{what}: search says outside, Qhull ε = {eps}");
+            assert!(
+                eps <= 2.0 * tol,
+                "{what}: search says outside, exact ε = {eps}"
+            );
             (true, false)
         }
-        HullDistance::Undecided => (false, closure),
+        HullDistance::Undecided => (false, eps > 0.0),
     }
 }
 
 #[test]
-fn random_clouds_match_the_whole_hull() {
+fn random_clouds_match_the_exact_search() {
     let mut rng = Rng(7);
     let (mut inside, mut outside, mut undecided) = (0, 0, 0);
     for case in 0..300 {
@@ -114,12 +164,14 @@ fn random_clouds_match_the_whole_hull() {
 }
 
 #[test]
-fn grasp_wrench_sets_match_the_whole_hull() {
+fn grasp_wrench_sets_match_the_exact_search() {
     // Contacts on a sphere of radius 40 (mm) with inward normals, 3–6 contacts,
     // hard and soft fingers, μ 0.2–1, 4–12 cone edges.
     let mut rng = Rng(11);
     let (mut inside, mut outside, mut undecided) = (0, 0, 0);
-    let mut facets = Vec::new();
+    // (search facets, whole hull facets) of force-closure grasps, with Qhull.
+    #[cfg_attr(not(feature = "qhull"), allow(unused_mut))]
+    let mut facets: Vec<(usize, usize)> = Vec::new();
     for case in 0..200 {
         let nc = 3 + case % 4;
         let centre = Point3::new(5.0, -3.0, 2.0);
@@ -150,6 +202,7 @@ fn grasp_wrench_sets_match_the_whole_hull() {
         match agree(&w, &what) {
             (true, true) => {
                 inside += 1;
+                #[cfg(feature = "qhull")]
                 if let HullDistance::Inside { facets: f, .. } = hull_distance(&w) {
                     let (_, _, _, all) = hull_epsilon(&w).unwrap();
                     facets.push((f, all));
@@ -158,28 +211,29 @@ fn grasp_wrench_sets_match_the_whole_hull() {
             (true, false) => outside += 1,
             (false, _) => undecided += 1,
         }
-        // The public entry point gives the same answer whichever path it takes.
-        let (e, c, _, _) = epsilon(&w).unwrap();
-        let (q, qc, _, _) = hull_epsilon(&w).unwrap();
-        assert_eq!(c, qc, "{what}");
-        assert!((e - q).abs() <= 1e-8 * w.amax(), "{what}: {e} vs {q}");
+        // The public entry point gives the exact search's answer whichever path
+        // it takes.
+        let ((e, c, _, _), path) = epsilon_with_path(&w).unwrap();
+        let (x, _) = exact_reference(&w, &what);
+        assert_eq!(c, x > 0.0, "{what} ({path:?})");
+        assert!((e - x).abs() <= 1e-10 * w.amax(), "{what}: {e} vs {x}");
     }
-    let built: usize = facets.iter().map(|f| f.0).sum();
-    let whole: usize = facets.iter().map(|f| f.1).sum();
-    eprintln!(
-        "grasps: {inside} force closure, {outside} not, {undecided} undecided; \
-         search facets {built} vs whole hulls {whole}"
-    );
+    eprintln!("grasps: {inside} force closure, {outside} not, {undecided} undecided");
     assert!(undecided <= 2, "{undecided} undecided grasps");
     assert!(
         inside >= 40 && outside >= 20,
         "{inside} inside, {outside} outside"
     );
     // The point of the search: it builds a fraction of the hull.
-    assert!(
-        built * 2 < whole,
-        "search built {built} facets, hulls have {whole}"
-    );
+    if !facets.is_empty() {
+        let built: usize = facets.iter().map(|f| f.0).sum();
+        let whole: usize = facets.iter().map(|f| f.1).sum();
+        eprintln!("search facets {built} vs whole hulls {whole}");
+        assert!(
+            built * 2 < whole,
+            "search built {built} facets, hulls have {whole}"
+        );
+    }
 }
 
 #[test]
@@ -250,6 +304,57 @@ fn closed_form_polytopes() {
         HullDistance::Inside { .. }
     ));
     assert!(!epsilon(&touching).unwrap().1);
+
+    // The exact search on the same sets: the closed forms to rounding, and the
+    // origin on a facet exactly not inside.
+    let exact = |w: &DMatrix<f64>| match HullDistance::exact(w) {
+        HullDistance::Inside { distance, .. } => distance,
+        HullDistance::NotInside => 0.0,
+        HullDistance::Undecided => panic!("undecided"),
+    };
+    assert!((exact(&cross) - a / 6f64.sqrt()).abs() < 1e-15 * a);
+    assert!((exact(&cube) - 1.0).abs() < 1e-15);
+    assert_eq!(HullDistance::exact(&shifted), HullDistance::NotInside);
+    assert_eq!(HullDistance::exact(&touching), HullDistance::NotInside);
+    // Every vertex twice and the centre of every facet: coplanar and coincident
+    // points change nothing.
+    let mut crowded = DMatrix::zeros(6, 140);
+    for c in 0..128 {
+        crowded.set_column(c, &cube.column(c % 64));
+    }
+    for k in 0..12 {
+        crowded[(k / 2, 128 + k)] = if k % 2 == 0 { 1.0 } else { -1.0 };
+    }
+    assert!((exact(&crowded) - 1.0).abs() < 1e-15);
+    let (e, closure, _, _) = epsilon(&crowded).unwrap();
+    assert!(closure && (e - 1.0).abs() < 1e-12, "{e}");
+}
+
+#[test]
+fn a_thin_cross_polytope_is_exact() {
+    // Semi-axes aₖ, the last 1e-11 of the others: the facets Σ ±xₖ/aₖ = 1 are
+    // at 1/√(Σ 1/aₖ²) ≈ 1e-11, far below what the floating-point search resolves
+    // (its simplex is flat beyond round-off; ε calls this set flat).
+    let axes: [f64; 6] = [1.0, 0.75, 2.0, 1.25, 0.5, 1e-11];
+    let mut thin = DMatrix::zeros(6, 12);
+    for (k, a) in axes.iter().enumerate() {
+        thin[(k, 2 * k)] = *a;
+        thin[(k, 2 * k + 1)] = -a;
+    }
+    let want = 1.0 / axes.iter().map(|a| a.powi(-2)).sum::<f64>().sqrt();
+    assert_eq!(hull_distance(&thin), HullDistance::Undecided);
+    match HullDistance::exact(&thin) {
+        HullDistance::Inside {
+            distance, normal, ..
+        } => {
+            assert!((distance - want).abs() < 1e-15 * want, "{distance} vs {want}");
+            assert!(normal[5].abs() > 1.0 - 1e-15, "{normal:?}");
+        }
+        other => panic!("thin cross-polytope: {other:?}"),
+    }
+    // Moved by 2e-11 along its thin axis, the origin is outside.
+    let moved = thin.map_with_location(|r, _, v| if r == 5 { v + 2e-11 } else { v });
+    assert_eq!(HullDistance::exact(&moved), HullDistance::NotInside);
 }
 
 #[test]
@@ -272,4 +377,11 @@ fn flat_short_and_non_finite_sets_are_refused() {
     assert_eq!(hull_distance(&nan), HullDistance::Undecided);
     let zero = DMatrix::zeros(6, 20);
     assert_eq!(hull_distance(&zero), HullDistance::Undecided);
+    // The exact search decides flat and short sets (the origin is not strictly
+    // inside) and refuses only malformed input.
+    assert_eq!(HullDistance::exact(&flat), HullDistance::NotInside);
+    assert_eq!(HullDistance::exact(&short), HullDistance::NotInside);
+    assert_eq!(HullDistance::exact(&zero), HullDistance::NotInside);
+    assert_eq!(HullDistance::exact(&wrong_rows), HullDistance::Undecided);
+    assert_eq!(HullDistance::exact(&nan), HullDistance::Undecided);
 }
