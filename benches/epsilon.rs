@@ -1,8 +1,9 @@
 //! Ferrari–Canny ε of the replay benchmark's grasp (paradigmatic hand, 5 fingertip
 //! hard contacts, μ = 0.5, 8 cone edges: 40 primitive wrenches in R⁶) at 16
 //! configurations along its trajectory: the expanding polytope search
-//! (`wrench_space::epsilon`, what the pipeline runs) against the whole Qhull hull
-//! (`wrench_space::hull_epsilon`, its fallback and reference). Each iteration
+//! (`wrench_space::epsilon`, what the pipeline runs), the same search in exact
+//! arithmetic (`HullDistance::exact`, its fallback) and, with the `qhull` feature,
+//! the whole Qhull hull (`wrench_space::hull_epsilon`, a reference). Each iteration
 //! evaluates all 16 sets.
 
 #[path = "../examples/support/bench_grasp.rs"]
@@ -10,7 +11,10 @@ mod bench_grasp;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use graspkit::contact::ContactType;
-use graspkit::wrench_space::{epsilon, hull_epsilon, primitive_wrenches, EpsilonSettings};
+use graspkit::hull_distance::HullDistance;
+#[cfg(feature = "qhull")]
+use graspkit::wrench_space::hull_epsilon;
+use graspkit::wrench_space::{epsilon, primitive_wrenches, EpsilonSettings};
 use nalgebra::DMatrix;
 use std::hint::black_box;
 
@@ -45,10 +49,20 @@ fn bench_epsilon(c: &mut Criterion) {
             }
         })
     });
+    #[cfg(feature = "qhull")]
     group.bench_function("qhull", |b| {
         b.iter(|| {
             for w in &sets {
                 black_box(hull_epsilon(black_box(w)).unwrap());
+            }
+        })
+    });
+    // Tens of milliseconds per iteration: fewer samples.
+    group.sample_size(10);
+    group.bench_function("exact", |b| {
+        b.iter(|| {
+            for w in &sets {
+                black_box(HullDistance::exact(black_box(w)));
             }
         })
     });

@@ -91,15 +91,7 @@ fn main() {
     );
     println!(
         "{:<15} {:>7} {:>8} {:>5} {:>7} {:>10} {:>10} {:>6} {:>10}",
-        "hand",
-        "grasps",
-        "closure",
-        "rank",
-        "search",
-        "undecided",
-        "still",
-        "wrong",
-        "ε time s"
+        "hand", "grasps", "closure", "rank", "search", "undecided", "still", "wrong", "ε time s"
     );
     let mut all = Counts::default();
     for (hand, k) in &per_hand {

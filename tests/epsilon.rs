@@ -440,7 +440,8 @@ fn brute_force_signed_distance(w: &DMatrix<f64>) -> Option<f64> {
             // The normal: cofactors of the five edges (exact for small integers).
             let e = nalgebra::Matrix5x6::from_fn(|r, c| pts[idx[r + 1]][c] - pts[idx[0]][c]);
             let n = Vector6::from_fn(|i, _| {
-                let minor = nalgebra::Matrix5::from_fn(|r, c| e[(r, if c < i { c } else { c + 1 })]);
+                let minor =
+                    nalgebra::Matrix5::from_fn(|r, c| e[(r, if c < i { c } else { c + 1 })]);
                 if i % 2 == 0 {
                     minor.determinant()
                 } else {
@@ -516,7 +517,10 @@ fn the_exact_search_matches_a_brute_force_hull_on_random_sets() {
             HullDistance::Undecided => panic!("{what}: undecided"),
         }
     }
-    assert!(inside >= 40 && outside >= 40, "{inside} inside, {outside} not");
+    assert!(
+        inside >= 40 && outside >= 40,
+        "{inside} inside, {outside} not"
+    );
 }
 
 #[test]

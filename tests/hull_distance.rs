@@ -9,7 +9,9 @@ use graspkit::contact::ContactType;
 use graspkit::hull_distance::{hull_distance, HullDistance};
 #[cfg(feature = "qhull")]
 use graspkit::wrench_space::hull_epsilon;
-use graspkit::wrench_space::{epsilon, epsilon_with_path, primitive_wrenches, EpsilonSettings};
+use graspkit::wrench_space::{
+    epsilon, epsilon_with_path, primitive_wrenches, EpsilonPath, EpsilonSettings,
+};
 use nalgebra::{DMatrix, Point3, Vector3, Vector6};
 
 #[path = "../examples/support/bench_grasp.rs"]
@@ -347,7 +349,10 @@ fn a_thin_cross_polytope_is_exact() {
         HullDistance::Inside {
             distance, normal, ..
         } => {
-            assert!((distance - want).abs() < 1e-15 * want, "{distance} vs {want}");
+            assert!(
+                (distance - want).abs() < 1e-15 * want,
+                "{distance} vs {want}"
+            );
             assert!(normal[5].abs() > 1.0 - 1e-15, "{normal:?}");
         }
         other => panic!("thin cross-polytope: {other:?}"),
@@ -355,6 +360,40 @@ fn a_thin_cross_polytope_is_exact() {
     // Moved by 2e-11 along its thin axis, the origin is outside.
     let moved = thin.map_with_location(|r, _, v| if r == 5 { v + 2e-11 } else { v });
     assert_eq!(HullDistance::exact(&moved), HullDistance::NotInside);
+}
+
+#[test]
+fn epsilon_decides_what_the_floating_point_search_leaves_undecided() {
+    // A cross-polytope with a 2e-9 semi-axis spans R⁶ (ε's rank test passes) but
+    // is too thin for the floating-point search: ε comes from the exact search,
+    // the closed form to rounding.
+    let axes: [f64; 6] = [1.0, 0.75, 2.0, 1.25, 0.5, 2e-9];
+    let mut thin = DMatrix::zeros(6, 12);
+    for (k, a) in axes.iter().enumerate() {
+        thin[(k, 2 * k)] = *a;
+        thin[(k, 2 * k + 1)] = -a;
+    }
+    let want = 1.0 / axes.iter().map(|a| a.powi(-2)).sum::<f64>().sqrt();
+    assert_eq!(hull_distance(&thin), HullDistance::Undecided);
+    let ((e, closure, dir, _), path) = epsilon_with_path(&thin).unwrap();
+    assert_eq!(path, EpsilonPath::Exact);
+    assert!(closure && (e - want).abs() < 1e-15 * want, "{e} vs {want}");
+    assert!((support(&thin, &dir) - e).abs() < 1e-15 * thin.amax());
+    // Points within 1e-12 of the hyperplane x₆ = 1: they span R⁶ but are flat to
+    // the floating-point search; the origin is outside.
+    let mut rng = Rng(17);
+    let flat = DMatrix::from_fn(6, 20, |r, _| {
+        if r == 5 {
+            1.0 + 1e-12 * rng.uniform(-1.0, 1.0)
+        } else {
+            rng.uniform(-1.0, 1.0)
+        }
+    });
+    assert_eq!(hull_distance(&flat), HullDistance::Undecided);
+    assert_eq!(
+        epsilon_with_path(&flat).unwrap(),
+        ((0.0, false, Vector6::zeros(), 0), EpsilonPath::Exact)
+    );
 }
 
 #[test]

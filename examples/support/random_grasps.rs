@@ -3,18 +3,19 @@
 //! included with `#[path]`): a random configuration within the joint limits, 3–5
 //! contacts at distinct points (each a fingertip or a random point of a random
 //! link), hard or soft, the object centre at their centroid with inward normals
-//! towards it (SynGrasp's `SGmakeObject`), μ in [0.2, 1], 4–12 cone edges and a
+//! towards it (SynGrasp's `SGmakeObject`) tilted by up to 45° in a random
+//! direction, μ in [0.2, 1], 4–12 cone edges and a
 //! torsional coefficient of 0.5–5 mm. Deterministic for a seed. [`check`] compares
 //! `wrench_space::epsilon` of a wrench set with the exact search.
 #![allow(dead_code)]
 
 use graspkit::contact::ContactType;
 use graspkit::hand::HandModel;
+use graspkit::hull_distance::HullDistance;
 use graspkit::io::builtin;
 use graspkit::kinematics::{forward_kinematics, HandData};
-use graspkit::hull_distance::HullDistance;
 use graspkit::wrench_space::{epsilon_with_path, primitive_wrenches, EpsilonPath, EpsilonSettings};
-use nalgebra::{DMatrix, Point3};
+use nalgebra::{DMatrix, Point3, Vector3};
 
 /// splitmix64: a seeded, dependency-free generator.
 pub struct Rng(pub u64);
@@ -114,13 +115,32 @@ impl Grasps {
             if points.len() < nc {
                 continue;
             }
-            let centre = Point3::from(
-                points.iter().map(|p| p.coords).sum::<nalgebra::Vector3<f64>>() / nc as f64,
-            );
+            let centre =
+                Point3::from(points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / nc as f64);
             if points.iter().any(|p| (centre - p).norm() <= 1e-6 * size) {
                 continue;
             }
-            let normals: Vec<_> = points.iter().map(|p| (centre - p).normalize()).collect();
+            // Towards the centre, tilted by up to 45° about a random axis: an
+            // object surface that does not face its centroid, so that some grasps
+            // lack force closure and some have the origin near a facet.
+            let normals: Vec<_> = points
+                .iter()
+                .map(|p| {
+                    let n = (centre - p).normalize();
+                    let u = Vector3::new(
+                        rng.uniform(-1.0, 1.0),
+                        rng.uniform(-1.0, 1.0),
+                        rng.uniform(-1.0, 1.0),
+                    );
+                    let t = u - n * n.dot(&u);
+                    let tilt = rng.uniform(0.0, std::f64::consts::FRAC_PI_4);
+                    if t.norm() > 1e-3 {
+                        tilt.cos() * n + tilt.sin() * t.normalize()
+                    } else {
+                        n
+                    }
+                })
+                .collect();
             let kinds: Vec<ContactType> = (0..nc)
                 .map(|_| {
                     if rng.uniform(0.0, 1.0) < 0.5 {
@@ -210,7 +230,9 @@ pub fn check(w: &DMatrix<f64>) -> Checked {
         Some(format!("force closure {closure} with ε {epsilon:e}"))
     } else if closure && ((normal.norm() - 1.0).abs() > 1e-12 || support - epsilon > 1e-10 * scale)
     {
-        Some(format!("support {support:e} along the normal, ε {epsilon:e}"))
+        Some(format!(
+            "support {support:e} along the normal, ε {epsilon:e}"
+        ))
     } else {
         None
     };
