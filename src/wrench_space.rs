@@ -203,6 +203,7 @@ pub enum EpsilonPath {
 ///
 /// # Errors
 /// As [`epsilon`].
+#[allow(clippy::type_complexity)]
 pub fn epsilon_with_path(
     wrenches: &DMatrix<f64>,
 ) -> GraspResult<((f64, bool, Vector6<f64>, usize), EpsilonPath)> {
