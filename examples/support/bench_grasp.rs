@@ -1,16 +1,16 @@
 //! The replay benchmark's grasp (bags/bench_paradigmatic_5contacts.yaml:
 //! paradigmatic hand, full actuation, 5 fingertip hard contacts) along its
 //! trajectory, Santello synergy 1 from open to closed. Shared by
-//! `examples/force_tuning.rs` and `tests/optimize_refinement.rs` (included with
+//! `examples/force_tuning.rs` and `tests/core/optimize_refinement.rs` (included with
 //! `#[path]`, as `support/mod.rs` is), and by the ε bench and test; each uses a
 //! part of it.
 #![allow(dead_code)]
 
 use graspkit::analysis::{update, GraspWorkspace};
-use graspkit::grasp::GraspModel;
-use graspkit::io::builtin;
-use graspkit::io::node_config::NodeConfig;
-use graspkit::optimize::{ForceSettings, ForceSolution};
+use graspkit::forces::{ForceSettings, ForceSolution};
+use graspkit::formats::builtin;
+use graspkit::model::grasp::GraspModel;
+use graspkit::ros::config::NodeConfig;
 use std::path::Path;
 
 /// The benchmark's grasp model and a workspace for it.

@@ -296,7 +296,7 @@ impl ForceSettings {
 /// what differs, [`build`](ForceSettingsBuilder::build) validates.
 ///
 /// ```
-/// use graspkit::optimize::{ForceObjective, ForceSettingsBuilder};
+/// use graspkit::forces::{ForceObjective, ForceSettingsBuilder};
 /// let s = ForceSettingsBuilder::default()
 ///     .objective(ForceObjective::MinNormal)
 ///     .mu(0.8)

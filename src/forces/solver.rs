@@ -47,8 +47,8 @@ pub const ACCEPT_VIOLATION: f64 = 1e-6;
 /// # Example
 /// ```
 /// use graspkit::analysis::{update, GraspWorkspace};
-/// use graspkit::io::scenario::Scenario;
-/// use graspkit::optimize::{ForceOptimizer, ForceSettings};
+/// use graspkit::formats::scenario::Scenario;
+/// use graspkit::forces::{ForceOptimizer, ForceSettings};
 /// let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/tripod.json")).unwrap();
 /// let (model, q) = Scenario::from_json(&text).unwrap().build().unwrap();
 /// let mut ws = GraspWorkspace::new(&model);

@@ -53,7 +53,7 @@ gazebo:
 # Default Coulomb friction coefficient μ of every contact without its own.
 mu: 0.5
 
-# Contact force optimisation (graspkit::optimize: a clarabel SOCP, global optimum or a
+# Contact force optimisation (graspkit::forces: a clarabel SOCP, global optimum or a
 # certificate of infeasibility): forces that balance the external wrench w of
 # grasp/external_wrench (G·λ = −w), inside the friction cones, with
 # fmin <= normal force and |force| <= fmax. GraspState carries the optimal force
