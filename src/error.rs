@@ -271,9 +271,7 @@ impl Rule {
             Rule::Positive => value.is_finite() && value > 0.0,
             Rule::PositiveOrInfinite => value > 0.0,
             Rule::OpenUnitInterval => value.is_finite() && value > 0.0 && value < 1.0,
-            Rule::AcuteAngle => {
-                value.is_finite() && value >= 0.0 && value < std::f64::consts::FRAC_PI_2
-            }
+            Rule::AcuteAngle => (0.0..std::f64::consts::FRAC_PI_2).contains(&value),
             Rule::Count { min, max } => value >= *min as f64 && value <= *max as f64,
             Rule::NotAbove { limit, .. } => value <= *limit,
             Rule::NotBelow { limit, .. } => value >= *limit,
@@ -422,7 +420,10 @@ mod tests {
             .clone()
             .renamed(|f| format!("forces.{f}"))
             .seen_from("forces.fmax");
-        assert_eq!(node.to_string(), "forces.fmax: 30 is below forces.fmin = 40");
+        assert_eq!(
+            node.to_string(),
+            "forces.fmax: 30 is below forces.fmin = 40"
+        );
         let flag = e.renamed(|f| format!("--{f}"));
         assert_eq!(flag.to_string(), "--fmin: 40 exceeds --fmax = 30");
         let e = Rule::NonNegative.check("contact_mu[2]", -1.0).unwrap_err();

@@ -4,7 +4,6 @@
 
 use super::hand_file::load_hand;
 use super::{builtin, InputError, InputResult};
-use crate::forces::ForceSettings;
 use crate::model::contact::{Contact, ContactType};
 use crate::model::grasp::{GraspModel, ObjectSpec, Stiffness, StiffnessSpec};
 use crate::model::synergy::Synergies;
@@ -70,7 +69,8 @@ pub struct ObjectBlock {
 }
 
 /// Force block: SynGrasp's force-closure cost parameters and given contact forces.
-/// `mu`, `fmin` and `fmax` follow the rules of [`ForceSettings::validate`].
+/// `mu`, `fmin` and `fmax` are the force optimisation's settings of the same names,
+/// checked by its rules where they are used (`crate::report::optimize::force_settings`).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ForceBlock {
@@ -93,19 +93,6 @@ pub struct ForceBlock {
 
 fn default_k() -> f64 {
     0.01
-}
-
-impl ForceBlock {
-    /// The force optimisation's settings of the block: `mu`, `fmin`, `fmax`, the
-    /// rest at their defaults.
-    pub fn force_settings(&self) -> ForceSettings {
-        ForceSettings {
-            mu: self.mu,
-            fmin: self.fmin,
-            fmax: self.fmax,
-            ..ForceSettings::default()
-        }
-    }
 }
 
 /// A contact entry: on a finger link (`finger`, `link`, `alpha`, SynGrasp's
@@ -438,13 +425,6 @@ impl Scenario {
                     });
                 }
             }
-            // The block's own names for the other settings of a rule (`fmax`).
-            f.force_settings()
-                .validate()
-                .map_err(|e| InputError::Invalid {
-                    field: format!("force.{}", e.field),
-                    message: e.message(),
-                })?;
             if !f.k.is_finite() {
                 return Err(InputError::Invalid {
                     field: "force.k".into(),

@@ -165,6 +165,9 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
             "structural_forces_dim": ga.structural_forces.ncols(),
         }),
     );
+    if let Some(f) = &scenario.force {
+        crate::report::optimize::force_settings(f)?;
+    }
     // Ferrari–Canny ε with the scenario's friction (SynGrasp has no such key; the
     // μ used is reported beside it because the metric depends on it).
     let eps_settings = EpsilonSettings {

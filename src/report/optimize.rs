@@ -5,7 +5,7 @@ use crate::analysis::{update, GraspStatus, GraspWorkspace};
 use crate::forces::{
     ForceObjective, ForceOptimizer, ForceSettings, ForceStatus, OptimizeError, ParticularSolution,
 };
-use crate::formats::scenario::Scenario;
+use crate::formats::scenario::{ForceBlock, Scenario};
 use crate::formats::{InputError, InputResult};
 use nalgebra::DVector;
 use serde_json::{json, Map, Value};
@@ -32,6 +32,26 @@ impl Default for OptimizeOptions {
             torsional_coefficient: None,
         }
     }
+}
+
+/// The force optimisation's settings of a scenario's force block (`mu`, `fmin`,
+/// `fmax`, the rest at their defaults), checked by [`ForceSettings::validate`].
+///
+/// # Errors
+/// A value that breaks its rule, named in the block (`force.fmin`; the other
+/// settings of a rule by their names in the block: `exceeds fmax`).
+pub fn force_settings(force: &ForceBlock) -> InputResult<ForceSettings> {
+    let settings = ForceSettings {
+        mu: force.mu,
+        fmin: force.fmin,
+        fmax: force.fmax,
+        ..ForceSettings::default()
+    };
+    settings.validate().map_err(|e| InputError::Invalid {
+        field: format!("force.{}", e.field),
+        message: e.message(),
+    })?;
+    Ok(settings)
 }
 
 fn vec(v: &DVector<f64>) -> Value {
@@ -90,7 +110,7 @@ pub fn optimize(scenario: &Scenario, options: &OptimizeOptions) -> InputResult<V
     let mut settings = ForceSettings {
         objective: options.objective,
         particular: options.particular,
-        ..force.force_settings()
+        ..force_settings(force)?
     };
     if let Some(a) = options.safety_angle {
         settings.safety_angle = a;
