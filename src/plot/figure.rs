@@ -75,74 +75,132 @@ pub const LINK_WIDTH: f64 = 7.0;
 /// (for example `motion` without `delta_zr`, `forces` without a `force` block,
 /// or a singular grasp).
 pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure, PlotError> {
-    let (model, q) = scenario.build()?;
-    let mut ws = GraspWorkspace::new(&model);
-    let status = update(&model, &mut ws, q.as_slice()).map_err(InputError::from)?;
-    let mut scene = Scene::default();
+    let a = Analysed::new(scenario, opts)?;
     let show = |s: Show| opts.show.contains(&s);
-    let size = hand_size(&ws.grasp.kin);
-    let needs_analysis = |item: &str| -> Result<(), PlotError> {
-        match status {
+    let mut scene = Scene::default();
+    if show(Show::Synergy) {
+        a.synergy_layer(&mut scene)?;
+    } else if show(Show::Hand) {
+        add_hand(&mut scene, &a.model.hand, &a.ws.grasp.kin, 0.0);
+    }
+    if show(Show::Frames) {
+        add_frames(&mut scene, &a.ws.grasp.kin, 0.06 * a.size);
+    }
+    if show(Show::Object) {
+        a.object_layer(&mut scene);
+    }
+    if show(Show::Cones) {
+        a.cones_layer(&mut scene);
+    }
+    if show(Show::Contacts) {
+        a.contacts_layer(&mut scene);
+    }
+    a.forces_layer(&mut scene)?;
+    if show(Show::Motion) {
+        a.motion_layer(&mut scene)?;
+    }
+    if show(Show::Manipulability) {
+        a.manipulability_layer(&mut scene)?;
+    }
+    Ok(a.figure(scene))
+}
+
+/// A scenario's grasp, built and updated once, that every layer of its figure reads.
+struct Analysed<'a> {
+    scenario: &'a Scenario,
+    opts: &'a PlotOptions,
+    model: GraspModel,
+    ws: GraspWorkspace,
+    status: GraspStatus,
+    /// The hand's size: arrow and frame lengths are fractions of it.
+    size: f64,
+    /// The model's length unit (legends).
+    unit: String,
+}
+
+impl<'a> Analysed<'a> {
+    /// Builds the scenario's grasp and updates it in its configuration.
+    fn new(scenario: &'a Scenario, opts: &'a PlotOptions) -> Result<Self, PlotError> {
+        let (model, q) = scenario.build()?;
+        let mut ws = GraspWorkspace::new(&model);
+        let status = update(&model, &mut ws, q.as_slice()).map_err(InputError::from)?;
+        let size = hand_size(&ws.grasp.kin);
+        let unit = model.hand.length_unit.clone();
+        Ok(Analysed {
+            scenario,
+            opts,
+            model,
+            ws,
+            status,
+            size,
+            unit,
+        })
+    }
+
+    /// An error unless the quasi-static analysis that `--show item` needs succeeded.
+    fn needs_analysis(&self, item: &str) -> Result<(), PlotError> {
+        match self.status {
             GraspStatus::Ok => Ok(()),
             _ => Err(InputError::SingularGrasp(format!(
                 "--show {item} needs the quasi-static analysis, and G·Kc·Gᵀ or the hand compliance is singular"
             ))
             .into()),
         }
-    };
+    }
 
-    if show(Show::Synergy) {
-        let z = match (&opts.synergy_z, &scenario.delta_zr) {
+    /// The synergy activation `z` drawn: `--z`, else the scenario's `delta_zr`, else the
+    /// first synergy; an error when its length is not the number of synergies.
+    fn synergy_z(&self) -> Result<Vec<f64>, PlotError> {
+        let nz = self.model.nz();
+        let z = match (&self.opts.synergy_z, &self.scenario.delta_zr) {
             (Some(z), _) => z.clone(),
             (None, Some(dz)) => dz.clone(),
             (None, None) => {
-                let mut z = vec![0.0; model.nz()];
+                let mut z = vec![0.0; nz];
                 z[0] = 1.0;
                 z
             }
         };
-        if z.len() != model.nz() {
+        if z.len() != nz {
             return Err(InputError::Invalid {
                 field: "--z".into(),
-                message: format!(
-                    "has {} values, the grasp has {} synergies",
-                    z.len(),
-                    model.nz()
-                ),
+                message: format!("has {} values, the grasp has {nz} synergies", z.len()),
             }
             .into());
         }
+        Ok(z)
+    }
+
+    /// The hand at q₀, faded, and at q₀ + S z, solid.
+    fn synergy_layer(&self, scene: &mut Scene) -> Result<(), PlotError> {
+        let model = &self.model;
+        let z = self.synergy_z()?;
         let mut q1 = vec![0.0; model.nq()];
         model
             .synergies
             .activate(&z, &mut q1)
             .map_err(InputError::from)?;
         let mut kin1 = HandData::new(&model.hand);
-        kin1.world_from_hand = ws.grasp.kin.world_from_hand;
+        kin1.world_from_hand = self.ws.grasp.kin.world_from_hand;
         forward_kinematics(&model.hand, &mut kin1, &q1).map_err(InputError::from)?;
-        add_hand(&mut scene, &model.hand, &ws.grasp.kin, 0.65);
-        add_hand(&mut scene, &model.hand, &kin1, 0.0);
+        add_hand(scene, &model.hand, &self.ws.grasp.kin, 0.65);
+        add_hand(scene, &model.hand, &kin1, 0.0);
         scene.legend(
             format!("faded: hand at q₀; solid: q₀ + S z, z = {}", fmt_vec(&z)),
             PALM,
             LegendKind::Line,
         );
-    } else if show(Show::Hand) {
-        add_hand(&mut scene, &model.hand, &ws.grasp.kin, 0.0);
+        Ok(())
     }
 
-    if show(Show::Frames) {
-        add_frames(&mut scene, &ws.grasp.kin, 0.06 * size);
-    }
-
-    if show(Show::Object) {
-        let c = ws.grasp.object_center;
-        match &opts.object {
-            Some(kind) => {
-                add_object_shape(&mut scene, kind, &Isometry3::translation(c.x, c.y, c.z))
-            }
+    /// The object (`--object`'s shape, else the convex hull of the contacts and the
+    /// centre), its centre and its frame.
+    fn object_layer(&self, scene: &mut Scene) {
+        let c = self.ws.grasp.object_center;
+        match &self.opts.object {
+            Some(kind) => add_object_shape(scene, kind, &Isometry3::translation(c.x, c.y, c.z)),
             None => {
-                let mut pts = ws.grasp.contact_points.clone();
+                let mut pts = self.ws.grasp.contact_points.clone();
                 pts.push(c);
                 scene.push(
                     Layer::Solid,
@@ -172,22 +230,19 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
         // The scenario's object frame: at the centre, world-aligned (the frame
         // of G's object wrench and of Δu).
         add_object_frame(
-            &mut scene,
+            scene,
             &Isometry3::translation(c.x, c.y, c.z),
-            0.1 * size,
+            0.1 * self.size,
             "object frame x, y, z (centre, world-aligned)",
         );
     }
 
-    if show(Show::Cones) {
-        let mu = scenario.force.as_ref().map_or(0.5, |f| f.mu);
-        let h = 0.14 * size;
-        for (p, n) in ws
-            .grasp
-            .contact_points
-            .iter()
-            .zip(&ws.grasp.contact_normals)
-        {
+    /// A friction cone at every contact (μ of the force block, else 0.5).
+    fn cones_layer(&self, scene: &mut Scene) {
+        let mu = self.scenario.force.as_ref().map_or(0.5, |f| f.mu);
+        let h = 0.14 * self.size;
+        let grasp = &self.ws.grasp;
+        for (p, n) in grasp.contact_points.iter().zip(&grasp.contact_normals) {
             let base = p + n * h;
             let mut pts = vec![*p];
             pts.extend(circle(&base, n, mu * h, 32));
@@ -205,24 +260,21 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
         );
     }
 
-    if show(Show::Contacts) {
-        for (i, (p, n)) in ws
-            .grasp
-            .contact_points
-            .iter()
-            .zip(&ws.grasp.contact_normals)
-            .enumerate()
-        {
-            if model.contacts[i].is_on_palm() {
-                add_palm_marker(&mut scene, p);
+    /// The contacts: palm and contact-type markers and inward normals.
+    fn contacts_layer(&self, scene: &mut Scene) {
+        let grasp = &self.ws.grasp;
+        let contacts = grasp.contact_points.iter().zip(&grasp.contact_normals);
+        for (i, (p, n)) in contacts.enumerate() {
+            if self.model.contacts[i].is_on_palm() {
+                add_palm_marker(scene, p);
             }
-            add_contact_marker(&mut scene, model.contacts[i].kind, p, n, size);
+            add_contact_marker(scene, self.model.contacts[i].kind, p, n, self.size);
             scene.push(
                 Layer::Arrow,
                 NORMAL,
                 Shape::Arrow {
                     from: *p,
-                    vector: n * (0.12 * size),
+                    vector: n * (0.12 * self.size),
                     width: 2.0,
                 },
             );
@@ -230,18 +282,53 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
         scene.legend("inward contact normals", NORMAL, LegendKind::Arrow);
     }
 
-    // Optimal and given contact forces share one arrow scale, so they compare.
-    let unit = model.hand.length_unit.clone();
-    let mut force_sets: Vec<(Vec<Vector3<f64>>, Color, f64, String)> = Vec::new();
-    let mut optimal_moments = None;
-    if show(Show::Forces) {
-        needs_analysis("forces")?;
-        let force = scenario.force.as_ref().ok_or_else(|| InputError::Invalid {
-            field: "force".into(),
-            message: "--show forces needs a force block {mu, fmin, fmax, w}".into(),
-        })?;
+    /// The optimal (`--show forces`) and given (`--show given_forces`) contact forces,
+    /// on one arrow scale so that they compare, and the optimal contact moments.
+    fn forces_layer(&self, scene: &mut Scene) -> Result<(), PlotError> {
+        let mut force_sets = Vec::new();
+        let mut optimal_moments = None;
+        if self.opts.show.contains(&Show::Forces) {
+            if let Some((f, m)) = self.optimal_forces(scene)? {
+                let what = format!(
+                    "optimal contact forces ({})",
+                    objective_label(self.opts.objective)
+                );
+                force_sets.push(ForceSet::new(f, FORCE, 3.0, what));
+                optimal_moments = Some(m);
+            }
+        }
+        if self.opts.show.contains(&Show::GivenForces) {
+            force_sets.push(self.given_forces()?);
+        }
+        self.add_force_sets(scene, &force_sets);
+        if let Some(m) = optimal_moments {
+            add_moments(
+                scene,
+                &self.ws.grasp.contact_points,
+                &m,
+                MOMENT,
+                0.2 * self.size,
+                "optimal contact moments",
+                &self.unit,
+            );
+        }
+        Ok(())
+    }
+
+    /// The optimal contact forces and moments of the scenario's force block, or `None`
+    /// (and a legend line giving the optimiser's status) when it found none.
+    fn optimal_forces(&self, scene: &mut Scene) -> Result<Option<Wrenches>, PlotError> {
+        self.needs_analysis("forces")?;
+        let force = self
+            .scenario
+            .force
+            .as_ref()
+            .ok_or_else(|| InputError::Invalid {
+                field: "force".into(),
+                message: "--show forces needs a force block {mu, fmin, fmax, w}".into(),
+            })?;
         let settings = ForceSettings {
-            objective: opts.objective,
+            objective: self.opts.objective,
             mu: force.mu,
             fmin: force.fmin,
             fmax: force.fmax,
@@ -252,27 +339,33 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
             field: e.field().map_or("force".into(), |f| format!("force.{f}")),
             message: e.to_string(),
         };
-        let mut opt = ForceOptimizer::new(&model, settings).map_err(invalid)?;
-        let sol = opt.solve(&model, &ws, &w).map_err(invalid)?;
-        let what = format!(
-            "optimal contact forces ({})",
-            objective_label(opts.objective)
-        );
+        let mut opt = ForceOptimizer::new(&self.model, settings).map_err(invalid)?;
+        let sol = opt.solve(&self.model, &self.ws, &w).map_err(invalid)?;
         match &sol.status {
-            ForceStatus::Optimal => {
-                let (f, m) = contact_wrenches(&model, &ws.grasp.contact_normals, &sol.lambda);
-                force_sets.push((f, FORCE, 3.0, what));
-                optimal_moments = Some(m);
+            ForceStatus::Optimal => Ok(Some(contact_wrenches(
+                &self.model,
+                &self.ws.grasp.contact_normals,
+                &sol.lambda,
+            ))),
+            other => {
+                scene.legend(
+                    format!(
+                        "optimal contact forces ({}): {}",
+                        objective_label(self.opts.objective),
+                        other.as_str()
+                    ),
+                    FORCE,
+                    LegendKind::Arrow,
+                );
+                Ok(None)
             }
-            other => scene.legend(
-                format!("{what}: {}", other.as_str()),
-                FORCE,
-                LegendKind::Arrow,
-            ),
         }
     }
-    if show(Show::GivenForces) {
-        let lambda = scenario
+
+    /// The scenario's given contact forces (`force.lambda`, 3 per contact).
+    fn given_forces(&self) -> Result<ForceSet, PlotError> {
+        let lambda = self
+            .scenario
             .force
             .as_ref()
             .and_then(|f| f.lambda.as_ref())
@@ -286,56 +379,55 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
             .chunks_exact(3)
             .map(|c| Vector3::new(c[0], c[1], c[2]))
             .collect();
-        force_sets.push((
+        Ok(ForceSet::new(
             f,
             GIVEN_FORCE,
             2.0,
             "given contact forces force.lambda".into(),
-        ));
-    }
-    let max = force_sets
-        .iter()
-        .flat_map(|(f, ..)| f.iter().map(|v| v.norm()))
-        .fold(0.0, f64::max);
-    let k = arrow_scale(max, 0.3 * size);
-    for (forces, color, width, what) in &force_sets {
-        for (p, f) in ws.grasp.contact_points.iter().zip(forces) {
-            scene.push(
-                Layer::Arrow,
-                *color,
-                Shape::Arrow {
-                    from: *p,
-                    vector: f * k,
-                    width: *width,
-                },
-            );
-        }
-        let largest = forces.iter().map(|f| f.norm()).fold(0.0, f64::max);
-        scene.legend(
-            format!(
-                "{what}, largest |f| = {} N drawn {} {unit}",
-                fmt(largest),
-                fmt(largest * k)
-            ),
-            *color,
-            LegendKind::Arrow,
-        );
-    }
-    if let Some(m) = optimal_moments {
-        add_moments(
-            &mut scene,
-            &ws.grasp.contact_points,
-            &m,
-            MOMENT,
-            0.2 * size,
-            "optimal contact moments",
-            &unit,
-        );
+        ))
     }
 
-    if show(Show::Motion) {
-        needs_analysis("motion")?;
-        let dz = scenario
+    /// Arrows of every force set at the contacts, the largest force of all drawn 0.3
+    /// hand sizes long; a legend line per set.
+    fn add_force_sets(&self, scene: &mut Scene, force_sets: &[ForceSet]) {
+        let max = force_sets
+            .iter()
+            .flat_map(|s| s.forces.iter().map(|v| v.norm()))
+            .fold(0.0, f64::max);
+        let k = arrow_scale(max, 0.3 * self.size);
+        for set in force_sets {
+            for (p, f) in self.ws.grasp.contact_points.iter().zip(&set.forces) {
+                scene.push(
+                    Layer::Arrow,
+                    set.color,
+                    Shape::Arrow {
+                        from: *p,
+                        vector: f * k,
+                        width: set.width,
+                    },
+                );
+            }
+            let largest = set.forces.iter().map(|f| f.norm()).fold(0.0, f64::max);
+            scene.legend(
+                format!(
+                    "{}, largest |f| = {} N drawn {} {}",
+                    set.what,
+                    fmt(largest),
+                    fmt(largest * k),
+                    self.unit
+                ),
+                set.color,
+                LegendKind::Arrow,
+            );
+        }
+    }
+
+    /// The quasi-static response to the scenario's `delta_zr`: object motion and
+    /// contact force and moment variations.
+    fn motion_layer(&self, scene: &mut Scene) -> Result<(), PlotError> {
+        self.needs_analysis("motion")?;
+        let dz = self
+            .scenario
             .delta_zr
             .as_ref()
             .ok_or_else(|| InputError::Invalid {
@@ -343,74 +435,104 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
                 message: "--show motion needs the scenario's delta_zr (one value per synergy)"
                     .into(),
             })?;
-        let sol = quasistatic_solution(&model, &ws.qs, &DVector::from_vec(dz.clone()));
-        let c = ws.grasp.object_center;
+        let sol = quasistatic_solution(&self.model, &self.ws.qs, &DVector::from_vec(dz.clone()));
         let du = sol.delta_u.fixed_rows::<3>(0).into_owned();
         let dr = sol.delta_u.fixed_rows::<3>(3).into_owned();
-        let unit = &unit;
-        let kt = arrow_scale(du.norm(), 0.3 * size);
+        self.add_translation(scene, &du);
+        if dr.norm() > 0.0 {
+            self.add_rotation(scene, &dr);
+        }
+        let (dl, dm) = contact_wrenches(
+            &self.model,
+            &self.ws.grasp.contact_normals,
+            &sol.delta_lambda,
+        );
+        self.add_force_variations(scene, &dl, dz);
+        add_moments(
+            scene,
+            &self.ws.grasp.contact_points,
+            &dm,
+            DELTA_MOMENT,
+            0.2 * self.size,
+            "contact moment variations Δλ",
+            &self.unit,
+        );
+        Ok(())
+    }
+
+    /// The object translation `du` as an arrow from the object centre.
+    fn add_translation(&self, scene: &mut Scene, du: &Vector3<f64>) {
+        let kt = arrow_scale(du.norm(), 0.3 * self.size);
         scene.push(
             Layer::Arrow,
             TRANSLATION,
             Shape::Arrow {
-                from: c,
+                from: self.ws.grasp.object_center,
                 vector: du * kt,
                 width: 4.0,
             },
         );
         scene.legend(
             format!(
-                "object translation Δu, |Δu| = {} {unit} (×{})",
+                "object translation Δu, |Δu| = {} {} (×{})",
                 fmt(du.norm()),
+                self.unit,
                 fmt(kt)
             ),
             TRANSLATION,
             LegendKind::Arrow,
         );
-        if dr.norm() > 0.0 {
-            let axis = dr.normalize();
-            let len = 0.25 * size;
-            scene.push(
-                Layer::Arrow,
-                ROTATION,
-                Shape::Arrow {
-                    from: c,
-                    vector: axis * len,
-                    width: 4.0,
-                },
-            );
-            // A three-quarter arc about the axis shows the sense of rotation.
-            let ring = circle(&(c + axis * (0.6 * len)), &axis, 0.12 * size, 48);
-            let arc: Vec<Point3<f64>> = ring[..37].to_vec();
-            let tip = arc[arc.len() - 1];
-            let before = arc[arc.len() - 2];
-            scene.push(
-                Layer::Arrow,
-                ROTATION,
-                Shape::Polyline {
-                    points: arc,
-                    width: 2.0,
-                },
-            );
-            scene.push(
-                Layer::Arrow,
-                ROTATION,
-                Shape::Arrow {
-                    from: before,
-                    vector: (tip - before) * 1.0001,
-                    width: 2.0,
-                },
-            );
-            scene.legend(
-                format!("object rotation axis, |Δθ| = {} rad", fmt(dr.norm())),
-                ROTATION,
-                LegendKind::Arrow,
-            );
-        }
-        let (dl, dm) = contact_wrenches(&model, &ws.grasp.contact_normals, &sol.delta_lambda);
+    }
+
+    /// The object rotation `dr` (nonzero): its axis from the object centre and a
+    /// three-quarter arc about it showing the sense of rotation.
+    fn add_rotation(&self, scene: &mut Scene, dr: &Vector3<f64>) {
+        let c = self.ws.grasp.object_center;
+        let axis = dr.normalize();
+        let len = 0.25 * self.size;
+        scene.push(
+            Layer::Arrow,
+            ROTATION,
+            Shape::Arrow {
+                from: c,
+                vector: axis * len,
+                width: 4.0,
+            },
+        );
+        let ring = circle(&(c + axis * (0.6 * len)), &axis, 0.12 * self.size, 48);
+        let arc: Vec<Point3<f64>> = ring[..37].to_vec();
+        let tip = arc[arc.len() - 1];
+        let before = arc[arc.len() - 2];
+        scene.push(
+            Layer::Arrow,
+            ROTATION,
+            Shape::Polyline {
+                points: arc,
+                width: 2.0,
+            },
+        );
+        scene.push(
+            Layer::Arrow,
+            ROTATION,
+            Shape::Arrow {
+                from: before,
+                vector: (tip - before) * 1.0001,
+                width: 2.0,
+            },
+        );
+        scene.legend(
+            format!("object rotation axis, |Δθ| = {} rad", fmt(dr.norm())),
+            ROTATION,
+            LegendKind::Arrow,
+        );
+    }
+
+    /// The contact force variations `dl` for the synergy references `dz`, the largest
+    /// drawn 0.25 hand sizes long.
+    fn add_force_variations(&self, scene: &mut Scene, dl: &[Vector3<f64>], dz: &[f64]) {
         let max = dl.iter().map(|f| f.norm()).fold(0.0, f64::max);
-        let kf = arrow_scale(max, 0.25 * size);
-        for (p, f) in ws.grasp.contact_points.iter().zip(&dl) {
+        let kf = arrow_scale(max, 0.25 * self.size);
+        for (p, f) in self.ws.grasp.contact_points.iter().zip(dl) {
             scene.push(
                 Layer::Arrow,
                 DELTA_FORCE,
@@ -423,40 +545,35 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
         }
         scene.legend(
             format!(
-                "contact force variations Δλ for Δz_r = {}, largest {} drawn {} {unit}",
+                "contact force variations Δλ for Δz_r = {}, largest {} drawn {} {}",
                 fmt_vec(dz),
                 fmt(max),
-                fmt(max * kf)
+                fmt(max * kf),
+                self.unit
             ),
             DELTA_FORCE,
             LegendKind::Arrow,
         );
-        add_moments(
-            &mut scene,
-            &ws.grasp.contact_points,
-            &dm,
-            DELTA_MOMENT,
-            0.2 * size,
-            "contact moment variations Δλ",
-            unit,
-        );
     }
 
-    if show(Show::Manipulability) {
-        needs_analysis("manipulability")?;
+    /// The kinematic manipulability ellipsoids at the object centre: translation and,
+    /// on its own scale, rotation.
+    fn manipulability_layer(&self, scene: &mut Scene) -> Result<(), PlotError> {
+        self.needs_analysis("manipulability")?;
         let none = || {
             InputError::SingularGrasp(
                 "--show manipulability: the grasp has no rigid-body object motion the synergies can produce".into(),
             )
         };
-        let gamma = homogeneous_solution(&model, &ws.grasp, &ws.qs).ok_or_else(none)?;
+        let gamma =
+            homogeneous_solution(&self.model, &self.ws.grasp, &self.ws.qs).ok_or_else(none)?;
         let km = kinematic_manipulability(&gamma, None, None).ok_or_else(none)?;
         // Columns of output_directions are the object motions u = Γ_u x for unit
         // synergy references ‖z_r‖ = 1: the translational rows span the ellipsoid.
         let (axes, semi) = ellipsoid_axes(&km.output_directions.rows(0, 3).into_owned());
         let largest = semi.iter().copied().fold(0.0, f64::max);
-        let k = arrow_scale(largest, 0.25 * size);
-        let c = ws.grasp.object_center;
+        let k = arrow_scale(largest, 0.25 * self.size);
+        let c = self.ws.grasp.object_center;
         scene.push(
             Layer::Solid,
             ELLIPSOID.alpha(0.35),
@@ -469,7 +586,7 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
             format!(
                 "kinematic manipulability (translation), semi-axes {} {} per unit z_r (×{})",
                 fmt_vec(&semi),
-                model.hand.length_unit,
+                self.unit,
                 fmt(k)
             ),
             ELLIPSOID.alpha(0.35),
@@ -479,7 +596,7 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
         let (axes_r, semi_r) = ellipsoid_axes(&km.output_directions.rows(3, 3).into_owned());
         let largest_r = semi_r.iter().copied().fold(0.0, f64::max);
         if largest_r > 0.0 {
-            let kr = arrow_scale(largest_r, 0.2 * size);
+            let kr = arrow_scale(largest_r, 0.2 * self.size);
             scene.push(
                 Layer::Solid,
                 ROT_ELLIPSOID.alpha(0.3),
@@ -493,38 +610,67 @@ pub fn scenario_figure(scenario: &Scenario, opts: &PlotOptions) -> Result<Figure
                     "kinematic manipulability (rotation), semi-axes {} rad per unit z_r (drawn {} {} per rad)",
                     fmt_vec(&semi_r),
                     fmt(kr),
-                    model.hand.length_unit
+                    self.unit
                 ),
                 ROT_ELLIPSOID.alpha(0.3),
                 LegendKind::Fill,
             );
         }
+        Ok(())
     }
 
-    let shown: Vec<String> = opts
-        .show
-        .iter()
-        .map(|s| match s {
-            Show::Forces => format!("forces ({})", opts.objective.as_str()),
-            other => other.name().to_string(),
-        })
-        .collect();
-    Ok(Figure {
-        title: scenario.name.clone(),
-        subtitle: format!(
-            "hand {} ({} fingers, {} joints), {} contacts · {} · {}",
-            model.hand.name,
-            model.hand.finger_count(),
-            model.nq(),
-            model.nc(),
-            shown.join(", "),
-            model.hand.length_unit
-        ),
-        unit: model.hand.length_unit.clone(),
-        scene,
-        views: opts.views.clone(),
-        size: opts.size(),
-    })
+    /// The figure of `scene`: title, subtitle (hand, contacts, items shown, unit),
+    /// views and size of the options.
+    fn figure(self, scene: Scene) -> Figure {
+        let opts = self.opts;
+        let model = &self.model;
+        let shown: Vec<String> = opts
+            .show
+            .iter()
+            .map(|s| match s {
+                Show::Forces => format!("forces ({})", opts.objective.as_str()),
+                other => other.name().to_string(),
+            })
+            .collect();
+        Figure {
+            title: self.scenario.name.clone(),
+            subtitle: format!(
+                "hand {} ({} fingers, {} joints), {} contacts · {} · {}",
+                model.hand.name,
+                model.hand.finger_count(),
+                model.nq(),
+                model.nc(),
+                shown.join(", "),
+                model.hand.length_unit
+            ),
+            unit: model.hand.length_unit.clone(),
+            scene,
+            views: opts.views.clone(),
+            size: opts.size(),
+        }
+    }
+}
+
+/// Forces and moments per contact, as [`contact_wrenches`] gives them.
+type Wrenches = (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
+
+/// Contact forces drawn as one set of arrows: colour, width and legend text.
+struct ForceSet {
+    forces: Vec<Vector3<f64>>,
+    color: Color,
+    width: f64,
+    what: String,
+}
+
+impl ForceSet {
+    fn new(forces: Vec<Vector3<f64>>, color: Color, width: f64, what: String) -> Self {
+        ForceSet {
+            forces,
+            color,
+            width,
+            what,
+        }
+    }
 }
 
 /// Size of the hand in its configuration: the largest extent of its joints,
