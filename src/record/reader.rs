@@ -238,6 +238,7 @@ struct LostChunk {
 }
 
 /// State of the read of one file.
+#[derive(Default)]
 struct FileScan {
     ch: Channels,
     delivered: HashMap<u16, Delivered>,
@@ -245,6 +246,16 @@ struct FileScan {
     orphans: u64,
     /// Ordinal of the current top-level record.
     record: u64,
+    /// The statistics record of the summary, once read.
+    statistics: Option<mcap::records::Statistics>,
+    /// Chunks whose messages were not delivered.
+    lost_chunks: Vec<LostChunk>,
+    /// Whether the previous record was a lost chunk or one of its message indexes.
+    after_lost_chunk: bool,
+    /// The recorder's metadata ([`RECORDER_METADATA`]), once read.
+    recorder: Option<BTreeMap<String, String>>,
+    /// Whether messages may be lost that cannot be counted.
+    uncounted: bool,
 }
 
 impl FileScan {
@@ -326,218 +337,297 @@ pub fn read_messages(
     Ok(report)
 }
 
+/// Reads the file `buf` record by record into `report`, delivering its messages to
+/// `f`; with `decode_chunks` false only the records outside chunks (metadata) are
+/// read and no loss is counted.
 fn read_into(
     buf: &[u8],
     f: &mut dyn FnMut(RecordedMessage<'_>),
     report: &mut ReadReport,
     decode_chunks: bool,
 ) -> Result<(), String> {
-    use mcap::records::Record;
-    if buf.len() < MAGIC.len() || &buf[..MAGIC.len()] != MAGIC {
-        return Err(if buf.is_empty() {
-            "empty file, not MCAP".to_string()
-        } else if MAGIC.starts_with(&buf[..buf.len().min(MAGIC.len())]) {
-            format!(
-                "{} bytes: truncated before the end of the MCAP magic",
-                buf.len()
-            )
-        } else {
-            "not an MCAP file (no MCAP magic at the start)".to_string()
-        });
-    }
-    let mut scan = FileScan {
-        ch: Channels::default(),
-        delivered: HashMap::new(),
-        messages: 0,
-        orphans: 0,
-        record: 0,
-    };
-    let mut statistics: Option<mcap::records::Statistics> = None;
-    let mut lost_chunks: Vec<LostChunk> = Vec::new();
-    // Whether the previous record was a lost chunk or one of its message indexes.
-    let mut after_lost_chunk = false;
-    let mut recorder: Option<BTreeMap<String, String>> = None;
-    let mut uncounted = false;
+    check_magic(buf)?;
+    let mut scan = FileScan::default();
     summary_channels(buf, &mut scan.ch);
     let mut pos = MAGIC.len();
     while pos < buf.len() {
         scan.record += 1;
-        let rest = buf.len() - pos;
-        if rest < 9 {
-            report.truncated_bytes += rest as u64;
-            uncounted = true;
-            report.problem(format!(
-                "offset {pos}: {rest} bytes, an incomplete record header"
-            ));
+        if !scan.next_record(buf, &mut pos, report, f, decode_chunks) {
             break;
         }
-        let op = buf[pos];
-        let len = u64::from_le_bytes(buf[pos + 1..pos + 9].try_into().expect("8 bytes"));
+    }
+    if decode_chunks {
+        scan.count_lost(report);
+    }
+    Ok(())
+}
+
+/// An error unless `buf` starts with the MCAP magic, saying what it is instead.
+fn check_magic(buf: &[u8]) -> Result<(), String> {
+    if buf.len() >= MAGIC.len() && &buf[..MAGIC.len()] == MAGIC {
+        return Ok(());
+    }
+    Err(if buf.is_empty() {
+        "empty file, not MCAP".to_string()
+    } else if MAGIC.starts_with(&buf[..buf.len().min(MAGIC.len())]) {
+        format!(
+            "{} bytes: truncated before the end of the MCAP magic",
+            buf.len()
+        )
+    } else {
+        "not an MCAP file (no MCAP magic at the start)".to_string()
+    })
+}
+
+impl FileScan {
+    /// Reads the top-level record at `*pos` and moves `*pos` past it; `false` when
+    /// nothing more can be read: after the footer, or at an incomplete record at the
+    /// end (whose readable start is decoded when it is a chunk).
+    fn next_record(
+        &mut self,
+        buf: &[u8],
+        pos: &mut usize,
+        report: &mut ReadReport,
+        f: &mut dyn FnMut(RecordedMessage<'_>),
+        decode_chunks: bool,
+    ) -> bool {
+        let at = *pos;
+        let rest = buf.len() - at;
+        if rest < 9 {
+            report.truncated_bytes += rest as u64;
+            self.uncounted = true;
+            report.problem(format!(
+                "offset {at}: {rest} bytes, an incomplete record header"
+            ));
+            return false;
+        }
+        let op = buf[at];
+        let len = u64::from_le_bytes(buf[at + 1..at + 9].try_into().expect("8 bytes"));
         if len > (rest - 9) as u64 {
-            uncounted = true;
+            self.uncounted = true;
             report.truncated_in_chunk = op == OP_CHUNK;
             report.truncated_bytes += rest as u64;
             if op == OP_CHUNK && decode_chunks {
-                partial_chunk(&buf[pos + 9..], pos, &mut scan, report, f);
+                partial_chunk(&buf[at + 9..], at, self, report, f);
             } else {
                 report.problem(format!(
-                    "offset {pos}: record (opcode {op:#04x}) of {len} bytes, only {} left",
+                    "offset {at}: record (opcode {op:#04x}) of {len} bytes, only {} left",
                     rest - 9
                 ));
             }
-            break;
+            return false;
         }
-        let body = &buf[pos + 9..pos + 9 + len as usize];
-        pos += 9 + len as usize;
-        let record = match mcap::parse_record(op, body) {
-            Ok(r) => r,
+        let body = &buf[at + 9..at + 9 + len as usize];
+        *pos = at + 9 + len as usize;
+        match mcap::parse_record(op, body) {
+            Ok(record) => self.top_level(record, at, report, f, decode_chunks),
             Err(e) => {
-                if op == OP_CHUNK {
-                    report.damaged_chunks += 1;
-                    lost_chunks.push(LostChunk {
-                        record: scan.record,
-                        indexed: BTreeMap::new(),
-                        index_intact: true,
-                    });
-                    after_lost_chunk = true;
-                } else {
-                    report.damaged_records += 1;
-                    if after_lost_chunk {
-                        // Perhaps one of its message indexes: its count is incomplete.
-                        if let Some(c) = lost_chunks.last_mut() {
-                            c.index_intact = false;
-                        }
-                    }
-                    after_lost_chunk = false;
-                }
-                report.problem(format!("record (opcode {op:#04x}): {e}"));
-                continue;
+                self.unparsable(op, &e, report);
+                true
             }
-        };
-        let was_after_lost_chunk = std::mem::take(&mut after_lost_chunk);
-        if scan.ch.register(&record) {
-            continue;
+        }
+    }
+
+    /// Counts a top-level record that does not parse: a damaged chunk (its messages
+    /// lost) or a damaged record; one right after a lost chunk may be one of its
+    /// message indexes, so that chunk's indexed count is incomplete.
+    fn unparsable(&mut self, op: u8, e: &dyn std::fmt::Display, report: &mut ReadReport) {
+        if op == OP_CHUNK {
+            self.lose_chunk(report);
+        } else {
+            report.damaged_records += 1;
+            if self.after_lost_chunk {
+                if let Some(c) = self.lost_chunks.last_mut() {
+                    c.index_intact = false;
+                }
+            }
+            self.after_lost_chunk = false;
+        }
+        report.problem(format!("record (opcode {op:#04x}): {e}"));
+    }
+
+    /// Handles a parsed top-level record at byte `offset`: schemas and channels,
+    /// messages, chunks (when `decode_chunks`), the message indexes of a lost chunk,
+    /// metadata, statistics; `false` at the footer.
+    fn top_level(
+        &mut self,
+        record: mcap::records::Record<'_>,
+        offset: usize,
+        report: &mut ReadReport,
+        f: &mut dyn FnMut(RecordedMessage<'_>),
+        decode_chunks: bool,
+    ) -> bool {
+        use mcap::records::Record;
+        let was_after_lost_chunk = std::mem::take(&mut self.after_lost_chunk);
+        if self.ch.register(&record) {
+            return true;
         }
         match record {
-            Record::Message { header, data } => scan.deliver(&header, &data, report, f),
+            Record::Message { header, data } => self.deliver(&header, &data, report, f),
             Record::Chunk { .. } if !decode_chunks => {}
-            Record::Chunk { header, data } => {
-                // Decompress and check the whole chunk before delivering any of it: a
-                // chunk whose CRC or a record fails is skipped whole. (Decompressing
-                // here, not with mcap's ChunkReader, bounds every allocation by the
-                // bytes really decompressed: a damaged record length inside a chunk
-                // cannot make it reserve gigabytes.)
-                let plain = if header.uncompressed_size > MAX_CHUNK_UNCOMPRESSED {
-                    Err(format!(
-                        "chunk claims {} bytes uncompressed",
-                        header.uncompressed_size
-                    ))
-                } else {
-                    decompress_chunk(&header, &data)
-                };
-                let parsed = plain.as_deref().map_err(Clone::clone).and_then(|plain| {
-                    match chunk_records(plain) {
-                        (records, RecordsEnd::Complete) => Ok(records),
-                        (_, RecordsEnd::Incomplete(at)) => Err(format!(
-                            "a record at byte {at} of the uncompressed chunk runs past its end"
-                        )),
-                        (_, RecordsEnd::Malformed(at, e)) => {
-                            Err(format!("record at byte {at} of the chunk: {e}"))
-                        }
-                    }
-                });
-                match parsed {
-                    Ok(records) => {
-                        report.chunks += 1;
-                        for r in records {
-                            if scan.ch.register(&r) {
-                                continue;
-                            }
-                            if let Record::Message { header, data } = r {
-                                scan.deliver(&header, &data, report, f);
-                            }
-                        }
-                    }
-                    Err(e) => {
-                        report.damaged_chunks += 1;
-                        report.problem(format!("chunk at offset {}: {e}", pos - body.len() - 9));
-                        lost_chunks.push(LostChunk {
-                            record: scan.record,
-                            indexed: BTreeMap::new(),
-                            index_intact: true,
-                        });
-                        after_lost_chunk = true;
-                    }
-                }
-            }
+            Record::Chunk { header, data } => self.chunk(&header, &data, offset, report, f),
             Record::MessageIndex(mi) if was_after_lost_chunk => {
-                if let Some(c) = lost_chunks.last_mut() {
+                if let Some(c) = self.lost_chunks.last_mut() {
                     *c.indexed.entry(mi.channel_id).or_default() += mi.records.len() as u64;
                 }
-                after_lost_chunk = true;
+                self.after_lost_chunk = true;
             }
             Record::Metadata(m) => {
                 if m.name == RECORDER_METADATA {
-                    recorder = Some(m.metadata.clone());
+                    self.recorder = Some(m.metadata.clone());
                 }
                 report.metadata.insert(m.name, m.metadata);
             }
-            Record::Statistics(s) => statistics = Some(s),
+            Record::Statistics(s) => self.statistics = Some(s),
             Record::Footer(_) => {
                 report.finished = true;
-                break;
+                return false;
             }
             _ => {}
         }
+        true
     }
-    if !decode_chunks {
-        return Ok(());
+
+    /// Delivers the messages of a complete chunk at byte `offset`, or counts it damaged
+    /// (none of its messages delivered).
+    fn chunk(
+        &mut self,
+        header: &mcap::records::ChunkHeader,
+        data: &[u8],
+        offset: usize,
+        report: &mut ReadReport,
+        f: &mut dyn FnMut(RecordedMessage<'_>),
+    ) {
+        // Decompress and check the whole chunk before delivering any of it: a
+        // chunk whose CRC or a record fails is skipped whole. (Decompressing
+        // here, not with mcap's ChunkReader, bounds every allocation by the
+        // bytes really decompressed: a damaged record length inside a chunk
+        // cannot make it reserve gigabytes.)
+        let plain = if header.uncompressed_size > MAX_CHUNK_UNCOMPRESSED {
+            Err(format!(
+                "chunk claims {} bytes uncompressed",
+                header.uncompressed_size
+            ))
+        } else {
+            decompress_chunk(header, data)
+        };
+        let parsed = plain
+            .as_deref()
+            .map_err(Clone::clone)
+            .and_then(complete_chunk_records);
+        match parsed {
+            Ok(records) => {
+                report.chunks += 1;
+                for r in records {
+                    if self.ch.register(&r) {
+                        continue;
+                    }
+                    if let mcap::records::Record::Message { header, data } = r {
+                        self.deliver(&header, &data, report, f);
+                    }
+                }
+            }
+            Err(e) => {
+                report.problem(format!("chunk at offset {offset}: {e}"));
+                self.lose_chunk(report);
+            }
+        }
     }
-    if let Some(f) = recorder
-        .as_ref()
-        .and_then(|m| m.get("flush_interval_s"))
-        .and_then(|v| v.parse::<f64>().ok())
-        .filter(|v| v.is_finite() && *v > 0.0)
-    {
-        report.flush_interval_s = Some(f);
+
+    /// Counts the current record as a damaged chunk whose messages are lost.
+    fn lose_chunk(&mut self, report: &mut ReadReport) {
+        report.damaged_chunks += 1;
+        self.lost_chunks.push(LostChunk {
+            record: self.record,
+            indexed: BTreeMap::new(),
+            index_intact: true,
+        });
+        self.after_lost_chunk = true;
     }
-    let mut lost: BTreeMap<u16, u64> = BTreeMap::new();
-    if let Some(s) = statistics.filter(|_| report.finished) {
-        // A finished file counts every message it holds.
-        let total = s
-            .message_count
-            .saturating_sub(scan.messages)
-            .saturating_sub(scan.orphans);
+
+    /// Counts into `report`, after the scan, the messages the file shows were lost
+    /// (from the statistics of a finished file, else from sequence gaps and the
+    /// message indexes of lost chunks) and whether more may be lost; also the
+    /// recorder's flush interval.
+    fn count_lost(&self, report: &mut ReadReport) {
+        if let Some(f) = self
+            .recorder
+            .as_ref()
+            .and_then(|m| m.get("flush_interval_s"))
+            .and_then(|v| v.parse::<f64>().ok())
+            .filter(|v| v.is_finite() && *v > 0.0)
+        {
+            report.flush_interval_s = Some(f);
+        }
+        let mut uncounted = self.uncounted;
+        let lost = match self.statistics.as_ref().filter(|_| report.finished) {
+            Some(s) => {
+                // A finished file counts every message it holds.
+                let total = s
+                    .message_count
+                    .saturating_sub(self.messages)
+                    .saturating_sub(self.orphans);
+                report.lost_messages += total;
+                self.lost_by_statistics(s)
+            }
+            None => {
+                // An unfinished file: a killed recorder may have held messages in memory.
+                uncounted |= !report.finished;
+                let (lost, more) = self.lost_unfinished();
+                uncounted |= more;
+                if report.damaged_records > 0 {
+                    uncounted = true;
+                }
+                report.lost_messages += lost.values().sum::<u64>();
+                lost
+            }
+        };
+        for (c, n) in lost {
+            *report.lost_by_topic.entry(self.topic(c)).or_default() += n;
+        }
+        report.lost_uncounted |= uncounted;
+    }
+
+    /// Messages lost by channel in a finished file: its statistics' counts minus the
+    /// messages seen.
+    fn lost_by_statistics(&self, s: &mcap::records::Statistics) -> BTreeMap<u16, u64> {
+        let mut lost = BTreeMap::new();
         for (c, n) in &s.channel_message_counts {
-            let got = scan.delivered.get(c).map_or(0, |d| d.count);
+            let got = self.delivered.get(c).map_or(0, |d| d.count);
             if *n > got {
                 lost.insert(*c, n - got);
             }
         }
-        report.lost_messages += total;
-    } else {
-        // An unfinished file: a killed recorder may have held messages in memory.
-        uncounted |= !report.finished;
-        let consecutive = recorder
+        lost
+    }
+
+    /// Messages lost by channel in an unfinished file, counted from the sequence gaps
+    /// of a graspkit recording ([`SEQUENCE_CONSECUTIVE`]) and the message indexes of
+    /// lost chunks, and whether more may be lost than these count.
+    fn lost_unfinished(&self) -> (BTreeMap<u16, u64>, bool) {
+        let mut lost: BTreeMap<u16, u64> = BTreeMap::new();
+        let mut uncounted = false;
+        let consecutive = self
+            .recorder
             .as_ref()
             .and_then(|m| m.get("sequence"))
             .is_some_and(|v| v == SEQUENCE_CONSECUTIVE);
         if consecutive {
             // Numbered 1, 2, 3, … per channel: every number below the highest one
             // delivered and not delivered is a lost message, wherever it was.
-            for (c, d) in &scan.delivered {
+            for (c, d) in &self.delivered {
                 let gap = u64::from(d.max_sequence).saturating_sub(d.count);
                 if gap > 0 {
                     *lost.entry(*c).or_default() += gap;
                 }
             }
         }
-        for chunk in &lost_chunks {
+        for chunk in &self.lost_chunks {
             uncounted |= !chunk.index_intact || (chunk.indexed.is_empty() && !consecutive);
             for (c, n) in &chunk.indexed {
                 // Already counted by the gap when the channel has a later message.
                 let counted_by_gap = consecutive
-                    && scan
+                    && self
                         .delivered
                         .get(c)
                         .is_some_and(|d| d.last_record > chunk.record);
@@ -550,16 +640,20 @@ fn read_into(
                 uncounted = true;
             }
         }
-        if report.damaged_records > 0 {
-            uncounted = true;
-        }
-        report.lost_messages += lost.values().sum::<u64>();
+        (lost, uncounted)
     }
-    for (c, n) in lost {
-        *report.lost_by_topic.entry(scan.topic(c)).or_default() += n;
+}
+
+/// The records of a decompressed chunk, or why it is damaged (a record malformed or
+/// running past the chunk's end).
+fn complete_chunk_records(plain: &[u8]) -> Result<Vec<mcap::records::Record<'_>>, String> {
+    match chunk_records(plain) {
+        (records, RecordsEnd::Complete) => Ok(records),
+        (_, RecordsEnd::Incomplete(at)) => Err(format!(
+            "a record at byte {at} of the uncompressed chunk runs past its end"
+        )),
+        (_, RecordsEnd::Malformed(at, e)) => Err(format!("record at byte {at} of the chunk: {e}")),
     }
-    report.lost_uncounted |= uncounted;
-    Ok(())
 }
 
 /// Registers the schemas and channels of a finished file's summary section before
