@@ -12,7 +12,7 @@ use crate::stream::Pipeline;
 use futures::{FutureExt, StreamExt};
 use ros2_client::{
     qos::History, Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
-    QosProfile,
+    QosProfile, Subscription,
 };
 use std::collections::BTreeMap;
 use std::net::IpAddr;
@@ -462,39 +462,100 @@ pub fn run_with_pipeline(
     config: &NodeConfig,
     options: &RunOptions,
 ) -> Result<(), NodeError> {
+    check_pipeline(&pipeline, config)?;
+    let context = dds_context(options.domain_id, &options.networks)?;
+    let (mut node, param_rx) = create_node(&context, config, options)?;
+    let (subscriptions, diag_topic) = Subscriptions::create(&mut node, config)?;
+    let mut recorder = match &options.record {
+        Some(path) => Some(NodeRecorder::create(path, config, options)?),
+        None => None,
+    };
+    let outputs = create_outputs(&mut node, config, &diag_topic, recorder.as_mut())?;
+    let stop = stop_on_signal()?;
+    let start = Clock::now();
+    let mut app = App {
+        handler: Handler {
+            core: NodeCore::new(pipeline, config, node.fully_qualified_name(), &start),
+            outputs,
+        },
+        subscriptions,
+        param_rx,
+        stop,
+        node_fqn: node.fully_qualified_name(),
+    };
+
+    // A local executor, so that the spinner is dropped before the context and the
+    // DomainParticipant can announce its departure (ros2-client's examples).
+    let executor = smol::LocalExecutor::new();
+    let spinner = node.spinner().map_err(ros_err)?;
+    executor.spawn(spinner.spin()).detach();
+    announce(&node, &app.handler.core, options);
+    // The default contact set, analysed once at start.
+    let h = &mut app.handler;
+    h.core.run_update(Time::default(), &start, &mut h.outputs);
+    smol::block_on(executor.run(app.run(config)));
+
+    eprintln!(
+        "[graspkit] shutting down ({} updates)",
+        app.handler.core.stats.updates
+    );
+    node.stop_spinner();
+    drop(app.handler.outputs);
+    if let Some(r) = recorder {
+        let n = r.finish().map_err(|e| NodeError::Record(e.to_string()))?;
+        eprintln!("[graspkit] recording closed ({n} messages)");
+    }
+    Ok(())
+}
+
+/// Checks `pipeline` against `config` before the node starts: an error for a Gazebo
+/// collision naming a finger or link the hand does not have; a note when
+/// `forces.optimize` is on without a force stage.
+fn check_pipeline(pipeline: &Pipeline, config: &NodeConfig) -> Result<(), NodeError> {
     if config.forces.optimize && !pipeline.has_force_stage() {
         eprintln!(
             "[graspkit] note: forces.optimize is on but the pipeline has no force stage: \
              GraspState.forces_status = FORCES_NOT_COMPUTED, grasp/object_wrench is not published"
         );
     }
-    if let Some(gz) = &config.gazebo {
-        let hand = pipeline.hand();
-        for (name, l) in &gz.collisions {
-            let bad = |message: String| {
-                NodeError::Config(InputError::Invalid {
-                    field: format!("gazebo.collisions.{name}"),
-                    message,
-                })
-            };
-            let f = hand
-                .finger_by_name(&l.finger)
-                .ok_or_else(|| bad(format!("hand `{}` has no finger `{}`", hand.name, l.finger)))?;
-            if l.link >= hand.fingers[f].joints.len() {
-                return Err(bad(format!(
-                    "finger `{}` has {} links (0-based), got {}",
-                    l.finger,
-                    hand.fingers[f].joints.len(),
-                    l.link
-                )));
-            }
+    let Some(gz) = &config.gazebo else {
+        return Ok(());
+    };
+    let hand = pipeline.hand();
+    for (name, l) in &gz.collisions {
+        let bad = |message: String| {
+            NodeError::Config(InputError::Invalid {
+                field: format!("gazebo.collisions.{name}"),
+                message,
+            })
+        };
+        let f = hand
+            .finger_by_name(&l.finger)
+            .ok_or_else(|| bad(format!("hand `{}` has no finger `{}`", hand.name, l.finger)))?;
+        if l.link >= hand.fingers[f].joints.len() {
+            return Err(bad(format!(
+                "finger `{}` has {} links (0-based), got {}",
+                l.finger,
+                hand.fingers[f].joints.len(),
+                l.link
+            )));
         }
     }
+    Ok(())
+}
+
+/// Creates the node on `context`: named `--node-name` or the config's `node_name` in
+/// its namespace, with rosout and the config's parameters and parameter services;
+/// also the receiver of the parameter changes those services accept.
+fn create_node(
+    context: &Context,
+    config: &NodeConfig,
+    options: &RunOptions,
+) -> Result<(Node, smol::channel::Receiver<params::ParamChange>), NodeError> {
     let node_name = options
         .node_name
         .clone()
         .unwrap_or_else(|| config.node_name.clone());
-    let context = dds_context(options.domain_id, &options.networks)?;
     let name = NodeName::new(&config.namespace, &node_name).map_err(|e| NodeError::Name {
         name: format!("{}/{node_name}", config.namespace),
         reason: format!("{e:?}"),
@@ -502,69 +563,96 @@ pub fn run_with_pipeline(
     let runtime = params::RuntimeParams::from_config(config)?;
     let (node_options, param_rx) =
         params::node_options(NodeOptions::new().enable_rosout(true), runtime);
-    let mut node: Node = context.new_node(name, node_options).map_err(ros_err)?;
+    let node = context.new_node(name, node_options).map_err(ros_err)?;
+    Ok((node, param_rx))
+}
 
-    let t = &config.topics;
-    let q_js = qos(config.qos.joint_states, false);
-    let q_in = qos(config.qos.contacts, false);
-    let q_out = qos(config.qos.outputs, true);
-    let topic = |name: &str, ty: MessageTypeName, q: &QosProfile| {
-        node.create_topic(&topic_name(name, &config.namespace)?, ty, q)
-            .map_err(ros_err)
-    };
-    let js_topic = topic(&t.joint_states, JointState::type_name(), &q_js)?;
-    let contacts_topic = topic(&t.contacts, HandContactArray::type_name(), &q_in)?;
-    let wrench_topic = topic(&t.external_wrench, WrenchStamped::type_name(), &q_in)?;
-    let diag_topic = topic(&t.diagnostics, DiagnosticArray::type_name(), &q_out)?;
+/// The node's subscriptions: joint states, contacts, external wrench and, with a
+/// `gazebo` block, ros_gz contacts.
+struct Subscriptions {
+    joint_states: Subscription<JointState>,
+    contacts: Subscription<HandContactArray>,
+    wrench: Subscription<WrenchStamped>,
+    gazebo: Option<Subscription<GzContacts>>,
+}
 
-    let gz_sub = match &config.gazebo {
-        Some(gz) => {
-            let gz_topic = topic(&gz.topic, GzContacts::type_name(), &q_js)?;
-            Some(
-                node.create_subscription::<GzContacts>(&gz_topic, Some(q_js.clone()))
-                    .map_err(ros_err)?,
-            )
-        }
-        None => None,
-    };
-    let js_sub = node
-        .create_subscription::<JointState>(&js_topic, Some(q_js))
-        .map_err(ros_err)?;
-    let contacts_sub = node
-        .create_subscription::<HandContactArray>(&contacts_topic, Some(q_in.clone()))
-        .map_err(ros_err)?;
-    let wrench_sub = node
-        .create_subscription::<WrenchStamped>(&wrench_topic, Some(q_in))
-        .map_err(ros_err)?;
-    let mut recorder = match &options.record {
-        Some(path) => Some(NodeRecorder::create(path, config, options)?),
-        None => None,
-    };
-    let results = result_publishers(&mut node, config, "")?;
-    let mut outputs = Outputs {
+impl Subscriptions {
+    /// Creates the input topics of `config` and the diagnostics topic (returned) on
+    /// `node`, then the subscriptions, with the config's QoS.
+    fn create(node: &mut Node, config: &NodeConfig) -> Result<(Self, rustdds::Topic), NodeError> {
+        let t = &config.topics;
+        let q_js = qos(config.qos.joint_states, false);
+        let q_in = qos(config.qos.contacts, false);
+        let q_out = qos(config.qos.outputs, true);
+        let topic = |name: &str, ty: MessageTypeName, q: &QosProfile| {
+            node.create_topic(&topic_name(name, &config.namespace)?, ty, q)
+                .map_err(ros_err)
+        };
+        let js_topic = topic(&t.joint_states, JointState::type_name(), &q_js)?;
+        let contacts_topic = topic(&t.contacts, HandContactArray::type_name(), &q_in)?;
+        let wrench_topic = topic(&t.external_wrench, WrenchStamped::type_name(), &q_in)?;
+        let diag_topic = topic(&t.diagnostics, DiagnosticArray::type_name(), &q_out)?;
+        let gazebo = match &config.gazebo {
+            Some(gz) => {
+                let gz_topic = topic(&gz.topic, GzContacts::type_name(), &q_js)?;
+                Some(
+                    node.create_subscription::<GzContacts>(&gz_topic, Some(q_js.clone()))
+                        .map_err(ros_err)?,
+                )
+            }
+            None => None,
+        };
+        let joint_states = node
+            .create_subscription::<JointState>(&js_topic, Some(q_js))
+            .map_err(ros_err)?;
+        let contacts = node
+            .create_subscription::<HandContactArray>(&contacts_topic, Some(q_in.clone()))
+            .map_err(ros_err)?;
+        let wrench = node
+            .create_subscription::<WrenchStamped>(&wrench_topic, Some(q_in))
+            .map_err(ros_err)?;
+        let subscriptions = Subscriptions {
+            joint_states,
+            contacts,
+            wrench,
+            gazebo,
+        };
+        Ok((subscriptions, diag_topic))
+    }
+}
+
+/// Creates the node's outputs on `node`: the result publishers, the diagnostics
+/// publisher on `diag_topic`, and `recorder` when recording.
+fn create_outputs<'r>(
+    node: &mut Node,
+    config: &NodeConfig,
+    diag_topic: &rustdds::Topic,
+    recorder: Option<&'r mut NodeRecorder>,
+) -> Result<Outputs<'r>, NodeError> {
+    let results = result_publishers(node, config, "")?;
+    Ok(Outputs {
         state: results.state,
         object_wrench: results.object_wrench,
         markers: results.markers,
         diagnostics: node
-            .create_publisher(&diag_topic, Some(q_out))
+            .create_publisher(diag_topic, Some(qos(config.qos.outputs, true)))
             .map_err(ros_err)?,
-        recorder: recorder.as_mut(),
-    };
+        recorder,
+    })
+}
 
+/// A channel that receives a message on SIGINT or SIGTERM.
+fn stop_on_signal() -> Result<smol::channel::Receiver<()>, NodeError> {
     let (stop_tx, stop_rx) = smol::channel::bounded::<()>(1);
     ctrlc::set_handler(move || {
         let _ = stop_tx.try_send(());
     })
     .map_err(ros_err)?;
+    Ok(stop_rx)
+}
 
-    let start = Clock::now();
-    let mut core = NodeCore::new(pipeline, config, node.fully_qualified_name(), &start);
-
-    // A local executor, so that the spinner is dropped before the context and the
-    // DomainParticipant can announce its departure (ros2-client's examples).
-    let executor = smol::LocalExecutor::new();
-    let spinner = node.spinner().map_err(ros_err)?;
-    executor.spawn(spinner.spin()).detach();
+/// Prints the start-up line: node, domain, hand and recording.
+fn announce(node: &Node, core: &NodeCore, options: &RunOptions) {
     eprintln!(
         "[graspkit] node {} on domain {} ({} joints, hand `{}`){}",
         node.fully_qualified_name(),
@@ -576,135 +664,216 @@ pub fn run_with_pipeline(
             .as_ref()
             .map_or(String::new(), |p| format!(", recording to {}", p.display()))
     );
-    // The default contact set, analysed once at start.
-    core.run_update(Time::default(), &start, &mut outputs);
+}
 
-    let diag_period = StdDuration::from_secs_f64(config.diagnostics_period_s);
-    let slot = core.min_period().unwrap_or(StdDuration::from_secs(3600));
-    let flush_period = RecorderOptions::default()
-        .flush_interval
-        .unwrap_or(StdDuration::from_secs(1));
-    smol::block_on(executor.run(async {
-        let mut js = std::pin::pin!(js_sub.async_stream());
-        let mut contacts = std::pin::pin!(contacts_sub.async_stream());
-        let mut wrench = std::pin::pin!(wrench_sub.async_stream());
+/// An input message type of the node: its recording channel, its topic's name in
+/// warnings, its stamp and the core's handler for it (also used by replay).
+pub(crate) trait NodeInput: serde::Serialize {
+    /// The recording channel of its topic.
+    const INPUT: In;
+    /// The topic's name in warnings about undecodable messages.
+    const NAME: &'static str;
+    /// The stamp of its header.
+    fn stamp(&self) -> Time;
+    /// Feeds it to `core`.
+    fn feed(&self, core: &mut NodeCore, clock: &Clock, sink: &mut dyn OutputSink);
+}
+
+macro_rules! node_input {
+    ($t:ty, $input:ident, $name:literal, $on:ident) => {
+        impl NodeInput for $t {
+            const INPUT: In = In::$input;
+            const NAME: &'static str = $name;
+            fn stamp(&self) -> Time {
+                self.header.stamp
+            }
+            fn feed(&self, core: &mut NodeCore, clock: &Clock, sink: &mut dyn OutputSink) {
+                core.$on(self, clock, sink)
+            }
+        }
+    };
+}
+node_input!(JointState, JointState, "joint_states", on_joint_state);
+node_input!(HandContactArray, Contacts, "contacts", on_contacts);
+node_input!(WrenchStamped, Wrench, "external_wrench", on_wrench);
+node_input!(GzContacts, Gazebo, "gz_contacts", on_gz_contacts);
+
+/// The running node, in the shape of ros2-client's examples: its subscriptions and
+/// what their messages are handled with, and one async loop ([`App::run`]).
+struct App<'r> {
+    handler: Handler<'r>,
+    subscriptions: Subscriptions,
+    /// Parameter changes the parameter services accepted.
+    param_rx: smol::channel::Receiver<params::ParamChange>,
+    /// A message on SIGINT or SIGTERM.
+    stop: smol::channel::Receiver<()>,
+    /// The node's fully qualified name (in recorded parameter events).
+    node_fqn: String,
+}
+
+impl App<'_> {
+    /// The loop, until SIGINT or SIGTERM: every input to the core as it arrives,
+    /// diagnostics every `diagnostics_period_s`, coalesced updates at their slots,
+    /// recording flushes, parameter changes (which may restart the timers).
+    async fn run(&mut self, config: &NodeConfig) {
+        let subs = &self.subscriptions;
+        let h = &mut self.handler;
+        let mut js = std::pin::pin!(subs.joint_states.async_stream());
+        let mut contacts = std::pin::pin!(subs.contacts.async_stream());
+        let mut wrench = std::pin::pin!(subs.wrench.async_stream());
         // Without a Gazebo input, a stream that never yields.
-        let mut gz = std::pin::pin!(match &gz_sub {
+        let mut gz = std::pin::pin!(match &subs.gazebo {
             Some(s) => s.async_stream().left_stream(),
             None => futures::stream::pending().right_stream(),
         }
         .fuse());
-        let mut diag_timer = StreamExt::fuse(smol::Timer::interval(diag_period));
-        let mut slot_timer = StreamExt::fuse(smol::Timer::interval(slot));
-        let mut flush_timer = StreamExt::fuse(smol::Timer::interval(flush_period));
-        let mut stop = std::pin::pin!(stop_rx.recv().fuse());
-        let mut param_changes = std::pin::pin!(param_rx.clone().fuse());
-        let node_fqn = node.fully_qualified_name();
+        let mut timers = Timers::new(config.diagnostics_period_s, &h.core);
+        let mut stop = std::pin::pin!(self.stop.recv().fuse());
+        let mut param_changes = std::pin::pin!(self.param_rx.clone().fuse());
         loop {
-            let mut new_diag_period = None;
-            let mut new_slot = None;
+            let mut changed = TimerChanges::default();
             futures::select! {
-                m = js.select_next_some() => {
-                    let clock = Clock::now();
-                    match m {
-                        Ok((msg, _)) => {
-                            outputs.record_input(In::JointState, &clock, msg.header.stamp, &msg);
-                            core.on_joint_state(&msg, &clock, &mut outputs);
-                        }
-                        Err(e) => core.on_undecodable("joint_states", &e),
-                    }
+                m = js.select_next_some() => h.input(m),
+                m = contacts.select_next_some() => h.input(m),
+                m = wrench.select_next_some() => h.input(m),
+                m = gz.select_next_some() => h.input(m),
+                _ = timers.diagnostics.select_next_some() => h.diagnostics(),
+                _ = timers.slot.select_next_some() => {
+                    h.core.run_pending(&Clock::now(), &mut h.outputs);
                 },
-                m = contacts.select_next_some() => {
-                    let clock = Clock::now();
-                    match m {
-                        Ok((msg, _)) => {
-                            outputs.record_input(In::Contacts, &clock, msg.header.stamp, &msg);
-                            core.on_contacts(&msg, &clock, &mut outputs);
-                        }
-                        Err(e) => core.on_undecodable("contacts", &e),
-                    }
-                },
-                m = wrench.select_next_some() => {
-                    let clock = Clock::now();
-                    match m {
-                        Ok((msg, _)) => {
-                            outputs.record_input(In::Wrench, &clock, msg.header.stamp, &msg);
-                            core.on_wrench(&msg, &clock, &mut outputs);
-                        }
-                        Err(e) => core.on_undecodable("external_wrench", &e),
-                    }
-                },
-                m = gz.select_next_some() => {
-                    let clock = Clock::now();
-                    match m {
-                        Ok((msg, _)) => {
-                            outputs.record_input(In::Gazebo, &clock, msg.header.stamp, &msg);
-                            core.on_gz_contacts(&msg, &clock, &mut outputs);
-                        }
-                        Err(e) => core.on_undecodable("gz_contacts", &e),
-                    }
-                },
-                _ = diag_timer.select_next_some() => {
-                    let clock = Clock::now();
-                    let d = core.diagnostics(&clock);
-                    if let Err(e) = outputs.diagnostics(&clock, d) {
-                        core.warn("publish", &e);
-                    }
-                },
-                _ = slot_timer.select_next_some() => {
-                    core.run_pending(&Clock::now(), &mut outputs);
-                },
-                _ = flush_timer.select_next_some() => {
-                    if let Err(e) = outputs.flush_recording() {
-                        core.warn("record", &e);
-                    }
-                },
+                _ = timers.flush.select_next_some() => h.flush_recording(),
                 c = param_changes.select_next_some() => {
-                    // One event and one update for the changes of one request.
-                    let mut changes = vec![c];
-                    while let Ok(c) = param_rx.try_recv() {
-                        changes.push(c);
-                    }
-                    let clock = Clock::now();
-                    if let Err(e) = outputs.record_parameters(&clock, &node_fqn, &changes) {
-                        core.warn("record", &e);
-                    }
-                    match core.apply_parameters(&changes, &clock, &mut outputs) {
-                        Ok(()) => {
-                            let list: Vec<String> = changes
-                                .iter()
-                                .map(|c| format!("{} = {:?}", c.name(), c.value()))
-                                .collect();
-                            eprintln!("[graspkit] parameters set: {}", list.join(", "));
-                        }
-                        Err(e) => core.warn("parameters", &format!("parameters not applied: {e}")),
-                    }
-                    for c in &changes {
-                        match c {
-                            params::ParamChange::DiagnosticsPeriodS(v) => new_diag_period = Some(*v),
-                            params::ParamChange::MaxRateHz(_) => new_slot = Some(()),
-                            _ => {}
-                        }
-                    }
+                    changed = h.parameters(c, &self.param_rx, &self.node_fqn);
                 },
                 _ = stop => break,
             }
             // The timers change outside select!, which borrows them.
-            if let Some(v) = new_diag_period {
-                diag_timer = StreamExt::fuse(smol::Timer::interval(StdDuration::from_secs_f64(v)));
+            timers.change(changed, &h.core);
+        }
+    }
+}
+
+/// What the loop's messages and timers act on: the node core and its outputs.
+struct Handler<'r> {
+    core: NodeCore,
+    outputs: Outputs<'r>,
+}
+
+impl Handler<'_> {
+    /// Records an input as it arrives and feeds it to the core, or tells the core it
+    /// could not be decoded.
+    fn input<M: NodeInput, I, E: std::fmt::Debug>(&mut self, m: Result<(M, I), E>) {
+        let clock = Clock::now();
+        match m {
+            Ok((msg, _)) => {
+                self.outputs
+                    .record_input(M::INPUT, &clock, msg.stamp(), &msg);
+                msg.feed(&mut self.core, &clock, &mut self.outputs);
             }
-            if new_slot.is_some() {
-                let slot = core.min_period().unwrap_or(StdDuration::from_secs(3600));
-                slot_timer = StreamExt::fuse(smol::Timer::interval(slot));
+            Err(e) => self.core.on_undecodable(M::NAME, &e),
+        }
+    }
+
+    /// Publishes (and records) the core's diagnostics.
+    fn diagnostics(&mut self) {
+        let clock = Clock::now();
+        let d = self.core.diagnostics(&clock);
+        if let Err(e) = self.outputs.diagnostics(&clock, d) {
+            self.core.warn("publish", &e);
+        }
+    }
+
+    /// Flushes the recording when a chunk is due.
+    fn flush_recording(&mut self) {
+        if let Err(e) = self.outputs.flush_recording() {
+            self.core.warn("record", &e);
+        }
+    }
+
+    /// Records and applies parameter change `c` with the others of its request
+    /// (waiting in `param_rx`): one event and one update; says which timers change.
+    fn parameters(
+        &mut self,
+        c: params::ParamChange,
+        param_rx: &smol::channel::Receiver<params::ParamChange>,
+        node_fqn: &str,
+    ) -> TimerChanges {
+        let mut changes = vec![c];
+        while let Ok(c) = param_rx.try_recv() {
+            changes.push(c);
+        }
+        let clock = Clock::now();
+        if let Err(e) = self.outputs.record_parameters(&clock, node_fqn, &changes) {
+            self.core.warn("record", &e);
+        }
+        match self
+            .core
+            .apply_parameters(&changes, &clock, &mut self.outputs)
+        {
+            Ok(()) => {
+                let list: Vec<String> = changes
+                    .iter()
+                    .map(|c| format!("{} = {:?}", c.name(), c.value()))
+                    .collect();
+                eprintln!("[graspkit] parameters set: {}", list.join(", "));
+            }
+            Err(e) => self
+                .core
+                .warn("parameters", &format!("parameters not applied: {e}")),
+        }
+        let mut changed = TimerChanges::default();
+        for c in &changes {
+            match c {
+                params::ParamChange::DiagnosticsPeriodS(v) => changed.diagnostics_period = Some(*v),
+                params::ParamChange::MaxRateHz(_) => changed.slot = true,
+                _ => {}
             }
         }
-    }));
-    eprintln!("[graspkit] shutting down ({} updates)", core.stats.updates);
-    node.stop_spinner();
-    drop(outputs);
-    if let Some(r) = recorder {
-        let n = r.finish().map_err(|e| NodeError::Record(e.to_string()))?;
-        eprintln!("[graspkit] recording closed ({n} messages)");
+        changed
     }
-    Ok(())
+}
+
+/// The node's timers: diagnostics, the slots of coalesced updates, recording flushes.
+struct Timers {
+    diagnostics: futures::stream::Fuse<smol::Timer>,
+    slot: futures::stream::Fuse<smol::Timer>,
+    flush: futures::stream::Fuse<smol::Timer>,
+}
+
+/// Timers a parameter change restarts.
+#[derive(Default)]
+struct TimerChanges {
+    /// The new diagnostics period, s.
+    diagnostics_period: Option<f64>,
+    /// Whether the update rate limit changed (the slot timer follows the core's).
+    slot: bool,
+}
+
+impl Timers {
+    /// The timers for a diagnostics period of `diagnostics_period_s` and the update
+    /// slots of `core` (hourly without a rate limit).
+    fn new(diagnostics_period_s: f64, core: &NodeCore) -> Self {
+        let diag_period = StdDuration::from_secs_f64(diagnostics_period_s);
+        let slot = core.min_period().unwrap_or(StdDuration::from_secs(3600));
+        let flush_period = RecorderOptions::default()
+            .flush_interval
+            .unwrap_or(StdDuration::from_secs(1));
+        Timers {
+            diagnostics: StreamExt::fuse(smol::Timer::interval(diag_period)),
+            slot: StreamExt::fuse(smol::Timer::interval(slot)),
+            flush: StreamExt::fuse(smol::Timer::interval(flush_period)),
+        }
+    }
+
+    /// Restarts the timers `changed` names, the slot timer at `core`'s period.
+    fn change(&mut self, changed: TimerChanges, core: &NodeCore) {
+        if let Some(v) = changed.diagnostics_period {
+            self.diagnostics =
+                StreamExt::fuse(smol::Timer::interval(StdDuration::from_secs_f64(v)));
+        }
+        if changed.slot {
+            let slot = core.min_period().unwrap_or(StdDuration::from_secs(3600));
+            self.slot = StreamExt::fuse(smol::Timer::interval(slot));
+        }
+    }
 }
