@@ -25,7 +25,7 @@ use crate::ros::config::NodeConfig;
 use crate::ros::msgs::*;
 use crate::ros::params;
 use crate::ros::processor::{Clock, NodeCore, OutputSink, Stats};
-use crate::ros::{recording_metadata, resolve_topic};
+use crate::ros::{recording_metadata, resolve_topic, NodeInput};
 use crate::stream::Pipeline;
 use pace::Pacer;
 use std::collections::{BTreeMap, VecDeque};
@@ -571,343 +571,541 @@ pub fn replay_with(
     pipeline: Pipeline,
     options: &ReplayOptions,
     progress: &mut dyn FnMut(u64),
-    mut tap: Option<&mut dyn ReplayTap>,
+    tap: Option<&mut dyn ReplayTap>,
 ) -> RecordResult<ReplaySummary> {
     let wall = Instant::now();
-    let mut pacer = options.rate.and_then(Pacer::new);
-    let stop = options.stop.clone().unwrap_or_default();
-    let mut diag_ns = (config.diagnostics_period_s * 1e9) as u64;
-    let mut next_diag = if tap.as_deref().is_some_and(|t| t.wants_diagnostics()) && diag_ns > 0 {
-        Some(0u64)
-    } else {
-        None
-    };
-    let stopped = || stop.load(std::sync::atomic::Ordering::Relaxed);
-    // A paced wait in slices, so that a stop ends it.
-    let pace = |p: &mut Pacer, t_ns: u64| loop {
-        let d = p.delay(t_ns, Instant::now());
-        if d.is_zero() || stopped() {
-            break;
-        }
-        std::thread::sleep(d.min(std::time::Duration::from_millis(50)));
-    };
     let map = InputMap::new(config);
-    let hand = pipeline.hand().clone();
-    let mut sink = match &options.out {
-        Some(path) => {
-            let mut recorder = Recorder::create(
+    let mut replay = Replay::new(input, config, &map, pipeline, options, progress, tap)?;
+    let read = reader::read_path(input, |m| replay.read(m))?;
+    replay.drain();
+    replay.finish(read, wall)
+}
+
+/// The output file of a replay (`--out`).
+type OutFile = std::io::BufWriter<std::fs::File>;
+
+impl McapSink<OutFile> {
+    /// Creates `--out` at `path`: the replay's metadata, then a channel per input of
+    /// `map` (first, so that the output can be replayed again) and the result channels.
+    fn create(
+        path: &Path,
+        input: &Path,
+        config: &NodeConfig,
+        map: &InputMap,
+        hand: &crate::model::hand::HandModel,
+        options: &ReplayOptions,
+    ) -> RecordResult<Self> {
+        let mut recorder = Recorder::create(
+            path,
+            RecorderOptions {
+                flush_interval: None,
+                ..RecorderOptions::default()
+            },
+        )?;
+        let mut meta = recording_metadata(config, hand, options.config_source.as_ref(), "replay");
+        meta.insert("replay_input".into(), input.display().to_string());
+        recorder.metadata("graspkit", meta)?;
+        let ns = &config.namespace;
+        let t = &config.topics;
+        let mut inputs = [None; 5];
+        for (topic, ty, kind) in &map.entries {
+            inputs[*kind as usize] = Some(recorder.channel(topic, ty)?);
+        }
+        let state = recorder.channel(&resolve_topic(&t.state, ns), GraspState::TYPE)?;
+        let object_wrench =
+            recorder.channel(&resolve_topic(&t.object_wrench, ns), WrenchStamped::TYPE)?;
+        let markers = if config.markers {
+            Some(recorder.channel(&resolve_topic(&t.markers, ns), MarkerArray::TYPE)?)
+        } else {
+            None
+        };
+        Ok(McapSink {
+            recorder,
+            inputs,
+            state,
+            object_wrench,
+            markers,
+            markers_topic: resolve_topic(&t.markers, ns),
+            error: None,
+        })
+    }
+}
+
+/// The wall-clock pacing of a replay ([`ReplayOptions::rate`]) and its stop flag.
+struct Pacing {
+    pacer: Option<Pacer>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl Pacing {
+    /// Whether the replay was asked to stop.
+    fn stopped(&self) -> bool {
+        self.stop.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// Whether messages are played at a rate (not as fast as possible).
+    fn paced(&self) -> bool {
+        self.pacer.is_some()
+    }
+
+    /// Waits until recorded time `t_ns` is due on the paced clock, in slices so that a
+    /// stop ends the wait; returns at once without a rate.
+    fn wait(&mut self, t_ns: u64) {
+        let Some(p) = self.pacer.as_mut() else {
+            return;
+        };
+        loop {
+            let d = p.delay(t_ns, Instant::now());
+            if d.is_zero() || self.stop.load(std::sync::atomic::Ordering::Relaxed) {
+                break;
+            }
+            std::thread::sleep(d.min(std::time::Duration::from_millis(50)));
+        }
+    }
+}
+
+/// An input message type of the node ([`NodeInput`]) as a [`ReplayTap`] sees it.
+trait TapInput: NodeInput {
+    /// The message as a tap sees it.
+    fn as_input(&self) -> InputMessage<'_>;
+}
+
+impl TapInput for JointState {
+    fn as_input(&self) -> InputMessage<'_> {
+        InputMessage::JointState(self)
+    }
+}
+
+impl TapInput for HandContactArray {
+    fn as_input(&self) -> InputMessage<'_> {
+        InputMessage::Contacts(self)
+    }
+}
+
+impl TapInput for WrenchStamped {
+    fn as_input(&self) -> InputMessage<'_> {
+        InputMessage::Wrench(self)
+    }
+}
+
+impl TapInput for GzContacts {
+    fn as_input(&self) -> InputMessage<'_> {
+        InputMessage::Gazebo(self)
+    }
+}
+
+/// A replay under way: where it writes, the node core once the first input started
+/// it, the messages read ahead and the counts of the summary.
+struct Replay<'a, 't> {
+    config: &'a NodeConfig,
+    map: &'a InputMap,
+    sink: Option<McapSink<OutFile>>,
+    tap: Option<&'t mut dyn ReplayTap>,
+    pacing: Pacing,
+    progress: &'a mut dyn FnMut(u64),
+    summary: ReplaySummary,
+    /// The node's fully qualified name (the core's).
+    fqn: String,
+    /// The node whose recorded parameter changes are applied.
+    param_node: String,
+    /// The parameter values, checked as the node checks them.
+    runtime: params::RuntimeParams,
+    /// Diagnostics period of recorded time, ns.
+    diag_ns: u64,
+    /// Recorded time of the next diagnostics (0: not yet started) when the tap takes
+    /// them.
+    next_diag: Option<u64>,
+    /// The wall-clock instant that stands for the first input's log time `base_ns`.
+    base: Instant,
+    base_ns: u64,
+    /// The pipeline, until the core starts with it.
+    pipeline: Option<Pipeline>,
+    core: Option<NodeCore>,
+    /// Messages handled so far (the progress count).
+    seen: u64,
+    /// Messages held back to analyse the joint states among them ahead (prefetch).
+    ahead: VecDeque<Owned>,
+    /// How many messages are held back ([`ReplayOptions::prefetch`]).
+    depth: usize,
+    /// Sequence number of the last message read into `ahead`.
+    read_seq: u64,
+    /// Sequence number of the last message of `ahead` queued for analysis.
+    queued_upto: u64,
+    /// Messages read after a stop (only counted: no copy, no analysis).
+    skipped_unread: u64,
+}
+
+impl<'a, 't> Replay<'a, 't> {
+    /// Sets up the replay of `input`: pacing, `--out`, the parameters of the recorded
+    /// node (named in a graspkit recording's metadata, otherwise the config's node)
+    /// starting from the config's values, the prefetch thread.
+    fn new(
+        input: &Path,
+        config: &'a NodeConfig,
+        map: &'a InputMap,
+        pipeline: Pipeline,
+        options: &ReplayOptions,
+        progress: &'a mut dyn FnMut(u64),
+        tap: Option<&'t mut dyn ReplayTap>,
+    ) -> RecordResult<Self> {
+        let pacing = Pacing {
+            pacer: options.rate.and_then(Pacer::new),
+            stop: options.stop.clone().unwrap_or_default(),
+        };
+        let diag_ns = (config.diagnostics_period_s * 1e9) as u64;
+        let wants_diagnostics = tap.as_deref().is_some_and(|t| t.wants_diagnostics());
+        let next_diag = (wants_diagnostics && diag_ns > 0).then_some(0u64);
+        let sink = match &options.out {
+            Some(path) => Some(McapSink::create(
                 path,
-                RecorderOptions {
-                    flush_interval: None,
-                    ..RecorderOptions::default()
-                },
-            )?;
-            let mut meta =
-                recording_metadata(config, &hand, options.config_source.as_ref(), "replay");
-            meta.insert("replay_input".into(), input.display().to_string());
-            recorder.metadata("graspkit", meta)?;
-            let ns = &config.namespace;
-            let t = &config.topics;
-            // Inputs first, so that the output can be replayed again.
-            let mut inputs = [None; 5];
-            for (topic, ty, kind) in &map.entries {
-                inputs[*kind as usize] = Some(recorder.channel(topic, ty)?);
-            }
-            let state = recorder.channel(&resolve_topic(&t.state, ns), GraspState::TYPE)?;
-            let object_wrench =
-                recorder.channel(&resolve_topic(&t.object_wrench, ns), WrenchStamped::TYPE)?;
-            let markers = if config.markers {
-                Some(recorder.channel(&resolve_topic(&t.markers, ns), MarkerArray::TYPE)?)
-            } else {
-                None
-            };
-            Some(McapSink {
-                recorder,
-                inputs,
-                state,
-                object_wrench,
-                markers,
-                markers_topic: resolve_topic(&t.markers, ns),
-                error: None,
-            })
-        }
-        None => None,
-    };
-    let mut summary = ReplaySummary::default();
-    // Parameter changes: those of the recorded node (named in a graspkit
-    // recording's metadata; otherwise the config's node), checked as the node
-    // checks them, starting from the config's values.
-    let fqn = crate::ros::node_fqn(&config.namespace, &config.node_name);
-    let param_node = reader::read_metadata(input)
-        .ok()
-        .and_then(|m| m.get("graspkit")?.get("node").cloned())
-        .unwrap_or_else(|| fqn.clone());
-    let mut runtime =
-        params::RuntimeParams::from_config(config).map_err(|e| RecordError::Format {
-            path: "config".into(),
-            message: e.to_string(),
-        })?;
-    let base = Instant::now();
-    let mut core: Option<NodeCore> = None;
-    let mut pipeline = pipeline;
-    if options.prefetch > 0 {
-        pipeline
-            .enable_prefetch(options.prefetch)
-            .map_err(|source| RecordError::Io {
-                path: "prefetch thread".into(),
-                source,
+                input,
+                config,
+                map,
+                pipeline.hand(),
+                options,
+            )?),
+            None => None,
+        };
+        let fqn = crate::ros::node_fqn(&config.namespace, &config.node_name);
+        let param_node = reader::read_metadata(input)
+            .ok()
+            .and_then(|m| m.get("graspkit")?.get("node").cloned())
+            .unwrap_or_else(|| fqn.clone());
+        let runtime =
+            params::RuntimeParams::from_config(config).map_err(|e| RecordError::Format {
+                path: "config".into(),
+                message: e.to_string(),
             })?;
+        let base = Instant::now();
+        let mut pipeline = pipeline;
+        if options.prefetch > 0 {
+            pipeline
+                .enable_prefetch(options.prefetch)
+                .map_err(|source| RecordError::Io {
+                    path: "prefetch thread".into(),
+                    source,
+                })?;
+        }
+        Ok(Replay {
+            config,
+            map,
+            sink,
+            tap,
+            pacing,
+            progress,
+            summary: ReplaySummary::default(),
+            fqn,
+            param_node,
+            runtime,
+            diag_ns,
+            next_diag,
+            base,
+            base_ns: 0,
+            pipeline: Some(pipeline),
+            core: None,
+            seen: 0,
+            ahead: VecDeque::new(),
+            depth: options.prefetch,
+            read_seq: 0,
+            queued_upto: 0,
+            skipped_unread: 0,
+        })
     }
-    let mut pipeline = Some(pipeline);
-    let mut base_ns = 0u64;
-    let mut seen = 0u64;
-    // With prefetch, messages wait in `ahead` until `prefetch` later ones have been
-    // read, so that the joint states among them can be analysed in advance.
-    let mut ahead: VecDeque<Owned> = VecDeque::new();
-    let mut queued_upto = 0u64;
-    let depth = options.prefetch;
-    let mut handle = |m: RecordedMessage<'_>,
-                      seq: u64,
-                      decoded: Option<JointState>,
-                      ahead: &mut VecDeque<Owned>| {
-        'message: {
-            seen += 1;
-            if seen.is_multiple_of(1024) {
-                progress(seen);
-            }
-            if stopped() {
-                summary.skipped += 1;
-                break 'message;
-            }
-            let Some((kind, topic)) = map.kind(&m) else {
-                summary.other_messages += 1;
-                break 'message;
-            };
-            // The core starts at the first input, with the default contact set analysed
-            // as the node does at start.
-            if core.is_none() {
-                base_ns = m.log_time;
-                let clock = Clock::recorded(base, base_ns, m.log_time);
-                let mut c = NodeCore::new(
-                    pipeline.take().expect("taken once"),
-                    config,
-                    fqn.clone(),
-                    &clock,
-                );
-                c.set_quiet(true);
-                c.run_update(Time::default(), &clock, &mut tee(&mut sink, &mut tap));
-                core = Some(c);
-            }
-            let Some(core) = core.as_mut() else {
-                break 'message;
-            };
-            let clock = Clock::recorded(base, base_ns, m.log_time);
-            // A coalesced update whose slot has passed runs first, at its slot.
-            if let Some(due) = core.pending_due() {
-                if due <= clock.instant {
-                    let at = Clock {
-                        instant: due,
-                        time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
-                    };
-                    if let Some(p) = pacer.as_mut() {
-                        pace(p, at.time_ns);
-                    }
-                    core.run_pending(&at, &mut tee(&mut sink, &mut tap));
-                }
-            }
-            if let Some(p) = pacer.as_mut() {
-                // Recorded timing, scaled.
-                pace(p, m.log_time);
-                if stopped() {
-                    summary.skipped += 1;
-                    break 'message;
-                }
-            }
-            // Diagnostics every period of recorded time, as the node's timer does (the
-            // first one a period after the start).
-            if let (Some(next), Some(t)) = (next_diag.as_mut(), tap.as_deref_mut()) {
-                if *next == 0 {
-                    *next = base_ns + diag_ns;
-                }
-                if m.log_time >= *next {
-                    let d = core.diagnostics(&clock);
-                    t.diagnostics(&clock, &d);
-                    while *next <= m.log_time {
-                        *next += diag_ns;
-                    }
-                }
-            }
-            macro_rules! feed {
-                ($t:ty, $on:ident, $variant:ident) => {
-                    feed!($t, $on, $variant, decode_cdr::<$t>(m.data))
-                };
-                ($t:ty, $on:ident, $variant:ident, $decoded:expr) => {
-                    match $decoded {
-                        Ok(msg) => {
-                            if let Some(t) = tap.as_deref_mut() {
-                                t.input(&clock, topic, InputMessage::$variant(&msg));
-                            }
-                            if let Some(s) = sink.as_mut() {
-                                if let Some(ch) = s.inputs[kind as usize] {
-                                    let _ = s.put(ch, &clock, msg.header.stamp, &msg);
-                                }
-                            }
-                            core.$on(&msg, &clock, &mut tee(&mut sink, &mut tap));
-                            *summary.inputs.entry(topic.to_string()).or_default() += 1;
-                        }
-                        Err(e) => {
-                            summary.undecodable += 1;
-                            core.on_undecodable(topic, &e);
-                        }
-                    }
-                };
-            }
-            match kind {
-                Kind::JointState => feed!(
-                    JointState,
-                    on_joint_state,
-                    JointState,
-                    decoded.map_or_else(|| decode_cdr::<JointState>(m.data), Ok)
-                ),
-                Kind::Contacts => feed!(HandContactArray, on_contacts, Contacts),
-                Kind::Wrench => feed!(WrenchStamped, on_wrench, Wrench),
-                Kind::Gazebo => feed!(GzContacts, on_gz_contacts, Gazebo),
-                Kind::Parameters => match decode_cdr::<params::ParameterEvent>(m.data) {
-                    Ok(event) if event.node == param_node => {
-                        if let Some(s) = sink.as_mut() {
-                            if let Some(ch) = s.inputs[kind as usize] {
-                                let _ = s.put(ch, &clock, Time::default(), &event);
-                            }
-                        }
-                        let (changes, mut refused) = runtime.changes_of_event(&event);
-                        // The node restarts its diagnostics timer on this change.
-                        for c in &changes {
-                            if let params::ParamChange::DiagnosticsPeriodS(v) = c {
-                                diag_ns = (v * 1e9) as u64;
-                            }
-                        }
-                        if !changes.is_empty() {
-                            if let Err(e) = core.apply_parameters(
-                                &changes,
-                                &clock,
-                                &mut tee(&mut sink, &mut tap),
-                            ) {
-                                refused.push(e);
-                            }
-                        }
-                        summary.parameters_refused += refused.len() as u64;
-                        let room = 10usize.saturating_sub(summary.parameter_refusals.len());
-                        summary
-                            .parameter_refusals
-                            .extend(refused.into_iter().take(room));
-                        *summary.inputs.entry(topic.to_string()).or_default() += 1;
-                    }
-                    // Another node's parameters.
-                    Ok(_) => summary.other_messages += 1,
-                    Err(e) => {
-                        summary.undecodable += 1;
-                        core.on_undecodable(topic, &e);
-                    }
-                },
-            }
-        }
-        // Queue the joint states read ahead (after this message, so that the
-        // predicted joint values continue from the ones just set).
-        if let Some(core) = core.as_mut() {
-            if depth > 0 {
-                core.pipeline_mut().prefetch_retire_before(seq);
-            }
-            for a in ahead.iter_mut() {
-                if a.seq <= queued_upto {
-                    continue;
-                }
-                match map.kind(&a.as_recorded()) {
-                    Some((Kind::JointState, _)) => {
-                        if a.joint_state.is_none() {
-                            a.joint_state = decode_cdr::<JointState>(&a.data).ok();
-                        }
-                        if let Some(js) = a.joint_state.as_ref() {
-                            // Without a rate limit each joint state is an update at
-                            // its log time (which the ε forecast needs); coalesced
-                            // updates run at slots instead.
-                            let at = core
-                                .min_period()
-                                .is_none()
-                                .then(|| Clock::recorded(base, base_ns, a.log_time).instant);
-                            let queued = core.pipeline_mut().prefetch_joint_positions_at(
-                                &js.name,
-                                &js.position,
-                                a.seq,
-                                at,
-                            );
-                            if !queued {
-                                // Full: this message again after the next one.
-                                break;
-                            }
-                        }
-                    }
-                    // A new contact set: what follows is analysed with it, once set.
-                    Some((Kind::Contacts | Kind::Gazebo, _)) => break,
-                    _ => {}
-                }
-                queued_upto = a.seq;
-            }
-        }
-    };
-    let mut read_seq = 0u64;
-    // After a stop the rest of the file is only counted: no copy, no analysis.
-    let mut skipped_unread = 0u64;
-    let read = reader::read_path(input, |m| {
-        if stopped() {
-            skipped_unread += 1;
+
+    /// Takes a message from the reader: after a stop it is only counted; without
+    /// prefetch it is handled at once, with prefetch it waits in `ahead` until
+    /// `depth` later ones have been read.
+    fn read(&mut self, m: RecordedMessage<'_>) {
+        if self.pacing.stopped() {
+            self.skipped_unread += 1;
             return;
         }
-        if depth == 0 {
-            handle(m, 0, None, &mut ahead);
+        if self.depth == 0 {
+            self.handle(m, 0, None);
             return;
         }
-        read_seq += 1;
-        ahead.push_back(Owned::from(&m, read_seq));
-        if ahead.len() > depth {
-            let mut front = ahead.pop_front().expect("not empty");
+        self.read_seq += 1;
+        self.ahead.push_back(Owned::from(&m, self.read_seq));
+        if self.ahead.len() > self.depth {
+            let mut front = self.ahead.pop_front().expect("not empty");
             let decoded = front.joint_state.take();
-            handle(front.as_recorded(), front.seq, decoded, &mut ahead);
+            self.handle(front.as_recorded(), front.seq, decoded);
         }
-    })?;
-    while let Some(mut front) = ahead.pop_front() {
-        let decoded = front.joint_state.take();
-        handle(front.as_recorded(), front.seq, decoded, &mut ahead);
     }
-    progress(seen);
-    summary.skipped += skipped_unread;
-    summary.read = read;
-    if let Some(mut core) = core {
-        if let Some(due) = core.pending_due() {
-            let at = Clock {
-                instant: due,
-                time_ns: base_ns + due.duration_since(base).as_nanos() as u64,
-            };
-            if let Some(p) = pacer.as_mut() {
-                pace(p, at.time_ns);
+
+    /// Handles the messages still held back at the end of the input.
+    fn drain(&mut self) {
+        while let Some(mut front) = self.ahead.pop_front() {
+            let decoded = front.joint_state.take();
+            self.handle(front.as_recorded(), front.seq, decoded);
+        }
+    }
+
+    /// Feeds message number `seq` (`decoded`: its joint state, when decoded ahead),
+    /// then queues the joint states read ahead of it.
+    fn handle(&mut self, m: RecordedMessage<'_>, seq: u64, decoded: Option<JointState>) {
+        self.message(m, decoded);
+        self.queue_ahead(seq);
+    }
+
+    /// Feeds one message: starts the core at the first input, runs a coalesced update
+    /// whose slot has passed, paces, sends the diagnostics when due, then gives the
+    /// input to the core (other messages are counted).
+    fn message(&mut self, m: RecordedMessage<'_>, decoded: Option<JointState>) {
+        self.seen += 1;
+        if self.seen.is_multiple_of(1024) {
+            (self.progress)(self.seen);
+        }
+        if self.pacing.stopped() {
+            self.summary.skipped += 1;
+            return;
+        }
+        let map = self.map;
+        let Some((kind, topic)) = map.kind(&m) else {
+            self.summary.other_messages += 1;
+            return;
+        };
+        if self.core.is_none() {
+            self.start_core(m.log_time);
+        }
+        let clock = Clock::recorded(self.base, self.base_ns, m.log_time);
+        // A coalesced update whose slot has passed runs first, at its slot.
+        if let Some(due) = self.core.as_ref().and_then(NodeCore::pending_due) {
+            if due <= clock.instant {
+                self.run_pending(due);
             }
-            core.run_pending(&at, &mut tee(&mut sink, &mut tap));
         }
-        summary.stats = core.stats.clone();
-        summary.prefetch = core.pipeline().prefetch_stats();
-    }
-    summary.stopped = stopped();
-    if let Some(t) = tap.as_deref() {
-        (summary.published, summary.publish_failures) = t.sent();
-    }
-    if let Some(s) = sink {
-        if let Some(e) = s.error {
-            return Err(e);
+        if self.pacing.paced() {
+            // Recorded timing, scaled.
+            self.pacing.wait(m.log_time);
+            if self.pacing.stopped() {
+                self.summary.skipped += 1;
+                return;
+            }
         }
-        summary.written = s.recorder.messages();
-        s.recorder.finish()?;
+        self.diagnostics(&clock, m.log_time);
+        match kind {
+            Kind::JointState => {
+                let msg = decoded.map_or_else(|| decode_cdr::<JointState>(m.data), Ok);
+                self.feed(kind, topic, &clock, msg);
+            }
+            Kind::Contacts => {
+                self.feed(kind, topic, &clock, decode_cdr::<HandContactArray>(m.data))
+            }
+            Kind::Wrench => self.feed(kind, topic, &clock, decode_cdr::<WrenchStamped>(m.data)),
+            Kind::Gazebo => self.feed(kind, topic, &clock, decode_cdr::<GzContacts>(m.data)),
+            Kind::Parameters => self.parameters(topic, &clock, m.data),
+        }
     }
-    summary.wall_s = wall.elapsed().as_secs_f64();
-    Ok(summary)
+
+    /// Starts the core at the first input (log time `log_time`), with the default
+    /// contact set analysed as the node does at start.
+    fn start_core(&mut self, log_time: u64) {
+        self.base_ns = log_time;
+        let clock = Clock::recorded(self.base, self.base_ns, log_time);
+        let mut core = NodeCore::new(
+            self.pipeline.take().expect("taken once"),
+            self.config,
+            self.fqn.clone(),
+            &clock,
+        );
+        core.set_quiet(true);
+        core.run_update(
+            Time::default(),
+            &clock,
+            &mut tee(&mut self.sink, &mut self.tap),
+        );
+        self.core = Some(core);
+    }
+
+    /// Runs the core's coalesced update due at `due`, at its slot (paced to it).
+    fn run_pending(&mut self, due: Instant) {
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
+        let at = Clock {
+            instant: due,
+            time_ns: self.base_ns + due.duration_since(self.base).as_nanos() as u64,
+        };
+        self.pacing.wait(at.time_ns);
+        core.run_pending(&at, &mut tee(&mut self.sink, &mut self.tap));
+    }
+
+    /// Sends the core's diagnostics to the tap every period of recorded time, as the
+    /// node's timer does (the first one a period after the start).
+    fn diagnostics(&mut self, clock: &Clock, log_time: u64) {
+        let (Some(next), Some(t), Some(core)) = (
+            self.next_diag.as_mut(),
+            self.tap.as_deref_mut(),
+            self.core.as_mut(),
+        ) else {
+            return;
+        };
+        if *next == 0 {
+            *next = self.base_ns + self.diag_ns;
+        }
+        if log_time >= *next {
+            let d = core.diagnostics(clock);
+            t.diagnostics(clock, &d);
+            while *next <= log_time {
+                *next += self.diag_ns;
+            }
+        }
+    }
+
+    /// Gives a decoded input on `topic` to the tap, `--out` and the core, and counts
+    /// it; counts an undecodable one (and tells the core).
+    fn feed<T: TapInput>(
+        &mut self,
+        kind: Kind,
+        topic: &str,
+        clock: &Clock,
+        decoded: RecordResult<T>,
+    ) {
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
+        match decoded {
+            Ok(msg) => {
+                if let Some(t) = self.tap.as_deref_mut() {
+                    t.input(clock, topic, msg.as_input());
+                }
+                if let Some(s) = self.sink.as_mut() {
+                    if let Some(ch) = s.inputs[kind as usize] {
+                        let _ = s.put(ch, clock, msg.stamp(), &msg);
+                    }
+                }
+                msg.feed(core, clock, &mut tee(&mut self.sink, &mut self.tap));
+                *self.summary.inputs.entry(topic.to_string()).or_default() += 1;
+            }
+            Err(e) => {
+                self.summary.undecodable += 1;
+                core.on_undecodable(topic, &e);
+            }
+        }
+    }
+
+    /// Applies a recorded parameter event of the replayed node as the node does
+    /// (checked, refusals counted); another node's event is another message.
+    fn parameters(&mut self, topic: &str, clock: &Clock, data: &[u8]) {
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
+        let event = match decode_cdr::<params::ParameterEvent>(data) {
+            Ok(event) if event.node == self.param_node => event,
+            // Another node's parameters.
+            Ok(_) => {
+                self.summary.other_messages += 1;
+                return;
+            }
+            Err(e) => {
+                self.summary.undecodable += 1;
+                core.on_undecodable(topic, &e);
+                return;
+            }
+        };
+        if let Some(s) = self.sink.as_mut() {
+            if let Some(ch) = s.inputs[Kind::Parameters as usize] {
+                let _ = s.put(ch, clock, Time::default(), &event);
+            }
+        }
+        let (changes, mut refused) = self.runtime.changes_of_event(&event);
+        // The node restarts its diagnostics timer on this change.
+        for c in &changes {
+            if let params::ParamChange::DiagnosticsPeriodS(v) = c {
+                self.diag_ns = (v * 1e9) as u64;
+            }
+        }
+        if !changes.is_empty() {
+            if let Err(e) =
+                core.apply_parameters(&changes, clock, &mut tee(&mut self.sink, &mut self.tap))
+            {
+                refused.push(e);
+            }
+        }
+        self.summary.parameters_refused += refused.len() as u64;
+        let room = 10usize.saturating_sub(self.summary.parameter_refusals.len());
+        self.summary
+            .parameter_refusals
+            .extend(refused.into_iter().take(room));
+        *self.summary.inputs.entry(topic.to_string()).or_default() += 1;
+    }
+
+    /// Queues the joint states read ahead for analysis on the prefetch thread, after
+    /// message `seq` has been fed (so that the predicted joint values continue from
+    /// the ones it set), up to the next contact set or until the queue is full.
+    fn queue_ahead(&mut self, seq: u64) {
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
+        if self.depth > 0 {
+            core.pipeline_mut().prefetch_retire_before(seq);
+        }
+        for a in self.ahead.iter_mut() {
+            if a.seq <= self.queued_upto {
+                continue;
+            }
+            match self.map.kind(&a.as_recorded()) {
+                Some((Kind::JointState, _)) => {
+                    if a.joint_state.is_none() {
+                        a.joint_state = decode_cdr::<JointState>(&a.data).ok();
+                    }
+                    if let Some(js) = a.joint_state.as_ref() {
+                        // Without a rate limit each joint state is an update at
+                        // its log time (which the ε forecast needs); coalesced
+                        // updates run at slots instead.
+                        let at = core
+                            .min_period()
+                            .is_none()
+                            .then(|| Clock::recorded(self.base, self.base_ns, a.log_time).instant);
+                        let queued = core.pipeline_mut().prefetch_joint_positions_at(
+                            &js.name,
+                            &js.position,
+                            a.seq,
+                            at,
+                        );
+                        if !queued {
+                            // Full: this message again after the next one.
+                            break;
+                        }
+                    }
+                }
+                // A new contact set: what follows is analysed with it, once set.
+                Some((Kind::Contacts | Kind::Gazebo, _)) => break,
+                _ => {}
+            }
+            self.queued_upto = a.seq;
+        }
+    }
+
+    /// Ends the replay: runs the update still pending, collects the counts of the
+    /// core and the tap, finishes `--out`.
+    fn finish(mut self, read: ReadReport, wall: Instant) -> RecordResult<ReplaySummary> {
+        (self.progress)(self.seen);
+        self.summary.skipped += self.skipped_unread;
+        self.summary.read = read;
+        if let Some(due) = self.core.as_ref().and_then(NodeCore::pending_due) {
+            self.run_pending(due);
+        }
+        if let Some(core) = self.core.take() {
+            self.summary.stats = core.stats.clone();
+            self.summary.prefetch = core.pipeline().prefetch_stats();
+        }
+        let mut summary = self.summary;
+        summary.stopped = self.pacing.stopped();
+        if let Some(t) = self.tap.as_deref() {
+            (summary.published, summary.publish_failures) = t.sent();
+        }
+        if let Some(s) = self.sink {
+            if let Some(e) = s.error {
+                return Err(e);
+            }
+            summary.written = s.recorder.messages();
+            s.recorder.finish()?;
+        }
+        summary.wall_s = wall.elapsed().as_secs_f64();
+        Ok(summary)
+    }
 }
 
 fn tee<'a, W: Write + Seek>(
