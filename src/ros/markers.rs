@@ -8,9 +8,8 @@ use crate::stream::GraspOutput;
 /// axes are the eigenvectors of K's force/displacement block, lengths proportional to
 /// the eigenvalues (the largest 5 cm). `None` when that block is not positive definite.
 fn stiffness_ellipsoid(out: &GraspOutput) -> Option<(Quaternion, Vector3)> {
-    let k = nalgebra::Matrix3::from_fn(|r, c| {
-        0.5 * (out.stiffness[6 * r + c] + out.stiffness[6 * c + r])
-    });
+    let k =
+        nalgebra::Matrix3::from_fn(|r, c| 0.5 * (out.stiffness[(r, c)] + out.stiffness[(c, r)]));
     let eig = k.symmetric_eigen();
     let max = eig.eigenvalues.max();
     if max.is_nan() || max <= 0.0 || eig.eigenvalues.min() <= 0.0 {

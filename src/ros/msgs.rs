@@ -279,6 +279,28 @@ pub struct GraspState {
     pub compute_time_us: f64,
 }
 
+/// The constants of `GraspState.msg`: `status` and `forces_status` codes.
+impl GraspState {
+    /// Every analysis computed.
+    pub const OK: u8 = 0;
+    /// The contact set is empty.
+    pub const NO_CONTACTS: u8 = 1;
+    /// G·Kc·Gᵀ (or the hand compliance) is singular.
+    pub const SINGULAR: u8 = 2;
+    /// No contact forces satisfy equilibrium, friction and force bounds.
+    pub const FORCE_INFEASIBLE: u8 = 3;
+    /// The last input was rejected.
+    pub const INVALID_INPUT: u8 = 4;
+    /// Forces not computed.
+    pub const FORCES_NOT_COMPUTED: u8 = 0;
+    /// `contact_forces` is the optimal solution.
+    pub const FORCES_OPTIMAL: u8 = 1;
+    /// The force problem is infeasible.
+    pub const FORCES_INFEASIBLE: u8 = 2;
+    /// The solver gave no answer.
+    pub const FORCES_NUMERICAL_FAILURE: u8 = 3;
+}
+
 /// `std_msgs/msg/ColorRGBA`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[allow(missing_docs)]

@@ -8,6 +8,7 @@
 //! is deterministic. (Only the measured durations `compute_time_us` and
 //! `force_solve_time_us` differ between runs.)
 
+use super::convert::status_code;
 use super::msgs::*;
 use super::{contact_set, fill_grasp_state, gz_located_contacts, markers};
 use crate::ros::config::{GazeboConfig, NodeConfig};
@@ -298,7 +299,7 @@ impl NodeCore {
         *self
             .stats
             .states_by_status
-            .entry(out.status.code())
+            .entry(status_code(out.status))
             .or_default() += 1;
         if let Err(e) = sink.grasp_state(clock, &self.state_msg) {
             self.log
@@ -552,7 +553,7 @@ impl NodeCore {
         };
         let mut values = vec![
             kv("status", format!("{:?}", out.status)),
-            kv("status_code", out.status.code().to_string()),
+            kv("status_code", status_code(out.status).to_string()),
             kv("updates", s.updates.to_string()),
             kv("update_rate_hz", format!("{rate:.3}")),
             kv("compute_time_us_last", format!("{:.1}", s.last_compute)),

@@ -18,8 +18,12 @@
 //! Two analyses are too slow for every update of a 1 kHz joint-state stream and run
 //! at a bounded rate ([`PipelineSettings::force_period`],
 //! [`PipelineSettings::epsilon_period`]): between runs the output carries the last
-//! result with its age (`forces_age_s`, `ferrari_canny_age_s`), never a result of
-//! an older contact set.
+//! result with its age ([`GraspOutput::forces_age`], [`GraspOutput::ferrari_canny`]),
+//! never a result of an older contact set.
+//!
+//! The output is typed (matrices as nalgebra matrices, "not evaluated" as `None`);
+//! the message encodings (status codes, flattened matrices, sentinel values) are
+//! [`crate::ros::convert`]'s.
 
 pub mod prefetch;
 
@@ -33,12 +37,12 @@ use crate::model::kinematics::{forward_kinematics, HandData};
 use crate::model::synergy::Synergies;
 use crate::quality::epsilon::{ferrari_canny, EpsilonSettings, TorqueScale};
 use crate::stream::prefetch::{Ahead, Forecast, PrefetchStats, Prefetcher};
-use nalgebra::{DMatrix, DVector, Point3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix6, Point3, Vector3};
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Overall status of an update (the `status` of `graspkit_msgs/GraspState`).
+/// Overall status of an update.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OutputStatus {
     /// Every analysis computed.
@@ -54,19 +58,6 @@ pub enum OutputStatus {
     InvalidInput,
 }
 
-impl OutputStatus {
-    /// The `uint8` code of `graspkit_msgs/GraspState`.
-    pub fn code(self) -> u8 {
-        match self {
-            OutputStatus::Ok => 0,
-            OutputStatus::NoContacts => 1,
-            OutputStatus::Singular => 2,
-            OutputStatus::ForceInfeasible => 3,
-            OutputStatus::InvalidInput => 4,
-        }
-    }
-}
-
 /// Status of the contact forces in an output.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ForcesStatus {
@@ -79,18 +70,6 @@ pub enum ForcesStatus {
     /// The optimiser gave no answer (iteration or time limit, numerical trouble,
     /// a problem it does not take); the message says why.
     NumericalFailure,
-}
-
-impl ForcesStatus {
-    /// The `uint8` code of `graspkit_msgs/GraspState.forces_status`.
-    pub fn code(self) -> u8 {
-        match self {
-            ForcesStatus::NotComputed => 0,
-            ForcesStatus::Optimal => 1,
-            ForcesStatus::Infeasible => 2,
-            ForcesStatus::NumericalFailure => 3,
-        }
-    }
 }
 
 /// Why an input was rejected (the diagnostics count each kind).
@@ -457,6 +436,16 @@ impl ForceStage for OptimizerStage {
     }
 }
 
+/// A Ferrari–Canny ε in an output: the last evaluation of the contact set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FerrariCanny {
+    /// ε (L1 grasp wrench space, torques over the largest contact distance from
+    /// the centre).
+    pub epsilon: f64,
+    /// Time since the evaluation: zero when evaluated at this update.
+    pub age: Duration,
+}
+
 /// The result of one update, reused between updates.
 #[derive(Debug, Clone)]
 pub struct GraspOutput {
@@ -474,12 +463,12 @@ pub struct GraspOutput {
     pub contact_normals: Vec<[f64; 3]>,
     /// Object centre, m.
     pub object_center: [f64; 3],
-    /// Columns of G (rows of H).
-    pub grasp_matrix_cols: usize,
-    /// G, 6 × cols, row-major.
-    pub grasp_matrix: Vec<f64>,
-    /// Grasp stiffness, 6 × 6 row-major.
-    pub stiffness: [f64; 36],
+    /// The grasp matrix G, 6 × (rows of H); 6 × 0 when the analysis has no
+    /// geometry (no contacts, undefined normal). Its storage is kept between
+    /// updates of the same size.
+    pub grasp_matrix: DMatrix<f64>,
+    /// Grasp stiffness (N/m, N·m/rad); zero unless the status is `Ok`.
+    pub stiffness: Matrix6<f64>,
     /// Dimension of the controllable internal forces.
     pub internal_forces_dim: usize,
     /// Dimension of the rigid-body motions.
@@ -494,13 +483,10 @@ pub struct GraspOutput {
     pub dist_singular_configuration: f64,
     /// Uniformity of transformation.
     pub uniformity_of_transformation: f64,
-    /// Ferrari–Canny ε (L1 grasp wrench space, torques over the largest contact
-    /// distance from the centre), of the last evaluation of this contact set; 0
-    /// when not evaluated yet (see `ferrari_canny_age_s`).
-    pub ferrari_canny: f64,
-    /// Age of `ferrari_canny`, s: 0 when evaluated at this update; −1 when it has
-    /// not been evaluated for this contact set (off, or not yet its turn).
-    pub ferrari_canny_age_s: f64,
+    /// Ferrari–Canny ε of the last evaluation of this contact set, with its age;
+    /// `None` when it has not been evaluated for this contact set (off, not yet its
+    /// turn, or no finite value).
+    pub ferrari_canny: Option<FerrariCanny>,
     /// Status of the contact forces.
     pub forces_status: ForcesStatus,
     /// Contact force of each contact, N (empty unless `Optimal`).
@@ -514,9 +500,10 @@ pub struct GraspOutput {
     /// min over frictional contacts of μ·f_n − |f_t| (soft fingers:
     /// μ·f_n − ‖(f_t, m/e)‖), N (0 unless `Optimal`).
     pub friction_margin: f64,
-    /// Age of the forces, s: 0 when solved at this update, > 0 when the force rate
-    /// limit reused the last solve of this contact set; −1 when no forces.
-    pub forces_age_s: f64,
+    /// Age of the forces: zero when solved at this update, more when the force
+    /// rate limit reused the last solve of this contact set; `None` unless
+    /// `forces_status` is `Optimal`.
+    pub forces_age: Option<Duration>,
     /// Wall time of the last force solve, µs (0 if none).
     pub force_solve_time_us: f64,
     /// Whether this update ran the force stage.
@@ -544,9 +531,8 @@ impl GraspOutput {
             contact_points: Vec::new(),
             contact_normals: Vec::new(),
             object_center: [0.0; 3],
-            grasp_matrix_cols: 0,
-            grasp_matrix: Vec::new(),
-            stiffness: [0.0; 36],
+            grasp_matrix: DMatrix::zeros(6, 0),
+            stiffness: Matrix6::zeros(),
             internal_forces_dim: 0,
             rigid_body_motions_dim: 0,
             min_singular_value_g: 0.0,
@@ -554,14 +540,13 @@ impl GraspOutput {
             manipulability_ellipsoid_volume: 0.0,
             dist_singular_configuration: 0.0,
             uniformity_of_transformation: 0.0,
-            ferrari_canny: 0.0,
-            ferrari_canny_age_s: -1.0,
+            ferrari_canny: None,
             forces_status: ForcesStatus::NotComputed,
             contact_forces: Vec::new(),
             contact_moments: Vec::new(),
             object_wrench: None,
             friction_margin: 0.0,
-            forces_age_s: -1.0,
+            forces_age: None,
             force_solve_time_us: 0.0,
             forces_solved: false,
             epsilon_evaluated: false,
@@ -572,13 +557,13 @@ impl GraspOutput {
         }
     }
 
+    /// Resets what an update writes, except G (written or emptied by every
+    /// update, so that its storage is kept: see [`GraspOutput::set_grasp_matrix`]).
     fn clear_analysis(&mut self) {
         self.contact_points.clear();
         self.contact_normals.clear();
         self.object_center = [0.0; 3];
-        self.grasp_matrix_cols = 0;
-        self.grasp_matrix.clear();
-        self.stiffness = [0.0; 36];
+        self.stiffness = Matrix6::zeros();
         self.internal_forces_dim = 0;
         self.rigid_body_motions_dim = 0;
         self.min_singular_value_g = 0.0;
@@ -586,16 +571,31 @@ impl GraspOutput {
         self.manipulability_ellipsoid_volume = 0.0;
         self.dist_singular_configuration = 0.0;
         self.uniformity_of_transformation = 0.0;
-        self.ferrari_canny = 0.0;
-        self.ferrari_canny_age_s = -1.0;
+        self.ferrari_canny = None;
         self.forces_status = ForcesStatus::NotComputed;
         self.contact_forces.clear();
         self.contact_moments.clear();
         self.object_wrench = None;
         self.friction_margin = 0.0;
-        self.forces_age_s = -1.0;
+        self.forces_age = None;
         self.forces_solved = false;
         self.epsilon_evaluated = false;
+    }
+
+    /// G of the analysis (non-finite entries 0), reusing the storage when the
+    /// size is unchanged.
+    fn set_grasp_matrix(&mut self, g: &DMatrix<f64>) {
+        if self.grasp_matrix.shape() != g.shape() {
+            self.grasp_matrix = DMatrix::zeros(g.nrows(), g.ncols());
+        }
+        self.grasp_matrix.zip_apply(g, |o, v| *o = finite(v));
+    }
+
+    /// No G (no geometry).
+    fn clear_grasp_matrix(&mut self) {
+        if self.grasp_matrix.ncols() != 0 {
+            self.grasp_matrix = DMatrix::zeros(6, 0);
+        }
     }
 }
 
@@ -1439,6 +1439,7 @@ impl Pipeline {
         match self.grasp.as_mut() {
             None => {
                 out.contacts.clear();
+                out.clear_grasp_matrix();
                 out.status = OutputStatus::NoContacts;
                 out.message.push_str("no contacts");
             }
@@ -1529,6 +1530,7 @@ impl Pipeline {
             Err(e) => {
                 // A contact on the object centre (for example a single contact
                 // with the centroid as centre): no normal, no grasp.
+                out.clear_grasp_matrix();
                 out.status = OutputStatus::Singular;
                 out.message.push_str(&e.to_string());
                 return (false, ahead);
@@ -1545,12 +1547,7 @@ impl Pipeline {
         }
         let c = data.object_center;
         out.object_center = [finite(c.x), finite(c.y), finite(c.z)];
-        out.grasp_matrix_cols = data.g.ncols();
-        for r in 0..6 {
-            for col in 0..data.g.ncols() {
-                out.grasp_matrix.push(finite(data.g[(r, col)]));
-            }
-        }
+        out.set_grasp_matrix(&data.g);
         let m = g.ws.metrics();
         out.min_singular_value_g = finite(m.min_singular_value_g);
         out.isotropy_index = finite(m.isotropy_index);
@@ -1574,12 +1571,8 @@ impl Pipeline {
             }
         }
         out.status = OutputStatus::Ok;
-        let k = &g.ws.stiffness.k;
-        for r in 0..6 {
-            for col in 0..6 {
-                out.stiffness[6 * r + col] = finite(k[(r, col)]);
-            }
-        }
+        out.stiffness
+            .zip_apply(&g.ws.stiffness.k, |o, v| *o = finite(v));
         out.internal_forces_dim = g.ws.subspaces.internal_forces_dim();
         out.rigid_body_motions_dim = g.ws.subspaces.rigid_body_dim();
         (true, ahead)
@@ -1643,9 +1636,11 @@ impl Pipeline {
         } else if let (Some(_), Some(s)) = (worker_eps, stats) {
             s.epsilon_discarded += 1;
         }
-        if let Some((e, at)) = g.epsilon {
-            out.ferrari_canny = e;
-            out.ferrari_canny_age_s = now.saturating_duration_since(at).as_secs_f64();
+        if let Some((epsilon, at)) = g.epsilon {
+            out.ferrari_canny = Some(FerrariCanny {
+                epsilon,
+                age: now.saturating_duration_since(at),
+            });
         }
     }
 
@@ -1726,7 +1721,7 @@ impl Pipeline {
             }
             ForceOutcome::Optimal => {
                 out.forces_status = ForcesStatus::Optimal;
-                out.forces_age_s = now.saturating_duration_since(*at).as_secs_f64();
+                out.forces_age = Some(now.saturating_duration_since(*at));
                 let nc = g.contacts.len();
                 for i in 0..nc {
                     let l = &g.force.lambda;
@@ -1832,8 +1827,7 @@ mod tests {
         p.set_contacts(&tripod()).unwrap();
         let out = p.update();
         assert_eq!(out.status, OutputStatus::Ok, "{}", out.message);
-        assert_eq!(out.grasp_matrix_cols, 9);
-        assert_eq!(out.grasp_matrix.len(), 54);
+        assert_eq!(out.grasp_matrix.shape(), (6, 9));
         assert_eq!(out.internal_forces_dim, 3);
         assert_eq!(out.forces_status, ForcesStatus::NotComputed);
         assert!(out.contact_forces.is_empty() && out.object_wrench.is_none());
@@ -1936,9 +1930,7 @@ mod tests {
                 r.alpha
             );
         }
-        for k in 0..54 {
-            assert!((out.grasp_matrix[k] - reference.grasp_matrix[k]).abs() < 1e-12);
-        }
+        assert!((&out.grasp_matrix - &reference.grasp_matrix).amax() < 1e-12);
         for (n, r) in out.contact_normals.iter().zip(&reference.contact_normals) {
             for k in 0..3 {
                 assert!((n[k] - r[k]).abs() < 1e-12);
@@ -1983,11 +1975,10 @@ mod tests {
         }
         // G's moment rows use the given points: G's force column block of contact i
         // has [p_i − o]× in rows 3..6.
-        let cols = out.grasp_matrix.len() / 6;
         let o = Vector3::from(out.object_center);
         for (i, l) in located.iter().enumerate() {
             let r = Vector3::from(l.position) - o;
-            let g = |row: usize, col: usize| out.grasp_matrix[row * cols + col];
+            let g = |row: usize, col: usize| out.grasp_matrix[(row, col)];
             assert!((g(3, 3 * i + 1) + r.z).abs() < 1e-12);
             assert!((g(4, 3 * i) - r.z).abs() < 1e-12);
             assert!((g(5, 3 * i) + r.y).abs() < 1e-12);
@@ -2092,8 +2083,8 @@ mod tests {
         let out = p.update().clone();
         assert_eq!(out.forces_status, ForcesStatus::Optimal);
         assert_eq!(out.contact_forces.len(), 3);
-        let g = DMatrix::from_row_slice(6, 9, &out.grasp_matrix);
-        let w = g * DVector::from_vec(lambda);
+        assert_eq!(out.grasp_matrix.shape(), (6, 9));
+        let w = &out.grasp_matrix * DVector::from_vec(lambda);
         let ow = out.object_wrench.unwrap();
         for k in 0..6 {
             assert!((w[k] - ow[k]).abs() < 1e-12);
@@ -2112,12 +2103,10 @@ mod tests {
 
     fn check_forces(out: &GraspOutput, w: &[f64; 6]) {
         assert_eq!(out.forces_status, ForcesStatus::Optimal, "{}", out.message);
-        let g = DMatrix::from_row_slice(6, out.grasp_matrix_cols, &out.grasp_matrix);
-        let lambda = DVector::from_iterator(
-            out.grasp_matrix_cols,
-            out.contact_forces.iter().flatten().copied(),
-        );
-        let gl = &g * &lambda;
+        let g = &out.grasp_matrix;
+        let lambda =
+            DVector::from_iterator(g.ncols(), out.contact_forces.iter().flatten().copied());
+        let gl = g * &lambda;
         let ow = out.object_wrench.expect("object wrench");
         let scale = 1.0 + w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let mut margin = f64::INFINITY;
@@ -2152,7 +2141,7 @@ mod tests {
         let out = p.update().clone();
         assert_eq!(out.status, OutputStatus::Ok, "{}", out.message);
         check_forces(&out, &[0.0; 6]);
-        assert!(out.friction_margin > 0.0 && out.forces_age_s == 0.0);
+        assert!(out.friction_margin > 0.0 && out.forces_age == Some(Duration::ZERO));
         assert!(out.force_solve_time_us > 0.0);
         let w = [0.3, -0.2, -1.5, 0.01, 0.0, -0.005];
         p.set_external_wrench(w).unwrap();
@@ -2255,8 +2244,8 @@ mod tests {
             assert_eq!(stats.used, 20, "{stats:?}");
             for (a, b) in got.iter().zip(&want) {
                 assert_eq!(a.epsilon_evaluated, b.epsilon_evaluated);
-                assert_eq!(a.ferrari_canny.to_bits(), b.ferrari_canny.to_bits());
-                assert_eq!(a.ferrari_canny_age_s, b.ferrari_canny_age_s);
+                let bits = |o: &GraspOutput| o.ferrari_canny.map(|e| (e.epsilon.to_bits(), e.age));
+                assert_eq!(bits(a), bits(b));
                 assert_eq!(a.contact_forces, b.contact_forces);
                 assert_eq!(a.internal_forces_dim, b.internal_forces_dim);
                 assert_eq!(a.stiffness, b.stiffness);
@@ -2300,12 +2289,19 @@ mod tests {
         let t0 = Instant::now();
         let out = p.update_at(t0).clone();
         assert!(out.forces_solved && out.epsilon_evaluated);
-        assert!(out.ferrari_canny > 0.0 && out.ferrari_canny_age_s == 0.0);
+        let eps = out.ferrari_canny.expect("ε evaluated");
+        assert!(eps.epsilon > 0.0 && eps.age == Duration::ZERO);
         let out = p.update_at(t0 + Duration::from_millis(5)).clone();
         assert!(!out.forces_solved && !out.epsilon_evaluated);
         assert_eq!(out.forces_status, ForcesStatus::Optimal);
-        assert!((out.forces_age_s - 0.005).abs() < 1e-9);
-        assert!((out.ferrari_canny_age_s - 0.005).abs() < 1e-9);
+        assert_eq!(out.forces_age, Some(Duration::from_millis(5)));
+        assert_eq!(
+            out.ferrari_canny,
+            Some(FerrariCanny {
+                epsilon: eps.epsilon,
+                age: Duration::from_millis(5)
+            })
+        );
         assert!(out.object_wrench.is_none() && out.contact_forces.len() == 3);
         let out = p.update_at(t0 + Duration::from_millis(10)).clone();
         assert!(out.forces_solved && !out.epsilon_evaluated);
@@ -2314,10 +2310,9 @@ mod tests {
         p.set_contacts(&tripod()).unwrap();
         let out = p.update_at(t0 + Duration::from_millis(11)).clone();
         assert!(out.forces_solved && !out.epsilon_evaluated);
-        assert_eq!(out.ferrari_canny, 0.0);
-        assert_eq!(out.ferrari_canny_age_s, -1.0);
+        assert_eq!(out.ferrari_canny, None);
         let out = p.update_at(t0 + Duration::from_millis(100)).clone();
-        assert!(out.epsilon_evaluated && out.ferrari_canny > 0.0);
+        assert!(out.epsilon_evaluated && out.ferrari_canny.is_some_and(|e| e.epsilon > 0.0));
     }
 
     #[test]
@@ -2344,7 +2339,8 @@ mod tests {
         assert_eq!(mu, [1.0, 1.0, 0.8]);
         check_forces(&out, &[0.0; 6]);
         assert_ne!(out.friction_margin, before.friction_margin);
-        assert_ne!(out.ferrari_canny, before.ferrari_canny);
+        let epsilon = |o: &GraspOutput| o.ferrari_canny.expect("ε evaluated").epsilon;
+        assert_ne!(epsilon(&out), epsilon(&before));
         assert_ne!(p.grasp.as_ref().unwrap().id, id, "a new force problem");
         // The contact set, G and joint values are those of before.
         assert_eq!(out.grasp_matrix, before.grasp_matrix);
@@ -2413,12 +2409,11 @@ mod tests {
             // The analysis is complete; only the forces are missing, and say why.
             assert_eq!(out.status, OutputStatus::Ok);
             assert_eq!(out.forces_status, ForcesStatus::NumericalFailure);
-            assert_eq!(ForcesStatus::NumericalFailure.code(), 3);
             let why = if nan { "non-finite" } else { "MaxIterations" };
             assert!(out.message.contains(why), "{}", out.message);
             assert!(out.contact_forces.is_empty() && out.object_wrench.is_none());
             assert_eq!(out.friction_margin, 0.0);
-            assert_eq!(out.forces_age_s, -1.0);
+            assert_eq!(out.forces_age, None);
         }
     }
 }
