@@ -25,9 +25,10 @@
 //! the message encodings (status codes, flattened matrices, sentinel values) are
 //! [`crate::ros::convert`]'s.
 
+mod analyses;
 pub mod prefetch;
 
-use crate::analysis::{update_with, GraspStatus, GraspWorkspace, SubspaceDetail};
+use crate::analysis::{GraspStatus, GraspWorkspace};
 pub use crate::forces::ForceObjective;
 use crate::forces::{ForceOptimizer, ForceSettings, ForceStatus};
 use crate::model::contact::{Contact, ContactType};
@@ -35,9 +36,10 @@ use crate::model::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
 use crate::model::hand::HandModel;
 use crate::model::kinematics::{forward_kinematics, HandData};
 use crate::model::synergy::Synergies;
-use crate::quality::epsilon::{ferrari_canny, EpsilonSettings, TorqueScale};
-use crate::stream::prefetch::{Ahead, Forecast, PrefetchStats, Prefetcher};
+use crate::quality::epsilon::{EpsilonSettings, TorqueScale};
+use analyses::{Analyses, Inline, Stages};
 use nalgebra::{DMatrix, DVector, Matrix6, Point3, Vector3};
+use prefetch::{EpsilonSchedule, PrefetchStats, Prefetcher, Schedule};
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -600,53 +602,6 @@ impl GraspOutput {
 }
 
 /// 0 for a non-finite value: outputs never carry NaN (the status explains).
-/// A rate bound (ε, force solves) applied ahead of the updates, to the times of
-/// the queued messages: where it will fall due, if every queued message becomes
-/// an update at its time (as in a fast replay).
-#[derive(Debug, Default)]
-struct RateForecast {
-    /// The last predicted due time.
-    last: Option<Instant>,
-    /// An update went otherwise than predicted: start again from the real last
-    /// time, through the updates still queued.
-    stale: bool,
-}
-
-impl RateForecast {
-    /// Whether an update at `at` falls due under `period`; `actual`: the real last
-    /// due time, `queued`: the times of the updates queued before this one.
-    fn predict(
-        &mut self,
-        actual: Option<Instant>,
-        queued: impl Iterator<Item = Instant>,
-        at: Instant,
-        period: Duration,
-    ) -> bool {
-        let is_due = |last: Option<Instant>, t: Instant| {
-            last.is_none_or(|l| t.saturating_duration_since(l) >= period)
-        };
-        if self.stale {
-            self.last = actual;
-            for t in queued {
-                if is_due(self.last, t) {
-                    self.last = Some(t);
-                }
-            }
-            self.stale = false;
-        }
-        let due = is_due(self.last, at);
-        if due {
-            self.last = Some(at);
-        }
-        due
-    }
-}
-
-/// What every update of the pipeline (and of its prefetch worker: the same
-/// numbers) computes of the subspaces: GraspState carries their dimensions; the
-/// bases (E for the force optimiser) are computed at a force solve only.
-pub(crate) const SUBSPACE_DETAIL: SubspaceDetail = SubspaceDetail::RankOnly;
-
 fn finite(v: f64) -> f64 {
     if v.is_finite() {
         v
@@ -816,10 +771,6 @@ pub struct Pipeline {
     contact_sets: u64,
     /// Last Ferrari–Canny evaluation (any contact set): the rate bound is global.
     last_epsilon: Option<Instant>,
-    /// The ε and force-solve rate bounds applied ahead to the queued messages
-    /// (prefetch).
-    epsilon_forecast: RateForecast,
-    solve_forecast: RateForecast,
     force_stage: Option<Box<dyn ForceStage>>,
     output: GraspOutput,
     /// Speculative analysis on a second thread (replay), off by default.
@@ -904,8 +855,6 @@ impl Pipeline {
             grasp: None,
             contact_sets: 0,
             last_epsilon: None,
-            epsilon_forecast: RateForecast::default(),
-            solve_forecast: RateForecast::default(),
             force_stage: None,
             output: GraspOutput::new(),
             prefetch: None,
@@ -978,8 +927,9 @@ impl Pipeline {
         if epsilon_changed {
             self.last_epsilon = None;
         }
-        self.epsilon_forecast.stale = true;
-        self.solve_forecast.stale = true;
+        if let Some(p) = self.prefetch.as_mut() {
+            p.restart_forecasts();
+        }
         self.settings = settings;
         Ok(())
     }
@@ -1104,39 +1054,20 @@ impl Pipeline {
         {
             return true;
         }
-        let mut forecast = Forecast::default();
-        if let Some(at) = at {
-            if p.in_flight.is_empty() {
-                // Nothing queued: the real last times are the whole story.
-                self.epsilon_forecast.stale = true;
-                self.solve_forecast.stale = true;
-            }
-            // The queued updates' times, walked only when a forecast starts again.
-            let queued = || p.in_flight.iter().filter_map(|f| f.at);
-            if let Some(period) = self.settings.epsilon_period {
-                forecast.epsilon_due =
-                    self.epsilon_forecast
-                        .predict(self.last_epsilon, queued(), at, period);
-            }
-            if self.settings.optimize_forces && self.force_stage.is_some() {
-                forecast.solve_due = match self.settings.force_period {
-                    None => true,
-                    Some(period) => self.solve_forecast.predict(
-                        g.last_solve.as_ref().map(|(_, t)| *t),
-                        queued(),
-                        at,
-                        period,
-                    ),
-                };
-            }
-            if (forecast.epsilon_due || forecast.solve_due) && p.has_slack() {
-                forecast.bases = forecast.solve_due;
-                forecast.epsilon = forecast
-                    .epsilon_due
-                    .then(|| epsilon_settings(g, &self.settings));
-            }
-        }
-        p.queue(g.model_id, seq, &g.model, at, forecast);
+        let schedule = Schedule {
+            epsilon: self.settings.epsilon_period.map(|period| EpsilonSchedule {
+                period,
+                last: self.last_epsilon,
+                settings: epsilon_settings(g, &self.settings),
+            }),
+            solve: (self.settings.optimize_forces && self.force_stage.is_some()).then(|| {
+                (
+                    self.settings.force_period,
+                    g.last_solve.as_ref().map(|(_, t)| *t),
+                )
+            }),
+        };
+        p.queue(g.model_id, seq, &g.model, at, &schedule);
         true
     }
 
@@ -1157,8 +1088,6 @@ impl Pipeline {
         if let Some(p) = self.prefetch.as_mut() {
             p.clear();
         }
-        self.epsilon_forecast.stale = true;
-        self.solve_forecast.stale = true;
     }
 
     /// Sets the external wrench on the object (N, N·m).
@@ -1445,32 +1374,21 @@ impl Pipeline {
             }
             Some(g) => {
                 out.contacts.clone_from(&g.contacts);
-                let (analysed, ahead) = Self::analyse(g, &self.q, self.prefetch.as_mut(), out);
+                // The analyses of this update, from the prefetch worker or made here.
+                let mut inline = Inline;
+                let source: &mut dyn Analyses = match self.prefetch.as_mut() {
+                    Some(p) => p,
+                    None => &mut inline,
+                };
+                let analysed = Self::analyse(g, &self.q, source, out);
                 // The analysis ran the kinematics of this q (here or on the worker:
                 // the same numbers) unless its geometry failed.
                 if g.geometry_current {
                     link_segments(&g.ws.grasp.kin, &mut out.link_segments);
                 }
-                let mut ahead = ahead.unwrap_or_default();
-                if !analysed {
-                    // No ε and no solve here, whatever was predicted.
-                    self.epsilon_forecast.stale |= ahead.forecast.epsilon_due;
-                    self.solve_forecast.stale |= ahead.forecast.solve_due;
-                    if let (Some(_), Some(p)) = (ahead.epsilon, self.prefetch.as_mut()) {
-                        p.stats.epsilon_discarded += 1;
-                    }
-                } else {
-                    Self::epsilon(
-                        g,
-                        &self.settings,
-                        &mut self.last_epsilon,
-                        now,
-                        out,
-                        &mut ahead,
-                        &mut self.epsilon_forecast,
-                        self.prefetch.as_mut().map(|p| &mut p.stats),
-                    );
-                    let had_bases = g.ws.subspaces.has_bases();
+                let stages = if analysed {
+                    let epsilon =
+                        Self::epsilon(g, &self.settings, &mut self.last_epsilon, now, out, source);
                     let solved = Self::forces(
                         g,
                         &self.settings,
@@ -1479,14 +1397,15 @@ impl Pipeline {
                         now,
                         out,
                     );
-                    if solved != ahead.forecast.solve_due {
-                        self.solve_forecast.stale = true;
+                    Stages { epsilon, solved }
+                } else {
+                    // No ε and no solve without a complete analysis.
+                    Stages {
+                        epsilon: Some(false),
+                        solved: false,
                     }
-                    if let (true, true, Some(p)) = (solved, had_bases, self.prefetch.as_mut()) {
-                        // The pipeline's own updates count the dimensions only.
-                        p.stats.bases_used += 1;
-                    }
-                }
+                };
+                source.finish(stages);
             }
         }
         if !self.grasp.as_ref().is_some_and(|g| g.geometry_current) {
@@ -1501,29 +1420,14 @@ impl Pipeline {
         &self.output
     }
 
-    /// The grasp analysis; `true` when it is complete (status `Ok`). With the
-    /// worker's analysis, also what was predicted for this update and what the
-    /// worker did of it.
+    /// The grasp analysis, from `source`; `true` when it is complete (status `Ok`).
     fn analyse(
         g: &mut ActiveGrasp,
         q: &DVector<f64>,
-        prefetch: Option<&mut Prefetcher>,
+        source: &mut dyn Analyses,
         out: &mut GraspOutput,
-    ) -> (bool, Option<Ahead>) {
-        let taken = prefetch.and_then(|p| Some((p.take(g.model_id, q)?, p)));
-        let (result, ahead) = match taken {
-            Some((mut t, p)) => {
-                // The worker's analysis of exactly these inputs: the same numbers
-                // `update` would give here.
-                std::mem::swap(&mut g.ws, &mut t.ws);
-                p.recycle(g.model_id, t.ws);
-                (t.result, Some(t.ahead))
-            }
-            None => (
-                update_with(&g.model, &mut g.ws, q.as_slice(), SUBSPACE_DETAIL),
-                None,
-            ),
-        };
+    ) -> bool {
+        let result = source.analyse(&g.model, g.model_id, &mut g.ws, q);
         g.geometry_current = result.is_ok();
         let status = match result {
             Ok(s) => s,
@@ -1533,7 +1437,7 @@ impl Pipeline {
                 out.clear_grasp_matrix();
                 out.status = OutputStatus::Singular;
                 out.message.push_str(&e.to_string());
-                return (false, ahead);
+                return false;
             }
         };
         let data = &g.ws.grasp;
@@ -1561,13 +1465,13 @@ impl Pipeline {
                 out.message.push_str(
                     "G·Kc·Gᵀ is singular: the contacts do not constrain every object motion",
                 );
-                return (false, ahead);
+                return false;
             }
             GraspStatus::SingularHand => {
                 out.status = OutputStatus::Singular;
                 out.message
                     .push_str("the hand compliance is not positive definite");
-                return (false, ahead);
+                return false;
             }
         }
         out.status = OutputStatus::Ok;
@@ -1575,56 +1479,28 @@ impl Pipeline {
             .zip_apply(&g.ws.stiffness.k, |o, v| *o = finite(v));
         out.internal_forces_dim = g.ws.subspaces.internal_forces_dim();
         out.rigid_body_motions_dim = g.ws.subspaces.rigid_body_dim();
-        (true, ahead)
+        true
     }
 
     /// Ferrari–Canny ε at most once per `epsilon_period` (the nearest-facet search
     /// allocates and takes ≈ 0.45 ms for 40 primitive wrenches: too slow for every
-    /// update of a 1 kHz stream). `ahead`: whether
-    /// the prefetch predicted ε due at this update, and the worker's evaluation
-    /// if it made one (used when ε is due with the same settings: the same value);
-    /// a wrong prediction makes `forecast` start again.
-    #[allow(clippy::too_many_arguments)]
+    /// update of a 1 kHz stream), evaluated by `source`. Whether it was evaluated;
+    /// `None` when ε is off.
     fn epsilon(
         g: &mut ActiveGrasp,
         settings: &PipelineSettings,
         last: &mut Option<Instant>,
         now: Instant,
         out: &mut GraspOutput,
-        ahead: &mut Ahead,
-        forecast: &mut RateForecast,
-        stats: Option<&mut PrefetchStats>,
-    ) {
-        let predicted = ahead.forecast.epsilon_due;
-        let mut worker_eps = ahead.epsilon.take();
-        let Some(period) = settings.epsilon_period else {
-            return;
-        };
+        source: &mut dyn Analyses,
+    ) -> Option<bool> {
+        let period = settings.epsilon_period?;
         let due = last.is_none_or(|t| now.saturating_duration_since(t) >= period);
-        if due != predicted {
-            forecast.stale = true;
-        }
         if due {
             *last = Some(now);
             out.epsilon_evaluated = true;
-            let eps = epsilon_settings(g, settings);
-            let (result, time_us) = match worker_eps.take() {
-                Some(a) if a.settings == eps => {
-                    if let Some(s) = stats {
-                        s.epsilon_used += 1;
-                    }
-                    (a.result, a.time_us)
-                }
-                other => {
-                    if let (Some(_), Some(s)) = (other, stats) {
-                        s.epsilon_discarded += 1;
-                    }
-                    let t = Instant::now();
-                    let r = ferrari_canny(&g.model, &g.ws.grasp, &eps);
-                    (r, t.elapsed().as_secs_f64() * 1e6)
-                }
-            };
-            match result {
+            let eps = source.epsilon(&g.model, &g.ws, &epsilon_settings(g, settings));
+            match eps.result {
                 Ok(e) if e.epsilon.is_finite() => g.epsilon = Some((e.epsilon, now)),
                 Ok(_) => g.epsilon = None,
                 Err(e) => {
@@ -1632,9 +1508,7 @@ impl Pipeline {
                     push_note(&mut out.message, &format!("ferrari_canny: {e}"));
                 }
             }
-            out.epsilon_time_us = time_us;
-        } else if let (Some(_), Some(s)) = (worker_eps, stats) {
-            s.epsilon_discarded += 1;
+            out.epsilon_time_us = eps.time_us;
         }
         if let Some((epsilon, at)) = g.epsilon {
             out.ferrari_canny = Some(FerrariCanny {
@@ -1642,6 +1516,7 @@ impl Pipeline {
                 age: now.saturating_duration_since(at),
             });
         }
+        Some(due)
     }
 
     /// The force stage, at most once per `force_period` (the first update of a
@@ -1674,7 +1549,7 @@ impl Pipeline {
             (Some((_, at)), Some(p)) => now.saturating_duration_since(*at) >= p,
         };
         if due {
-            // The rank-only update left E for now (SUBSPACE_DETAIL), unless the
+            // The analyses count the subspace dimensions only: E now, unless the
             // worker computed it ahead.
             g.ws.ensure_subspace_bases();
             let problem = ForceProblem {

@@ -20,21 +20,29 @@
 //! quarters of its queue done and waiting), so neither thread idles while the
 //! other has it.
 //!
+//! To the pipeline the worker is a source of analyses like the one computing on
+//! the pipeline's thread (the crate-internal `Analyses` trait of
+//! `stream/analyses.rs`): the pipeline asks it for each update's analysis and ε and
+//! reports what the update's rate-limited stages did; the forecast, the queue and
+//! the bookkeeping of what was used stay here. Worker and pipeline compute with the
+//! same functions of that module.
+//!
 //! The live node does not use this: it has no messages ahead of the current one.
 //!
 //! [`analysis::update`]: crate::analysis::update
 
-use crate::analysis::{update_with, GraspStatus, GraspWorkspace};
+use super::analyses::{analyse, evaluate_epsilon, Analyses, Stages, TimedEpsilon};
+use crate::analysis::{GraspStatus, GraspWorkspace};
 use crate::error::GraspResult;
 use crate::model::grasp::GraspModel;
-use crate::quality::epsilon::{ferrari_canny, Epsilon, EpsilonSettings};
+use crate::quality::epsilon::EpsilonSettings;
 use nalgebra::DVector;
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::sync::Arc;
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// What the speculation did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -54,53 +62,117 @@ pub struct PrefetchStats {
     pub bases_used: u64,
 }
 
+/// The rate bounds of an update's stages as they stand when a message is queued,
+/// for the forecast of where they fall due.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Schedule {
+    /// ε, when it is on.
+    pub epsilon: Option<EpsilonSchedule>,
+    /// Force solves, when a force stage runs: the shortest time between two
+    /// (`None`: every update) and the last solve of the contact set.
+    pub solve: Option<(Option<Duration>, Option<Instant>)>,
+}
+
+/// The ε part of a [`Schedule`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EpsilonSchedule {
+    /// Shortest time between two evaluations.
+    pub period: Duration,
+    /// The last evaluation (any contact set).
+    pub last: Option<Instant>,
+    /// The settings an evaluation of the contact set uses.
+    pub settings: EpsilonSettings,
+}
+
 /// A Ferrari–Canny evaluation done on the worker.
 #[derive(Debug, Clone)]
-pub(crate) struct AheadEpsilon {
+struct AheadEpsilon {
     /// The settings it was evaluated with.
-    pub settings: EpsilonSettings,
-    pub result: GraspResult<Epsilon>,
-    /// Its computation time, µs.
-    pub time_us: f64,
+    settings: EpsilonSettings,
+    timed: TimedEpsilon,
 }
 
-/// What the pipeline predicted for one queued update, and asks the worker to do.
+/// What was predicted for one queued update, and what the worker is asked to do.
 #[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct Forecast {
+struct Forecast {
     /// ε falls due at this update.
-    pub epsilon_due: bool,
+    epsilon_due: bool,
     /// A force solve falls due at this update.
-    pub solve_due: bool,
+    solve_due: bool,
     /// Evaluate ε with these settings.
-    pub epsilon: Option<EpsilonSettings>,
+    epsilon: Option<EpsilonSettings>,
     /// Compute the subspace bases.
-    pub bases: bool,
+    bases: bool,
 }
 
-/// One queued analysis, as the pipeline sees it.
-pub(crate) struct InFlight {
+/// One queued analysis, as the pipeline's side sees it.
+struct InFlight {
     epoch: u64,
     seq: u64,
     q: DVector<f64>,
     /// The time of the update it is for (the message's), when known.
-    pub at: Option<Instant>,
-    pub forecast: Forecast,
+    at: Option<Instant>,
+    forecast: Forecast,
 }
 
 /// What [`Prefetcher::take`] hands back.
-pub(crate) struct Taken {
-    pub ws: Box<GraspWorkspace>,
-    pub result: GraspResult<GraspStatus>,
+struct Taken {
+    ws: Box<GraspWorkspace>,
+    result: GraspResult<GraspStatus>,
     /// The worker's part of the update beyond the analysis.
-    pub ahead: Ahead,
+    ahead: Ahead,
 }
 
 /// What was predicted for an update and what the worker did of it.
 #[derive(Debug, Default)]
-pub(crate) struct Ahead {
-    pub forecast: Forecast,
+struct Ahead {
+    forecast: Forecast,
     /// ε, if the worker evaluated it.
-    pub epsilon: Option<AheadEpsilon>,
+    epsilon: Option<AheadEpsilon>,
+    /// The analysis handed over holds the subspace bases.
+    bases: bool,
+}
+
+/// A rate bound (ε, force solves) applied ahead of the updates, to the times of
+/// the queued messages: where it will fall due, if every queued message becomes
+/// an update at its time (as in a fast replay).
+#[derive(Debug, Default)]
+struct RateForecast {
+    /// The last predicted due time.
+    last: Option<Instant>,
+    /// An update went otherwise than predicted: start again from the real last
+    /// time, through the updates still queued.
+    stale: bool,
+}
+
+impl RateForecast {
+    /// Whether an update at `at` falls due under `period`; `actual`: the real last
+    /// due time, `queued`: the times of the updates queued before this one.
+    fn predict(
+        &mut self,
+        actual: Option<Instant>,
+        queued: impl Iterator<Item = Instant>,
+        at: Instant,
+        period: Duration,
+    ) -> bool {
+        let is_due = |last: Option<Instant>, t: Instant| {
+            last.is_none_or(|l| t.saturating_duration_since(l) >= period)
+        };
+        if self.stale {
+            self.last = actual;
+            for t in queued {
+                if is_due(self.last, t) {
+                    self.last = Some(t);
+                }
+            }
+            self.stale = false;
+        }
+        let due = is_due(self.last, at);
+        if due {
+            self.last = Some(at);
+        }
+        due
+    }
 }
 
 struct Job {
@@ -126,7 +198,7 @@ pub(crate) struct Prefetcher {
     done: Receiver<Done>,
     worker: Option<JoinHandle<()>>,
     /// Each queued job, oldest first: the worker answers in order.
-    pub(crate) in_flight: VecDeque<InFlight>,
+    in_flight: VecDeque<InFlight>,
     /// Jobs the worker has finished (it counts; `stats.queued` minus this is
     /// how far behind it is).
     finished: Arc<AtomicU64>,
@@ -138,6 +210,11 @@ pub(crate) struct Prefetcher {
     /// The joint values after every queued message.
     predicted: DVector<f64>,
     depth: usize,
+    /// The ε and force-solve rate bounds applied ahead to the queued messages.
+    epsilon_forecast: RateForecast,
+    solve_forecast: RateForecast,
+    /// What was predicted and done ahead for the update being run.
+    current: Ahead,
     pub(crate) stats: PrefetchStats,
     /// Tests: hand the worker every extra piece of work (the load rule depends on
     /// timing).
@@ -156,27 +233,17 @@ impl Prefetcher {
             .name("graspkit-prefetch".into())
             .spawn(move || {
                 for mut job in jobs_rx {
-                    let result = update_with(
-                        &job.model,
-                        &mut job.ws,
-                        job.q.as_slice(),
-                        crate::stream::SUBSPACE_DETAIL,
-                    );
+                    let result = analyse(&job.model, &mut job.ws, job.q.as_slice());
                     // As the pipeline: ε and the bases only after a complete
                     // analysis.
                     if job.forecast.bases && matches!(result, Ok(GraspStatus::Ok)) {
                         job.ws.ensure_subspace_bases();
                     }
                     let epsilon = match (&result, job.forecast.epsilon) {
-                        (Ok(GraspStatus::Ok), Some(settings)) => {
-                            let t = Instant::now();
-                            let result = ferrari_canny(&job.model, &job.ws.grasp, &settings);
-                            Some(AheadEpsilon {
-                                settings,
-                                result,
-                                time_us: t.elapsed().as_secs_f64() * 1e6,
-                            })
-                        }
+                        (Ok(GraspStatus::Ok), Some(settings)) => Some(AheadEpsilon {
+                            settings,
+                            timed: evaluate_epsilon(&job.model, &job.ws, &settings),
+                        }),
                         _ => None,
                     };
                     let d = Done {
@@ -201,6 +268,9 @@ impl Prefetcher {
             spare_epoch: 0,
             predicted: DVector::zeros(nq),
             depth,
+            epsilon_forecast: RateForecast::default(),
+            solve_forecast: RateForecast::default(),
+            current: Ahead::default(),
             stats: PrefetchStats::default(),
             always_extra: false,
         })
@@ -235,17 +305,59 @@ impl Prefetcher {
         4 * ready >= 3 * self.depth as u64
     }
 
+    /// Starts the forecasts again from the real last times (the settings changed).
+    pub(crate) fn restart_forecasts(&mut self) {
+        self.epsilon_forecast.stale = true;
+        self.solve_forecast.stale = true;
+    }
+
+    /// Where the rate bounds of `schedule` fall due at an update at `at`, if every
+    /// queued message becomes an update at its time; and the extra work the worker
+    /// takes for it.
+    fn forecast(&mut self, at: Option<Instant>, schedule: &Schedule) -> Forecast {
+        let mut forecast = Forecast::default();
+        let Some(at) = at else {
+            return forecast;
+        };
+        if self.in_flight.is_empty() {
+            // Nothing queued: the real last times are the whole story.
+            self.restart_forecasts();
+        }
+        // The queued updates' times, walked only when a forecast starts again.
+        let in_flight = &self.in_flight;
+        let queued = || in_flight.iter().filter_map(|f| f.at);
+        if let Some(e) = &schedule.epsilon {
+            forecast.epsilon_due = self
+                .epsilon_forecast
+                .predict(e.last, queued(), at, e.period);
+        }
+        if let Some((period, last)) = schedule.solve {
+            forecast.solve_due = match period {
+                None => true,
+                Some(period) => self.solve_forecast.predict(last, queued(), at, period),
+            };
+        }
+        if (forecast.epsilon_due || forecast.solve_due) && self.has_slack() {
+            forecast.bases = forecast.solve_due;
+            if forecast.epsilon_due {
+                forecast.epsilon = schedule.epsilon.map(|e| e.settings);
+            }
+        }
+        forecast
+    }
+
     /// Queues the analysis of the predicted joint values for contact set `epoch`,
-    /// those after message `seq` (an update at `at`, if known), with the extra
-    /// work of `forecast`.
+    /// those after message `seq` (an update at `at`, if known); where `schedule`'s
+    /// rate bounds fall due at that update, the worker may do that work too.
     pub(crate) fn queue(
         &mut self,
         epoch: u64,
         seq: u64,
         model: &Arc<GraspModel>,
         at: Option<Instant>,
-        forecast: Forecast,
+        schedule: &Schedule,
     ) {
+        let forecast = self.forecast(at, schedule);
         let Some(jobs) = self.jobs.as_ref() else {
             return;
         };
@@ -282,7 +394,7 @@ impl Prefetcher {
 
     /// The worker's analysis of `q` for contact set `epoch`, if one was queued.
     /// Older queued analyses are thrown away; later ones stay queued.
-    pub(crate) fn take(&mut self, epoch: u64, q: &DVector<f64>) -> Option<Taken> {
+    fn take(&mut self, epoch: u64, q: &DVector<f64>) -> Option<Taken> {
         let same = |a: &DVector<f64>| {
             a.len() == q.len()
                 && a.iter()
@@ -308,6 +420,7 @@ impl Prefetcher {
             ahead: Ahead {
                 forecast: f.forecast,
                 epsilon: d.epsilon,
+                bases: false,
             },
         })
     }
@@ -335,7 +448,7 @@ impl Prefetcher {
     }
 
     /// Returns a workspace of contact set `epoch` for reuse.
-    pub(crate) fn recycle(&mut self, epoch: u64, ws: Box<GraspWorkspace>) {
+    fn recycle(&mut self, epoch: u64, ws: Box<GraspWorkspace>) {
         if epoch == self.spare_epoch && self.spare.len() <= self.depth {
             self.spare.push(ws);
         }
@@ -351,6 +464,77 @@ impl Prefetcher {
             self.discard(d);
         }
         self.spare.clear();
+        self.restart_forecasts();
+    }
+}
+
+impl Analyses for Prefetcher {
+    /// The worker's analysis when it made the one asked for (the same numbers),
+    /// else one computed here.
+    fn analyse(
+        &mut self,
+        model: &GraspModel,
+        model_id: u64,
+        ws: &mut Box<GraspWorkspace>,
+        q: &DVector<f64>,
+    ) -> GraspResult<GraspStatus> {
+        match self.take(model_id, q) {
+            Some(mut t) => {
+                std::mem::swap(ws, &mut t.ws);
+                self.recycle(model_id, t.ws);
+                self.current = t.ahead;
+                self.current.bases = ws.subspaces.has_bases();
+                t.result
+            }
+            None => {
+                self.current = Ahead::default();
+                analyse(model, ws, q.as_slice())
+            }
+        }
+    }
+
+    /// The worker's ε when it evaluated it with `settings` (the same value), else
+    /// one evaluated here.
+    fn epsilon(
+        &mut self,
+        model: &GraspModel,
+        ws: &GraspWorkspace,
+        settings: &EpsilonSettings,
+    ) -> TimedEpsilon {
+        match self.current.epsilon.take() {
+            Some(a) if a.settings == *settings => {
+                self.stats.epsilon_used += 1;
+                a.timed
+            }
+            other => {
+                if other.is_some() {
+                    self.stats.epsilon_discarded += 1;
+                }
+                evaluate_epsilon(model, ws, settings)
+            }
+        }
+    }
+
+    /// Counts what the worker did for the update that went unused, and starts a
+    /// forecast again where the update went otherwise than predicted.
+    fn finish(&mut self, stages: Stages) {
+        let ahead = std::mem::take(&mut self.current);
+        if stages
+            .epsilon
+            .is_some_and(|evaluated| evaluated != ahead.forecast.epsilon_due)
+        {
+            self.epsilon_forecast.stale = true;
+        }
+        if stages.solved != ahead.forecast.solve_due {
+            self.solve_forecast.stale = true;
+        }
+        if ahead.epsilon.is_some() {
+            self.stats.epsilon_discarded += 1;
+        }
+        if stages.solved && ahead.bases {
+            // The pipeline's own analyses count the dimensions only.
+            self.stats.bases_used += 1;
+        }
     }
 }
 
