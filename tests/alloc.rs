@@ -136,7 +136,7 @@ fn pipeline_joint_state_update_does_not_allocate() {
                 link: 3,
                 alpha: 1.0,
                 kind: graspkit::model::contact::ContactType::HardFinger,
-                friction: 0.0,
+                mu: 0.0,
                 offset: [0.0; 3],
             })
             .collect(),

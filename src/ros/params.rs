@@ -188,11 +188,11 @@ impl ParamChange {
     pub fn apply(&self, settings: &mut PipelineSettings, core: &mut CoreSettings) {
         match *self {
             ParamChange::MaxRateHz(v) => core.min_period = period(v),
-            ParamChange::Mu(v) => settings.friction = v,
+            ParamChange::Mu(v) => settings.mu = v,
             ParamChange::ForcesOptimize(b) => settings.optimize_forces = b,
             ParamChange::ForcesObjective(o) => settings.objective = o,
-            ParamChange::ForcesFmin(v) => settings.force_min = v,
-            ParamChange::ForcesFmax(v) => settings.force_max = v,
+            ParamChange::ForcesFmin(v) => settings.fmin = v,
+            ParamChange::ForcesFmax(v) => settings.fmax = v,
             ParamChange::ForcesTorsionalCoefficient(v) => settings.torsional_coefficient = v,
             ParamChange::ForcesMaxRateHz(v) => settings.force_period = period(v),
             ParamChange::EpsilonRateHz(v) => settings.epsilon_period = period(v),
@@ -690,7 +690,7 @@ mod tests {
         ] {
             ch.apply(&mut s, &mut core);
         }
-        assert_eq!(s.friction, 0.9);
+        assert_eq!(s.mu, 0.9);
         assert_eq!(s.force_period, None);
         assert_eq!(s.epsilon_period, Some(Duration::from_millis(250)));
         assert_eq!(s.objective, ForceObjective::MinTorque);

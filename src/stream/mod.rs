@@ -18,12 +18,17 @@
 //! Two analyses are too slow for every update of a 1 kHz joint-state stream and run
 //! at a bounded rate ([`PipelineSettings::force_period`],
 //! [`PipelineSettings::epsilon_period`]): between runs the output carries the last
-//! result with its age (`forces_age_s`, `ferrari_canny_age_s`), never a result of
-//! an older contact set.
+//! result with its age ([`GraspOutput::forces_age`], [`GraspOutput::ferrari_canny`]),
+//! never a result of an older contact set.
+//!
+//! The output is typed (matrices as nalgebra matrices, "not evaluated" as `None`);
+//! the message encodings (status codes, flattened matrices, sentinel values) are
+//! [`crate::ros::convert`]'s.
 
+mod analyses;
 pub mod prefetch;
 
-use crate::analysis::{update_with, GraspStatus, GraspWorkspace, SubspaceDetail};
+use crate::analysis::{GraspStatus, GraspWorkspace};
 use crate::error::SettingError;
 pub use crate::forces::ForceObjective;
 use crate::forces::{ForceOptimizer, ForceSettings, ForceStatus};
@@ -32,14 +37,15 @@ use crate::model::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
 use crate::model::hand::HandModel;
 use crate::model::kinematics::{forward_kinematics, HandData};
 use crate::model::synergy::Synergies;
-use crate::quality::epsilon::{ferrari_canny, EpsilonSettings, TorqueScale};
-use crate::stream::prefetch::{Ahead, Forecast, PrefetchStats, Prefetcher};
-use nalgebra::{DMatrix, DVector, Point3, Vector3};
+use crate::quality::epsilon::{EpsilonSettings, TorqueScale};
+use analyses::{Analyses, Inline, Stages};
+use nalgebra::{DMatrix, DVector, Matrix6, Point3, Vector3};
+use prefetch::{EpsilonSchedule, PrefetchStats, Prefetcher, Schedule};
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Overall status of an update (the `status` of `graspkit_msgs/GraspState`).
+/// Overall status of an update.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OutputStatus {
     /// Every analysis computed.
@@ -55,19 +61,6 @@ pub enum OutputStatus {
     InvalidInput,
 }
 
-impl OutputStatus {
-    /// The `uint8` code of `graspkit_msgs/GraspState`.
-    pub fn code(self) -> u8 {
-        match self {
-            OutputStatus::Ok => 0,
-            OutputStatus::NoContacts => 1,
-            OutputStatus::Singular => 2,
-            OutputStatus::ForceInfeasible => 3,
-            OutputStatus::InvalidInput => 4,
-        }
-    }
-}
-
 /// Status of the contact forces in an output.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ForcesStatus {
@@ -80,18 +73,6 @@ pub enum ForcesStatus {
     /// The optimiser gave no answer (iteration or time limit, numerical trouble,
     /// a problem it does not take); the message says why.
     NumericalFailure,
-}
-
-impl ForcesStatus {
-    /// The `uint8` code of `graspkit_msgs/GraspState.forces_status`.
-    pub fn code(self) -> u8 {
-        match self {
-            ForcesStatus::NotComputed => 0,
-            ForcesStatus::Optimal => 1,
-            ForcesStatus::Infeasible => 2,
-            ForcesStatus::NumericalFailure => 3,
-        }
-    }
 }
 
 /// Why an input was rejected (the diagnostics count each kind).
@@ -176,7 +157,7 @@ pub struct ContactInput {
     /// Contact model.
     pub kind: ContactType,
     /// Friction coefficient; `<= 0`: the configured default.
-    pub friction: f64,
+    pub mu: f64,
     /// Offset of the contact point from the link-axis point at `alpha`, in the
     /// link's frame, m; zero: on the link axis (SynGrasp's model). Set by
     /// [`Pipeline::set_located_contacts`] so a reported surface point is used as given.
@@ -198,7 +179,7 @@ impl Clone for ContactInput {
         self.link = source.link;
         self.alpha = source.alpha;
         self.kind = source.kind;
-        self.friction = source.friction;
+        self.mu = source.mu;
         self.offset = source.offset;
     }
 }
@@ -235,12 +216,12 @@ pub struct PipelineSettings {
     /// Stiffness: contact Kc (N/m; N·m/rad on moment rows), joint Kq (N·m/rad),
     /// synergy Kz, wrist Kw.
     pub stiffness: StiffnessSpec,
-    /// Default Coulomb friction coefficient.
-    pub friction: f64,
+    /// Default Coulomb friction coefficient μ (`mu` in the node config and parameters, the scenario and [`ForceSettings`]).
+    pub mu: f64,
     /// Minimum normal force of each contact, N.
-    pub force_min: f64,
+    pub fmin: f64,
     /// Maximum force of each contact, N.
-    pub force_max: f64,
+    pub fmax: f64,
     /// Objective of the force stage.
     pub objective: ForceObjective,
     /// Torsional coefficient e of soft-finger contacts, m: the largest torsional
@@ -261,9 +242,9 @@ impl Default for PipelineSettings {
     fn default() -> Self {
         PipelineSettings {
             stiffness: StiffnessSpec::default(),
-            friction: 0.5,
-            force_min: 1.0,
-            force_max: 30.0,
+            mu: 0.5,
+            fmin: 1.0,
+            fmax: 30.0,
             objective: ForceObjective::Margin,
             torsional_coefficient: 0.002,
             optimize_forces: true,
@@ -290,9 +271,9 @@ impl PipelineSettings {
     pub fn force_settings(&self) -> ForceSettings {
         ForceSettings {
             objective: self.objective,
-            mu: self.friction,
-            fmin: self.force_min,
-            fmax: self.force_max,
+            mu: self.mu,
+            fmin: self.fmin,
+            fmax: self.fmax,
             torsional_coefficient: self.torsional_coefficient,
             ..ForceSettings::default()
         }
@@ -326,11 +307,11 @@ pub struct ForceProblem<'a> {
     /// The contacts (friction resolved), for messages naming them.
     pub contacts: &'a [ContactInput],
     /// Friction coefficient of each contact.
-    pub friction: &'a [f64],
+    pub mu: &'a [f64],
     /// Minimum normal force, N.
-    pub force_min: f64,
+    pub fmin: f64,
     /// Maximum force, N.
-    pub force_max: f64,
+    pub fmax: f64,
     /// The objective.
     pub objective: ForceObjective,
     /// Torsional coefficient of soft fingers, m.
@@ -459,10 +440,10 @@ impl ForceStage for OptimizerStage {
             self.contact_set = Some(problem.contact_set);
             let settings = ForceSettings {
                 objective: problem.objective,
-                mu: problem.friction.first().copied().unwrap_or(0.5),
-                contact_mu: Some(problem.friction.to_vec()),
-                fmin: problem.force_min,
-                fmax: problem.force_max,
+                mu: problem.mu.first().copied().unwrap_or(0.5),
+                contact_mu: Some(problem.mu.to_vec()),
+                fmin: problem.fmin,
+                fmax: problem.fmax,
                 torsional_coefficient: problem.torsional_coefficient,
                 ..ForceSettings::default()
             };
@@ -501,6 +482,16 @@ impl ForceStage for OptimizerStage {
     }
 }
 
+/// A Ferrari–Canny ε in an output: the last evaluation of the contact set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FerrariCanny {
+    /// ε (L1 grasp wrench space, torques over the largest contact distance from
+    /// the centre).
+    pub epsilon: f64,
+    /// Time since the evaluation: zero when evaluated at this update.
+    pub age: Duration,
+}
+
 /// The result of one update, reused between updates.
 #[derive(Debug, Clone)]
 pub struct GraspOutput {
@@ -518,12 +509,12 @@ pub struct GraspOutput {
     pub contact_normals: Vec<[f64; 3]>,
     /// Object centre, m.
     pub object_center: [f64; 3],
-    /// Columns of G (rows of H).
-    pub grasp_matrix_cols: usize,
-    /// G, 6 × cols, row-major.
-    pub grasp_matrix: Vec<f64>,
-    /// Grasp stiffness, 6 × 6 row-major.
-    pub stiffness: [f64; 36],
+    /// The grasp matrix G, 6 × (rows of H); 6 × 0 when the analysis has no
+    /// geometry (no contacts, undefined normal). Its storage is kept between
+    /// updates of the same size.
+    pub grasp_matrix: DMatrix<f64>,
+    /// Grasp stiffness (N/m, N·m/rad); zero unless the status is `Ok`.
+    pub stiffness: Matrix6<f64>,
     /// Dimension of the controllable internal forces.
     pub internal_forces_dim: usize,
     /// Dimension of the rigid-body motions.
@@ -538,13 +529,10 @@ pub struct GraspOutput {
     pub dist_singular_configuration: f64,
     /// Uniformity of transformation.
     pub uniformity_of_transformation: f64,
-    /// Ferrari–Canny ε (L1 grasp wrench space, torques over the largest contact
-    /// distance from the centre), of the last evaluation of this contact set; 0
-    /// when not evaluated yet (see `ferrari_canny_age_s`).
-    pub ferrari_canny: f64,
-    /// Age of `ferrari_canny`, s: 0 when evaluated at this update; −1 when it has
-    /// not been evaluated for this contact set (off, or not yet its turn).
-    pub ferrari_canny_age_s: f64,
+    /// Ferrari–Canny ε of the last evaluation of this contact set, with its age;
+    /// `None` when it has not been evaluated for this contact set (off, not yet its
+    /// turn, or no finite value).
+    pub ferrari_canny: Option<FerrariCanny>,
     /// Status of the contact forces.
     pub forces_status: ForcesStatus,
     /// Contact force of each contact, N (empty unless `Optimal`).
@@ -558,9 +546,10 @@ pub struct GraspOutput {
     /// min over frictional contacts of μ·f_n − |f_t| (soft fingers:
     /// μ·f_n − ‖(f_t, m/e)‖), N (0 unless `Optimal`).
     pub friction_margin: f64,
-    /// Age of the forces, s: 0 when solved at this update, > 0 when the force rate
-    /// limit reused the last solve of this contact set; −1 when no forces.
-    pub forces_age_s: f64,
+    /// Age of the forces: zero when solved at this update, more when the force
+    /// rate limit reused the last solve of this contact set; `None` unless
+    /// `forces_status` is `Optimal`.
+    pub forces_age: Option<Duration>,
     /// Wall time of the last force solve, µs (0 if none).
     pub force_solve_time_us: f64,
     /// Whether this update ran the force stage.
@@ -588,9 +577,8 @@ impl GraspOutput {
             contact_points: Vec::new(),
             contact_normals: Vec::new(),
             object_center: [0.0; 3],
-            grasp_matrix_cols: 0,
-            grasp_matrix: Vec::new(),
-            stiffness: [0.0; 36],
+            grasp_matrix: DMatrix::zeros(6, 0),
+            stiffness: Matrix6::zeros(),
             internal_forces_dim: 0,
             rigid_body_motions_dim: 0,
             min_singular_value_g: 0.0,
@@ -598,14 +586,13 @@ impl GraspOutput {
             manipulability_ellipsoid_volume: 0.0,
             dist_singular_configuration: 0.0,
             uniformity_of_transformation: 0.0,
-            ferrari_canny: 0.0,
-            ferrari_canny_age_s: -1.0,
+            ferrari_canny: None,
             forces_status: ForcesStatus::NotComputed,
             contact_forces: Vec::new(),
             contact_moments: Vec::new(),
             object_wrench: None,
             friction_margin: 0.0,
-            forces_age_s: -1.0,
+            forces_age: None,
             force_solve_time_us: 0.0,
             forces_solved: false,
             epsilon_evaluated: false,
@@ -616,13 +603,13 @@ impl GraspOutput {
         }
     }
 
+    /// Resets what an update writes, except G (written or emptied by every
+    /// update, so that its storage is kept: see [`GraspOutput::set_grasp_matrix`]).
     fn clear_analysis(&mut self) {
         self.contact_points.clear();
         self.contact_normals.clear();
         self.object_center = [0.0; 3];
-        self.grasp_matrix_cols = 0;
-        self.grasp_matrix.clear();
-        self.stiffness = [0.0; 36];
+        self.stiffness = Matrix6::zeros();
         self.internal_forces_dim = 0;
         self.rigid_body_motions_dim = 0;
         self.min_singular_value_g = 0.0;
@@ -630,67 +617,35 @@ impl GraspOutput {
         self.manipulability_ellipsoid_volume = 0.0;
         self.dist_singular_configuration = 0.0;
         self.uniformity_of_transformation = 0.0;
-        self.ferrari_canny = 0.0;
-        self.ferrari_canny_age_s = -1.0;
+        self.ferrari_canny = None;
         self.forces_status = ForcesStatus::NotComputed;
         self.contact_forces.clear();
         self.contact_moments.clear();
         self.object_wrench = None;
         self.friction_margin = 0.0;
-        self.forces_age_s = -1.0;
+        self.forces_age = None;
         self.forces_solved = false;
         self.epsilon_evaluated = false;
+    }
+
+    /// G of the analysis (non-finite entries 0), reusing the storage when the
+    /// size is unchanged.
+    fn set_grasp_matrix(&mut self, g: &DMatrix<f64>) {
+        if self.grasp_matrix.shape() != g.shape() {
+            self.grasp_matrix = DMatrix::zeros(g.nrows(), g.ncols());
+        }
+        self.grasp_matrix.zip_apply(g, |o, v| *o = finite(v));
+    }
+
+    /// No G (no geometry).
+    fn clear_grasp_matrix(&mut self) {
+        if self.grasp_matrix.ncols() != 0 {
+            self.grasp_matrix = DMatrix::zeros(6, 0);
+        }
     }
 }
 
 /// 0 for a non-finite value: outputs never carry NaN (the status explains).
-/// A rate bound (ε, force solves) applied ahead of the updates, to the times of
-/// the queued messages: where it will fall due, if every queued message becomes
-/// an update at its time (as in a fast replay).
-#[derive(Debug, Default)]
-struct RateForecast {
-    /// The last predicted due time.
-    last: Option<Instant>,
-    /// An update went otherwise than predicted: start again from the real last
-    /// time, through the updates still queued.
-    stale: bool,
-}
-
-impl RateForecast {
-    /// Whether an update at `at` falls due under `period`; `actual`: the real last
-    /// due time, `queued`: the times of the updates queued before this one.
-    fn predict(
-        &mut self,
-        actual: Option<Instant>,
-        queued: impl Iterator<Item = Instant>,
-        at: Instant,
-        period: Duration,
-    ) -> bool {
-        let is_due = |last: Option<Instant>, t: Instant| {
-            last.is_none_or(|l| t.saturating_duration_since(l) >= period)
-        };
-        if self.stale {
-            self.last = actual;
-            for t in queued {
-                if is_due(self.last, t) {
-                    self.last = Some(t);
-                }
-            }
-            self.stale = false;
-        }
-        let due = is_due(self.last, at);
-        if due {
-            self.last = Some(at);
-        }
-        due
-    }
-}
-
-/// What every update of the pipeline (and of its prefetch worker: the same
-/// numbers) computes of the subspaces: GraspState carries their dimensions; the
-/// bases (E for the force optimiser) are computed at a force solve only.
-pub(crate) const SUBSPACE_DETAIL: SubspaceDetail = SubspaceDetail::RankOnly;
-
 fn finite(v: f64) -> f64 {
     if v.is_finite() {
         v
@@ -779,10 +734,10 @@ struct ActiveGrasp {
     // Boxed: swapped with the prefetch worker's at every update.
     ws: Box<GraspWorkspace>,
     contacts: Vec<ContactInput>,
-    friction: Vec<f64>,
-    /// Which contacts take the default friction (input friction <= 0), so that a
-    /// change of [`PipelineSettings::friction`] reaches them.
-    default_friction: Vec<bool>,
+    mu: Vec<f64>,
+    /// Which contacts take the default friction (input μ <= 0), so that a
+    /// change of [`PipelineSettings::mu`] reaches them.
+    default_mu: Vec<bool>,
     /// Identifies this contact set for the force stage (a settings change that
     /// needs a new force problem gives a new one).
     id: u64,
@@ -834,10 +789,6 @@ pub struct Pipeline {
     contact_sets: u64,
     /// Last Ferrari–Canny evaluation (any contact set): the rate bound is global.
     last_epsilon: Option<Instant>,
-    /// The ε and force-solve rate bounds applied ahead to the queued messages
-    /// (prefetch).
-    epsilon_forecast: RateForecast,
-    solve_forecast: RateForecast,
     force_stage: Option<Box<dyn ForceStage>>,
     output: GraspOutput,
     /// Speculative analysis on a second thread (replay), off by default.
@@ -922,8 +873,6 @@ impl Pipeline {
             grasp: None,
             contact_sets: 0,
             last_epsilon: None,
-            epsilon_forecast: RateForecast::default(),
-            solve_forecast: RateForecast::default(),
             force_stage: None,
             output: GraspOutput::new(),
             prefetch: None,
@@ -957,10 +906,10 @@ impl Pipeline {
             ));
         }
         let old = &self.settings;
-        let friction_changed = settings.friction != old.friction;
+        let friction_changed = settings.mu != old.mu;
         let problem_changed = friction_changed
-            || settings.force_min != old.force_min
-            || settings.force_max != old.force_max
+            || settings.fmin != old.fmin
+            || settings.fmax != old.fmax
             || settings.objective != old.objective
             || settings.torsional_coefficient != old.torsional_coefficient;
         let resolve = problem_changed || (settings.optimize_forces && !old.optimize_forces);
@@ -970,15 +919,10 @@ impl Pipeline {
             || settings.epsilon_edges != old.epsilon_edges;
         if let Some(g) = self.grasp.as_mut() {
             if friction_changed {
-                for ((mu, c), default) in g
-                    .friction
-                    .iter_mut()
-                    .zip(&mut g.contacts)
-                    .zip(&g.default_friction)
-                {
+                for ((mu, c), default) in g.mu.iter_mut().zip(&mut g.contacts).zip(&g.default_mu) {
                     if *default {
-                        *mu = settings.friction;
-                        c.friction = settings.friction;
+                        *mu = settings.mu;
+                        c.mu = settings.mu;
                     }
                 }
             }
@@ -996,8 +940,9 @@ impl Pipeline {
         if epsilon_changed {
             self.last_epsilon = None;
         }
-        self.epsilon_forecast.stale = true;
-        self.solve_forecast.stale = true;
+        if let Some(p) = self.prefetch.as_mut() {
+            p.restart_forecasts();
+        }
         self.settings = settings;
         Ok(())
     }
@@ -1122,39 +1067,20 @@ impl Pipeline {
         {
             return true;
         }
-        let mut forecast = Forecast::default();
-        if let Some(at) = at {
-            if p.in_flight.is_empty() {
-                // Nothing queued: the real last times are the whole story.
-                self.epsilon_forecast.stale = true;
-                self.solve_forecast.stale = true;
-            }
-            // The queued updates' times, walked only when a forecast starts again.
-            let queued = || p.in_flight.iter().filter_map(|f| f.at);
-            if let Some(period) = self.settings.epsilon_period {
-                forecast.epsilon_due =
-                    self.epsilon_forecast
-                        .predict(self.last_epsilon, queued(), at, period);
-            }
-            if self.settings.optimize_forces && self.force_stage.is_some() {
-                forecast.solve_due = match self.settings.force_period {
-                    None => true,
-                    Some(period) => self.solve_forecast.predict(
-                        g.last_solve.as_ref().map(|(_, t)| *t),
-                        queued(),
-                        at,
-                        period,
-                    ),
-                };
-            }
-            if (forecast.epsilon_due || forecast.solve_due) && p.has_slack() {
-                forecast.bases = forecast.solve_due;
-                forecast.epsilon = forecast
-                    .epsilon_due
-                    .then(|| epsilon_settings(g, &self.settings));
-            }
-        }
-        p.queue(g.model_id, seq, &g.model, at, forecast);
+        let schedule = Schedule {
+            epsilon: self.settings.epsilon_period.map(|period| EpsilonSchedule {
+                period,
+                last: self.last_epsilon,
+                settings: epsilon_settings(g, &self.settings),
+            }),
+            solve: (self.settings.optimize_forces && self.force_stage.is_some()).then(|| {
+                (
+                    self.settings.force_period,
+                    g.last_solve.as_ref().map(|(_, t)| *t),
+                )
+            }),
+        };
+        p.queue(g.model_id, seq, &g.model, at, &schedule);
         true
     }
 
@@ -1175,8 +1101,6 @@ impl Pipeline {
         if let Some(p) = self.prefetch.as_mut() {
             p.clear();
         }
-        self.epsilon_forecast.stale = true;
-        self.solve_forecast.stale = true;
     }
 
     /// Sets the external wrench on the object (N, N·m).
@@ -1206,9 +1130,9 @@ impl Pipeline {
             return Ok(());
         }
         let mut contacts = Vec::with_capacity(input.contacts.len());
-        let mut friction = Vec::with_capacity(input.contacts.len());
+        let mut mus = Vec::with_capacity(input.contacts.len());
         let mut resolved = Vec::with_capacity(input.contacts.len());
-        let mut default_friction = Vec::with_capacity(input.contacts.len());
+        let mut default_mu = Vec::with_capacity(input.contacts.len());
         for (i, c) in input.contacts.iter().enumerate() {
             let finger = self.resolve_link(i, &c.finger, c.link)?;
             if !c.alpha.is_finite() {
@@ -1223,17 +1147,13 @@ impl Pipeline {
                     format!("contacts[{i}].alpha: {} is outside [0, 1]", c.alpha),
                 ));
             }
-            if !c.friction.is_finite() {
+            if !c.mu.is_finite() {
                 return Err(reject(
                     RejectReason::NotFinite,
-                    format!("contacts[{i}].friction is {}", c.friction),
+                    format!("contacts[{i}].mu is {}", c.mu),
                 ));
             }
-            let mu = if c.friction > 0.0 {
-                c.friction
-            } else {
-                self.settings.friction
-            };
+            let mu = if c.mu > 0.0 { c.mu } else { self.settings.mu };
             if let Some(k) = c.offset.iter().position(|v| !v.is_finite()) {
                 return Err(reject(
                     RejectReason::NotFinite,
@@ -1244,12 +1164,9 @@ impl Pipeline {
                 offset: Vector3::from(c.offset),
                 ..Contact::on_link(finger, c.link, c.alpha, c.kind)
             });
-            friction.push(mu);
-            default_friction.push(c.friction <= 0.0);
-            resolved.push(ContactInput {
-                friction: mu,
-                ..c.clone()
-            });
+            mus.push(mu);
+            default_mu.push(c.mu <= 0.0);
+            resolved.push(ContactInput { mu, ..c.clone() });
         }
         let center = match input.object_center {
             Some(c) => {
@@ -1309,8 +1226,8 @@ impl Pipeline {
             model: Arc::new(model),
             ws,
             contacts: resolved,
-            friction,
-            default_friction,
+            mu: mus,
+            default_mu,
             id: self.contact_sets,
             model_id: self.contact_sets,
             last_solve: None,
@@ -1360,7 +1277,7 @@ impl Pipeline {
         &mut self,
         located: &[LocatedContact],
         kind: ContactType,
-        friction: f64,
+        mu: f64,
     ) -> Result<(), InputRejection> {
         if located.is_empty() {
             self.grasp = None;
@@ -1395,7 +1312,7 @@ impl Pipeline {
                 link: c.link,
                 alpha,
                 kind,
-                friction,
+                mu,
                 offset: offset.into(),
             });
         }
@@ -1457,37 +1374,27 @@ impl Pipeline {
         match self.grasp.as_mut() {
             None => {
                 out.contacts.clear();
+                out.clear_grasp_matrix();
                 out.status = OutputStatus::NoContacts;
                 out.message.push_str("no contacts");
             }
             Some(g) => {
                 out.contacts.clone_from(&g.contacts);
-                let (analysed, ahead) = Self::analyse(g, &self.q, self.prefetch.as_mut(), out);
+                // The analyses of this update, from the prefetch worker or made here.
+                let mut inline = Inline;
+                let source: &mut dyn Analyses = match self.prefetch.as_mut() {
+                    Some(p) => p,
+                    None => &mut inline,
+                };
+                let analysed = Self::analyse(g, &self.q, source, out);
                 // The analysis ran the kinematics of this q (here or on the worker:
                 // the same numbers) unless its geometry failed.
                 if g.geometry_current {
                     link_segments(&g.ws.grasp.kin, &mut out.link_segments);
                 }
-                let mut ahead = ahead.unwrap_or_default();
-                if !analysed {
-                    // No ε and no solve here, whatever was predicted.
-                    self.epsilon_forecast.stale |= ahead.forecast.epsilon_due;
-                    self.solve_forecast.stale |= ahead.forecast.solve_due;
-                    if let (Some(_), Some(p)) = (ahead.epsilon, self.prefetch.as_mut()) {
-                        p.stats.epsilon_discarded += 1;
-                    }
-                } else {
-                    Self::epsilon(
-                        g,
-                        &self.settings,
-                        &mut self.last_epsilon,
-                        now,
-                        out,
-                        &mut ahead,
-                        &mut self.epsilon_forecast,
-                        self.prefetch.as_mut().map(|p| &mut p.stats),
-                    );
-                    let had_bases = g.ws.subspaces.has_bases();
+                let stages = if analysed {
+                    let epsilon =
+                        Self::epsilon(g, &self.settings, &mut self.last_epsilon, now, out, source);
                     let solved = Self::forces(
                         g,
                         &self.settings,
@@ -1496,14 +1403,15 @@ impl Pipeline {
                         now,
                         out,
                     );
-                    if solved != ahead.forecast.solve_due {
-                        self.solve_forecast.stale = true;
+                    Stages { epsilon, solved }
+                } else {
+                    // No ε and no solve without a complete analysis.
+                    Stages {
+                        epsilon: Some(false),
+                        solved: false,
                     }
-                    if let (true, true, Some(p)) = (solved, had_bases, self.prefetch.as_mut()) {
-                        // The pipeline's own updates count the dimensions only.
-                        p.stats.bases_used += 1;
-                    }
-                }
+                };
+                source.finish(stages);
             }
         }
         if !self.grasp.as_ref().is_some_and(|g| g.geometry_current) {
@@ -1518,38 +1426,24 @@ impl Pipeline {
         &self.output
     }
 
-    /// The grasp analysis; `true` when it is complete (status `Ok`). With the
-    /// worker's analysis, also what was predicted for this update and what the
-    /// worker did of it.
+    /// The grasp analysis, from `source`; `true` when it is complete (status `Ok`).
     fn analyse(
         g: &mut ActiveGrasp,
         q: &DVector<f64>,
-        prefetch: Option<&mut Prefetcher>,
+        source: &mut dyn Analyses,
         out: &mut GraspOutput,
-    ) -> (bool, Option<Ahead>) {
-        let taken = prefetch.and_then(|p| Some((p.take(g.model_id, q)?, p)));
-        let (result, ahead) = match taken {
-            Some((mut t, p)) => {
-                // The worker's analysis of exactly these inputs: the same numbers
-                // `update` would give here.
-                std::mem::swap(&mut g.ws, &mut t.ws);
-                p.recycle(g.model_id, t.ws);
-                (t.result, Some(t.ahead))
-            }
-            None => (
-                update_with(&g.model, &mut g.ws, q.as_slice(), SUBSPACE_DETAIL),
-                None,
-            ),
-        };
+    ) -> bool {
+        let result = source.analyse(&g.model, g.model_id, &mut g.ws, q);
         g.geometry_current = result.is_ok();
         let status = match result {
             Ok(s) => s,
             Err(e) => {
                 // A contact on the object centre (for example a single contact
                 // with the centroid as centre): no normal, no grasp.
+                out.clear_grasp_matrix();
                 out.status = OutputStatus::Singular;
                 out.message.push_str(&e.to_string());
-                return (false, ahead);
+                return false;
             }
         };
         let data = &g.ws.grasp;
@@ -1563,12 +1457,7 @@ impl Pipeline {
         }
         let c = data.object_center;
         out.object_center = [finite(c.x), finite(c.y), finite(c.z)];
-        out.grasp_matrix_cols = data.g.ncols();
-        for r in 0..6 {
-            for col in 0..data.g.ncols() {
-                out.grasp_matrix.push(finite(data.g[(r, col)]));
-            }
-        }
+        out.set_grasp_matrix(&data.g);
         let m = g.ws.metrics();
         out.min_singular_value_g = finite(m.min_singular_value_g);
         out.isotropy_index = finite(m.isotropy_index);
@@ -1582,74 +1471,42 @@ impl Pipeline {
                 out.message.push_str(
                     "G·Kc·Gᵀ is singular: the contacts do not constrain every object motion",
                 );
-                return (false, ahead);
+                return false;
             }
             GraspStatus::SingularHand => {
                 out.status = OutputStatus::Singular;
                 out.message
                     .push_str("the hand compliance is not positive definite");
-                return (false, ahead);
+                return false;
             }
         }
         out.status = OutputStatus::Ok;
-        let k = &g.ws.stiffness.k;
-        for r in 0..6 {
-            for col in 0..6 {
-                out.stiffness[6 * r + col] = finite(k[(r, col)]);
-            }
-        }
+        out.stiffness
+            .zip_apply(&g.ws.stiffness.k, |o, v| *o = finite(v));
         out.internal_forces_dim = g.ws.subspaces.internal_forces_dim();
         out.rigid_body_motions_dim = g.ws.subspaces.rigid_body_dim();
-        (true, ahead)
+        true
     }
 
     /// Ferrari–Canny ε at most once per `epsilon_period` (the nearest-facet search
     /// allocates and takes ≈ 0.45 ms for 40 primitive wrenches: too slow for every
-    /// update of a 1 kHz stream). `ahead`: whether
-    /// the prefetch predicted ε due at this update, and the worker's evaluation
-    /// if it made one (used when ε is due with the same settings: the same value);
-    /// a wrong prediction makes `forecast` start again.
-    #[allow(clippy::too_many_arguments)]
+    /// update of a 1 kHz stream), evaluated by `source`. Whether it was evaluated;
+    /// `None` when ε is off.
     fn epsilon(
         g: &mut ActiveGrasp,
         settings: &PipelineSettings,
         last: &mut Option<Instant>,
         now: Instant,
         out: &mut GraspOutput,
-        ahead: &mut Ahead,
-        forecast: &mut RateForecast,
-        stats: Option<&mut PrefetchStats>,
-    ) {
-        let predicted = ahead.forecast.epsilon_due;
-        let mut worker_eps = ahead.epsilon.take();
-        let Some(period) = settings.epsilon_period else {
-            return;
-        };
+        source: &mut dyn Analyses,
+    ) -> Option<bool> {
+        let period = settings.epsilon_period?;
         let due = last.is_none_or(|t| now.saturating_duration_since(t) >= period);
-        if due != predicted {
-            forecast.stale = true;
-        }
         if due {
             *last = Some(now);
             out.epsilon_evaluated = true;
-            let eps = epsilon_settings(g, settings);
-            let (result, time_us) = match worker_eps.take() {
-                Some(a) if a.settings == eps => {
-                    if let Some(s) = stats {
-                        s.epsilon_used += 1;
-                    }
-                    (a.result, a.time_us)
-                }
-                other => {
-                    if let (Some(_), Some(s)) = (other, stats) {
-                        s.epsilon_discarded += 1;
-                    }
-                    let t = Instant::now();
-                    let r = ferrari_canny(&g.model, &g.ws.grasp, &eps);
-                    (r, t.elapsed().as_secs_f64() * 1e6)
-                }
-            };
-            match result {
+            let eps = source.epsilon(&g.model, &g.ws, &epsilon_settings(g, settings));
+            match eps.result {
                 Ok(e) if e.epsilon.is_finite() => g.epsilon = Some((e.epsilon, now)),
                 Ok(_) => g.epsilon = None,
                 Err(e) => {
@@ -1657,14 +1514,15 @@ impl Pipeline {
                     push_note(&mut out.message, &format!("ferrari_canny: {e}"));
                 }
             }
-            out.epsilon_time_us = time_us;
-        } else if let (Some(_), Some(s)) = (worker_eps, stats) {
-            s.epsilon_discarded += 1;
+            out.epsilon_time_us = eps.time_us;
         }
-        if let Some((e, at)) = g.epsilon {
-            out.ferrari_canny = e;
-            out.ferrari_canny_age_s = now.saturating_duration_since(at).as_secs_f64();
+        if let Some((epsilon, at)) = g.epsilon {
+            out.ferrari_canny = Some(FerrariCanny {
+                epsilon,
+                age: now.saturating_duration_since(at),
+            });
         }
+        Some(due)
     }
 
     /// The force stage, at most once per `force_period` (the first update of a
@@ -1697,15 +1555,15 @@ impl Pipeline {
             (Some((_, at)), Some(p)) => now.saturating_duration_since(*at) >= p,
         };
         if due {
-            // The rank-only update left E for now (SUBSPACE_DETAIL), unless the
+            // The analyses count the subspace dimensions only: E now, unless the
             // worker computed it ahead.
             g.ws.ensure_subspace_bases();
             let problem = ForceProblem {
                 external_wrench: wrench,
                 contacts: &g.contacts,
-                friction: &g.friction,
-                force_min: settings.force_min,
-                force_max: settings.force_max,
+                mu: &g.mu,
+                fmin: settings.fmin,
+                fmax: settings.fmax,
                 objective: settings.objective,
                 torsional_coefficient: settings.torsional_coefficient,
                 contact_set: g.id,
@@ -1744,7 +1602,7 @@ impl Pipeline {
             }
             ForceOutcome::Optimal => {
                 out.forces_status = ForcesStatus::Optimal;
-                out.forces_age_s = now.saturating_duration_since(*at).as_secs_f64();
+                out.forces_age = Some(now.saturating_duration_since(*at));
                 let nc = g.contacts.len();
                 for i in 0..nc {
                     let l = &g.force.lambda;
@@ -1775,7 +1633,7 @@ impl Pipeline {
 /// wrench space: the smallest, so ε never overstates the grasp when contacts have
 /// different friction.
 fn epsilon_settings(g: &ActiveGrasp, settings: &PipelineSettings) -> EpsilonSettings {
-    let mu = g.friction.iter().copied().fold(f64::INFINITY, f64::min);
+    let mu = g.mu.iter().copied().fold(f64::INFINITY, f64::min);
     EpsilonSettings {
         mu,
         edges: settings.epsilon_edges,
@@ -1833,7 +1691,7 @@ mod tests {
             link: 3,
             alpha: 1.0,
             kind: ContactType::HardFinger,
-            friction: 0.0,
+            mu: 0.0,
             offset: [0.0; 3],
         };
         ContactSetInput {
@@ -1850,12 +1708,11 @@ mod tests {
         p.set_contacts(&tripod()).unwrap();
         let out = p.update();
         assert_eq!(out.status, OutputStatus::Ok, "{}", out.message);
-        assert_eq!(out.grasp_matrix_cols, 9);
-        assert_eq!(out.grasp_matrix.len(), 54);
+        assert_eq!(out.grasp_matrix.shape(), (6, 9));
         assert_eq!(out.internal_forces_dim, 3);
         assert_eq!(out.forces_status, ForcesStatus::NotComputed);
         assert!(out.contact_forces.is_empty() && out.object_wrench.is_none());
-        assert!(out.contacts.iter().all(|c| c.friction == 0.5));
+        assert!(out.contacts.iter().all(|c| c.mu == 0.5));
         // q = q0: z = 0
         assert!(out.synergy_reference.iter().all(|z| z.abs() < 1e-12));
     }
@@ -1954,9 +1811,7 @@ mod tests {
                 r.alpha
             );
         }
-        for k in 0..54 {
-            assert!((out.grasp_matrix[k] - reference.grasp_matrix[k]).abs() < 1e-12);
-        }
+        assert!((&out.grasp_matrix - &reference.grasp_matrix).amax() < 1e-12);
         for (n, r) in out.contact_normals.iter().zip(&reference.contact_normals) {
             for k in 0..3 {
                 assert!((n[k] - r[k]).abs() < 1e-12);
@@ -2001,11 +1856,10 @@ mod tests {
         }
         // G's moment rows use the given points: G's force column block of contact i
         // has [p_i − o]× in rows 3..6.
-        let cols = out.grasp_matrix.len() / 6;
         let o = Vector3::from(out.object_center);
         for (i, l) in located.iter().enumerate() {
             let r = Vector3::from(l.position) - o;
-            let g = |row: usize, col: usize| out.grasp_matrix[row * cols + col];
+            let g = |row: usize, col: usize| out.grasp_matrix[(row, col)];
             assert!((g(3, 3 * i + 1) + r.z).abs() < 1e-12);
             assert!((g(4, 3 * i) - r.z).abs() < 1e-12);
             assert!((g(5, 3 * i) + r.y).abs() < 1e-12);
@@ -2076,7 +1930,7 @@ mod tests {
         ) -> ForceOutcome {
             ForceOutcome::Infeasible(format!(
                 "no forces within [{}, {}] N balance the load",
-                p.force_min, p.force_max
+                p.fmin, p.fmax
             ))
         }
     }
@@ -2110,8 +1964,8 @@ mod tests {
         let out = p.update().clone();
         assert_eq!(out.forces_status, ForcesStatus::Optimal);
         assert_eq!(out.contact_forces.len(), 3);
-        let g = DMatrix::from_row_slice(6, 9, &out.grasp_matrix);
-        let w = g * DVector::from_vec(lambda);
+        assert_eq!(out.grasp_matrix.shape(), (6, 9));
+        let w = &out.grasp_matrix * DVector::from_vec(lambda);
         let ow = out.object_wrench.unwrap();
         for k in 0..6 {
             assert!((w[k] - ow[k]).abs() < 1e-12);
@@ -2130,12 +1984,10 @@ mod tests {
 
     fn check_forces(out: &GraspOutput, w: &[f64; 6]) {
         assert_eq!(out.forces_status, ForcesStatus::Optimal, "{}", out.message);
-        let g = DMatrix::from_row_slice(6, out.grasp_matrix_cols, &out.grasp_matrix);
-        let lambda = DVector::from_iterator(
-            out.grasp_matrix_cols,
-            out.contact_forces.iter().flatten().copied(),
-        );
-        let gl = &g * &lambda;
+        let g = &out.grasp_matrix;
+        let lambda =
+            DVector::from_iterator(g.ncols(), out.contact_forces.iter().flatten().copied());
+        let gl = g * &lambda;
         let ow = out.object_wrench.expect("object wrench");
         let scale = 1.0 + w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let mut margin = f64::INFINITY;
@@ -2157,8 +2009,8 @@ mod tests {
             let fn_ = f.dot(&n);
             let ft = (f - n * fn_).norm();
             assert!(fn_ >= 1.0 - 1e-6 && f.norm() <= 30.0 + 1e-6, "{f}");
-            assert!(ft <= c.friction * fn_ + 1e-9);
-            margin = margin.min(c.friction * fn_ - ft);
+            assert!(ft <= c.mu * fn_ + 1e-9);
+            margin = margin.min(c.mu * fn_ - ft);
         }
         assert!((margin - out.friction_margin).abs() < 1e-9);
     }
@@ -2170,7 +2022,7 @@ mod tests {
         let out = p.update().clone();
         assert_eq!(out.status, OutputStatus::Ok, "{}", out.message);
         check_forces(&out, &[0.0; 6]);
-        assert!(out.friction_margin > 0.0 && out.forces_age_s == 0.0);
+        assert!(out.friction_margin > 0.0 && out.forces_age == Some(Duration::ZERO));
         assert!(out.force_solve_time_us > 0.0);
         let w = [0.3, -0.2, -1.5, 0.01, 0.0, -0.005];
         p.set_external_wrench(w).unwrap();
@@ -2194,15 +2046,15 @@ mod tests {
         let mut p = paradigmatic_pipeline();
         p.set_contacts(&tripod()).unwrap();
         p.update();
-        let friction = [0.5; 3];
+        let mu = [0.5; 3];
         let mut stage = OptimizerStage::new();
         let grasp = p.grasp.as_mut().unwrap();
         let mut problem = ForceProblem {
             external_wrench: &[0.0; 6],
             contacts: &grasp.contacts,
-            friction: &friction,
-            force_min: 1.0,
-            force_max: 30.0,
+            mu: &mu,
+            fmin: 1.0,
+            fmax: 30.0,
             objective: ForceObjective::Margin,
             torsional_coefficient: 0.002,
             contact_set: 7,
@@ -2273,8 +2125,8 @@ mod tests {
             assert_eq!(stats.used, 20, "{stats:?}");
             for (a, b) in got.iter().zip(&want) {
                 assert_eq!(a.epsilon_evaluated, b.epsilon_evaluated);
-                assert_eq!(a.ferrari_canny.to_bits(), b.ferrari_canny.to_bits());
-                assert_eq!(a.ferrari_canny_age_s, b.ferrari_canny_age_s);
+                let bits = |o: &GraspOutput| o.ferrari_canny.map(|e| (e.epsilon.to_bits(), e.age));
+                assert_eq!(bits(a), bits(b));
                 assert_eq!(a.contact_forces, b.contact_forces);
                 assert_eq!(a.internal_forces_dim, b.internal_forces_dim);
                 assert_eq!(a.stiffness, b.stiffness);
@@ -2318,12 +2170,19 @@ mod tests {
         let t0 = Instant::now();
         let out = p.update_at(t0).clone();
         assert!(out.forces_solved && out.epsilon_evaluated);
-        assert!(out.ferrari_canny > 0.0 && out.ferrari_canny_age_s == 0.0);
+        let eps = out.ferrari_canny.expect("ε evaluated");
+        assert!(eps.epsilon > 0.0 && eps.age == Duration::ZERO);
         let out = p.update_at(t0 + Duration::from_millis(5)).clone();
         assert!(!out.forces_solved && !out.epsilon_evaluated);
         assert_eq!(out.forces_status, ForcesStatus::Optimal);
-        assert!((out.forces_age_s - 0.005).abs() < 1e-9);
-        assert!((out.ferrari_canny_age_s - 0.005).abs() < 1e-9);
+        assert_eq!(out.forces_age, Some(Duration::from_millis(5)));
+        assert_eq!(
+            out.ferrari_canny,
+            Some(FerrariCanny {
+                epsilon: eps.epsilon,
+                age: Duration::from_millis(5)
+            })
+        );
         assert!(out.object_wrench.is_none() && out.contact_forces.len() == 3);
         let out = p.update_at(t0 + Duration::from_millis(10)).clone();
         assert!(out.forces_solved && !out.epsilon_evaluated);
@@ -2332,10 +2191,9 @@ mod tests {
         p.set_contacts(&tripod()).unwrap();
         let out = p.update_at(t0 + Duration::from_millis(11)).clone();
         assert!(out.forces_solved && !out.epsilon_evaluated);
-        assert_eq!(out.ferrari_canny, 0.0);
-        assert_eq!(out.ferrari_canny_age_s, -1.0);
+        assert_eq!(out.ferrari_canny, None);
         let out = p.update_at(t0 + Duration::from_millis(100)).clone();
-        assert!(out.epsilon_evaluated && out.ferrari_canny > 0.0);
+        assert!(out.epsilon_evaluated && out.ferrari_canny.is_some_and(|e| e.epsilon > 0.0));
     }
 
     #[test]
@@ -2346,7 +2204,7 @@ mod tests {
             ..PipelineSettings::default()
         });
         let mut set = tripod();
-        set.contacts[2].friction = 0.8; // its own μ: the default does not reach it
+        set.contacts[2].mu = 0.8; // its own μ: the default does not reach it
         p.set_contacts(&set).unwrap();
         let t0 = Instant::now();
         let before = p.update_at(t0).clone();
@@ -2354,15 +2212,16 @@ mod tests {
         let id = p.grasp.as_ref().unwrap().id;
         // Within both rate limits, a friction change still solves and evaluates ε.
         let mut s = p.settings().clone();
-        s.friction = 1.0;
+        s.mu = 1.0;
         p.set_settings(s).unwrap();
         let out = p.update_at(t0 + Duration::from_millis(1)).clone();
         assert!(out.forces_solved && out.epsilon_evaluated);
-        let mu: Vec<f64> = out.contacts.iter().map(|c| c.friction).collect();
+        let mu: Vec<f64> = out.contacts.iter().map(|c| c.mu).collect();
         assert_eq!(mu, [1.0, 1.0, 0.8]);
         check_forces(&out, &[0.0; 6]);
         assert_ne!(out.friction_margin, before.friction_margin);
-        assert_ne!(out.ferrari_canny, before.ferrari_canny);
+        let epsilon = |o: &GraspOutput| o.ferrari_canny.expect("ε evaluated").epsilon;
+        assert_ne!(epsilon(&out), epsilon(&before));
         assert_ne!(p.grasp.as_ref().unwrap().id, id, "a new force problem");
         // The contact set, G and joint values are those of before.
         assert_eq!(out.grasp_matrix, before.grasp_matrix);
@@ -2374,11 +2233,11 @@ mod tests {
         // Refused settings change nothing.
         for bad in [
             PipelineSettings {
-                friction: -1.0,
+                mu: -1.0,
                 ..p.settings().clone()
             },
             PipelineSettings {
-                force_min: 40.0,
+                fmin: 40.0,
                 ..p.settings().clone()
             },
             PipelineSettings {
@@ -2392,7 +2251,7 @@ mod tests {
         }
         // Bounds and objective: a solve at once with the new problem.
         let mut s = p.settings().clone();
-        s.force_min = 3.0;
+        s.fmin = 3.0;
         s.objective = ForceObjective::MinNormal;
         p.set_settings(s).unwrap();
         let out = p.update_at(t0 + Duration::from_millis(3)).clone();
@@ -2431,12 +2290,11 @@ mod tests {
             // The analysis is complete; only the forces are missing, and say why.
             assert_eq!(out.status, OutputStatus::Ok);
             assert_eq!(out.forces_status, ForcesStatus::NumericalFailure);
-            assert_eq!(ForcesStatus::NumericalFailure.code(), 3);
             let why = if nan { "non-finite" } else { "MaxIterations" };
             assert!(out.message.contains(why), "{}", out.message);
             assert!(out.contact_forces.is_empty() && out.object_wrench.is_none());
             assert_eq!(out.friction_margin, 0.0);
-            assert_eq!(out.forces_age_s, -1.0);
+            assert_eq!(out.forces_age, None);
         }
     }
 }
