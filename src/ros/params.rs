@@ -483,7 +483,9 @@ pub fn node_options(
     smol::channel::Receiver<ParamChange>,
 ) {
     use std::sync::{Arc, Mutex};
-    let mut options = options;
+    // Undeclared names reach the validator, which refuses them with the reason (a
+    // renamed parameter names its new name) instead of ros2-client's generic one.
+    let mut options = options.allow_undeclared_parameters(true);
     for (name, value) in params.declared() {
         options = options.declare_parameter(name, value);
     }
