@@ -103,7 +103,7 @@ ferrari_canny:
   edges: 8
 
 topics:
-  joint_states: /joint_states           # in: sensor_msgs/JointState
+  joint_states: joint_states            # in: sensor_msgs/JointState
   contacts: grasp/contacts              # in: graspkit_msgs/HandContactArray
   external_wrench: grasp/external_wrench  # in: geometry_msgs/WrenchStamped (load on the object)
   state: grasp/state                    # out: graspkit_msgs/GraspState

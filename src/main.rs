@@ -43,14 +43,21 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let result = match Cli::parse().command {
+    // The ROS arguments (`--ros-args ... [--]`) are rcl's, not clap's.
+    let (own, ros_args, has_ros_args) = graspkit::ros::args::split(std::env::args_os().collect());
+    let command = Cli::parse_from(own).command;
+    if has_ros_args && !matches!(command, Command::Node(_)) {
+        eprintln!("graspkit: error: --ros-args: only `graspkit node` takes ROS arguments");
+        return ExitCode::from(2);
+    }
+    let result = match command {
         Command::Analyze(a) => cli::analyze::run(a),
         Command::Optimize(a) => cli::optimize::run(a),
         Command::Bench(a) => cli::bench::run(a),
         Command::Plan(a) => cli::plan::run(a),
         Command::Plot(a) => cli::plot::run(a),
         Command::MapSynergies(a) => cli::map_synergies::run(a),
-        Command::Node(a) => cli::node::run(a),
+        Command::Node(a) => cli::node::run(a, &ros_args),
         Command::Replay(a) => cli::replay::run(a),
     };
     match result {

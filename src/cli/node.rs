@@ -19,18 +19,33 @@ pub struct Args {
     record: Option<PathBuf>,
 }
 
-pub fn run(a: Args) -> anyhow::Result<()> {
+/// Runs the node; `ros_args` are the tokens of the command line's `--ros-args`
+/// sections (remapping, parameters, log level), applied to the config.
+pub fn run(a: Args, ros_args: &[String]) -> anyhow::Result<()> {
     let Args {
         config,
         node_name,
         networks,
         record,
     } = a;
+    use graspkit::ros::args::RosArgs;
     use graspkit::ros::config::NodeConfig;
-    let cfg = match &config {
+    let mut cfg = match &config {
         Some(path) => NodeConfig::from_path(path)?,
         None => NodeConfig::from_yaml(NodeConfig::DEFAULT_YAML, "built-in config/node.yaml")?,
     };
+    let ros = RosArgs::parse(ros_args)?;
+    let applied = ros.apply(&mut cfg, node_name.as_deref())?;
+    graspkit::ros::log::configure(
+        &cfg.node_name,
+        ros.level_of(&cfg.node_name),
+        ros.stdout_logs.unwrap_or(true),
+    );
+    for name in &applied.ignored {
+        graspkit::ros::log::warn(&format!(
+            "parameter {name}: not a parameter of this node (ignored)"
+        ));
+    }
     let config_source = Some(match &config {
         Some(p) => (
             p.display().to_string(),
@@ -43,7 +58,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     });
     let domain_id = super::domain_id_from_env()?;
     let options = graspkit::ros::RunOptions {
-        node_name,
+        node_name: None,
+        ros_args: applied.resolved,
+        rosout: ros.rosout_logs.unwrap_or(true),
         domain_id,
         networks,
         record,

@@ -286,6 +286,16 @@ pub fn recorded_config(path: &Path) -> RecordResult<Option<(NodeConfig, String)>
         }
     })?;
     cfg.base_dir = meta["graspkit"].get("config_dir").map(PathBuf::from);
+    if let Some(args) = meta["graspkit"].get("ros_args") {
+        let bad = |message: String| RecordError::Format {
+            path: path.display().to_string(),
+            message: format!("the recorded ROS arguments: {message}"),
+        };
+        let tokens: Vec<String> = serde_json::from_str(args).map_err(|e| bad(e.to_string()))?;
+        crate::ros::args::RosArgs::parse(&tokens)
+            .and_then(|a| a.apply(&mut cfg, None))
+            .map_err(|e| bad(e.to_string()))?;
+    }
     Ok(Some((cfg, text.clone())))
 }
 

@@ -10,8 +10,10 @@
 //! periodically. A rejected message gives a GraspState with status `INVALID_INPUT`,
 //! a count in the diagnostics and a rate-limited log line; the node keeps running.
 
+pub mod args;
 pub mod config;
 pub mod convert;
+pub mod log;
 pub mod markers;
 pub mod msgs;
 mod node;

@@ -55,6 +55,12 @@ pub struct RunOptions {
     pub record: Option<PathBuf>,
     /// The config text and where it came from, for the recording's metadata.
     pub config_source: Option<(String, String)>,
+    /// The ROS arguments applied to the config, without files
+    /// ([`crate::ros::args::Applied::resolved`]), for the recording's metadata:
+    /// replay applies them to the recorded config.
+    pub ros_args: Vec<String>,
+    /// Publish the log on `/rosout` (`--disable-rosout-logs` turns it off).
+    pub rosout: bool,
 }
 
 impl Default for RunOptions {
@@ -65,6 +71,8 @@ impl Default for RunOptions {
             networks: vec![IpAddr::from([127, 0, 0, 1])],
             record: None,
             config_source: None,
+            ros_args: Vec::new(),
+            rosout: true,
         }
     }
 }
@@ -252,6 +260,12 @@ impl NodeRecorder {
         // Replay applies the parameter events of this node only.
         let name = options.node_name.as_deref().unwrap_or(&config.node_name);
         meta.insert("node".into(), node_fqn(&config.namespace, name));
+        if !options.ros_args.is_empty() {
+            meta.insert(
+                "ros_args".into(),
+                serde_json::Value::from(options.ros_args.clone()).to_string(),
+            );
+        }
         recorder.metadata("graspkit", meta).map_err(e)?;
         let ns = &config.namespace;
         let t = &config.topics;
@@ -333,7 +347,7 @@ impl Outputs<'_> {
         if let Some(r) = self.recorder.as_deref_mut() {
             if let Some(ch) = r.inputs[input as usize] {
                 if let Err(e) = r.write(ch, clock, stamp, msg) {
-                    eprintln!("[graspkit] warning: {e}");
+                    crate::ros::log::warn(&e.to_string());
                 }
             }
         }
@@ -465,6 +479,10 @@ pub fn run_with_pipeline(
     check_pipeline(&pipeline, config)?;
     let context = dds_context(options.domain_id, &options.networks)?;
     let (mut node, param_rx) = create_node(&context, config, options)?;
+    crate::ros::log::attach_rosout(
+        options.rosout.then(|| node.logging_handle()),
+        &node.fully_qualified_name(),
+    );
     let (subscriptions, diag_topic) = Subscriptions::create(&mut node, config)?;
     let mut recorder = match &options.record {
         Some(path) => Some(NodeRecorder::create(path, config, options)?),
@@ -495,16 +513,17 @@ pub fn run_with_pipeline(
     h.core.run_update(Time::default(), &start, &mut h.outputs);
     smol::block_on(executor.run(app.run(config)));
 
-    eprintln!(
-        "[graspkit] shutting down ({} updates)",
+    crate::ros::log::info(&format!(
+        "shutting down ({} updates)",
         app.handler.core.stats.updates
-    );
+    ));
     node.stop_spinner();
     drop(app.handler.outputs);
     if let Some(r) = recorder {
         let n = r.finish().map_err(|e| NodeError::Record(e.to_string()))?;
-        eprintln!("[graspkit] recording closed ({n} messages)");
+        crate::ros::log::info(&format!("recording closed ({n} messages)"));
     }
+    crate::ros::log::attach_rosout(None, "");
     Ok(())
 }
 
@@ -513,9 +532,9 @@ pub fn run_with_pipeline(
 /// `forces.optimize` is on without a force stage.
 fn check_pipeline(pipeline: &Pipeline, config: &NodeConfig) -> Result<(), NodeError> {
     if config.forces.optimize && !pipeline.has_force_stage() {
-        eprintln!(
-            "[graspkit] note: forces.optimize is on but the pipeline has no force stage: \
-             GraspState.forces_status = FORCES_NOT_COMPUTED, grasp/object_wrench is not published"
+        crate::ros::log::info(
+            "forces.optimize is on but the pipeline has no force stage: \
+             GraspState.forces_status = FORCES_NOT_COMPUTED, grasp/object_wrench is not published",
         );
     }
     let Some(gz) = &config.gazebo else {
@@ -562,7 +581,7 @@ fn create_node(
     })?;
     let runtime = params::RuntimeParams::from_config(config)?;
     let (node_options, param_rx) =
-        params::node_options(NodeOptions::new().enable_rosout(true), runtime);
+        params::node_options(NodeOptions::new().enable_rosout(options.rosout), runtime);
     let node = context.new_node(name, node_options).map_err(ros_err)?;
     Ok((node, param_rx))
 }
@@ -653,8 +672,8 @@ fn stop_on_signal() -> Result<smol::channel::Receiver<()>, NodeError> {
 
 /// Prints the start-up line: node, domain, hand and recording.
 fn announce(node: &Node, core: &NodeCore, options: &RunOptions) {
-    eprintln!(
-        "[graspkit] node {} on domain {} ({} joints, hand `{}`){}",
+    crate::ros::log::info(&format!(
+        "node {} on domain {} ({} joints, hand `{}`){}",
         node.fully_qualified_name(),
         options.domain_id,
         core.pipeline().hand().nq,
@@ -663,7 +682,7 @@ fn announce(node: &Node, core: &NodeCore, options: &RunOptions) {
             .record
             .as_ref()
             .map_or(String::new(), |p| format!(", recording to {}", p.display()))
-    );
+    ));
 }
 
 /// An input message type of the node: its recording channel, its topic's name in
@@ -815,7 +834,7 @@ impl Handler<'_> {
                     .iter()
                     .map(|c| format!("{} = {:?}", c.name(), c.value()))
                     .collect();
-                eprintln!("[graspkit] parameters set: {}", list.join(", "));
+                crate::ros::log::info(&format!("parameters set: {}", list.join(", ")));
             }
             Err(e) => self
                 .core

@@ -361,6 +361,20 @@ impl RuntimeParams {
     /// with the other values as they are (a force bound that would cross the
     /// other).
     pub fn check(&self, name: &str, value: &ParameterValue) -> Result<ParamChange, String> {
+        let change = self.parse(name, value)?;
+        let mut next = self.clone();
+        next.apply(&change);
+        next.check_value(name)
+            .map_err(|(field, reason)| format!("{field}: {reason}"))?;
+        Ok(change)
+    }
+
+    /// `value` for parameter `name` as a typed change, checked for its name and
+    /// type only (not against its rule: [`RuntimeParams::check`] does both).
+    ///
+    /// # Errors
+    /// An unknown or renamed name, a wrong type.
+    pub fn parse(&self, name: &str, value: &ParameterValue) -> Result<ParamChange, String> {
         let d = || want_double(name, value);
         let change = match name {
             "max_rate_hz" => ParamChange::MaxRateHz(d()?),
@@ -417,11 +431,24 @@ impl RuntimeParams {
                 ));
             }
         };
-        let mut next = self.clone();
-        next.apply(&change);
-        next.check_value(name)
-            .map_err(|(field, reason)| format!("{field}: {reason}"))?;
         Ok(change)
+    }
+
+    /// Writes the values into the config they came from
+    /// ([`RuntimeParams::from_config`]).
+    pub fn write_to(&self, config: &mut NodeConfig) {
+        config.max_rate_hz = self.max_rate_hz;
+        config.mu = self.mu;
+        config.forces.optimize = self.forces_optimize;
+        config.forces.objective = self.forces_objective.as_str().to_string();
+        config.forces.fmin = self.forces_fmin;
+        config.forces.fmax = self.forces_fmax;
+        config.forces.torsional_coefficient = self.forces_torsional_coefficient;
+        config.forces.max_rate_hz = self.forces_max_rate_hz;
+        config.ferrari_canny.rate_hz = self.epsilon_rate_hz;
+        config.ferrari_canny.edges = self.epsilon_edges;
+        config.markers = self.markers;
+        config.diagnostics_period_s = self.diagnostics_period_s;
     }
 
     /// Records an accepted change; `false` when the value was already in force.

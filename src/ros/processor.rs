@@ -175,12 +175,12 @@ impl RateLimitedLog {
         match self.last.get_mut(kind) {
             Some((t, suppressed)) if now.duration_since(*t) < self.period => *suppressed += 1,
             Some((t, suppressed)) => {
-                eprintln!("[graspkit] warning: {message} ({suppressed} similar suppressed)");
+                crate::ros::log::warn(&format!("{message} ({suppressed} similar suppressed)"));
                 *t = now;
                 *suppressed = 0;
             }
             None => {
-                eprintln!("[graspkit] warning: {message}");
+                crate::ros::log::warn(message);
                 self.last.insert(kind.to_string(), (now, 0));
             }
         }

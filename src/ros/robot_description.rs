@@ -100,10 +100,10 @@ pub fn pipeline(config: &NodeConfig, options: &RunOptions) -> Result<Pipeline, N
             message: format!("{} must be > 0", rd.timeout_s),
         }));
     }
-    eprintln!(
-        "[graspkit] waiting for the hand's URDF on {} (up to {} s)",
+    crate::ros::log::info(&format!(
+        "waiting for the hand's URDF on {} (up to {} s)",
         rd.topic, rd.timeout_s
-    );
+    ));
     let urdf = fetch(
         &rd.topic,
         &config.namespace,

@@ -97,10 +97,12 @@ class NodeProcess:
 class Harness:
     """An rclpy node publishing the node's inputs and recording its outputs."""
 
-    def __init__(self):
-        self.node = Node(f"graspkit_test_{os.getpid()}_{time.monotonic_ns()}")
+    def __init__(self, namespace=None):
+        """In `namespace` (relative names move with it, as the node's do under
+        `-r __ns:=...`; joint states then relative too), else in the root."""
+        self.node = Node(f"graspkit_test_{os.getpid()}_{time.monotonic_ns()}", namespace=namespace or "")
         qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-        self.js_pub = self.node.create_publisher(JointState, "/joint_states", qos)
+        self.js_pub = self.node.create_publisher(JointState, "joint_states" if namespace else "/joint_states", qos)
         self.contacts_pub = self.node.create_publisher(HandContactArray, "grasp/contacts", qos)
         self.wrench_pub = self.node.create_publisher(WrenchStamped, "grasp/external_wrench", qos)
         self.states, self.diagnostics, self.markers, self.wrenches = [], [], [], []
