@@ -117,3 +117,42 @@ def test_ros_arguments_are_for_the_node_only():
     p = subprocess.run([os.environ["GRASPKIT_BIN"], "analyze", "config/scenarios/tripod.json",
                         "--ros-args", "-p", "mu:=0.8"], capture_output=True, text=True, timeout=30)
     assert p.returncode == 2 and "only `graspkit node`" in p.stderr, p.stderr
+
+
+def test_a_recording_keeps_the_arguments_and_replays_with_them(tmp_path):
+    from test_record import TIMING_FIELDS, as_ros_dict, assert_same, decoded, replay_json, strip_slots
+    params = tmp_path / "params.yaml"
+    params.write_text("/**/grasp:\n  ros__parameters:\n    forces:\n      fmax: 45.0\n")
+    rec = tmp_path / "rec.mcap"
+    node = NodeProcess(
+        relative_config(tmp_path),
+        extra=["--record", str(rec), "--ros-args", "-r", "__ns:=/robot1", "-r", "__node:=grasp",
+               "-p", "mu:=0.7", "--params-file", str(params)],
+    )
+    h = Harness(namespace="/robot1")
+    try:
+        h.wait_matched()
+        h.send_contacts(TRIPOD)
+        for k in range(5):
+            h.send_joints(JOINT_NAMES, [0.05 * k] * len(JOINT_NAMES))
+    finally:
+        h.destroy()
+        assert node.stop() == 0, node.output()
+    recorded = [(t, m) for t, _, _, _, m in decoded(rec)]
+    topics = {t for t, _ in recorded}
+    assert "/robot1/joint_states" in topics and "/robot1/grasp/state" in topics, topics
+    # Replay with the recorded config: the arguments are applied again.
+    out = tmp_path / "replay.mcap"
+    summary = replay_json(rec, "--out", out)
+    assert summary["inputs"]["/robot1/joint_states"] >= 5, summary
+    node_states = [strip_slots(as_ros_dict(m)) for t, m in recorded if t == "/robot1/grasp/state"]
+    replayed = [strip_slots(as_ros_dict(m)) for t, _, _, _, m in decoded(out) if t == "/robot1/grasp/state"]
+    by_stamp = {(s["header"]["stamp"]["sec"], s["header"]["stamp"]["nanosec"]): s for s in replayed}
+    compared = 0
+    for s in node_states:
+        key = (s["header"]["stamp"]["sec"], s["header"]["stamp"]["nanosec"])
+        if key in by_stamp and s["contacts"]:
+            assert [c["friction"] for c in s["contacts"]] == [0.7] * 3
+            assert_same(s, by_stamp[key], skip=TIMING_FIELDS)
+            compared += 1
+    assert compared >= 5
