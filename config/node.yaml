@@ -126,3 +126,6 @@ markers: false
 max_rate_hz: 0
 # Period of /diagnostics, s.
 diagnostics_period_s: 1.0
+# /diagnostics is WARN until the first joint state arrives (after this long: "none
+# received"), and STALE when none has arrived for this long since the last one, s.
+joint_state_timeout_s: 1.0

@@ -48,6 +48,10 @@ pub struct ContactConfig {
     _friction: Option<()>,
 }
 
+fn default_joint_state_timeout() -> f64 {
+    1.0
+}
+
 /// Refuses a renamed key, naming the new one (serde adds the line and column).
 macro_rules! renamed_key {
     ($fn:ident, $old:literal, $new:literal) => {
@@ -283,6 +287,10 @@ pub struct NodeConfig {
     pub max_rate_hz: f64,
     /// Period of `/diagnostics`, s.
     pub diagnostics_period_s: f64,
+    /// `/diagnostics` says WARN when no joint state has arrived this long after
+    /// start, STALE when none has arrived for this long since the last one, s.
+    #[serde(default = "default_joint_state_timeout")]
+    pub joint_state_timeout_s: f64,
     /// The URDF source when `hand` is `robot_description`; absent: topic
     /// `/robot_description`, 10 s, palm = root link, fingers found.
     #[serde(default)]
@@ -515,6 +523,13 @@ impl NodeConfig {
     /// A value that breaks its rule (a rate, a force bound, a period, a QoS
     /// depth), naming the key.
     pub fn validate(&self) -> InputResult<()> {
+        let t = self.joint_state_timeout_s;
+        if !(t.is_finite() && (0.01..=3600.0).contains(&t)) {
+            return Err(invalid(
+                "joint_state_timeout_s",
+                format!("{t} must be between 0.01 and 3600 s"),
+            ));
+        }
         for (name, q) in [
             ("qos.joint_states", self.qos.joint_states),
             ("qos.contacts", self.qos.contacts),
@@ -738,6 +753,11 @@ mod tests {
                 "diagnostics_period_s: 1.0",
                 "diagnostics_period_s: 0",
                 "diagnostics_period_s: 0 must be between 0.01 and 3600 s",
+            ),
+            (
+                "joint_state_timeout_s: 1.0",
+                "joint_state_timeout_s: -1",
+                "joint_state_timeout_s: -1 must be between 0.01 and 3600 s",
             ),
         ] {
             let text = NodeConfig::DEFAULT_YAML.replacen(from, to, 1);

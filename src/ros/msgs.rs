@@ -151,6 +151,8 @@ impl DiagnosticStatus {
     pub const WARN: u8 = 1;
     /// Level ERROR.
     pub const ERROR: u8 = 2;
+    /// Level STALE.
+    pub const STALE: u8 = 3;
 }
 
 /// `diagnostic_msgs/msg/DiagnosticArray`.

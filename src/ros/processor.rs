@@ -157,7 +157,20 @@ pub struct Stats {
     pub markers_published: u64,
     /// Run-time parameter changes applied.
     pub parameter_changes: u64,
+    /// When the last joint state arrived.
+    pub last_joint_state: Option<Instant>,
+    // input messages and rejections since the last diagnostics message, and how
+    // many diagnostics windows in a row rejected most of their inputs
+    pub window_received: u64,
+    pub window_rejected: u64,
+    pub rejecting_windows: u32,
+    /// The last rejection's message.
+    pub last_rejection: String,
 }
+
+/// Diagnostics windows in a row that rejected at least half their input messages
+/// before `/diagnostics` says ERROR.
+pub const SUSTAINED_REJECTION_WINDOWS: u32 = 2;
 
 /// At most one log line per kind per period, with a count of the suppressed ones.
 struct RateLimitedLog {
@@ -206,11 +219,17 @@ pub struct NodeCore {
     markers: bool,
     /// Force arrows in the last marker message.
     force_arrows: usize,
+    /// When the core started (diagnostics: no joint state yet).
+    started: Instant,
+    joint_state_timeout: StdDuration,
+    joint_states_topic: String,
+    hand_name: String,
 }
 
 impl NodeCore {
     /// A core around `pipeline` (built from `config`), starting at `clock`.
     pub fn new(pipeline: Pipeline, config: &NodeConfig, node_name: String, clock: &Clock) -> Self {
+        let hand_name = pipeline.hand().name.clone();
         NodeCore {
             pipeline,
             frame_id: config.frame_id.clone(),
@@ -232,6 +251,13 @@ impl NodeCore {
             optimize_forces: config.forces.optimize,
             markers: config.markers,
             force_arrows: 0,
+            started: clock.instant,
+            joint_state_timeout: StdDuration::from_secs_f64(config.joint_state_timeout_s),
+            joint_states_topic: crate::ros::resolve_topic(
+                &config.topics.joint_states,
+                &config.namespace,
+            ),
+            hand_name,
         }
     }
 
@@ -410,6 +436,8 @@ impl NodeCore {
             .rejected_by_reason
             .entry(r.reason.name())
             .or_default() += 1;
+        self.stats.window_rejected += 1;
+        self.stats.last_rejection = format!("{}: {}", input.name(), r.message);
         self.log.log(
             &format!("{}:{}", input.name(), r.reason.name()),
             &format!("rejected {} message: {}", input.name(), r.message),
@@ -422,6 +450,8 @@ impl NodeCore {
     /// A `sensor_msgs/JointState`.
     pub fn on_joint_state(&mut self, msg: &JointState, clock: &Clock, sink: &mut dyn OutputSink) {
         *self.stats.received.entry("joint_states").or_default() += 1;
+        self.stats.window_received += 1;
+        self.stats.last_joint_state = Some(clock.instant);
         match self.pipeline.set_joint_positions(&msg.name, &msg.position) {
             Ok(effect) => {
                 self.stats.unknown_joint_names += effect.unknown as u64;
@@ -439,6 +469,7 @@ impl NodeCore {
         sink: &mut dyn OutputSink,
     ) {
         *self.stats.received.entry("contacts").or_default() += 1;
+        self.stats.window_received += 1;
         let result = contact_set(msg).and_then(|set| self.pipeline.set_contacts(&set));
         match result {
             // A contact change is analysed at once, whatever the rate limit.
@@ -450,6 +481,7 @@ impl NodeCore {
     /// A `ros_gz_interfaces/Contacts` (ignored without a `gazebo` config).
     pub fn on_gz_contacts(&mut self, msg: &GzContacts, clock: &Clock, sink: &mut dyn OutputSink) {
         *self.stats.received.entry("gz_contacts").or_default() += 1;
+        self.stats.window_received += 1;
         let Some(gz) = &self.gazebo else { return };
         let kind = gz.contact_type;
         let friction = gz.mu;
@@ -467,6 +499,7 @@ impl NodeCore {
     /// A `geometry_msgs/WrenchStamped` external load.
     pub fn on_wrench(&mut self, msg: &WrenchStamped, clock: &Clock, sink: &mut dyn OutputSink) {
         *self.stats.received.entry("external_wrench").or_default() += 1;
+        self.stats.window_received += 1;
         let (f, t) = (msg.wrench.force, msg.wrench.torque);
         match self
             .pipeline
@@ -542,10 +575,44 @@ impl NodeCore {
         };
         let n = s.window_updates.max(1) as f64;
         let out = self.pipeline.output();
-        let level = match (out.status, out.forces_status) {
+        let analysis_level = match (out.status, out.forces_status) {
             (OutputStatus::Ok, ForcesStatus::NumericalFailure) => DiagnosticStatus::WARN,
             (OutputStatus::Ok, _) => DiagnosticStatus::OK,
             _ => DiagnosticStatus::WARN,
+        };
+        if s.window_received > 0 && 2 * s.window_rejected >= s.window_received {
+            s.rejecting_windows += 1;
+        } else {
+            s.rejecting_windows = 0;
+        }
+        let topic = &self.joint_states_topic;
+        let timeout = self.joint_state_timeout.as_secs_f64();
+        let (level, message) = if s.rejecting_windows >= SUSTAINED_REJECTION_WINDOWS {
+            (
+                DiagnosticStatus::ERROR,
+                format!(
+                    "{} of {} input messages rejected in the last {elapsed:.1} s, for {} periods in a row; last: {}",
+                    s.window_rejected, s.window_received, s.rejecting_windows, s.last_rejection
+                ),
+            )
+        } else if let Some(t) = s.last_joint_state {
+            let since = now.duration_since(t).as_secs_f64();
+            if since > timeout {
+                (
+                    DiagnosticStatus::STALE,
+                    format!("no joint state on {topic} for {since:.1} s (joint_state_timeout_s {timeout} s): the analysis is of the last posture received"),
+                )
+            } else {
+                (analysis_level, String::new())
+            }
+        } else {
+            let since = now.duration_since(self.started).as_secs_f64();
+            let message = if since > timeout {
+                format!("no joint state received on {topic} in {since:.1} s since start")
+            } else {
+                format!("waiting for the first joint state on {topic}")
+            };
+            (DiagnosticStatus::WARN, message)
         };
         let kv = |k: &str, v: String| KeyValue {
             key: k.into(),
@@ -643,6 +710,8 @@ impl NodeCore {
         s.window_solve_sum = 0.0;
         s.window_solve_max = 0.0;
         s.window_epsilon_max = 0.0;
+        s.window_received = 0;
+        s.window_rejected = 0;
         s.window_start = Some(now);
         DiagnosticArray {
             header: Header {
@@ -651,13 +720,16 @@ impl NodeCore {
             },
             status: vec![DiagnosticStatus {
                 level,
-                name: format!("{}: grasp analysis", self.node_name),
-                message: if out.message.is_empty() {
+                // diagnostic_updater's name: the node's name without the leading slash.
+                name: format!("{}: grasp analysis", self.node_name.trim_start_matches('/')),
+                message: if !message.is_empty() {
+                    message
+                } else if out.message.is_empty() {
                     format!("{:?}", out.status)
                 } else {
                     out.message.clone()
                 },
-                hardware_id: String::new(),
+                hardware_id: self.hand_name.clone(),
                 values,
             }],
         }

@@ -471,7 +471,7 @@ def test_rate_limit_coalesces_and_node_name_override(tmp_path, tripod_reference)
         assert len(burst) <= 5, [s.header.stamp.sec for s in burst]
         assert burst[-1].joint_positions[j] == pytest.approx(0.29, abs=1e-15)
         status, d = h.wait_diagnostics(lambda d: int(d["coalesced_updates"]) >= 1, "coalesced_updates >= 1")
-        assert status.name == "/hand_analyser: grasp analysis"
+        assert status.name == "hand_analyser: grasp analysis"
     finally:
         if h:
             h.destroy()
