@@ -99,3 +99,6 @@ markers: true
 max_rate_hz: 0
 # Period of /diagnostics, s.
 diagnostics_period_s: 0.2
+# Long, so that a loaded machine does not turn the diagnostics STALE between inputs
+# (tests/ros/test_diagnostics.py sets a short one).
+joint_state_timeout_s: 30.0

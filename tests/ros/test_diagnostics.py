@@ -36,7 +36,9 @@ def wait_level(h, want, what, publish=None, timeout=10.0):
 
 def test_diagnostics_levels(tmp_path):
     config = tmp_path / "node.yaml"
-    config.write_text(CONFIG.read_text() + "\njoint_state_timeout_s: 0.5\n")
+    text = CONFIG.read_text().replace("joint_state_timeout_s: 30.0", "joint_state_timeout_s: 0.5")
+    assert "joint_state_timeout_s: 0.5" in text
+    config.write_text(text)
     node = NodeProcess(config)
     h = Harness()
     try:
