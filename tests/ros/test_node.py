@@ -363,7 +363,11 @@ def test_diagnostics_and_markers(harness, tripod_reference):
     s = tripod_state(harness, tripod_reference)
     for _ in range(20):
         s = harness.send_joints(JOINT_NAMES, tripod_reference["q"])
-    status, d = harness.wait_diagnostics(lambda d: int(d["updates"]) >= 22, "updates >= 22 in /diagnostics")
+    # Counters of one diagnostics message: an input re-sent by `exchange` may add
+    # updates before the last joint state is counted, so wait for both.
+    status, d = harness.wait_diagnostics(
+        lambda d: int(d["updates"]) >= 22 and int(d["received_joint_states"]) >= 21,
+        "updates >= 22 and received_joint_states >= 21 in /diagnostics")
     assert status.name.endswith("grasp analysis")
     assert status.level in (0, b"\x00"), status.message  # `byte` is bytes in rclpy
     for key in ["update_rate_hz", "compute_time_us_mean", "compute_time_us_max", "updates",
