@@ -1,9 +1,15 @@
 # Configuration of `graspkit node` (the default; `graspkit node --config FILE`).
+# Every key is optional in a config file: an absent key (or an absent key of a block
+# that is given, e.g. `forces: {fmax: 50}`) has its value here. `synergies`,
+# `posture` and `contacts` below are the paradigmatic hand's: with another `hand`,
+# absent ones mean full actuation, zero posture and no contact set until a
+# HandContactArray arrives. Unknown keys are refused with their line.
 # Every quantity is SI (REP-103): metres, radians, newtons, N/m, N·m/rad.
 # Built-in SynGrasp hands are in millimetres and are converted to metres at load.
-# The rates, mu, force settings, ferrari_canny, markers and diagnostics_period_s
-# are also ROS 2 parameters of the node (`ros2 param set /graspkit mu 0.8`): the
-# values here are their start values (README, "Parameters").
+# The rates, mu, force settings, ferrari_canny, markers, markers_rate_hz,
+# max_contacts and diagnostics_period_s are also ROS 2 parameters of the node
+# (`ros2 param set /graspkit mu 0.8`): the values here are their start values
+# (docs/node.md, "Parameters").
 
 # ROS node name and namespace (the command line's --node-name overrides node_name).
 # The DDS domain is ROS_DOMAIN_ID (default 0); DDS traffic stays on loopback unless
@@ -31,11 +37,11 @@ hand: paradigmatic
 # Synergies: `santello: N` (the first N Santello synergies, paradigmatic hand only),
 # `matrix: [[...], ...]` (one row per joint), `file: PATH` (a synergy file such as
 # `graspkit map-synergies --out` writes, relative to this file), or absent for full
-# actuation (S = I).
+# actuation (S = I; `synergies: null` with the paradigmatic hand).
 synergies:
   santello: 4
 # Reference posture q0 (rad, model joint order) and the initial joint values until the
-# first joint state: a list, or `santello_mean`. Absent: zeros.
+# first joint state: a list, or `santello_mean`. Absent (other hands) or null: zeros.
 posture: santello_mean
 
 # sensor_msgs/JointState name -> model joint name. A name not listed here is matched
@@ -121,6 +127,13 @@ qos:
 # Publish visualization_msgs/MarkerArray (links, contact points, normals, friction cones,
 # force arrows, object centre, stiffness ellipsoid).
 markers: false
+# Most MarkerArrays per second: the latest GraspState's markers, at most this often;
+# the last update's markers are always published (at most 1/markers_rate_hz late).
+# 0: markers with every GraspState.
+markers_rate_hz: 30
+# Most contacts of a contact set (HandContactArray, Gazebo report, `contacts` above):
+# a larger set is refused with INVALID_INPUT (the analysis grows with the contacts).
+max_contacts: 64
 # Most analysis updates per second; inputs arriving faster are coalesced (the latest
 # values are analysed at the next slot). 0: one update per input message.
 max_rate_hz: 0

@@ -869,12 +869,9 @@ impl<'a, 't> Replay<'a, 't> {
             self.start_core(m.log_time);
         }
         let clock = Clock::recorded(self.base, self.base_ns, m.log_time);
-        // A coalesced update whose slot has passed runs first, at its slot.
-        if let Some(due) = self.core.as_ref().and_then(NodeCore::pending_due) {
-            if due <= clock.instant {
-                self.run_pending(due);
-            }
-        }
+        // A coalesced update or held-back markers whose slot has passed run first,
+        // at their slots.
+        self.run_due(Some(clock.instant));
         if self.pacing.paced() {
             // Recorded timing, scaled.
             self.pacing.wait(m.log_time);
@@ -918,17 +915,35 @@ impl<'a, 't> Replay<'a, 't> {
         self.core = Some(core);
     }
 
-    /// Runs the core's coalesced update due at `due`, at its slot (paced to it).
-    fn run_pending(&mut self, due: Instant) {
-        let Some(core) = self.core.as_mut() else {
-            return;
-        };
-        let at = Clock {
-            instant: due,
-            time_ns: self.base_ns + due.duration_since(self.base).as_nanos() as u64,
-        };
-        self.pacing.wait(at.time_ns);
-        core.run_pending(&at, &mut tee(&mut self.sink, &mut self.tap));
+    /// Runs, in time order and each at its slot (paced to it), the core's
+    /// coalesced update and its held-back markers that are due by `until` (`None`:
+    /// all of them, at the end of the input), as the node's timers do.
+    fn run_due(&mut self, until: Option<Instant>) {
+        loop {
+            let Some(core) = self.core.as_mut() else {
+                return;
+            };
+            let by = |due: Option<Instant>| due.filter(|d| until.is_none_or(|u| *d <= u));
+            let update = by(core.pending_due());
+            let markers = by(core.markers_due());
+            let (due, is_update) = match (update, markers) {
+                (Some(u), Some(m)) if m < u => (m, false),
+                (Some(u), _) => (u, true),
+                (None, Some(m)) => (m, false),
+                (None, None) => return,
+            };
+            let at = Clock {
+                instant: due,
+                time_ns: self.base_ns + due.duration_since(self.base).as_nanos() as u64,
+            };
+            self.pacing.wait(at.time_ns);
+            let sink = &mut tee(&mut self.sink, &mut self.tap);
+            if is_update {
+                core.run_pending(&at, sink);
+            } else {
+                core.run_pending_markers(&at, sink);
+            }
+        }
     }
 
     /// Sends the core's diagnostics to the tap every period of recorded time, as the
@@ -980,7 +995,12 @@ impl<'a, 't> Replay<'a, 't> {
             }
             Err(e) => {
                 self.summary.undecodable += 1;
-                core.on_undecodable(topic, &e);
+                core.on_undecodable(
+                    T::SOURCE,
+                    &e,
+                    clock,
+                    &mut tee(&mut self.sink, &mut self.tap),
+                );
             }
         }
     }
@@ -1000,7 +1020,7 @@ impl<'a, 't> Replay<'a, 't> {
             }
             Err(e) => {
                 self.summary.undecodable += 1;
-                core.on_undecodable(topic, &e);
+                core.on_undecodable_other(topic, &e);
                 return;
             }
         };
@@ -1084,9 +1104,7 @@ impl<'a, 't> Replay<'a, 't> {
         (self.progress)(self.seen);
         self.summary.skipped += self.skipped_unread;
         self.summary.read = read;
-        if let Some(due) = self.core.as_ref().and_then(NodeCore::pending_due) {
-            self.run_pending(due);
-        }
+        self.run_due(None);
         if let Some(core) = self.core.take() {
             self.summary.stats = core.stats.clone();
             self.summary.prefetch = core.pipeline().prefetch_stats();

@@ -67,6 +67,10 @@ renamed_key!(friction_is_mu, "friction", "mu");
 renamed_key!(min_normal_is_fmin, "forces.min_normal", "forces.fmin");
 renamed_key!(max_is_fmax, "forces.max", "forces.fmax");
 
+fn default_gz_topic() -> String {
+    "grasp/gz_contacts".into()
+}
+
 fn default_contact_type() -> ContactType {
     ContactType::HardFinger
 }
@@ -86,7 +90,9 @@ pub struct LinkRef {
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct GazeboConfig {
-    /// Topic of the `ros_gz_interfaces/Contacts` messages.
+    /// Topic of the `ros_gz_interfaces/Contacts` messages; absent:
+    /// `grasp/gz_contacts`.
+    #[serde(default = "default_gz_topic")]
     pub topic: String,
     /// Contact model of every Gazebo contact.
     #[serde(default = "default_contact_type")]
@@ -98,6 +104,8 @@ pub struct GazeboConfig {
     _friction: Option<()>,
     /// Scoped collision name (e.g. `hand::index_distal::collision`) → hand link.
     /// Contacts whose collisions are all unknown (object on the table) are ignored.
+    /// The one required key of a `gazebo` block: without it no Gazebo contact
+    /// would ever be used.
     pub collisions: HashMap<String, LinkRef>,
 }
 
@@ -106,18 +114,17 @@ pub struct GazeboConfig {
 #[serde(deny_unknown_fields)]
 pub struct StiffnessConfig {
     /// Contact stiffness Kc, N/m (N·m/rad on moment rows): scalar or matrix.
+    #[serde(default = "d_stiffness_contact")]
     pub contact: StiffnessValue,
     /// Joint stiffness Kq, N·m/rad.
+    #[serde(default = "d_stiffness_joint")]
     pub joint: StiffnessValue,
     /// Synergy stiffness Kz.
+    #[serde(default = "d_stiffness_synergy")]
     pub synergy: StiffnessValue,
     /// Wrist stiffness Kw (6 × 6).
-    #[serde(default = "unit_stiffness")]
+    #[serde(default = "d_stiffness_wrist")]
     pub wrist: StiffnessValue,
-}
-
-fn unit_stiffness() -> StiffnessValue {
-    StiffnessValue::Scalar(1.0)
 }
 
 /// The force stage ([`crate::forces`], a clarabel SOCP).
@@ -125,12 +132,16 @@ fn unit_stiffness() -> StiffnessValue {
 #[serde(deny_unknown_fields)]
 pub struct ForcesConfig {
     /// Optimise contact forces (off: GraspState says FORCES_NOT_COMPUTED).
+    #[serde(default = "d_forces_optimize")]
     pub optimize: bool,
     /// `margin`, `min_normal` or `min_torque` ([`ForceObjective`]).
+    #[serde(default = "d_forces_objective")]
     pub objective: String,
     /// Minimum normal force per contact, N.
+    #[serde(default = "d_forces_fmin")]
     pub fmin: f64,
     /// Maximum force per contact, N.
+    #[serde(default = "d_forces_fmax")]
     pub fmax: f64,
     #[serde(
         default,
@@ -141,15 +152,11 @@ pub struct ForcesConfig {
     #[serde(default, rename = "max", deserialize_with = "max_is_fmax")]
     _max: Option<()>,
     /// Torsional coefficient e of soft-finger contacts, m (‖(λₜ, m/e)‖ ≤ μλₙ).
-    #[serde(default = "default_torsional")]
+    #[serde(default = "d_forces_torsional_coefficient")]
     pub torsional_coefficient: f64,
     /// Most force solves per second; 0: one per update.
-    #[serde(default)]
+    #[serde(default = "d_forces_max_rate_hz")]
     pub max_rate_hz: f64,
-}
-
-fn default_torsional() -> f64 {
-    0.002
 }
 
 /// The Ferrari–Canny ε of GraspState (a nearest-facet search of the wrench-space
@@ -158,23 +165,11 @@ fn default_torsional() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct EpsilonConfig {
     /// Most evaluations per second; 0: never (GraspState.ferrari_canny stays 0).
+    #[serde(default = "d_epsilon_rate_hz")]
     pub rate_hz: f64,
     /// Friction-cone edges of the linearisation (≥ 3).
-    #[serde(default = "default_edges")]
+    #[serde(default = "d_epsilon_edges")]
     pub edges: usize,
-}
-
-fn default_edges() -> usize {
-    8
-}
-
-impl Default for EpsilonConfig {
-    fn default() -> Self {
-        EpsilonConfig {
-            rate_hz: 10.0,
-            edges: 8,
-        }
-    }
 }
 
 /// Topic names (relative names resolve in the node's namespace).
@@ -182,18 +177,25 @@ impl Default for EpsilonConfig {
 #[serde(deny_unknown_fields)]
 pub struct TopicsConfig {
     /// `sensor_msgs/JointState` in.
+    #[serde(default = "d_topics_joint_states")]
     pub joint_states: String,
     /// `graspkit_msgs/HandContactArray` in.
+    #[serde(default = "d_topics_contacts")]
     pub contacts: String,
     /// `geometry_msgs/WrenchStamped` in: the external load on the object.
+    #[serde(default = "d_topics_external_wrench")]
     pub external_wrench: String,
     /// `graspkit_msgs/GraspState` out.
+    #[serde(default = "d_topics_state")]
     pub state: String,
     /// `geometry_msgs/WrenchStamped` out: net contact wrench G·λ.
+    #[serde(default = "d_topics_object_wrench")]
     pub object_wrench: String,
     /// `visualization_msgs/MarkerArray` out.
+    #[serde(default = "d_topics_markers")]
     pub markers: String,
     /// `diagnostic_msgs/DiagnosticArray` out.
+    #[serde(default = "d_topics_diagnostics")]
     pub diagnostics: String,
 }
 
@@ -217,9 +219,10 @@ pub struct QosConfig {
     pub depth: i32,
 }
 
-/// QoS of the inputs and outputs.
+/// QoS of the inputs and outputs. Each key of each entry is optional, defaulting
+/// to that entry's value in the built-in default.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
-#[serde(deny_unknown_fields)]
+#[serde(from = "QosSetFile")]
 pub struct QosSet {
     /// `/joint_states` subscription.
     pub joint_states: QosConfig,
@@ -229,59 +232,130 @@ pub struct QosSet {
     pub outputs: QosConfig,
 }
 
-/// The whole node configuration.
+/// One entry of `qos:` as written (every key optional).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct QosFile {
+    reliability: Option<Reliability>,
+    depth: Option<i32>,
+}
+
+/// `qos:` as written (every entry optional).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct QosSetFile {
+    #[serde(default)]
+    joint_states: Option<QosFile>,
+    #[serde(default)]
+    contacts: Option<QosFile>,
+    #[serde(default)]
+    outputs: Option<QosFile>,
+}
+
+impl From<QosSetFile> for QosSet {
+    fn from(f: QosSetFile) -> Self {
+        fn fill(given: Option<QosFile>, key: &str, get: fn(&QosSet) -> QosConfig) -> QosConfig {
+            let given = given.unwrap_or(QosFile {
+                reliability: None,
+                depth: None,
+            });
+            QosConfig {
+                reliability: given
+                    .reliability
+                    .unwrap_or_else(|| from_builtin(key, |c| get(&c.qos).reliability)),
+                depth: given
+                    .depth
+                    .unwrap_or_else(|| from_builtin(key, |c| get(&c.qos).depth)),
+            }
+        }
+        QosSet {
+            joint_states: fill(f.joint_states, "qos.joint_states", |q| q.joint_states),
+            contacts: fill(f.contacts, "qos.contacts", |q| q.contacts),
+            outputs: fill(f.outputs, "qos.outputs", |q| q.outputs),
+        }
+    }
+}
+
+/// The whole node configuration. Every key is optional: an absent key has its
+/// value in the built-in default ([`NodeConfig::DEFAULT_YAML`], `config/node.yaml`),
+/// and so has an absent key of a block that is given (`forces: {fmax: 50}` keeps
+/// the other force settings). The default `synergies`, `posture` and `contacts` are
+/// the default hand's (Santello synergies and mean posture, fingertip contacts of
+/// the paradigmatic hand): with another `hand`, an absent `synergies` is full
+/// actuation, an absent `posture` zeros and an absent `contacts` no contact set
+/// until a contacts message arrives ([`NodeConfig::from_yaml`]).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct NodeConfig {
     /// Node name (the command line may override it).
+    #[serde(default = "d_node_name")]
     pub node_name: String,
     /// Node namespace.
+    #[serde(default = "d_namespace")]
     pub namespace: String,
     /// `frame_id` of the published messages (the hand frame).
+    #[serde(default = "d_frame_id")]
     pub frame_id: String,
     /// Built-in hand name, or a hand file path (relative to the config file).
+    #[serde(default = "d_hand")]
     pub hand: String,
-    /// Synergies (`santello: N`, `matrix: rows` or `file: PATH`); absent: full
-    /// actuation.
-    #[serde(default)]
+    /// Synergies (`santello: N`, `matrix: rows` or `file: PATH`); `None` (`null`
+    /// in the file): full actuation.
+    #[serde(default = "d_synergies")]
     pub synergies: Option<SynergySpec>,
     /// Reference posture q0 and the initial joint values: a list (rad) or
-    /// `santello_mean`; absent: all zeros.
-    #[serde(default)]
+    /// `santello_mean`; `None` (`null` in the file): all zeros.
+    #[serde(default = "d_posture")]
     pub posture: Option<JointValues>,
     /// Outside joint name → model joint name. Names not listed match model joint
     /// names directly.
-    #[serde(default)]
+    #[serde(default = "d_joint_map")]
     pub joint_map: HashMap<String, String>,
     /// Contact set in force until the first contacts message.
-    #[serde(default)]
+    #[serde(default = "d_contacts")]
     pub contacts: Vec<ContactConfig>,
     /// Object centre of the default contact set, m; absent: the contact centroid.
     #[serde(default)]
     pub object_center: Option<[f64; 3]>,
     /// Stiffness, SI.
+    #[serde(default = "d_stiffness")]
     pub stiffness: StiffnessConfig,
     /// Gazebo contacts input; absent: none.
     #[serde(default)]
     pub gazebo: Option<GazeboConfig>,
     /// Default friction coefficient μ of contacts without their own.
+    #[serde(default = "d_mu")]
     pub mu: f64,
     #[serde(default, rename = "friction", deserialize_with = "friction_is_mu")]
     _friction: Option<()>,
     /// Force optimisation.
+    #[serde(default = "d_forces")]
     pub forces: ForcesConfig,
-    /// Ferrari–Canny ε; absent: 10 Hz, 8 edges.
-    #[serde(default)]
+    /// Ferrari–Canny ε.
+    #[serde(default = "d_ferrari_canny")]
     pub ferrari_canny: EpsilonConfig,
     /// Topic names.
+    #[serde(default = "d_topics")]
     pub topics: TopicsConfig,
     /// QoS.
+    #[serde(default = "d_qos")]
     pub qos: QosSet,
     /// Publish `visualization_msgs/MarkerArray`.
+    #[serde(default = "d_markers")]
     pub markers: bool,
+    /// Most marker messages per second (the latest state's markers); 0: markers
+    /// with every GraspState.
+    #[serde(default = "d_markers_rate_hz")]
+    pub markers_rate_hz: f64,
+    /// Most contacts of a contact set (a `HandContactArray`, a Gazebo report, the
+    /// default `contacts`); a larger set is refused.
+    #[serde(default = "d_max_contacts")]
+    pub max_contacts: usize,
     /// Most updates per second; 0: one update per input message.
+    #[serde(default = "d_max_rate_hz")]
     pub max_rate_hz: f64,
     /// Period of `/diagnostics`, s.
+    #[serde(default = "d_diagnostics_period_s")]
     pub diagnostics_period_s: f64,
     /// The URDF source when `hand` is `robot_description`; absent: topic
     /// `/robot_description`, 10 s, palm = root link, fingers found.
@@ -290,6 +364,92 @@ pub struct NodeConfig {
     /// Directory of the config file, for relative paths.
     #[serde(skip)]
     pub base_dir: Option<PathBuf>,
+}
+
+thread_local! {
+    /// Whether this thread is reading the built-in default ([`NodeConfig::builtin`]),
+    /// which must give every key the defaults are taken from.
+    static READING_BUILTIN: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// The value of `key` in the built-in default, by `get`.
+///
+/// # Panics
+/// When `config/node.yaml` itself lacks `key` (built-in data, not user input: the
+/// unit test `the_builtin_default_gives_every_key` reads it).
+fn from_builtin<T>(key: &str, get: impl FnOnce(&NodeConfig) -> T) -> T {
+    if READING_BUILTIN.with(std::cell::Cell::get) {
+        panic!("config/node.yaml (built in) has no `{key}`: it must give every defaulted key");
+    }
+    get(NodeConfig::builtin())
+}
+
+/// Default functions of the config keys: each returns the key's value in the
+/// built-in default.
+macro_rules! builtin_defaults {
+    ($($fn:ident: $t:ty = $($field:ident).+;)*) => {
+        $(
+            fn $fn() -> $t {
+                from_builtin(stringify!($($field).+), |c| c.$($field).+.clone())
+            }
+        )*
+    };
+}
+
+builtin_defaults! {
+    d_node_name: String = node_name;
+    d_namespace: String = namespace;
+    d_frame_id: String = frame_id;
+    d_hand: String = hand;
+    d_synergies: Option<SynergySpec> = synergies;
+    d_posture: Option<JointValues> = posture;
+    d_joint_map: HashMap<String, String> = joint_map;
+    d_contacts: Vec<ContactConfig> = contacts;
+    d_stiffness: StiffnessConfig = stiffness;
+    d_stiffness_contact: StiffnessValue = stiffness.contact;
+    d_stiffness_joint: StiffnessValue = stiffness.joint;
+    d_stiffness_synergy: StiffnessValue = stiffness.synergy;
+    d_stiffness_wrist: StiffnessValue = stiffness.wrist;
+    d_mu: f64 = mu;
+    d_forces: ForcesConfig = forces;
+    d_forces_optimize: bool = forces.optimize;
+    d_forces_objective: String = forces.objective;
+    d_forces_fmin: f64 = forces.fmin;
+    d_forces_fmax: f64 = forces.fmax;
+    d_forces_torsional_coefficient: f64 = forces.torsional_coefficient;
+    d_forces_max_rate_hz: f64 = forces.max_rate_hz;
+    d_ferrari_canny: EpsilonConfig = ferrari_canny;
+    d_epsilon_rate_hz: f64 = ferrari_canny.rate_hz;
+    d_epsilon_edges: usize = ferrari_canny.edges;
+    d_topics: TopicsConfig = topics;
+    d_topics_joint_states: String = topics.joint_states;
+    d_topics_contacts: String = topics.contacts;
+    d_topics_external_wrench: String = topics.external_wrench;
+    d_topics_state: String = topics.state;
+    d_topics_object_wrench: String = topics.object_wrench;
+    d_topics_markers: String = topics.markers;
+    d_topics_diagnostics: String = topics.diagnostics;
+    d_qos: QosSet = qos;
+    d_markers: bool = markers;
+    d_markers_rate_hz: f64 = markers_rate_hz;
+    d_max_contacts: usize = max_contacts;
+    d_max_rate_hz: f64 = max_rate_hz;
+    d_diagnostics_period_s: f64 = diagnostics_period_s;
+}
+
+/// Which of the hand-specific keys a config file gives (any value, `null` too).
+#[derive(Deserialize)]
+struct HandSpecificKeys {
+    #[serde(default, deserialize_with = "given")]
+    synergies: bool,
+    #[serde(default, deserialize_with = "given")]
+    posture: bool,
+    #[serde(default, deserialize_with = "given")]
+    contacts: bool,
+}
+
+fn given<'de, D: Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+    serde::de::IgnoredAny::deserialize(d).map(|_| true)
 }
 
 /// The hand from a URDF string on a topic (`hand: robot_description`), as
@@ -332,6 +492,14 @@ fn default_robot_description_topic() -> String {
 
 fn default_robot_description_timeout() -> f64 {
     10.0
+}
+
+/// Whether `text` holds no YAML node (empty, blank or comments only).
+fn is_empty_yaml(text: &str) -> bool {
+    text.lines().all(|l| {
+        let l = l.trim();
+        l.is_empty() || l.starts_with('#') || l == "---" || l == "..."
+    })
 }
 
 /// The `hand` value that selects the `robot_description` topic as hand source.
@@ -398,10 +566,55 @@ impl NodeConfig {
     ///
     /// # Errors
     /// [`InputError::Parse`] with line and column.
+    ///
+    /// Every key is optional ([`NodeConfig`]): an absent key has the built-in
+    /// default's value, except that with a `hand` other than the default's an absent
+    /// `synergies` is full actuation, an absent `posture` zeros and an absent
+    /// `contacts` an empty set (the defaults are the default hand's). An empty file
+    /// is the built-in default.
     pub fn from_yaml(text: &str, what: &str) -> InputResult<Self> {
-        serde_saphyr::from_str(text).map_err(|e| InputError::Parse {
+        let parse_error = |e: serde_saphyr::Error| InputError::Parse {
             what: what.to_string(),
             message: e.to_string(),
+        };
+        if is_empty_yaml(text) {
+            return Ok(Self::builtin().clone());
+        }
+        let mut c: NodeConfig = serde_saphyr::from_str(text).map_err(parse_error)?;
+        if c.hand != Self::builtin().hand {
+            let keys: HandSpecificKeys = serde_saphyr::from_str(text).map_err(parse_error)?;
+            if !keys.synergies {
+                c.synergies = None;
+            }
+            if !keys.posture {
+                c.posture = None;
+            }
+            if !keys.contacts {
+                c.contacts = Vec::new();
+            }
+        }
+        Ok(c)
+    }
+
+    /// The built-in default (`config/node.yaml`, [`NodeConfig::DEFAULT_YAML`]), read
+    /// once.
+    ///
+    /// # Panics
+    /// When the built-in default does not parse or lacks a key (built-in data, read
+    /// by the unit tests).
+    pub fn builtin() -> &'static NodeConfig {
+        static BUILTIN: std::sync::OnceLock<NodeConfig> = std::sync::OnceLock::new();
+        BUILTIN.get_or_init(|| {
+            struct Reading;
+            impl Drop for Reading {
+                fn drop(&mut self) {
+                    READING_BUILTIN.with(|r| r.set(false));
+                }
+            }
+            READING_BUILTIN.with(|r| r.set(true));
+            let _reading = Reading;
+            serde_saphyr::from_str(Self::DEFAULT_YAML)
+                .unwrap_or_else(|e| panic!("config/node.yaml (built in) does not parse: {e}"))
         })
     }
 
@@ -529,7 +742,18 @@ impl NodeConfig {
         // declares a value it would refuse to set again.
         crate::ros::params::RuntimeParams::from_config(self)?
             .validate()
-            .map_err(|(name, reason)| invalid(&name, reason))
+            .map_err(|(name, reason)| invalid(&name, reason))?;
+        if self.contacts.len() > self.max_contacts {
+            return Err(invalid(
+                "contacts",
+                format!(
+                    "{} contacts, more than max_contacts = {}",
+                    self.contacts.len(),
+                    self.max_contacts
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Builds the pipeline with the default contact set applied.
@@ -668,6 +892,211 @@ mod tests {
             "{}",
             out.message
         );
+    }
+
+    #[test]
+    fn the_builtin_default_gives_every_key() {
+        // The built-in default is read without any default (a key it lacked would
+        // panic here), and an empty or comment-only file is that default.
+        let b = NodeConfig::builtin();
+        assert_eq!(
+            &NodeConfig::from_yaml(NodeConfig::DEFAULT_YAML, "default").unwrap(),
+            b
+        );
+        for text in ["", "\n  \n", "# nothing but a comment\n---\n"] {
+            assert_eq!(
+                &NodeConfig::from_yaml(text, "empty").unwrap(),
+                b,
+                "{text:?}"
+            );
+        }
+        assert_eq!(b.hand, "paradigmatic");
+        assert_eq!(b.markers_rate_hz, 30.0);
+        assert_eq!(b.max_contacts, 64);
+        assert_eq!(b.contacts.len(), 3);
+    }
+
+    #[test]
+    fn a_config_with_only_a_hand_runs_with_full_actuation_and_no_contacts() {
+        let c = NodeConfig::from_yaml("hand: three_fingered\n", "one line").unwrap();
+        let b = NodeConfig::builtin();
+        // The hand-specific defaults are the paradigmatic hand's: not applied.
+        assert_eq!(c.synergies, None);
+        assert_eq!(c.posture, None);
+        assert!(c.contacts.is_empty());
+        // Everything else is the default's.
+        assert_eq!(
+            NodeConfig {
+                hand: b.hand.clone(),
+                synergies: b.synergies.clone(),
+                posture: b.posture.clone(),
+                contacts: b.contacts.clone(),
+                ..c.clone()
+            },
+            *b
+        );
+        let mut p = c.build_pipeline().unwrap();
+        let nq = p.hand().nq;
+        assert_eq!((p.hand().name.as_str(), nq), ("three_fingered", 8));
+        let out = p.update();
+        assert_eq!(out.status, crate::stream::OutputStatus::NoContacts);
+        assert_eq!(out.synergy_reference.len(), nq, "S = I");
+        assert_eq!(out.joint_positions, vec![0.0; nq]);
+        // The first contact set makes a grasp.
+        let tip = |finger: &str, link| ContactInput {
+            finger: finger.into(),
+            link,
+            alpha: 1.0,
+            kind: ContactType::HardFinger,
+            mu: 0.0,
+            offset: [0.0; 3],
+        };
+        p.set_contacts(&ContactSetInput {
+            contacts: vec![tip("finger0", 1), tip("finger1", 2), tip("finger2", 2)],
+            ..ContactSetInput::default()
+        })
+        .unwrap();
+        let names = p.joint_names().to_vec();
+        p.set_joint_positions(&names, &[0.3, 0.6, 0.2, 0.5, 0.9, 0.4, 1.1, 0.7])
+            .unwrap();
+        let out = p.update();
+        assert_eq!(
+            out.status,
+            crate::stream::OutputStatus::Ok,
+            "{}",
+            out.message
+        );
+        assert!(out.contact_forces.iter().flatten().all(|v| v.is_finite()));
+        // The paradigmatic hand, given or not, keeps its defaults; given keys win.
+        for text in ["hand: paradigmatic\n", "mu: 0.7\n"] {
+            let c = NodeConfig::from_yaml(text, "x").unwrap();
+            assert_eq!(c.synergies, b.synergies, "{text}");
+            assert_eq!(c.contacts, b.contacts, "{text}");
+        }
+        let c = NodeConfig::from_yaml(
+            "hand: three_fingered\nsynergies: null\nposture: [0, 0, 0, 0, 0, 0, 0, 0.1]\ncontacts:\n  - {finger: finger1, link: 2, alpha: 1.0}\n",
+            "x",
+        )
+        .unwrap();
+        assert_eq!(
+            c.posture,
+            Some(JointValues::Values(vec![
+                0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1
+            ]))
+        );
+        assert_eq!(c.contacts.len(), 1);
+        c.build_pipeline().unwrap();
+        // `synergies: null` with the paradigmatic hand: full actuation.
+        let c = NodeConfig::from_yaml("synergies: null\n", "x").unwrap();
+        assert_eq!(c.synergies, None);
+        assert_eq!(
+            c.build_pipeline().unwrap().update().synergy_reference.len(),
+            20
+        );
+        // The Santello synergies of the default stay the paradigmatic hand's: asked
+        // for explicitly with another hand, they are refused naming the key.
+        let e = NodeConfig::from_yaml("hand: three_fingered\nsynergies: {santello: 2}\n", "x")
+            .unwrap()
+            .build_pipeline()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("synergies.santello"), "{e}");
+    }
+
+    #[test]
+    fn blocks_given_in_part_keep_their_other_defaults() {
+        let b = NodeConfig::builtin();
+        let c = NodeConfig::from_yaml(
+            "forces: {fmax: 50}\nqos:\n  joint_states: {depth: 3}\n  outputs: {reliability: best_effort}\nstiffness: {joint: 2.0}\ntopics: {state: my/state}\nferrari_canny: {edges: 12}\n",
+            "partial blocks",
+        )
+        .unwrap();
+        assert_eq!(c.forces.fmax, 50.0);
+        assert_eq!(
+            ForcesConfig {
+                fmax: b.forces.fmax,
+                ..c.forces.clone()
+            },
+            b.forces
+        );
+        assert_eq!(c.qos.joint_states.depth, 3);
+        assert_eq!(c.qos.joint_states.reliability, Reliability::BestEffort);
+        assert_eq!(c.qos.outputs.reliability, Reliability::BestEffort);
+        assert_eq!(c.qos.outputs.depth, b.qos.outputs.depth);
+        assert_eq!(c.qos.contacts, b.qos.contacts);
+        assert_eq!(c.stiffness.joint, StiffnessValue::Scalar(2.0));
+        assert_eq!(c.stiffness.contact, b.stiffness.contact);
+        assert_eq!(c.topics.state, "my/state");
+        assert_eq!(c.topics.joint_states, b.topics.joint_states);
+        assert_eq!((c.ferrari_canny.edges, c.ferrari_canny.rate_hz), (12, 10.0));
+        assert_eq!(c.synergies, b.synergies);
+        c.build_pipeline().unwrap();
+    }
+
+    #[test]
+    fn unknown_keys_of_partial_files_are_refused_with_their_line() {
+        for (text, key, line) in [
+            ("hand: three_fingered\nmus: 0.5\n", "mus", 2),
+            (
+                "hand: three_fingered\nforces: {fmax: 50, fmx: 1}\n",
+                "fmx",
+                2,
+            ),
+            (
+                "mu: 0.5\nqos:\n  outputs: {depth: 3, reliabilty: reliable}\n",
+                "reliabilty",
+                3,
+            ),
+            ("topics:\n  state: s\n  stat: t\n", "stat", 3),
+            (
+                "hand: three_fingered\nfriction: 0.5\n",
+                "renamed to `mu`",
+                2,
+            ),
+            ("forces:\n  max: 30\n", "renamed to `forces.fmax`", 2),
+        ] {
+            let e = NodeConfig::from_yaml(text, "x").unwrap_err().to_string();
+            assert!(e.contains(key), "{text:?}: {e}");
+            assert!(e.contains(&format!("line {line}")), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn contact_limit_and_markers_rate_are_checked() {
+        for (text, expect) in [
+            (
+                "max_contacts: 2\n",
+                "contacts: 3 contacts, more than max_contacts = 2",
+            ),
+            (
+                "max_contacts: 0\n",
+                "max_contacts: 0 must be between 1 and 1000",
+            ),
+            (
+                "max_contacts: 5000\n",
+                "max_contacts: 5000 must be between 1 and 1000",
+            ),
+            (
+                "markers_rate_hz: -1\n",
+                "markers_rate_hz: -1.0 must be 0 or at least 1e-6 Hz",
+            ),
+            (
+                "markers_rate_hz: 1.0e-30\n",
+                "markers_rate_hz: 1e-30 must be 0 or at least",
+            ),
+        ] {
+            let e = NodeConfig::from_yaml(text, "x")
+                .unwrap()
+                .build_pipeline()
+                .map(|_| ())
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with(expect), "{text:?}: {e}");
+        }
+        let e = NodeConfig::from_yaml("max_contacts: -1\n", "x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 1"), "{e}");
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use super::config::{NodeConfig, QosConfig, Reliability};
 use super::msgs::*;
-use super::processor::{Clock, NodeCore, OutputSink};
+use super::processor::{Clock, Input, NodeCore, OutputSink};
 use super::{params, robot_description};
 use crate::formats::InputError;
 use crate::record::writer::ChannelId;
@@ -671,8 +671,8 @@ fn announce(node: &Node, core: &NodeCore, options: &RunOptions) {
 pub(crate) trait NodeInput: serde::Serialize {
     /// The recording channel of its topic.
     const INPUT: In;
-    /// The topic's name in warnings about undecodable messages.
-    const NAME: &'static str;
+    /// The input it is to the core (counts, and the answer to an undecodable one).
+    const SOURCE: Input;
     /// The stamp of its header.
     fn stamp(&self) -> Time;
     /// Feeds it to `core`.
@@ -680,10 +680,10 @@ pub(crate) trait NodeInput: serde::Serialize {
 }
 
 macro_rules! node_input {
-    ($t:ty, $input:ident, $name:literal, $on:ident) => {
+    ($t:ty, $input:ident, $on:ident) => {
         impl NodeInput for $t {
             const INPUT: In = In::$input;
-            const NAME: &'static str = $name;
+            const SOURCE: Input = Input::$input;
             fn stamp(&self) -> Time {
                 self.header.stamp
             }
@@ -693,10 +693,10 @@ macro_rules! node_input {
         }
     };
 }
-node_input!(JointState, JointState, "joint_states", on_joint_state);
-node_input!(HandContactArray, Contacts, "contacts", on_contacts);
-node_input!(WrenchStamped, Wrench, "external_wrench", on_wrench);
-node_input!(GzContacts, Gazebo, "gz_contacts", on_gz_contacts);
+node_input!(JointState, JointState, on_joint_state);
+node_input!(HandContactArray, Contacts, on_contacts);
+node_input!(WrenchStamped, Wrench, on_wrench);
+node_input!(GzContacts, Gazebo, on_gz_contacts);
 
 /// The running node, in the shape of ros2-client's examples: its subscriptions and
 /// what their messages are handled with, and one async loop ([`App::run`]).
@@ -714,6 +714,7 @@ struct App<'r> {
 impl App<'_> {
     /// The loop, until SIGINT or SIGTERM: every input to the core as it arrives,
     /// diagnostics every `diagnostics_period_s`, coalesced updates at their slots,
+    /// the latest state's markers held back by `markers_rate_hz` when due,
     /// recording flushes, parameter changes (which may restart the timers).
     async fn run(&mut self, config: &NodeConfig) {
         let subs = &self.subscriptions;
@@ -741,6 +742,9 @@ impl App<'_> {
                 _ = timers.slot.select_next_some() => {
                     h.core.run_pending(&Clock::now(), &mut h.outputs);
                 },
+                _ = timers.markers.select_next_some() => {
+                    h.core.run_pending_markers(&Clock::now(), &mut h.outputs);
+                },
                 _ = timers.flush.select_next_some() => h.flush_recording(),
                 c = param_changes.select_next_some() => {
                     changed = h.parameters(c, &self.param_rx, &self.node_fqn);
@@ -761,7 +765,7 @@ struct Handler<'r> {
 
 impl Handler<'_> {
     /// Records an input as it arrives and feeds it to the core, or tells the core it
-    /// could not be decoded.
+    /// could not be decoded (answered with INVALID_INPUT).
     fn input<M: NodeInput, I, E: std::fmt::Debug>(&mut self, m: Result<(M, I), E>) {
         let clock = Clock::now();
         match m {
@@ -770,7 +774,9 @@ impl Handler<'_> {
                     .record_input(M::INPUT, &clock, msg.stamp(), &msg);
                 msg.feed(&mut self.core, &clock, &mut self.outputs);
             }
-            Err(e) => self.core.on_undecodable(M::NAME, &e),
+            Err(e) => self
+                .core
+                .on_undecodable(M::SOURCE, &e, &clock, &mut self.outputs),
         }
     }
 
@@ -826,6 +832,7 @@ impl Handler<'_> {
             match c {
                 params::ParamChange::DiagnosticsPeriodS(v) => changed.diagnostics_period = Some(*v),
                 params::ParamChange::MaxRateHz(_) => changed.slot = true,
+                params::ParamChange::MarkersRateHz(_) => changed.markers = true,
                 _ => {}
             }
         }
@@ -833,10 +840,12 @@ impl Handler<'_> {
     }
 }
 
-/// The node's timers: diagnostics, the slots of coalesced updates, recording flushes.
+/// The node's timers: diagnostics, the slots of coalesced updates, held-back
+/// markers, recording flushes.
 struct Timers {
     diagnostics: futures::stream::Fuse<smol::Timer>,
     slot: futures::stream::Fuse<smol::Timer>,
+    markers: futures::stream::Fuse<smol::Timer>,
     flush: futures::stream::Fuse<smol::Timer>,
 }
 
@@ -847,11 +856,13 @@ struct TimerChanges {
     diagnostics_period: Option<f64>,
     /// Whether the update rate limit changed (the slot timer follows the core's).
     slot: bool,
+    /// Whether the markers rate changed (the markers timer follows the core's).
+    markers: bool,
 }
 
 impl Timers {
-    /// The timers for a diagnostics period of `diagnostics_period_s` and the update
-    /// slots of `core` (hourly without a rate limit).
+    /// The timers for a diagnostics period of `diagnostics_period_s`, the update
+    /// slots of `core` (hourly without a rate limit) and its markers period.
     fn new(diagnostics_period_s: f64, core: &NodeCore) -> Self {
         let diag_period = StdDuration::from_secs_f64(diagnostics_period_s);
         let slot = core.min_period().unwrap_or(StdDuration::from_secs(3600));
@@ -861,8 +872,19 @@ impl Timers {
         Timers {
             diagnostics: StreamExt::fuse(smol::Timer::interval(diag_period)),
             slot: StreamExt::fuse(smol::Timer::interval(slot)),
+            markers: Self::markers_timer(core),
             flush: StreamExt::fuse(smol::Timer::interval(flush_period)),
         }
+    }
+
+    /// Ticks at `core`'s markers period (hourly without a markers rate, when
+    /// markers never wait): a held-back marker message waits less than a period
+    /// past its slot.
+    fn markers_timer(core: &NodeCore) -> futures::stream::Fuse<smol::Timer> {
+        let period = core
+            .markers_period()
+            .unwrap_or(StdDuration::from_secs(3600));
+        StreamExt::fuse(smol::Timer::interval(period))
     }
 
     /// Restarts the timers `changed` names, the slot timer at `core`'s period.
@@ -874,6 +896,9 @@ impl Timers {
         if changed.slot {
             let slot = core.min_period().unwrap_or(StdDuration::from_secs(3600));
             self.slot = StreamExt::fuse(smol::Timer::interval(slot));
+        }
+        if changed.markers {
+            self.markers = Self::markers_timer(core);
         }
     }
 }

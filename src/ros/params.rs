@@ -81,6 +81,14 @@ pub const PARAMETERS: &[(&str, &str)] = &[
     ),
     ("markers", "publish visualization_msgs/MarkerArray (bool)"),
     (
+        "markers_rate_hz",
+        "most MarkerArrays per second, the latest state's (double >= 0; 0: one per GraspState)",
+    ),
+    (
+        "max_contacts",
+        "most contacts of a contact set; larger sets are refused (integer, 1 to 1000)",
+    ),
+    (
         "diagnostics_period_s",
         "period of /diagnostics, s (double, 0.01 to 3600)",
     ),
@@ -124,6 +132,10 @@ pub enum ParamChange {
     EpsilonEdges(usize),
     /// `markers`.
     Markers(bool),
+    /// `markers_rate_hz`.
+    MarkersRateHz(f64),
+    /// `max_contacts`.
+    MaxContacts(usize),
     /// `diagnostics_period_s` (the node's timer; no effect on the analysis).
     DiagnosticsPeriodS(f64),
 }
@@ -135,7 +147,15 @@ pub struct CoreSettings {
     pub min_period: Option<Duration>,
     /// Publish markers.
     pub markers: bool,
+    /// Shortest time between marker messages (`markers_rate_hz`); `None`: markers
+    /// with every GraspState.
+    pub markers_period: Option<Duration>,
+    /// Most contacts of a contact set (`max_contacts`).
+    pub max_contacts: usize,
 }
+
+/// The largest value of `max_contacts`.
+pub const MAX_CONTACTS_LIMIT: usize = 1000;
 
 use crate::ros::config::{check_rate, period};
 
@@ -154,6 +174,8 @@ impl ParamChange {
             ParamChange::EpsilonRateHz(_) => "ferrari_canny.rate_hz",
             ParamChange::EpsilonEdges(_) => "ferrari_canny.edges",
             ParamChange::Markers(_) => "markers",
+            ParamChange::MarkersRateHz(_) => "markers_rate_hz",
+            ParamChange::MaxContacts(_) => "max_contacts",
             ParamChange::DiagnosticsPeriodS(_) => "diagnostics_period_s",
         }
     }
@@ -169,10 +191,11 @@ impl ParamChange {
             | ParamChange::ForcesTorsionalCoefficient(v)
             | ParamChange::ForcesMaxRateHz(v)
             | ParamChange::EpsilonRateHz(v)
+            | ParamChange::MarkersRateHz(v)
             | ParamChange::DiagnosticsPeriodS(v) => V::Double(v),
             ParamChange::ForcesOptimize(b) | ParamChange::Markers(b) => V::Boolean(b),
             ParamChange::ForcesObjective(o) => V::String(o.as_str().into()),
-            ParamChange::EpsilonEdges(n) => V::Integer(n as i64),
+            ParamChange::EpsilonEdges(n) | ParamChange::MaxContacts(n) => V::Integer(n as i64),
         }
     }
 
@@ -198,6 +221,8 @@ impl ParamChange {
             ParamChange::EpsilonRateHz(v) => settings.epsilon_period = period(v),
             ParamChange::EpsilonEdges(n) => settings.epsilon_edges = n,
             ParamChange::Markers(b) => core.markers = b,
+            ParamChange::MarkersRateHz(v) => core.markers_period = period(v),
+            ParamChange::MaxContacts(n) => core.max_contacts = n,
             ParamChange::DiagnosticsPeriodS(_) => {}
         }
     }
@@ -219,6 +244,8 @@ pub struct RuntimeParams {
     pub epsilon_rate_hz: f64,
     pub epsilon_edges: usize,
     pub markers: bool,
+    pub markers_rate_hz: f64,
+    pub max_contacts: usize,
     pub diagnostics_period_s: f64,
 }
 
@@ -240,6 +267,17 @@ fn want_bool(name: &str, value: &ParameterValue) -> Result<bool, String> {
             "{name}: expected a bool, got {:?}",
             other.to_parameter_type()
         )),
+    }
+}
+
+/// The most contacts of a contact set: the node's own rule.
+fn check_max_contacts(name: &str, n: i64) -> Result<(), String> {
+    if (1..=MAX_CONTACTS_LIMIT as i64).contains(&n) {
+        Ok(())
+    } else {
+        Err(format!(
+            "{name}: {n} must be between 1 and {MAX_CONTACTS_LIMIT}"
+        ))
     }
 }
 
@@ -270,6 +308,8 @@ impl RuntimeParams {
             epsilon_rate_hz: config.ferrari_canny.rate_hz,
             epsilon_edges: config.ferrari_canny.edges,
             markers: config.markers,
+            markers_rate_hz: config.markers_rate_hz,
+            max_contacts: config.max_contacts,
             diagnostics_period_s: config.diagnostics_period_s,
         })
     }
@@ -289,6 +329,8 @@ impl RuntimeParams {
             C::EpsilonRateHz(self.epsilon_rate_hz),
             C::EpsilonEdges(self.epsilon_edges),
             C::Markers(self.markers),
+            C::MarkersRateHz(self.markers_rate_hz),
+            C::MaxContacts(self.max_contacts),
             C::DiagnosticsPeriodS(self.diagnostics_period_s),
         ]
         .iter()
@@ -327,6 +369,11 @@ impl RuntimeParams {
             "max_rate_hz" => own(check_rate(name, self.max_rate_hz).map(|_| ())),
             "forces.max_rate_hz" => own(check_rate(name, self.forces_max_rate_hz).map(|_| ())),
             "ferrari_canny.rate_hz" => own(check_rate(name, self.epsilon_rate_hz).map(|_| ())),
+            "markers_rate_hz" => own(check_rate(name, self.markers_rate_hz).map(|_| ())),
+            "max_contacts" => own(check_max_contacts(
+                name,
+                i64::try_from(self.max_contacts).unwrap_or(i64::MAX),
+            )),
             "mu" | "forces.fmin" | "forces.fmax" | "forces.torsional_coefficient" => {
                 self.force_settings().validate().map_err(named)
             }
@@ -405,6 +452,19 @@ impl RuntimeParams {
                 }
             },
             "markers" => ParamChange::Markers(want_bool(name, value)?),
+            "markers_rate_hz" => ParamChange::MarkersRateHz(d()?),
+            "max_contacts" => match value {
+                ParameterValue::Integer(n) => {
+                    check_max_contacts(name, *n)?;
+                    ParamChange::MaxContacts(*n as usize)
+                }
+                other => {
+                    return Err(format!(
+                        "{name}: expected an integer, got {:?}",
+                        other.to_parameter_type()
+                    ))
+                }
+            },
             "diagnostics_period_s" => ParamChange::DiagnosticsPeriodS(d()?),
             _ => {
                 if let Some(new) = renamed(name) {
@@ -439,6 +499,8 @@ impl RuntimeParams {
             ParamChange::EpsilonRateHz(v) => self.epsilon_rate_hz = v,
             ParamChange::EpsilonEdges(n) => self.epsilon_edges = n,
             ParamChange::Markers(b) => self.markers = b,
+            ParamChange::MarkersRateHz(v) => self.markers_rate_hz = v,
+            ParamChange::MaxContacts(n) => self.max_contacts = n,
             ParamChange::DiagnosticsPeriodS(v) => self.diagnostics_period_s = v,
         }
         *self != before
@@ -540,6 +602,8 @@ mod tests {
         assert!(d.contains(&("forces.objective", V::String("margin".into()))));
         assert!(d.contains(&("ferrari_canny.edges", V::Integer(8))));
         assert!(d.contains(&("forces.max_rate_hz", V::Double(100.0))));
+        assert!(d.contains(&("markers_rate_hz", V::Double(30.0))));
+        assert!(d.contains(&("max_contacts", V::Integer(64))));
     }
 
     #[test]
@@ -567,6 +631,14 @@ mod tests {
         assert_eq!(
             p.check("markers", &V::Boolean(true)),
             Ok(ParamChange::Markers(true))
+        );
+        assert_eq!(
+            p.check("markers_rate_hz", &V::Double(0.0)),
+            Ok(ParamChange::MarkersRateHz(0.0))
+        );
+        assert_eq!(
+            p.check("max_contacts", &V::Integer(1000)),
+            Ok(ParamChange::MaxContacts(1000))
         );
     }
 
@@ -644,6 +716,25 @@ mod tests {
             ),
             ("ferrari_canny.edges", V::Double(8.0), "expected an integer"),
             (
+                "markers_rate_hz",
+                V::Double(-30.0),
+                "must be 0 or at least 1e-6 Hz",
+            ),
+            ("markers_rate_hz", V::Double(1e-12), "must be 0 or at least"),
+            ("markers_rate_hz", V::Double(f64::NAN), "not finite"),
+            (
+                "max_contacts",
+                V::Integer(0),
+                "0 must be between 1 and 1000",
+            ),
+            (
+                "max_contacts",
+                V::Integer(-3),
+                "-3 must be between 1 and 1000",
+            ),
+            ("max_contacts", V::Integer(1001), "between 1 and 1000"),
+            ("max_contacts", V::Double(64.0), "expected an integer"),
+            (
                 "diagnostics_period_s",
                 V::Double(0.0),
                 "between 0.01 and 3600",
@@ -678,6 +769,8 @@ mod tests {
         let mut core = CoreSettings {
             min_period: None,
             markers: false,
+            markers_period: None,
+            max_contacts: 64,
         };
         for ch in [
             ParamChange::Mu(0.9),
@@ -686,6 +779,8 @@ mod tests {
             ParamChange::ForcesObjective(ForceObjective::MinTorque),
             ParamChange::MaxRateHz(250.0),
             ParamChange::Markers(true),
+            ParamChange::MarkersRateHz(20.0),
+            ParamChange::MaxContacts(8),
             ParamChange::ForcesOptimize(false),
         ] {
             ch.apply(&mut s, &mut core);
@@ -697,6 +792,8 @@ mod tests {
         assert!(!s.optimize_forces);
         assert_eq!(core.min_period, Some(Duration::from_millis(4)));
         assert!(core.markers);
+        assert_eq!(core.markers_period, Some(Duration::from_millis(50)));
+        assert_eq!(core.max_contacts, 8);
     }
 
     #[test]

@@ -12,6 +12,7 @@ use super::convert::status_code;
 use super::msgs::*;
 use super::{contact_set, fill_grasp_state, gz_located_contacts, markers};
 use crate::ros::config::{GazeboConfig, NodeConfig};
+use crate::ros::resolve_topic;
 use crate::stream::{ForcesStatus, InputRejection, OutputStatus, Pipeline, RejectReason};
 use std::collections::{BTreeMap, HashMap};
 use std::time::{Duration as StdDuration, Instant};
@@ -65,7 +66,8 @@ pub trait OutputSink {
     /// # Errors
     /// As [`OutputSink::grasp_state`].
     fn object_wrench(&mut self, clock: &Clock, msg: &WrenchStamped) -> Result<(), String>;
-    /// Markers (when the config enables them).
+    /// Markers (when the config enables them; the latest state's, at most
+    /// `markers_rate_hz` times a second).
     ///
     /// # Errors
     /// As [`OutputSink::grasp_state`].
@@ -159,6 +161,18 @@ pub struct Stats {
     pub parameter_changes: u64,
 }
 
+/// Refuses a contact set of `n` contacts over `max`, naming the limit.
+fn too_many_contacts(n: usize, max: usize) -> Result<(), InputRejection> {
+    if n > max {
+        Err(InputRejection {
+            reason: RejectReason::TooManyContacts,
+            message: format!("contacts: {n} contacts, more than max_contacts = {max}"),
+        })
+    } else {
+        Ok(())
+    }
+}
+
 /// At most one log line per kind per period, with a count of the suppressed ones.
 struct RateLimitedLog {
     last: HashMap<String, (Instant, u64)>,
@@ -204,8 +218,18 @@ pub struct NodeCore {
     gazebo: Option<GazeboConfig>,
     optimize_forces: bool,
     markers: bool,
+    /// Shortest time between marker messages (`markers_rate_hz`).
+    markers_period: Option<StdDuration>,
+    /// When the last marker message was published.
+    last_markers: Option<Instant>,
+    /// The header of the latest GraspState when its markers wait for their slot.
+    markers_pending: Option<Header>,
     /// Force arrows in the last marker message.
     force_arrows: usize,
+    /// Most contacts of a contact set (`max_contacts`).
+    max_contacts: usize,
+    /// The resolved topic of each input, in [`Input::ALL`] order (in messages).
+    topics: [String; 4],
 }
 
 impl NodeCore {
@@ -231,7 +255,24 @@ impl NodeCore {
             gazebo: config.gazebo.clone(),
             optimize_forces: config.forces.optimize,
             markers: config.markers,
+            markers_period: crate::ros::config::period(config.markers_rate_hz),
+            last_markers: None,
+            markers_pending: None,
             force_arrows: 0,
+            max_contacts: config.max_contacts,
+            topics: Input::ALL.map(|i| {
+                let t = &config.topics;
+                let topic = match i {
+                    Input::JointState => t.joint_states.as_str(),
+                    Input::Contacts => t.contacts.as_str(),
+                    Input::Wrench => t.external_wrench.as_str(),
+                    Input::Gazebo => config
+                        .gazebo
+                        .as_ref()
+                        .map_or("gz_contacts", |g| g.topic.as_str()),
+                };
+                resolve_topic(topic, &config.namespace)
+            }),
         }
     }
 
@@ -253,6 +294,11 @@ impl NodeCore {
     /// The analysis rate limit's period (`max_rate_hz`), if any.
     pub fn min_period(&self) -> Option<StdDuration> {
         self.min_period
+    }
+
+    /// The shortest time between marker messages (`markers_rate_hz`), if any.
+    pub fn markers_period(&self) -> Option<StdDuration> {
+        self.markers_period
     }
 
     /// The stamp of a coalesced update waiting for its slot.
@@ -320,12 +366,49 @@ impl NodeCore {
             }
         }
         if self.markers {
-            let m = markers(out, header, self.force_arrows);
-            self.force_arrows = out.contact_forces.len();
-            self.stats.markers_published += 1;
-            if let Err(e) = sink.markers(clock, &m) {
-                self.log
-                    .log("publish", &format!("cannot publish markers: {e}"));
+            let due = match (self.markers_period, self.last_markers) {
+                (Some(p), Some(t)) => clock.instant.saturating_duration_since(t) >= p,
+                _ => true,
+            };
+            if due {
+                self.publish_markers(header, clock, sink);
+            } else {
+                self.markers_pending = Some(header.clone());
+            }
+        }
+    }
+
+    /// Publishes the markers of the pipeline's output (the latest GraspState's,
+    /// stamped with its `header`).
+    fn publish_markers(&mut self, header: &Header, clock: &Clock, sink: &mut dyn OutputSink) {
+        let out = self.pipeline.output();
+        let m = markers(out, header, self.force_arrows);
+        self.force_arrows = out.contact_forces.len();
+        self.markers_pending = None;
+        self.last_markers = Some(clock.instant);
+        self.stats.markers_published += 1;
+        if let Err(e) = sink.markers(clock, &m) {
+            self.log
+                .log("publish", &format!("cannot publish markers: {e}"));
+        }
+    }
+
+    /// When the latest state's markers, held back by `markers_rate_hz`, are due
+    /// (`None`: none wait).
+    pub fn markers_due(&self) -> Option<Instant> {
+        self.markers_pending.as_ref()?;
+        match (self.last_markers, self.markers_period) {
+            // `p` is at most 10⁶ s (`check_rate`); an overflow would mean never.
+            (Some(t), Some(p)) => t.checked_add(p),
+            _ => self.last_markers,
+        }
+    }
+
+    /// Publishes the latest state's markers if they wait and are due at `clock`.
+    pub fn run_pending_markers(&mut self, clock: &Clock, sink: &mut dyn OutputSink) {
+        if self.markers_due().is_some_and(|due| due <= clock.instant) {
+            if let Some(header) = self.markers_pending.take() {
+                self.publish_markers(&header, clock, sink);
             }
         }
     }
@@ -439,7 +522,10 @@ impl NodeCore {
         sink: &mut dyn OutputSink,
     ) {
         *self.stats.received.entry("contacts").or_default() += 1;
-        let result = contact_set(msg).and_then(|set| self.pipeline.set_contacts(&set));
+        let result = self
+            .check_contact_count(msg.contacts.len())
+            .and_then(|()| contact_set(msg))
+            .and_then(|set| self.pipeline.set_contacts(&set));
         match result {
             // A contact change is analysed at once, whatever the rate limit.
             Ok(()) => self.run_update(msg.header.stamp, clock, sink),
@@ -453,8 +539,10 @@ impl NodeCore {
         let Some(gz) = &self.gazebo else { return };
         let kind = gz.contact_type;
         let friction = gz.mu;
+        let max = self.max_contacts;
         let result = gz_located_contacts(msg, gz).and_then(|(located, ignored)| {
             self.stats.gz_ignored_contacts += ignored as u64;
+            too_many_contacts(located.len(), max)?;
             self.pipeline.set_located_contacts(&located, kind, friction)
         });
         match result {
@@ -482,8 +570,33 @@ impl NodeCore {
         }
     }
 
-    /// A message on `topic` that could not be decoded (counted, logged).
-    pub fn on_undecodable(&mut self, topic: &str, e: &dyn std::fmt::Debug) {
+    /// Refuses a contact set of `n` contacts over `max_contacts`.
+    fn check_contact_count(&self, n: usize) -> Result<(), InputRejection> {
+        too_many_contacts(n, self.max_contacts)
+    }
+
+    /// An input message that could not be decoded: counted, logged (rate-limited)
+    /// and answered by a GraspState with status INVALID_INPUT naming the topic, as
+    /// a rejected message is; the inputs in force stay.
+    pub(crate) fn on_undecodable(
+        &mut self,
+        input: Input,
+        e: &dyn std::fmt::Debug,
+        clock: &Clock,
+        sink: &mut dyn OutputSink,
+    ) {
+        self.stats.undecodable += 1;
+        let topic = &self.topics[input as usize];
+        let r = InputRejection {
+            reason: RejectReason::Undecodable,
+            message: format!("cannot decode a message on {topic}: {e:?}"),
+        };
+        self.rejected(input, Time::default(), &r, clock, sink);
+    }
+
+    /// A message on `topic` that could not be decoded and is not an input of the
+    /// analysis (a recorded parameter event): counted and logged.
+    pub fn on_undecodable_other(&mut self, topic: &str, e: &dyn std::fmt::Debug) {
         self.stats.undecodable += 1;
         self.log.log(
             &format!("undecodable:{topic}"),
@@ -508,6 +621,8 @@ impl NodeCore {
         let mut own = super::params::CoreSettings {
             min_period: self.min_period,
             markers: self.markers,
+            markers_period: self.markers_period,
+            max_contacts: self.max_contacts,
         };
         for c in changes {
             c.apply(&mut settings, &mut own);
@@ -523,6 +638,11 @@ impl NodeCore {
         self.optimize_forces = optimize;
         self.min_period = own.min_period;
         self.markers = own.markers;
+        if !self.markers {
+            self.markers_pending = None;
+        }
+        self.markers_period = own.markers_period;
+        self.max_contacts = own.max_contacts;
         self.stats.parameter_changes += changes.len() as u64;
         self.run_update(Time::default(), clock, sink);
         Ok(())
@@ -661,5 +781,191 @@ impl NodeCore {
                 values,
             }],
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every GraspState and marker message, with its log time.
+    #[derive(Default)]
+    struct Collect {
+        states: Vec<(u64, GraspState)>,
+        markers: Vec<(u64, MarkerArray)>,
+    }
+
+    impl OutputSink for Collect {
+        fn grasp_state(&mut self, clock: &Clock, msg: &GraspState) -> Result<(), String> {
+            self.states.push((clock.time_ns, msg.clone()));
+            Ok(())
+        }
+        fn object_wrench(&mut self, _: &Clock, _: &WrenchStamped) -> Result<(), String> {
+            Ok(())
+        }
+        fn markers(&mut self, clock: &Clock, msg: &MarkerArray) -> Result<(), String> {
+            self.markers.push((clock.time_ns, msg.clone()));
+            Ok(())
+        }
+    }
+
+    const T0: u64 = 1_000_000_000_000;
+
+    fn make_core(extra: &str) -> (NodeCore, Instant) {
+        let c = NodeConfig::from_yaml(&format!("forces: {{optimize: false}}\n{extra}"), "test")
+            .unwrap();
+        let base = Instant::now();
+        let clock = Clock::recorded(base, T0, T0);
+        let core = NodeCore::new(c.build_pipeline().unwrap(), &c, "/graspkit".into(), &clock);
+        (core, base)
+    }
+
+    fn joint_state(core: &NodeCore, t: u64) -> JointState {
+        JointState {
+            header: Header {
+                stamp: crate::ros::msgs::ns_time(t),
+                frame_id: String::new(),
+            },
+            name: core.pipeline().joint_names().to_vec(),
+            position: core.pipeline().joint_positions().to_vec(),
+            ..JointState::default()
+        }
+    }
+
+    fn contacts(n: usize) -> HandContactArray {
+        let fingers = ["thumb", "index", "middle", "ring", "little"];
+        HandContactArray {
+            contacts: (0..n)
+                .map(|i| HandContact {
+                    finger: fingers[i % 5].into(),
+                    link: 3,
+                    alpha: (1 + i / 5) as f64 / (1 + n / 5) as f64,
+                    kind: HandContact::HARD_FINGER,
+                    friction: 0.0,
+                })
+                .collect(),
+            ..HandContactArray::default()
+        }
+    }
+
+    #[test]
+    fn a_contact_set_over_max_contacts_is_refused_naming_the_limit() {
+        let (mut core, base) = make_core("max_contacts: 5\n");
+        let mut sink = Collect::default();
+        let at = |t| Clock::recorded(base, T0, t);
+        core.on_contacts(&contacts(5), &at(T0), &mut sink);
+        assert_eq!(sink.states.last().unwrap().1.status, GraspState::OK);
+        core.on_contacts(&contacts(6), &at(T0 + 1000), &mut sink);
+        let s = &sink.states.last().unwrap().1;
+        assert_eq!(s.status, GraspState::INVALID_INPUT);
+        assert_eq!(
+            s.status_message,
+            "contacts: 6 contacts, more than max_contacts = 5"
+        );
+        assert_eq!(core.stats.rejected_by_reason["too_many_contacts"], 1);
+        // The set in force stays: the next joint state is analysed with 5 contacts.
+        let js = joint_state(&core, T0 + 2000);
+        core.on_joint_state(&js, &at(T0 + 2000), &mut sink);
+        let s = &sink.states.last().unwrap().1;
+        assert_eq!((s.status, s.contacts.len()), (GraspState::OK, 5));
+        // Raised by the parameter, the same set is accepted.
+        core.apply_parameters(
+            &[crate::ros::params::ParamChange::MaxContacts(6)],
+            &at(T0 + 3000),
+            &mut sink,
+        )
+        .unwrap();
+        core.on_contacts(&contacts(6), &at(T0 + 4000), &mut sink);
+        let s = &sink.states.last().unwrap().1;
+        assert_eq!((s.status, s.contacts.len()), (GraspState::OK, 6));
+    }
+
+    #[test]
+    fn an_undecodable_input_is_answered_with_invalid_input_naming_the_topic() {
+        let (mut core, base) = make_core("");
+        let mut sink = Collect::default();
+        let clock = Clock::recorded(base, T0, T0 + 5);
+        core.on_undecodable(Input::Contacts, &"bad CDR", &clock, &mut sink);
+        let (t, s) = sink.states.last().unwrap();
+        assert_eq!(*t, T0 + 5);
+        assert_eq!(s.status, GraspState::INVALID_INPUT);
+        assert_eq!(
+            s.status_message,
+            "cannot decode a message on /grasp/contacts: \"bad CDR\""
+        );
+        assert_eq!(crate::ros::msgs::time_ns(&s.header.stamp), T0 + 5);
+        assert_eq!(core.stats.undecodable, 1);
+        assert_eq!(core.stats.rejected_by_input["contacts"], 1);
+        assert_eq!(core.stats.rejected_by_reason["undecodable"], 1);
+        // The default contact set stays in force.
+        let js = joint_state(&core, T0 + 10);
+        core.on_joint_state(&js, &Clock::recorded(base, T0, T0 + 10), &mut sink);
+        let s = &sink.states.last().unwrap().1;
+        assert_eq!((s.status, s.contacts.len()), (GraspState::OK, 3));
+    }
+
+    #[test]
+    fn markers_follow_markers_rate_hz_and_the_last_are_published() {
+        // 1 kHz joint states for 100 ms, markers at 30 Hz.
+        let (mut core, base) = make_core("markers: true\n");
+        let mut sink = Collect::default();
+        let at = |t| Clock::recorded(base, T0, t);
+        core.run_update(Time::default(), &at(T0), &mut sink);
+        for k in 1..=100u64 {
+            let t = T0 + k * 1_000_000;
+            if let Some(due) = core.markers_due() {
+                let now = at(t).instant;
+                if due <= now {
+                    let d = due.duration_since(base).as_nanos() as u64;
+                    core.run_pending_markers(&at(T0 + d), &mut sink);
+                }
+            }
+            let js = joint_state(&core, t);
+            core.on_joint_state(&js, &at(t), &mut sink);
+        }
+        assert_eq!(sink.states.len(), 101);
+        // At 0 and at each slot of 1/30 s (33.3, 66.7, 100.0 ms: the latest
+        // state's then, held back since), and the last state's at its slot.
+        let due = core.markers_due().expect("the last state's markers wait");
+        let d = due.duration_since(base).as_nanos() as u64;
+        core.run_pending_markers(&at(T0 + d - 1), &mut sink);
+        assert_eq!(sink.markers.len(), 4, "not due yet");
+        core.run_pending_markers(&at(T0 + d), &mut sink);
+        assert_eq!(core.markers_due(), None);
+        let times: Vec<u64> = sink
+            .markers
+            .iter()
+            .map(|(t, _)| (t - T0) / 1_000_000)
+            .collect();
+        assert_eq!(times, [0, 33, 66, 99, 133]);
+        for w in sink.markers.windows(2) {
+            assert!(
+                w[1].0 - w[0].0 >= 33_333_333,
+                "{} ns apart",
+                w[1].0 - w[0].0
+            );
+        }
+        // Each carries the stamp of the latest state at its time; the last the
+        // last state's.
+        let stamp = |m: &MarkerArray| crate::ros::msgs::time_ns(&m.markers[0].header.stamp);
+        let last = &sink.states.last().unwrap().1;
+        assert_eq!(
+            stamp(&sink.markers.last().unwrap().1),
+            crate::ros::msgs::time_ns(&last.header.stamp)
+        );
+        assert_eq!(stamp(&sink.markers[1].1), T0 + 33_000_000);
+        assert_eq!(stamp(&sink.markers[3].1), T0 + 99_000_000);
+        assert_eq!(core.stats.markers_published, 5);
+
+        // 0: markers with every GraspState.
+        let (mut core, base) = make_core("markers: true\nmarkers_rate_hz: 0\n");
+        let mut sink = Collect::default();
+        for k in 0..10u64 {
+            let t = T0 + k * 1_000_000;
+            let js = joint_state(&core, t);
+            core.on_joint_state(&js, &Clock::recorded(base, T0, t), &mut sink);
+        }
+        assert_eq!((sink.states.len(), sink.markers.len()), (10, 10));
+        assert_eq!(core.markers_due(), None);
     }
 }

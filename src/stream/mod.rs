@@ -92,11 +92,15 @@ pub enum RejectReason {
     UnknownContactType,
     /// The model rejected the contact set for another reason.
     InvalidGrasp,
+    /// A contact set larger than the configured maximum.
+    TooManyContacts,
+    /// A message that could not be decoded.
+    Undecodable,
 }
 
 impl RejectReason {
     /// Every reason, in a fixed order (for diagnostics).
-    pub const ALL: [RejectReason; 7] = [
+    pub const ALL: [RejectReason; 9] = [
         RejectReason::LengthMismatch,
         RejectReason::NotFinite,
         RejectReason::UnknownFinger,
@@ -104,6 +108,8 @@ impl RejectReason {
         RejectReason::AlphaOutOfRange,
         RejectReason::UnknownContactType,
         RejectReason::InvalidGrasp,
+        RejectReason::TooManyContacts,
+        RejectReason::Undecodable,
     ];
 
     /// A short snake_case name.
@@ -116,6 +122,8 @@ impl RejectReason {
             RejectReason::AlphaOutOfRange => "alpha_out_of_range",
             RejectReason::UnknownContactType => "unknown_contact_type",
             RejectReason::InvalidGrasp => "invalid_grasp",
+            RejectReason::TooManyContacts => "too_many_contacts",
+            RejectReason::Undecodable => "undecodable",
         }
     }
 }

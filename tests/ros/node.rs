@@ -107,6 +107,20 @@ fn bad_config_and_domain_are_reported() {
             default.replace("  rate_hz: 10", "  rate_hz: -5"),
             "ferrari_canny.rate_hz",
         ),
+        // A partial file: its unknown key is refused with its line.
+        (
+            "hand: three_fingered\nforces: {fmax: 50, fmx: 1}\n".to_string(),
+            "unknown field `fmx`",
+        ),
+        (
+            "hand: three_fingered\nforces: {fmax: 50, fmx: 1}\n".to_string(),
+            "line 2",
+        ),
+        (
+            "max_contacts: 0\n".to_string(),
+            "max_contacts: 0 must be between 1 and 1000",
+        ),
+        ("markers_rate_hz: -2\n".to_string(), "markers_rate_hz"),
     ];
     for (i, (text, expected)) in cases.iter().enumerate() {
         let path = dir.join(format!("case{i}.yaml"));

@@ -193,9 +193,15 @@ fn recorded_parameter_changes_apply_at_their_time() {
         .filter(|(_, s)| s.forces_age_s == 0.0)
         .count();
     assert!((2..=4).contains(&fresh), "{fresh} solves in 50 ms at 50 Hz");
-    // Markers from the change on.
-    assert_eq!(markers.len(), states.len() - at_event);
-    assert!(markers.iter().all(|t| *t >= T_EVENT));
+    // Markers from the change on, at most 30 a second (`markers_rate_hz`): at the
+    // change, a slot later, and the last state's a slot after that (after the
+    // last input).
+    assert_eq!(
+        markers,
+        [T_EVENT, T_EVENT + 33_333_333, T_EVENT + 66_666_666],
+        "{} states from the change",
+        states.len() - at_event
+    );
 
     // The forces after the change are those of a replay configured with μ = 0.9
     // from the start, at every fresh solve.

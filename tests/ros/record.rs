@@ -477,6 +477,9 @@ fn sample_bags_replay() {
     assert_eq!(s.stats.forces_infeasible + s.stats.forces_failed, 0);
     // Joint states at 100 Hz, forces at most 100 Hz: a solve at every update.
     assert_eq!(s.stats.force_solves, 301);
+    // Markers at most 30 Hz (`markers_rate_hz`) over the 3 s of joint states, the
+    // last state's included: 92 of 302 GraspStates (bags/README.md).
+    assert_eq!(s.stats.markers_published, 92);
 
     let g = run("underactuated1_gz_contacts.mcap", "underactuated1_gz.yaml");
     assert!(g.read.is_complete(), "{:?}", g.read);
@@ -485,6 +488,7 @@ fn sample_bags_replay() {
     // Open hand: no contacts; once the Gazebo contacts arrive, a 3-contact grasp.
     assert!(g.stats.states_by_status.get(&1).copied().unwrap_or(0) > 100);
     assert!(g.stats.states_by_status.get(&0).copied().unwrap_or(0) > 50);
+    assert_eq!(g.stats.markers_published, 91);
     assert_eq!(
         g.stats.rejected_by_reason.len(),
         0,

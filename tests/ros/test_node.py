@@ -9,8 +9,9 @@ import time
 
 import numpy as np
 import pytest
+import rclpy
 
-from conftest import CONFIG, JOINT_NAMES, TRIPOD, Harness, NodeProcess, all_floats
+from conftest import CONFIG, FINGERS, JOINT_NAMES, TRIPOD, Harness, NodeProcess, all_floats
 from sensor_msgs.msg import JointState
 from graspkit_msgs.msg import GraspState, HandContact
 
@@ -351,12 +352,116 @@ def test_undecodable_message_does_not_kill_the_node(harness, node_process, tripo
     for _ in range(5):
         harness.contacts_pub.publish(garbage)
 
-    harness.wait_diagnostics(
+    # Each is answered by an INVALID_INPUT GraspState naming the topic.
+    harness.spin_until(
+        lambda: any(s.status == GraspState.INVALID_INPUT for s in harness.states),
+        what="an INVALID_INPUT GraspState for the undecodable message",
+    )
+    bad = next(s for s in harness.states if s.status == GraspState.INVALID_INPUT)
+    assert bad.status_message.startswith("cannot decode a message on /grasp/contacts: "), bad.status_message
+    no_nan(bad)
+    _, d = harness.wait_diagnostics(
         lambda d: int(d["undecodable_messages"]) >= 1, "undecodable_messages >= 1 in /diagnostics"
     )
+    assert int(d["rejected_undecodable"]) == int(d["undecodable_messages"])
+    assert int(d["rejected_contacts"]) >= 1
     assert node_process.alive(), node_process.output()
+    # The contact set in force stays.
     s = harness.send_joints(JOINT_NAMES, tripod_reference["q"])
-    assert s.status == GraspState.OK
+    assert s.status == GraspState.OK and len(s.contacts) == 3
+
+
+def test_too_many_contacts_are_refused_naming_the_limit(harness, node_process, tripod_reference):
+    tripod_state(harness, tripod_reference)
+    # 65 contacts: over the default max_contacts = 64.
+    many = [(f, 3, (k + 1) / 14, HandContact.HARD_FINGER, 0.0) for k in range(13) for f in FINGERS]
+    s = harness.send_contacts(many)
+    assert len(many) == 65
+    assert s.status == GraspState.INVALID_INPUT
+    assert s.status_message == "contacts: 65 contacts, more than max_contacts = 64"
+    _, d = harness.wait_diagnostics(lambda d: int(d["rejected_too_many_contacts"]) >= 1,
+                                    "rejected_too_many_contacts >= 1")
+    # The tripod stays, and joint states are analysed at once.
+    t0 = time.monotonic()
+    s = harness.send_joints(JOINT_NAMES, tripod_reference["q"])
+    assert s.status == GraspState.OK and len(s.contacts) == 3
+    assert time.monotonic() - t0 < 2.0
+    # 64 are accepted.
+    s = harness.send_contacts(many[:64])
+    assert s.status != GraspState.INVALID_INPUT, s.status_message
+    assert len(s.contacts) == 64
+    assert node_process.alive(), node_process.output()
+
+
+def test_markers_at_their_rate_and_the_last_state_s_markers(harness, tripod_reference):
+    tripod_state(harness, tripod_reference)
+    n0 = len(harness.markers)
+    q = list(tripod_reference["q"])
+    j = JOINT_NAMES.index("index_j2")
+    stamps = []
+    t0 = time.monotonic()
+    # About 500 Hz for 0.6 s: GraspStates at that rate, markers at most 30 Hz.
+    for k in range(300):
+        msg = JointState()
+        msg.name = JOINT_NAMES
+        q[j] = 0.001 * k
+        msg.position = [float(v) for v in q]
+        stamps.append(harness.next_stamp())
+        msg.header.stamp.sec = stamps[-1]
+        harness.js_pub.publish(msg)
+        rclpy.spin_once(harness.node, timeout_sec=0)
+        while time.monotonic() < t0 + 0.002 * (k + 1):
+            pass
+    span = time.monotonic() - t0
+    last = stamps[-1]
+
+    def marker_stamp(m):
+        return m.markers[0].header.stamp.sec if m.markers else None
+
+    # The last state's markers arrive, though no input follows.
+    harness.spin_until(lambda: any(marker_stamp(m) == last for m in harness.markers[n0:]),
+                       what="the markers of the last GraspState")
+    states = [s for s in harness.states if s.header.stamp.sec in stamps]
+    markers = [m for m in harness.markers[n0:] if marker_stamp(m) in stamps]
+    # More GraspStates than markers arrive (the harness may miss some of either).
+    bound = 30 * (span + 0.1) + 2
+    assert len(states) > 2 * bound, (len(states), span)
+    # At most 30 per second of the burst (+ the first and the held-back last).
+    assert 2 <= len(markers) <= bound, (len(markers), len(states), span)
+    # Each marker message is a joint state's GraspState's (the latest at its time;
+    # a keep-last writer may drop GraspStates the harness has not taken), in order,
+    # without repeats.
+    ms = [marker_stamp(m) for m in markers]
+    assert ms == sorted(set(ms)) and ms[-1] == last
+
+
+def test_a_config_with_only_the_hand(tmp_path):
+    cfg = tmp_path / "one_line.yaml"
+    cfg.write_text("hand: three_fingered\n")
+    p = NodeProcess(cfg)
+    h = None
+    try:
+        h = Harness()
+        h.wait_matched()
+        joints = ["finger0_j0", "finger0_j1"] + [f"finger{f}_j{k}" for f in (1, 2) for k in range(3)]
+        q = [0.3, 0.6, 0.2, 0.5, 0.9, 0.4, 1.1, 0.7]
+        # No default contact set for this hand until one arrives; full actuation.
+        s = h.send_joints(joints, q)
+        assert s.status == GraspState.NO_CONTACTS, s.status_message
+        assert list(s.joint_positions) == pytest.approx(q, abs=1e-15)
+        assert len(s.synergy_reference) == 8
+        h.send_contacts([(f"finger{f}", n - 1, 1.0, HandContact.HARD_FINGER, 0.0)
+                         for f, n in ((0, 2), (1, 3), (2, 3))])
+        s = h.send_joints(joints, q)
+        assert s.status == GraspState.OK, s.status_message
+        assert s.forces_status == GraspState.FORCES_OPTIMAL, s.status_message
+        no_nan(s)
+        assert "hand `three_fingered`" in p.output()
+    finally:
+        if h:
+            h.destroy()
+        code = p.stop()
+    assert code == 0, p.output()
 
 
 def test_diagnostics_and_markers(harness, tripod_reference):

@@ -22,7 +22,8 @@ NODE = "/graspkit"
 OURS = {
     "max_rate_hz", "mu", "forces.optimize", "forces.objective", "forces.fmin",
     "forces.fmax", "forces.torsional_coefficient", "forces.max_rate_hz",
-    "ferrari_canny.rate_hz", "ferrari_canny.edges", "markers", "diagnostics_period_s",
+    "ferrari_canny.rate_hz", "ferrari_canny.edges", "markers", "markers_rate_hz",
+    "max_contacts", "diagnostics_period_s",
 }
 
 
@@ -116,6 +117,8 @@ def test_parameters_through_the_services(harness, node_process, tripod_reference
         (Parameter("forces.fmin", Parameter.Type.DOUBLE, 40.0), ["forces.fmin", "forces.fmax = 30"]),
         (Parameter("forces.objective", Parameter.Type.STRING, "fastest"), ["forces.objective", "margin"]),
         (Parameter("ferrari_canny.edges", Parameter.Type.INTEGER, 2), ["ferrari_canny.edges", "3"]),
+        (Parameter("markers_rate_hz", Parameter.Type.DOUBLE, -1.0), ["markers_rate_hz", "at least 1e-6 Hz"]),
+        (Parameter("max_contacts", Parameter.Type.INTEGER, 0), ["max_contacts", "between 1 and 1000"]),
         (Parameter("stiffness.contact", Parameter.Type.DOUBLE, 10.0), ["stiffness.contact"]),
     ]:
         r = set_params(h, c, [p])[0]
