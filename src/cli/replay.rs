@@ -103,7 +103,23 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     };
     let wait_timeout = seconds("--wait-timeout", a.wait_timeout)?;
     let delay = seconds("--delay", a.delay)?;
-    let pipeline = cfg.build_pipeline()?;
+    // A `hand: robot_description` node recorded the URDF its hand was built from.
+    let robot_description = if cfg.hand_from_robot_description() {
+        let urdf = replay::recorded_robot_description(&a.input, &cfg)?.with_context(|| {
+            format!(
+                "hand: robot_description: {} holds no URDF (std_msgs/msg/String on {})",
+                a.input.display(),
+                cfg.robot_description_config().topic
+            )
+        })?;
+        Some(urdf)
+    } else {
+        None
+    };
+    let pipeline = match &robot_description {
+        Some(urdf) => cfg.build_pipeline_with_hand(cfg.robot_description_hand(urdf)?)?,
+        None => cfg.build_pipeline()?,
+    };
     // Ctrl-C (or SIGTERM) stops the replay cleanly: `--out` is finished and the summary
     // printed; a second one exits at once.
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -149,6 +165,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         config_source: Some(source.clone()),
         prefetch: if a.sequential { 0 } else { PREFETCH_DEPTH },
         stop: Some(stop),
+        robot_description,
     };
     // A progress bar on a terminal (a first pass counts the messages).
     let terminal = std::io::stderr().is_terminal();

@@ -50,6 +50,9 @@ pub struct ReplayOptions {
     /// not fed (a paced wait ends within 50 ms), `--out` is finished and the summary
     /// says how many were skipped.
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// The URDF of a `hand: robot_description` config ([`recorded_robot_description`]),
+    /// written to `--out` as the node records it, so that the output replays too.
+    pub robot_description: Option<String>,
 }
 
 /// What a replay did.
@@ -289,6 +292,29 @@ pub fn recorded_config(path: &Path) -> RecordResult<Option<(NodeConfig, String)>
     Ok(Some((cfg, text.clone())))
 }
 
+/// The URDF a node with `hand: robot_description` recorded (the first
+/// `std_msgs/msg/String` on `config`'s `robot_description` topic); `None` when the
+/// input has none.
+///
+/// # Errors
+/// The input cannot be read.
+pub fn recorded_robot_description(
+    path: &Path,
+    config: &NodeConfig,
+) -> RecordResult<Option<String>> {
+    let topic = resolve_topic(&config.robot_description_config().topic, &config.namespace);
+    let ty = crate::ros::robot_description::RobotDescription::TYPE;
+    let mut urdf = None;
+    reader::read_path(path, |m| {
+        if urdf.is_none() && m.topic == topic && full_type_name(m.schema) == ty {
+            urdf = decode_cdr::<crate::ros::robot_description::RobotDescription>(m.data)
+                .ok()
+                .map(|d| d.data);
+        }
+    })?;
+    Ok(urdf)
+}
+
 /// The name of a GraspState status code.
 pub fn status_name(code: u8) -> &'static str {
     match code {
@@ -412,6 +438,9 @@ struct McapSink<W: Write + Seek> {
     markers: Option<ChannelId>,
     /// For a markers channel created when the `markers` parameter turns them on.
     markers_topic: String,
+    /// The URDF of a `hand: robot_description` replay and its channel, written at
+    /// the first input's time (as the node writes it when it starts).
+    robot_description: Option<(ChannelId, String)>,
     error: Option<RecordError>,
 }
 
@@ -606,6 +635,14 @@ impl McapSink<OutFile> {
         meta.insert("replay_input".into(), input.display().to_string());
         recorder.metadata("graspkit", meta)?;
         let ns = &config.namespace;
+        let robot_description = match &options.robot_description {
+            Some(urdf) => {
+                let topic = resolve_topic(&config.robot_description_config().topic, ns);
+                let ty = crate::ros::robot_description::RobotDescription::TYPE;
+                Some((recorder.channel(&topic, ty)?, urdf.clone()))
+            }
+            None => None,
+        };
         let t = &config.topics;
         let mut inputs = [None; 5];
         for (topic, ty, kind) in &map.entries {
@@ -626,6 +663,7 @@ impl McapSink<OutFile> {
             object_wrench,
             markers,
             markers_topic: resolve_topic(&t.markers, ns),
+            robot_description,
             error: None,
         })
     }
@@ -907,6 +945,12 @@ impl<'a, 't> Replay<'a, 't> {
             &clock,
         );
         core.set_quiet(true);
+        if let Some(s) = self.sink.as_mut() {
+            if let Some((ch, urdf)) = s.robot_description.take() {
+                let msg = crate::ros::robot_description::RobotDescription { data: urdf };
+                let _ = s.put(ch, &clock, Time::default(), &msg);
+            }
+        }
         core.run_update(
             Time::default(),
             &clock,

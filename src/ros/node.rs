@@ -235,20 +235,25 @@ pub fn recording_metadata(
 }
 
 impl NodeRecorder {
-    /// Creates the recording `path` for a node with `config`: metadata, then one
-    /// channel per input and output topic.
+    /// Creates the recording `path` for a node with `config` and its `hand` (the
+    /// pipeline's): metadata, then one channel per input and output topic. With
+    /// `robot_description` (the URDF the hand was built from, `hand:
+    /// robot_description`), that URDF is the first message, on the
+    /// `robot_description` topic (`std_msgs/msg/String`), so that replay builds the
+    /// same hand.
     ///
     /// # Errors
     /// The file cannot be created or written.
     pub fn create(
         path: &std::path::Path,
         config: &NodeConfig,
+        hand: &crate::model::hand::HandModel,
+        robot_description: Option<&str>,
         options: &RunOptions,
     ) -> Result<Self, NodeError> {
         let e = |e: crate::record::RecordError| NodeError::Record(e.to_string());
         let mut recorder = Recorder::create(path, RecorderOptions::default()).map_err(e)?;
-        let hand = config.hand_si()?;
-        let mut meta = recording_metadata(config, &hand, options.config_source.as_ref(), "node");
+        let mut meta = recording_metadata(config, hand, options.config_source.as_ref(), "node");
         // Replay applies the parameter events of this node only.
         let name = options.node_name.as_deref().unwrap_or(&config.node_name);
         meta.insert("node".into(), node_fqn(&config.namespace, name));
@@ -273,6 +278,15 @@ impl NodeRecorder {
             None
         };
         let diagnostics = ch(&t.diagnostics, DiagnosticArray::TYPE).map_err(e)?;
+        if let Some(urdf) = robot_description {
+            let topic = resolve_topic(&config.robot_description_config().topic, ns);
+            let rd = recorder
+                .channel(&topic, robot_description::RobotDescription::TYPE)
+                .map_err(e)?;
+            let now = Clock::now().time_ns;
+            let msg = robot_description::RobotDescription { data: urdf.into() };
+            recorder.write(rd, now, now, &msg).map_err(e)?;
+        }
         recorder.flush().map_err(e)?;
         Ok(NodeRecorder {
             recorder,
@@ -444,12 +458,12 @@ impl OutputSink for Outputs<'_> {
 /// # Errors
 /// Invalid configuration or names; DDS failures at start-up.
 pub fn run(config: &NodeConfig, options: &RunOptions) -> Result<(), NodeError> {
-    let pipeline = if config.hand_from_robot_description() {
-        robot_description::pipeline(config, options)?
+    if config.hand_from_robot_description() {
+        let (pipeline, urdf) = robot_description::pipeline(config, options)?;
+        run_node(pipeline, config, options, Some(&urdf))
     } else {
-        config.build_pipeline()?
-    };
-    run_with_pipeline(pipeline, config, options)
+        run_node(config.build_pipeline()?, config, options, None)
+    }
 }
 
 /// Runs the node with a prepared pipeline (for example one with a force optimiser
@@ -462,12 +476,29 @@ pub fn run_with_pipeline(
     config: &NodeConfig,
     options: &RunOptions,
 ) -> Result<(), NodeError> {
+    run_node(pipeline, config, options, None)
+}
+
+/// [`run_with_pipeline`], with the URDF the pipeline's hand was built from when it
+/// came from `robot_description` (recorded with the inputs).
+fn run_node(
+    pipeline: Pipeline,
+    config: &NodeConfig,
+    options: &RunOptions,
+    robot_description: Option<&str>,
+) -> Result<(), NodeError> {
     check_pipeline(&pipeline, config)?;
     let context = dds_context(options.domain_id, &options.networks)?;
     let (mut node, param_rx) = create_node(&context, config, options)?;
     let (subscriptions, diag_topic) = Subscriptions::create(&mut node, config)?;
     let mut recorder = match &options.record {
-        Some(path) => Some(NodeRecorder::create(path, config, options)?),
+        Some(path) => Some(NodeRecorder::create(
+            path,
+            config,
+            pipeline.hand(),
+            robot_description,
+            options,
+        )?),
         None => None,
     };
     let outputs = create_outputs(&mut node, config, &diag_topic, recorder.as_mut())?;

@@ -21,6 +21,11 @@ pub struct RobotDescription {
 
 impl Message for RobotDescription {}
 
+impl RobotDescription {
+    /// The ROS 2 type name (of the recorded channel).
+    pub const TYPE: &'static str = "std_msgs/msg/String";
+}
+
 /// The QoS robot_state_publisher uses for `robot_description`.
 pub fn qos() -> QosProfile {
     QosProfile::subscription_default()
@@ -87,11 +92,15 @@ pub fn fetch(
     }
 }
 
-/// The pipeline of `config` with the hand read from `robot_description`.
+/// The pipeline of `config` with the hand read from `robot_description`, and the
+/// URDF it was built from.
 ///
 /// # Errors
 /// No URDF in time, or a URDF that does not give a hand (naming the link or joint).
-pub fn pipeline(config: &NodeConfig, options: &RunOptions) -> Result<Pipeline, NodeError> {
+pub fn pipeline(
+    config: &NodeConfig,
+    options: &RunOptions,
+) -> Result<(Pipeline, String), NodeError> {
     config.validate()?;
     let rd = config.robot_description_config();
     if !(rd.timeout_s.is_finite() && rd.timeout_s > 0.0) {
@@ -111,5 +120,5 @@ pub fn pipeline(config: &NodeConfig, options: &RunOptions) -> Result<Pipeline, N
         Duration::from_secs_f64(rd.timeout_s),
     )?;
     let hand = config.robot_description_hand(&urdf)?;
-    Ok(config.build_pipeline_with_hand(hand)?)
+    Ok((config.build_pipeline_with_hand(hand)?, urdf))
 }
