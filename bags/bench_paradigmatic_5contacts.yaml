@@ -16,7 +16,9 @@ frame_id: hand
 # files are converted to metres).
 hand: paradigmatic
 # Synergies: `santello: N` (the first N Santello synergies, paradigmatic hand only),
-# `matrix: [[...], ...]` (one row per joint), or absent for full actuation (S = I).
+# `matrix: [[...], ...]` (one row per joint), or null for full actuation (S = I; an
+# absent key is config/node.yaml's `santello: 4`).
+synergies: null
 # Reference posture q0 (rad, model joint order) and the initial joint values until the
 # first joint state: a list, or `santello_mean`. Absent: zeros.
 posture: santello_mean

@@ -76,7 +76,7 @@ def main():
         # Full actuation: with 4 Santello synergies the 5-fingertip grasp has no
         # feasible forces at this posture (R(P) too small to squeeze all five).
         assert "synergies:\n  santello: 4\n" in cfg_text
-        cfg_text = cfg_text.replace("synergies:\n  santello: 4\n", "")
+        cfg_text = cfg_text.replace("synergies:\n  santello: 4\n", "synergies: null\n")
     else:
         cfg_text = cfg_text.replace("santello: 4\n", f"santello: {args.synergies}\n")
     if args.no_forces:

@@ -14,7 +14,7 @@ frame_id: hand
 # files are converted to metres).
 hand: paradigmatic
 # Synergies: `santello: N` (the first N Santello synergies, paradigmatic hand only),
-# `matrix: [[...], ...]` (one row per joint), or absent for full actuation (S = I).
+# `matrix: [[...], ...]` (one row per joint), or null for full actuation (S = I).
 synergies:
   santello: 4
 # Reference posture q0 (rad, model joint order) and the initial joint values until the

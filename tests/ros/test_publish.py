@@ -143,11 +143,15 @@ def test_replay_publish_plays_results_and_inputs_at_the_scaled_timing(tmp_path):
             assert not later or i["source_timestamp"] <= later[0]
             followed += 1
     assert followed == 300
-    # /clock carries the recorded log times, never going back.
+    # /clock carries the recorded log times, never going back, up to the last
+    # output: the last state's markers, held back by markers_rate_hz (30 Hz), at
+    # their slot after the last input.
     clocks = [m.clock.sec * 10**9 + m.clock.nanosec for _, m in got["/clock"]]
     assert clocks == sorted(clocks) and len(clocks) >= 300
     all_logs = [lt for _, _, lt, _, _ in recorded]
-    assert clocks[0] == min(all_logs) and clocks[-1] == max(all_logs)
+    last_markers = max(lt for t, _, lt, _, _ in decoded(out) if t == "/grasp/markers")
+    assert max(all_logs) < last_markers <= max(all_logs) + 1_000_000_000 // 30
+    assert clocks[0] == min(all_logs) and clocks[-1] == last_markers
     # /diagnostics every diagnostics_period_s (0.2 s) of the 3 s recorded, stamped
     # with the recorded time, counting the joint states analysed so far.
     diags = [m for _, m in got["/diagnostics"]]
