@@ -50,6 +50,9 @@ pub struct ReplayOptions {
     /// not fed (a paced wait ends within 50 ms), `--out` is finished and the summary
     /// says how many were skipped.
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// The URDF of a `hand: robot_description` config ([`recorded_robot_description`]),
+    /// written to `--out` as the node records it, so that the output replays too.
+    pub robot_description: Option<String>,
 }
 
 /// What a replay did.
@@ -299,6 +302,29 @@ pub fn recorded_config(path: &Path) -> RecordResult<Option<(NodeConfig, String)>
     Ok(Some((cfg, text.clone())))
 }
 
+/// The URDF a node with `hand: robot_description` recorded (the first
+/// `std_msgs/msg/String` on `config`'s `robot_description` topic); `None` when the
+/// input has none.
+///
+/// # Errors
+/// The input cannot be read.
+pub fn recorded_robot_description(
+    path: &Path,
+    config: &NodeConfig,
+) -> RecordResult<Option<String>> {
+    let topic = resolve_topic(&config.robot_description_config().topic, &config.namespace);
+    let ty = crate::ros::robot_description::RobotDescription::TYPE;
+    let mut urdf = None;
+    reader::read_path(path, |m| {
+        if urdf.is_none() && m.topic == topic && full_type_name(m.schema) == ty {
+            urdf = decode_cdr::<crate::ros::robot_description::RobotDescription>(m.data)
+                .ok()
+                .map(|d| d.data);
+        }
+    })?;
+    Ok(urdf)
+}
+
 /// The name of a GraspState status code.
 pub fn status_name(code: u8) -> &'static str {
     match code {
@@ -422,6 +448,9 @@ struct McapSink<W: Write + Seek> {
     markers: Option<ChannelId>,
     /// For a markers channel created when the `markers` parameter turns them on.
     markers_topic: String,
+    /// The URDF of a `hand: robot_description` replay and its channel, written at
+    /// the first input's time (as the node writes it when it starts).
+    robot_description: Option<(ChannelId, String)>,
     error: Option<RecordError>,
 }
 
@@ -616,6 +645,14 @@ impl McapSink<OutFile> {
         meta.insert("replay_input".into(), input.display().to_string());
         recorder.metadata("graspkit", meta)?;
         let ns = &config.namespace;
+        let robot_description = match &options.robot_description {
+            Some(urdf) => {
+                let topic = resolve_topic(&config.robot_description_config().topic, ns);
+                let ty = crate::ros::robot_description::RobotDescription::TYPE;
+                Some((recorder.channel(&topic, ty)?, urdf.clone()))
+            }
+            None => None,
+        };
         let t = &config.topics;
         let mut inputs = [None; 5];
         for (topic, ty, kind) in &map.entries {
@@ -636,6 +673,7 @@ impl McapSink<OutFile> {
             object_wrench,
             markers,
             markers_topic: resolve_topic(&t.markers, ns),
+            robot_description,
             error: None,
         })
     }
@@ -879,12 +917,9 @@ impl<'a, 't> Replay<'a, 't> {
             self.start_core(m.log_time);
         }
         let clock = Clock::recorded(self.base, self.base_ns, m.log_time);
-        // A coalesced update whose slot has passed runs first, at its slot.
-        if let Some(due) = self.core.as_ref().and_then(NodeCore::pending_due) {
-            if due <= clock.instant {
-                self.run_pending(due);
-            }
-        }
+        // A coalesced update or held-back markers whose slot has passed run first,
+        // at their slots.
+        self.run_due(Some(clock.instant));
         if self.pacing.paced() {
             // Recorded timing, scaled.
             self.pacing.wait(m.log_time);
@@ -920,6 +955,12 @@ impl<'a, 't> Replay<'a, 't> {
             &clock,
         );
         core.set_quiet(true);
+        if let Some(s) = self.sink.as_mut() {
+            if let Some((ch, urdf)) = s.robot_description.take() {
+                let msg = crate::ros::robot_description::RobotDescription { data: urdf };
+                let _ = s.put(ch, &clock, Time::default(), &msg);
+            }
+        }
         core.run_update(
             Time::default(),
             &clock,
@@ -928,17 +969,35 @@ impl<'a, 't> Replay<'a, 't> {
         self.core = Some(core);
     }
 
-    /// Runs the core's coalesced update due at `due`, at its slot (paced to it).
-    fn run_pending(&mut self, due: Instant) {
-        let Some(core) = self.core.as_mut() else {
-            return;
-        };
-        let at = Clock {
-            instant: due,
-            time_ns: self.base_ns + due.duration_since(self.base).as_nanos() as u64,
-        };
-        self.pacing.wait(at.time_ns);
-        core.run_pending(&at, &mut tee(&mut self.sink, &mut self.tap));
+    /// Runs, in time order and each at its slot (paced to it), the core's
+    /// coalesced update and its held-back markers that are due by `until` (`None`:
+    /// all of them, at the end of the input), as the node's timers do.
+    fn run_due(&mut self, until: Option<Instant>) {
+        loop {
+            let Some(core) = self.core.as_mut() else {
+                return;
+            };
+            let by = |due: Option<Instant>| due.filter(|d| until.is_none_or(|u| *d <= u));
+            let update = by(core.pending_due());
+            let markers = by(core.markers_due());
+            let (due, is_update) = match (update, markers) {
+                (Some(u), Some(m)) if m < u => (m, false),
+                (Some(u), _) => (u, true),
+                (None, Some(m)) => (m, false),
+                (None, None) => return,
+            };
+            let at = Clock {
+                instant: due,
+                time_ns: self.base_ns + due.duration_since(self.base).as_nanos() as u64,
+            };
+            self.pacing.wait(at.time_ns);
+            let sink = &mut tee(&mut self.sink, &mut self.tap);
+            if is_update {
+                core.run_pending(&at, sink);
+            } else {
+                core.run_pending_markers(&at, sink);
+            }
+        }
     }
 
     /// Sends the core's diagnostics to the tap every period of recorded time, as the
@@ -990,7 +1049,12 @@ impl<'a, 't> Replay<'a, 't> {
             }
             Err(e) => {
                 self.summary.undecodable += 1;
-                core.on_undecodable(topic, &e);
+                core.on_undecodable(
+                    T::SOURCE,
+                    &e,
+                    clock,
+                    &mut tee(&mut self.sink, &mut self.tap),
+                );
             }
         }
     }
@@ -1010,7 +1074,7 @@ impl<'a, 't> Replay<'a, 't> {
             }
             Err(e) => {
                 self.summary.undecodable += 1;
-                core.on_undecodable(topic, &e);
+                core.on_undecodable_other(topic, &e);
                 return;
             }
         };
@@ -1094,9 +1158,7 @@ impl<'a, 't> Replay<'a, 't> {
         (self.progress)(self.seen);
         self.summary.skipped += self.skipped_unread;
         self.summary.read = read;
-        if let Some(due) = self.core.as_ref().and_then(NodeCore::pending_due) {
-            self.run_pending(due);
-        }
+        self.run_due(None);
         if let Some(core) = self.core.take() {
             self.summary.stats = core.stats.clone();
             self.summary.prefetch = core.pipeline().prefetch_stats();

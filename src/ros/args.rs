@@ -828,6 +828,34 @@ mod tests {
     }
 
     #[test]
+    fn every_parameter_can_be_given_with_p() {
+        // A value for each parameter other than its default, by the parameter's type.
+        let defaults = RuntimeParams::from_config(&default_config()).unwrap();
+        let mut tokens = Vec::new();
+        for (name, value) in defaults.declared() {
+            let other = match (name, value) {
+                ("forces.objective", _) => V::String("min_torque".into()),
+                ("forces.fmin", V::Double(v)) => V::Double(v + 0.5),
+                (_, V::Double(v)) => V::Double(v + 1.0),
+                (_, V::Integer(i)) => V::Integer(i + 1),
+                (_, V::Boolean(b)) => V::Boolean(!b),
+                (n, v) => panic!("{n}: no other value for {v:?}"),
+            };
+            tokens.push("-p".to_string());
+            tokens.push(format!("{name}:={}", value_yaml(&other)));
+        }
+        let mut c = default_config();
+        RosArgs::parse(&tokens)
+            .unwrap()
+            .apply(&mut c, None)
+            .unwrap();
+        let after = RuntimeParams::from_config(&c).unwrap();
+        for ((name, before), (_, now)) in defaults.declared().iter().zip(after.declared()) {
+            assert_ne!(*before, now, "{name} did not reach the config");
+        }
+    }
+
+    #[test]
     fn log_levels() {
         let a = RosArgs::parse(&toks("--log-level warn --log-level graspkit:=DEBUG")).unwrap();
         assert_eq!(a.level_of("graspkit"), LogLevel::Debug);
