@@ -48,10 +48,6 @@ pub struct ContactConfig {
     _friction: Option<()>,
 }
 
-fn default_joint_state_timeout() -> f64 {
-    1.0
-}
-
 /// Refuses a renamed key, naming the new one (serde adds the line and column).
 macro_rules! renamed_key {
     ($fn:ident, $old:literal, $new:literal) => {
@@ -363,7 +359,7 @@ pub struct NodeConfig {
     pub diagnostics_period_s: f64,
     /// `/diagnostics` says WARN when no joint state has arrived this long after
     /// start, STALE when none has arrived for this long since the last one, s.
-    #[serde(default = "default_joint_state_timeout")]
+    #[serde(default = "d_joint_state_timeout_s")]
     pub joint_state_timeout_s: f64,
     /// The URDF source when `hand` is `robot_description`; absent: topic
     /// `/robot_description`, 10 s, palm = root link, fingers found.
@@ -443,6 +439,7 @@ builtin_defaults! {
     d_max_contacts: usize = max_contacts;
     d_max_rate_hz: f64 = max_rate_hz;
     d_diagnostics_period_s: f64 = diagnostics_period_s;
+    d_joint_state_timeout_s: f64 = joint_state_timeout_s;
 }
 
 /// Which of the hand-specific keys a config file gives (any value, `null` too).
