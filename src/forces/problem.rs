@@ -57,16 +57,6 @@ pub(super) fn frictional(kind: ContactType) -> bool {
     kind != ContactType::Complete
 }
 
-fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    // Cross with the axis least aligned with n: well conditioned.
-    let a = n.iamin();
-    let mut axis = Vector3::zeros();
-    axis[a] = 1.0;
-    let t1 = n.cross(&axis).normalize();
-    let t2 = n.cross(&t1);
-    (t1, t2)
-}
-
 /// The problem for one structure: rows, cones, A's pattern and the data buffers.
 pub(super) struct Problem {
     /// Internal-force directions (columns of E).
@@ -255,7 +245,7 @@ impl Problem {
                     } else {
                         mu
                     };
-                    let (t1, t2) = tangent_basis(&n);
+                    let (t1, t2) = crate::math::frames::tangent_basis_least_aligned(&n);
                     for k in 0..3 {
                         self.c[(r, 3 * i + k)] = mu_eff * n[k];
                         self.c[(r + 1, 3 * i + k)] = t1[k];

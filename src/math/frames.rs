@@ -12,7 +12,22 @@ pub fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     } else {
         Vector3::y()
     };
-    let u = n.cross(&helper).normalize();
+    complete(n, &helper)
+}
+
+/// The same completion with a = the coordinate axis least aligned with `n` (its
+/// smallest component): the best-conditioned cross product. The force problem's
+/// second-order friction cones use it; the cone itself does not depend on the
+/// tangent basis, only the round-off does.
+pub fn tangent_basis_least_aligned(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let mut helper = Vector3::zeros();
+    helper[n.iamin()] = 1.0;
+    complete(n, &helper)
+}
+
+/// (u, v) = (n × a / ‖n × a‖, n × u).
+fn complete(n: &Vector3<f64>, helper: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let u = n.cross(helper).normalize();
     let v = n.cross(&u);
     (u, v)
 }
@@ -36,10 +51,13 @@ mod tests {
             Vector3::new(0.3, -0.4, 0.5).normalize(),
             Vector3::new(0.95, 0.1, -0.1).normalize(),
         ] {
-            let (u, v) = tangent_basis(&n);
-            assert!((u.norm() - 1.0).abs() < 1e-15 && (v.norm() - 1.0).abs() < 1e-15);
-            assert!(u.dot(&n).abs() < 1e-15 && v.dot(&n).abs() < 1e-15 && u.dot(&v).abs() < 1e-15);
-            assert!((u.cross(&v) - n).norm() < 1e-15, "{n}");
+            for (u, v) in [tangent_basis(&n), tangent_basis_least_aligned(&n)] {
+                assert!((u.norm() - 1.0).abs() < 1e-15 && (v.norm() - 1.0).abs() < 1e-15);
+                assert!(
+                    u.dot(&n).abs() < 1e-15 && v.dot(&n).abs() < 1e-15 && u.dot(&v).abs() < 1e-15
+                );
+                assert!((u.cross(&v) - n).norm() < 1e-15, "{n}");
+            }
         }
     }
 
