@@ -11,7 +11,7 @@ use crate::analysis::GraspWorkspace;
 use crate::model::contact::ContactType;
 use crate::model::grasp::GraspModel;
 use clarabel::solver::SupportedConeT;
-use nalgebra::{DMatrix, DMatrixView, DVector, Vector3};
+use nalgebra::{DMatrix, DMatrixView, DVector};
 
 /// Which constraint of the force problem.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
