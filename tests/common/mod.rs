@@ -1,6 +1,6 @@
 //! Fixtures shared by the integration-test binaries (each declares `mod common;`):
 //! the tripod grasp, the SynGrasp reference cases, temporary files, the `graspkit`
-//! binary and the node's test configuration.
+//! binary, the node's test configuration and polytopes with a closed-form inradius.
 #![allow(dead_code)]
 
 use graspkit::analysis::{update, GraspStatus, GraspWorkspace};
@@ -11,6 +11,23 @@ use graspkit::ros::msgs::{HandContact, HandContactArray, Header, Point, Time};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The cross-polytope with semi-axes `axes` (inradius 1/√(Σ 1/aₖ²)), one point per
+/// column: columns 2k and 2k + 1 are +aₖeₖ and −aₖeₖ.
+pub fn cross_polytope(axes: &[f64; 6]) -> nalgebra::DMatrix<f64> {
+    let mut w = nalgebra::DMatrix::zeros(6, 12);
+    for (k, a) in axes.iter().enumerate() {
+        w[(k, 2 * k)] = *a;
+        w[(k, 2 * k + 1)] = -a;
+    }
+    w
+}
+
+/// The 64 vertices of the hypercube [−1, 1]⁶ (inradius 1): column c has +1 in the
+/// rows r whose bit is set in c, −1 elsewhere.
+pub fn hypercube() -> nalgebra::DMatrix<f64> {
+    nalgebra::DMatrix::from_fn(6, 64, |r, c| if c >> r & 1 == 1 { 1.0 } else { -1.0 })
+}
 
 /// The repository root.
 pub const ROOT: &str = env!("CARGO_MANIFEST_DIR");

@@ -60,23 +60,12 @@ fn brute_force_epsilon(w: &DMatrix<f64>) -> f64 {
     best
 }
 
-fn columns(points: &[[f64; 6]]) -> DMatrix<f64> {
-    DMatrix::from_fn(6, points.len(), |r, c| points[c][r])
-}
-
 #[test]
 fn cross_polytope_and_cube_have_closed_form_inradius() {
     // Cross-polytope ±a eₖ: facets x·(±1,…,±1) = a, distance a/√6.
     let a = 2.5;
-    let mut pts = Vec::new();
-    for k in 0..6 {
-        for s in [-1.0, 1.0] {
-            let mut p = [0.0; 6];
-            p[k] = s * a;
-            pts.push(p);
-        }
-    }
-    let (eps, closure, dir, _) = epsilon(&columns(&pts)).unwrap();
+    let cross = common::cross_polytope(&[a; 6]);
+    let (eps, closure, dir, _) = epsilon(&cross).unwrap();
     assert!(closure);
     assert!((eps - a / 6f64.sqrt()).abs() < 1e-12 * eps, "ε = {eps}");
     // The weakest direction of a cross-polytope is a (±1,…,±1)/√6 diagonal.
@@ -85,28 +74,14 @@ fn cross_polytope_and_cube_have_closed_form_inradius() {
         .all(|v| (v.abs() - 1.0 / 6f64.sqrt()).abs() < 1e-12));
 
     // Hypercube [−1, 1]⁶ (64 vertices): inradius 1.
-    let mut cube = Vec::new();
-    for bits in 0..64u32 {
-        let mut p = [0.0; 6];
-        for (k, v) in p.iter_mut().enumerate() {
-            *v = if bits >> k & 1 == 1 { 1.0 } else { -1.0 };
-        }
-        cube.push(p);
-    }
-    let (eps, closure, _, _) = epsilon(&columns(&cube)).unwrap();
+    let cube = common::hypercube();
+    let (eps, closure, _, _) = epsilon(&cube).unwrap();
     assert!(closure);
     assert!((eps - 1.0).abs() < 1e-12, "ε = {eps}");
 
     // Shifted so the origin is outside: no force closure, ε = 0.
-    let shifted: Vec<[f64; 6]> = cube
-        .iter()
-        .map(|p| {
-            let mut q = *p;
-            q[0] += 1.5;
-            q
-        })
-        .collect();
-    let (eps, closure, _, _) = epsilon(&columns(&shifted)).unwrap();
+    let shifted = cube.map_with_location(|r, _, v| if r == 0 { v + 1.5 } else { v });
+    let (eps, closure, _, _) = epsilon(&shifted).unwrap();
     assert!(!closure);
     assert_eq!(eps, 0.0);
 }
@@ -116,15 +91,8 @@ fn cross_polytope_and_cube_have_closed_form_inradius() {
 fn qhull_hulls_of_the_cross_polytope_and_cube() {
     // Cross-polytope ±a eₖ: facets x·(±1,…,±1) = a, distance a/√6.
     let a = 2.5;
-    let mut pts = Vec::new();
-    for k in 0..6 {
-        for s in [-1.0, 1.0] {
-            let mut p = [0.0; 6];
-            p[k] = s * a;
-            pts.push(p);
-        }
-    }
-    let (eps, closure, dir, facets) = hull_epsilon(&columns(&pts)).unwrap();
+    let cross = common::cross_polytope(&[a; 6]);
+    let (eps, closure, dir, facets) = hull_epsilon(&cross).unwrap();
     assert!(closure);
     // 1e-9 relative: Qhull joggles the input (QJ) by ~1e-11 relative.
     assert!((eps - a / 6f64.sqrt()).abs() < 1e-9 * eps, "ε = {eps}");
@@ -135,28 +103,14 @@ fn qhull_hulls_of_the_cross_polytope_and_cube() {
         .all(|v| (v.abs() - 1.0 / 6f64.sqrt()).abs() < 1e-9));
 
     // Hypercube [−1, 1]⁶ (64 vertices): inradius 1.
-    let mut cube = Vec::new();
-    for bits in 0..64u32 {
-        let mut p = [0.0; 6];
-        for (k, v) in p.iter_mut().enumerate() {
-            *v = if bits >> k & 1 == 1 { 1.0 } else { -1.0 };
-        }
-        cube.push(p);
-    }
-    let (eps, closure, _, _) = hull_epsilon(&columns(&cube)).unwrap();
+    let cube = common::hypercube();
+    let (eps, closure, _, _) = hull_epsilon(&cube).unwrap();
     assert!(closure);
     assert!((eps - 1.0).abs() < 1e-9, "ε = {eps}");
 
     // Shifted so the origin is outside: no force closure, ε = 0.
-    let shifted: Vec<[f64; 6]> = cube
-        .iter()
-        .map(|p| {
-            let mut q = *p;
-            q[0] += 1.5;
-            q
-        })
-        .collect();
-    let (eps, closure, _, _) = hull_epsilon(&columns(&shifted)).unwrap();
+    let shifted = cube.map_with_location(|r, _, v| if r == 0 { v + 1.5 } else { v });
+    let (eps, closure, _, _) = hull_epsilon(&shifted).unwrap();
     assert!(!closure);
     assert_eq!(eps, 0.0);
 }

@@ -5,7 +5,7 @@
 //! contacts on a sphere, polytopes with a closed-form inradius, and inputs it must
 //! refuse. tests/epsilon.rs checks the exact search against a brute-force hull.
 
-use crate::bench_grasp;
+use crate::{bench_grasp, common};
 use graspkit::model::contact::ContactType;
 #[cfg(feature = "qhull")]
 use graspkit::quality::epsilon::hull_epsilon;
@@ -266,15 +266,7 @@ fn the_replay_benchmark_grasp_is_decided_along_its_trajectory() {
 fn closed_form_polytopes() {
     // Cross-polytope ±a eₖ: inradius a/√6.
     let a = 2.5;
-    let mut pts = Vec::new();
-    for k in 0..6 {
-        for s in [-1.0, 1.0] {
-            let mut p = [0.0; 6];
-            p[k] = s * a;
-            pts.push(p);
-        }
-    }
-    let cross = DMatrix::from_fn(6, pts.len(), |r, c| pts[c][r]);
+    let cross = common::cross_polytope(&[a; 6]);
     match hull_distance(&cross) {
         HullDistance::Inside { distance, .. } => {
             assert!((distance - a / 6f64.sqrt()).abs() < 1e-12 * a, "{distance}")
@@ -283,7 +275,7 @@ fn closed_form_polytopes() {
     }
     // Hypercube [−1, 1]⁶: 64 vertices, 32 on each facet, so every simplex the
     // search builds on a facet lies flat against its neighbours. Inradius 1.
-    let cube = DMatrix::from_fn(6, 64, |r, c| if c >> r & 1 == 1 { 1.0 } else { -1.0 });
+    let cube = common::hypercube();
     match hull_distance(&cube) {
         HullDistance::Inside { distance, .. } => assert!((distance - 1.0).abs() < 1e-12),
         other => panic!("cube: {other:?}"),
@@ -336,11 +328,7 @@ fn a_thin_cross_polytope_is_exact() {
     // at 1/√(Σ 1/aₖ²) ≈ 1e-11, far below what the floating-point search resolves
     // (its simplex is flat beyond round-off; ε calls this set flat).
     let axes: [f64; 6] = [1.0, 0.75, 2.0, 1.25, 0.5, 1e-11];
-    let mut thin = DMatrix::zeros(6, 12);
-    for (k, a) in axes.iter().enumerate() {
-        thin[(k, 2 * k)] = *a;
-        thin[(k, 2 * k + 1)] = -a;
-    }
+    let thin = common::cross_polytope(&axes);
     let want = 1.0 / axes.iter().map(|a| a.powi(-2)).sum::<f64>().sqrt();
     assert_eq!(hull_distance(&thin), HullDistance::Undecided);
     match HullDistance::exact(&thin) {
@@ -366,11 +354,7 @@ fn epsilon_decides_what_the_floating_point_search_leaves_undecided() {
     // is too thin for the floating-point search: ε comes from the exact search,
     // the closed form to rounding.
     let axes: [f64; 6] = [1.0, 0.75, 2.0, 1.25, 0.5, 2e-9];
-    let mut thin = DMatrix::zeros(6, 12);
-    for (k, a) in axes.iter().enumerate() {
-        thin[(k, 2 * k)] = *a;
-        thin[(k, 2 * k + 1)] = -a;
-    }
+    let thin = common::cross_polytope(&axes);
     let want = 1.0 / axes.iter().map(|a| a.powi(-2)).sum::<f64>().sqrt();
     assert_eq!(hull_distance(&thin), HullDistance::Undecided);
     let ((e, closure, dir, _), path) = epsilon_with_path(&thin).unwrap();
