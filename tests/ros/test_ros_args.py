@@ -147,12 +147,15 @@ def test_a_recording_keeps_the_arguments_and_replays_with_them(tmp_path):
     assert summary["inputs"]["/robot1/joint_states"] >= 5, summary
     node_states = [strip_slots(as_ros_dict(m)) for t, m in recorded if t == "/robot1/grasp/state"]
     replayed = [strip_slots(as_ros_dict(m)) for t, _, _, _, m in decoded(out) if t == "/robot1/grasp/state"]
-    by_stamp = {(s["header"]["stamp"]["sec"], s["header"]["stamp"]["nanosec"]): s for s in replayed}
+    # The harness may send the contact set more than once until the node answers, so
+    # stamps repeat: compare the states in order (the replay reproduces the node's
+    # sequence, ε's rate limit included), those with contacts.
+    node_states = [s for s in node_states if s["contacts"]]
+    replayed = [s for s in replayed if s["contacts"]]
+    assert len(node_states) == len(replayed), (len(node_states), len(replayed))
     compared = 0
-    for s in node_states:
-        key = (s["header"]["stamp"]["sec"], s["header"]["stamp"]["nanosec"])
-        if key in by_stamp and s["contacts"]:
-            assert [c["friction"] for c in s["contacts"]] == [0.7] * 3
-            assert_same(s, by_stamp[key], skip=TIMING_FIELDS)
-            compared += 1
+    for s, r in zip(node_states, replayed):
+        assert [c["friction"] for c in s["contacts"]] == [0.7] * 3
+        assert_same(s, r, skip=TIMING_FIELDS)
+        compared += 1
     assert compared >= 5
