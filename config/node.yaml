@@ -7,7 +7,7 @@
 # Every quantity is SI (REP-103): metres, radians, newtons, N/m, N·m/rad.
 # Built-in SynGrasp hands are in millimetres and are converted to metres at load.
 # The rates, mu, force settings, ferrari_canny, markers, markers_rate_hz,
-# max_contacts and diagnostics_period_s are also ROS 2 parameters of the node
+# max_contacts, diagnostics_period_s and use_sim_time are also ROS 2 parameters of the node
 # (`ros2 param set /graspkit mu 0.8`): the values here are their start values
 # (docs/node.md, "Parameters").
 
@@ -142,3 +142,7 @@ diagnostics_period_s: 1.0
 # /diagnostics is WARN until the first joint state arrives (after this long: "none
 # received"), and STALE when none has arrived for this long since the last one, s.
 joint_state_timeout_s: 1.0
+# Stamps, rate limits, ages, the joint-state timeout and the diagnostics period
+# follow the simulated time of /clock (rosgraph_msgs/Clock: Gazebo, `ros2 bag play
+# --clock`) instead of the system clock; before the first /clock the time is 0.
+use_sim_time: false

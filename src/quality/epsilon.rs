@@ -347,9 +347,11 @@ impl EpsilonSettings {
     /// Most friction-cone edges per contact (a hull of 1000 edges per contact is
     /// already far slower than the node's rates allow).
     pub const MAX_EDGES: usize = 1000;
+    /// Fewest friction-cone edges per contact (a pyramid).
+    pub const MIN_EDGES: usize = 3;
 
     /// Checks every value against its rule: `mu` and `torsional` finite and ≥ 0,
-    /// `edges` between 3 and [`EpsilonSettings::MAX_EDGES`], a given characteristic
+    /// `edges` between [`EpsilonSettings::MIN_EDGES`] and [`EpsilonSettings::MAX_EDGES`], a given characteristic
     /// length finite and > 0.
     ///
     /// # Errors
@@ -357,7 +359,7 @@ impl EpsilonSettings {
     pub fn validate(&self) -> Result<(), SettingError> {
         Rule::NonNegative.check("mu", self.mu)?;
         Rule::Count {
-            min: 3,
+            min: Self::MIN_EDGES,
             max: Self::MAX_EDGES,
         }
         .check("edges", self.edges as f64)?;

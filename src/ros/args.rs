@@ -439,17 +439,6 @@ fn apply_params(
     let mut params = RuntimeParams::from_config(config).map_err(|e| err(e.to_string()))?;
     let mut ignored = Vec::new();
     for (name, value, source) in values {
-        if name == "use_sim_time" {
-            match value {
-                ParameterValue::Boolean(false) => continue,
-                ParameterValue::Boolean(true) => {
-                    return Err(err(format!(
-                        "use_sim_time:=true ({source}): graspkit node stamps with the system clock; simulated time is not supported"
-                    )))
-                }
-                _ => return Err(err(format!("use_sim_time ({source}): expected a bool"))),
-            }
-        }
         if !PARAMETERS.iter().any(|(n, _)| n == name) && crate::ros::params::renamed(name).is_none()
         {
             ignored.push(format!("{name} ({source})"));
@@ -805,12 +794,18 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("forces.f"), "{e}");
-        let e = RosArgs::parse(&toks("-p use_sim_time:=true"))
+        let e = RosArgs::parse(&toks("-p use_sim_time:=1"))
             .unwrap()
             .apply(&mut default_config(), None)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("use_sim_time"), "{e}");
+        assert!(e.contains("use_sim_time") && e.contains("bool"), "{e}");
+        let mut c = default_config();
+        RosArgs::parse(&toks("-p use_sim_time:=true"))
+            .unwrap()
+            .apply(&mut c, None)
+            .unwrap();
+        assert!(c.use_sim_time);
         let missing = RosArgs::parse(&toks("--params-file /nonexistent/x.yaml")).unwrap();
         let e = missing
             .apply(&mut default_config(), None)

@@ -361,6 +361,9 @@ pub struct NodeConfig {
     /// start, STALE when none has arrived for this long since the last one, s.
     #[serde(default = "d_joint_state_timeout_s")]
     pub joint_state_timeout_s: f64,
+    /// Follow the simulated time of `/clock` instead of the system clock.
+    #[serde(default = "d_use_sim_time")]
+    pub use_sim_time: bool,
     /// The URDF source when `hand` is `robot_description`; absent: topic
     /// `/robot_description`, 10 s, palm = root link, fingers found.
     #[serde(default)]
@@ -440,6 +443,7 @@ builtin_defaults! {
     d_max_rate_hz: f64 = max_rate_hz;
     d_diagnostics_period_s: f64 = diagnostics_period_s;
     d_joint_state_timeout_s: f64 = joint_state_timeout_s;
+    d_use_sim_time: bool = use_sim_time;
 }
 
 /// Which of the hand-specific keys a config file gives (any value, `null` too).

@@ -17,9 +17,11 @@ pub mod log;
 pub mod markers;
 pub mod msgs;
 mod node;
+mod param_server;
 pub mod params;
 pub mod processor;
 pub mod robot_description;
+pub mod time;
 
 pub use convert::{contact_set, fill_grasp_state, gz_located_contacts};
 pub use markers::markers;

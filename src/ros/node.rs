@@ -3,7 +3,9 @@
 
 use super::config::{NodeConfig, QosConfig, Reliability};
 use super::msgs::*;
+use super::param_server::{ParamRequest, ParamServer, ParamStore};
 use super::processor::{Clock, Input, NodeCore, OutputSink};
+use super::time::{ClockMsg, ClockUpdate, TimeSource};
 use super::{params, robot_description};
 use crate::formats::InputError;
 use crate::record::writer::ChannelId;
@@ -246,7 +248,7 @@ impl NodeRecorder {
     /// Creates the recording `path` for a node with `config` and its `hand` (the
     /// pipeline's): metadata, then one channel per input and output topic. With
     /// `robot_description` (the URDF the hand was built from, `hand:
-    /// robot_description`), that URDF is the first message, on the
+    /// robot_description`), that URDF is the first message (at `clock`), on the
     /// `robot_description` topic (`std_msgs/msg/String`), so that replay builds the
     /// same hand.
     ///
@@ -258,6 +260,7 @@ impl NodeRecorder {
         hand: &crate::model::hand::HandModel,
         robot_description: Option<&str>,
         options: &RunOptions,
+        clock: &Clock,
     ) -> Result<Self, NodeError> {
         let e = |e: crate::record::RecordError| NodeError::Record(e.to_string());
         let mut recorder = Recorder::create(path, RecorderOptions::default()).map_err(e)?;
@@ -297,7 +300,7 @@ impl NodeRecorder {
             let rd = recorder
                 .channel(&topic, robot_description::RobotDescription::TYPE)
                 .map_err(e)?;
-            let now = Clock::now().time_ns;
+            let now = clock.time_ns;
             let msg = robot_description::RobotDescription { data: urdf.into() };
             recorder.write(rd, now, now, &msg).map_err(e)?;
         }
@@ -377,12 +380,11 @@ impl Outputs<'_> {
             .map_err(|e| format!("cannot publish diagnostics: {e:?}"))
     }
 
-    /// Records applied parameter changes as one `rcl_interfaces/msg/ParameterEvent`.
+    /// Records applied parameter changes, one `rcl_interfaces/msg/ParameterEvent`.
     fn record_parameters(
         &mut self,
         clock: &Clock,
-        node: &str,
-        changes: &[params::ParamChange],
+        event: params::ParameterEvent,
     ) -> Result<(), String> {
         let Some(r) = self.recorder.as_deref_mut() else {
             return Ok(());
@@ -397,13 +399,6 @@ impl Outputs<'_> {
                 r.parameters = Some(ch);
                 ch
             }
-        };
-        let event = params::ParameterEvent {
-            stamp: ros2_client::ROSTime::from_nanos(clock.time_ns as i64).into(),
-            node: node.into(),
-            new_parameters: Vec::new(),
-            changed_parameters: changes.iter().map(params::ParamChange::to_raw).collect(),
-            deleted_parameters: Vec::new(),
         };
         r.write(ch, clock, Time::default(), &event)
     }
@@ -502,13 +497,17 @@ fn run_node(
     robot_description: Option<&str>,
 ) -> Result<(), NodeError> {
     check_pipeline(&pipeline, config)?;
+    let params = params::RuntimeParams::from_config(config)?;
     let context = dds_context(options.domain_id, &options.networks)?;
-    let (mut node, param_rx) = create_node(&context, config, options)?;
+    let mut node = create_node(&context, config, options)?;
     crate::ros::log::attach_rosout(
         options.rosout.then(|| node.logging_handle()),
         &node.fully_qualified_name(),
     );
     let (subscriptions, diag_topic) = Subscriptions::create(&mut node, config)?;
+    let param_server = ParamServer::create(&mut node)?;
+    let time = TimeSource::new(config.use_sim_time);
+    let start = time.now();
     let mut recorder = match &options.record {
         Some(path) => Some(NodeRecorder::create(
             path,
@@ -516,39 +515,40 @@ fn run_node(
             pipeline.hand(),
             robot_description,
             options,
+            &start,
         )?),
         None => None,
     };
     let outputs = create_outputs(&mut node, config, &diag_topic, recorder.as_mut())?;
     let stop = stop_on_signal()?;
-    let start = Clock::now();
     let mut app = App {
         handler: Handler {
             core: NodeCore::new(pipeline, config, node.fully_qualified_name(), &start),
             outputs,
+            params: ParamStore { params },
+            time,
+            diagnostics_period: StdDuration::from_secs_f64(config.diagnostics_period_s),
+            last_sim_diagnostics: None,
         },
         subscriptions,
-        param_rx,
+        param_server,
         stop,
         node_fqn: node.fully_qualified_name(),
     };
 
-    // A local executor, so that the spinner is dropped before the context and the
-    // DomainParticipant can announce its departure (ros2-client's examples).
-    let executor = smol::LocalExecutor::new();
-    let spinner = node.spinner().map_err(ros_err)?;
-    executor.spawn(spinner.spin()).detach();
+    // The node's own loop serves its parameters and reads /clock (ros2-client's
+    // spinner is not run: its /clock reader has the type builtin_interfaces/Time,
+    // which no /clock publisher has, and its parameter services cannot describe).
     announce(&node, &app.handler.core, options);
     // The default contact set, analysed once at start.
     let h = &mut app.handler;
     h.core.run_update(Time::default(), &start, &mut h.outputs);
-    smol::block_on(executor.run(app.run(config)));
+    smol::block_on(app.run(config));
 
     crate::ros::log::info(&format!(
         "shutting down ({} updates)",
         app.handler.core.stats.updates
     ));
-    node.stop_spinner();
     drop(app.handler.outputs);
     if let Some(r) = recorder {
         let n = r.finish().map_err(|e| NodeError::Record(e.to_string()))?;
@@ -595,13 +595,13 @@ fn check_pipeline(pipeline: &Pipeline, config: &NodeConfig) -> Result<(), NodeEr
 }
 
 /// Creates the node on `context`: named `--node-name` or the config's `node_name` in
-/// its namespace, with rosout and the config's parameters and parameter services;
-/// also the receiver of the parameter changes those services accept.
+/// its namespace, with rosout; without ros2-client's parameter services (the node
+/// serves its own, [`ParamServer`]).
 fn create_node(
     context: &Context,
     config: &NodeConfig,
     options: &RunOptions,
-) -> Result<(Node, smol::channel::Receiver<params::ParamChange>), NodeError> {
+) -> Result<Node, NodeError> {
     let node_name = options
         .node_name
         .clone()
@@ -610,20 +610,28 @@ fn create_node(
         name: format!("{}/{node_name}", config.namespace),
         reason: format!("{e:?}"),
     })?;
-    let runtime = params::RuntimeParams::from_config(config)?;
-    let (node_options, param_rx) =
-        params::node_options(NodeOptions::new().enable_rosout(options.rosout), runtime);
-    let node = context.new_node(name, node_options).map_err(ros_err)?;
-    Ok((node, param_rx))
+    let node_options = NodeOptions::new()
+        .enable_rosout(options.rosout)
+        .start_parameter_services(false);
+    context.new_node(name, node_options).map_err(ros_err)
 }
 
-/// The node's subscriptions: joint states, contacts, external wrench and, with a
-/// `gazebo` block, ros_gz contacts.
+/// The node's subscriptions: joint states, contacts, external wrench, `/clock`
+/// and, with a `gazebo` block, ros_gz contacts.
 struct Subscriptions {
     joint_states: Subscription<JointState>,
     contacts: Subscription<HandContactArray>,
     wrench: Subscription<WrenchStamped>,
+    clock: Subscription<ClockMsg>,
     gazebo: Option<Subscription<GzContacts>>,
+}
+
+/// The QoS of `/clock` subscriptions (rclcpp's `ClockQoS`: best effort, the last
+/// one), which matches reliable and best-effort publishers.
+fn clock_qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_best_effort()
+        .history(History::KeepLast { depth: 1 })
 }
 
 impl Subscriptions {
@@ -642,6 +650,7 @@ impl Subscriptions {
         let contacts_topic = topic(&t.contacts, HandContactArray::type_name(), &q_in)?;
         let wrench_topic = topic(&t.external_wrench, WrenchStamped::type_name(), &q_in)?;
         let diag_topic = topic(&t.diagnostics, DiagnosticArray::type_name(), &q_out)?;
+        let clock_topic = topic("/clock", ClockMsg::type_name(), &clock_qos())?;
         let gazebo = match &config.gazebo {
             Some(gz) => {
                 let gz_topic = topic(&gz.topic, GzContacts::type_name(), &q_js)?;
@@ -661,10 +670,14 @@ impl Subscriptions {
         let wrench = node
             .create_subscription::<WrenchStamped>(&wrench_topic, Some(q_in))
             .map_err(ros_err)?;
+        let clock = node
+            .create_subscription::<ClockMsg>(&clock_topic, Some(clock_qos()))
+            .map_err(ros_err)?;
         let subscriptions = Subscriptions {
             joint_states,
             contacts,
             wrench,
+            clock,
             gazebo,
         };
         Ok((subscriptions, diag_topic))
@@ -753,8 +766,8 @@ node_input!(GzContacts, Gazebo, on_gz_contacts);
 struct App<'r> {
     handler: Handler<'r>,
     subscriptions: Subscriptions,
-    /// Parameter changes the parameter services accepted.
-    param_rx: smol::channel::Receiver<params::ParamChange>,
+    /// The parameter services.
+    param_server: ParamServer,
     /// A message on SIGINT or SIGTERM.
     stop: smol::channel::Receiver<()>,
     /// The node's fully qualified name (in recorded parameter events).
@@ -765,7 +778,9 @@ impl App<'_> {
     /// The loop, until SIGINT or SIGTERM: every input to the core as it arrives,
     /// diagnostics every `diagnostics_period_s`, coalesced updates at their slots,
     /// the latest state's markers held back by `markers_rate_hz` when due,
-    /// recording flushes, parameter changes (which may restart the timers).
+    /// recording flushes, parameter requests (a change may restart the timers),
+    /// `/clock`. Under simulated time the timers only poll: what is due is decided
+    /// on the simulated clock, also at every `/clock` message.
     async fn run(&mut self, config: &NodeConfig) {
         let subs = &self.subscriptions;
         let h = &mut self.handler;
@@ -779,8 +794,10 @@ impl App<'_> {
         }
         .fuse());
         let mut timers = Timers::new(config.diagnostics_period_s, &h.core);
+        let mut clock = std::pin::pin!(subs.clock.async_stream());
         let mut stop = std::pin::pin!(self.stop.recv().fuse());
-        let mut param_changes = std::pin::pin!(self.param_rx.clone().fuse());
+        let server = &self.param_server;
+        let mut param_requests = std::pin::pin!(server.requests());
         loop {
             let mut changed = TimerChanges::default();
             futures::select! {
@@ -788,16 +805,21 @@ impl App<'_> {
                 m = contacts.select_next_some() => h.input(m),
                 m = wrench.select_next_some() => h.input(m),
                 m = gz.select_next_some() => h.input(m),
-                _ = timers.diagnostics.select_next_some() => h.diagnostics(),
+                m = clock.select_next_some() => h.clock(m),
+                _ = timers.diagnostics.select_next_some() => {
+                    if !h.time.is_sim() {
+                        h.diagnostics();
+                    }
+                },
                 _ = timers.slot.select_next_some() => {
-                    h.core.run_pending(&Clock::now(), &mut h.outputs);
+                    h.core.run_pending(&h.time.now(), &mut h.outputs);
                 },
                 _ = timers.markers.select_next_some() => {
-                    h.core.run_pending_markers(&Clock::now(), &mut h.outputs);
+                    h.core.run_pending_markers(&h.time.now(), &mut h.outputs);
                 },
                 _ = timers.flush.select_next_some() => h.flush_recording(),
-                c = param_changes.select_next_some() => {
-                    changed = h.parameters(c, &self.param_rx, &self.node_fqn);
+                r = param_requests.select_next_some() => {
+                    changed = h.parameter_request(r, server, &self.node_fqn);
                 },
                 _ = stop => break,
             }
@@ -807,17 +829,24 @@ impl App<'_> {
     }
 }
 
-/// What the loop's messages and timers act on: the node core and its outputs.
+/// What the loop's messages and timers act on: the node core, its outputs, its
+/// parameter values and its time.
 struct Handler<'r> {
     core: NodeCore,
     outputs: Outputs<'r>,
+    params: ParamStore,
+    time: TimeSource,
+    /// The period of `/diagnostics`.
+    diagnostics_period: StdDuration,
+    /// The simulated instant of the last `/diagnostics` under simulated time.
+    last_sim_diagnostics: Option<std::time::Instant>,
 }
 
 impl Handler<'_> {
     /// Records an input as it arrives and feeds it to the core, or tells the core it
     /// could not be decoded (answered with INVALID_INPUT).
     fn input<M: NodeInput, I, E: std::fmt::Debug>(&mut self, m: Result<(M, I), E>) {
-        let clock = Clock::now();
+        let clock = self.time.now();
         match m {
             Ok((msg, _)) => {
                 self.outputs
@@ -830,9 +859,40 @@ impl Handler<'_> {
         }
     }
 
+    /// A `/clock` message: under simulated time, the time advances and what is due
+    /// on it runs (coalesced updates, held-back markers, diagnostics).
+    fn clock<I, E: std::fmt::Debug>(&mut self, m: Result<(ClockMsg, I), E>) {
+        let msg = match m {
+            Ok((msg, _)) => msg,
+            Err(e) => {
+                self.core
+                    .warn("clock", &format!("undecodable /clock message: {e:?}"));
+                return;
+            }
+        };
+        match self.time.on_clock(&msg) {
+            ClockUpdate::Ignored => return,
+            ClockUpdate::Back { first: true } => self.core.warn(
+                "clock",
+                "/clock went back (a simulation reset?): stamps follow it, rate limits do not wait longer",
+            ),
+            _ => {}
+        }
+        let now = self.time.now();
+        self.core.run_pending(&now, &mut self.outputs);
+        self.core.run_pending_markers(&now, &mut self.outputs);
+        let due = self
+            .last_sim_diagnostics
+            .is_none_or(|last| now.instant.duration_since(last) >= self.diagnostics_period);
+        if due {
+            self.last_sim_diagnostics = Some(now.instant);
+            self.diagnostics();
+        }
+    }
+
     /// Publishes (and records) the core's diagnostics.
     fn diagnostics(&mut self) {
-        let clock = Clock::now();
+        let clock = self.time.now();
         let d = self.core.diagnostics(&clock);
         if let Err(e) = self.outputs.diagnostics(&clock, d) {
             self.core.warn("publish", &e);
@@ -846,22 +906,51 @@ impl Handler<'_> {
         }
     }
 
-    /// Records and applies parameter change `c` with the others of its request
-    /// (waiting in `param_rx`): one event and one update; says which timers change.
-    fn parameters(
+    /// Answers a parameter request; the changes of an accepted set request are
+    /// announced on `/parameter_events`, recorded as one event and applied in one
+    /// update. Says which timers change.
+    fn parameter_request(
         &mut self,
-        c: params::ParamChange,
-        param_rx: &smol::channel::Receiver<params::ParamChange>,
+        request: ParamRequest,
+        server: &ParamServer,
         node_fqn: &str,
     ) -> TimerChanges {
-        let mut changes = vec![c];
-        while let Ok(c) = param_rx.try_recv() {
-            changes.push(c);
+        let changes = server.answer(&mut self.params, request);
+        if changes.is_empty() {
+            return TimerChanges::default();
         }
-        let clock = Clock::now();
-        if let Err(e) = self.outputs.record_parameters(&clock, node_fqn, &changes) {
+        let clock = self.time.now();
+        let event = params::ParameterEvent {
+            stamp: ros2_client::ROSTime::from_nanos(clock.time_ns as i64).into(),
+            node: node_fqn.into(),
+            new_parameters: Vec::new(),
+            changed_parameters: changes.iter().map(params::ParamChange::to_raw).collect(),
+            deleted_parameters: Vec::new(),
+        };
+        if let Err(e) = server.announce(event.clone()) {
+            self.core.warn("parameters", &e);
+        }
+        if let Err(e) = self.outputs.record_parameters(&clock, event) {
             self.core.warn("record", &e);
         }
+        let mut changed = TimerChanges::default();
+        for c in &changes {
+            match c {
+                params::ParamChange::DiagnosticsPeriodS(v) => {
+                    self.diagnostics_period = StdDuration::from_secs_f64(*v);
+                    changed.diagnostics_period = Some(*v);
+                }
+                params::ParamChange::MaxRateHz(_) => changed.slot = true,
+                params::ParamChange::MarkersRateHz(_) => changed.markers = true,
+                params::ParamChange::UseSimTime(b) => {
+                    self.time.set_sim(*b);
+                    self.last_sim_diagnostics = None;
+                }
+                _ => {}
+            }
+        }
+        // The update is stamped with the event's time (replay applies the event at
+        // its log time).
         match self
             .core
             .apply_parameters(&changes, &clock, &mut self.outputs)
@@ -876,15 +965,6 @@ impl Handler<'_> {
             Err(e) => self
                 .core
                 .warn("parameters", &format!("parameters not applied: {e}")),
-        }
-        let mut changed = TimerChanges::default();
-        for c in &changes {
-            match c {
-                params::ParamChange::DiagnosticsPeriodS(v) => changed.diagnostics_period = Some(*v),
-                params::ParamChange::MaxRateHz(_) => changed.slot = true,
-                params::ParamChange::MarkersRateHz(_) => changed.markers = true,
-                _ => {}
-            }
         }
         changed
     }

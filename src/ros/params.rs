@@ -4,11 +4,11 @@
 //!
 //! The rules are here, without ROS: [`RuntimeParams::check`] maps a
 //! `(name, value)` to a [`ParamChange`] or a message naming the parameter, and
-//! [`ParamChange::apply`] turns accepted changes into pipeline settings. The node
-//! calls `check` from ros2-client's parameter validator and set action (so a bad
-//! value is refused through `rcl_interfaces/srv/SetParameters` with that message),
-//! and replay calls the same functions on the `rcl_interfaces/msg/ParameterEvent`s
-//! of a recording.
+//! [`ParamChange::apply`] turns accepted changes into pipeline settings. The node's
+//! parameter services ([`super::param_server`]) call `check` (so a bad value is
+//! refused through `rcl_interfaces/srv/SetParameters` with that message), and
+//! replay calls the same functions on the `rcl_interfaces/msg/ParameterEvent`s of a
+//! recording.
 //!
 //! Names are the YAML keys of the config (`forces.max_rate_hz`, …), the ROS
 //! convention for nested parameters. Settings that need a new grasp model or new
@@ -92,7 +92,39 @@ pub const PARAMETERS: &[(&str, &str)] = &[
         "diagnostics_period_s",
         "period of /diagnostics, s (double, 0.01 to 3600)",
     ),
+    (
+        "use_sim_time",
+        "stamps, rate limits, ages and diagnostics follow /clock (bool)",
+    ),
 ];
+
+/// The numeric range of a parameter, inclusive: what `describe_parameters` reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Range {
+    /// A double in `[from, to]`.
+    Float(f64, f64),
+    /// An integer in `[from, to]`.
+    Integer(i64, i64),
+}
+
+/// The range of parameter `name`, where its rule bounds it on both sides (the
+/// others, such as `mu >= 0`, say their constraint in words only).
+pub fn range(name: &str) -> Option<Range> {
+    match name {
+        "ferrari_canny.edges" => Some(Range::Integer(
+            EpsilonSettings::MIN_EDGES as i64,
+            EpsilonSettings::MAX_EDGES as i64,
+        )),
+        "max_contacts" => Some(Range::Integer(1, MAX_CONTACTS_LIMIT as i64)),
+        "diagnostics_period_s" => {
+            Some(Range::Float(DIAGNOSTICS_PERIOD_S.0, DIAGNOSTICS_PERIOD_S.1))
+        }
+        _ => None,
+    }
+}
+
+/// The bounds of `diagnostics_period_s`, s.
+const DIAGNOSTICS_PERIOD_S: (f64, f64) = (0.01, 3600.0);
 
 /// Renamed parameters and config keys: (old name, new name). The old name is
 /// refused naming the new one.
@@ -138,6 +170,8 @@ pub enum ParamChange {
     MaxContacts(usize),
     /// `diagnostics_period_s` (the node's timer; no effect on the analysis).
     DiagnosticsPeriodS(f64),
+    /// `use_sim_time` (the node's time source; no effect on the analysis).
+    UseSimTime(bool),
 }
 
 /// What a [`ParamChange`] changes besides the pipeline settings.
@@ -177,6 +211,7 @@ impl ParamChange {
             ParamChange::MarkersRateHz(_) => "markers_rate_hz",
             ParamChange::MaxContacts(_) => "max_contacts",
             ParamChange::DiagnosticsPeriodS(_) => "diagnostics_period_s",
+            ParamChange::UseSimTime(_) => "use_sim_time",
         }
     }
 
@@ -193,7 +228,9 @@ impl ParamChange {
             | ParamChange::EpsilonRateHz(v)
             | ParamChange::MarkersRateHz(v)
             | ParamChange::DiagnosticsPeriodS(v) => V::Double(v),
-            ParamChange::ForcesOptimize(b) | ParamChange::Markers(b) => V::Boolean(b),
+            ParamChange::ForcesOptimize(b)
+            | ParamChange::Markers(b)
+            | ParamChange::UseSimTime(b) => V::Boolean(b),
             ParamChange::ForcesObjective(o) => V::String(o.as_str().into()),
             ParamChange::EpsilonEdges(n) | ParamChange::MaxContacts(n) => V::Integer(n as i64),
         }
@@ -223,7 +260,7 @@ impl ParamChange {
             ParamChange::Markers(b) => core.markers = b,
             ParamChange::MarkersRateHz(v) => core.markers_period = period(v),
             ParamChange::MaxContacts(n) => core.max_contacts = n,
-            ParamChange::DiagnosticsPeriodS(_) => {}
+            ParamChange::DiagnosticsPeriodS(_) | ParamChange::UseSimTime(_) => {}
         }
     }
 }
@@ -247,6 +284,7 @@ pub struct RuntimeParams {
     pub markers_rate_hz: f64,
     pub max_contacts: usize,
     pub diagnostics_period_s: f64,
+    pub use_sim_time: bool,
 }
 
 fn want_double(name: &str, value: &ParameterValue) -> Result<f64, String> {
@@ -283,10 +321,11 @@ fn check_max_contacts(name: &str, n: i64) -> Result<(), String> {
 
 /// The period of `/diagnostics`, s: the node's own rule (no library setting owns it).
 fn check_diagnostics_period(name: &str, v: f64) -> Result<(), String> {
-    if (0.01..=3600.0).contains(&v) {
+    let (lo, hi) = DIAGNOSTICS_PERIOD_S;
+    if (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(format!("{name}: {v} must be between 0.01 and 3600 s"))
+        Err(format!("{name}: {v} must be between {lo} and {hi} s"))
     }
 }
 
@@ -311,6 +350,7 @@ impl RuntimeParams {
             markers_rate_hz: config.markers_rate_hz,
             max_contacts: config.max_contacts,
             diagnostics_period_s: config.diagnostics_period_s,
+            use_sim_time: config.use_sim_time,
         })
     }
 
@@ -332,6 +372,7 @@ impl RuntimeParams {
             C::MarkersRateHz(self.markers_rate_hz),
             C::MaxContacts(self.max_contacts),
             C::DiagnosticsPeriodS(self.diagnostics_period_s),
+            C::UseSimTime(self.use_sim_time),
         ]
         .iter()
         .map(|c| (c.name(), c.value()))
@@ -480,6 +521,7 @@ impl RuntimeParams {
                 }
             },
             "diagnostics_period_s" => ParamChange::DiagnosticsPeriodS(d()?),
+            "use_sim_time" => ParamChange::UseSimTime(want_bool(name, value)?),
             _ => {
                 if let Some(new) = renamed(name) {
                     return Err(format!("{name}: renamed to `{new}`"));
@@ -513,6 +555,7 @@ impl RuntimeParams {
             markers_rate_hz,
             max_contacts,
             diagnostics_period_s,
+            use_sim_time,
         } = self.clone();
         config.max_rate_hz = max_rate_hz;
         config.mu = mu;
@@ -528,6 +571,7 @@ impl RuntimeParams {
         config.markers_rate_hz = markers_rate_hz;
         config.max_contacts = max_contacts;
         config.diagnostics_period_s = diagnostics_period_s;
+        config.use_sim_time = use_sim_time;
     }
 
     /// Records an accepted change; `false` when the value was already in force.
@@ -548,6 +592,7 @@ impl RuntimeParams {
             ParamChange::MarkersRateHz(v) => self.markers_rate_hz = v,
             ParamChange::MaxContacts(n) => self.max_contacts = n,
             ParamChange::DiagnosticsPeriodS(v) => self.diagnostics_period_s = v,
+            ParamChange::UseSimTime(b) => self.use_sim_time = b,
         }
         *self != before
     }
@@ -560,6 +605,8 @@ impl RuntimeParams {
         let mut changes = Vec::new();
         let mut refused = Vec::new();
         for p in event.new_parameters.iter().chain(&event.changed_parameters) {
+            // The replay's clock is the recording's log time, which was the node's
+            // time (simulated or not).
             if p.name == "use_sim_time" {
                 continue;
             }
@@ -576,53 +623,6 @@ impl RuntimeParams {
         }
         (changes, refused)
     }
-}
-
-/// `options` with every run-time parameter declared at its value in `params`, a
-/// validator that refuses what [`RuntimeParams::check`] refuses (the reason goes
-/// back to the SetParameters caller), and a set action that sends each accepted
-/// change on the returned channel, for the node's loop to apply between
-/// messages. The validator and the action run on ros2-client's spinner.
-pub fn node_options(
-    options: ros2_client::NodeOptions,
-    params: RuntimeParams,
-) -> (
-    ros2_client::NodeOptions,
-    smol::channel::Receiver<ParamChange>,
-) {
-    use std::sync::{Arc, Mutex};
-    // Undeclared names reach the validator, which refuses them with the reason (a
-    // renamed parameter names its new name) instead of ros2-client's generic one.
-    let mut options = options.allow_undeclared_parameters(true);
-    for (name, value) in params.declared() {
-        options = options.declare_parameter(name, value);
-    }
-    let state = Arc::new(Mutex::new(params));
-    let (tx, rx) = smol::channel::unbounded();
-    let check = state.clone();
-    let options = options
-        .parameter_validator(Box::new(move |name, value| {
-            let p = check
-                .lock()
-                .map_err(|_| "parameter state poisoned".to_string())?;
-            p.check(name, value).map(|_| ())
-        }))
-        .parameter_set_action(Box::new(move |name, value| {
-            let mut p = state
-                .lock()
-                .map_err(|_| "parameter state poisoned".to_string())?;
-            // Checked again, against the values applied so far: ros2-client's atomic
-            // set validates every value against the state before the request, then
-            // applies them in turn and stops at the first refusal, so of two crossing
-            // force bounds the first may stay applied (documented in the README).
-            let change = p.check(name, value)?;
-            if p.apply(&change) {
-                tx.try_send(change)
-                    .map_err(|e| format!("{name}: the node is shutting down ({e})"))?;
-            }
-            Ok(())
-        }));
-    (options, rx)
 }
 
 #[cfg(test)]

@@ -55,8 +55,15 @@ pub fn fetch(
             name: format!("{namespace}/graspkit_robot_description"),
             reason: format!("{e:?}"),
         })?;
+    // No spinner and no parameter services: the subscription's stream needs
+    // neither (and the spinner would add a /clock reader of the wrong type).
     let mut node = context
-        .new_node(name, NodeOptions::new().enable_rosout(false))
+        .new_node(
+            name,
+            NodeOptions::new()
+                .enable_rosout(false)
+                .start_parameter_services(false),
+        )
         .map_err(ros_err)?;
     let q = qos();
     let t = node
@@ -69,16 +76,12 @@ pub fn fetch(
     let sub = node
         .create_subscription::<RobotDescription>(&t, Some(q))
         .map_err(ros_err)?;
-    let executor = smol::LocalExecutor::new();
-    let spinner = node.spinner().map_err(ros_err)?;
-    executor.spawn(spinner.spin()).detach();
-    let got = smol::block_on(executor.run(async {
+    let got = smol::block_on(async {
         futures::select! {
             m = sub.async_take().fuse() => Some(m),
             _ = FutureExt::fuse(smol::Timer::after(timeout)) => None,
         }
-    }));
-    node.stop_spinner();
+    });
     match got {
         Some(Ok((msg, _))) => Ok(msg.data),
         Some(Err(e)) => Err(NodeError::Ros(format!(

@@ -80,6 +80,21 @@ def test_parameters_through_the_services(harness, node_process, tripod_reference
     described = call(h, c.describe_parameters(["mu", "markers"]), "DescribeParameters").descriptors
     assert [d.name for d in described] == ["mu", "markers"]
     assert [d.type for d in described] == [ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_BOOL]
+    # Descriptions, constraints and ranges (served by the node, as rclcpp's).
+    d = {x.name: x for x in call(h, c.describe_parameters(
+        ["ferrari_canny.edges", "mu", "diagnostics_period_s", "use_sim_time", "nope"]), "DescribeParameters").descriptors}
+    e = d["ferrari_canny.edges"]
+    assert e.description.startswith("friction-cone edges") and not e.read_only, e
+    assert [(r.from_value, r.to_value, r.step) for r in e.integer_range] == [(3, 1000, 1)]
+    assert ">= 0" in d["mu"].additional_constraints and not d["mu"].floating_point_range
+    assert [(r.from_value, r.to_value) for r in d["diagnostics_period_s"].floating_point_range] == [(0.01, 3600.0)]
+    assert d["use_sim_time"].type == ParameterType.PARAMETER_BOOL
+    assert d["nope"].type == ParameterType.PARAMETER_NOT_SET
+    types = call(h, c.get_parameter_types(["mu", "nope"]), "GetParameterTypes").types
+    assert list(types) == [ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_NOT_SET]
+    forces = call(h, c.list_parameters(["forces"], 1), "ListParameters").result
+    assert forces.names and all(n.startswith("forces.") for n in forces.names), forces
+    assert list(forces.prefixes) == ["forces"]
 
     h.send_contacts(TRIPOD)
     before = h.send_joints(JOINT_NAMES, tripod_reference["q"])
@@ -125,6 +140,12 @@ def test_parameters_through_the_services(harness, node_process, tripod_reference
         assert not r.successful, p.name
         for w in words:
             assert w in r.reason, (p.name, r.reason)
+    # Atomically: one bad value, nothing applied.
+    r = call(h, c.set_parameters_atomically([
+        Parameter("mu", Parameter.Type.DOUBLE, 0.7),
+        Parameter("markers", Parameter.Type.INTEGER, 1),
+    ]), "SetParametersAtomically").result
+    assert not r.successful and "markers" in r.reason, r
     values = call(h, c.get_parameters(["mu", "forces.fmin"]), "GetParameters").values
     assert values[0].double_value == 1.0 and values[1].double_value == 1.0
     assert node_process.alive()

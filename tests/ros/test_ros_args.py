@@ -100,7 +100,7 @@ def test_log_level_filters_the_console(tmp_path):
     (["--enclave", "/e"], "security enclaves"),
     (["-p", "mu:=1"], "mu: expected a double"),
     (["-p", "forces.fmin:=50.0"], "forces.f"),
-    (["-p", "use_sim_time:=true"], "use_sim_time"),
+    (["-p", "use_sim_time:=yes please"], "use_sim_time: expected a bool"),
     (["-r", "__ns:=/9robot"], "starts with a digit"),
     (["--params-file", "/nonexistent/params.yaml"], "/nonexistent/params.yaml"),
     (["--frobnicate"], "unknown argument `--frobnicate`"),
