@@ -16,8 +16,11 @@
 # the command line's --network says otherwise.
 node_name: graspkit
 namespace: /
-# frame_id of every published message: the hand (palm) frame of the model.
-frame_id: hand
+# frame_id of every published message: the hand (palm) frame. null: the hand's own
+# frame, the palm link of a URDF or robot_description hand, `hand` for the others.
+# Inputs stamped in another frame (external wrench, object centre, Gazebo contacts)
+# are transformed into it with /tf and /tf_static.
+frame_id: null
 
 # Hand model: a built-in name (paradigmatic, human24, three_fingered, modular, dlr_ii,
 # underactuated1), a hand file (YAML/JSON, relative to this file; `length_unit: mm`
@@ -74,6 +77,7 @@ stiffness:
 # are ignored. A message replaces the contact set.
 # gazebo:
 #   topic: grasp/gz_contacts
+#   frame_id: world      # frame of the positions when a message names none
 #   contact_type: hard_finger
 #   mu: 0                # <= 0: `mu`
 #   collisions:

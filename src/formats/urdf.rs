@@ -607,6 +607,7 @@ pub fn hand_from_robot(robot: &urdf_rs::Robot, options: &UrdfOptions) -> GraspRe
         joint_index,
         active: vec![true; nq],
         geometry,
+        frame: Some(robot.links[tree.link[palm]].name.clone()),
     })
 }
 

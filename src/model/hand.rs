@@ -113,6 +113,9 @@ pub struct HandModel {
     /// Visual and collision geometry of the links (URDF hands; empty for DH hands,
     /// which are drawn and collided as capsules of `link_radius`).
     pub geometry: Vec<LinkGeometry>,
+    /// Name of the hand (palm) frame in the model's source: the palm link of a URDF
+    /// hand; `None` for DH and SynGrasp hands, which name no frame.
+    pub frame: Option<String>,
 }
 
 /// The frame a piece of link geometry moves with.
@@ -327,6 +330,7 @@ impl HandModel {
             joint_index,
             active: vec![true; nq],
             geometry: Vec::new(),
+            frame: None,
         })
     }
 

@@ -45,6 +45,18 @@ const DEFINITIONS: &[(&str, &str)] = &[
         include_str!("schemas/geometry_msgs/Quaternion.msg"),
     ),
     (
+        "geometry_msgs/msg/Transform",
+        include_str!("schemas/geometry_msgs/Transform.msg"),
+    ),
+    (
+        "geometry_msgs/msg/TransformStamped",
+        include_str!("schemas/geometry_msgs/TransformStamped.msg"),
+    ),
+    (
+        "tf2_msgs/msg/TFMessage",
+        include_str!("schemas/tf2_msgs/TFMessage.msg"),
+    ),
+    (
         "geometry_msgs/msg/Vector3",
         include_str!("schemas/geometry_msgs/Vector3.msg"),
     ),

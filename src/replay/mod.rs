@@ -25,7 +25,7 @@ use crate::ros::config::NodeConfig;
 use crate::ros::msgs::*;
 use crate::ros::params;
 use crate::ros::processor::{Clock, NodeCore, OutputSink, Stats};
-use crate::ros::{recording_metadata, resolve_topic, NodeInput};
+use crate::ros::{recording_metadata, resolve_topic, tf_topic, NodeInput};
 use crate::stream::Pipeline;
 use pace::Pacer;
 use std::collections::{BTreeMap, VecDeque};
@@ -344,6 +344,8 @@ enum Kind {
     Wrench,
     Gazebo,
     Parameters,
+    Tf,
+    TfStatic,
 }
 
 /// A message read ahead (owned: the reader's buffers move on).
@@ -420,6 +422,8 @@ impl InputMap {
             params::PARAMETER_EVENT_TYPE,
             Kind::Parameters,
         ));
+        entries.push((tf_topic(false).into(), TfMessage::TYPE, Kind::Tf));
+        entries.push((tf_topic(true).into(), TfMessage::TYPE, Kind::TfStatic));
         InputMap { entries }
     }
 
@@ -442,7 +446,7 @@ impl InputMap {
 /// Writes the replay's inputs and outputs.
 struct McapSink<W: Write + Seek> {
     recorder: Recorder<W>,
-    inputs: [Option<ChannelId>; 5],
+    inputs: [Option<ChannelId>; 7],
     state: ChannelId,
     object_wrench: ChannelId,
     markers: Option<ChannelId>,
@@ -654,9 +658,12 @@ impl McapSink<OutFile> {
             None => None,
         };
         let t = &config.topics;
-        let mut inputs = [None; 5];
+        let mut inputs = [None; 7];
         for (topic, ty, kind) in &map.entries {
-            inputs[*kind as usize] = Some(recorder.channel(topic, ty)?);
+            // The TF channels are created at their first message.
+            if !matches!(kind, Kind::Tf | Kind::TfStatic) {
+                inputs[*kind as usize] = Some(recorder.channel(topic, ty)?);
+            }
         }
         let state = recorder.channel(&resolve_topic(&t.state, ns), GraspState::TYPE)?;
         let object_wrench =
@@ -940,6 +947,7 @@ impl<'a, 't> Replay<'a, 't> {
             Kind::Wrench => self.feed(kind, topic, &clock, decode_cdr::<WrenchStamped>(m.data)),
             Kind::Gazebo => self.feed(kind, topic, &clock, decode_cdr::<GzContacts>(m.data)),
             Kind::Parameters => self.parameters(topic, &clock, m.data),
+            Kind::Tf | Kind::TfStatic => self.tf(kind, topic, &clock, m.data),
         }
     }
 
@@ -1055,6 +1063,47 @@ impl<'a, 't> Replay<'a, 't> {
                     clock,
                     &mut tee(&mut self.sink, &mut self.tap),
                 );
+            }
+        }
+    }
+
+    /// A recorded `/tf` or `/tf_static` message: written to the output and
+    /// buffered, as the node does.
+    fn tf(&mut self, kind: Kind, topic: &str, clock: &Clock, data: &[u8]) {
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
+        match decode_cdr::<TfMessage>(data) {
+            Ok(msg) => {
+                if let Some(s) = self.sink.as_mut() {
+                    let ch = match s.inputs[kind as usize] {
+                        Some(ch) => Some(ch),
+                        None => match s.recorder.channel(topic, TfMessage::TYPE) {
+                            Ok(ch) => {
+                                s.inputs[kind as usize] = Some(ch);
+                                Some(ch)
+                            }
+                            Err(e) => {
+                                s.error.get_or_insert(e);
+                                None
+                            }
+                        },
+                    };
+                    if let Some(ch) = ch {
+                        let stamp = msg
+                            .transforms
+                            .first()
+                            .map(|t| t.header.stamp)
+                            .unwrap_or_default();
+                        let _ = s.put(ch, clock, stamp, &msg);
+                    }
+                }
+                core.on_tf(&msg, kind == Kind::TfStatic);
+                *self.summary.inputs.entry(topic.to_string()).or_default() += 1;
+            }
+            Err(e) => {
+                self.summary.undecodable += 1;
+                core.on_undecodable_other(topic, &e);
             }
         }
     }

@@ -71,6 +71,10 @@ fn default_gz_topic() -> String {
     "grasp/gz_contacts".into()
 }
 
+fn default_gz_frame() -> String {
+    "world".into()
+}
+
 fn default_contact_type() -> ContactType {
     ContactType::HardFinger
 }
@@ -94,6 +98,10 @@ pub struct GazeboConfig {
     /// `grasp/gz_contacts`.
     #[serde(default = "default_gz_topic")]
     pub topic: String,
+    /// Frame of the contact positions when a message's `header.frame_id` is empty
+    /// (Gazebo reports them in the world frame); absent: `world`.
+    #[serde(default = "default_gz_frame")]
+    pub frame_id: String,
     /// Contact model of every Gazebo contact.
     #[serde(default = "default_contact_type")]
     pub contact_type: ContactType,
@@ -293,9 +301,11 @@ pub struct NodeConfig {
     /// Node namespace.
     #[serde(default = "d_namespace")]
     pub namespace: String,
-    /// `frame_id` of the published messages (the hand frame).
+    /// `frame_id` of the published messages, the hand frame, in which inputs in
+    /// other frames are transformed by TF; `None`: the hand's own frame
+    /// ([`NodeConfig::hand_frame`]).
     #[serde(default = "d_frame_id")]
-    pub frame_id: String,
+    pub frame_id: Option<String>,
     /// Built-in hand name, or a hand file path (relative to the config file).
     #[serde(default = "d_hand")]
     pub hand: String,
@@ -406,7 +416,7 @@ macro_rules! builtin_defaults {
 builtin_defaults! {
     d_node_name: String = node_name;
     d_namespace: String = namespace;
-    d_frame_id: String = frame_id;
+    d_frame_id: Option<String> = frame_id;
     d_hand: String = hand;
     d_synergies: Option<SynergySpec> = synergies;
     d_posture: Option<JointValues> = posture;
@@ -568,6 +578,17 @@ pub fn period(rate_hz: f64) -> Option<Duration> {
 }
 
 impl NodeConfig {
+    /// The hand frame of `hand` under this config: `frame_id` when given, else the
+    /// frame the hand's source names (the palm link of a URDF hand), else `hand`.
+    pub fn hand_frame(&self, hand: &HandModel) -> String {
+        self.frame_id
+            .as_deref()
+            .or(hand.frame.as_deref())
+            .unwrap_or("hand")
+            .trim_start_matches('/')
+            .to_string()
+    }
+
     /// The default configuration (`config/node.yaml`, embedded).
     pub const DEFAULT_YAML: &'static str = include_str!("../../config/node.yaml");
 
@@ -737,6 +758,22 @@ impl NodeConfig {
     /// A value that breaks its rule (a rate, a force bound, a period, a QoS
     /// depth), naming the key.
     pub fn validate(&self) -> InputResult<()> {
+        if let Some(f) = &self.frame_id {
+            if f.trim_start_matches('/').is_empty() {
+                return Err(invalid(
+                    "frame_id",
+                    "empty: give a frame name, or leave the key out (or null) for the hand's own frame".into(),
+                ));
+            }
+        }
+        if let Some(gz) = &self.gazebo {
+            if gz.frame_id.trim_start_matches('/').is_empty() {
+                return Err(invalid(
+                    "gazebo.frame_id",
+                    "empty: give a frame name".into(),
+                ));
+            }
+        }
         let t = self.joint_state_timeout_s;
         if !(t.is_finite() && (0.01..=3600.0).contains(&t)) {
             return Err(invalid(

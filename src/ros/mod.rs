@@ -21,6 +21,7 @@ mod param_server;
 pub mod params;
 pub mod processor;
 pub mod robot_description;
+pub mod tf;
 pub mod time;
 
 pub use convert::{contact_set, fill_grasp_state, gz_located_contacts};

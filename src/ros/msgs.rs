@@ -342,6 +342,32 @@ pub struct Pose {
     pub orientation: Quaternion,
 }
 
+/// `geometry_msgs/msg/Transform`: the pose of a child frame in its parent.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct Transform {
+    pub translation: Vector3,
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/msg/TransformStamped`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// Stamp, and the parent frame.
+    pub header: Header,
+    /// The child frame.
+    pub child_frame_id: String,
+    /// The child's pose in the parent.
+    pub transform: Transform,
+}
+
+/// `tf2_msgs/msg/TFMessage` (`/tf`, `/tf_static`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TfMessage {
+    /// The transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+
 /// `builtin_interfaces/msg/Duration`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[allow(missing_docs)]
@@ -507,6 +533,7 @@ ros_message! {
     GraspState => "graspkit_msgs" / "GraspState",
     MarkerArray => "visualization_msgs" / "MarkerArray",
     GzContacts => "ros_gz_interfaces" / "Contacts",
+    TfMessage => "tf2_msgs" / "TFMessage",
 }
 
 /// Nanoseconds since the epoch of a ROS time (negative times clamp to 0).

@@ -215,6 +215,8 @@ pub struct NodeRecorder {
     markers_topic: String,
     /// `/parameter_events`, created at the first parameter change.
     parameters: Option<ChannelId>,
+    /// `/tf` and `/tf_static`, created at their first message.
+    tf: [Option<ChannelId>; 2],
 }
 
 /// The metadata record `graspkit` of a recording or replay output.
@@ -314,6 +316,7 @@ impl NodeRecorder {
             diagnostics,
             markers_topic: resolve_topic(&t.markers, ns),
             parameters: None,
+            tf: [None; 2],
         })
     }
 
@@ -368,6 +371,30 @@ impl Outputs<'_> {
                 }
             }
         }
+    }
+
+    /// Records a `/tf` (`is_static` false) or `/tf_static` message.
+    fn record_tf(&mut self, is_static: bool, clock: &Clock, msg: &TfMessage) -> Result<(), String> {
+        let Some(r) = self.recorder.as_deref_mut() else {
+            return Ok(());
+        };
+        let ch = match r.tf[is_static as usize] {
+            Some(ch) => ch,
+            None => {
+                let ch = r
+                    .recorder
+                    .channel(tf_topic(is_static), TfMessage::TYPE)
+                    .map_err(|e| format!("recording: {e}"))?;
+                r.tf[is_static as usize] = Some(ch);
+                ch
+            }
+        };
+        let stamp = msg
+            .transforms
+            .first()
+            .map(|t| t.header.stamp)
+            .unwrap_or_default();
+        r.write(ch, clock, stamp, msg)
     }
 
     fn diagnostics(&mut self, clock: &Clock, msg: DiagnosticArray) -> Result<(), String> {
@@ -616,14 +643,38 @@ fn create_node(
     context.new_node(name, node_options).map_err(ros_err)
 }
 
-/// The node's subscriptions: joint states, contacts, external wrench, `/clock`
-/// and, with a `gazebo` block, ros_gz contacts.
+/// The node's subscriptions: joint states, contacts, external wrench, `/clock`,
+/// `/tf`, `/tf_static` and, with a `gazebo` block, ros_gz contacts.
 struct Subscriptions {
     joint_states: Subscription<JointState>,
     contacts: Subscription<HandContactArray>,
     wrench: Subscription<WrenchStamped>,
     clock: Subscription<ClockMsg>,
+    tf: Subscription<TfMessage>,
+    tf_static: Subscription<TfMessage>,
     gazebo: Option<Subscription<GzContacts>>,
+}
+
+/// The topic of `/tf` (`is_static` false) or `/tf_static`.
+pub(crate) fn tf_topic(is_static: bool) -> &'static str {
+    if is_static {
+        "/tf_static"
+    } else {
+        "/tf"
+    }
+}
+
+/// The QoS of tf2's listener: reliable, the last 100; `/tf_static` transient local,
+/// so that transforms published before the node started arrive.
+fn tf_qos(is_static: bool) -> QosProfile {
+    let q = QosProfile::subscription_default()
+        .reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
+        .history(History::KeepLast { depth: 100 });
+    if is_static {
+        q.durability(ros2_client::qos::Durability::TransientLocal)
+    } else {
+        q.durability(ros2_client::qos::Durability::Volatile)
+    }
 }
 
 /// The QoS of `/clock` subscriptions (rclcpp's `ClockQoS`: best effort, the last
@@ -651,6 +702,10 @@ impl Subscriptions {
         let wrench_topic = topic(&t.external_wrench, WrenchStamped::type_name(), &q_in)?;
         let diag_topic = topic(&t.diagnostics, DiagnosticArray::type_name(), &q_out)?;
         let clock_topic = topic("/clock", ClockMsg::type_name(), &clock_qos())?;
+        let tf_topics =
+            [false, true].map(|st| topic(tf_topic(st), TfMessage::type_name(), &tf_qos(st)));
+        let [tf_topic_dyn, tf_topic_static] = tf_topics;
+        let (tf_topic_dyn, tf_topic_static) = (tf_topic_dyn?, tf_topic_static?);
         let gazebo = match &config.gazebo {
             Some(gz) => {
                 let gz_topic = topic(&gz.topic, GzContacts::type_name(), &q_js)?;
@@ -673,11 +728,19 @@ impl Subscriptions {
         let clock = node
             .create_subscription::<ClockMsg>(&clock_topic, Some(clock_qos()))
             .map_err(ros_err)?;
+        let tf = node
+            .create_subscription::<TfMessage>(&tf_topic_dyn, Some(tf_qos(false)))
+            .map_err(ros_err)?;
+        let tf_static = node
+            .create_subscription::<TfMessage>(&tf_topic_static, Some(tf_qos(true)))
+            .map_err(ros_err)?;
         let subscriptions = Subscriptions {
             joint_states,
             contacts,
             wrench,
             clock,
+            tf,
+            tf_static,
             gazebo,
         };
         Ok((subscriptions, diag_topic))
@@ -795,6 +858,8 @@ impl App<'_> {
         .fuse());
         let mut timers = Timers::new(config.diagnostics_period_s, &h.core);
         let mut clock = std::pin::pin!(subs.clock.async_stream());
+        let mut tf = std::pin::pin!(subs.tf.async_stream());
+        let mut tf_static = std::pin::pin!(subs.tf_static.async_stream());
         let mut stop = std::pin::pin!(self.stop.recv().fuse());
         let server = &self.param_server;
         let mut param_requests = std::pin::pin!(server.requests());
@@ -806,6 +871,8 @@ impl App<'_> {
                 m = wrench.select_next_some() => h.input(m),
                 m = gz.select_next_some() => h.input(m),
                 m = clock.select_next_some() => h.clock(m),
+                m = tf.select_next_some() => h.tf(m, false),
+                m = tf_static.select_next_some() => h.tf(m, true),
                 _ = timers.diagnostics.select_next_some() => {
                     if !h.time.is_sim() {
                         h.diagnostics();
@@ -856,6 +923,20 @@ impl Handler<'_> {
             Err(e) => self
                 .core
                 .on_undecodable(M::SOURCE, &e, &clock, &mut self.outputs),
+        }
+    }
+
+    /// A `/tf` or `/tf_static` message: recorded, and its transforms buffered.
+    fn tf<I, E: std::fmt::Debug>(&mut self, m: Result<(TfMessage, I), E>, is_static: bool) {
+        match m {
+            Ok((msg, _)) => {
+                let clock = self.time.now();
+                if let Err(e) = self.outputs.record_tf(is_static, &clock, &msg) {
+                    self.core.warn("record", &e);
+                }
+                self.core.on_tf(&msg, is_static);
+            }
+            Err(e) => self.core.on_undecodable_other(tf_topic(is_static), &e),
         }
     }
 

@@ -10,6 +10,7 @@
 
 use super::convert::status_code;
 use super::msgs::*;
+use super::tf::{map_point, rotate, TfBuffer};
 use super::{contact_set, fill_grasp_state, gz_located_contacts, markers};
 use crate::ros::config::{GazeboConfig, NodeConfig};
 use crate::ros::resolve_topic;
@@ -131,6 +132,8 @@ pub struct Stats {
     pub undecodable: u64,
     pub unknown_joint_names: u64,
     pub gz_ignored_contacts: u64,
+    /// Transforms of `/tf` and `/tf_static` refused (non-finite, malformed).
+    pub tf_refused: u64,
     pub updates: u64,
     pub coalesced: u64,
     // since the last diagnostics message
@@ -217,7 +220,10 @@ impl RateLimitedLog {
 /// it (rate limit of updates, counters, reused output messages).
 pub struct NodeCore {
     pipeline: Pipeline,
+    /// The hand frame: the frame of every output, and of inputs after TF.
     frame_id: String,
+    /// The transforms of `/tf` and `/tf_static`.
+    tf: TfBuffer,
     node_name: String,
     state_msg: GraspState,
     /// Counters (diagnostics, replay summary).
@@ -253,8 +259,9 @@ impl NodeCore {
     pub fn new(pipeline: Pipeline, config: &NodeConfig, node_name: String, clock: &Clock) -> Self {
         let hand_name = pipeline.hand().name.clone();
         NodeCore {
+            frame_id: config.hand_frame(pipeline.hand()),
+            tf: TfBuffer::new(),
             pipeline,
-            frame_id: config.frame_id.clone(),
             node_name,
             state_msg: GraspState::default(),
             stats: Stats {
@@ -550,7 +557,15 @@ impl NodeCore {
         let result = self
             .check_contact_count(msg.contacts.len())
             .and_then(|()| contact_set(msg))
-            .and_then(|set| self.pipeline.set_contacts(&set));
+            .and_then(|mut set| {
+                // The object centre is a point in the message's frame.
+                if let Some(c) = set.object_center {
+                    if let Some(t) = self.to_hand(&msg.header, "header.frame_id")? {
+                        set.object_center = Some(map_point(&t, c));
+                    }
+                }
+                self.pipeline.set_contacts(&set)
+            });
         match result {
             // A contact change is analysed at once, whatever the rate limit.
             Ok(()) => self.run_update(msg.header.stamp, clock, sink),
@@ -566,9 +581,19 @@ impl NodeCore {
         let kind = gz.contact_type;
         let friction = gz.mu;
         let max = self.max_contacts;
-        let result = gz_located_contacts(msg, gz).and_then(|(located, ignored)| {
+        let mut header = msg.header.clone();
+        if header.frame_id.is_empty() {
+            header.frame_id = gz.frame_id.clone();
+        }
+        let result = gz_located_contacts(msg, gz).and_then(|(mut located, ignored)| {
             self.stats.gz_ignored_contacts += ignored as u64;
             too_many_contacts(located.len(), max)?;
+            if let Some(t) = self.to_hand(&header, "header.frame_id")? {
+                for c in &mut located {
+                    c.position = map_point(&t, c.position);
+                    c.normal = rotate(&t, c.normal);
+                }
+            }
             self.pipeline.set_located_contacts(&located, kind, friction)
         });
         match result {
@@ -583,10 +608,17 @@ impl NodeCore {
         *self.stats.received.entry("external_wrench").or_default() += 1;
         self.stats.window_received += 1;
         let (f, t) = (msg.wrench.force, msg.wrench.torque);
-        match self
-            .pipeline
-            .set_external_wrench([f.x, f.y, f.z, t.x, t.y, t.z])
-        {
+        // Force and torque (about the object centre) expressed in the message's
+        // frame: rotated into the hand frame.
+        let result = self.to_hand(&msg.header, "header.frame_id").and_then(|tf| {
+            let (f, t) = match tf {
+                Some(tf) => (rotate(&tf, [f.x, f.y, f.z]), rotate(&tf, [t.x, t.y, t.z])),
+                None => ([f.x, f.y, f.z], [t.x, t.y, t.z]),
+            };
+            self.pipeline
+                .set_external_wrench([f[0], f[1], f[2], t[0], t[1], t[2]])
+        });
+        match result {
             Ok(()) => {
                 // Only the force stage depends on the load.
                 if self.optimize_forces && self.pipeline.has_force_stage() {
@@ -595,6 +627,52 @@ impl NodeCore {
             }
             Err(r) => self.rejected(Input::Wrench, msg.header.stamp, &r, clock, sink),
         }
+    }
+
+    /// A `tf2_msgs/TFMessage` of `/tf` (`is_static` false) or `/tf_static`: its
+    /// transforms go into the buffer; refused ones are counted and logged.
+    pub fn on_tf(&mut self, msg: &TfMessage, is_static: bool) {
+        let name = if is_static { "tf_static" } else { "tf" };
+        *self.stats.received.entry(name).or_default() += 1;
+        let refused = self.tf.insert(&msg.transforms, is_static);
+        if !refused.is_empty() {
+            self.stats.tf_refused += refused.len() as u64;
+            self.log.log(
+                name,
+                &format!(
+                    "/{name}: {} transform(s) refused: {}",
+                    refused.len(),
+                    refused.join("; ")
+                ),
+            );
+        }
+    }
+
+    /// The transform from the frame of `header` to the hand frame: `None` for the
+    /// hand frame itself or an empty frame (taken as the hand frame), at the
+    /// header's stamp (zero: the latest).
+    ///
+    /// # Errors
+    /// No transform is known: the rejection names the frame and why.
+    fn to_hand(
+        &self,
+        header: &Header,
+        field: &str,
+    ) -> Result<Option<nalgebra::Isometry3<f64>>, InputRejection> {
+        let frame = header.frame_id.trim_start_matches('/');
+        if frame.is_empty() || frame == self.frame_id {
+            return Ok(None);
+        }
+        self.tf
+            .lookup(&self.frame_id, frame, time_ns(&header.stamp))
+            .map(Some)
+            .map_err(|e| InputRejection {
+                reason: RejectReason::UnknownFrame,
+                message: format!(
+                    "{field} `{frame}`: no transform to the hand frame `{}`: {e}",
+                    self.frame_id
+                ),
+            })
     }
 
     /// Refuses a contact set of `n` contacts over `max_contacts`.
@@ -758,6 +836,9 @@ impl NodeCore {
             kv("undecodable_messages", s.undecodable.to_string()),
             kv("unknown_joint_names", s.unknown_joint_names.to_string()),
             kv("gz_ignored_contacts", s.gz_ignored_contacts.to_string()),
+            kv("hand_frame", self.frame_id.clone()),
+            kv("tf_frames", self.tf.len().to_string()),
+            kv("tf_refused", s.tf_refused.to_string()),
             kv(
                 "forces",
                 if !self.optimize_forces {
@@ -805,6 +886,8 @@ impl NodeCore {
         }
         let total: u64 = s.rejected_by_input.values().sum();
         values.push(kv("rejected_total", total.to_string()));
+        // The last rejection's input and message ("" before the first).
+        values.push(kv("last_rejection", s.last_rejection.clone()));
         for r in RejectReason::ALL {
             values.push(kv(
                 &format!("rejected_{}", r.name()),

@@ -96,11 +96,13 @@ pub enum RejectReason {
     TooManyContacts,
     /// A message that could not be decoded.
     Undecodable,
+    /// The input is in a frame with no known transform to the hand frame.
+    UnknownFrame,
 }
 
 impl RejectReason {
     /// Every reason, in a fixed order (for diagnostics).
-    pub const ALL: [RejectReason; 9] = [
+    pub const ALL: [RejectReason; 10] = [
         RejectReason::LengthMismatch,
         RejectReason::NotFinite,
         RejectReason::UnknownFinger,
@@ -110,6 +112,7 @@ impl RejectReason {
         RejectReason::InvalidGrasp,
         RejectReason::TooManyContacts,
         RejectReason::Undecodable,
+        RejectReason::UnknownFrame,
     ];
 
     /// A short snake_case name.
@@ -124,6 +127,7 @@ impl RejectReason {
             RejectReason::InvalidGrasp => "invalid_grasp",
             RejectReason::TooManyContacts => "too_many_contacts",
             RejectReason::Undecodable => "undecodable",
+            RejectReason::UnknownFrame => "unknown_frame",
         }
     }
 }

@@ -22,6 +22,7 @@ from graspkit_msgs.msg import GraspState, HandContact
 from sensor_msgs.msg import JointState
 
 URDF = ROOT / "config" / "hands" / "three_fingered.urdf"
+PALM = "palm"  # the root link of three_fingered.urdf
 JOINTS = ["finger0_j0", "finger0_j1"] + [f"finger{f}_j{k}" for f in (1, 2) for k in range(3)]
 
 
@@ -34,6 +35,8 @@ def config_text():
          "    - {link: finger2_tip, name: finger2}\n"),
         ("\nsynergies:\n  santello: 4\n", "\n"),
         ("\nposture: santello_mean\n", "\n"),
+        # The outputs' frame: the URDF's palm link.
+        ("\nframe_id: hand\n", "\n"),
     ]:
         assert old in text, old
         text = text.replace(old, new)
@@ -86,6 +89,7 @@ def test_hand_from_robot_description(tmp_path):
         s = h.send_joints(JOINTS, q)
         assert s.status == GraspState.OK, s.status_message
         assert list(s.joint_positions) == pytest.approx(q, abs=1e-15)
+        assert s.header.frame_id == PALM
         points = np.array([[v.x, v.y, v.z] for v in s.contact_points])
         np.testing.assert_allclose(points, fingertips_mm(q) * 1e-3, atol=1e-12)
         assert "hand `three_fingered`" in p.output()

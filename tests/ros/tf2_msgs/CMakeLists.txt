@@ -1,0 +1,13 @@
+# tf2_msgs/TFMessage (the message of /tf and /tf_static, ros2/geometry2), built into
+# .venv by scripts/setup-ros.sh for the frame tests: there is no pip wheel of tf2_msgs.
+cmake_minimum_required(VERSION 3.16)
+project(tf2_msgs)
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(geometry_msgs REQUIRED)
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/TFMessage.msg"
+  DEPENDENCIES geometry_msgs
+)
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
