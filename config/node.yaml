@@ -77,7 +77,7 @@ stiffness:
 # are ignored. A message replaces the contact set.
 # gazebo:
 #   topic: grasp/gz_contacts
-#   frame_id: world      # frame of the positions when a message names none
+#   frame_id: world      # frame of positions when a message names none (absent: the hand frame)
 #   contact_type: hard_finger
 #   mu: 0                # <= 0: `mu`
 #   collisions:

@@ -132,6 +132,18 @@ fn gazebo(a: &Args, r: &mut Recorder) {
     let mut data = HandData::new(&hand);
     let js = r.channel("/joint_states", JointState::TYPE).unwrap();
     let gz = r.channel("/grasp/gz_contacts", GzContacts::TYPE).unwrap();
+    // Gazebo reports contact positions in the world frame; the hand sits at the
+    // world origin (a static transform world → hand, as robot_state_publisher or a
+    // static_transform_publisher would give).
+    let tf_static = r.channel("/tf_static", TfMessage::TYPE).unwrap();
+    let identity = TfMessage {
+        transforms: vec![TransformStamped {
+            header: header(T0, "world"),
+            child_frame_id: "hand".into(),
+            transform: Transform::default(),
+        }],
+    };
+    r.write(tf_static, T0, T0, &identity).unwrap();
     let mut msg = JointState {
         name: names,
         ..JointState::default()

@@ -71,10 +71,6 @@ fn default_gz_topic() -> String {
     "grasp/gz_contacts".into()
 }
 
-fn default_gz_frame() -> String {
-    "world".into()
-}
-
 fn default_contact_type() -> ContactType {
     ContactType::HardFinger
 }
@@ -98,10 +94,11 @@ pub struct GazeboConfig {
     /// `grasp/gz_contacts`.
     #[serde(default = "default_gz_topic")]
     pub topic: String,
-    /// Frame of the contact positions when a message's `header.frame_id` is empty
-    /// (Gazebo reports them in the world frame); absent: `world`.
-    #[serde(default = "default_gz_frame")]
-    pub frame_id: String,
+    /// Frame of the contact positions of a message whose `header.frame_id` is
+    /// empty (Gazebo reports positions in the world frame: `world` when the bridge
+    /// leaves the frame empty); absent: the hand frame, as for every input.
+    #[serde(default)]
+    pub frame_id: Option<String>,
     /// Contact model of every Gazebo contact.
     #[serde(default = "default_contact_type")]
     pub contact_type: ContactType,
@@ -766,11 +763,11 @@ impl NodeConfig {
                 ));
             }
         }
-        if let Some(gz) = &self.gazebo {
-            if gz.frame_id.trim_start_matches('/').is_empty() {
+        if let Some(f) = self.gazebo.as_ref().and_then(|g| g.frame_id.as_ref()) {
+            if f.trim_start_matches('/').is_empty() {
                 return Err(invalid(
                     "gazebo.frame_id",
-                    "empty: give a frame name".into(),
+                    "empty: give a frame name, or leave the key out for the hand frame".into(),
                 ));
             }
         }

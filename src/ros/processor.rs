@@ -583,7 +583,9 @@ impl NodeCore {
         let max = self.max_contacts;
         let mut header = msg.header.clone();
         if header.frame_id.is_empty() {
-            header.frame_id = gz.frame_id.clone();
+            if let Some(f) = &gz.frame_id {
+                header.frame_id = f.clone();
+            }
         }
         let result = gz_located_contacts(msg, gz).and_then(|(mut located, ignored)| {
             self.stats.gz_ignored_contacts += ignored as u64;

@@ -488,7 +488,9 @@ fn sample_bags_replay() {
     // Open hand: no contacts; once the Gazebo contacts arrive, a 3-contact grasp.
     assert!(g.stats.states_by_status.get(&1).copied().unwrap_or(0) > 100);
     assert!(g.stats.states_by_status.get(&0).copied().unwrap_or(0) > 50);
-    assert_eq!(g.stats.markers_published, 91);
+    // From the /tf_static at the start (10 ms before the first joint state).
+    assert_eq!(g.inputs["/tf_static"], 1);
+    assert_eq!(g.stats.markers_published, 92);
     assert_eq!(
         g.stats.rejected_by_reason.len(),
         0,
