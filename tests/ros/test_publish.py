@@ -167,7 +167,9 @@ def test_replay_publish_with_a_topic_prefix(tmp_path):
     listener = Listener(prefix="/replay")
     try:
         proc = start_replay(
-            BAG, "--config", BAG_CONFIG, "--publish", "--rate", 20, "--topic-prefix", "/replay",
+            # 5× the recorded rate: faster, and the writers' history (the config's
+            # depth 10, as the node's) overflows before rclpy reads on a loaded machine.
+            BAG, "--config", BAG_CONFIG, "--publish", "--rate", 5, "--topic-prefix", "/replay",
             "--wait-subscribers", len(Listener.TOPICS) - 1, "--json",
         )
         listener.spin_while(proc, timeout=30)
