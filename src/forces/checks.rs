@@ -17,6 +17,17 @@ pub struct VcostParams {
     pub k: f64,
 }
 
+impl VcostParams {
+    /// Checks `k` (finite and > 0: the barrier divides by its powers); `mu`,
+    /// `fmin` and `fmax` follow [`crate::forces::ForceSettings::validate`].
+    ///
+    /// # Errors
+    /// The value that breaks its rule, naming the field.
+    pub fn validate(&self) -> Result<(), crate::error::SettingError> {
+        crate::error::Rule::Positive.check("k", self.k)
+    }
+}
+
 fn force_of(lambda: &[f64], i: usize) -> Vector3<f64> {
     Vector3::new(lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2])
 }
@@ -66,8 +77,14 @@ pub fn contact_angles(lambda: &[f64], normals: &[Vector3<f64>]) -> Vec<f64> {
         .iter()
         .enumerate()
         .map(|(i, n)| {
-            let l = force_of(lambda, i);
-            let norm = l.norm();
+            let mut l = force_of(lambda, i);
+            let mut norm = l.norm();
+            if norm.is_infinite() {
+                // The angle does not depend on the force's size: scaled, ‖λᵢ‖²
+                // does not overflow.
+                l /= l.amax();
+                norm = l.norm();
+            }
             if norm == 0.0 {
                 0.0
             } else {
@@ -86,4 +103,19 @@ pub fn joint_torque_cost(
     delta_zr: &DVector<f64>,
 ) -> f64 {
     (j.transpose() * (lambda0 + p * delta_zr)).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn contact_angles_do_not_depend_on_the_force_size() {
+        let n = [Vector3::z()];
+        for s in [1.0, 1e-300, 1e200, 1e300, f64::MAX] {
+            let a = contact_angles(&[s, 0.0, s], &n)[0];
+            assert!((a - std::f64::consts::FRAC_PI_4).abs() < 1e-15, "{s}: {a}");
+        }
+        assert_eq!(contact_angles(&[0.0; 3], &n), [0.0]);
+    }
 }

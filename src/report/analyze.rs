@@ -194,6 +194,10 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
                 fmax: f.fmax,
                 k: f.k,
             };
+            params.validate().map_err(|e| InputError::Invalid {
+                field: format!("force.{}", e.field),
+                message: e.message(),
+            })?;
             out.insert(
                 "force_check".into(),
                 json!({
@@ -204,5 +208,22 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
             );
         }
     }
-    Ok(Value::Object(out))
+    let report = Value::Object(out);
+    super::ensure_finite(
+        &report,
+        &super::FiniteCheck {
+            nullable: &[],
+            inputs: &[
+                ("delta_u", "delta_zr"),
+                ("delta_lambda", "delta_zr"),
+                ("delta_tau", "delta_zr"),
+                ("delta_q", "delta_zr"),
+                ("delta_sigma", "delta_zr"),
+                ("delta_z", "delta_zr"),
+                ("delta_qr", "delta_zr"),
+                ("force_check", "force.lambda"),
+            ],
+        },
+    )?;
+    Ok(report)
 }

@@ -230,5 +230,27 @@ pub fn optimize(scenario: &Scenario, options: &OptimizeOptions) -> InputResult<V
         json!(sol.solve_time.as_secs_f64() * 1e6),
     );
     out.insert("resolve_time_us".into(), json!(resolve_us));
-    Ok(Value::Object(out))
+    let report = Value::Object(out);
+    // Every force follows from the load: an overflow is `force.w`'s.
+    super::ensure_finite(
+        &report,
+        &super::FiniteCheck {
+            nullable: if optimal { &[] } else { NULL_UNLESS_OPTIMAL },
+            inputs: &[("", "force.w")],
+        },
+    )?;
+    Ok(report)
 }
+
+/// The keys of the optimize report that are `null` when the problem has no optimum.
+const NULL_UNLESS_OPTIMAL: &[&str] = &[
+    "lambda",
+    "y",
+    "internal_forces_basis",
+    "delta_zr",
+    "tau",
+    "contact_angles",
+    "friction_margin",
+    "objective_value",
+    "contacts",
+];

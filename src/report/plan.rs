@@ -122,6 +122,20 @@ pub fn run_plan(
         "dropped": p.dropped.iter().map(grasp_json).collect::<Vec<_>>(),
         "elapsed_ms": elapsed.as_secs_f64() * 1e3,
     });
+    // A metric the planner did not compute, and the best of an empty plan, are null.
+    super::ensure_finite(
+        &report,
+        &super::FiniteCheck {
+            nullable: &[
+                "best_index",
+                "grasps[].metrics",
+                "grasps[].singular_configuration",
+                "dropped[].metrics",
+                "dropped[].singular_configuration",
+            ],
+            inputs: &[],
+        },
+    )?;
     Ok(PlanRun {
         hand,
         object,
