@@ -15,7 +15,11 @@ pub struct Args {
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     let s = Scenario::from_path(&a.scenario)?;
-    let report = graspkit::report::bench::bench(&s, a.iterations)
-        .with_context(|| format!("scenario {}", a.scenario.display()))?;
+    let report = match graspkit::report::bench::bench(&s, a.iterations) {
+        Err(graspkit::InputError::Invalid { field, message }) if field == "iterations" => {
+            anyhow::bail!("--iterations: {message}")
+        }
+        r => r.with_context(|| format!("scenario {}", a.scenario.display()))?,
+    };
     super::print_json(&report, true)
 }

@@ -153,6 +153,11 @@ impl Default for PlannerSettings {
 }
 
 impl PlannerSettings {
+    /// The most pregrasps one plan evaluates. The plan keeps every grasp with its
+    /// contacts and the report lists each of them, a few kilobytes per grasp: this
+    /// bounds a plan to a few hundred megabytes.
+    pub const MAX_SAMPLES: usize = 100_000;
+
     /// The force settings of the force margin: the margin objective with `mu`,
     /// `fmin` and `fmax`, the rest at their defaults.
     pub fn force_settings(&self) -> ForceSettings {
@@ -172,8 +177,8 @@ impl PlannerSettings {
         }
     }
 
-    /// Checks every value against its rule: `samples` ≥ 1, `step` and
-    /// `tolerance` finite and > 0, and `mu`, `fmin`, `fmax` by the rules of
+    /// Checks every value against its rule: `samples` in 1..=[`Self::MAX_SAMPLES`],
+    /// `step` and `tolerance` finite and > 0, and `mu`, `fmin`, `fmax` by the rules of
     /// [`ForceSettings::validate`].
     ///
     /// # Errors
@@ -181,7 +186,7 @@ impl PlannerSettings {
     pub fn validate(&self) -> Result<(), SettingError> {
         Rule::Count {
             min: 1,
-            max: usize::MAX,
+            max: Self::MAX_SAMPLES,
         }
         .check("samples", self.samples as f64)?;
         Rule::Positive.check("step", self.step)?;

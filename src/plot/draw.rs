@@ -74,6 +74,30 @@ pub struct Panel {
     pub projection: Projection,
 }
 
+impl Panel {
+    /// `Ok` when the panel's world → pixel map is finite: a positive normal scale,
+    /// a finite centre and a finite world width (what the axes and the scale bar
+    /// are computed from).
+    ///
+    /// # Errors
+    /// [`PlotError::Extent`] with the scene's extent.
+    pub fn check_drawable(&self, unit: &str) -> Result<(), PlotError> {
+        let p = &self.projection;
+        let extent = p.rect.width.max(p.rect.height) / p.scale;
+        if p.scale.is_normal()
+            && extent.is_finite()
+            && p.screen_center.iter().all(|c| c.is_finite())
+        {
+            Ok(())
+        } else {
+            Err(PlotError::Extent {
+                extent,
+                unit: unit.to_string(),
+            })
+        }
+    }
+}
+
 /// Height of the title band, pixels.
 const TITLE_HEIGHT: f64 = 58.0;
 /// Width of the legend column, pixels.
@@ -228,6 +252,9 @@ impl Figure {
         root.draw(&Text::new(self.subtitle.clone(), (w as i32 / 2, 34), sub))
             .map_err(draw_err)?;
         let panels = self.layout();
+        for panel in &panels {
+            panel.check_drawable(&self.unit)?;
+        }
         for panel in &panels {
             self.draw_panel(root, panel)?;
         }

@@ -59,6 +59,17 @@ pub enum PlotError {
     /// The scenario, or the analysis a figure needs, failed (names the field).
     #[error(transparent)]
     Input(#[from] InputError),
+    /// The scene is too large (or not finite) for a world → pixel map: a length
+    /// near the largest float leaves no finite scale.
+    #[error(
+        "the figure spans {extent} {unit}, too large to draw (a size or position near ±1.8e308?)"
+    )]
+    Extent {
+        /// The extent of the scene on the screen, in `unit`.
+        extent: f64,
+        /// The model's length unit.
+        unit: String,
+    },
     /// plotters or the PNG encoder failed.
     #[error("drawing failed: {0}")]
     Draw(String),

@@ -3,7 +3,7 @@
 
 use crate::analysis::{run_stage, GraspWorkspace, Stage, SubspaceDetail};
 use crate::formats::scenario::Scenario;
-use crate::formats::InputResult;
+use crate::formats::{InputError, InputResult};
 use serde_json::{json, Value};
 use std::time::Instant;
 
@@ -12,12 +12,25 @@ fn median(v: &mut [u64]) -> u64 {
     v[v.len() / 2]
 }
 
+/// The most updates one bench times: it keeps every stage's time of every update
+/// (about 100 bytes each) for the medians.
+pub const MAX_ITERATIONS: usize = 1_000_000;
+
 /// Times `iterations` updates of the scenario, stage by stage, and returns the
 /// median nanoseconds of each stage and of the whole update.
 ///
 /// # Errors
 /// An invalid scenario.
 pub fn bench(scenario: &Scenario, iterations: usize) -> InputResult<Value> {
+    crate::error::Rule::Count {
+        min: 1,
+        max: MAX_ITERATIONS,
+    }
+    .check("iterations", iterations as f64)
+    .map_err(|e| InputError::Invalid {
+        field: e.field.clone(),
+        message: e.message(),
+    })?;
     let (model, q) = scenario.build()?;
     let mut ws = GraspWorkspace::new(&model);
     let n = iterations.max(1);

@@ -118,6 +118,35 @@ fn bad_plan_input_exits_2_with_a_message() {
 }
 
 #[test]
+fn plan_flags_out_of_range_exit_2_naming_the_flag() {
+    let base = ["--hand", "three_fingered", "--object", "box:40,40,40"];
+    for (args, needle) in [
+        (vec!["--mu", "nan"], "--mu: must be finite and ≥ 0, got NaN"),
+        (vec!["--mu", "inf"], "--mu: must be finite and ≥ 0, got inf"),
+        (vec!["--mu=-1"], "--mu: must be finite and ≥ 0, got -1"),
+        (vec!["--fmin=-1"], "--fmin: must be finite and ≥ 0, got -1"),
+        (
+            vec!["--fmin", "40", "--fmax", "30"],
+            "--fmin: 40 exceeds --fmax = 30",
+        ),
+        (
+            vec!["--fmax", "nan"],
+            "--fmax: must be finite and > 0, got NaN",
+        ),
+        (vec!["--step", "inf"], "--step: must be finite and > 0"),
+        (
+            vec!["--samples", "100000000"],
+            "--samples: must be between 1 and 100000, got 100000000",
+        ),
+    ] {
+        let all: Vec<&str> = base.iter().copied().chain(args.iter().copied()).collect();
+        let (code, out, err) = plan(&all);
+        assert_eq!((code, out.as_str()), (2, ""), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+#[test]
 fn plan_draws_the_best_grasp_with_figure() {
     let png = common::temp_path("plan-best.png");
     let svg = common::temp_path("plan-best.svg");

@@ -90,6 +90,10 @@ fn bad_arguments_exit_2_naming_the_problem() {
         (vec!["--out", "x.svg", "--size", "10x10"], "--size"),
         (vec!["--out", "x.svg", "--object", "cone:3"], "--object"),
         (
+            vec!["--out", "x.svg", "--object", "sphere:1e308"],
+            "the figure spans inf mm, too large to draw",
+        ),
+        (
             vec!["--out", "x.svg", "--show", "synergy", "--z", "1,2"],
             "--z",
         ),
