@@ -181,27 +181,31 @@ impl<'a> Tree<'a> {
             child_joints,
         };
         // Every link must reach a root: with one parent per link, a link that does
-        // not is on a cycle.
-        for l in &robot.links {
-            tree.path_to_root(&l.name)?;
+        // not is on a cycle. Each link is walked once (linear in the links).
+        let mut reaches_root = vec![false; robot.links.len()];
+        let mut walk_of = vec![usize::MAX; robot.links.len()];
+        for (start, l) in robot.links.iter().enumerate() {
+            let mut walk = Vec::new();
+            let mut cur = start;
+            while !reaches_root[cur] {
+                if walk_of[cur] == start {
+                    return Err(bad_tree(format!(
+                        "the joints above link `{}` form a cycle",
+                        l.name
+                    )));
+                }
+                walk_of[cur] = start;
+                walk.push(cur);
+                match tree.parent_joint.get(robot.links[cur].name.as_str()) {
+                    Some(&j) => cur = tree.link[robot.joints[j].parent.link.as_str()],
+                    None => break,
+                }
+            }
+            for k in walk {
+                reaches_root[k] = true;
+            }
         }
         Ok(tree)
-    }
-
-    /// Joints from `link` up to the root, nearest first.
-    fn path_to_root(&self, link: &str) -> GraspResult<Vec<usize>> {
-        let mut path = Vec::new();
-        let mut cur = link;
-        while let Some(&j) = self.parent_joint.get(cur) {
-            path.push(j);
-            if path.len() > self.robot.joints.len() {
-                return Err(bad_tree(format!(
-                    "the joints above link `{link}` form a cycle"
-                )));
-            }
-            cur = self.robot.joints[j].parent.link.as_str();
-        }
-        Ok(path)
     }
 
     fn root(&self) -> GraspResult<&'a str> {
@@ -327,7 +331,70 @@ impl<'a> Tree<'a> {
 /// # Errors
 /// [`UrdfError::Malformed`] with the parser's message.
 pub fn parse_robot(text: &str) -> GraspResult<urdf_rs::Robot> {
+    // urdf-rs's XML readers recurse per element level.
+    check_xml_depth(text, MAX_XML_DEPTH)?;
     urdf_rs::read_from_string(text).map_err(malformed)
+}
+
+/// The deepest element nesting a URDF may have. URDF itself needs five levels
+/// (`robot/link/visual/geometry/mesh`); extensions such as `<gazebo>` blocks add a few.
+pub const MAX_XML_DEPTH: usize = 64;
+
+/// Refuses XML whose elements nest deeper than `max`, scanning the text without
+/// recursion (tags, quoted attribute values, comments, CDATA, declarations).
+/// Malformed XML that passes is left to the parser's own messages.
+fn check_xml_depth(text: &str, max: usize) -> GraspResult<()> {
+    let b = text.as_bytes();
+    let mut depth = 0usize;
+    let mut i = 0;
+    let skip_to = |from: usize, end: &str| {
+        text[from..]
+            .find(end)
+            .map_or(b.len(), |k| from + k + end.len())
+    };
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &text[i..];
+        if rest.starts_with("<!--") {
+            i = skip_to(i + 4, "-->");
+        } else if rest.starts_with("<![CDATA[") {
+            i = skip_to(i + 9, "]]>");
+        } else if rest.starts_with("<?") {
+            i = skip_to(i + 2, "?>");
+        } else if rest.starts_with("<!") {
+            i = skip_to(i + 2, ">");
+        } else if rest.starts_with("</") {
+            depth = depth.saturating_sub(1);
+            i = skip_to(i + 2, ">");
+        } else {
+            // A start tag: find its end outside quoted attribute values.
+            let mut j = i + 1;
+            let mut quote = None;
+            while j < b.len() {
+                match (quote, b[j]) {
+                    (None, b'"' | b'\'') => quote = Some(b[j]),
+                    (Some(q), c) if c == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            if j >= b.len() || b[j - 1] != b'/' {
+                depth += 1;
+                if depth > max {
+                    let line = text[..i].bytes().filter(|&c| c == b'\n').count() + 1;
+                    return Err(malformed(format!(
+                        "elements nest deeper than {max} levels (line {line})"
+                    )));
+                }
+            }
+            i = j + 1;
+        }
+    }
+    Ok(())
 }
 
 /// The palm and finger chains `options` select in `robot` (names only, no
@@ -599,6 +666,7 @@ pub fn hand_from_robot(robot: &urdf_rs::Robot, options: &UrdfOptions) -> GraspRe
     }
     // Joint names are unique in the URDF, so in the model too.
     let nq = joint_index.len();
+    HandModel::check_joint_count(&name, nq)?;
     Ok(HandModel {
         name,
         length_unit: "m".into(),

@@ -198,6 +198,28 @@ fn dh_isometry(theta: f64, d: f64, a: f64, alpha: f64) -> Isometry3<f64> {
 }
 
 impl HandModel {
+    /// The most joints a hand may have. The analysis holds nq × nq matrices (the
+    /// joint stiffness, the maps of the quasi-static model) and factors them, so
+    /// its memory grows as nq² and its time as nq³; SynGrasp's hands have 5 to 24.
+    pub const MAX_JOINTS: usize = 1000;
+
+    /// `Ok` when a hand of `nq` joints is within [`Self::MAX_JOINTS`].
+    ///
+    /// # Errors
+    /// [`GraspError::BadHandModel`] naming the hand, the count and the limit.
+    pub fn check_joint_count(hand: &str, nq: usize) -> GraspResult<()> {
+        if nq > Self::MAX_JOINTS {
+            return Err(GraspError::BadHandModel {
+                hand: hand.to_string(),
+                reason: format!(
+                    "{nq} joints: at most {} are supported (the analysis grows as joints³)",
+                    Self::MAX_JOINTS
+                ),
+            });
+        }
+        Ok(())
+    }
+
     /// Builds a model from its plain-data description, validating it.
     ///
     /// # Errors
@@ -319,6 +341,7 @@ impl HandModel {
             });
         }
         let nq = joint_index.len();
+        Self::check_joint_count(&spec.name, nq)?;
         Ok(HandModel {
             name: spec.name.clone(),
             length_unit: spec.length_unit.clone(),

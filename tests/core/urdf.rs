@@ -712,3 +712,57 @@ fn cli_reports_a_missing_tip() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("tip link `thumb_tip` does not exist"), "{err}");
 }
+
+/// A chain of `n` revolute joints below the palm.
+fn chain_urdf(n: usize) -> String {
+    let mut t = String::from("<robot name=\"chain\"><link name=\"palm\"/>\n");
+    for i in 0..n {
+        let parent = if i == 0 {
+            "palm".to_string()
+        } else {
+            format!("l{}", i - 1)
+        };
+        t.push_str(&format!(
+            "<link name=\"l{i}\"/><joint name=\"j{i}\" type=\"revolute\"><parent link=\"{parent}\"/>\
+             <child link=\"l{i}\"/><origin xyz=\"0.01 0 0\"/><axis xyz=\"0 0 1\"/>\
+             <limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\n"
+        ));
+    }
+    t.push_str("</robot>\n");
+    t
+}
+
+#[test]
+fn deep_urdfs_are_refused_with_a_limit_not_a_stack_overflow() {
+    // 20 000 nested elements: refused before the XML parser recurses.
+    let deep = format!(
+        "<robot name=\"r\">\n<link name=\"palm\">{}{}</link></robot>",
+        "<visual>".repeat(20_000),
+        "</visual>".repeat(20_000)
+    );
+    let e = parse_robot(&deep).unwrap_err().to_string();
+    assert!(e.contains("nest deeper than 64 levels (line 2)"), "{e}");
+    // Quoted `>` and comments do not confuse the depth count; 64 levels pass it.
+    let ok = format!(
+        "<robot name=\"r\"><!-- <a><b> --><link name=\"p>q\">{}{}</link></robot>",
+        "<visual>".repeat(62),
+        "</visual>".repeat(62)
+    );
+    if let Err(e) = parse_robot(&ok) {
+        assert!(!e.to_string().contains("nest deeper"), "{e}");
+    }
+    // A chain of 20 000 links: walked without recursion, refused by the joint limit.
+    let start = std::time::Instant::now();
+    let e = hand_from_urdf(&chain_urdf(20_000), &UrdfOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("20000 joints: at most 1000"), "{e}");
+    assert!(
+        start.elapsed().as_secs_f64() < 20.0,
+        "{:?}",
+        start.elapsed()
+    );
+    // At the limit the chain is a hand.
+    let h = hand_from_urdf(&chain_urdf(HandModel::MAX_JOINTS), &UrdfOptions::default()).unwrap();
+    assert_eq!(h.nq, HandModel::MAX_JOINTS);
+}
