@@ -42,19 +42,8 @@ impl SynergyFile {
     }
 }
 
-fn parse_text<T: for<'de> Deserialize<'de>>(text: &str, what: &str) -> InputResult<T> {
-    let trimmed = text.trim_start();
-    if trimmed.starts_with('{') {
-        serde_json::from_str(text).map_err(|e| InputError::Parse {
-            what: what.to_string(),
-            message: e.to_string(),
-        })
-    } else {
-        serde_saphyr::from_str(text).map_err(|e| InputError::Parse {
-            what: what.to_string(),
-            message: e.to_string(),
-        })
-    }
+fn parse_text<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> InputResult<T> {
+    super::parse_yaml_or_json(text, what)
 }
 
 /// Parses a hand model from YAML or JSON text. `what` names the source in errors.

@@ -62,5 +62,32 @@ fn grasp_message(e: &crate::error::GraspError) -> String {
     }
 }
 
+/// Parses a YAML or JSON document (hand files, synergy files, hand descriptions).
+///
+/// Text that is JSON is read as JSON, so its errors give JSON's line and column;
+/// anything else, YAML in flow style (`{name: x, fingers: [...]}`) included, is read
+/// as YAML, of which JSON is a subset. `what` names the source in errors.
+///
+/// # Errors
+/// [`InputError::Parse`] with the parser's message.
+pub fn parse_yaml_or_json<T: serde::de::DeserializeOwned>(
+    text: &str,
+    what: &str,
+) -> InputResult<T> {
+    let parse_error = |message: String| InputError::Parse {
+        what: what.to_string(),
+        message,
+    };
+    if text.trim_start().starts_with(['{', '[']) {
+        match serde_json::from_str(text) {
+            Ok(v) => return Ok(v),
+            // Well-formed JSON of the wrong shape: JSON's message.
+            Err(e) if !(e.is_syntax() || e.is_eof()) => return Err(parse_error(e.to_string())),
+            Err(_) => {}
+        }
+    }
+    serde_saphyr::from_str(text).map_err(|e| parse_error(e.to_string()))
+}
+
 /// Result alias of the adapters.
 pub type InputResult<T> = Result<T, InputError>;

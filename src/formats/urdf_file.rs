@@ -182,12 +182,7 @@ pub fn load_urdf_file(path: &Path) -> InputResult<HandModel> {
 
 /// Whether hand-file text is a URDF hand description (a map with an `urdf` key).
 pub fn is_description(text: &str) -> bool {
-    let value: Option<serde_json::Value> = if text.trim_start().starts_with('{') {
-        serde_json::from_str(text).ok()
-    } else {
-        serde_saphyr::from_str(text).ok()
-    };
-    value.is_some_and(|v| v.get("urdf").is_some())
+    super::parse_yaml_or_json::<serde_json::Value>(text, "").is_ok_and(|v| v.get("urdf").is_some())
 }
 
 /// Loads a hand description file whose text is `text`, read from `path`.
@@ -196,17 +191,7 @@ pub fn is_description(text: &str) -> bool {
 /// Parse errors with position, an unreadable URDF, or see [`urdf_hand`].
 pub fn load_description(text: &str, path: &Path) -> InputResult<HandModel> {
     let what = path.display().to_string();
-    let file: UrdfHandFile = if text.trim_start().starts_with('{') {
-        serde_json::from_str(text).map_err(|e| InputError::Parse {
-            what: what.clone(),
-            message: e.to_string(),
-        })?
-    } else {
-        serde_saphyr::from_str(text).map_err(|e| InputError::Parse {
-            what: what.clone(),
-            message: e.to_string(),
-        })?
-    };
+    let file: UrdfHandFile = super::parse_yaml_or_json(text, &what)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut urdf_path = PathBuf::from(&file.urdf);
     if urdf_path.is_relative() {
