@@ -63,7 +63,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("graspkit: error: {e:#}");
+            eprintln!("graspkit: error: {}", cli::error_message(&e));
             ExitCode::from(2)
         }
     }

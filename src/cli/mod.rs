@@ -11,6 +11,24 @@ pub mod plan;
 pub mod plot;
 pub mod replay;
 
+/// The message of an error and its causes, joined by `: `, each cause once: a cause
+/// whose text the message already holds (an error that prints its source, as
+/// `cannot read F: No such file…` does) is not repeated.
+pub fn error_message(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let part = cause.to_string();
+        if text.contains(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
+}
+
 /// Prints a JSON value on standard output, pretty or on one line.
 fn print_json(value: &serde_json::Value, pretty: bool) -> anyhow::Result<()> {
     let text = if pretty {

@@ -126,11 +126,14 @@ pub fn parse_reference_points(
             })?,
         };
         let (link, alpha) = match parts.as_slice() {
-            [_] | [_, "tip"] => (usize::MAX, 1.0),
+            [_] => (usize::MAX, 1.0),
             [_, link] | [_, link, _] => {
-                let l = link.parse::<usize>().map_err(|_| {
-                    invalid(&field, format!("link `{link}` is not an index or `tip`"))
-                })?;
+                let l = match *link {
+                    "tip" => usize::MAX,
+                    l => l.parse::<usize>().map_err(|_| {
+                        invalid(&field, format!("link `{l}` is neither an index nor `tip`"))
+                    })?,
+                };
                 let a = match parts.get(2) {
                     None => 1.0,
                     Some(a) => a
@@ -304,6 +307,7 @@ pub fn run_mapping(opts: &MapOptions) -> InputResult<MapRun> {
         "tracking_residual": m.tracking_residual,
         "human_fit_residual": m.human_fit_residual,
     });
+    super::ensure_finite(&report, &super::FiniteCheck::default())?;
     Ok(MapRun {
         report,
         synergies: m.synergies()?,
@@ -333,5 +337,8 @@ mod tests {
         assert!(e.to_string().starts_with("--robot-points[0]"), "{e}");
         let e = parse_reference_points("nope:1", &hand, "--robot-points").unwrap_err();
         assert!(e.to_string().contains("neither an index"), "{e}");
+        // `tip` with an alpha: the last link at that alpha.
+        let pts = parse_reference_points("1:tip:0.5", &hand, "--robot-points").unwrap();
+        assert_eq!((pts[0].link, pts[0].alpha), (2, 0.5));
     }
 }

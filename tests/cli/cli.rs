@@ -176,3 +176,28 @@ fn bench_reports_every_stage() {
         assert!(v["median_ns"][k].as_u64().unwrap() > 0, "{k}");
     }
 }
+
+/// An error's message says each cause once: an error that prints its OS error is
+/// not followed by the same OS error again.
+#[test]
+fn a_missing_file_is_named_once_with_its_os_error() {
+    let missing = "/nonexistent/graspkit/missing";
+    let json = format!("{missing}.json");
+    let yaml = format!("{missing}.yaml");
+    let mcap = format!("{missing}.mcap");
+    for args in [
+        vec!["analyze", json.as_str()],
+        vec!["optimize", json.as_str()],
+        vec!["bench", json.as_str()],
+        vec!["plot", json.as_str(), "--out", "x.svg"],
+        vec!["plan", "--hand", yaml.as_str(), "--object", "sphere:30"],
+        vec!["plan", "--hand", "paradigmatic", "--object", yaml.as_str()],
+        vec!["map-synergies", "--robot", yaml.as_str(), "--robot-q", "0"],
+        vec!["replay", mcap.as_str()],
+    ] {
+        let (code, _, err) = common::output(common::graspkit().args(&args));
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.matches("os error 2").count(), 1, "{args:?}: {err}");
+        assert!(err.contains(missing), "{args:?}: {err}");
+    }
+}
