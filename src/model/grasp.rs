@@ -369,7 +369,13 @@ pub fn contact_geometry(model: &GraspModel, data: &mut GraspData) -> GraspResult
         if len <= 1e-12 * scale {
             return Err(GraspError::ContactAtCenter { contact: i });
         }
-        data.contact_normals[i] = n / len;
+        data.contact_normals[i] = if len.is_finite() {
+            n / len
+        } else {
+            // ‖n‖² overflows (a centre near ±1e154 or beyond): scale first.
+            let m = n / n.amax();
+            m / m.norm()
+        };
     }
     Ok(())
 }

@@ -157,5 +157,46 @@ pub fn markers(out: &GraspOutput, header: &Header, stale_arrows: usize) -> Marke
     }
     let mut markers = vec![links, points, normals, center, cones, ellipsoid];
     markers.extend(arrows);
+    for m in &mut markers {
+        keep_finite(m);
+    }
     MarkerArray { markers }
+}
+
+/// Every number of a marker (pose, scale, colour, points) is finite.
+fn is_finite(m: &Marker) -> bool {
+    let (p, o, c) = (&m.pose.position, &m.pose.orientation, &m.color);
+    let fixed = [
+        p.x,
+        p.y,
+        p.z,
+        o.x,
+        o.y,
+        o.z,
+        o.w,
+        m.scale.x,
+        m.scale.y,
+        m.scale.z,
+        f64::from(c.r),
+        f64::from(c.g),
+        f64::from(c.b),
+        f64::from(c.a),
+    ];
+    fixed.iter().all(|v| v.is_finite())
+        && m.points
+            .iter()
+            .all(|q| q.x.is_finite() && q.y.is_finite() && q.z.is_finite())
+}
+
+/// A marker with a number that is not finite (a geometry beyond f64's range) is
+/// published as a deletion of that marker, with finite defaults: no message carries
+/// NaN or infinity, and the viewer drops the stale shape.
+fn keep_finite(m: &mut Marker) {
+    if !is_finite(m) {
+        m.action = Marker::DELETE;
+        m.points.clear();
+        m.pose = Pose::default();
+        m.scale = Vector3::default();
+        m.color = ColorRGBA::default();
+    }
 }

@@ -970,6 +970,79 @@ mod tests {
         assert_eq!((s.status, s.contacts.len()), (GraspState::OK, 3));
     }
 
+    /// The first number of a message that serialises as `null` (NaN or ±inf).
+    fn non_finite(msg: &impl serde::Serialize) -> Option<String> {
+        fn walk(v: &serde_json::Value, path: String) -> Option<String> {
+            match v {
+                serde_json::Value::Null => Some(path),
+                serde_json::Value::Array(a) => a
+                    .iter()
+                    .enumerate()
+                    .find_map(|(i, x)| walk(x, format!("{path}[{i}]"))),
+                serde_json::Value::Object(o) => {
+                    o.iter().find_map(|(k, x)| walk(x, format!("{path}.{k}")))
+                }
+                _ => None,
+            }
+        }
+        walk(&serde_json::to_value(msg).unwrap(), String::new())
+    }
+
+    #[test]
+    fn a_far_object_center_publishes_only_finite_numbers_markers_included() {
+        let (mut core, base) = make_core("markers: true\nmarkers_rate_hz: 0\n");
+        let mut sink = Collect::default();
+        let mut t = T0;
+        for c in [
+            1e200,
+            -1e200,
+            1e300,
+            f64::MAX,
+            -f64::MAX,
+            1e154,
+            3e-308,
+            0.0,
+        ] {
+            for axis in 0..3 {
+                let mut msg = contacts(3);
+                msg.has_object_center = true;
+                let mut p = [0.0; 3];
+                p[axis] = c;
+                msg.object_center = Point {
+                    x: p[0],
+                    y: p[1],
+                    z: p[2],
+                };
+                t += 1000;
+                core.on_contacts(&msg, &Clock::recorded(base, T0, t), &mut sink);
+                t += 1000;
+                let js = joint_state(&core, t);
+                core.on_joint_state(&js, &Clock::recorded(base, T0, t), &mut sink);
+            }
+        }
+        assert_eq!(sink.states.len(), 48);
+        assert!(
+            sink.markers.len() >= 24,
+            "{} marker arrays",
+            sink.markers.len()
+        );
+        for (_, s) in &sink.states {
+            assert_eq!(non_finite(s), None, "{}", s.status_message);
+        }
+        for (_, m) in &sink.markers {
+            assert_eq!(non_finite(m), None);
+        }
+        // The friction cones of a centre at 1e200 m are drawn (normals computed
+        // without overflow), not dropped.
+        let cones = sink.markers[0]
+            .1
+            .markers
+            .iter()
+            .find(|m| m.ns == "friction_cones")
+            .unwrap();
+        assert_eq!((cones.action, cones.points.len()), (Marker::ADD, 48));
+    }
+
     #[test]
     fn markers_follow_markers_rate_hz_and_the_last_are_published() {
         // 1 kHz joint states for 100 ms, markers at 30 Hz.
