@@ -79,10 +79,11 @@ pub fn contact_angles(lambda: &[f64], normals: &[Vector3<f64>]) -> Vec<f64> {
         .map(|(i, n)| {
             let mut l = force_of(lambda, i);
             let mut norm = l.norm();
-            if norm.is_infinite() {
+            let largest = l.amax();
+            if !(1e-150..=1e150).contains(&norm) && largest > 0.0 && largest.is_finite() {
                 // The angle does not depend on the force's size: scaled, ‖λᵢ‖²
-                // does not overflow.
-                l /= l.amax();
+                // neither overflows nor underflows.
+                l /= largest;
                 norm = l.norm();
             }
             if norm == 0.0 {
