@@ -4,6 +4,9 @@
 //! tests/core/).
 
 mod common;
+// The steps of the fuzz targets, shared with the mutation test.
+#[path = "common/inputs.rs"]
+mod inputs;
 
 // The replay benchmark's grasp, shared by the hull-distance and refinement tests.
 #[path = "../examples/support/bench_grasp.rs"]
@@ -17,6 +20,8 @@ mod hull_distance;
 mod layout;
 #[path = "core/mapping.rs"]
 mod mapping;
+#[path = "core/mutations.rs"]
+mod mutations;
 #[path = "core/optimize.rs"]
 mod optimize;
 #[path = "core/optimize_refinement.rs"]

@@ -272,6 +272,31 @@ impl GraspObject {
         pose: Isometry3<f64>,
     ) -> GraspResult<Self> {
         let source = path.display().to_string();
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .unwrap_or_default();
+        let bytes = std::fs::read(path).map_err(|e| GraspError::InvalidParameter {
+            name: format!("object mesh {source}"),
+            reason: format!("cannot read: {e}"),
+        })?;
+        GraspObject::mesh_from_bytes(&bytes, &ext, scale, convex, &source, pose)
+    }
+
+    /// A mesh from the bytes of an OBJ (`ext` = `obj`; material files are not
+    /// read) or STL (`stl`) file, scaled by `scale`; `source` names it in errors.
+    ///
+    /// # Errors
+    /// Malformed data, unknown format, invalid mesh.
+    pub fn mesh_from_bytes(
+        bytes: &[u8],
+        ext: &str,
+        scale: f64,
+        convex: bool,
+        source: &str,
+        pose: Isometry3<f64>,
+    ) -> GraspResult<Self> {
         let bad = |reason: String| GraspError::InvalidParameter {
             name: format!("object mesh {source}"),
             reason,
@@ -279,12 +304,7 @@ impl GraspObject {
         if !(scale > 0.0 && scale.is_finite()) {
             return Err(bad(format!("scale must be positive, is {scale}")));
         }
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(|e| e.to_ascii_lowercase())
-            .unwrap_or_default();
-        let (vertices, triangles) = match ext.as_str() {
+        let (vertices, triangles) = match ext {
             "obj" => {
                 let opts = tobj::LoadOptions {
                     triangulate: true,
@@ -292,7 +312,10 @@ impl GraspObject {
                     ignore_points: true,
                     ignore_lines: true,
                 };
-                let (models, _materials) = tobj::load_obj(path, &opts)
+                let (models, _materials) =
+                    tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &opts, |_| {
+                        Err(tobj::LoadError::OpenFileFailed)
+                    })
                     .map_err(|e| bad(format!("cannot load OBJ: {e}")))?;
                 let mut vertices = Vec::new();
                 let mut triangles = Vec::new();
@@ -308,10 +331,8 @@ impl GraspObject {
                 (vertices, triangles)
             }
             "stl" => {
-                let mut f =
-                    std::fs::File::open(path).map_err(|e| bad(format!("cannot open: {e}")))?;
-                let mesh =
-                    stl_io::read_stl(&mut f).map_err(|e| bad(format!("cannot load STL: {e}")))?;
+                let mesh = stl_io::read_stl(&mut std::io::Cursor::new(bytes))
+                    .map_err(|e| bad(format!("cannot load STL: {e}")))?;
                 let vertices = mesh
                     .vertices
                     .iter()
@@ -332,7 +353,7 @@ impl GraspObject {
             }
             other => return Err(bad(format!("unknown mesh format `.{other}` (obj or stl)"))),
         };
-        GraspObject::from_mesh(vertices, triangles, convex, &source, pose)
+        GraspObject::from_mesh(vertices, triangles, convex, source, pose)
     }
 
     /// Loads an object file (YAML or JSON; see [`ObjectFile`]).
@@ -340,12 +361,29 @@ impl GraspObject {
     /// # Errors
     /// Unreadable file, parse error (with position), invalid sizes or mesh.
     pub fn from_file(path: &Path) -> GraspResult<Self> {
-        let bad = |reason: String| GraspError::InvalidParameter {
+        let text = std::fs::read_to_string(path).map_err(|e| GraspError::InvalidParameter {
             name: format!("object file {}", path.display()),
+            reason: format!("cannot read: {e}"),
+        })?;
+        GraspObject::from_text(
+            &text,
+            &path.display().to_string(),
+            path.parent().unwrap_or(Path::new(".")),
+        )
+    }
+
+    /// An object from the text of an object file (YAML or JSON; see
+    /// [`ObjectFile`]); `what` names it in errors, a mesh it names is read from
+    /// `dir`.
+    ///
+    /// # Errors
+    /// Parse error (with position), invalid sizes or mesh.
+    pub fn from_text(text: &str, what: &str, dir: &Path) -> GraspResult<Self> {
+        let bad = |reason: String| GraspError::InvalidParameter {
+            name: format!("object file {what}"),
             reason,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
-        let file: ObjectFile = serde_saphyr::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        let file: ObjectFile = serde_saphyr::from_str(text).map_err(|e| bad(e.to_string()))?;
         let rotation = match (file.rotation_rpy, file.quaternion_xyzw) {
             (Some(_), Some(_)) => {
                 return Err(bad("give rotation_rpy or quaternion_xyzw, not both".into()))
@@ -392,7 +430,7 @@ impl GraspObject {
                 let mesh = file
                     .mesh
                     .ok_or_else(|| bad("shape `mesh` needs `mesh: FILE.obj|FILE.stl`".into()))?;
-                let mesh_path = path.parent().unwrap_or(Path::new(".")).join(mesh);
+                let mesh_path = dir.join(mesh);
                 GraspObject::load_mesh(
                     &mesh_path,
                     file.scale.unwrap_or(1.0),
