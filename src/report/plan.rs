@@ -122,12 +122,14 @@ pub fn run_plan(
         "dropped": p.dropped.iter().map(grasp_json).collect::<Vec<_>>(),
         "elapsed_ms": elapsed.as_secs_f64() * 1e3,
     });
-    // A metric the planner did not compute, and the best of an empty plan, are null.
+    // A metric the planner did not compute, the reason a kept grasp was not
+    // dropped, and the best of an empty plan are null.
     super::ensure_finite(
         &report,
         &super::FiniteCheck {
             nullable: &[
                 "best_index",
+                "grasps[].dropped",
                 "grasps[].metrics",
                 "grasps[].singular_configuration",
                 "dropped[].metrics",
