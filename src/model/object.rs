@@ -279,7 +279,7 @@ impl GraspObject {
             .unwrap_or_default();
         let bytes = std::fs::read(path).map_err(|e| GraspError::InvalidParameter {
             name: format!("object mesh {source}"),
-            reason: format!("cannot read: {e}"),
+            reason: format!("cannot open: {e}"),
         })?;
         GraspObject::mesh_from_bytes(&bytes, &ext, scale, convex, &source, pose)
     }
