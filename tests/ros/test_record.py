@@ -107,6 +107,9 @@ def record_session(tmp_path, ref, n=12):
         for q in santello_closing(ref, n):
             s = h.send_joints(JOINT_NAMES, q)
             sent.append((s.header.stamp.sec, [float(v) for v in q]))
+        # At least one /diagnostics (every 0.2 s) in the recording, however fast
+        # discovery and the exchanges were.
+        h.wait_diagnostics(lambda v: True, "a /diagnostics message")
         received = list(h.states)
     finally:
         h.destroy()
