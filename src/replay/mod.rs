@@ -1090,12 +1090,7 @@ impl<'a, 't> Replay<'a, 't> {
                         },
                     };
                     if let Some(ch) = ch {
-                        let stamp = msg
-                            .transforms
-                            .first()
-                            .map(|t| t.header.stamp)
-                            .unwrap_or_default();
-                        let _ = s.put(ch, clock, stamp, &msg);
+                        let _ = s.put(ch, clock, msg.stamp(), &msg);
                     }
                 }
                 core.on_tf(&msg, kind == Kind::TfStatic);

@@ -368,6 +368,17 @@ pub struct TfMessage {
     pub transforms: Vec<TransformStamped>,
 }
 
+impl TfMessage {
+    /// The stamp of its first transform (zero without one): its publish time in a
+    /// recording.
+    pub fn stamp(&self) -> Time {
+        self.transforms
+            .first()
+            .map(|t| t.header.stamp)
+            .unwrap_or_default()
+    }
+}
+
 /// `builtin_interfaces/msg/Duration`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[allow(missing_docs)]

@@ -389,12 +389,7 @@ impl Outputs<'_> {
                 ch
             }
         };
-        let stamp = msg
-            .transforms
-            .first()
-            .map(|t| t.header.stamp)
-            .unwrap_or_default();
-        r.write(ch, clock, stamp, msg)
+        r.write(ch, clock, msg.stamp(), msg)
     }
 
     fn diagnostics(&mut self, clock: &Clock, msg: DiagnosticArray) -> Result<(), String> {

@@ -94,6 +94,21 @@ class NodeProcess:
         return self.proc.returncode
 
 
+def contact_array(contacts, center=None, frame="hand"):
+    """A HandContactArray of (finger, link, alpha, type, friction) tuples, with the
+    object centre `center` (in `frame`) when given."""
+    msg = HandContactArray()
+    msg.header.frame_id = frame
+    for finger, link, alpha, kind, mu in contacts:
+        c = HandContact()
+        c.finger, c.link, c.alpha, c.type, c.friction = finger, link, float(alpha), kind, float(mu)
+        msg.contacts.append(c)
+    if center is not None:
+        msg.has_object_center = True
+        msg.object_center.x, msg.object_center.y, msg.object_center.z = [float(v) for v in center]
+    return msg
+
+
 class Harness:
     """An rclpy node publishing the node's inputs and recording its outputs."""
 
@@ -157,16 +172,7 @@ class Harness:
         return self.exchange(self.js_pub, msg, **kw)
 
     def send_contacts(self, contacts, center=None):
-        msg = HandContactArray()
-        msg.header.frame_id = "hand"
-        for finger, link, alpha, kind, mu in contacts:
-            c = HandContact()
-            c.finger, c.link, c.alpha, c.type, c.friction = finger, link, float(alpha), kind, float(mu)
-            msg.contacts.append(c)
-        if center is not None:
-            msg.has_object_center = True
-            msg.object_center.x, msg.object_center.y, msg.object_center.z = center
-        return self.exchange(self.contacts_pub, msg)
+        return self.exchange(self.contacts_pub, contact_array(contacts, center))
 
     def wait_diagnostics(self, pred, what, timeout=TIMEOUT):
         """Waits for a /diagnostics message whose values satisfy `pred` (counters are

@@ -7,11 +7,11 @@ import math
 
 import numpy as np
 from geometry_msgs.msg import TransformStamped, WrenchStamped
-from graspkit_msgs.msg import GraspState, HandContact, HandContactArray
+from graspkit_msgs.msg import GraspState
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from tf2_msgs.msg import TFMessage
 
-from conftest import JOINT_NAMES, TRIPOD, Harness, NodeProcess
+from conftest import JOINT_NAMES, TRIPOD, Harness, NodeProcess, contact_array
 from test_node import object_wrench_of
 
 YAW = math.radians(30.0)
@@ -123,14 +123,7 @@ def test_inputs_in_other_frames_are_transformed_or_refused(tmp_path, tripod_refe
                                  for s in h.states[n:]), what="a load stamped outside /tf's samples refused")
 
         # The object centre of a contact set, given in the object frame: its origin.
-        cmsg = HandContactArray()
-        cmsg.header.frame_id = "object"
-        for finger, link, alpha, kind, mu in TRIPOD:
-            c = HandContact()
-            c.finger, c.link, c.alpha, c.type, c.friction = finger, link, float(alpha), kind, float(mu)
-            cmsg.contacts.append(c)
-        cmsg.has_object_center = True
-        s = h.exchange(h.contacts_pub, cmsg)
+        s = h.exchange(h.contacts_pub, contact_array(TRIPOD, center=[0.0, 0.0, 0.0], frame="object"))
         assert s.status in (GraspState.OK, GraspState.FORCE_INFEASIBLE), s.status_message
         oc = s.object_center
         np.testing.assert_allclose([oc.x, oc.y, oc.z], P_HO, atol=1e-12)

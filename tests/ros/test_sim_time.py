@@ -9,12 +9,11 @@ import time
 import pytest
 import rclpy
 from builtin_interfaces.msg import Time
-from graspkit_msgs.msg import HandContact, HandContactArray
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from conftest import JOINT_NAMES, TRIPOD, Harness, NodeProcess
+from conftest import JOINT_NAMES, TRIPOD, Harness, NodeProcess, contact_array
 from test_params import call, client, set_params
 
 WALL = 10**9  # any stamp of the system clock is later than this, s
@@ -42,12 +41,7 @@ class SimHarness(Harness):
     def unstamped_contacts(self, t, timeout=10.0):
         """Publishes the tripod without a stamp at simulated time t (re-sent with the
         clock until the node has it): the GraspState answering it, stamped by the node."""
-        msg = HandContactArray()
-        msg.header.frame_id = "hand"
-        for finger, link, alpha, kind, mu in TRIPOD:
-            c = HandContact()
-            c.finger, c.link, c.alpha, c.type, c.friction = finger, link, float(alpha), kind, float(mu)
-            msg.contacts.append(c)
+        msg = contact_array(TRIPOD)
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             self.tick(t)
