@@ -549,7 +549,6 @@ fn run_node(
             outputs,
             params: ParamStore { params },
             time,
-            diagnostics_period: StdDuration::from_secs_f64(config.diagnostics_period_s),
             last_sim_diagnostics: None,
         },
         subscriptions,
@@ -898,8 +897,6 @@ struct Handler<'r> {
     outputs: Outputs<'r>,
     params: ParamStore,
     time: TimeSource,
-    /// The period of `/diagnostics`.
-    diagnostics_period: StdDuration,
     /// The simulated instant of the last `/diagnostics` under simulated time.
     last_sim_diagnostics: Option<std::time::Instant>,
 }
@@ -959,11 +956,16 @@ impl Handler<'_> {
         self.core.run_pending_markers(&now, &mut self.outputs);
         let due = self
             .last_sim_diagnostics
-            .is_none_or(|last| now.instant.duration_since(last) >= self.diagnostics_period);
+            .is_none_or(|last| now.instant.duration_since(last) >= self.diagnostics_period());
         if due {
             self.last_sim_diagnostics = Some(now.instant);
             self.diagnostics();
         }
+    }
+
+    /// The period of `/diagnostics` in force (the parameter's value).
+    fn diagnostics_period(&self) -> StdDuration {
+        StdDuration::from_secs_f64(self.params.params.diagnostics_period_s)
     }
 
     /// Publishes (and records) the core's diagnostics.
@@ -1012,10 +1014,7 @@ impl Handler<'_> {
         let mut changed = TimerChanges::default();
         for c in &changes {
             match c {
-                params::ParamChange::DiagnosticsPeriodS(v) => {
-                    self.diagnostics_period = StdDuration::from_secs_f64(*v);
-                    changed.diagnostics_period = Some(*v);
-                }
+                params::ParamChange::DiagnosticsPeriodS(v) => changed.diagnostics_period = Some(*v),
                 params::ParamChange::MaxRateHz(_) => changed.slot = true,
                 params::ParamChange::MarkersRateHz(_) => changed.markers = true,
                 params::ParamChange::UseSimTime(b) => {
