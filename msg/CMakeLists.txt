@@ -8,12 +8,16 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/HandContact.msg"
   "msg/HandContactArray.msg"
   "msg/GraspState.msg"
-  DEPENDENCIES std_msgs geometry_msgs
+  "msg/PlannedGrasp.msg"
+  "srv/Analyze.srv"
+  "srv/PlanGrasps.srv"
+  DEPENDENCIES std_msgs geometry_msgs sensor_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

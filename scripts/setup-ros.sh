@@ -44,7 +44,7 @@ inputs_hash() {
     printf '%s\n' "${PIP_PACKAGES[@]}"
     for entry in "${INTERFACES[@]}"; do
       dir="${entry#*:}"
-      find "$dir" -type f \( -name '*.msg' -o -name 'CMakeLists.txt' -o -name 'package.xml' \) \
+      find "$dir" -type f \( -name '*.msg' -o -name '*.srv' -o -name 'CMakeLists.txt' -o -name 'package.xml' \) \
         -print0 | sort -z | xargs -0 cat
     done
   } | sha256sum | cut -d' ' -f1

@@ -667,6 +667,14 @@ pub fn evaluate(
     Ok((ws.metrics(), eps.epsilon, margin))
 }
 
+/// Open configuration of a hand for planning: q = 0 clamped into the joint limits.
+pub fn open_configuration(hand: &HandModel) -> Vec<f64> {
+    hand.joint_limits()
+        .iter()
+        .map(|&(lo, hi)| 0.0f64.clamp(lo, hi))
+        .collect()
+}
+
 /// Runs the planner (SGgraspPlanner): pregrasps, approach, closing, evaluation and
 /// ranking; parallel over pregrasps. `progress` is called once per evaluated
 /// pregrasp (from worker threads).

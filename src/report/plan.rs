@@ -6,13 +6,7 @@ use crate::model::object::{GraspObject, ObjectKind};
 use crate::planning::{plan, Metric, PlannedGrasp, PlannerSettings};
 use serde_json::{json, Value};
 
-/// Open configuration of a hand for planning: q = 0 clamped into the joint limits.
-pub fn open_configuration(hand: &crate::model::hand::HandModel) -> Vec<f64> {
-    hand.joint_limits()
-        .iter()
-        .map(|&(lo, hi)| 0.0f64.clamp(lo, hi))
-        .collect()
-}
+pub use crate::planning::open_configuration;
 
 fn object_json(o: &GraspObject) -> Value {
     let t = o.pose.translation.vector;

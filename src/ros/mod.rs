@@ -21,6 +21,7 @@ mod param_server;
 pub mod params;
 pub mod processor;
 pub mod robot_description;
+pub mod services;
 pub mod tf;
 pub mod time;
 

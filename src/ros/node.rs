@@ -5,6 +5,7 @@ use super::config::{NodeConfig, QosConfig, Reliability};
 use super::msgs::*;
 use super::param_server::{ParamRequest, ParamServer, ParamStore};
 use super::processor::{Clock, Input, NodeCore, OutputSink};
+use super::services::{PlanGraspsRequest, PlanGraspsResponse, ServiceRequest, Services};
 use super::time::{ClockMsg, ClockUpdate, TimeSource};
 use super::{params, robot_description};
 use crate::formats::InputError;
@@ -528,6 +529,7 @@ fn run_node(
     );
     let (subscriptions, diag_topic) = Subscriptions::create(&mut node, config)?;
     let param_server = ParamServer::create(&mut node)?;
+    let services = Services::create(&mut node)?;
     let time = TimeSource::new(config.use_sim_time);
     let start = time.now();
     let mut recorder = match &options.record {
@@ -553,6 +555,8 @@ fn run_node(
         },
         subscriptions,
         param_server,
+        services,
+        plans: Plans::default(),
         stop,
         node_fqn: node.fully_qualified_name(),
     };
@@ -825,6 +829,10 @@ struct App<'r> {
     subscriptions: Subscriptions,
     /// The parameter services.
     param_server: ParamServer,
+    /// `~/analyze` and `~/plan_grasps`.
+    services: Services,
+    /// The plans of `~/plan_grasps` requests, running or waiting.
+    plans: Plans,
     /// A message on SIGINT or SIGTERM.
     stop: smol::channel::Receiver<()>,
     /// The node's fully qualified name (in recorded parameter events).
@@ -857,6 +865,11 @@ impl App<'_> {
         let mut stop = std::pin::pin!(self.stop.recv().fuse());
         let server = &self.param_server;
         let mut param_requests = std::pin::pin!(server.requests());
+        let services = &self.services;
+        let mut service_requests = std::pin::pin!(services.requests());
+        let plans = &mut self.plans;
+        let plan_done = plans.done_rx.clone();
+        let mut plan_results = std::pin::pin!(plan_done.fuse());
         loop {
             let mut changed = TimerChanges::default();
             futures::select! {
@@ -881,6 +894,23 @@ impl App<'_> {
                 _ = timers.flush.select_next_some() => h.flush_recording(),
                 r = param_requests.select_next_some() => {
                     changed = h.parameter_request(r, server, &self.node_fqn);
+                },
+                r = service_requests.select_next_some() => match r {
+                    ServiceRequest::Analyze(id, req) => {
+                        let resp = h.analyze(&req, config);
+                        if let Err(e) = services.analyze.send_response(id, resp) {
+                            h.core.warn("services", &format!("~/analyze response: {e:?}"));
+                        }
+                    }
+                    ServiceRequest::Plan(id, req) => plans.request(id, req, &h.core, &h.params),
+                },
+                (id, resp, ran) = plan_results.select_next_some() => {
+                    if let Err(e) = services.plan.send_response(id, resp) {
+                        h.core.warn("services", &format!("~/plan_grasps response: {e:?}"));
+                    }
+                    if ran {
+                        plans.finished(&h.core, &h.params);
+                    }
                 },
                 _ = stop => break,
             }
@@ -916,6 +946,35 @@ impl Handler<'_> {
                 .core
                 .on_undecodable(M::SOURCE, &e, &clock, &mut self.outputs),
         }
+    }
+
+    /// The answer to an `~/analyze` request: one analysis on a fresh pipeline of
+    /// the node's hand, with its current settings and transforms.
+    fn analyze(
+        &mut self,
+        req: &super::services::AnalyzeRequest,
+        config: &NodeConfig,
+    ) -> super::services::AnalyzeResponse {
+        let clock = self.time.now();
+        let hand = self.core.pipeline().hand().clone();
+        let core = config
+            .build_pipeline_with_hand(hand)
+            .map_err(|e| e.to_string())
+            .and_then(|p| self.core.request_core(p, config, &clock));
+        let state = match core {
+            Ok(mut core) => core.analyze_once(
+                &req.joint_state,
+                &req.contacts,
+                req.has_wrench.then_some(&req.wrench),
+                &clock,
+            ),
+            Err(e) => GraspState {
+                status: GraspState::INVALID_INPUT,
+                status_message: format!("cannot analyse: {e}"),
+                ..GraspState::default()
+            },
+        };
+        super::services::AnalyzeResponse { state }
     }
 
     /// A `/tf` or `/tf_static` message: recorded, and its transforms buffered.
@@ -1042,6 +1101,118 @@ impl Handler<'_> {
                 .warn("parameters", &format!("parameters not applied: {e}")),
         }
         changed
+    }
+}
+
+/// A `~/plan_grasps` answer, and whether it ends the plan that was running (a
+/// request refused as busy did not run).
+type PlanAnswer = (ros2_client::RmwRequestId, PlanGraspsResponse, bool);
+
+/// The `~/plan_grasps` requests: one plan runs on its own thread at a time (the
+/// planner is parallel already), the others wait in order.
+struct Plans {
+    waiting: std::collections::VecDeque<(ros2_client::RmwRequestId, PlanGraspsRequest)>,
+    running: bool,
+    done_tx: smol::channel::Sender<PlanAnswer>,
+    done_rx: smol::channel::Receiver<PlanAnswer>,
+}
+
+impl Default for Plans {
+    fn default() -> Self {
+        let (done_tx, done_rx) = smol::channel::unbounded();
+        Plans {
+            waiting: Default::default(),
+            running: false,
+            done_tx,
+            done_rx,
+        }
+    }
+}
+
+impl Plans {
+    /// Most requests waiting behind the running plan; more are answered `busy`.
+    const MAX_WAITING: usize = 16;
+
+    /// A request: started now, or when the plans before it are done.
+    fn request(
+        &mut self,
+        id: ros2_client::RmwRequestId,
+        req: PlanGraspsRequest,
+        core: &NodeCore,
+        params: &ParamStore,
+    ) {
+        if self.waiting.len() >= Self::MAX_WAITING {
+            let message = format!(
+                "busy: {} plans are waiting; call again when one is answered",
+                self.waiting.len()
+            );
+            let _ = self.done_tx.try_send((
+                id,
+                PlanGraspsResponse {
+                    success: false,
+                    message,
+                    ..PlanGraspsResponse::default()
+                },
+                false,
+            ));
+            return;
+        }
+        self.waiting.push_back((id, req));
+        if !self.running {
+            self.start_next(core, params);
+        }
+    }
+
+    /// A plan has been answered: the next one starts.
+    fn finished(&mut self, core: &NodeCore, params: &ParamStore) {
+        self.running = false;
+        self.start_next(core, params);
+    }
+
+    /// Starts the oldest waiting request on a thread, with the hand and the μ and
+    /// force bounds in force; a bad one is answered at once.
+    fn start_next(&mut self, core: &NodeCore, params: &ParamStore) {
+        let Some((id, req)) = self.waiting.pop_front() else {
+            return;
+        };
+        let p = &params.params;
+        let tx = self.done_tx.clone();
+        let settings =
+            match super::services::plan_settings(&req, p.mu, p.forces_fmin, p.forces_fmax) {
+                Ok(s) => s,
+                Err(message) => {
+                    let _ = tx.try_send((
+                        id,
+                        PlanGraspsResponse {
+                            success: false,
+                            message,
+                            ..PlanGraspsResponse::default()
+                        },
+                        true,
+                    ));
+                    self.running = true;
+                    return;
+                }
+            };
+        let hand = core.pipeline().hand().clone();
+        self.running = true;
+        let spawned = std::thread::Builder::new()
+            .name("graspkit-plan".into())
+            .spawn(move || {
+                let resp = super::services::plan_response(&hand, &req, &settings);
+                let _ = tx.send_blocking((id, resp, true));
+            });
+        if let Err(e) = spawned {
+            let _ = self.done_tx.try_send((
+                id,
+                PlanGraspsResponse {
+                    success: false,
+                    message: format!("cannot start the planner: {e}"),
+                    ..PlanGraspsResponse::default()
+                },
+                true,
+            ));
+        }
     }
 }
 

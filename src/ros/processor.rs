@@ -216,6 +216,23 @@ impl RateLimitedLog {
     }
 }
 
+/// An output sink that keeps the last GraspState only.
+#[derive(Default)]
+struct LastState(Option<GraspState>);
+
+impl OutputSink for LastState {
+    fn grasp_state(&mut self, _: &Clock, msg: &GraspState) -> Result<(), String> {
+        self.0 = Some(msg.clone());
+        Ok(())
+    }
+    fn object_wrench(&mut self, _: &Clock, _: &WrenchStamped) -> Result<(), String> {
+        Ok(())
+    }
+    fn markers(&mut self, _: &Clock, _: &MarkerArray) -> Result<(), String> {
+        Ok(())
+    }
+}
+
 /// The node's state between messages: the pipeline and what the node adds around
 /// it (rate limit of updates, counters, reused output messages).
 pub struct NodeCore {
@@ -536,13 +553,19 @@ impl NodeCore {
         *self.stats.received.entry("joint_states").or_default() += 1;
         self.stats.window_received += 1;
         self.stats.last_joint_state = Some(clock.instant);
-        match self.pipeline.set_joint_positions(&msg.name, &msg.position) {
-            Ok(effect) => {
-                self.stats.unknown_joint_names += effect.unknown as u64;
-                self.request_update(msg.header.stamp, clock, sink);
-            }
+        match self.apply_joint_state(msg) {
+            Ok(()) => self.request_update(msg.header.stamp, clock, sink),
             Err(r) => self.rejected(Input::JointState, msg.header.stamp, &r, clock, sink),
         }
+    }
+
+    /// Sets the joint values of `msg`, or why not.
+    fn apply_joint_state(&mut self, msg: &JointState) -> Result<(), InputRejection> {
+        let effect = self
+            .pipeline
+            .set_joint_positions(&msg.name, &msg.position)?;
+        self.stats.unknown_joint_names += effect.unknown as u64;
+        Ok(())
     }
 
     /// A `graspkit_msgs/HandContactArray`.
@@ -554,23 +577,24 @@ impl NodeCore {
     ) {
         *self.stats.received.entry("contacts").or_default() += 1;
         self.stats.window_received += 1;
-        let result = self
-            .check_contact_count(msg.contacts.len())
-            .and_then(|()| contact_set(msg))
-            .and_then(|mut set| {
-                // The object centre is a point in the message's frame.
-                if let Some(c) = set.object_center {
-                    if let Some(t) = self.to_hand(&msg.header, "header.frame_id")? {
-                        set.object_center = Some(map_point(&t, c));
-                    }
-                }
-                self.pipeline.set_contacts(&set)
-            });
-        match result {
+        match self.apply_contacts(msg) {
             // A contact change is analysed at once, whatever the rate limit.
             Ok(()) => self.run_update(msg.header.stamp, clock, sink),
             Err(r) => self.rejected(Input::Contacts, msg.header.stamp, &r, clock, sink),
         }
+    }
+
+    /// Sets the contact set of `msg`, or why not.
+    fn apply_contacts(&mut self, msg: &HandContactArray) -> Result<(), InputRejection> {
+        self.check_contact_count(msg.contacts.len())?;
+        let mut set = contact_set(msg)?;
+        // The object centre is a point in the message's frame.
+        if let Some(c) = set.object_center {
+            if let Some(t) = self.to_hand(&msg.header, "header.frame_id")? {
+                set.object_center = Some(map_point(&t, c));
+            }
+        }
+        self.pipeline.set_contacts(&set)
     }
 
     /// A `ros_gz_interfaces/Contacts` (ignored without a `gazebo` config).
@@ -609,18 +633,7 @@ impl NodeCore {
     pub fn on_wrench(&mut self, msg: &WrenchStamped, clock: &Clock, sink: &mut dyn OutputSink) {
         *self.stats.received.entry("external_wrench").or_default() += 1;
         self.stats.window_received += 1;
-        let (f, t) = (msg.wrench.force, msg.wrench.torque);
-        // Force and torque (about the object centre) expressed in the message's
-        // frame: rotated into the hand frame.
-        let result = self.to_hand(&msg.header, "header.frame_id").and_then(|tf| {
-            let (f, t) = match tf {
-                Some(tf) => (rotate(&tf, [f.x, f.y, f.z]), rotate(&tf, [t.x, t.y, t.z])),
-                None => ([f.x, f.y, f.z], [t.x, t.y, t.z]),
-            };
-            self.pipeline
-                .set_external_wrench([f[0], f[1], f[2], t[0], t[1], t[2]])
-        });
-        match result {
+        match self.apply_wrench(msg) {
             Ok(()) => {
                 // Only the force stage depends on the load.
                 if self.optimize_forces && self.pipeline.has_force_stage() {
@@ -629,6 +642,75 @@ impl NodeCore {
             }
             Err(r) => self.rejected(Input::Wrench, msg.header.stamp, &r, clock, sink),
         }
+    }
+
+    /// Sets the load of `msg`: force and torque (about the object centre) expressed
+    /// in the message's frame, rotated into the hand frame.
+    fn apply_wrench(&mut self, msg: &WrenchStamped) -> Result<(), InputRejection> {
+        let (f, t) = (msg.wrench.force, msg.wrench.torque);
+        let (f, t) = match self.to_hand(&msg.header, "header.frame_id")? {
+            Some(tf) => (rotate(&tf, [f.x, f.y, f.z]), rotate(&tf, [t.x, t.y, t.z])),
+            None => ([f.x, f.y, f.z], [t.x, t.y, t.z]),
+        };
+        self.pipeline
+            .set_external_wrench([f[0], f[1], f[2], t[0], t[1], t[2]])
+    }
+
+    /// A core for one request (`~/analyze`): around `pipeline`, a fresh one of the
+    /// same hand, with this core's current settings, transforms and limits.
+    ///
+    /// # Errors
+    /// The settings do not apply to `pipeline` (another hand).
+    pub fn request_core(
+        &self,
+        mut pipeline: Pipeline,
+        config: &NodeConfig,
+        clock: &Clock,
+    ) -> Result<NodeCore, String> {
+        pipeline
+            .set_settings(self.pipeline.settings().clone())
+            .map_err(|e| e.message)?;
+        if self.optimize_forces && self.pipeline.has_force_stage() {
+            pipeline.set_force_stage(Box::new(crate::stream::OptimizerStage::new()));
+        }
+        let mut core = NodeCore::new(pipeline, config, self.node_name.clone(), clock);
+        core.frame_id = self.frame_id.clone();
+        core.tf = self.tf.clone();
+        core.max_contacts = self.max_contacts;
+        core.optimize_forces = self.optimize_forces;
+        core.markers = false;
+        core.set_quiet(true);
+        Ok(core)
+    }
+
+    /// One analysis of a contact set, an optional load and a joint state (in this
+    /// order, as a `~/analyze` request gives them): the GraspState, with status
+    /// INVALID_INPUT and the reason when one of them is refused.
+    pub fn analyze_once(
+        &mut self,
+        joint_state: &JointState,
+        contacts: &HandContactArray,
+        wrench: Option<&WrenchStamped>,
+        clock: &Clock,
+    ) -> GraspState {
+        let mut sink = LastState::default();
+        let stamp = joint_state.header.stamp;
+        let result = self
+            .apply_contacts(contacts)
+            .map_err(|r| (Input::Contacts, r))
+            .and_then(|()| match wrench {
+                Some(w) => self.apply_wrench(w).map_err(|r| (Input::Wrench, r)),
+                None => Ok(()),
+            })
+            .and_then(|()| {
+                self.apply_joint_state(joint_state)
+                    .map_err(|r| (Input::JointState, r))
+            });
+        match result {
+            Ok(()) => self.run_update(stamp, clock, &mut sink),
+            Err((input, r)) => self.rejected(input, stamp, &r, clock, &mut sink),
+        }
+        sink.0.unwrap_or_default()
     }
 
     /// A `tf2_msgs/TFMessage` of `/tf` (`is_static` false) or `/tf_static`: its
