@@ -16,15 +16,22 @@ pub struct QualityMetrics {
     pub min_singular_value_g: f64,
     /// σ_min(G) / σ_max(G) (`SGgraspIsotropyIndex`); larger is better, 1 is isotropic.
     pub isotropy_index: f64,
-    /// σ_min(H_O) (`SGdistSingularConfiguration`); larger is farther from singular.
+    /// σ_min(H_O) (`SGdistSingularConfiguration`); larger is farther from
+    /// singular. Zero when H_O is singular.
     pub dist_singular_configuration: f64,
-    /// √det(H_O H_Oᵀ) (`SGmanipEllipsoidVolume`); larger is better.
+    /// √det(H_O H_Oᵀ) = Π σᵢ(H_O) (`SGmanipEllipsoidVolume`); larger is better.
+    /// Zero when H_O is singular.
     pub manipulability_ellipsoid_volume: f64,
     /// σ_max(H_O) / σ_min(H_O) (`SGunifTransf`); smaller is better. Zero when
     /// H_O is singular (σ_min = 0), where the ratio is undefined.
     pub uniformity_of_transformation: f64,
     /// Whether H_O is rank deficient (the hand cannot move the object in every
-    /// direction): the last three metrics then describe a singular configuration.
+    /// direction): σ_min(H_O) ≤ max(6, n_q) · ε · κ(G)² · σ_max(H_O), with the
+    /// singular values of H_O itself, ε the machine epsilon and κ(G)² =
+    /// (σ_max(G)/σ_min(G))² the round-off amplification of the (G Gᵀ)⁻¹ that
+    /// forms H_O (MATLAB's `rank` rule for the matrix as computed). The last
+    /// three metrics are then zero (σ_min is round-off); for every regular H_O
+    /// they are the computed values, however small.
     pub singular_configuration: bool,
 }
 
@@ -57,12 +64,75 @@ fn sorted_eigenvalues(m: &Matrix6<f64>) -> [f64; 6] {
     ev
 }
 
+/// The six singular values of the 6 × n matrix whose transpose `at` holds
+/// (n × 6), ascending, by one-sided Jacobi (Hestenes) rotations of the columns
+/// of `at`, which it overwrites. The singular values come from the matrix
+/// itself, not from its Gram matrix, so each is accurate to a few ulps of σ_max
+/// (the Gram matrix's eigenvalues would square the condition number, and lose
+/// every σ below √ε·σ_max). With n < 6 the missing values are round-off.
+///
+/// # Performance
+/// No allocation; 6·5/2 column pairs per sweep, a handful of sweeps.
+pub(crate) fn singular_values_6(at: &mut DMatrix<f64>) -> [f64; 6] {
+    debug_assert_eq!(at.ncols(), 6);
+    const MAX_SWEEPS: usize = 60;
+    for _ in 0..MAX_SWEEPS {
+        let mut rotated = false;
+        for i in 0..5 {
+            for j in i + 1..6 {
+                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+                for (a, b) in at.column(i).iter().zip(at.column(j).iter()) {
+                    alpha += a * a;
+                    beta += b * b;
+                    gamma += a * b;
+                }
+                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                let s = c * t;
+                for r in 0..at.nrows() {
+                    let (a, b) = (at[(r, i)], at[(r, j)]);
+                    at[(r, i)] = c * a - s * b;
+                    at[(r, j)] = s * a + c * b;
+                }
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    let mut sv = [0.0; 6];
+    for (k, v) in sv.iter_mut().enumerate() {
+        *v = at.column(k).norm();
+    }
+    sv.sort_by(f64::total_cmp);
+    sv
+}
+
+/// Whether a 6 × n matrix with singular values `sv` (ascending) is rank
+/// deficient: σ_min ≤ max(6, n) · ε · κ · σ_max, or σ_max = 0. `κ` ≥ 1 is the
+/// factor by which the computation of the matrix amplified round-off (1 for a
+/// matrix given exactly: MATLAB's `rank` rule); below that level σ_min cannot be
+/// told from zero.
+pub(crate) fn rank_deficient(sv: &[f64; 6], n: usize, kappa: f64) -> bool {
+    let tol = 6.max(n) as f64 * f64::EPSILON * kappa.max(1.0) * sv[5];
+    sv[5] == 0.0 || sv[0] <= tol
+}
+
 /// Computes the five matrix metrics from `grasp.g`, `grasp.ggt` and `j` (the
 /// hand Jacobian J, or J·S for the metrics in synergy space). `ggt_inv` is
 /// (G Gᵀ)⁻¹, `None` for a singular G.
 ///
+/// The H_O metrics use the singular values of H_O itself (see
+/// [`QualityMetrics::singular_configuration`] for the rank rule).
+///
 /// # Performance
-/// No allocation: 6 × 6 eigenproblems on the stack.
+/// No allocation: a 6 × 6 eigenproblem on the stack and Jacobi rotations of
+/// the workspace's copy of H_Oᵀ.
 pub fn quality_metrics(
     grasp: &GraspData,
     ggt_inv: Option<&Matrix6<f64>>,
@@ -82,24 +152,56 @@ pub fn quality_metrics(
         Some(inv) => {
             crate::math::linalg::mul_to(&grasp.g, j, &mut data.gj);
             crate::math::linalg::mul_to(inv, &data.gj, &mut data.ho);
-            let mut hht = Matrix6::zeros();
             data.ho.transpose_to(&mut data.hot);
-            crate::math::linalg::mul_to(&data.ho, &data.hot, &mut hht);
-            let ev = sorted_eigenvalues(&hht);
-            let lo = ev[0].max(0.0);
-            let hi = ev[5].max(0.0);
-            // Round-off floor of the eigenvalues of H_O H_Oᵀ.
-            let singular = lo <= 64.0 * f64::EPSILON * hi;
+            let sv = singular_values_6(&mut data.hot);
+            // H_O is formed with (G Gᵀ)⁻¹, whose round-off grows as κ(G)².
+            let kappa = if smin > 0.0 { (smax / smin).powi(2) } else { f64::INFINITY };
+            let singular = rank_deficient(&sv, j.ncols(), kappa);
             m.singular_configuration = singular;
-            m.dist_singular_configuration = if singular { 0.0 } else { lo.sqrt() };
-            m.manipulability_ellipsoid_volume = if singular {
-                0.0
-            } else {
-                ev.iter().map(|e| e.max(0.0)).product::<f64>().sqrt()
-            };
-            m.uniformity_of_transformation = if singular { 0.0 } else { (hi / lo).sqrt() };
+            if !singular {
+                m.dist_singular_configuration = sv[0];
+                m.manipulability_ellipsoid_volume = sv.iter().product();
+                m.uniformity_of_transformation = sv[5] / sv[0];
+            }
         }
     }
     data.metrics = m;
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jacobi_singular_values_equal_an_svd_and_resolve_tiny_ones() {
+        // A 6 × 9 matrix with singular values spread over 14 decades: the
+        // Jacobi values match the prescribed ones to a few ulps of σ_max.
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let u = DMatrix::from_fn(6, 6, |_, _| rnd()).qr().q();
+        let v = DMatrix::from_fn(9, 6, |_, _| rnd()).qr().q();
+        let sigma = [1e-13, 1e-9, 1e-5, 0.1, 2.0, 30.0];
+        let a = &u
+            * DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&sigma))
+            * v.transpose();
+        let mut at = a.transpose();
+        let sv = singular_values_6(&mut at);
+        for (got, want) in sv.iter().zip(sigma) {
+            assert!((got - want).abs() <= 1e-14 * 30.0, "{sv:?}");
+        }
+        assert!(!rank_deficient(&sv, 9, 1.0));
+        assert!(rank_deficient(&sv, 9, 1e4), "1e-13 is round-off when κ = 1e4");
+        // Fewer columns than rows: the missing values are zero, the rank deficient.
+        let mut at = DMatrix::from_fn(4, 6, |_, _| rnd());
+        let sv = singular_values_6(&mut at);
+        assert!(sv[1] <= 1e-15 * sv[5], "{sv:?}");
+        assert!(sv[2] > 1e-3 * sv[5] && rank_deficient(&sv, 4, 1.0));
+        assert!(rank_deficient(&[0.0; 6], 6, 1.0));
+    }
 }

@@ -293,3 +293,59 @@ fn reflected_bases_keep_fingertips() {
         }
     }
 }
+
+/// A regular hand–object Jacobian with σ_min/σ_max = 5e-8 (far above round-off,
+/// but its Gram matrix H_O H_Oᵀ has eigenvalue ratio 2.5e-15, within 64 ε): the
+/// tripod's G with a joint map S (J·S in place of J) chosen so that H_O·S has
+/// prescribed singular values. The metrics must call it regular and report its
+/// real σ_min, volume and uniformity.
+#[test]
+fn near_singular_hand_object_jacobian_keeps_its_real_metrics() {
+    use graspkit::quality::metrics::{quality_metrics, QualityData};
+    let (_, ws) = super::common::tripod_analysed();
+    let grasp = &ws.grasp;
+    let ggt_inv = grasp.ggt.try_inverse().unwrap();
+    let ho = DMatrix::from_iterator(6, 6, ggt_inv.iter().copied()) * &grasp.g * &grasp.j;
+    let mut rng = StdRng::seed_from_u64(18);
+    let random_orthogonal = |rng: &mut StdRng| {
+        DMatrix::<f64>::from_fn(6, 6, |_, _| rng.random_range(-1.0..1.0))
+            .qr()
+            .q()
+    };
+    let (u, v) = (random_orthogonal(&mut rng), random_orthogonal(&mut rng));
+    let sigma = [40.0, 25.0, 12.0, 7.0, 3.0, 40.0 * 5e-8];
+    let target = &u * DMatrix::from_diagonal(&DVector::from_column_slice(&sigma)) * v.transpose();
+    let s = ho.clone().pseudo_inverse(1e-12).unwrap() * &target;
+    let js = &grasp.j * &s;
+    let mut data = QualityData::new(6);
+    let m = quality_metrics(grasp, Some(&ggt_inv), &js, &mut data);
+    // Independent evaluation: the SVD of H_O·S formed explicitly.
+    let ho_s = DMatrix::from_iterator(6, 6, ggt_inv.iter().copied()) * (&grasp.g * &js);
+    let mut sv: Vec<f64> = ho_s.singular_values().iter().copied().collect();
+    sv.sort_by(f64::total_cmp);
+    assert!(!m.singular_configuration, "{m:?}");
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    assert!(rel(sv[0], 2e-6) < 1e-3, "σ_min of H_O·S {}", sv[0]);
+    assert!(
+        rel(m.dist_singular_configuration, sv[0]) < 1e-6,
+        "{m:?} vs {sv:?}"
+    );
+    let volume: f64 = sv.iter().product();
+    assert!(
+        rel(m.manipulability_ellipsoid_volume, volume) < 1e-6,
+        "{m:?}"
+    );
+    assert!(
+        rel(m.uniformity_of_transformation, sv[5] / sv[0]) < 1e-6,
+        "{m:?}"
+    );
+    // The same map with its smallest singular value at round-off is singular.
+    let mut flat = sigma;
+    flat[5] = 40.0 * 1e-17;
+    let target = &u * DMatrix::from_diagonal(&DVector::from_column_slice(&flat)) * v.transpose();
+    let js = &grasp.j * (ho.pseudo_inverse(1e-12).unwrap() * &target);
+    let m = quality_metrics(grasp, Some(&ggt_inv), &js, &mut data);
+    assert!(m.singular_configuration, "{m:?}");
+    assert_eq!(m.dist_singular_configuration, 0.0);
+    assert_eq!(m.uniformity_of_transformation, 0.0);
+}
