@@ -11,6 +11,8 @@ mod cli_optimize;
 mod cli_plan;
 #[path = "cli/cli_plot.rs"]
 mod cli_plot;
+#[path = "cli/cli_wiring.rs"]
+mod cli_wiring;
 #[path = "cli/examples.rs"]
 mod examples;
 #[path = "cli/plot.rs"]

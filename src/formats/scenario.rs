@@ -89,6 +89,33 @@ pub struct ForceBlock {
     /// Contact forces to check (3 per contact).
     #[serde(default)]
     pub lambda: Option<Vec<f64>>,
+    /// Torsional coefficient e of soft-finger and complete contacts, in the hand's
+    /// length unit: the force optimiser's cone ‖(λₜ, m/e)‖ ≤ μ λₙ and ε's
+    /// torsional edges ±μ·e. Absent: [`DEFAULT_TORSIONAL_COEFFICIENT_M`] in the
+    /// hand's unit.
+    #[serde(default)]
+    pub torsional_coefficient: Option<f64>,
+}
+
+/// The torsional coefficient e of a grasp that does not give one, metres: 2 mm,
+/// the node's `forces.torsional_coefficient` default (for a uniform circular
+/// contact patch of radius a, e = 2a/3: a 3 mm patch).
+pub const DEFAULT_TORSIONAL_COEFFICIENT_M: f64 = 0.002;
+
+/// [`DEFAULT_TORSIONAL_COEFFICIENT_M`] in `length_unit` (`mm` or `m`).
+pub fn default_torsional_coefficient(length_unit: &str) -> f64 {
+    match length_unit {
+        "mm" => DEFAULT_TORSIONAL_COEFFICIENT_M * 1e3,
+        _ => DEFAULT_TORSIONAL_COEFFICIENT_M,
+    }
+}
+
+impl ForceBlock {
+    /// The block's torsional coefficient, or the default in `length_unit`.
+    pub fn torsional_coefficient_or_default(&self, length_unit: &str) -> f64 {
+        self.torsional_coefficient
+            .unwrap_or_else(|| default_torsional_coefficient(length_unit))
+    }
 }
 
 fn default_k() -> f64 {
@@ -292,13 +319,19 @@ impl Scenario {
             }
             builtin::synergies("santello")?.synergies(None)
         };
+        let actuated = hand.actuated_joints();
         let q = match &self.q {
             JointValues::Values(v) => {
-                if v.len() != nq {
+                if v.len() != nq && v.len() != actuated.len() {
+                    let also = if actuated.len() < nq {
+                        format!(" (or {} actuated joints)", actuated.len())
+                    } else {
+                        String::new()
+                    };
                     return Err(InputError::Invalid {
                         field: "q".into(),
                         message: format!(
-                            "hand `{}` has {nq} joints, q has {} values",
+                            "hand `{}` has {nq} joints{also}, q has {} values",
                             hand.name,
                             v.len()
                         ),
@@ -310,7 +343,28 @@ impl Scenario {
                         message: "not finite".into(),
                     });
                 }
-                DVector::from_vec(v.clone())
+                if v.len() == nq {
+                    // Every joint given: mimic joints must agree with their leaders.
+                    if let Some((j, want)) = hand.mimic_mismatch(v) {
+                        return Err(InputError::Invalid {
+                            field: format!("q[{j}]"),
+                            message: format!(
+                                "joint `{}` mimics `{}`: it must be {want} (within {}), is {}",
+                                hand.joint(j).name,
+                                hand.joint(hand.mimic_of(j).expect("a mimic").leader).name,
+                                hand.mimic_tolerance(j),
+                                v[j]
+                            ),
+                        });
+                    }
+                    let mut q = DVector::from_vec(v.clone());
+                    hand.apply_mimics(q.as_mut_slice());
+                    q
+                } else {
+                    // The actuated joints only: the coupling gives the rest.
+                    let (c, offset) = hand.coupling();
+                    c * DVector::from_column_slice(v) + offset
+                }
             }
             JointValues::Named(name) if name == "santello_mean" => {
                 santello()
@@ -331,7 +385,7 @@ impl Scenario {
             }
         };
         let synergies = match &self.synergies {
-            None => Synergies::identity(q.clone()),
+            None => Synergies::of_hand(&hand, q.clone())?,
             Some(SynergySpec::Santello(n)) => {
                 let all = santello()?;
                 if *n == 0 || *n > all.nz() {
@@ -349,17 +403,22 @@ impl Scenario {
             }
             Some(SynergySpec::Matrix(rows)) => {
                 let s = matrix(rows, "synergies.matrix")?;
-                if s.nrows() != nq {
-                    return Err(InputError::Invalid {
-                        field: "synergies.matrix".into(),
-                        message: format!(
-                            "has {} rows, hand `{}` has {nq} joints",
-                            s.nrows(),
-                            hand.name
-                        ),
-                    });
+                if s.nrows() == actuated.len() && actuated.len() < nq {
+                    // Synergies of the actuated joints, through the coupling.
+                    Synergies::new(hand.coupling().0 * s, q.clone())?
+                } else {
+                    if s.nrows() != nq {
+                        return Err(InputError::Invalid {
+                            field: "synergies.matrix".into(),
+                            message: format!(
+                                "has {} rows, hand `{}` has {nq} joints",
+                                s.nrows(),
+                                hand.name
+                            ),
+                        });
+                    }
+                    Synergies::new(s, q.clone())?
                 }
-                Synergies::new(s, q.clone())?
             }
             Some(SynergySpec::File(path)) => {
                 let mut s = crate::formats::synergy_file::load_synergy_file(

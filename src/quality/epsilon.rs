@@ -2,9 +2,16 @@
 //! the L1 variant of Miller & Allen 1999, as GraspIt! computes it).
 //!
 //! Each contact's friction cone is linearised by `s` edges with unit normal force,
-//! `f_j = n + μ (cos θ_j t₁ + sin θ_j t₂)`; a soft-finger contact adds two torsional
-//! edges `(n, ±μ_t n)` (points of the boundary of its elliptic limit surface, so the
-//! linearisation stays inside the true limit surface). A primitive wrench is
+//! `f_j = n + μ (cos θ_j t₁ + sin θ_j t₂)`, θ_j = 2πj/s, j = 0…s−1: the first edge
+//! lies along t₁, where (t₁, t₂, n) is the right-handed basis of
+//! [`crate::math::frames::tangent_basis`] (t₁ = n × x̂ / ‖n × x̂‖, or n × ŷ when n is
+//! within about 25° of x̂). ε depends on the inscribed polygon's phase (the
+//! cone's true value lies above every phase's); it is fixed so that every front
+//! end gets the same ε. A soft-finger or complete contact adds
+//! two torsional edges `(n, ±μ e n)` (points of the boundary of its elliptic limit
+//! surface ‖(λₜ, m/e)‖ ≤ μ λₙ, the force optimiser's cone, so the linearisation
+//! stays inside it); [`EpsilonSettings::with_friction`] is the one rule that turns
+//! μ and the torsional coefficient e into the settings. A primitive wrench is
 //! `[f; ((p − c) × f + m n) / L]` with `L` a characteristic length, so forces and
 //! scaled torques share one unit. The L1 grasp wrench space is the convex hull of
 //! all primitive wrenches: the wrenches the grasp resists when the contact normal
@@ -40,8 +47,9 @@ pub struct EpsilonSettings {
     pub mu: f64,
     /// Number of friction-cone edges per contact, `s` ≥ 3 (GraspIt! default 8).
     pub edges: usize,
-    /// Torsional friction coefficient of soft-finger contacts (a length: the largest
-    /// torsional moment per unit normal force). Also used for complete contacts.
+    /// Largest torsional moment per unit normal force of soft-finger and complete
+    /// contacts (a length): μ·e for the force optimiser's torsional coefficient e
+    /// ([`EpsilonSettings::with_friction`]).
     pub torsional: f64,
     /// Torque scaling.
     pub torque_scale: TorqueScale,
@@ -344,6 +352,26 @@ pub fn ferrari_canny(
 }
 
 impl EpsilonSettings {
+    /// The settings of ε for friction μ and the torsional coefficient `e` of the
+    /// soft-finger model ‖(λₜ, m/e)‖ ≤ μ λₙ (a length, the force optimiser's
+    /// `forces::ForceSettings::torsional_coefficient`): torsional edges at
+    /// ±μ·e, the other settings at their defaults. `analyze`, the node and replay
+    /// all build their settings here, so one grasp has one ε.
+    ///
+    /// # Example
+    /// ```
+    /// use graspkit::EpsilonSettings;
+    /// let s = EpsilonSettings::with_friction(0.5, 2.0);
+    /// assert_eq!((s.mu, s.torsional, s.edges), (0.5, 1.0, 8));
+    /// ```
+    pub fn with_friction(mu: f64, torsional_coefficient: f64) -> Self {
+        EpsilonSettings {
+            mu,
+            torsional: mu * torsional_coefficient,
+            ..EpsilonSettings::default()
+        }
+    }
+
     /// Most friction-cone edges per contact (a hull of 1000 edges per contact is
     /// already far slower than the node's rates allow).
     pub const MAX_EDGES: usize = 1000;

@@ -166,14 +166,20 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
         }),
     );
     if let Some(f) = &scenario.force {
-        crate::report::optimize::force_settings(f)?;
+        crate::report::optimize::force_settings(f, &model.hand.length_unit)?;
     }
-    // Ferrari–Canny ε with the scenario's friction (SynGrasp has no such key; the
-    // μ used is reported beside it because the metric depends on it).
-    let eps_settings = EpsilonSettings {
-        mu: scenario.force.as_ref().map_or(DEFAULT_EPSILON_MU, |f| f.mu),
-        ..Default::default()
+    // Ferrari–Canny ε with the scenario's friction and torsional coefficient, by
+    // the rule the node uses (SynGrasp has no such key; the values used are
+    // reported beside it because the metric depends on them).
+    let unit = model.hand.length_unit.as_str();
+    let (mu, torsional_coefficient) = match &scenario.force {
+        Some(f) => (f.mu, f.torsional_coefficient_or_default(unit)),
+        None => (
+            DEFAULT_EPSILON_MU,
+            crate::formats::scenario::default_torsional_coefficient(unit),
+        ),
     };
+    let eps_settings = EpsilonSettings::with_friction(mu, torsional_coefficient);
     let eps = ferrari_canny(&model, g, &eps_settings)?;
     out.insert(
         "ferrari_canny".into(),
@@ -181,6 +187,7 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
             "epsilon": eps.epsilon,
             "force_closure": eps.force_closure,
             "mu": eps_settings.mu,
+            "torsional_coefficient": torsional_coefficient,
             "edges": eps_settings.edges,
             "characteristic_length": eps.characteristic_length,
             "weakest_direction": eps.weakest_direction.as_slice(),

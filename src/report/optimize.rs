@@ -40,11 +40,12 @@ impl Default for OptimizeOptions {
 /// # Errors
 /// A value that breaks its rule, named in the block (`force.fmin`; the other
 /// settings of a rule by their names in the block: `exceeds fmax`).
-pub fn force_settings(force: &ForceBlock) -> InputResult<ForceSettings> {
+pub fn force_settings(force: &ForceBlock, length_unit: &str) -> InputResult<ForceSettings> {
     let settings = ForceSettings {
         mu: force.mu,
         fmin: force.fmin,
         fmax: force.fmax,
+        torsional_coefficient: force.torsional_coefficient_or_default(length_unit),
         ..ForceSettings::default()
     };
     settings.validate().map_err(|e| InputError::Invalid {
@@ -110,7 +111,7 @@ pub fn optimize(scenario: &Scenario, options: &OptimizeOptions) -> InputResult<V
     let mut settings = ForceSettings {
         objective: options.objective,
         particular: options.particular,
-        ..force_settings(force)?
+        ..force_settings(force, &model.hand.length_unit)?
     };
     if let Some(a) = options.safety_angle {
         settings.safety_angle = a;

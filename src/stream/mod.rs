@@ -98,11 +98,13 @@ pub enum RejectReason {
     Undecodable,
     /// The input is in a frame with no known transform to the hand frame.
     UnknownFrame,
+    /// A joint state gives a mimic joint a value that disagrees with its leader.
+    MimicMismatch,
 }
 
 impl RejectReason {
     /// Every reason, in a fixed order (for diagnostics).
-    pub const ALL: [RejectReason; 10] = [
+    pub const ALL: [RejectReason; 11] = [
         RejectReason::LengthMismatch,
         RejectReason::NotFinite,
         RejectReason::UnknownFinger,
@@ -113,6 +115,7 @@ impl RejectReason {
         RejectReason::TooManyContacts,
         RejectReason::Undecodable,
         RejectReason::UnknownFrame,
+        RejectReason::MimicMismatch,
     ];
 
     /// A short snake_case name.
@@ -128,6 +131,7 @@ impl RejectReason {
             RejectReason::TooManyContacts => "too_many_contacts",
             RejectReason::Undecodable => "undecodable",
             RejectReason::UnknownFrame => "unknown_frame",
+            RejectReason::MimicMismatch => "mimic_mismatch",
         }
     }
 }
@@ -668,8 +672,11 @@ fn finite(v: f64) -> f64 {
 
 /// Sets `q` from a joint-state message by name (see
 /// [`Pipeline::set_joint_positions`]): the whole message is checked first, so a
-/// rejected one changes nothing.
+/// rejected one changes nothing. Mimic joints follow their leaders: a value the
+/// message gives one must agree with its leader's within
+/// [`HandModel::mimic_tolerance`], and is then replaced by the coupled value.
 fn apply_joint_positions<S: AsRef<str>>(
+    hand: &HandModel,
     lookup: &HashMap<String, usize>,
     cache: &mut NameCache,
     names: &[S],
@@ -701,11 +708,42 @@ fn apply_joint_positions<S: AsRef<str>>(
             effect.unknown += 1;
         }
     }
+    if !hand.mimics.is_empty() {
+        // The value a joint will have: the message's, else the current one.
+        let value = |j: usize| {
+            index
+                .iter()
+                .zip(positions)
+                .find_map(|(i, &v)| (*i == Some(j)).then_some(v))
+                .unwrap_or(q[j])
+        };
+        for ((i, &v), name) in index.iter().zip(positions).zip(names) {
+            let Some(m) = i.and_then(|j| hand.mimic_of(j)) else {
+                continue;
+            };
+            let want = m.multiplier * value(m.leader) + m.offset;
+            let tol = hand.mimic_tolerance(m.joint);
+            if (v - want).abs() > tol {
+                return Err(reject(
+                    RejectReason::MimicMismatch,
+                    format!(
+                        "joint state: `{}` = {v} disagrees with its mimic leader `{}` ({} · {} + {} = {want}) by more than {tol}",
+                        name.as_ref(),
+                        hand.joint(m.leader).name,
+                        m.multiplier,
+                        value(m.leader),
+                        m.offset,
+                    ),
+                ));
+            }
+        }
+    }
     for (i, &v) in index.iter().zip(positions) {
         if let Some(i) = *i {
             q[i] = v;
         }
     }
+    hand.apply_mimics(q.as_mut_slice());
     Ok(effect)
 }
 
@@ -1012,6 +1050,7 @@ impl Pipeline {
         positions: &[f64],
     ) -> Result<JointStateEffect, InputRejection> {
         apply_joint_positions(
+            &self.hand,
             &self.joint_lookup,
             &mut self.names_applied,
             names,
@@ -1069,6 +1108,7 @@ impl Pipeline {
         // The rules of `set_joint_positions`; a rejected message leaves the
         // prediction as it was, as it leaves `q`.
         if apply_joint_positions(
+            &self.hand,
             &self.joint_lookup,
             &mut self.names_ahead,
             names,
@@ -1647,10 +1687,9 @@ impl Pipeline {
 fn epsilon_settings(g: &ActiveGrasp, settings: &PipelineSettings) -> EpsilonSettings {
     let mu = g.mu.iter().copied().fold(f64::INFINITY, f64::min);
     EpsilonSettings {
-        mu,
         edges: settings.epsilon_edges,
-        torsional: mu * settings.torsional_coefficient,
         torque_scale: TorqueScale::MaxContactDistance,
+        ..EpsilonSettings::with_friction(mu, settings.torsional_coefficient)
     }
 }
 

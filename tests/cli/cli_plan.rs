@@ -43,11 +43,27 @@ fn plan_prints_ranked_grasps_with_every_metric() {
     ] {
         assert!(grasps[0]["metrics"][key].is_number(), "{key}");
     }
-    // The force margin is a number, or null when no squeeze is feasible.
-    assert!(grasps.iter().all(|g| {
-        let m = &g["metrics"]["force_margin"];
-        m.is_null() || m.is_number()
-    }));
+    // Every metric of every grasp is the library's for the same plan (the force
+    // margin null exactly where the library found no feasible squeeze).
+    let hand = graspkit::formats::builtin::hand("three_fingered").unwrap();
+    let object = graspkit::model::object::GraspObject::parse("box:50,50,50").unwrap();
+    let settings = graspkit::planning::PlannerSettings {
+        samples: 12,
+        seed: 7,
+        metric: graspkit::planning::Metric::Uniformity,
+        ..Default::default()
+    };
+    let q_open = graspkit::report::plan::open_configuration(&hand);
+    let lib = graspkit::planning::plan(&hand, &object, &q_open, &settings, &|| {}).unwrap();
+    assert_eq!(lib.ranked.len(), grasps.len());
+    let mut nulls = 0;
+    for (g, l) in grasps.iter().zip(&lib.ranked) {
+        assert_eq!(g["index"].as_u64(), Some(l.index as u64));
+        assert_eq!(g["metrics"]["force_margin"].as_f64(), l.force_margin);
+        assert_eq!(g["metrics"]["epsilon"].as_f64(), l.epsilon);
+        nulls += usize::from(l.force_margin.is_none());
+    }
+    assert!(nulls < grasps.len(), "some grasp has a feasible squeeze");
     assert_eq!(grasps[0]["q"].as_array().unwrap().len(), 8);
     assert!(grasps[0]["contacts"].as_array().unwrap().len() >= 2);
 }

@@ -484,3 +484,178 @@ fn random_grasps_of_the_builtin_hands_match_the_exact_search() {
     );
     assert!(closures >= 100, "{closures} force-closure grasps");
 }
+
+/// The primitive wrenches written out from the documented rule, independently of
+/// the library: per contact 8 edges n + μ (cos θ_j t₁ + sin θ_j t₂), θ_j = 2πj/8,
+/// t₁ = n × x̂ / ‖n × x̂‖ (n × ŷ when |n_x| ≥ 0.9), t₂ = n × t₁; soft-finger and
+/// complete contacts add (n, ±μ e n); torques over L = the largest contact
+/// distance from the centre.
+pub fn documented_wrenches(
+    points: &[Vector3<f64>],
+    normals: &[Vector3<f64>],
+    soft: &[bool],
+    center: &Vector3<f64>,
+    mu: f64,
+    e: f64,
+) -> DMatrix<f64> {
+    let l = points
+        .iter()
+        .map(|p| (p - center).norm())
+        .fold(0.0, f64::max);
+    let mut cols = Vec::new();
+    for ((p, n), &soft) in points.iter().zip(normals).zip(soft) {
+        let n = n.normalize();
+        let a = if n.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let t1 = n.cross(&a).normalize();
+        let t2 = n.cross(&t1);
+        let r = p - center;
+        for j in 0..8 {
+            let th = std::f64::consts::TAU * j as f64 / 8.0;
+            let f = n + mu * (th.cos() * t1 + th.sin() * t2);
+            let t = r.cross(&f) / l;
+            cols.push(Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z));
+        }
+        if soft {
+            for sign in [1.0, -1.0] {
+                let t = (r.cross(&n) + sign * mu * e * n) / l;
+                cols.push(Vector6::new(n.x, n.y, n.z, t.x, t.y, t.z));
+            }
+        }
+    }
+    DMatrix::from_fn(6, cols.len(), |r, c| cols[c][r])
+}
+
+fn vec3s(v: &serde_json::Value) -> Vec<Vector3<f64>> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            Vector3::new(
+                p[0].as_f64().unwrap(),
+                p[1].as_f64().unwrap(),
+                p[2].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// `analyze` evaluates ε with the scenario's μ and torsional coefficient (neither
+/// at its default), 8 edges and the largest-contact-distance torque scale: its ε
+/// equals a brute-force hull of wrenches built from the documented rule, for soft
+/// and hard contacts, and the values it reports are the ones it used.
+#[test]
+fn analyze_epsilon_uses_the_scenarios_friction_and_torsion() {
+    for (kind, mu, e) in [
+        ("soft_finger", 0.35, 3.0),
+        ("hard_finger", 0.8, 3.0),
+        ("complete", 0.6, 0.5),
+    ] {
+        let mut j = common::tripod_json();
+        for c in j["contacts"].as_array_mut().unwrap() {
+            c["type"] = kind.into();
+        }
+        j["force"]["mu"] = mu.into();
+        j["force"]["torsional_coefficient"] = e.into();
+        let scenario = Scenario::from_json(&j.to_string()).unwrap();
+        let report = graspkit::report::analyze::analyze(&scenario).unwrap();
+        let fc = &report["ferrari_canny"];
+        assert_eq!(fc["mu"].as_f64(), Some(mu));
+        assert_eq!(fc["torsional_coefficient"].as_f64(), Some(e));
+        assert_eq!(fc["edges"].as_u64(), Some(8));
+        let points = vec3s(&report["contact_points"]);
+        let normals = vec3s(&report["contact_normals"]);
+        let c = &report["object_center"];
+        let center = Vector3::new(
+            c[0].as_f64().unwrap(),
+            c[1].as_f64().unwrap(),
+            c[2].as_f64().unwrap(),
+        );
+        let soft = vec![kind != "hard_finger"; points.len()];
+        let w = documented_wrenches(&points, &normals, &soft, &center, mu, e);
+        let brute = brute_force_epsilon(&w);
+        let eps = fc["epsilon"].as_f64().unwrap();
+        assert!(
+            brute > 0.0,
+            "{kind}: the tripod is force closure with μ = {mu}"
+        );
+        assert!(
+            (eps - brute).abs() <= 1e-9 * brute,
+            "{kind}, μ = {mu}, e = {e}: analyze ε = {eps}, documented rule ε = {brute}"
+        );
+        let l = fc["characteristic_length"].as_f64().unwrap();
+        let l_ref = points
+            .iter()
+            .map(|p| (p - center).norm())
+            .fold(0.0, f64::max);
+        assert!((l - l_ref).abs() <= 1e-12 * l_ref);
+    }
+}
+
+/// One grasp, one ε: the node's pipeline (SI, per-contact μ, the smallest used)
+/// and `analyze` (mm, the same μ and the default torsional coefficient) give the
+/// tripod with soft-finger contacts the same ε, and both equal the documented
+/// rule's.
+#[test]
+fn node_and_analyze_give_one_grasp_one_epsilon() {
+    use graspkit::stream::{ContactInput, ContactSetInput};
+    let mut p = common::node_test_config().build_pipeline().unwrap();
+    let contacts = ContactSetInput {
+        contacts: ["thumb", "index", "middle"]
+            .iter()
+            .zip([0.9, 0.45, 0.7])
+            .map(|(f, mu)| ContactInput {
+                finger: (*f).into(),
+                link: 3,
+                alpha: 1.0,
+                kind: ContactType::SoftFinger,
+                mu,
+                offset: [0.0; 3],
+            })
+            .collect(),
+        object_center: None,
+        normals: None,
+    };
+    p.set_contacts(&contacts).unwrap();
+    let out = p.update();
+    let node_eps = out
+        .ferrari_canny
+        .expect("evaluated at the first update")
+        .epsilon;
+    let mut j = common::tripod_json();
+    for c in j["contacts"].as_array_mut().unwrap() {
+        c["type"] = "soft_finger".into();
+    }
+    j["force"]["mu"] = 0.45.into();
+    let report =
+        graspkit::report::analyze::analyze(&Scenario::from_json(&j.to_string()).unwrap()).unwrap();
+    let fc = &report["ferrari_canny"];
+    assert_eq!(
+        fc["torsional_coefficient"].as_f64(),
+        Some(2.0),
+        "2 mm, the node's default"
+    );
+    let eps = fc["epsilon"].as_f64().unwrap();
+    assert!(eps > 0.0);
+    assert!(
+        (node_eps - eps).abs() <= 1e-9 * eps,
+        "node ε {node_eps}, analyze ε {eps}"
+    );
+    let points = vec3s(&report["contact_points"]);
+    let normals = vec3s(&report["contact_normals"]);
+    let c = &report["object_center"];
+    let center = Vector3::new(
+        c[0].as_f64().unwrap(),
+        c[1].as_f64().unwrap(),
+        c[2].as_f64().unwrap(),
+    );
+    let w = documented_wrenches(&points, &normals, &[true; 3], &center, 0.45, 2.0);
+    let brute = brute_force_epsilon(&w);
+    assert!(
+        (eps - brute).abs() <= 1e-9 * brute,
+        "analyze ε {eps}, documented rule {brute}"
+    );
+}
