@@ -160,11 +160,11 @@ pub enum UrdfError {
         tip: String,
     },
     /// A joint on a finger chain has a type graspkit does not model.
-    #[error("joint `{joint}` is {kind}: only revolute, continuous and fixed joints are supported")]
+    #[error("joint `{joint}` is {kind}: only revolute, continuous, prismatic and fixed joints are supported")]
     UnsupportedJoint {
         /// Joint name.
         joint: String,
-        /// Its URDF type (`prismatic`, `planar`, `floating`, `spherical`).
+        /// Its URDF type (`planar`, `floating`, `spherical`).
         kind: String,
     },
     /// A joint of a supported type with unusable data (zero axis, empty or reversed limits).

@@ -426,7 +426,7 @@ pub fn reference_jacobian(
         let p = data.link_point(hand, r.finger, r.link, r.alpha);
         for k in 0..=r.link {
             let jq = finger.first_joint + k;
-            let v = data.axis_world[jq].cross(&(p - data.origin_world[jq]));
+            let (v, _) = crate::model::kinematics::joint_twist(hand, data, jq, &p);
             for a in 0..3 {
                 j[(3 * i + a, jq)] = v[a];
             }

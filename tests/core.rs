@@ -14,6 +14,8 @@ mod bench_grasp;
 
 #[path = "core/epsilon.rs"]
 mod epsilon;
+#[path = "core/grippers.rs"]
+mod grippers;
 #[path = "core/hull_distance.rs"]
 mod hull_distance;
 #[path = "core/layout.rs"]
@@ -36,3 +38,5 @@ mod properties;
 mod reference;
 #[path = "core/urdf.rs"]
 mod urdf;
+#[path = "core/wiring.rs"]
+mod wiring;

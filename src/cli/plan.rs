@@ -34,6 +34,10 @@ pub struct Args {
     /// Joint increment while closing (rad).
     #[arg(long, default_value_t = 0.02)]
     step: f64,
+    /// Contact model of the planned grasps: hard_finger, soft_finger or complete
+    /// (a two-finger gripper needs soft_finger).
+    #[arg(long, default_value = "hard_finger")]
+    contact: String,
     /// Write the JSON here instead of standard output.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -50,7 +54,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             a.metric
         )
     })?;
+    let contact: graspkit::model::contact::ContactType =
+        serde_json::from_value(serde_json::Value::String(a.contact.clone())).map_err(|_| {
+            anyhow::anyhow!(
+                "--contact: unknown contact type `{}` (hard_finger, soft_finger, complete)",
+                a.contact
+            )
+        })?;
     let settings = PlannerSettings {
+        contact,
         samples: a.samples,
         seed: a.seed,
         metric,

@@ -9,8 +9,8 @@
 //! # Conversion
 //! URDF places a child link at `parent · origin · R(axis, q)`. The model's finger
 //! base is the product of the joint origins from the palm to the first movable
-//! joint (fixed joints folded in); joint `k` turns about the URDF axis (any unit
-//! direction, in the joint frame) and its `rotated_from_next` is the product of the
+//! joint (fixed joints folded in); joint `k` turns about (or, prismatic, slides
+//! along) the URDF axis (any unit direction, in the joint frame) and its `rotated_from_next` is the product of the
 //! origins up to the next movable joint, or, after the last one, up to the tip link
 //! frame and the optional tip point.
 //!
@@ -23,11 +23,20 @@
 //! `revolute` (limits from `<limit lower upper>`; an empty or reversed range is an
 //! error, an infinite bound (URDF 1.2, omitted) becomes ∓π), `continuous` (limits
 //! `[−π, π]`: one full turn, so the planner's closing sweep and the open posture
-//! stay finite), `fixed` (folded into the fixed transforms). `prismatic`,
-//! `planar`, `floating` and `spherical` joints on a finger chain are refused with
+//! stay finite), `prismatic` (a translation by q metres along the axis; finite
+//! limits required), `fixed` (folded into the fixed transforms). `planar`,
+//! `floating` and `spherical` joints on a finger chain are refused with
 //! [`UrdfError::UnsupportedJoint`]; joints off the chains are ignored, whatever
-//! their type. `<mimic>` couplings are not modelled: a mimic joint is an
-//! independent joint of the model (couple it with a synergy matrix).
+//! their type.
+//!
+//! # Mimic joints
+//! A chain joint with `<mimic joint=.. multiplier=.. offset=..>` follows its
+//! leader, `q = multiplier · q_leader + offset` ([`crate::model::hand::Mimic`];
+//! a mimic of a mimic is composed down to an actuated joint). It stays a joint of
+//! the model (the kinematics and J have every joint); the actuated joints are the
+//! hand's independent coordinates, and [`HandModel::coupling`] is the coupling as
+//! a synergy-like matrix, which the scenarios and the node use as the default
+//! synergies. A leader off the finger chains is an error.
 //!
 //! # Units
 //! URDF lengths are metres; the model's `length_unit` is `m`.
@@ -38,7 +47,8 @@
 
 use crate::error::{GraspError, GraspResult, UrdfError};
 use crate::model::hand::{
-    Finger, GeometryFrame, GeometryRole, GeometryShape, HandModel, Joint, LinkGeometry,
+    Finger, GeometryFrame, GeometryRole, GeometryShape, HandModel, Joint, JointKind, LinkGeometry,
+    Mimic,
 };
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::HashMap;
@@ -525,6 +535,15 @@ fn joint_limits(j: &urdf_rs::Joint) -> GraspResult<(f64, f64)> {
     };
     match j.joint_type {
         urdf_rs::JointType::Continuous => Ok((-PI, PI)),
+        urdf_rs::JointType::Prismatic => {
+            let (lo, hi) = (j.limit.lower, j.limit.upper);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(bad(format!(
+                    "prismatic joint has the range [{lo}, {hi}] (a prismatic joint needs <limit lower=.. upper=..>, finite, with lower < upper)"
+                )));
+            }
+            Ok((lo, hi))
+        }
         _ => {
             let (lo, hi) = (j.limit.lower, j.limit.upper);
             if lo.is_nan() || hi.is_nan() {
@@ -597,7 +616,9 @@ pub fn hand_from_robot(robot: &urdf_rs::Robot, options: &UrdfOptions) -> GraspRe
             acc *= origin;
             match j.joint_type {
                 urdf_rs::JointType::Fixed => {}
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                urdf_rs::JointType::Revolute
+                | urdf_rs::JointType::Continuous
+                | urdf_rs::JointType::Prismatic => {
                     let axis = Vector3::from(j.axis.xyz.0);
                     let axis = (axis.iter().all(|v| v.is_finite()))
                         .then(|| Unit::try_new(axis, 1e-12))
@@ -613,6 +634,10 @@ pub fn hand_from_robot(robot: &urdf_rs::Robot, options: &UrdfOptions) -> GraspRe
                     }
                     joints.push(Joint {
                         name: j.name.clone(),
+                        kind: match j.joint_type {
+                            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+                            _ => JointKind::Revolute,
+                        },
                         axis,
                         rotated_from_next: Isometry3::identity(),
                         segment_start: Point3::origin(),
@@ -667,6 +692,7 @@ pub fn hand_from_robot(robot: &urdf_rs::Robot, options: &UrdfOptions) -> GraspRe
     // Joint names are unique in the URDF, so in the model too.
     let nq = joint_index.len();
     HandModel::check_joint_count(&name, nq)?;
+    let mimics = mimics(robot, &fingers)?;
     Ok(HandModel {
         name,
         length_unit: "m".into(),
@@ -676,7 +702,75 @@ pub fn hand_from_robot(robot: &urdf_rs::Robot, options: &UrdfOptions) -> GraspRe
         active: vec![true; nq],
         geometry,
         frame: Some(robot.links[tree.link[palm]].name.clone()),
+        mimics,
     })
+}
+
+/// The `<mimic>` couplings of the chain joints, each resolved to an actuated
+/// leader (a mimic of a mimic composes: q = m₁(m₂ q + o₂) + o₁).
+///
+/// # Errors
+/// A mimic whose leader is not a joint of a finger chain, a non-finite
+/// multiplier or offset, a cycle of mimics.
+fn mimics(robot: &urdf_rs::Robot, fingers: &[Finger]) -> GraspResult<Vec<Mimic>> {
+    let names: Vec<&str> = fingers
+        .iter()
+        .flat_map(|f| f.joints.iter().map(|j| j.name.as_str()))
+        .collect();
+    let index: HashMap<&str, usize> = names.iter().enumerate().map(|(i, n)| (*n, i)).collect();
+    let by_name: HashMap<&str, &urdf_rs::Joint> =
+        robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
+    // Direct couplings: joint → (leader, multiplier, offset).
+    let mut direct: Vec<Option<(usize, f64, f64)>> = vec![None; names.len()];
+    for (i, name) in names.iter().enumerate() {
+        let Some(m) = by_name.get(name).and_then(|j| j.mimic.as_ref()) else {
+            continue;
+        };
+        let bad = |reason: String| -> GraspError {
+            UrdfError::BadJoint {
+                joint: name.to_string(),
+                reason,
+            }
+            .into()
+        };
+        let leader = *index.get(m.joint.as_str()).ok_or_else(|| {
+            bad(format!(
+                "mimics `{}`, which is not a joint of a finger chain",
+                m.joint
+            ))
+        })?;
+        let (mul, off) = (m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
+        if !(mul.is_finite() && off.is_finite()) {
+            return Err(bad("mimic multiplier and offset must be finite".into()));
+        }
+        if leader == i {
+            return Err(bad("mimics itself".into()));
+        }
+        direct[i] = Some((leader, mul, off));
+    }
+    let mut out = Vec::new();
+    for i in 0..names.len() {
+        let Some(mut link) = direct[i] else { continue };
+        let mut steps = 0;
+        while let Some((next, mul, off)) = direct[link.0] {
+            steps += 1;
+            if steps > names.len() {
+                return Err(UrdfError::BadJoint {
+                    joint: names[i].to_string(),
+                    reason: "its mimic couplings form a cycle".into(),
+                }
+                .into());
+            }
+            link = (next, link.1 * mul, link.1 * off + link.2);
+        }
+        out.push(Mimic {
+            joint: i,
+            leader: link.0,
+            multiplier: link.1,
+            offset: link.2,
+        });
+    }
+    Ok(out)
 }
 
 /// Ends a link: its fixed transform to the next joint (or tip) and its segment.

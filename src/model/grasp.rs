@@ -459,8 +459,7 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
         let p = data.contact_points[i];
         for k in 0..=c.link {
             let jq = finger.first_joint + k;
-            let w = data.kin.axis_world[jq];
-            let v = w.cross(&(p - data.kin.origin_world[jq]));
+            let (v, w) = crate::model::kinematics::joint_twist(&model.hand, &data.kin, jq, &p);
             for a in 0..3 {
                 data.jtilde[(3 * i + a, jq)] = v[a];
                 data.jtilde[(3 * nc + 3 * i + a, jq)] = w[a];

@@ -1,10 +1,14 @@
-//! Hand models: fingers as chains of fixed transforms and revolute joints.
+//! Hand models: fingers as chains of fixed transforms and revolute or prismatic
+//! joints.
 //!
 //! A [`HandModel`] is immutable. Each finger starts at a base transform (finger
 //! base in the hand frame) followed by links; link `k` turns about its joint axis
-//! by `q_k`, then a fixed transform leads to the next joint. Denavit–Hartenberg
-//! rows (SynGrasp's `[alpha, a, theta, d]`, `T = Rz(theta) Tz(d) Tx(a) Rx(alpha)`)
-//! convert to this form exactly, and so will URDF chains.
+//! by `q_k` (revolute) or slides along it by `q_k` (prismatic), then a fixed
+//! transform leads to the next joint. Denavit–Hartenberg rows (SynGrasp's
+//! `[alpha, a, theta, d]`, `T = Rz(theta) Tz(d) Tx(a) Rx(alpha)`) convert to this
+//! form exactly: a revolute row varies theta (`Rz(theta + q) = Rz(q) Rz(theta)`), a
+//! prismatic row varies d (`Rz(theta) Tz(d + q) = Tz(q) Rz(theta) Tz(d)`); so do
+//! URDF chains.
 //!
 //! A finger base whose rotation part is a reflection (`det R = -1`, as two
 //! fingers of SynGrasp's three-fingered hand) is not a rigid transform. With the
@@ -53,27 +57,47 @@ pub struct FingerSpec {
     pub dh: Vec<[f64; 4]>,
     /// Joint names, one per DH row.
     pub joints: Vec<String>,
-    /// Joint limits `[lower, upper]` in radians, one per DH row.
+    /// Joint limits `[lower, upper]`, one per DH row: radians for a revolute
+    /// joint, `length_unit` for a prismatic one.
     pub limits: Vec<[f64; 2]>,
+    /// Joint type of each DH row (`revolute`: theta varies; `prismatic`: d
+    /// varies); absent: every joint revolute.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_types: Option<Vec<JointKind>>,
     /// Link radius of this finger (overrides the hand default).
     #[serde(default)]
     pub link_radius: Option<f64>,
 }
 
-/// A revolute joint and the link it moves.
+/// How a joint moves its link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointKind {
+    /// A rotation by q (radians) about the joint axis.
+    #[default]
+    Revolute,
+    /// A translation by q (the model's length unit) along the joint axis.
+    Prismatic,
+}
+
+/// A joint (revolute or prismatic) and the link it moves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Joint {
     /// Unique joint name (used to match ROS joint states).
     pub name: String,
-    /// Rotation axis, in the frame before the joint.
+    /// How the joint moves.
+    pub kind: JointKind,
+    /// Rotation axis or sliding direction, in the frame before the joint.
     pub axis: Unit<Vector3<f64>>,
-    /// Fixed transform from the rotated joint frame to the next joint frame.
+    /// Fixed transform from the moved ("rotated") joint frame to the next joint
+    /// frame.
     pub rotated_from_next: Isometry3<f64>,
     /// Start of the link segment (alpha = 0), in the rotated joint frame.
     pub segment_start: Point3<f64>,
     /// End of the link segment (alpha = 1), in the rotated joint frame.
     pub segment_end: Point3<f64>,
-    /// Joint limits `(lower, upper)`, radians.
+    /// Joint limits `(lower, upper)`: radians, or the length unit for a prismatic
+    /// joint.
     pub limits: (f64, f64),
 }
 
@@ -116,6 +140,24 @@ pub struct HandModel {
     /// Name of the hand (palm) frame in the model's source: the palm link of a URDF
     /// hand; `None` for DH and SynGrasp hands, which name no frame.
     pub frame: Option<String>,
+    /// Joints that follow another joint (URDF `<mimic>`), at most one entry per
+    /// joint, each following an actuated joint; empty: every joint is actuated.
+    /// See [`HandModel::coupling`].
+    pub mimics: Vec<Mimic>,
+}
+
+/// A joint that follows another (URDF `<mimic>`):
+/// `q[joint] = multiplier · q[leader] + offset`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mimic {
+    /// Hand index of the following joint.
+    pub joint: usize,
+    /// Hand index of the actuated joint it follows.
+    pub leader: usize,
+    /// Multiplier (URDF default 1).
+    pub multiplier: f64,
+    /// Offset, radians or the length unit (URDF default 0).
+    pub offset: f64,
 }
 
 /// The frame a piece of link geometry moves with.
@@ -253,6 +295,18 @@ impl HandModel {
             if n == 0 {
                 return Err(bad(format!("finger {fi} (`{}`) has no links", fs.name)));
             }
+            let kinds = fs
+                .joint_types
+                .clone()
+                .unwrap_or_else(|| vec![JointKind::Revolute; n]);
+            if kinds.len() != n {
+                return Err(bad(format!(
+                    "finger {fi} (`{}`): {} dh rows but {} joint_types",
+                    fs.name,
+                    n,
+                    kinds.len()
+                )));
+            }
             if fs.joints.len() != n || fs.limits.len() != n {
                 return Err(bad(format!(
                     "finger {fi} (`{}`): {} dh rows but {} joint names and {} limits",
@@ -314,13 +368,20 @@ impl HandModel {
                 if !names.insert(name.clone()) {
                     return Err(bad(format!("joint name `{name}` is used twice")));
                 }
-                // In the rotated frame Rz(q): Rz(theta) Tz(d) Tx(a) Rx(alpha); mirrored
-                // under a reflected base (d, alpha -> -d, -alpha).
+                // In the moved frame Rz(q) (revolute) or Tz(q) (prismatic):
+                // Rz(theta) Tz(d) Tx(a) Rx(alpha); mirrored under a reflected base
+                // (d, alpha -> -d, -alpha, and a prismatic joint's Tz(q) -> Tz(-q)).
                 let (d, alpha) = (m * d, m * alpha);
                 let rz = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), theta);
+                let kind = kinds[k];
+                let axis = match kind {
+                    JointKind::Prismatic if reflected => -Vector3::z_axis(),
+                    _ => Vector3::z_axis(),
+                };
                 joints.push(Joint {
                     name,
-                    axis: Vector3::z_axis(),
+                    kind,
+                    axis,
                     rotated_from_next: dh_isometry(theta, d, a, alpha),
                     // SynGrasp places a contact at fraction alpha of the DH length a:
                     // Rz(theta) Tz(d) Tx(alpha a), so the segment runs from (0,0,d) to (a,0,d).
@@ -354,6 +415,7 @@ impl HandModel {
             active: vec![true; nq],
             geometry: Vec::new(),
             frame: None,
+            mimics: Vec::new(),
         })
     }
 
@@ -372,6 +434,86 @@ impl HandModel {
         self.fingers
             .iter()
             .flat_map(|f| f.joints.iter().map(|j| j.name.as_str()))
+    }
+
+    /// The joint at hand index `j` (`j < nq`).
+    pub fn joint(&self, j: usize) -> &Joint {
+        let (f, k) = self.joint_index[j];
+        &self.fingers[f].joints[k]
+    }
+
+    /// The mimic entry of joint `j`, if it follows another joint.
+    pub fn mimic_of(&self, j: usize) -> Option<&Mimic> {
+        self.mimics.iter().find(|m| m.joint == j)
+    }
+
+    /// Hand indices of the actuated joints (those that follow no other), in joint
+    /// order: the hand's independent coordinates.
+    pub fn actuated_joints(&self) -> Vec<usize> {
+        (0..self.nq)
+            .filter(|&j| self.mimic_of(j).is_none())
+            .collect()
+    }
+
+    /// The mimic coupling as a synergy-like map from the actuated coordinates
+    /// q_a ([`HandModel::actuated_joints`]) to all joints, `q = C q_a + c`: C is
+    /// nq × na (a unit entry for an actuated joint, the multiplier in its leader's
+    /// column for a mimic joint), c holds the offsets. Without mimic joints C = I.
+    pub fn coupling(&self) -> (nalgebra::DMatrix<f64>, nalgebra::DVector<f64>) {
+        let actuated = self.actuated_joints();
+        let mut c = nalgebra::DMatrix::zeros(self.nq, actuated.len());
+        let mut offset = nalgebra::DVector::zeros(self.nq);
+        for (k, &j) in actuated.iter().enumerate() {
+            c[(j, k)] = 1.0;
+        }
+        for m in &self.mimics {
+            let k = actuated
+                .iter()
+                .position(|&a| a == m.leader)
+                .expect("a mimic follows an actuated joint");
+            c[(m.joint, k)] = m.multiplier;
+            offset[m.joint] = m.offset;
+        }
+        (c, offset)
+    }
+
+    /// Sets every mimic joint of `q` from its leader. No allocation.
+    pub fn apply_mimics(&self, q: &mut [f64]) {
+        for m in &self.mimics {
+            q[m.joint] = m.multiplier * q[m.leader] + m.offset;
+        }
+    }
+
+    /// The tolerance within which a given value of a mimic joint must agree with
+    /// its leader's: 1e-3 rad for a revolute joint, 1e-4 m (0.1 mm) for a
+    /// prismatic one, in the model's unit. Joint states from a simulator or from
+    /// encoders carry mimic joints measured, not computed; a larger disagreement
+    /// is an input error, not a posture to analyse.
+    pub fn mimic_tolerance(&self, j: usize) -> f64 {
+        match self.joint(j).kind {
+            JointKind::Revolute => 1e-3,
+            JointKind::Prismatic => match self.length_unit.as_str() {
+                "mm" => 0.1,
+                _ => 1e-4,
+            },
+        }
+    }
+
+    /// The first mimic joint of `q` that disagrees with its leader by more than
+    /// [`HandModel::mimic_tolerance`]: `(joint, expected value)`.
+    pub fn mimic_mismatch(&self, q: &[f64]) -> Option<(usize, f64)> {
+        self.mimics.iter().find_map(|m| {
+            let want = m.multiplier * q[m.leader] + m.offset;
+            ((q[m.joint] - want).abs() > self.mimic_tolerance(m.joint)).then_some((m.joint, want))
+        })
+    }
+
+    /// Whether any joint is prismatic.
+    pub fn has_prismatic_joints(&self) -> bool {
+        self.fingers
+            .iter()
+            .flat_map(|f| &f.joints)
+            .any(|j| j.kind == JointKind::Prismatic)
     }
 
     /// Joint limits, in joint-vector order.
@@ -414,7 +556,8 @@ impl HandModel {
     }
 
     /// The same hand with every length multiplied by `factor` and the unit renamed
-    /// (for example mm → m with `0.001`).
+    /// (for example mm → m with `0.001`); prismatic joints' limits are lengths and
+    /// scale too (their joint values then scale by `factor`).
     pub fn scaled(&self, factor: f64, unit: &str) -> HandModel {
         let mut out = self.clone();
         out.length_unit = unit.to_string();
@@ -424,10 +567,22 @@ impl HandModel {
             }
             f.link_radius *= factor;
             for j in &mut f.joints {
+                if j.kind == JointKind::Prismatic {
+                    j.limits = (j.limits.0 * factor, j.limits.1 * factor);
+                }
                 j.rotated_from_next.translation.vector *= factor;
                 j.segment_start.coords *= factor;
                 j.segment_end.coords *= factor;
             }
+        }
+        let prismatic: Vec<bool> = (0..out.nq)
+            .map(|j| out.joint(j).kind == JointKind::Prismatic)
+            .collect();
+        // q_joint = multiplier · q_leader + offset, with prismatic values scaled.
+        let unit = |j: usize| if prismatic[j] { factor } else { 1.0 };
+        for m in &mut out.mimics {
+            m.multiplier *= unit(m.joint) / unit(m.leader);
+            m.offset *= unit(m.joint);
         }
         for g in &mut out.geometry {
             g.frame_from_geometry.translation.vector *= factor;

@@ -4,8 +4,8 @@
 //! fills it without allocating (SynGrasp's `SGmoveHand`).
 
 use crate::error::{check_finite, check_len, GraspResult};
-use crate::model::hand::HandModel;
-use nalgebra::{DVector, Isometry3, Matrix4, Point3, UnitQuaternion, Vector3};
+use crate::model::hand::{HandModel, JointKind};
+use nalgebra::{DVector, Isometry3, Matrix4, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// Per-configuration kinematic data of a hand (Pinocchio's `Data`).
 #[derive(Debug, Clone)]
@@ -16,9 +16,10 @@ pub struct HandData {
     pub q: DVector<f64>,
     /// For each joint: world from the joint frame before its rotation.
     pub world_from_joint: Vec<Matrix4<f64>>,
-    /// For each joint: world from the joint frame after its rotation by `q`.
+    /// For each joint: world from the joint frame after its motion by `q` (a
+    /// rotation, or a translation for a prismatic joint).
     pub world_from_rotated: Vec<Matrix4<f64>>,
-    /// For each joint: its rotation axis in world coordinates.
+    /// For each joint: its rotation axis (or sliding direction) in world coordinates.
     pub axis_world: Vec<Vector3<f64>>,
     /// For each joint: the origin of its frame (a point of its axis) in world coordinates.
     pub origin_world: Vec<Point3<f64>>,
@@ -115,6 +116,23 @@ fn transform_point(m: &Matrix4<f64>, p: &Point3<f64>) -> Point3<f64> {
     )
 }
 
+/// The velocity of world point `p` and the angular velocity of the links beyond
+/// joint `j` per unit joint velocity, after [`forward_kinematics`]: `(a × (p − o),
+/// a)` for a revolute joint (axis a through o), `(a, 0)` for a prismatic one. The
+/// columns of every Jacobian of the hand.
+pub fn joint_twist(
+    model: &HandModel,
+    data: &HandData,
+    j: usize,
+    p: &Point3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let a = data.axis_world[j];
+    match model.joint(j).kind {
+        JointKind::Revolute => (a.cross(&(p - data.origin_world[j])), a),
+        JointKind::Prismatic => (a, Vector3::zeros()),
+    }
+}
+
 /// Computes every joint frame, link segment and fingertip for joint values `q`.
 ///
 /// # Errors
@@ -134,8 +152,15 @@ pub fn forward_kinematics(model: &HandModel, data: &mut HandData, q: &[f64]) -> 
             data.world_from_joint[j] = frame;
             data.origin_world[j] = Point3::new(frame[(0, 3)], frame[(1, 3)], frame[(2, 3)]);
             data.axis_world[j] = frame.fixed_view::<3, 3>(0, 0) * joint.axis.into_inner();
-            let rot = UnitQuaternion::from_axis_angle(&joint.axis, q[j]).to_homogeneous();
-            let rotated = frame * rot;
+            let motion = match joint.kind {
+                JointKind::Revolute => {
+                    UnitQuaternion::from_axis_angle(&joint.axis, q[j]).to_homogeneous()
+                }
+                JointKind::Prismatic => {
+                    Translation3::from(joint.axis.into_inner() * q[j]).to_homogeneous()
+                }
+            };
+            let rotated = frame * motion;
             data.world_from_rotated[j] = rotated;
             data.link_segments[j] = (
                 transform_point(&rotated, &joint.segment_start),

@@ -46,6 +46,23 @@ impl Synergies {
         })
     }
 
+    /// The default synergies of `hand` around `q0`: its mimic coupling
+    /// ([`crate::model::hand::HandModel::coupling`], nq × na: z are displacements
+    /// of the actuated joints, the mimic joints follow) when it has mimic joints,
+    /// else full actuation `S = I`. `q0` should respect the coupling
+    /// ([`crate::model::hand::HandModel::apply_mimics`]).
+    ///
+    /// # Errors
+    /// `q0` of the wrong length or non-finite.
+    pub fn of_hand(hand: &crate::model::hand::HandModel, q0: DVector<f64>) -> GraspResult<Self> {
+        check_len("q0", q0.len(), hand.nq)?;
+        if hand.mimics.is_empty() {
+            check_finite("q0", q0.as_slice())?;
+            return Ok(Self::identity(q0));
+        }
+        Self::new(hand.coupling().0, q0)
+    }
+
     /// Full actuation: `S = I`, so that z are joint displacements.
     pub fn identity(q0: DVector<f64>) -> Self {
         let n = q0.len();

@@ -5,24 +5,37 @@
 //! model). A pregrasp places the hand on a sphere around the object with its
 //! approach axis toward the centre and a random roll; the hand then moves along the
 //! approach axis until a link touches the object (a shape cast, not fixed steps),
-//! backs off by a clearance, and closes: each finger's active joints rotate toward
-//! their upper limits in increments; when a link touches, the step is refined by
+//! backs off by a clearance, and closes: each finger's active joints move toward
+//! their closing limits in increments ([`closing_directions`]: a revolute joint
+//! toward its upper limit, a prismatic one toward the other fingers); when a link touches, the step is refined by
 //! bisection to the contact tolerance, the joints proximal to that link stop, and
 //! the distal joints go on closing (the finger wraps), until every joint of the
-//! finger is stopped or at its limit. The contacts found define a hard-finger grasp
-//! that every analysis accepts; the planner scores it with a chosen metric and ranks
+//! finger is stopped or at its limit. Mimic joints follow their leaders: closing a
+//! finger moves the fingers coupled to it, and a touch of any of them stops it. The
+//! contacts found define a grasp (hard-finger contacts unless
+//! [`PlannerSettings::contact`] says otherwise) that every analysis accepts; the planner scores it with a chosen metric and ranks
 //! the pregrasps in the metric's own direction (SynGrasp 2.2 sorts ascending and
 //! keeps the last entry for every metric, which picks the worst grasp for metrics
 //! where smaller is better, and lets an empty grasp scoring Inf win).
 //!
-//! Not modelled: the palm's own geometry and finger–finger collisions.
+//! The palm is solid ([`solids::palm_solids`]: a URDF hand's palm collision
+//! shapes, else the hull of the finger bases with [`PlannerSettings::palm_thickness`]):
+//! the approach stops when it or a link would touch, and a closed hand whose palm
+//! penetrates the object by more than the tolerance, or whose fingers cross (link
+//! capsules of different fingers overlapping beyond the tolerance, where they did
+//! not at the open posture), is dropped with the reason. Links (and the palm) that
+//! end within [`PlannerSettings::near_miss`] of the object without touching it are
+//! reported with each grasp ([`PlannedGrasp::near_misses`]). Links collide as
+//! capsules of the link radius; the URDF links' own collision shapes are not used.
+
+pub mod solids;
 
 use crate::analysis::{update, GraspStatus, GraspWorkspace};
 use crate::error::{GraspError, GraspResult, Rule, SettingError};
 use crate::forces::{optimize_forces, ForceSettings, ForceStatus};
 use crate::model::contact::{Contact, ContactType};
 use crate::model::grasp::{GraspModel, ObjectSpec, StiffnessSpec};
-use crate::model::hand::HandModel;
+use crate::model::hand::{HandModel, JointKind};
 use crate::model::kinematics::{forward_kinematics, HandData};
 use crate::model::object::GraspObject;
 use crate::model::synergy::Synergies;
@@ -132,6 +145,20 @@ pub struct PlannerSettings {
     pub fmax: f64,
     /// Active joints to close; `None`: the hand model's active mask.
     pub active: Option<Vec<bool>>,
+    /// Thickness of the palm of a hand without palm collision geometry (the hull
+    /// of its finger bases, thickened along the approach axis), length unit; 0: no
+    /// palm for such a hand.
+    pub palm_thickness: f64,
+    /// A link or the palm that ends within this distance of the object without
+    /// touching it is reported as a near miss (length unit).
+    pub near_miss: f64,
+    /// The contact model of the grasps evaluated (hard finger by default, as
+    /// SynGrasp; a two-finger gripper's pads need soft-finger contacts to resist
+    /// a moment about the line through them).
+    pub contact: ContactType,
+    /// Torsional coefficient e of soft-finger and complete contacts (length
+    /// unit): ε's torsional edges ±μe and the force margin's cone.
+    pub torsional_coefficient: f64,
 }
 
 impl Default for PlannerSettings {
@@ -148,6 +175,10 @@ impl Default for PlannerSettings {
             fmin: 1.0,
             fmax: 30.0,
             active: None,
+            palm_thickness: 10.0,
+            near_miss: 2.0,
+            contact: ContactType::HardFinger,
+            torsional_coefficient: 2.0,
         }
     }
 }
@@ -159,13 +190,27 @@ impl PlannerSettings {
     pub const MAX_SAMPLES: usize = 100_000;
 
     /// The force settings of the force margin: the margin objective with `mu`,
-    /// `fmin` and `fmax`, the rest at their defaults.
+    /// `fmin`, `fmax` and `torsional_coefficient`, the rest at their defaults.
     pub fn force_settings(&self) -> ForceSettings {
         ForceSettings {
             mu: self.mu,
             fmin: self.fmin,
             fmax: self.fmax,
             ..Default::default()
+        }
+    }
+
+    /// The same settings with the lengths (`tolerance`, `clearance`,
+    /// `palm_thickness`, `near_miss`, `torsional_coefficient`) multiplied by
+    /// `factor`: the defaults are millimetres, `0.001` gives them in metres.
+    pub fn with_lengths_scaled(&self, factor: f64) -> Self {
+        PlannerSettings {
+            tolerance: self.tolerance * factor,
+            clearance: self.clearance * factor,
+            palm_thickness: self.palm_thickness * factor,
+            near_miss: self.near_miss * factor,
+            torsional_coefficient: self.torsional_coefficient * factor,
+            ..self.clone()
         }
     }
 
@@ -191,6 +236,8 @@ impl PlannerSettings {
         .check("samples", self.samples as f64)?;
         Rule::Positive.check("step", self.step)?;
         Rule::Positive.check("tolerance", self.tolerance)?;
+        Rule::NonNegative.check("palm_thickness", self.palm_thickness)?;
+        Rule::NonNegative.check("near_miss", self.near_miss)?;
         self.force_settings().validate()?;
         self.epsilon_settings().validate()
     }
@@ -241,6 +288,32 @@ pub struct PlannedGrasp {
     pub force_margin: Option<f64>,
     /// Why the grasp was dropped, if it was.
     pub dropped: Option<String>,
+    /// Links and the palm that end within [`PlannerSettings::near_miss`] of the
+    /// object without touching it.
+    pub near_misses: Vec<NearMiss>,
+}
+
+/// A part of the hand close to the object but not in contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NearPart {
+    /// The palm.
+    Palm,
+    /// Link `link` of finger `finger`.
+    Link {
+        /// Finger index.
+        finger: usize,
+        /// Link index in the finger.
+        link: usize,
+    },
+}
+
+/// A near miss: the part and its gap to the object (length unit, > tolerance).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NearMiss {
+    /// Which part.
+    pub part: NearPart,
+    /// Its distance to the object.
+    pub gap: f64,
 }
 
 impl PlannedGrasp {
@@ -280,20 +353,7 @@ impl Plan {
     }
 }
 
-/// Link capsules of the current kinematics: `(finger, link, capsule)` for every
-/// link with a non-degenerate segment.
-fn link_capsules(hand: &HandModel, kin: &HandData) -> Vec<(usize, usize, Capsule)> {
-    let mut out = Vec::new();
-    for (f, finger) in hand.fingers.iter().enumerate() {
-        for l in 0..finger.joints.len() {
-            let (a, b) = kin.link_segments[finger.first_joint + l];
-            if (b - a).norm() > 1e-9 {
-                out.push((f, l, Capsule::new(a, b, finger.link_radius)));
-            }
-        }
-    }
-    out
-}
+use solids::{link_capsules, PalmSolid};
 
 fn segment_alpha(a: &Point3<f64>, b: &Point3<f64>, p: &Point3<f64>) -> f64 {
     let d = b - a;
@@ -373,6 +433,80 @@ fn active_joints<'a>(
     Ok(active)
 }
 
+/// The direction in which each joint closes the hand: +1 (toward the upper limit)
+/// or −1. A revolute joint closes toward its upper limit (SynGrasp's convention).
+/// A prismatic joint closes in the direction that moves its finger's tip toward
+/// the centroid of the fingertips, at mid-range of every joint (the jaws of a
+/// parallel gripper slide toward each other); +1 when its axis is perpendicular to
+/// that direction.
+pub fn closing_directions(hand: &HandModel) -> Vec<f64> {
+    let limits = hand.joint_limits();
+    if !hand.has_prismatic_joints() {
+        return vec![1.0; hand.nq];
+    }
+    let q_mid: Vec<f64> = limits.iter().map(|&(lo, hi)| 0.5 * (lo + hi)).collect();
+    let mut kin = HandData::new(hand);
+    if forward_kinematics(hand, &mut kin, &q_mid).is_err() {
+        return vec![1.0; hand.nq];
+    }
+    let centroid = kin
+        .fingertips
+        .iter()
+        .map(|p| p.coords)
+        .sum::<Vector3<f64>>()
+        / kin.fingertips.len() as f64;
+    (0..hand.nq)
+        .map(|j| {
+            let (f, _) = hand.joint_index[j];
+            match hand.joint(j).kind {
+                JointKind::Revolute => 1.0,
+                JointKind::Prismatic => {
+                    let toward = centroid - kin.fingertips[f].coords;
+                    let d = kin.axis_world[j].dot(&toward);
+                    if d < -1e-12 * toward.norm() {
+                        -1.0
+                    } else {
+                        1.0
+                    }
+                }
+            }
+        })
+        .collect()
+}
+
+/// The open configuration of a hand for planning: q = 0 clamped into the limits
+/// for a revolute joint, the opening limit (opposite to its
+/// [`closing_directions`]) for a prismatic one; mimic joints follow their
+/// leaders.
+pub fn open_configuration(hand: &HandModel) -> Vec<f64> {
+    let dirs = closing_directions(hand);
+    let mut q: Vec<f64> = hand
+        .joint_limits()
+        .iter()
+        .enumerate()
+        .map(|(j, &(lo, hi))| match hand.joint(j).kind {
+            JointKind::Revolute => 0.0f64.clamp(lo, hi),
+            JointKind::Prismatic if dirs[j] > 0.0 => lo,
+            JointKind::Prismatic => hi,
+        })
+        .collect();
+    hand.apply_mimics(&mut q);
+    q
+}
+
+/// The limit a joint closes toward and its closing increment: `step` radians for
+/// a revolute joint; for a prismatic one, the same fraction of its range as
+/// `step` is of π (its range in as many steps as a half turn).
+fn closing_limit_and_step(hand: &HandModel, j: usize, dir: f64, step: f64) -> (f64, f64) {
+    let joint = hand.joint(j);
+    let (lo, hi) = joint.limits;
+    let limit = if dir > 0.0 { hi } else { lo };
+    match joint.kind {
+        JointKind::Revolute => (limit, step),
+        JointKind::Prismatic => (limit, step / std::f64::consts::PI * (hi - lo)),
+    }
+}
+
 /// Closes the hand at `pose` from `q_open` onto `object` (SGcloseHand).
 ///
 /// # Errors
@@ -385,6 +519,7 @@ pub fn close_hand(
     settings: &PlannerSettings,
 ) -> GraspResult<ClosedHand> {
     let active = active_joints(hand, settings)?;
+    let dirs = closing_directions(hand);
     let mut kin = HandData::new(hand);
     kin.world_from_hand = pose;
     let mut q = q_open.to_vec();
@@ -394,10 +529,28 @@ pub fn close_hand(
         let joints: Vec<usize> = (0..finger.joints.len())
             .map(|k| finger.first_joint + k)
             .collect();
-        // Joints still closing.
-        let mut moving: Vec<bool> = joints.iter().map(|&j| active[j]).collect();
+        // Joints still closing: the active actuated ones (a mimic joint follows
+        // its leader).
+        let mut moving: Vec<bool> = joints
+            .iter()
+            .map(|&j| active[j] && hand.mimic_of(j).is_none())
+            .collect();
+        // The fingers these joints move: this one and those of their mimics.
+        let mut group = vec![fi];
+        for m in &hand.mimics {
+            let f = hand.joint_index[m.joint].0;
+            if joints.contains(&m.leader) && !group.contains(&f) {
+                group.push(f);
+            }
+        }
+        let gap = |kin: &HandData| {
+            group
+                .iter()
+                .filter_map(|&f| finger_gap(hand, kin, f, object, tol))
+                .reduce(f64::min)
+        };
         // A finger already touching at the open pose does not close.
-        if finger_gap(hand, &kin, fi, object, tol).is_some() {
+        if gap(&kin).is_some() {
             continue;
         }
         let max_iter = 4 * (std::f64::consts::PI / settings.step).ceil() as usize + 8;
@@ -409,9 +562,13 @@ pub fn close_hand(
             let mut changed = false;
             for (k, &j) in joints.iter().enumerate() {
                 if moving[k] {
-                    let hi = finger.joints[k].limits.1;
-                    let next = (q[j] + settings.step).min(hi);
-                    if next > q[j] {
+                    let (limit, step) = closing_limit_and_step(hand, j, dirs[j], settings.step);
+                    let next = if dirs[j] > 0.0 {
+                        (q[j] + step).min(limit)
+                    } else {
+                        (q[j] - step).max(limit)
+                    };
+                    if next != q[j] {
                         q[j] = next;
                         changed = true;
                     } else {
@@ -422,8 +579,9 @@ pub fn close_hand(
             if !changed {
                 break;
             }
+            hand.apply_mimics(&mut q);
             forward_kinematics(hand, &mut kin, &q)?;
-            if finger_gap(hand, &kin, fi, object, tol).is_none() {
+            if gap(&kin).is_none() {
                 continue;
             }
             // Touch or penetration: bisect the step to |gap| ≤ tol, from the last
@@ -436,8 +594,9 @@ pub fn close_hand(
                 for &j in &joints {
                     q[j] = before[j] + mid * (after[j] - before[j]);
                 }
+                hand.apply_mimics(&mut q);
                 forward_kinematics(hand, &mut kin, &q)?;
-                match finger_gap(hand, &kin, fi, object, tol) {
+                match gap(&kin) {
                     None => lo = mid,
                     Some(g) if g < -tol => hi = mid,
                     Some(_) => {
@@ -452,10 +611,12 @@ pub fn close_hand(
                 for &j in &joints {
                     q[j] = before[j] + lo * (after[j] - before[j]);
                 }
+                hand.apply_mimics(&mut q);
                 forward_kinematics(hand, &mut kin, &q)?;
                 break;
             }
-            // Stop the touching links' joints and all proximal ones.
+            // Stop the touching links' joints and all proximal ones (a touch on a
+            // mimic finger only stops the closing: no link of this finger touches).
             let deepest_touch = finger_touches(hand, &kin, fi, object, tol)
                 .into_iter()
                 .filter(|(_, c)| c.dist <= tol)
@@ -466,7 +627,11 @@ pub fn close_hand(
                 None => break,
             }
         }
+        if group.len() > 1 {
+            centre_on_object(hand, object, &mut kin, &mut q, &joints, &group, &dirs, settings)?;
+        }
     }
+    let pose = kin.world_from_hand;
     forward_kinematics(hand, &mut kin, &q)?;
     let mut contacts = Vec::new();
     for (f, l, cap) in link_capsules(hand, &kin) {
@@ -493,6 +658,120 @@ pub fn close_hand(
     })
 }
 
+/// A coupled gripper centres itself on the object: when closing a finger has
+/// stopped with some of the fingers it moves (its mimics) touching and others
+/// not, the actuated joints of the finger go on closing while the hand follows
+/// the touching finger (translated so that its contact point stays where it
+/// touched), until a free finger touches too (refined by bisection to the
+/// tolerance), a joint reaches its limit, or a touching finger would penetrate.
+/// This is what a parallel-jaw or linkage gripper on a compliant wrist does.
+#[allow(clippy::too_many_arguments)]
+fn centre_on_object(
+    hand: &HandModel,
+    object: &GraspObject,
+    kin: &mut HandData,
+    q: &mut [f64],
+    joints: &[usize],
+    group: &[usize],
+    dirs: &[f64],
+    settings: &PlannerSettings,
+) -> GraspResult<()> {
+    let tol = settings.tolerance;
+    forward_kinematics(hand, kin, q)?;
+    let touching: Vec<usize> = group
+        .iter()
+        .copied()
+        .filter(|&f| finger_gap(hand, kin, f, object, tol).is_some_and(|g| g <= tol))
+        .collect();
+    let free: Vec<usize> = group.iter().copied().filter(|f| !touching.contains(f)).collect();
+    let Some(&anchor_finger) = touching.first() else {
+        return Ok(());
+    };
+    if free.is_empty() {
+        return Ok(());
+    }
+    let Some((link, c)) = finger_touches(hand, kin, anchor_finger, object, tol)
+        .into_iter()
+        .filter(|(_, c)| c.dist <= tol)
+        .min_by(|a, b| a.1.dist.total_cmp(&b.1.dist))
+    else {
+        return Ok(());
+    };
+    let j_link = hand.fingers[anchor_finger].first_joint + link;
+    let (a, b) = kin.link_segments[j_link];
+    let alpha = segment_alpha(&a, &b, &c.point1);
+    let anchor_at = |kin: &HandData| kin.link_point(hand, anchor_finger, link, alpha);
+    let anchor = anchor_at(kin);
+    let actuated: Vec<usize> = joints
+        .iter()
+        .copied()
+        .filter(|&j| hand.mimic_of(j).is_none())
+        .collect();
+    // The configuration after closing by `t` steps: q, then the hand moved to
+    // keep the anchor in place.
+    let q_start = q.to_vec();
+    let pose_start = kin.world_from_hand;
+    let at = |t: f64, kin: &mut HandData, q: &mut [f64]| -> GraspResult<bool> {
+        let mut clipped = false;
+        for &j in &actuated {
+            let (limit, step) = closing_limit_and_step(hand, j, dirs[j], settings.step);
+            let v = q_start[j] + dirs[j] * step * t;
+            q[j] = if dirs[j] > 0.0 { v.min(limit) } else { v.max(limit) };
+            clipped |= q[j] == limit;
+        }
+        hand.apply_mimics(q);
+        kin.world_from_hand = pose_start;
+        forward_kinematics(hand, kin, q)?;
+        let shift = anchor - anchor_at(kin);
+        kin.world_from_hand = Isometry3::from_parts(
+            Translation3::from(pose_start.translation.vector + shift),
+            pose_start.rotation,
+        );
+        forward_kinematics(hand, kin, q)?;
+        Ok(clipped)
+    };
+    let max_iter = 4 * (std::f64::consts::PI / settings.step).ceil() as usize + 8;
+    let mut last_free = 0.0;
+    for k in 1..=max_iter {
+        let t = k as f64;
+        let clipped = at(t, kin, q)?;
+        let penetrates = touching
+            .iter()
+            .any(|&f| finger_gap(hand, kin, f, object, tol).is_some_and(|g| g < -tol));
+        let touched = free
+            .iter()
+            .any(|&f| finger_gap(hand, kin, f, object, tol).is_some());
+        if penetrates {
+            at(last_free, kin, q)?;
+            return Ok(());
+        }
+        if touched {
+            // Bisect between the last free step and this one.
+            let (mut lo, mut hi) = (last_free, t);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                at(mid, kin, q)?;
+                let gap = free
+                    .iter()
+                    .filter_map(|&f| finger_gap(hand, kin, f, object, tol))
+                    .reduce(f64::min);
+                match gap {
+                    None => lo = mid,
+                    Some(g) if g < -tol => hi = mid,
+                    Some(_) => return Ok(()),
+                }
+            }
+            at(lo, kin, q)?;
+            return Ok(());
+        }
+        last_free = t;
+        if clipped {
+            return Ok(());
+        }
+    }
+    Ok(())
+}
+
 /// The hand's approach geometry in its own frame: the grasp centre (centroid of the
 /// fingertips half-way through their closing range) and the approach axis (from
 /// the palm centre, the centroid of the finger bases, toward the grasp centre).
@@ -501,11 +780,13 @@ pub fn approach_geometry(
     q_open: &[f64],
 ) -> GraspResult<(Point3<f64>, Unit<Vector3<f64>>)> {
     let mut kin = HandData::new(hand);
+    let dirs = closing_directions(hand);
     let q_mid: Vec<f64> = hand
         .joint_limits()
         .iter()
         .zip(q_open)
-        .map(|(&(_, hi), &q0)| 0.5 * (q0 + hi))
+        .zip(&dirs)
+        .map(|((&(lo, hi), &q0), &d)| 0.5 * (q0 + if d > 0.0 { hi } else { lo }))
         .collect();
     forward_kinematics(hand, &mut kin, &q_mid)?;
     let n = hand.fingers.len() as f64;
@@ -577,10 +858,13 @@ fn orthogonal(v: &Vector3<f64>) -> Unit<Vector3<f64>> {
 }
 
 /// Moves the open hand from `pose` along its approach axis (`axis`, hand frame:
-/// see [`approach_geometry`]) until a link touches the object (a shape cast per
-/// link), then backs off by the clearance; at most `travel`.
+/// see [`approach_geometry`]) until a link or the palm touches the object (a
+/// shape cast per link and palm solid), then backs off by the clearance; at most
+/// `travel`.
+#[allow(clippy::too_many_arguments)]
 pub fn approach(
     hand: &HandModel,
+    palm: &[PalmSolid],
     object: &GraspObject,
     pose: Isometry3<f64>,
     q_open: &[f64],
@@ -609,6 +893,9 @@ pub fn approach(
             toi = toi.min(h.time_of_impact);
         }
     }
+    if let Some(t) = solids::palm_time_of_impact(palm, &pose, &dir, object, travel) {
+        toi = toi.min(t);
+    }
     let s = (toi - clearance).max(0.0);
     Ok(Isometry3::from_parts(
         Translation3::from(pose.translation.vector + dir * s),
@@ -616,7 +903,64 @@ pub fn approach(
     ))
 }
 
-/// Builds the hard-finger grasp of a closed hand and evaluates it. Returns the five
+/// The solid checks of a closed hand: why it is dropped (the palm penetrates
+/// the object, or two fingers cross beyond the tolerance where they did not at
+/// the open posture, `built_in`), and its near misses.
+///
+/// # Errors
+/// A configuration of the wrong size.
+fn solid_checks(
+    hand: &HandModel,
+    palm: &[PalmSolid],
+    built_in: &[((usize, usize), (usize, usize))],
+    object: &GraspObject,
+    closed: &ClosedHand,
+    settings: &PlannerSettings,
+) -> GraspResult<(Option<String>, Vec<NearMiss>)> {
+    let tol = settings.tolerance;
+    let mut kin = HandData::new(hand);
+    kin.world_from_hand = closed.pose;
+    forward_kinematics(hand, &mut kin, closed.q.as_slice())?;
+    let mut near = Vec::new();
+    let mut reason = None;
+    if let Some(g) = solids::palm_gap(palm, &closed.pose, object) {
+        if g < -tol {
+            reason = Some(format!("the palm penetrates the object by {:.3e}", -g));
+        } else if g > tol && g <= settings.near_miss {
+            near.push(NearMiss {
+                part: NearPart::Palm,
+                gap: g,
+            });
+        }
+    }
+    if reason.is_none() {
+        let crossing = solids::finger_crossings(hand, &kin, tol)
+            .into_iter()
+            .find(|(a, b, _)| !built_in.contains(&(*a, *b)));
+        if let Some(((fa, la), (fb, lb), depth)) = crossing {
+            reason = Some(format!(
+                "finger {fa} link {la} and finger {fb} link {lb} cross by {depth:.3e}"
+            ));
+        }
+    }
+    for (f, l, cap) in link_capsules(hand, &kin) {
+        if closed.contacts.iter().any(|c| c.finger == f && c.link == l) {
+            continue;
+        }
+        if let Some(c) = link_contact(&cap, object, settings.near_miss) {
+            if c.dist > tol && c.dist <= settings.near_miss {
+                near.push(NearMiss {
+                    part: NearPart::Link { finger: f, link: l },
+                    gap: c.dist,
+                });
+            }
+        }
+    }
+    Ok((reason, near))
+}
+
+/// Builds the grasp of a closed hand ([`PlannerSettings::contact`] contacts) and
+/// evaluates it. Returns the five
 /// matrix metrics, ε and the force margin, or why the grasp is dropped.
 pub fn evaluate(
     hand: &HandModel,
@@ -636,7 +980,7 @@ pub fn evaluate(
     let contacts: Vec<Contact> = closed
         .contacts
         .iter()
-        .map(|c| Contact::on_link(c.finger, c.link, c.alpha, ContactType::HardFinger))
+        .map(|c| Contact::on_link(c.finger, c.link, c.alpha, settings.contact))
         .collect();
     let object_spec = ObjectSpec {
         center: Some(object.center()),
@@ -685,6 +1029,15 @@ pub fn plan(
     settings.validate()?;
     active_joints(hand, settings)?;
     let (_, axis) = approach_geometry(hand, q_open)?;
+    let palm = solids::palm_solids(hand, &axis, settings.palm_thickness);
+    // Overlaps of different fingers' links at the open posture are the hand's
+    // build (adjacent knuckles), not crossings.
+    let mut open_kin = HandData::new(hand);
+    forward_kinematics(hand, &mut open_kin, q_open)?;
+    let built_in: Vec<_> = solids::finger_crossings(hand, &open_kin, settings.tolerance)
+        .into_iter()
+        .map(|(a, b, _)| (a, b))
+        .collect();
     let (poses, offset) = pregrasp_poses(hand, object, q_open, settings.samples, settings.seed)?;
     let results: Vec<GraspResult<PlannedGrasp>> = poses
         .par_iter()
@@ -692,6 +1045,7 @@ pub fn plan(
         .map(|(index, pose)| {
             let start = approach(
                 hand,
+                &palm,
                 object,
                 *pose,
                 q_open,
@@ -700,11 +1054,15 @@ pub fn plan(
                 settings.clearance,
             )?;
             let closed = close_hand(hand, object, start, q_open, settings)?;
-            let (quality, epsilon, force_margin, dropped) =
-                match evaluate(hand, object, &closed, settings) {
+            let (collision, near_misses) =
+                solid_checks(hand, &palm, &built_in, object, &closed, settings)?;
+            let (quality, epsilon, force_margin, dropped) = match collision {
+                Some(reason) => (None, None, None, Some(reason)),
+                None => match evaluate(hand, object, &closed, settings) {
                     Ok((m, e, f)) => (Some(m), Some(e), f, None),
                     Err(reason) => (None, None, None, Some(reason)),
-                };
+                },
+            };
             progress();
             Ok(PlannedGrasp {
                 index,
@@ -713,6 +1071,7 @@ pub fn plan(
                 epsilon,
                 force_margin,
                 dropped,
+                near_misses,
             })
         })
         .collect();

@@ -3,15 +3,12 @@
 
 use crate::formats::{InputError, InputResult};
 use crate::model::object::{GraspObject, ObjectKind};
-use crate::planning::{plan, Metric, PlannedGrasp, PlannerSettings};
+use crate::planning::{plan, Metric, NearPart, PlannedGrasp, PlannerSettings};
 use serde_json::{json, Value};
 
-/// Open configuration of a hand for planning: q = 0 clamped into the joint limits.
+/// Open configuration of a hand for planning ([`crate::planning::open_configuration`]).
 pub fn open_configuration(hand: &crate::model::hand::HandModel) -> Vec<f64> {
-    hand.joint_limits()
-        .iter()
-        .map(|&(lo, hi)| 0.0f64.clamp(lo, hi))
-        .collect()
+    crate::planning::open_configuration(hand)
 }
 
 fn object_json(o: &GraspObject) -> Value {
@@ -61,6 +58,12 @@ fn grasp_json(g: &PlannedGrasp) -> Value {
         "metrics": metrics,
         "singular_configuration": g.quality.map(|q| q.singular_configuration),
         "dropped": g.dropped,
+        "near_misses": g.near_misses.iter().map(|n| match n.part {
+            NearPart::Palm => json!({"part": "palm", "gap": n.gap}),
+            NearPart::Link { finger, link } => {
+                json!({"part": "link", "finger": finger, "link": link, "gap": n.gap})
+            }
+        }).collect::<Vec<_>>(),
     })
 }
 
@@ -78,7 +81,9 @@ pub struct PlanRun {
 }
 
 /// Runs the planner for a built-in or file hand and an object description, and
-/// returns the report. `progress` is called once per evaluated pregrasp.
+/// returns the report. `progress` is called once per evaluated pregrasp. The
+/// settings' `tolerance` and `clearance` are millimetres, converted to the hand's
+/// unit (a URDF hand's metres); the object is in the hand's unit.
 ///
 /// # Errors
 /// Unknown hand, bad object description, invalid settings.
@@ -104,6 +109,13 @@ pub fn run_plan(
     let hand = crate::formats::hand_file::load_hand(hand, None)?;
     let object = GraspObject::from_arg(object).map_err(InputError::from)?;
     let q_open = open_configuration(&hand);
+    let scaled;
+    let settings = if hand.length_unit == "m" {
+        scaled = settings.with_lengths_scaled(1e-3);
+        &scaled
+    } else {
+        settings
+    };
     let start = std::time::Instant::now();
     let p = plan(&hand, &object, &q_open, settings, progress).map_err(InputError::from)?;
     let elapsed = start.elapsed();

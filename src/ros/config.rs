@@ -861,8 +861,11 @@ impl NodeConfig {
                 ))
             }
         };
+        // Mimic joints follow their leaders, also in the initial posture.
+        let mut q0 = q0;
+        hand.apply_mimics(q0.as_mut_slice());
         let mut synergies = match &self.synergies {
-            None => Synergies::identity(q0.clone()),
+            None => Synergies::of_hand(&hand, q0.clone())?,
             Some(SynergySpec::Santello(n)) => {
                 let all = santello("synergies.santello")?;
                 if *n == 0 || *n > all.nz() {

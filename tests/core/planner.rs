@@ -314,3 +314,134 @@ fn bad_meshes_and_object_files_are_clear_errors() {
         let _ = std::fs::remove_file(p);
     }
 }
+
+/// The planner's ε is the documented one with its own μ (not the default): the
+/// wrenches of each kept grasp's hard-finger contacts, built from the rule
+/// independently, give the ε the planner reports.
+#[test]
+fn planner_epsilon_uses_its_friction() {
+    let hand = builtin::hand("three_fingered").unwrap();
+    let obj = GraspObject::parse("box:50,50,50").unwrap();
+    for mu in [0.45, 0.9] {
+        let settings = PlannerSettings {
+            samples: 24,
+            seed: 5,
+            metric: Metric::Epsilon,
+            mu,
+            ..Default::default()
+        };
+        let p = plan(&hand, &obj, &open_configuration(&hand), &settings, &|| {}).unwrap();
+        let mut closure = 0;
+        for g in &p.ranked {
+            let points: Vec<_> = g
+                .hand
+                .contacts
+                .iter()
+                .map(|c| c.link_point.coords)
+                .collect();
+            let normals: Vec<_> = g.hand.contacts.iter().map(|c| -c.object_normal).collect();
+            let w = super::epsilon::documented_wrenches(
+                &points,
+                &normals,
+                &vec![false; points.len()],
+                &obj.center().coords,
+                mu,
+                0.0,
+            );
+            let (eps, fc, _, _) = graspkit::quality::epsilon::epsilon(&w).unwrap();
+            let planned = g.epsilon.unwrap();
+            assert!(
+                (planned - eps).abs() <= 1e-9 * eps.max(1e-9),
+                "μ = {mu}, grasp {}: planner ε {planned}, documented rule {eps}",
+                g.index
+            );
+            closure += usize::from(fc);
+        }
+        assert!(closure > 0, "μ = {mu}: some grasp is force closure");
+    }
+}
+
+/// The palm is solid: with the URDF three_fingered hand (palm box 100 × 100 ×
+/// 10 mm) on a 50 mm cube no kept grasp has a point of the palm box inside the
+/// cube (checked on a grid of the box against the cube's signed distance, not
+/// with the planner's query), and every link that ends near the cube without
+/// touching it is reported as a near miss with its gap.
+#[test]
+fn the_palm_is_solid_and_near_misses_are_reported() {
+    use graspkit::planning::NearPart;
+    let hand = graspkit::formats::hand_file::load_hand(
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/config/hands/three_fingered_urdf.yaml"
+        ),
+        None,
+    )
+    .unwrap();
+    let obj = GraspObject::parse("box:0.05,0.05,0.05").unwrap();
+    let settings = PlannerSettings {
+        samples: 60,
+        seed: 11,
+        ..Default::default()
+    }
+    .with_lengths_scaled(1e-3);
+    let tol = settings.tolerance;
+    let p = plan(&hand, &obj, &open_configuration(&hand), &settings, &|| {}).unwrap();
+    assert!(!p.ranked.is_empty());
+    let mut near = 0;
+    for g in p.ranked.iter().chain(&p.dropped) {
+        let mut kin = HandData::new(&hand);
+        kin.world_from_hand = g.hand.pose;
+        forward_kinematics(&hand, &mut kin, g.hand.q.as_slice()).unwrap();
+        if g.dropped.as_deref().is_some_and(|r| r.contains("palm")) {
+            continue;
+        }
+        // The palm box: x, y in ±0.05, z in [−0.01, 0].
+        let mut deepest = f64::INFINITY;
+        for i in 0..=10 {
+            for j in 0..=10 {
+                for k in 0..=2 {
+                    let local = nalgebra::Point3::new(
+                        -0.05 + 0.01 * i as f64,
+                        -0.05 + 0.01 * j as f64,
+                        -0.005 * k as f64,
+                    );
+                    deepest = deepest.min(obj.signed_distance(&(g.hand.pose * local)));
+                }
+            }
+        }
+        assert!(
+            deepest >= -tol - 1e-9,
+            "grasp {}: palm point {deepest} inside the cube",
+            g.index
+        );
+        for (f, finger) in hand.fingers.iter().enumerate() {
+            for l in 0..finger.joints.len() {
+                if g.hand.contacts.iter().any(|c| c.finger == f && c.link == l) {
+                    continue;
+                }
+                let (a, b) = kin.link_segments[finger.first_joint + l];
+                let gap = (0..=400)
+                    .map(|s| obj.signed_distance(&(a + (b - a) * (s as f64 / 400.0))))
+                    .fold(f64::INFINITY, f64::min)
+                    - finger.link_radius;
+                let reported = g
+                    .near_misses
+                    .iter()
+                    .find(|n| n.part == NearPart::Link { finger: f, link: l });
+                if gap > tol + 1e-5 && gap < settings.near_miss - 1e-5 {
+                    let n = reported.unwrap_or_else(|| {
+                        panic!(
+                            "grasp {}: finger {f} link {l} at {gap} not reported",
+                            g.index
+                        )
+                    });
+                    assert!((n.gap - gap).abs() < 1e-5, "reported {} vs {gap}", n.gap);
+                    near += 1;
+                } else if gap > settings.near_miss + 1e-5 {
+                    assert!(reported.is_none());
+                }
+            }
+        }
+    }
+    assert!(near > 0, "some link ends near the cube");
+}

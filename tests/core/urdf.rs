@@ -274,6 +274,222 @@ const TILTED: &str = r#"<?xml version="1.0"?>
     <origin xyz="0.02 0.003 0.001" rpy="0 0 0"/></joint>
 </robot>"#;
 
+/// Checks J̃ (contact point velocities and link angular velocities) of `hand` at
+/// `q` against central differences of the forward kinematics, and returns it.
+pub fn jacobian_matches_finite_differences(
+    hand: &HandModel,
+    q: &[f64],
+    contacts: &[Contact],
+) -> DMatrix<f64> {
+    let model = GraspModel::new(
+        hand.clone(),
+        Synergies::identity(DVector::from_column_slice(q)),
+        contacts.to_vec(),
+        ObjectSpec {
+            center: Some(nalgebra::Point3::new(0.0, 0.1, 0.0)),
+            normals: None,
+        },
+        &StiffnessSpec::default(),
+    )
+    .unwrap();
+    let mut ws = GraspWorkspace::new(&model);
+    update(&model, &mut ws, q).unwrap();
+    let jt = ws.grasp.jtilde.clone();
+    let nc = contacts.len();
+    let h = 1e-6;
+    let mut kin = HandData::new(hand);
+    let mut at = |q: &[f64]| {
+        forward_kinematics(hand, &mut kin, q).unwrap();
+        let points: Vec<Vector3<f64>> = contacts
+            .iter()
+            .map(|c| kin.link_point(hand, c.finger, c.link, c.alpha).coords)
+            .collect();
+        let rots: Vec<Matrix3<f64>> = contacts
+            .iter()
+            .map(|c| {
+                kin.world_from_rotated[hand.fingers[c.finger].first_joint + c.link]
+                    .fixed_view::<3, 3>(0, 0)
+                    .into_owned()
+            })
+            .collect();
+        (points, rots)
+    };
+    let (_, r0) = at(q);
+    for j in 0..hand.nq {
+        let mut qp = q.to_vec();
+        let mut qm = q.to_vec();
+        qp[j] += h;
+        qm[j] -= h;
+        let (pp, rp) = at(&qp);
+        let (pm, rm) = at(&qm);
+        for i in 0..nc {
+            let v = (pp[i] - pm[i]) / (2.0 * h);
+            let w_hat = (rp[i] - rm[i]) / (2.0 * h) * r0[i].transpose();
+            let w = Vector3::new(w_hat[(2, 1)], w_hat[(0, 2)], w_hat[(1, 0)]);
+            let scale = v.norm().max(1.0);
+            for k in 0..3 {
+                assert!(
+                    (jt[(3 * i + k, j)] - v[k]).abs() < 1e-8 * scale,
+                    "{}: contact {i} joint {j} velocity {k}: {} vs {}",
+                    hand.name,
+                    jt[(3 * i + k, j)],
+                    v[k]
+                );
+                assert!(
+                    (jt[(3 * nc + 3 * i + k, j)] - w[k]).abs() < 1e-8,
+                    "{}: contact {i} joint {j} angular {k}: {} vs {}",
+                    hand.name,
+                    jt[(3 * nc + 3 * i + k, j)],
+                    w[k]
+                );
+            }
+        }
+    }
+    jt
+}
+
+#[test]
+fn prismatic_joints_slide_along_their_axes() {
+    // j1 and j2 of the tilted finger made prismatic: J has the axis as the point
+    // velocity and no angular velocity in their columns.
+    let text = TILTED
+        .replace(
+            r#"<joint name="j1" type="revolute">"#,
+            r#"<joint name="j1" type="prismatic">"#,
+        )
+        .replace(
+            r#"<joint name="j2" type="revolute">"#,
+            r#"<joint name="j2" type="prismatic">"#,
+        );
+    let hand = hand_from_urdf(
+        &text,
+        &UrdfOptions {
+            palm: Some("palm".into()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    use graspkit::model::hand::JointKind;
+    let kinds: Vec<_> = hand.fingers[0].joints.iter().map(|j| j.kind).collect();
+    assert_eq!(
+        kinds,
+        [
+            JointKind::Prismatic,
+            JointKind::Prismatic,
+            JointKind::Revolute
+        ]
+    );
+    assert_eq!(hand.joint_limits()[..2], [(-1.0, 1.2), (-0.5, 2.0)]);
+    let contacts = vec![
+        contact(0, 0, 0.4, ContactType::Complete),
+        contact(0, 1, 0.7, ContactType::Complete),
+        contact(0, 2, 1.0, ContactType::Complete),
+    ];
+    let q = [0.04, -0.03, 0.9];
+    let jt = jacobian_matches_finite_differences(&hand, &q, &contacts);
+    let mut kin = HandData::new(&hand);
+    forward_kinematics(&hand, &mut kin, &q).unwrap();
+    // j2's world axis is the URDF axis (0, −0.6, 0.8) in the joint frame.
+    for i in 1..3 {
+        let v = Vector3::new(jt[(3 * i, 1)], jt[(3 * i + 1, 1)], jt[(3 * i + 2, 1)]);
+        assert!((v - kin.axis_world[1]).norm() < 1e-15);
+        assert!((v.norm() - 1.0).abs() < 1e-12);
+        for k in 0..3 {
+            assert_eq!(jt[(9 + 3 * i + k, 1)], 0.0);
+        }
+    }
+    // Sliding j1 by 1 cm moves the whole finger by 1 cm along its axis.
+    let tip0 = kin.fingertips[0];
+    let a = kin.axis_world[0];
+    forward_kinematics(&hand, &mut kin, &[0.05, -0.03, 0.9]).unwrap();
+    assert!(((kin.fingertips[0] - tip0) - 0.01 * a).norm() < 1e-12);
+    // A prismatic joint needs finite limits.
+    let unlimited = text.replace(
+        r#"<limit lower="-1" upper="1.2" effort="1" velocity="1"/>"#,
+        "",
+    );
+    let e = urdf_err(&unlimited, &UrdfOptions::default());
+    assert!(
+        matches!(&e, UrdfError::BadJoint { joint, reason } if joint == "j1" && reason.contains("prismatic")),
+        "{e}"
+    );
+}
+
+#[test]
+fn dh_prismatic_rows_vary_d() {
+    // A two-joint finger: a prismatic row (d varies) then a revolute one, on a
+    // proper and on a reflected base. T = Rz(θ) Tz(d + q) Tx(a) Rx(α).
+    use graspkit::model::hand::{FingerSpec, HandSpec, JointKind};
+    let finger = |name: &str, z: f64| FingerSpec {
+        name: name.into(),
+        base: [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, z, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ],
+        dh: vec![[0.3, 10.0, 0.2, 5.0], [0.0, 20.0, -0.4, 1.0]],
+        joints: vec![format!("{name}_slide"), format!("{name}_bend")],
+        limits: vec![[0.0, 30.0], [0.0, 1.5]],
+        joint_types: Some(vec![JointKind::Prismatic, JointKind::Revolute]),
+        link_radius: None,
+    };
+    let spec = HandSpec {
+        name: "slider".into(),
+        length_unit: "mm".into(),
+        source: None,
+        link_radius: None,
+        fingers: vec![finger("up", 1.0), finger("mirrored", -1.0)],
+    };
+    let hand = HandModel::from_spec(&spec).unwrap();
+    let q = [7.0, 0.6, 7.0, 0.6];
+    let mut kin = HandData::new(&hand);
+    forward_kinematics(&hand, &mut kin, &q).unwrap();
+    let dh = |alpha: f64, a: f64, theta: f64, d: f64| {
+        let (ct, st, ca, sa) = (theta.cos(), theta.sin(), alpha.cos(), alpha.sin());
+        nalgebra::Matrix4::new(
+            ct,
+            -st * ca,
+            st * sa,
+            a * ct,
+            st,
+            ct * ca,
+            -ct * sa,
+            a * st,
+            0.0,
+            sa,
+            ca,
+            d,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        )
+    };
+    for (f, z) in [(0, 1.0), (1, -1.0)] {
+        let base = nalgebra::Matrix4::new(
+            1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, z, 0.0, 0.0, 0.0, 0.0, 1.0,
+        );
+        let t = base * dh(0.3, 10.0, 0.2, 5.0 + q[2 * f]) * dh(0.0, 20.0, -0.4 + q[2 * f + 1], 1.0);
+        let tip = Vector3::new(t[(0, 3)], t[(1, 3)], t[(2, 3)]);
+        assert!(
+            (kin.fingertips[f].coords - tip).norm() < 1e-12,
+            "finger {f}: {} vs {tip}",
+            kin.fingertips[f]
+        );
+    }
+    let contacts = vec![
+        contact(0, 0, 0.5, ContactType::SoftFinger),
+        contact(0, 1, 1.0, ContactType::Complete),
+        contact(1, 1, 0.8, ContactType::Complete),
+    ];
+    jacobian_matches_finite_differences(&hand, &q, &contacts);
+    // Limits of prismatic joints are lengths: they scale with the model.
+    let m = hand.scaled(0.001, "m");
+    assert_eq!(m.joint_limits()[0], (0.0, 0.03));
+    assert_eq!(m.joint_limits()[1], (0.0, 1.5));
+}
+
 #[test]
 fn tilted_axes_jacobian_matches_finite_differences() {
     let hand = hand_from_urdf(
@@ -298,67 +514,8 @@ fn tilted_axes_jacobian_matches_finite_differences() {
         contact(0, 2, 1.0, ContactType::Complete),
     ];
     let q = [0.4, -0.3, 0.9];
-    let model = GraspModel::new(
-        hand.clone(),
-        Synergies::identity(DVector::from_column_slice(&q)),
-        contacts.clone(),
-        ObjectSpec {
-            center: Some(nalgebra::Point3::new(0.0, 0.1, 0.0)),
-            normals: None,
-        },
-        &StiffnessSpec::default(),
-    )
-    .unwrap();
-    let mut ws = GraspWorkspace::new(&model);
-    update(&model, &mut ws, &q).unwrap();
-    let jt = &ws.grasp.jtilde;
-    let nc = contacts.len();
-    let h = 1e-6;
+    let jt = jacobian_matches_finite_differences(&hand, &q, &contacts);
     let mut kin = HandData::new(&hand);
-    let mut at = |q: &[f64]| {
-        forward_kinematics(&hand, &mut kin, q).unwrap();
-        let points: Vec<Vector3<f64>> = contacts
-            .iter()
-            .map(|c| kin.link_point(&hand, 0, c.link, c.alpha).coords)
-            .collect();
-        let rots: Vec<Matrix3<f64>> = contacts
-            .iter()
-            .map(|c| {
-                kin.world_from_rotated[c.link]
-                    .fixed_view::<3, 3>(0, 0)
-                    .into_owned()
-            })
-            .collect();
-        (points, rots)
-    };
-    let (_, r0) = at(&q);
-    for j in 0..3 {
-        let mut qp = q;
-        let mut qm = q;
-        qp[j] += h;
-        qm[j] -= h;
-        let (pp, rp) = at(&qp);
-        let (pm, rm) = at(&qm);
-        for i in 0..nc {
-            let v = (pp[i] - pm[i]) / (2.0 * h);
-            let w_hat = (rp[i] - rm[i]) / (2.0 * h) * r0[i].transpose();
-            let w = Vector3::new(w_hat[(2, 1)], w_hat[(0, 2)], w_hat[(1, 0)]);
-            for k in 0..3 {
-                assert!(
-                    (jt[(3 * i + k, j)] - v[k]).abs() < 1e-8,
-                    "contact {i} joint {j} velocity {k}: {} vs {}",
-                    jt[(3 * i + k, j)],
-                    v[k]
-                );
-                assert!(
-                    (jt[(3 * nc + 3 * i + k, j)] - w[k]).abs() < 1e-8,
-                    "contact {i} joint {j} angular {k}: {} vs {}",
-                    jt[(3 * nc + 3 * i + k, j)],
-                    w[k]
-                );
-            }
-        }
-    }
     // A joint moves nothing before it.
     assert!(jt[(0, 1)].abs() < 1e-15 && jt[(0, 2)].abs() < 1e-15);
     // The world axis is the URDF axis, normalised, through the joint origin.
@@ -490,8 +647,8 @@ fn missing_tip_and_palm_are_named() {
 }
 
 #[test]
-fn prismatic_and_other_joint_types_are_refused() {
-    for kind in ["prismatic", "planar", "floating"] {
+fn planar_and_floating_joints_are_refused() {
+    for kind in ["planar", "floating"] {
         let text = TILTED.replace(
             r#"<joint name="j2" type="revolute">"#,
             &format!(r#"<joint name="j2" type="{kind}">"#),
@@ -506,7 +663,7 @@ fn prismatic_and_other_joint_types_are_refused() {
         );
         assert!(e
             .to_string()
-            .contains("only revolute, continuous and fixed joints are supported"));
+            .contains("only revolute, continuous, prismatic and fixed joints are supported"));
     }
     // Off the finger chains, any joint type is ignored.
     let text = TILTED.replace(
