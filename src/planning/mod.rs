@@ -628,7 +628,9 @@ pub fn close_hand(
             }
         }
         if group.len() > 1 {
-            centre_on_object(hand, object, &mut kin, &mut q, &joints, &group, &dirs, settings)?;
+            centre_on_object(
+                hand, object, &mut kin, &mut q, &joints, &group, &dirs, settings,
+            )?;
         }
     }
     let pose = kin.world_from_hand;
@@ -683,7 +685,11 @@ fn centre_on_object(
         .copied()
         .filter(|&f| finger_gap(hand, kin, f, object, tol).is_some_and(|g| g <= tol))
         .collect();
-    let free: Vec<usize> = group.iter().copied().filter(|f| !touching.contains(f)).collect();
+    let free: Vec<usize> = group
+        .iter()
+        .copied()
+        .filter(|f| !touching.contains(f))
+        .collect();
     let Some(&anchor_finger) = touching.first() else {
         return Ok(());
     };
@@ -716,7 +722,11 @@ fn centre_on_object(
         for &j in &actuated {
             let (limit, step) = closing_limit_and_step(hand, j, dirs[j], settings.step);
             let v = q_start[j] + dirs[j] * step * t;
-            q[j] = if dirs[j] > 0.0 { v.min(limit) } else { v.max(limit) };
+            q[j] = if dirs[j] > 0.0 {
+                v.min(limit)
+            } else {
+                v.max(limit)
+            };
             clipped |= q[j] == limit;
         }
         hand.apply_mimics(q);

@@ -145,16 +145,23 @@ pub fn palm_gap(palm: &[PalmSolid], pose: &Isometry3<f64>, object: &GraspObject)
     palm.iter()
         .filter_map(|s| {
             let at = pose * s.hand_from_shape;
-            let d = query::distance(&at, s.shape.as_ref(), &object.shape_pose(), object.shape()).ok()?;
+            let d = query::distance(&at, s.shape.as_ref(), &object.shape_pose(), object.shape())
+                .ok()?;
             if d > 0.0 {
                 return Some(d);
             }
             // Overlapping: the penetration depth.
-            query::contact(&at, s.shape.as_ref(), &object.shape_pose(), object.shape(), 0.0)
-                .ok()
-                .flatten()
-                .map(|c| c.dist.min(0.0))
-                .or(Some(0.0))
+            query::contact(
+                &at,
+                s.shape.as_ref(),
+                &object.shape_pose(),
+                object.shape(),
+                0.0,
+            )
+            .ok()
+            .flatten()
+            .map(|c| c.dist.min(0.0))
+            .or(Some(0.0))
         })
         .reduce(f64::min)
 }
@@ -263,15 +270,47 @@ mod tests {
 
     #[test]
     fn crossing_fingers_are_found() {
-        let hand = crate::formats::builtin::hand("three_fingered").unwrap();
+        use crate::model::hand::{FingerSpec, HandSpec};
+        // Finger a along x from the origin; finger b along its own x from
+        // (25, −25, 0), turned by 90° about z: at q = 0 the links cross at
+        // (25, 0, 0); at q_b = π/2 b points along −x, 25 from a.
+        let finger = |name: &str, base: [[f64; 4]; 4]| FingerSpec {
+            name: name.into(),
+            base,
+            dh: vec![[0.0, 50.0, 0.0, 0.0]],
+            joints: vec![format!("{name}_j")],
+            limits: vec![[0.0, 2.0]],
+            joint_types: None,
+            link_radius: Some(8.0),
+        };
+        let id = [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
+        let turned = [
+            [0.0, -1.0, 0.0, 25.0],
+            [1.0, 0.0, 0.0, -25.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
+        let hand = HandModel::from_spec(&HandSpec {
+            name: "cross".into(),
+            length_unit: "mm".into(),
+            source: None,
+            link_radius: None,
+            fingers: vec![finger("a", id), finger("b", turned)],
+        })
+        .unwrap();
         let mut kin = HandData::new(&hand);
-        forward_kinematics(&hand, &mut kin, &vec![0.0; hand.nq]).unwrap();
-        assert!(finger_crossings(&hand, &kin, 0.05).is_empty());
-        // Fingers closed fully: the fingertips meet in the middle.
-        let closed: Vec<f64> = hand.joint_limits().iter().map(|l| l.1).collect();
-        forward_kinematics(&hand, &mut kin, &closed).unwrap();
+        forward_kinematics(&hand, &mut kin, &[0.0, 0.0]).unwrap();
         let c = finger_crossings(&hand, &kin, 0.05);
-        assert!(!c.is_empty(), "closed fingers cross");
-        assert!(c.iter().all(|(a, b, d)| a.0 != b.0 && *d > 0.05));
+        assert_eq!(c.len(), 1);
+        let ((fa, la), (fb, lb), depth) = c[0];
+        assert_eq!((fa, la, fb, lb), (0, 0, 1, 0));
+        assert!((depth - 16.0).abs() < 1e-9, "two radii of 8: {depth}");
+        forward_kinematics(&hand, &mut kin, &[0.0, std::f64::consts::FRAC_PI_2]).unwrap();
+        assert!(finger_crossings(&hand, &kin, 0.05).is_empty());
     }
 }

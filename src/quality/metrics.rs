@@ -155,7 +155,11 @@ pub fn quality_metrics(
             data.ho.transpose_to(&mut data.hot);
             let sv = singular_values_6(&mut data.hot);
             // H_O is formed with (G Gᵀ)⁻¹, whose round-off grows as κ(G)².
-            let kappa = if smin > 0.0 { (smax / smin).powi(2) } else { f64::INFINITY };
+            let kappa = if smin > 0.0 {
+                (smax / smin).powi(2)
+            } else {
+                f64::INFINITY
+            };
             let singular = rank_deficient(&sv, j.ncols(), kappa);
             m.singular_configuration = singular;
             if !singular {
@@ -196,7 +200,10 @@ mod tests {
             assert!((got - want).abs() <= 1e-14 * 30.0, "{sv:?}");
         }
         assert!(!rank_deficient(&sv, 9, 1.0));
-        assert!(rank_deficient(&sv, 9, 1e4), "1e-13 is round-off when κ = 1e4");
+        assert!(
+            rank_deficient(&sv, 9, 1e4),
+            "1e-13 is round-off when κ = 1e4"
+        );
         // Fewer columns than rows: the missing values are zero, the rank deficient.
         let mut at = DMatrix::from_fn(4, 6, |_, _| rnd());
         let sv = singular_values_6(&mut at);

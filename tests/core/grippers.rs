@@ -138,7 +138,9 @@ fn parallel_jaw_grasp_matches_hand_worked_values() {
     // Hard fingers cannot resist a moment about the line through the contacts:
     // G has rank 5 and the analysis says so.
     let scenario = Scenario::from_json(&jaw_scenario(a, "hard_finger", mu, e).to_string()).unwrap();
-    let err = graspkit::report::analyze::analyze(&scenario).unwrap_err().to_string();
+    let err = graspkit::report::analyze::analyze(&scenario)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("singular"), "{err}");
     // A q that breaks the coupling is refused, naming the joint.
     let mut bad = jaw_scenario(a, "soft_finger", mu, e);
@@ -269,7 +271,10 @@ fn plan_and_analyze(name: &str, object: &str, samples: usize, contact: ContactTy
     let planned = best.quality.unwrap();
     for (key, value) in [
         ("isotropy_index", planned.isotropy_index),
-        ("dist_singular_configuration", planned.dist_singular_configuration),
+        (
+            "dist_singular_configuration",
+            planned.dist_singular_configuration,
+        ),
     ] {
         let ours = r["quality"][key].as_f64().unwrap();
         assert!(

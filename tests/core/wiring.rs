@@ -76,7 +76,11 @@ fn node_forces_are_the_library_optimum() {
         contacts: ["thumb", "index", "middle"]
             .iter()
             .zip(mus)
-            .zip([ContactType::SoftFinger, ContactType::SoftFinger, ContactType::HardFinger])
+            .zip([
+                ContactType::SoftFinger,
+                ContactType::SoftFinger,
+                ContactType::HardFinger,
+            ])
             .map(|((f, mu), kind)| ContactInput {
                 finger: (*f).into(),
                 link: 3,
