@@ -922,7 +922,7 @@ pub fn approach(
 fn solid_checks(
     hand: &HandModel,
     palm: &[PalmSolid],
-    built_in: &[((usize, usize), (usize, usize))],
+    built_in: &[(solids::LinkId, solids::LinkId)],
     object: &GraspObject,
     closed: &ClosedHand,
     settings: &PlannerSettings,

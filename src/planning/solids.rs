@@ -208,13 +208,12 @@ pub fn link_capsules(hand: &HandModel, kin: &HandData) -> Vec<(usize, usize, Cap
     out
 }
 
+/// A link of a hand: `(finger, link)`.
+pub type LinkId = (usize, usize);
+
 /// Pairs of links of different fingers whose capsules overlap by more than `tol`:
 /// `((finger, link), (finger, link), depth)`.
-pub fn finger_crossings(
-    hand: &HandModel,
-    kin: &HandData,
-    tol: f64,
-) -> Vec<((usize, usize), (usize, usize), f64)> {
+pub fn finger_crossings(hand: &HandModel, kin: &HandData, tol: f64) -> Vec<(LinkId, LinkId, f64)> {
     let caps = link_capsules(hand, kin);
     let mut out = Vec::new();
     for (i, (fa, la, a)) in caps.iter().enumerate() {
