@@ -1177,23 +1177,28 @@ impl Plans {
         };
         let p = &params.params;
         let tx = self.done_tx.clone();
-        let settings =
-            match super::services::plan_settings(&req, p.mu, p.forces_fmin, p.forces_fmax) {
-                Ok(s) => s,
-                Err(message) => {
-                    let _ = tx.try_send((
-                        id,
-                        PlanGraspsResponse {
-                            success: false,
-                            message,
-                            ..PlanGraspsResponse::default()
-                        },
-                        true,
-                    ));
-                    self.running = true;
-                    return;
-                }
-            };
+        let settings = match super::services::plan_settings(
+            &req,
+            p.mu,
+            p.forces_fmin,
+            p.forces_fmax,
+            p.forces_torsional_coefficient,
+        ) {
+            Ok(s) => s,
+            Err(message) => {
+                let _ = tx.try_send((
+                    id,
+                    PlanGraspsResponse {
+                        success: false,
+                        message,
+                        ..PlanGraspsResponse::default()
+                    },
+                    true,
+                ));
+                self.running = true;
+                return;
+            }
+        };
         let hand = core.pipeline().hand().clone();
         self.running = true;
         let spawned = std::thread::Builder::new()

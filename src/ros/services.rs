@@ -110,13 +110,14 @@ impl Message for PlanGraspsResponse {}
 /// Most pregrasps one request may ask for.
 pub const MAX_SAMPLES: u32 = 10_000;
 
-/// The planner settings of a request, with the node's μ and force bounds; or why
-/// not, naming the field.
+/// The planner settings of a request, with the node's μ, force bounds and torsional
+/// coefficient (m); or why not, naming the field.
 pub fn plan_settings(
     r: &PlanGraspsRequest,
     mu: f64,
     fmin: f64,
     fmax: f64,
+    torsional_coefficient: f64,
 ) -> Result<PlannerSettings, String> {
     let samples = if r.samples == 0 { 100 } else { r.samples };
     if samples > MAX_SAMPLES {
@@ -136,9 +137,8 @@ pub fn plan_settings(
             )
         })?
     };
-    // The planner's default tolerance and clearance are in millimetres; the node's
-    // hands are in metres.
-    let mm = PlannerSettings::default();
+    // The planner's default lengths (tolerance, clearance, palm, near misses,
+    // torsional coefficient) are in millimetres; the node's hands are in metres.
     let settings = PlannerSettings {
         samples: samples as usize,
         seed: r.seed,
@@ -146,9 +146,8 @@ pub fn plan_settings(
         mu,
         fmin,
         fmax,
-        tolerance: mm.tolerance * 1e-3,
-        clearance: mm.clearance * 1e-3,
-        ..mm
+        torsional_coefficient,
+        ..PlannerSettings::default().with_lengths_scaled(1e-3)
     };
     settings.validate().map_err(|e| e.to_string())?;
     Ok(settings)
