@@ -1,10 +1,12 @@
 //! `ros2msg` schema texts: a type's `.msg` definition followed by those of all the
 //! types it depends on, as rosbag2 writes them into MCAP files (each dependency after
-//! a line of 80 `=` and `MSG: pkg/msg/Type`).
+//! a line of 80 `=` and `MSG: pkg/Type`; see [`schema_text`]).
 //!
 //! The definitions are embedded at build time: the standard ones are the exact files
 //! of the ROS 2 Kilted wheels (see `src/record/schemas/README.md`), graspkit's are
 //! `msg/msg/*.msg`.
+
+use std::collections::{BTreeMap, BTreeSet};
 
 /// Every embedded definition: (`pkg/msg/Type`, text).
 const DEFINITIONS: &[(&str, &str)] = &[
@@ -169,61 +171,206 @@ pub fn definition(type_name: &str) -> Option<&'static str> {
         .map(|(_, t)| *t)
 }
 
-/// The complex field types of a definition, as `pkg/msg/Type`, in field order.
-fn dependencies(package: &str, text: &str) -> Vec<String> {
-    let mut out = Vec::new();
+/// The message types a definition's fields name, as rosbag2 finds them
+/// (`rosbag2_cpp`'s `LocalMessageDefinitionSource`): the leading word of each line,
+/// array suffix allowed, followed by white space, that is not a primitive type; a name
+/// with a package (`std_msgs/Header`) is kept as written, a bare one (`HandContact`)
+/// gets the definition's package (`graspkit_msgs/HandContact`). Sorted and unique.
+fn dependencies(package: &str, text: &str) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
     for line in text.lines() {
-        let line = line.split('#').next().unwrap_or("").trim();
-        let Some(ty) = line.split_whitespace().next() else {
-            continue;
-        };
-        // Strip array suffixes (`[]`, `[N]`, `[<=N]`) and string bounds (`string<=N`).
-        let ty = ty.split('[').next().unwrap_or(ty);
-        let ty = ty.split("<=").next().unwrap_or(ty);
-        if PRIMITIVES.contains(&ty) {
+        let line = line.trim_start();
+        let end = line
+            .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '/'))
+            .unwrap_or(line.len());
+        let (ty, mut rest) = line.split_at(end);
+        if ty.is_empty() || PRIMITIVES.contains(&ty) {
             continue;
         }
-        out.push(if ty.contains('/') {
-            full_type_name(ty)
+        if rest.starts_with('[') {
+            match rest.find(']') {
+                Some(close) => rest = &rest[close + 1..],
+                None => continue,
+            }
+        }
+        if !rest.starts_with(|c: char| c.is_whitespace()) {
+            continue;
+        }
+        out.insert(if ty.contains('/') {
+            ty.to_string()
         } else {
-            format!("{package}/msg/{ty}")
+            format!("{package}/{ty}")
         });
     }
     out
 }
 
-/// The full `ros2msg` schema text of `type_name` (`pkg/msg/Type` or `pkg/Type`): its
-/// definition, then each dependency (depth-first, each once) after a separator line
-/// of 80 `=` and `MSG: pkg/msg/Type`. `None` when a definition is not embedded.
+/// The full `ros2msg` schema text of `type_name` (`pkg/msg/Type` or `pkg/Type`), byte
+/// for byte as rosbag2 writes it: the type's definition, then depth-first each type
+/// its fields name (in sorted order, each once), as a newline, a line of 80 `=`, a
+/// line `MSG: pkg/Type` (the name as the field writes it, package added to a bare
+/// name) and that type's definition with its own dependencies after it. This is the
+/// text that Foxglove's parser (`@foxglove/rosmsg`), `mcap-ros2-support` and
+/// `rosbags` read. `None` when a definition is not embedded.
 pub fn schema_text(type_name: &str) -> Option<String> {
+    fn append(name: &str, seen: &mut BTreeSet<String>, out: &mut String) -> Option<()> {
+        let full = full_type_name(name);
+        let body = definition(&full)?;
+        out.push_str(body);
+        let package = full.split('/').next().unwrap_or("");
+        for dep in dependencies(package, body) {
+            if seen.insert(dep.clone()) {
+                out.push('\n');
+                out.push_str(&"=".repeat(80));
+                out.push_str("\nMSG: ");
+                out.push_str(&dep);
+                out.push('\n');
+                append(&dep, seen, out)?;
+            }
+        }
+        Some(())
+    }
+    let mut text = String::new();
+    append(type_name, &mut BTreeSet::new(), &mut text)?;
+    Some(text)
+}
+
+/// One field of a definition as REP 2011 describes it for hashing.
+struct HashedField {
+    name: String,
+    type_id: u32,
+    capacity: u64,
+    string_capacity: u64,
+    nested: String,
+}
+
+/// The fields (constants left out) of a definition of package `package`, as
+/// `type_description_interfaces/msg/Field`: `type_id` the `FieldType` constant (plus
+/// 48 for an array, 96 for a bounded sequence, 144 for an unbounded one), `nested`
+/// the `pkg/msg/Type` of a message field. `None` for a line it cannot read.
+fn hashed_fields(package: &str, text: &str) -> Option<Vec<HashedField>> {
+    let mut out = Vec::new();
+    for line in text.lines() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        let mut words = line.split_whitespace();
+        let (Some(ty), Some(rest)) = (words.next(), words.next()) else {
+            continue;
+        };
+        if line[ty.len()..].contains('=') {
+            continue; // a constant
+        }
+        let (base, array) = match ty.find('[') {
+            Some(i) => (&ty[..i], &ty[i..]),
+            None => (ty, ""),
+        };
+        let (offset, capacity) = match array {
+            "" => (0, 0),
+            "[]" => (144, 0),
+            a if a.starts_with("[<=") => (96, a[3..a.len() - 1].parse().ok()?),
+            a => (48, a[1..a.len() - 1].parse().ok()?),
+        };
+        let (base, string_capacity) = match base.split_once("<=") {
+            Some((b, n)) => (b, n.parse().ok()?),
+            None => (base, 0),
+        };
+        let (id, nested) = match (base, string_capacity) {
+            ("string", 0) => (17, String::new()),
+            ("wstring", 0) => (18, String::new()),
+            ("string", _) => (21, String::new()),
+            ("wstring", _) => (22, String::new()),
+            ("int8", _) => (2, String::new()),
+            // `char` is rosidl's alias of uint8 in .msg files.
+            ("uint8" | "char", _) => (3, String::new()),
+            ("int16", _) => (4, String::new()),
+            ("uint16", _) => (5, String::new()),
+            ("int32", _) => (6, String::new()),
+            ("uint32", _) => (7, String::new()),
+            ("int64", _) => (8, String::new()),
+            ("uint64", _) => (9, String::new()),
+            ("float32", _) => (10, String::new()),
+            ("float64", _) => (11, String::new()),
+            ("bool", _) => (15, String::new()),
+            ("byte", _) => (16, String::new()),
+            (t, 0) if t.contains('/') => (1, full_type_name(t)),
+            (t, 0) => (1, format!("{package}/msg/{t}")),
+            _ => return None,
+        };
+        out.push(HashedField {
+            name: rest.to_string(),
+            type_id: id + offset,
+            capacity,
+            string_capacity,
+            nested,
+        });
+    }
+    if out.is_empty() {
+        // rosidl gives an empty message this one member.
+        out.push(HashedField {
+            name: "structure_needs_at_least_one_member".into(),
+            type_id: 3,
+            capacity: 0,
+            string_capacity: 0,
+            nested: String::new(),
+        });
+    }
+    Some(out)
+}
+
+/// The REP 2011 type description hash of `type_name` (`RIHS01_` and 64 hex digits):
+/// SHA-256 of the JSON of its type description (its fields, and those of every type
+/// it uses sorted by name), in the form `rosidl_generator_type_description` hashes
+/// (Python `json.dumps` separators, no default values, no comments). rosbag2 writes
+/// it as `type_description_hash` (metadata.yaml) and `topic_type_hash` (MCAP
+/// channel metadata). `None` when a definition is not embedded.
+pub fn type_hash(type_name: &str) -> Option<String> {
+    use sha2::Digest as _;
+    use std::fmt::Write as _;
+    fn description(name: &str, fields: &[HashedField]) -> String {
+        let mut s = format!("{{\"type_name\": \"{name}\", \"fields\": [");
+        for (k, f) in fields.iter().enumerate() {
+            if k > 0 {
+                s.push_str(", ");
+            }
+            let _ = write!(
+                s,
+                "{{\"name\": \"{}\", \"type\": {{\"type_id\": {}, \"capacity\": {}, \
+                 \"string_capacity\": {}, \"nested_type_name\": \"{}\"}}}}",
+                f.name, f.type_id, f.capacity, f.string_capacity, f.nested
+            );
+        }
+        s.push_str("]}");
+        s
+    }
     let root = full_type_name(type_name);
-    let mut text = definition(&root)?.to_string();
-    let mut seen = vec![root.clone()];
-    let mut stack: Vec<String> = Vec::new();
     let package = |t: &str| t.split('/').next().unwrap_or("").to_string();
-    let mut deps = dependencies(&package(&root), definition(&root)?);
-    deps.reverse();
-    stack.extend(deps);
-    while let Some(dep) = stack.pop() {
-        if seen.contains(&dep) {
+    let root_fields = hashed_fields(&package(&root), definition(&root)?)?;
+    let mut referenced: BTreeMap<String, Vec<HashedField>> = BTreeMap::new();
+    let mut stack: Vec<String> = root_fields.iter().map(|f| f.nested.clone()).collect();
+    while let Some(t) = stack.pop() {
+        if t.is_empty() || t == root || referenced.contains_key(&t) {
             continue;
         }
-        let body = definition(&dep)?;
-        if !text.ends_with('\n') {
-            text.push('\n');
-        }
-        text.push_str(&"=".repeat(80));
-        text.push('\n');
-        text.push_str("MSG: ");
-        text.push_str(&dep);
-        text.push('\n');
-        text.push_str(body);
-        let mut more = dependencies(&package(&dep), body);
-        more.reverse();
-        stack.extend(more);
-        seen.push(dep);
+        let fields = hashed_fields(&package(&t), definition(&t)?)?;
+        stack.extend(fields.iter().map(|f| f.nested.clone()));
+        referenced.insert(t, fields);
     }
-    Some(text)
+    let mut json = format!(
+        "{{\"type_description\": {}, \"referenced_type_descriptions\": [",
+        description(&root, &root_fields)
+    );
+    for (k, (name, fields)) in referenced.iter().enumerate() {
+        if k > 0 {
+            json.push_str(", ");
+        }
+        json.push_str(&description(name, fields));
+    }
+    json.push_str("]}");
+    let digest = sha2::Sha256::digest(json.as_bytes());
+    let mut out = String::from("RIHS01_");
+    for b in digest {
+        let _ = write!(out, "{b:02x}");
+    }
+    Some(out)
 }
 
 #[cfg(test)]
@@ -239,7 +386,7 @@ mod tests {
 
     /// The `MSG:` types of a schema text, in order.
     fn dependencies(s: &str) -> Vec<&str> {
-        let sep = format!("{}\nMSG: ", "=".repeat(80));
+        let sep = format!("\n{}\nMSG: ", "=".repeat(80));
         s.split(&sep)
             .skip(1)
             .map(|b| b.lines().next().unwrap())
@@ -247,32 +394,66 @@ mod tests {
     }
 
     #[test]
+    fn wrench_stamped_schema_is_rosbag2s_text() {
+        let sep = |name: &str| format!("\n{}\nMSG: {name}\n", "=".repeat(80));
+        let expected = [
+            definition("geometry_msgs/msg/WrenchStamped").unwrap().to_string(),
+            sep("geometry_msgs/Wrench"),
+            definition("geometry_msgs/msg/Wrench").unwrap().into(),
+            sep("geometry_msgs/Vector3"),
+            definition("geometry_msgs/msg/Vector3").unwrap().into(),
+            sep("std_msgs/Header"),
+            definition("std_msgs/msg/Header").unwrap().into(),
+            sep("builtin_interfaces/Time"),
+            definition("builtin_interfaces/msg/Time").unwrap().into(),
+        ]
+        .concat();
+        assert_eq!(schema_text("geometry_msgs/msg/WrenchStamped").unwrap(), expected);
+    }
+
+    #[test]
     fn joint_state_schema_has_header_and_time_once() {
         let s = schema_text("sensor_msgs/JointState").unwrap();
         assert!(s.starts_with(definition("sensor_msgs/msg/JointState").unwrap()));
         let deps = dependencies(&s);
-        assert_eq!(deps, ["std_msgs/msg/Header", "builtin_interfaces/msg/Time"]);
+        assert_eq!(deps, ["std_msgs/Header", "builtin_interfaces/Time"]);
+    }
+
+    #[test]
+    fn bare_names_get_their_package_and_sorted_order() {
+        let s = schema_text("graspkit_msgs/msg/GraspState").unwrap();
+        let deps = dependencies(&s);
+        assert_eq!(
+            deps,
+            [
+                "geometry_msgs/Point",
+                "geometry_msgs/Vector3",
+                "graspkit_msgs/HandContact",
+                "std_msgs/Header",
+                "builtin_interfaces/Time"
+            ]
+        );
     }
 
     #[test]
     fn marker_array_schema_has_every_dependency() {
         let s = schema_text("visualization_msgs/msg/MarkerArray").unwrap();
         for dep in [
-            "visualization_msgs/msg/Marker",
-            "std_msgs/msg/Header",
-            "builtin_interfaces/msg/Time",
-            "builtin_interfaces/msg/Duration",
-            "geometry_msgs/msg/Pose",
-            "geometry_msgs/msg/Point",
-            "geometry_msgs/msg/Quaternion",
-            "geometry_msgs/msg/Vector3",
-            "std_msgs/msg/ColorRGBA",
-            "sensor_msgs/msg/CompressedImage",
-            "visualization_msgs/msg/UVCoordinate",
-            "visualization_msgs/msg/MeshFile",
+            "visualization_msgs/Marker",
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+            "builtin_interfaces/Duration",
+            "geometry_msgs/Pose",
+            "geometry_msgs/Point",
+            "geometry_msgs/Quaternion",
+            "geometry_msgs/Vector3",
+            "std_msgs/ColorRGBA",
+            "sensor_msgs/CompressedImage",
+            "visualization_msgs/UVCoordinate",
+            "visualization_msgs/MeshFile",
         ] {
             assert_eq!(
-                s.matches(&format!("MSG: {dep}\n")).count(),
+                s.matches(&format!("\nMSG: {dep}\n")).count(),
                 1,
                 "{dep} once in the MarkerArray schema"
             );
@@ -286,15 +467,38 @@ mod tests {
         assert_eq!(
             deps,
             [
-                "builtin_interfaces/msg/Time",
-                "rcl_interfaces/msg/Parameter",
-                "rcl_interfaces/msg/ParameterValue"
+                "builtin_interfaces/Time",
+                "rcl_interfaces/Parameter",
+                "rcl_interfaces/ParameterValue"
             ]
         );
     }
 
+    /// The hashes in the `type_hashes` of the Kilted wheels' `share/<pkg>/msg/*.json`
+    /// (rosidl's own type description files).
+    #[test]
+    fn type_hashes_are_rosidls() {
+        for (ty, hash) in [
+            (
+                "sensor_msgs/msg/JointState",
+                "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
+            ),
+            (
+                "builtin_interfaces/msg/Time",
+                "RIHS01_b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197",
+            ),
+        ] {
+            assert_eq!(type_hash(ty).as_deref(), Some(hash), "{ty}");
+        }
+        for (name, _) in DEFINITIONS {
+            let h = type_hash(name).unwrap_or_else(|| panic!("{name}: no hash"));
+            assert_eq!(h.len(), 7 + 64, "{name}");
+        }
+    }
+
     #[test]
     fn unknown_type_is_none() {
+        assert!(type_hash("nav_msgs/msg/Odometry").is_none());
         assert!(schema_text("nav_msgs/msg/Odometry").is_none());
     }
 }
