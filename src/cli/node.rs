@@ -17,6 +17,11 @@ pub struct Args {
     /// (ros2 profile, zstd chunks flushed every 0.5 s).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// With --record: write a rosbag2 bag directory (as `ros2 bag record -o` does:
+    /// RECORD/metadata.yaml and RECORD/<name>_0.mcap), which `ros2 bag info` and
+    /// `ros2 bag play` take. The directory must not exist.
+    #[arg(long, requires = "record")]
+    rosbag2: bool,
 }
 
 /// Runs the node; `ros_args` are the tokens of the command line's `--ros-args`
@@ -27,6 +32,7 @@ pub fn run(a: Args, ros_args: &[String]) -> anyhow::Result<()> {
         node_name,
         networks,
         record,
+        rosbag2,
     } = a;
     use graspkit::ros::args::RosArgs;
     use graspkit::ros::config::NodeConfig;
@@ -64,6 +70,7 @@ pub fn run(a: Args, ros_args: &[String]) -> anyhow::Result<()> {
         domain_id,
         networks,
         record,
+        record_rosbag2: rosbag2,
         config_source,
     };
     graspkit::ros::run(&cfg, &options).with_context(|| match &config {

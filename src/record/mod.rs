@@ -21,10 +21,12 @@
 //! conversion ([`crate::ros::processor::NodeCore`]).
 
 pub mod reader;
+pub mod rosbag2;
 pub mod schemas;
 pub mod writer;
 
 pub use reader::{read_messages, ReadReport, RecordedMessage};
+pub use rosbag2::OfferedQos;
 pub use writer::{Recorder, RecorderOptions};
 
 use thiserror::Error;

@@ -2,6 +2,7 @@
 //! zstd chunks closed at a bounded interval.
 
 use super::reader::{RECORDER_METADATA, SEQUENCE_CONSECUTIVE};
+use super::rosbag2::OfferedQos;
 use super::{encode_cdr, schemas, RecordError, RecordResult};
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -49,6 +50,24 @@ pub struct Recorder<W: Write + Seek = BufWriter<File>> {
     last_flush: Instant,
     messages: u64,
     path: String,
+    /// Per channel, in creation order: what a bag's metadata.yaml lists.
+    topics: Vec<BagTopic>,
+    /// Messages per channel (index of `topics`).
+    topic_counts: HashMap<ChannelId, u64>,
+    /// First and last log time written, ns.
+    time_range: Option<(u64, u64)>,
+    /// A rosbag2 bag directory: its path and the MCAP file's name in it.
+    bag: Option<(std::path::PathBuf, String)>,
+}
+
+/// A topic of a bag, as its metadata.yaml describes it.
+#[derive(Debug, Clone)]
+struct BagTopic {
+    channel: ChannelId,
+    name: String,
+    type_name: String,
+    offered_qos_profiles: String,
+    type_hash: String,
 }
 
 impl Recorder<BufWriter<File>> {
@@ -63,6 +82,44 @@ impl Recorder<BufWriter<File>> {
         })?;
         let mut r = Self::new(BufWriter::new(file), options)?;
         r.path = path.display().to_string();
+        Ok(r)
+    }
+
+    /// Creates the rosbag2 bag directory `dir` (which must not exist, as with `ros2
+    /// bag record -o`): the MCAP file `<name>_0.mcap` in it, and at
+    /// [`finish`](Self::finish) its `metadata.yaml` ([`super::rosbag2::metadata_yaml`]).
+    /// Until then (a killed recorder) the directory has no metadata.yaml; graspkit
+    /// reads it all the same, and `ros2 bag reindex` writes one.
+    ///
+    /// # Errors
+    /// `dir` exists or cannot be created; the file cannot be created.
+    pub fn create_bag(dir: &Path, options: RecorderOptions) -> RecordResult<Self> {
+        let io = |source| RecordError::Io {
+            path: dir.display().to_string(),
+            source,
+        };
+        if dir.exists() {
+            return Err(io(std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "exists already: a bag is written to a new directory",
+            )));
+        }
+        std::fs::create_dir_all(dir).map_err(io)?;
+        let name = dir
+            .file_name()
+            .and_then(|n| n.to_str())
+            .filter(|n| !n.is_empty() && *n != "." && *n != "..")
+            .unwrap_or("bag");
+        let file = format!("{name}_0.mcap");
+        let mut r = Self::create(&dir.join(&file), options)?;
+        r.metadata(
+            "rosbag2",
+            BTreeMap::from([(
+                "ROS_DISTRO".to_string(),
+                super::rosbag2::ROS_DISTRO.to_string(),
+            )]),
+        )?;
+        r.bag = Some((dir.to_path_buf(), file));
         Ok(r)
     }
 }
@@ -112,6 +169,10 @@ impl<W: Write + Seek> Recorder<W> {
             last_flush: Instant::now(),
             messages: 0,
             path: String::new(),
+            topics: Vec::new(),
+            topic_counts: HashMap::new(),
+            time_range: None,
+            bag: None,
         })
     }
 
@@ -128,11 +189,19 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// The channel of `topic` with type `type_name` (`pkg/msg/Type` or `pkg/Type`),
-    /// adding it (and its schema) on first use.
+    /// adding it (and its schema) on first use, with the channel metadata of rosbag2:
+    /// `offered_qos_profiles` (`qos`, the profiles the topic is offered with, see
+    /// [`OfferedQos::yaml`]) and `topic_type_hash` (the type's REP 2011 hash,
+    /// [`schemas::type_hash`]).
     ///
     /// # Errors
     /// No embedded definition for the type; write failure.
-    pub fn channel(&mut self, topic: &str, type_name: &str) -> RecordResult<ChannelId> {
+    pub fn channel(
+        &mut self,
+        topic: &str,
+        type_name: &str,
+        qos: &[OfferedQos],
+    ) -> RecordResult<ChannelId> {
         let full = schemas::full_type_name(type_name);
         if let Some(id) = self.channels.get(&(topic.to_string(), full.clone())) {
             return Ok(*id);
@@ -147,10 +216,21 @@ impl<W: Write + Seek> Recorder<W> {
                 id
             }
         };
-        let id = ChannelId(
-            self.writer
-                .add_channel(schema, topic, "cdr", &BTreeMap::new())?,
-        );
+        let hash =
+            schemas::type_hash(&full).ok_or_else(|| RecordError::UnknownType(full.clone()))?;
+        let qos = OfferedQos::yaml(qos);
+        let metadata = BTreeMap::from([
+            ("offered_qos_profiles".to_string(), qos.clone()),
+            ("topic_type_hash".to_string(), hash.clone()),
+        ]);
+        let id = ChannelId(self.writer.add_channel(schema, topic, "cdr", &metadata)?);
+        self.topics.push(BagTopic {
+            channel: id,
+            name: topic.to_string(),
+            type_name: full.clone(),
+            offered_qos_profiles: qos,
+            type_hash: hash,
+        });
         self.channels.insert((topic.to_string(), full), id);
         Ok(id)
     }
@@ -182,6 +262,11 @@ impl<W: Write + Seek> Recorder<W> {
             &self.buf,
         )?;
         self.messages += 1;
+        *self.topic_counts.entry(channel).or_insert(0) += 1;
+        self.time_range = Some(match self.time_range {
+            Some((a, b)) => (a.min(log_time), b.max(log_time)),
+            None => (log_time, log_time),
+        });
         self.flush_if_due()
     }
 
@@ -223,6 +308,25 @@ impl<W: Write + Seek> Recorder<W> {
         let mut w = self.writer.into_inner();
         w.flush()
             .map_err(|source| RecordError::Io { path, source })?;
+        if let Some((dir, file)) = &self.bag {
+            let topics: Vec<super::rosbag2::TopicInfo<'_>> = self
+                .topics
+                .iter()
+                .map(|t| super::rosbag2::TopicInfo {
+                    name: &t.name,
+                    type_name: &t.type_name,
+                    offered_qos_profiles: &t.offered_qos_profiles,
+                    type_description_hash: &t.type_hash,
+                    message_count: self.topic_counts.get(&t.channel).copied().unwrap_or(0),
+                })
+                .collect();
+            let text = super::rosbag2::metadata_yaml(file, &topics, self.time_range);
+            let yaml = dir.join("metadata.yaml");
+            std::fs::write(&yaml, text).map_err(|source| RecordError::Io {
+                path: yaml.display().to_string(),
+                source,
+            })?;
+        }
         Ok(w)
     }
 }

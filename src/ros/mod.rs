@@ -16,6 +16,7 @@ pub mod convert;
 pub mod log;
 pub mod markers;
 pub mod msgs;
+pub mod offered_qos;
 mod node;
 mod param_server;
 pub mod params;

@@ -9,7 +9,8 @@ use super::time::{ClockMsg, ClockUpdate, TimeSource};
 use super::{params, robot_description};
 use crate::formats::InputError;
 use crate::record::writer::ChannelId;
-use crate::record::{Recorder, RecorderOptions};
+use crate::record::{OfferedQos, Recorder, RecorderOptions};
+use crate::ros::offered_qos;
 use crate::stream::Pipeline;
 use futures::{FutureExt, StreamExt};
 use ros2_client::{
@@ -55,6 +56,9 @@ pub struct RunOptions {
     pub networks: Vec<IpAddr>,
     /// Record every input used and every output published to this MCAP file.
     pub record: Option<PathBuf>,
+    /// Write `record` as a rosbag2 bag directory (metadata.yaml and the MCAP file,
+    /// [`Recorder::create_bag`]) instead of a bare MCAP file.
+    pub record_rosbag2: bool,
     /// The config text and where it came from, for the recording's metadata.
     pub config_source: Option<(String, String)>,
     /// The ROS arguments applied to the config, without files
@@ -72,6 +76,7 @@ impl Default for RunOptions {
             domain_id: 0,
             networks: vec![IpAddr::from([127, 0, 0, 1])],
             record: None,
+            record_rosbag2: false,
             config_source: None,
             ros_args: Vec::new(),
             rosout: true,
@@ -213,6 +218,8 @@ pub struct NodeRecorder {
     /// Topic of the markers channel, created at the first markers message when
     /// `markers` was off at start (the parameter may turn it on).
     markers_topic: String,
+    /// The QoS recorded for outputs (the markers channel made later too).
+    outputs_qos: OfferedQos,
     /// `/parameter_events`, created at the first parameter change.
     parameters: Option<ChannelId>,
     /// `/tf` and `/tf_static`, created at their first message.
@@ -265,7 +272,12 @@ impl NodeRecorder {
         clock: &Clock,
     ) -> Result<Self, NodeError> {
         let e = |e: crate::record::RecordError| NodeError::Record(e.to_string());
-        let mut recorder = Recorder::create(path, RecorderOptions::default()).map_err(e)?;
+        let mut recorder = if options.record_rosbag2 {
+            Recorder::create_bag(path, RecorderOptions::default())
+        } else {
+            Recorder::create(path, RecorderOptions::default())
+        }
+        .map_err(e)?;
         let mut meta = recording_metadata(config, hand, options.config_source.as_ref(), "node");
         // Replay applies the parameter events of this node only.
         let name = options.node_name.as_deref().unwrap_or(&config.node_name);
@@ -279,28 +291,36 @@ impl NodeRecorder {
         recorder.metadata("graspkit", meta).map_err(e)?;
         let ns = &config.namespace;
         let t = &config.topics;
-        let mut ch = |topic: &str, ty: &str| recorder.channel(&resolve_topic(topic, ns), ty);
+        let (q_js, q_in) = (config.qos.joint_states, config.qos.contacts);
+        let q_out = offered_qos::of(config.qos.outputs);
+        let mut ch = |topic: &str, ty: &str, q: OfferedQos| {
+            recorder.channel(&resolve_topic(topic, ns), ty, &[q])
+        };
         let inputs = [
-            Some(ch(&t.joint_states, JointState::TYPE).map_err(e)?),
-            Some(ch(&t.contacts, HandContactArray::TYPE).map_err(e)?),
-            Some(ch(&t.external_wrench, WrenchStamped::TYPE).map_err(e)?),
+            Some(ch(&t.joint_states, JointState::TYPE, offered_qos::of(q_js)).map_err(e)?),
+            Some(ch(&t.contacts, HandContactArray::TYPE, offered_qos::of(q_in)).map_err(e)?),
+            Some(ch(&t.external_wrench, WrenchStamped::TYPE, offered_qos::of(q_in)).map_err(e)?),
             match &config.gazebo {
-                Some(gz) => Some(ch(&gz.topic, GzContacts::TYPE).map_err(e)?),
+                Some(gz) => Some(ch(&gz.topic, GzContacts::TYPE, offered_qos::of(q_js)).map_err(e)?),
                 None => None,
             },
         ];
-        let state = ch(&t.state, GraspState::TYPE).map_err(e)?;
-        let object_wrench = ch(&t.object_wrench, WrenchStamped::TYPE).map_err(e)?;
+        let state = ch(&t.state, GraspState::TYPE, q_out).map_err(e)?;
+        let object_wrench = ch(&t.object_wrench, WrenchStamped::TYPE, q_out).map_err(e)?;
         let markers = if config.markers {
-            Some(ch(&t.markers, MarkerArray::TYPE).map_err(e)?)
+            Some(ch(&t.markers, MarkerArray::TYPE, q_out).map_err(e)?)
         } else {
             None
         };
-        let diagnostics = ch(&t.diagnostics, DiagnosticArray::TYPE).map_err(e)?;
+        let diagnostics = ch(&t.diagnostics, DiagnosticArray::TYPE, q_out).map_err(e)?;
         if let Some(urdf) = robot_description {
             let topic = resolve_topic(&config.robot_description_config().topic, ns);
             let rd = recorder
-                .channel(&topic, robot_description::RobotDescription::TYPE)
+                .channel(
+                    &topic,
+                    robot_description::RobotDescription::TYPE,
+                    &[offered_qos::ROBOT_DESCRIPTION],
+                )
                 .map_err(e)?;
             let now = clock.time_ns;
             let msg = robot_description::RobotDescription { data: urdf.into() };
@@ -315,6 +335,7 @@ impl NodeRecorder {
             markers,
             diagnostics,
             markers_topic: resolve_topic(&t.markers, ns),
+            outputs_qos: q_out,
             parameters: None,
             tf: [None; 2],
         })
@@ -383,7 +404,11 @@ impl Outputs<'_> {
             None => {
                 let ch = r
                     .recorder
-                    .channel(tf_topic(is_static), TfMessage::TYPE)
+                    .channel(
+                        tf_topic(is_static),
+                        TfMessage::TYPE,
+                        &[offered_qos::tf(is_static)],
+                    )
                     .map_err(|e| format!("recording: {e}"))?;
                 r.tf[is_static as usize] = Some(ch);
                 ch
@@ -416,7 +441,11 @@ impl Outputs<'_> {
             None => {
                 let ch = r
                     .recorder
-                    .channel(params::PARAMETER_EVENTS_TOPIC, params::PARAMETER_EVENT_TYPE)
+                    .channel(
+                        params::PARAMETER_EVENTS_TOPIC,
+                        params::PARAMETER_EVENT_TYPE,
+                        &[offered_qos::PARAMETER_EVENTS],
+                    )
                     .map_err(|e| format!("recording: {e}"))?;
                 r.parameters = Some(ch);
                 ch
@@ -464,7 +493,7 @@ impl OutputSink for Outputs<'_> {
                 None => {
                     let ch = r
                         .recorder
-                        .channel(&r.markers_topic, MarkerArray::TYPE)
+                        .channel(&r.markers_topic, MarkerArray::TYPE, &[r.outputs_qos])
                         .map_err(|e| format!("recording: {e}"))?;
                     r.markers = Some(ch);
                     ch

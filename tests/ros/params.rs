@@ -3,7 +3,7 @@
 //! checks them (a refused value is reported, another node's event is ignored).
 
 use crate::common;
-use graspkit::record::{decode_cdr, read_messages, Recorder, RecorderOptions};
+use graspkit::record::{decode_cdr, read_messages, OfferedQos, Recorder, RecorderOptions};
 use graspkit::replay::{replay, ReplayOptions, ReplaySummary};
 use graspkit::ros::config::NodeConfig;
 use graspkit::ros::msgs::*;
@@ -52,12 +52,12 @@ fn recording(with_events: bool) -> Vec<u8> {
         },
     )
     .unwrap();
-    let js = r.channel("/joint_states", JointState::TYPE).unwrap();
+    let js = r.channel("/joint_states", JointState::TYPE, &[OfferedQos::reliable(10)]).unwrap();
     let ct = r
-        .channel("/grasp/contacts", HandContactArray::TYPE)
+        .channel("/grasp/contacts", HandContactArray::TYPE, &[OfferedQos::reliable(10)])
         .unwrap();
     let pe = r
-        .channel("/parameter_events", PARAMETER_EVENT_TYPE)
+        .channel("/parameter_events", PARAMETER_EVENT_TYPE, &[OfferedQos::reliable(1000)])
         .unwrap();
     r.write(ct, T0, T0, &common::tripod_contacts()).unwrap();
     let q = graspkit::formats::builtin::synergies("santello")
