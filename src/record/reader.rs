@@ -872,12 +872,15 @@ fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> Result<
     Ok(plain)
 }
 
-/// The MCAP files of an input: a `.mcap` file, or a rosbag2 directory (its
-/// `metadata.yaml` lists the files in order; without it, its `.mcap` files sorted by
-/// name).
+/// The files of an input, in order: the file itself, or those of a rosbag2 directory
+/// (its `metadata.yaml` lists them; without it, its `.mcap`, `.mcap.zstd`, `.db3` and
+/// `.db3.zstd` files sorted by name). Each is read by what it holds, not by its
+/// name: MCAP, SQLite (rosbag2's `sqlite3` storage), either one zstd-compressed
+/// whole (rosbag2's `compression_mode: file`).
 ///
 /// # Errors
-/// A missing path, a directory without MCAP files, an unreadable metadata.yaml.
+/// A missing path, a directory without bag files, an unreadable metadata.yaml, a
+/// compression rosbag2 does not write.
 pub fn input_files(path: &Path) -> RecordResult<Vec<PathBuf>> {
     let io = |source| RecordError::Io {
         path: path.display().to_string(),
@@ -901,23 +904,29 @@ pub fn input_files(path: &Path) -> RecordResult<Vec<PathBuf>> {
             return Ok(files.into_iter().map(|f| path.join(f)).collect());
         }
     }
+    let bag_file = |p: &Path| {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        [".mcap", ".mcap.zstd", ".db3", ".db3.zstd"]
+            .iter()
+            .any(|e| name.ends_with(e))
+    };
     let mut files: Vec<PathBuf> = std::fs::read_dir(path)
         .map_err(io)?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .filter(|p| bag_file(p))
         .collect();
     files.sort();
     if files.is_empty() {
         return Err(RecordError::Format {
             path: path.display().to_string(),
-            message: "a directory with no .mcap file (not a rosbag2 MCAP bag)".into(),
+            message: "a directory with no .mcap or .db3 file (not a rosbag2 bag)".into(),
         });
     }
     Ok(files)
 }
 
 /// `rosbag2_bagfile_information.relative_file_paths` of a rosbag2 metadata.yaml, and
-/// a check that its storage is MCAP.
+/// a check that its storage and compression are ones rosbag2 writes.
 fn rosbag2_files(text: &str) -> Result<Vec<String>, String> {
     #[derive(serde::Deserialize)]
     struct Meta {
@@ -929,17 +938,244 @@ fn rosbag2_files(text: &str) -> Result<Vec<String>, String> {
         storage_identifier: String,
         #[serde(default)]
         relative_file_paths: Vec<String>,
+        #[serde(default)]
+        compression_format: String,
+        #[serde(default)]
+        compression_mode: String,
     }
     // Unknown keys are the rest of rosbag2's metadata: ignore them.
     let m: Meta = serde_saphyr::from_str(text).map_err(|e| e.to_string())?;
     let info = m.rosbag2_bagfile_information;
-    if !info.storage_identifier.is_empty() && info.storage_identifier != "mcap" {
+    if !matches!(info.storage_identifier.as_str(), "" | "mcap" | "sqlite3") {
         return Err(format!(
-            "storage_identifier `{}`: only MCAP bags are read (ros2 bag record -s mcap)",
+            "storage_identifier `{}`: only rosbag2's mcap and sqlite3 storage are read",
             info.storage_identifier
         ));
     }
+    let mode = info.compression_mode.to_ascii_lowercase();
+    let format = info.compression_format.to_ascii_lowercase();
+    if !matches!(mode.as_str(), "" | "none") && !matches!(format.as_str(), "" | "zstd") {
+        return Err(format!(
+            "compression_format `{}`: rosbag2 compresses with zstd only",
+            info.compression_format
+        ));
+    }
     Ok(info.relative_file_paths)
+}
+
+/// The zstd frame magic (`28 B5 2F FD`): a whole file or one message compressed
+/// by rosbag2 (`compression_mode: file` or `message`). A CDR message starts with its
+/// encapsulation header (`00 0x`), never with this.
+const ZSTD_MAGIC: [u8; 4] = [0x28, 0xb5, 0x2f, 0xfd];
+/// SQLite's file header: rosbag2's `sqlite3` storage.
+const SQLITE_MAGIC: &[u8; 16] = b"SQLite format 3\0";
+
+/// Decompresses a zstd-compressed file (as much as decodes: a file cut short gives
+/// its readable start, whose MCAP records are then recovered as usual).
+fn decompress_file(data: &[u8], report: &mut ReadReport) -> Vec<u8> {
+    use std::io::Read as _;
+    let mut out = Vec::new();
+    let result = zstd::stream::read::Decoder::new(data).and_then(|d| {
+        d.take(MAX_FILE_UNCOMPRESSED).read_to_end(&mut out)
+    });
+    if let Err(e) = result {
+        report.problem(format!(
+            "zstd-compressed file: {e} after {} bytes decompressed",
+            out.len()
+        ));
+    }
+    out
+}
+
+/// A decompressed file bigger than this is cut there (and read as cut).
+const MAX_FILE_UNCOMPRESSED: u64 = 1 << 34;
+
+/// Delivers `m` to `f`, its data decompressed first when rosbag2 compressed it
+/// (`compression_mode: message`: each message one zstd frame); a frame that does not
+/// decompress is delivered as it is (and counted undecodable by its reader).
+fn deliver_decompressed(
+    m: RecordedMessage<'_>,
+    buf: &mut Vec<u8>,
+    problems: &mut Vec<String>,
+    f: &mut dyn FnMut(RecordedMessage<'_>),
+) {
+    if !m.data.starts_with(&ZSTD_MAGIC) {
+        return f(m);
+    }
+    buf.clear();
+    use std::io::Read as _;
+    let ok = zstd::stream::read::Decoder::new(m.data)
+        .and_then(|d| d.take(MAX_CHUNK_UNCOMPRESSED).read_to_end(buf))
+        .is_ok();
+    if ok {
+        f(RecordedMessage { data: buf.as_slice(), ..m });
+    } else {
+        if problems.len() < 5 {
+            problems.push(format!(
+                "{}: a zstd-compressed message that does not decompress",
+                m.topic
+            ));
+        }
+        f(m);
+    }
+}
+
+/// Reads rosbag2's sqlite3 storage (`topics` and `messages` tables; messages in
+/// timestamp order, as `ros2 bag play` plays them): each message's topic and type
+/// from `topics`, log and publish time its `timestamp`. A message of a topic not in
+/// `topics` is an orphan; a row that cannot be read ends the read of the file
+/// (counted as uncounted loss).
+fn read_sqlite(
+    file: &Path,
+    report: &mut ReadReport,
+    f: &mut dyn FnMut(RecordedMessage<'_>),
+) -> Result<(), String> {
+    use rusqlite::{Connection, OpenFlags};
+    let conn = Connection::open_with_flags(
+        file,
+        OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+    )
+    .map_err(|e| format!("not a readable SQLite bag: {e}"))?;
+    let sql = |e: rusqlite::Error| format!("not a rosbag2 sqlite3 bag: {e}");
+    let mut topics: HashMap<i64, (String, String, String)> = HashMap::new();
+    {
+        let mut stmt = conn
+            .prepare("SELECT id, name, type, serialization_format FROM topics")
+            .map_err(sql)?;
+        let rows = stmt
+            .query_map([], |r| Ok((r.get(0)?, (r.get(1)?, r.get(2)?, r.get(3)?))))
+            .map_err(sql)?;
+        for row in rows {
+            let (id, t) = row.map_err(sql)?;
+            topics.insert(id, t);
+        }
+    }
+    let mut stmt = conn
+        .prepare("SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id")
+        .map_err(sql)?;
+    let mut rows = stmt.query([]).map_err(sql)?;
+    loop {
+        let row = match rows.next() {
+            Ok(Some(row)) => row,
+            Ok(None) => break,
+            Err(e) => {
+                report.problem(format!("sqlite3 bag: {e}; the rest of the file is not read"));
+                report.lost_uncounted = true;
+                report.damaged_records += 1;
+                return Ok(());
+            }
+        };
+        let read = (
+            row.get::<_, i64>(0),
+            row.get::<_, i64>(1),
+            row.get_ref(2).map(|v| v.as_blob()),
+        );
+        let (topic_id, timestamp, data) = match read {
+            (Ok(t), Ok(s), Ok(Ok(d))) => (t, s, d),
+            (t, s, d) => {
+                let why = [t.err().map(|e| e.to_string()), s.err().map(|e| e.to_string())]
+                    .into_iter()
+                    .flatten()
+                    .next()
+                    .or_else(|| match d {
+                        Ok(Err(e)) => Some(e.to_string()),
+                        Err(e) => Some(e.to_string()),
+                        Ok(Ok(_)) => None,
+                    })
+                    .unwrap_or_default();
+                report.problem(format!("sqlite3 bag: a message row: {why}"));
+                report.damaged_records += 1;
+                continue;
+            }
+        };
+        let Some((topic, ty, encoding)) = topics.get(&topic_id) else {
+            report.orphan_messages += 1;
+            continue;
+        };
+        let time = timestamp.max(0) as u64;
+        report.messages += 1;
+        report.last_log_time = Some(report.last_log_time.map_or(time, |t| t.max(time)));
+        f(RecordedMessage {
+            topic,
+            schema: ty,
+            encoding,
+            log_time: time,
+            publish_time: time,
+            data,
+        });
+    }
+    report.finished = true;
+    Ok(())
+}
+
+/// Reads one file of an input (MCAP or SQLite, compressed whole or not) into
+/// `report`.
+fn read_file(
+    file: &Path,
+    f: &mut dyn FnMut(RecordedMessage<'_>),
+    report: &mut ReadReport,
+    decode_chunks: bool,
+) -> RecordResult<()> {
+    let format = |message: String| RecordError::Format {
+        path: file.display().to_string(),
+        message,
+    };
+    let mut buf = std::fs::read(file).map_err(|source| RecordError::Io {
+        path: file.display().to_string(),
+        source,
+    })?;
+    let compressed = buf.starts_with(&ZSTD_MAGIC);
+    if compressed {
+        buf = decompress_file(&buf, report);
+    }
+    let mut message_buf = Vec::new();
+    let mut problems = Vec::new();
+    let mut g = |m: RecordedMessage<'_>| deliver_decompressed(m, &mut message_buf, &mut problems, f);
+    if buf.starts_with(SQLITE_MAGIC) {
+        if decode_chunks {
+            // SQLite reads a file: a compressed one's content goes to a temporary copy.
+            let temp;
+            let db = if compressed {
+                temp = TempFile::write(&buf).map_err(|e| format(format!("temporary copy: {e}")))?;
+                temp.0.as_path()
+            } else {
+                file
+            };
+            drop(buf);
+            read_sqlite(db, report, &mut g).map_err(format)?;
+        } else {
+            report.finished = true;
+        }
+    } else {
+        read_into(&buf, &mut g, report, decode_chunks).map_err(format)?;
+    }
+    for p in problems {
+        report.problem(p);
+    }
+    Ok(())
+}
+
+/// A temporary file removed when dropped.
+struct TempFile(PathBuf);
+
+impl TempFile {
+    fn write(data: &[u8]) -> std::io::Result<TempFile> {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        static N: AtomicU64 = AtomicU64::new(0);
+        let path = std::env::temp_dir().join(format!(
+            "graspkit-bag-{}-{}.db3",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        ));
+        std::fs::write(&path, data)?;
+        Ok(TempFile(path))
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
 }
 
 /// Reads every message of the files of `path` ([`input_files`]) in order.
@@ -966,17 +1202,8 @@ fn scan_path(
     let mut report = ReadReport::default();
     let mut all_finished = true;
     for file in input_files(path)? {
-        let buf = std::fs::read(&file).map_err(|source| RecordError::Io {
-            path: file.display().to_string(),
-            source,
-        })?;
         report.finished = false;
-        read_into(&buf, &mut f, &mut report, decode_chunks).map_err(|message| {
-            RecordError::Format {
-                path: file.display().to_string(),
-                message,
-            }
-        })?;
+        read_file(&file, &mut f, &mut report, decode_chunks)?;
         report.files += 1;
         all_finished &= report.finished;
     }
