@@ -1,5 +1,6 @@
 //! The `graspkit` command line: parses the arguments and dispatches to the command's
-//! module in `cli/`; an error exits with status 2 and its message.
+//! module in `cli/`; an error exits with status 2 and its message (`replay` exits with
+//! status 3 when it used nothing of its recording).
 
 mod cli;
 
@@ -38,7 +39,9 @@ enum Command {
     Node(cli::node::Args),
     /// Replay joint states and contact reports of an MCAP recording (graspkit's, or a
     /// rosbag2 MCAP bag: a directory with metadata.yaml, or a bare .mcap) through the
-    /// node's pipeline, offline; prints a summary.
+    /// node's pipeline, offline; prints a summary. Exit status 3: the replay used
+    /// nothing (no message is an input of the config, or no joint state names a
+    /// joint of the hand).
     Replay(cli::replay::Args),
 }
 
@@ -50,18 +53,19 @@ fn main() -> ExitCode {
         eprintln!("graspkit: error: --ros-args: only `graspkit node` takes ROS arguments");
         return ExitCode::from(2);
     }
+    let done = |r: anyhow::Result<()>| r.map(|()| ExitCode::SUCCESS);
     let result = match command {
-        Command::Analyze(a) => cli::analyze::run(a),
-        Command::Optimize(a) => cli::optimize::run(a),
-        Command::Bench(a) => cli::bench::run(a),
-        Command::Plan(a) => cli::plan::run(a),
-        Command::Plot(a) => cli::plot::run(a),
-        Command::MapSynergies(a) => cli::map_synergies::run(a),
-        Command::Node(a) => cli::node::run(a, &ros_args),
+        Command::Analyze(a) => done(cli::analyze::run(a)),
+        Command::Optimize(a) => done(cli::optimize::run(a)),
+        Command::Bench(a) => done(cli::bench::run(a)),
+        Command::Plan(a) => done(cli::plan::run(a)),
+        Command::Plot(a) => done(cli::plot::run(a)),
+        Command::MapSynergies(a) => done(cli::map_synergies::run(a)),
+        Command::Node(a) => done(cli::node::run(a, &ros_args)),
         Command::Replay(a) => cli::replay::run(a),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("graspkit: error: {}", cli::error_message(&e));
             ExitCode::from(2)

@@ -18,6 +18,11 @@ pub struct Args {
     /// this MCAP file.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// With --out: write a rosbag2 bag directory (as `ros2 bag record -o` does:
+    /// OUT/metadata.yaml and OUT/<name>_0.mcap), which `ros2 bag info` and `ros2 bag
+    /// play` take. The directory must not exist.
+    #[arg(long, requires = "out")]
+    rosbag2: bool,
     /// Play at the recorded timing scaled by this factor.
     #[arg(long, conflicts_with = "fast")]
     rate: Option<f64>,
@@ -61,7 +66,11 @@ pub struct Args {
     networks: Vec<std::net::IpAddr>,
 }
 
-pub fn run(a: Args) -> anyhow::Result<()> {
+/// Exit status of a replay that used nothing of its recording
+/// ([`graspkit::replay::ReplaySummary::used_nothing`]).
+pub const EXIT_USED_NOTHING: u8 = 3;
+
+pub fn run(a: Args) -> anyhow::Result<std::process::ExitCode> {
     use graspkit::replay;
     use graspkit::ros::config::NodeConfig;
     use std::io::IsTerminal;
@@ -162,6 +171,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             a.rate
         },
         out: a.out.clone(),
+        out_rosbag2: a.rosbag2,
         config_source: Some(source.clone()),
         prefetch: if a.sequential { 0 } else { PREFETCH_DEPTH },
         stop: Some(stop),
@@ -199,8 +209,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary.to_json())?);
+        // The warnings are in the JSON; stderr says them too.
+        for w in summary.warnings() {
+            eprintln!("[graspkit] replay: warning: {}", w.message);
+        }
     } else {
         eprint!("{}", summary.report(&source.0));
     }
-    Ok(())
+    Ok(if summary.used_nothing() {
+        std::process::ExitCode::from(EXIT_USED_NOTHING)
+    } else {
+        std::process::ExitCode::SUCCESS
+    })
 }

@@ -23,6 +23,7 @@ use crate::record::writer::ChannelId;
 use crate::record::{decode_cdr, RecordError, RecordResult, Recorder, RecorderOptions};
 use crate::ros::config::NodeConfig;
 use crate::ros::msgs::*;
+use crate::ros::offered_qos;
 use crate::ros::params;
 use crate::ros::processor::{Clock, NodeCore, OutputSink, Stats};
 use crate::ros::{recording_metadata, resolve_topic, tf_topic, NodeInput};
@@ -41,6 +42,9 @@ pub struct ReplayOptions {
     pub rate: Option<f64>,
     /// Write the inputs used and every result to this MCAP file.
     pub out: Option<PathBuf>,
+    /// Write `out` as a rosbag2 bag directory (metadata.yaml and the MCAP file,
+    /// [`Recorder::create_bag`]) instead of a bare MCAP file.
+    pub out_rosbag2: bool,
     /// Where the config came from and its text (the output's metadata).
     pub config_source: Option<(String, String)>,
     /// Analyse joint states up to this many messages ahead on a second thread
@@ -64,6 +68,12 @@ pub struct ReplaySummary {
     pub inputs: BTreeMap<String, u64>,
     /// Messages on other topics or of other types (for example recorded outputs).
     pub other_messages: u64,
+    /// Those messages by topic: (schema name, count).
+    pub other_topics: BTreeMap<String, (String, u64)>,
+    /// The input topics the config reads: (topic, type).
+    pub input_topics: Vec<(String, String)>,
+    /// The joints of the hand replayed, in model order.
+    pub hand_joints: Vec<String>,
     /// Input messages whose CDR could not be decoded.
     pub undecodable: u64,
     /// The node core's counters (updates, statuses, rejections, solves).
@@ -104,7 +114,113 @@ impl ReplaySummary {
     }
 }
 
+/// Something a replay should not have done silently ([`ReplaySummary::warnings`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReplayWarning {
+    /// `no_inputs` (no message of the recording is an input of the config),
+    /// `no_joint_matched` (no joint state names a joint of the hand),
+    /// `joint_states_unmatched` (some joint states name no joint of the hand) or
+    /// `undecodable` (input messages whose CDR did not decode).
+    pub kind: &'static str,
+    /// What happened, with the names to check.
+    pub message: String,
+}
+
+/// At most `n` names, and how many more.
+fn some_names<S: AsRef<str>>(names: &[S], n: usize) -> String {
+    let mut s = names
+        .iter()
+        .take(n)
+        .map(|x| x.as_ref())
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > n {
+        s.push_str(&format!(", … ({} in all)", names.len()));
+    }
+    s
+}
+
 impl ReplaySummary {
+    /// Joint states fed to the pipeline.
+    fn joint_states(&self) -> u64 {
+        self.stats.received.get("joint_states").copied().unwrap_or(0)
+    }
+
+    /// Whether the replay used nothing of the recording: no message is an input of
+    /// the config, or no joint state names a joint of the hand. `graspkit replay`
+    /// then exits with status 3.
+    pub fn used_nothing(&self) -> bool {
+        let js = self.joint_states();
+        (self.inputs_total() == 0 && !self.stopped)
+            || (js > 0 && self.stats.joint_states_unmatched == js)
+    }
+
+    /// What the replay should not have done silently, most serious first.
+    pub fn warnings(&self) -> Vec<ReplayWarning> {
+        let mut out = Vec::new();
+        if self.inputs_total() == 0 && !self.stopped {
+            let recorded = if self.other_topics.is_empty() {
+                "the recording holds no message".to_string()
+            } else {
+                format!(
+                    "the recording holds {}",
+                    self.other_topics
+                        .iter()
+                        .map(|(t, (ty, n))| format!("{t} ({ty}, {n})"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            };
+            let wanted: Vec<String> = self
+                .input_topics
+                .iter()
+                .map(|(t, ty)| format!("{t} ({ty})"))
+                .collect();
+            out.push(ReplayWarning {
+                kind: "no_inputs",
+                message: format!(
+                    "no message of the recording is an input of the config: {recorded}; the \
+                     config reads {} (set its `topics:` or `namespace`)",
+                    wanted.join(", ")
+                ),
+            });
+        }
+        let js = self.joint_states();
+        let unmatched = self.stats.joint_states_unmatched;
+        if unmatched > 0 {
+            let names = &self.stats.first_unmatched_names;
+            let (kind, what) = if unmatched == js {
+                ("no_joint_matched", format!("none of the {js} joint states"))
+            } else {
+                ("joint_states_unmatched", format!("{unmatched} of the {js} joint states"))
+            };
+            out.push(ReplayWarning {
+                kind,
+                message: format!(
+                    "{what} name a joint of the hand (they change nothing): the first names {}; \
+                     the hand's joints are {} (set the config's `joint_names`)",
+                    if names.is_empty() {
+                        "no joint".to_string()
+                    } else {
+                        some_names(names, 6)
+                    },
+                    some_names(&self.hand_joints, 6)
+                ),
+            });
+        }
+        if self.undecodable > 0 {
+            out.push(ReplayWarning {
+                kind: "undecodable",
+                message: format!(
+                    "{} input messages could not be decoded as CDR of their type (see \
+                     `rejected_by_reason`; a compressed bag whose compression is not read?)",
+                    self.undecodable
+                ),
+            });
+        }
+        out
+    }
+
     /// The summary as JSON.
     pub fn to_json(&self) -> serde_json::Value {
         let s = &self.stats;
@@ -151,6 +267,13 @@ impl ReplaySummary {
                 "bases_used": self.prefetch.bases_used,
             },
             "read": self.read.to_json(),
+            "joint_states_unmatched": s.joint_states_unmatched,
+            "used_nothing": self.used_nothing(),
+            "warnings": self
+                .warnings()
+                .iter()
+                .map(|w| serde_json::json!({"kind": w.kind, "message": w.message}))
+                .collect::<Vec<_>>(),
         })
     }
 
@@ -259,6 +382,9 @@ impl ReplaySummary {
             self.wall_s,
             self.rate()
         );
+        for w in self.warnings() {
+            let _ = writeln!(o, "  warning   {}", w.message);
+        }
         o
     }
 }
@@ -452,6 +578,7 @@ struct McapSink<W: Write + Seek> {
     markers: Option<ChannelId>,
     /// For a markers channel created when the `markers` parameter turns them on.
     markers_topic: String,
+    outputs_qos: [crate::record::OfferedQos; 1],
     /// The URDF of a `hand: robot_description` replay and its channel, written at
     /// the first input's time (as the node writes it when it starts).
     robot_description: Option<(ChannelId, String)>,
@@ -494,7 +621,7 @@ impl<W: Write + Seek> OutputSink for McapSink<W> {
             Some(ch) => ch,
             None => match self
                 .recorder
-                .channel(&self.markers_topic, MarkerArray::TYPE)
+                .channel(&self.markers_topic, MarkerArray::TYPE, &self.outputs_qos)
             {
                 Ok(ch) => *self.markers.insert(ch),
                 Err(e) => {
@@ -638,13 +765,15 @@ impl McapSink<OutFile> {
         hand: &crate::model::hand::HandModel,
         options: &ReplayOptions,
     ) -> RecordResult<Self> {
-        let mut recorder = Recorder::create(
-            path,
-            RecorderOptions {
-                flush_interval: None,
-                ..RecorderOptions::default()
-            },
-        )?;
+        let recorder_options = RecorderOptions {
+            flush_interval: None,
+            ..RecorderOptions::default()
+        };
+        let mut recorder = if options.out_rosbag2 {
+            Recorder::create_bag(path, recorder_options)?
+        } else {
+            Recorder::create(path, recorder_options)?
+        };
         let mut meta = recording_metadata(config, hand, options.config_source.as_ref(), "replay");
         meta.insert("replay_input".into(), input.display().to_string());
         recorder.metadata("graspkit", meta)?;
@@ -653,7 +782,8 @@ impl McapSink<OutFile> {
             Some(urdf) => {
                 let topic = resolve_topic(&config.robot_description_config().topic, ns);
                 let ty = crate::ros::robot_description::RobotDescription::TYPE;
-                Some((recorder.channel(&topic, ty)?, urdf.clone()))
+                let q = [offered_qos::ROBOT_DESCRIPTION];
+                Some((recorder.channel(&topic, ty, &q)?, urdf.clone()))
             }
             None => None,
         };
@@ -662,14 +792,24 @@ impl McapSink<OutFile> {
         for (topic, ty, kind) in &map.entries {
             // The TF channels are created at their first message.
             if !matches!(kind, Kind::Tf | Kind::TfStatic) {
-                inputs[*kind as usize] = Some(recorder.channel(topic, ty)?);
+                let q = match kind {
+                    Kind::JointState | Kind::Gazebo => offered_qos::of(config.qos.joint_states),
+                    Kind::Contacts | Kind::Wrench => offered_qos::of(config.qos.contacts),
+                    Kind::Parameters => offered_qos::PARAMETER_EVENTS,
+                    Kind::Tf | Kind::TfStatic => offered_qos::tf(*kind == Kind::TfStatic),
+                };
+                inputs[*kind as usize] = Some(recorder.channel(topic, ty, &[q])?);
             }
         }
-        let state = recorder.channel(&resolve_topic(&t.state, ns), GraspState::TYPE)?;
-        let object_wrench =
-            recorder.channel(&resolve_topic(&t.object_wrench, ns), WrenchStamped::TYPE)?;
+        let q_out = [offered_qos::of(config.qos.outputs)];
+        let state = recorder.channel(&resolve_topic(&t.state, ns), GraspState::TYPE, &q_out)?;
+        let object_wrench = recorder.channel(
+            &resolve_topic(&t.object_wrench, ns),
+            WrenchStamped::TYPE,
+            &q_out,
+        )?;
         let markers = if config.markers {
-            Some(recorder.channel(&resolve_topic(&t.markers, ns), MarkerArray::TYPE)?)
+            Some(recorder.channel(&resolve_topic(&t.markers, ns), MarkerArray::TYPE, &q_out)?)
         } else {
             None
         };
@@ -680,6 +820,7 @@ impl McapSink<OutFile> {
             object_wrench,
             markers,
             markers_topic: resolve_topic(&t.markers, ns),
+            outputs_qos: q_out,
             robot_description,
             error: None,
         })
@@ -832,6 +973,7 @@ impl<'a, 't> Replay<'a, 't> {
                 message: e.to_string(),
             })?;
         let base = Instant::now();
+        let hand_joints = pipeline.joint_names().to_vec();
         let mut pipeline = pipeline;
         if options.prefetch > 0 {
             pipeline
@@ -848,7 +990,15 @@ impl<'a, 't> Replay<'a, 't> {
             tap,
             pacing,
             progress,
-            summary: ReplaySummary::default(),
+            summary: ReplaySummary {
+                input_topics: map
+                    .entries
+                    .iter()
+                    .map(|(t, ty, _)| (t.clone(), ty.to_string()))
+                    .collect(),
+                hand_joints,
+                ..ReplaySummary::default()
+            },
             fqn,
             param_node,
             runtime,
@@ -918,6 +1068,14 @@ impl<'a, 't> Replay<'a, 't> {
         let map = self.map;
         let Some((kind, topic)) = map.kind(&m) else {
             self.summary.other_messages += 1;
+            match self.summary.other_topics.get_mut(m.topic) {
+                Some((_, n)) => *n += 1,
+                None => {
+                    self.summary
+                        .other_topics
+                        .insert(m.topic.to_string(), (m.schema.to_string(), 1));
+                }
+            }
             return;
         };
         if self.core.is_none() {
@@ -1078,7 +1236,11 @@ impl<'a, 't> Replay<'a, 't> {
                 if let Some(s) = self.sink.as_mut() {
                     let ch = match s.inputs[kind as usize] {
                         Some(ch) => Some(ch),
-                        None => match s.recorder.channel(topic, TfMessage::TYPE) {
+                        None => match s.recorder.channel(
+                            topic,
+                            TfMessage::TYPE,
+                            &[offered_qos::tf(kind == Kind::TfStatic)],
+                        ) {
                             Ok(ch) => {
                                 s.inputs[kind as usize] = Some(ch);
                                 Some(ch)

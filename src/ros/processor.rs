@@ -131,6 +131,10 @@ pub struct Stats {
     pub rejected_by_reason: BTreeMap<&'static str, u64>,
     pub undecodable: u64,
     pub unknown_joint_names: u64,
+    /// Joint states none of whose names is a joint of the hand (they change nothing).
+    pub joint_states_unmatched: u64,
+    /// The names of the first such joint state.
+    pub first_unmatched_names: Vec<String>,
     pub gz_ignored_contacts: u64,
     /// Transforms of `/tf` and `/tf_static` refused (non-finite, malformed).
     pub tf_refused: u64,
@@ -539,6 +543,12 @@ impl NodeCore {
         match self.pipeline.set_joint_positions(&msg.name, &msg.position) {
             Ok(effect) => {
                 self.stats.unknown_joint_names += effect.unknown as u64;
+                if effect.matched == 0 {
+                    self.stats.joint_states_unmatched += 1;
+                    if self.stats.first_unmatched_names.is_empty() {
+                        self.stats.first_unmatched_names.clone_from(&msg.name);
+                    }
+                }
                 self.request_update(msg.header.stamp, clock, sink);
             }
             Err(r) => self.rejected(Input::JointState, msg.header.stamp, &r, clock, sink),
