@@ -6,6 +6,7 @@ each reader parses every schema and decodes every message, and that the three ag
 value for value."""
 
 import base64
+import dataclasses
 import json
 import math
 import pathlib
@@ -62,8 +63,10 @@ def plain(msg):
         return [plain(v) for v in msg.tolist()]
     if isinstance(msg, (list, tuple)):
         return [plain(v) for v in msg]
-    if hasattr(msg, "__dataclass_fields__"):
-        return {k: plain(getattr(msg, k)) for k in msg.__dataclass_fields__ if k != "__msgtype__"}
+    if dataclasses.is_dataclass(msg):
+        # rosbags' message classes; constants are class variables, not fields.
+        return {f.name: plain(getattr(msg, f.name)) for f in dataclasses.fields(msg)
+                if f.name != "__msgtype__"}
     slots = getattr(msg, "__slots__", None)
     if slots:
         return {k.lstrip("_"): plain(getattr(msg, k)) for k in slots}
@@ -74,6 +77,10 @@ def assert_equal(ref, other, path):
     """`other` (Foxglove's JSON or another reader's plain values) equals `ref`."""
     if isinstance(ref, dict):
         assert isinstance(other, dict), f"{path}: {other!r}"
+        # Constants (UPPER_CASE by ROS's naming rules; field names are lower case) are
+        # attributes of some readers' messages and not of others': compare fields.
+        ref = {k: v for k, v in ref.items() if not k.isupper()}
+        other = {k: v for k, v in other.items() if not k.isupper()}
         assert set(ref) == set(other), f"{path}: fields {sorted(set(ref) ^ set(other))}"
         for k in ref:
             assert_equal(ref[k], other[k], f"{path}.{k}")

@@ -174,6 +174,25 @@ def test_recording_decodes_with_mcap_ros2(session):
         assert any(c == want for c in candidates), f"GraspState {key} differs from the recorded one"
 
 
+def test_every_reader_decodes_the_recording(session, tmp_path):
+    """Foxglove's parser and CDR reader, mcap-ros2-support and rosbags read every schema
+    and message of a node's recording alike; each channel has rosbag2's metadata."""
+    from readers import assert_readers_agree
+    from rosbags.rosbag2.metadata import parse_qos
+
+    path, _, _ = session
+    names, n = assert_readers_agree(path, tmp_path)
+    assert {"sensor_msgs/msg/JointState", "graspkit_msgs/msg/HandContactArray",
+            "graspkit_msgs/msg/GraspState", "geometry_msgs/msg/WrenchStamped",
+            "diagnostic_msgs/msg/DiagnosticArray"} <= set(names), names
+    with open(path, "rb") as f:
+        channels = make_reader(f).get_summary().channels.values()
+    for c in channels:
+        assert c.metadata["topic_type_hash"].startswith("RIHS01_"), c.topic
+        (qos,) = parse_qos(c.metadata["offered_qos_profiles"])
+        assert qos.depth >= 1, c.topic
+
+
 def test_recording_reads_with_rosbags(session, tmp_path):
     """rosbags reads the recording as a rosbag2 bag (a metadata.yaml beside it)."""
     from rosbags.highlevel import AnyReader
@@ -309,7 +328,8 @@ def test_sigkill_mid_recording_replays_complete_chunks(tmp_path, tripod_referenc
 # --- rosbag2 layout -------------------------------------------------------------
 
 def msg_definition(full_type):
-    """The ros2msg schema text (definition + dependencies) from the venv's share/."""
+    """The ros2msg schema text (definition + dependencies, `MSG: pkg/Type`) from the
+    venv's share/."""
     import re
 
     share = pathlib.Path(os.environ.get("VIRTUAL_ENV", ROOT / ".venv")) / "share"
@@ -318,7 +338,7 @@ def msg_definition(full_type):
     prims = set("bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 string wstring".split())
 
     def text(t):
-        pkg, _, name = t.split("/")
+        pkg, name = t.split("/")[0], t.split("/")[-1]
         return (share / pkg / "msg" / f"{name}.msg").read_text()
 
     def deps(t):
@@ -333,7 +353,7 @@ def msg_definition(full_type):
             if ty in prims:
                 continue
             p, n = (ty.split("/")[0], ty.split("/")[-1]) if "/" in ty else (pkg, ty)
-            out.append(f"{p}/msg/{n}")
+            out.append(f"{p}/{n}")  # rosbag2 names a dependency as the field does
         return out
 
     body, seen, stack = text(full_type), [full_type], list(reversed(deps(full_type)))
