@@ -202,7 +202,10 @@ def test_recording_reads_with_rosbags(session, tmp_path):
     bag = tmp_path / "bag"
     bag.mkdir()
     (bag / "session.mcap").write_bytes(path.read_bytes())
-    write_rosbag2_metadata(bag, ["session.mcap"], decoded(path))
+    with open(path, "rb") as f:
+        channels = make_reader(f).get_summary().channels.values()
+    qos = {c.topic: c.metadata["offered_qos_profiles"] for c in channels}
+    write_rosbag2_metadata(bag, ["session.mcap"], decoded(path), qos)
     store = get_typestore(Stores.ROS2_KILTED) if hasattr(Stores, "ROS2_KILTED") else get_typestore(Stores.LATEST)
     with AnyReader([bag], default_typestore=store) as reader:
         conns = [c for c in reader.connections if c.topic == "/joint_states"]
@@ -367,7 +370,10 @@ def msg_definition(full_type):
     return body
 
 
-def write_rosbag2_metadata(bag, files, messages):
+def write_rosbag2_metadata(bag, files, messages, qos=None):
+    """A metadata.yaml for `files`; `qos`: topic → offered_qos_profiles (as in the MCAP
+    channel metadata, which rosbags matches against it), [] for others."""
+    qos = qos or {}
     counts = {}
     for t, schema, *_ in messages:
         counts.setdefault((t, schema), 0)
@@ -378,7 +384,7 @@ def write_rosbag2_metadata(bag, files, messages):
         name: {t}
         type: {schema}
         serialization_format: cdr
-        offered_qos_profiles: []
+        offered_qos_profiles: {json.dumps(qos[t]) if t in qos else "[]"}
         type_description_hash: ""
       message_count: {n}
 """
