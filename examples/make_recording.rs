@@ -17,9 +17,9 @@ use graspkit::formats::builtin;
 use graspkit::model::kinematics::{forward_kinematics, HandData};
 use graspkit::record::{OfferedQos, Recorder, RecorderOptions};
 use graspkit::ros::config::NodeConfig;
-use graspkit::ros::offered_qos;
 use graspkit::ros::msgs::ns_time;
 use graspkit::ros::msgs::*;
+use graspkit::ros::offered_qos;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -108,9 +108,15 @@ fn santello(a: &Args, r: &mut Recorder) {
         object_center: Point::default(),
     };
     let ct = r
-        .channel("/grasp/contacts", HandContactArray::TYPE, &[inputs_qos(false)])
+        .channel(
+            "/grasp/contacts",
+            HandContactArray::TYPE,
+            &[inputs_qos(false)],
+        )
         .unwrap();
-    let js = r.channel("/joint_states", JointState::TYPE, &[inputs_qos(true)]).unwrap();
+    let js = r
+        .channel("/joint_states", JointState::TYPE, &[inputs_qos(true)])
+        .unwrap();
     r.write(ct, T0, T0, &contacts).unwrap();
     let mut msg = JointState {
         name: names,
@@ -131,7 +137,11 @@ fn santello(a: &Args, r: &mut Recorder) {
 /// contacts), or contacts.
 fn inputs_qos(joint_states: bool) -> OfferedQos {
     let q = NodeConfig::builtin().qos;
-    offered_qos::of(if joint_states { q.joint_states } else { q.contacts })
+    offered_qos::of(if joint_states {
+        q.joint_states
+    } else {
+        q.contacts
+    })
 }
 
 fn gazebo(a: &Args, r: &mut Recorder) {
@@ -139,12 +149,18 @@ fn gazebo(a: &Args, r: &mut Recorder) {
     let hand = builtin::hand("underactuated1").unwrap().scaled(1e-3, "m");
     let names: Vec<String> = hand.joint_names().map(str::to_string).collect();
     let mut data = HandData::new(&hand);
-    let js = r.channel("/joint_states", JointState::TYPE, &[inputs_qos(true)]).unwrap();
-    let gz = r.channel("/grasp/gz_contacts", GzContacts::TYPE, &[inputs_qos(true)]).unwrap();
+    let js = r
+        .channel("/joint_states", JointState::TYPE, &[inputs_qos(true)])
+        .unwrap();
+    let gz = r
+        .channel("/grasp/gz_contacts", GzContacts::TYPE, &[inputs_qos(true)])
+        .unwrap();
     // Gazebo reports contact positions in the world frame; the hand sits at the
     // world origin (a static transform world → hand, as robot_state_publisher or a
     // static_transform_publisher would give).
-    let tf_static = r.channel("/tf_static", TfMessage::TYPE, &[offered_qos::tf(true)]).unwrap();
+    let tf_static = r
+        .channel("/tf_static", TfMessage::TYPE, &[offered_qos::tf(true)])
+        .unwrap();
     let identity = TfMessage {
         transforms: vec![TransformStamped {
             header: header(T0, "world"),

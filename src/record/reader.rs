@@ -975,9 +975,8 @@ const SQLITE_MAGIC: &[u8; 16] = b"SQLite format 3\0";
 fn decompress_file(data: &[u8], report: &mut ReadReport) -> Vec<u8> {
     use std::io::Read as _;
     let mut out = Vec::new();
-    let result = zstd::stream::read::Decoder::new(data).and_then(|d| {
-        d.take(MAX_FILE_UNCOMPRESSED).read_to_end(&mut out)
-    });
+    let result = zstd::stream::read::Decoder::new(data)
+        .and_then(|d| d.take(MAX_FILE_UNCOMPRESSED).read_to_end(&mut out));
     if let Err(e) = result {
         report.problem(format!(
             "zstd-compressed file: {e} after {} bytes decompressed",
@@ -1008,7 +1007,10 @@ fn deliver_decompressed(
         .and_then(|d| d.take(MAX_CHUNK_UNCOMPRESSED).read_to_end(buf))
         .is_ok();
     if ok {
-        f(RecordedMessage { data: buf.as_slice(), ..m });
+        f(RecordedMessage {
+            data: buf.as_slice(),
+            ..m
+        });
     } else {
         if problems.len() < 5 {
             problems.push(format!(
@@ -1059,7 +1061,9 @@ fn read_sqlite(
             Ok(Some(row)) => row,
             Ok(None) => break,
             Err(e) => {
-                report.problem(format!("sqlite3 bag: {e}; the rest of the file is not read"));
+                report.problem(format!(
+                    "sqlite3 bag: {e}; the rest of the file is not read"
+                ));
                 report.lost_uncounted = true;
                 report.damaged_records += 1;
                 return Ok(());
@@ -1073,16 +1077,19 @@ fn read_sqlite(
         let (topic_id, timestamp, data) = match read {
             (Ok(t), Ok(s), Ok(Ok(d))) => (t, s, d),
             (t, s, d) => {
-                let why = [t.err().map(|e| e.to_string()), s.err().map(|e| e.to_string())]
-                    .into_iter()
-                    .flatten()
-                    .next()
-                    .or_else(|| match d {
-                        Ok(Err(e)) => Some(e.to_string()),
-                        Err(e) => Some(e.to_string()),
-                        Ok(Ok(_)) => None,
-                    })
-                    .unwrap_or_default();
+                let why = [
+                    t.err().map(|e| e.to_string()),
+                    s.err().map(|e| e.to_string()),
+                ]
+                .into_iter()
+                .flatten()
+                .next()
+                .or_else(|| match d {
+                    Ok(Err(e)) => Some(e.to_string()),
+                    Err(e) => Some(e.to_string()),
+                    Ok(Ok(_)) => None,
+                })
+                .unwrap_or_default();
                 report.problem(format!("sqlite3 bag: a message row: {why}"));
                 report.damaged_records += 1;
                 continue;
@@ -1130,7 +1137,8 @@ fn read_file(
     }
     let mut message_buf = Vec::new();
     let mut problems = Vec::new();
-    let mut g = |m: RecordedMessage<'_>| deliver_decompressed(m, &mut message_buf, &mut problems, f);
+    let mut g =
+        |m: RecordedMessage<'_>| deliver_decompressed(m, &mut message_buf, &mut problems, f);
     if buf.starts_with(SQLITE_MAGIC) {
         if decode_chunks {
             // SQLite reads a file: a compressed one's content goes to a temporary copy.

@@ -125,7 +125,11 @@ fn quoted(s: &str) -> String {
 /// [`METADATA_VERSION`], storage `mcap`, no rosbag2 compression: the MCAP chunks are
 /// zstd-compressed, as rosbag2's `zstd_fast` storage preset does), with `topics`
 /// and the first and last log times `time_range` (ns since the epoch).
-pub fn metadata_yaml(file: &str, topics: &[TopicInfo<'_>], time_range: Option<(u64, u64)>) -> String {
+pub fn metadata_yaml(
+    file: &str,
+    topics: &[TopicInfo<'_>],
+    time_range: Option<(u64, u64)>,
+) -> String {
     let (start, end) = time_range.unwrap_or((0, 0));
     let duration = end - start;
     let count: u64 = topics.iter().map(|t| t.message_count).sum();

@@ -397,7 +397,9 @@ mod tests {
     fn wrench_stamped_schema_is_rosbag2s_text() {
         let sep = |name: &str| format!("\n{}\nMSG: {name}\n", "=".repeat(80));
         let expected = [
-            definition("geometry_msgs/msg/WrenchStamped").unwrap().to_string(),
+            definition("geometry_msgs/msg/WrenchStamped")
+                .unwrap()
+                .to_string(),
             sep("geometry_msgs/Wrench"),
             definition("geometry_msgs/msg/Wrench").unwrap().into(),
             sep("geometry_msgs/Vector3"),
@@ -408,7 +410,10 @@ mod tests {
             definition("builtin_interfaces/msg/Time").unwrap().into(),
         ]
         .concat();
-        assert_eq!(schema_text("geometry_msgs/msg/WrenchStamped").unwrap(), expected);
+        assert_eq!(
+            schema_text("geometry_msgs/msg/WrenchStamped").unwrap(),
+            expected
+        );
     }
 
     #[test]

@@ -143,7 +143,11 @@ fn some_names<S: AsRef<str>>(names: &[S], n: usize) -> String {
 impl ReplaySummary {
     /// Joint states fed to the pipeline.
     fn joint_states(&self) -> u64 {
-        self.stats.received.get("joint_states").copied().unwrap_or(0)
+        self.stats
+            .received
+            .get("joint_states")
+            .copied()
+            .unwrap_or(0)
     }
 
     /// Whether the replay used nothing of the recording: no message is an input of
@@ -192,7 +196,10 @@ impl ReplaySummary {
             let (kind, what) = if unmatched == js {
                 ("no_joint_matched", format!("none of the {js} joint states"))
             } else {
-                ("joint_states_unmatched", format!("{unmatched} of the {js} joint states"))
+                (
+                    "joint_states_unmatched",
+                    format!("{unmatched} of the {js} joint states"),
+                )
             };
             out.push(ReplayWarning {
                 kind,
@@ -619,10 +626,11 @@ impl<W: Write + Seek> OutputSink for McapSink<W> {
     fn markers(&mut self, clock: &Clock, msg: &MarkerArray) -> Result<(), String> {
         let ch = match self.markers {
             Some(ch) => ch,
-            None => match self
-                .recorder
-                .channel(&self.markers_topic, MarkerArray::TYPE, &self.outputs_qos)
-            {
+            None => match self.recorder.channel(
+                &self.markers_topic,
+                MarkerArray::TYPE,
+                &self.outputs_qos,
+            ) {
                 Ok(ch) => *self.markers.insert(ch),
                 Err(e) => {
                     let s = e.to_string();

@@ -299,9 +299,18 @@ impl NodeRecorder {
         let inputs = [
             Some(ch(&t.joint_states, JointState::TYPE, offered_qos::of(q_js)).map_err(e)?),
             Some(ch(&t.contacts, HandContactArray::TYPE, offered_qos::of(q_in)).map_err(e)?),
-            Some(ch(&t.external_wrench, WrenchStamped::TYPE, offered_qos::of(q_in)).map_err(e)?),
+            Some(
+                ch(
+                    &t.external_wrench,
+                    WrenchStamped::TYPE,
+                    offered_qos::of(q_in),
+                )
+                .map_err(e)?,
+            ),
             match &config.gazebo {
-                Some(gz) => Some(ch(&gz.topic, GzContacts::TYPE, offered_qos::of(q_js)).map_err(e)?),
+                Some(gz) => {
+                    Some(ch(&gz.topic, GzContacts::TYPE, offered_qos::of(q_js)).map_err(e)?)
+                }
                 None => None,
             },
         ];

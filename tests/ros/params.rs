@@ -52,12 +52,26 @@ fn recording(with_events: bool) -> Vec<u8> {
         },
     )
     .unwrap();
-    let js = r.channel("/joint_states", JointState::TYPE, &[OfferedQos::reliable(10)]).unwrap();
+    let js = r
+        .channel(
+            "/joint_states",
+            JointState::TYPE,
+            &[OfferedQos::reliable(10)],
+        )
+        .unwrap();
     let ct = r
-        .channel("/grasp/contacts", HandContactArray::TYPE, &[OfferedQos::reliable(10)])
+        .channel(
+            "/grasp/contacts",
+            HandContactArray::TYPE,
+            &[OfferedQos::reliable(10)],
+        )
         .unwrap();
     let pe = r
-        .channel("/parameter_events", PARAMETER_EVENT_TYPE, &[OfferedQos::reliable(1000)])
+        .channel(
+            "/parameter_events",
+            PARAMETER_EVENT_TYPE,
+            &[OfferedQos::reliable(1000)],
+        )
         .unwrap();
     r.write(ct, T0, T0, &common::tripod_contacts()).unwrap();
     let q = graspkit::formats::builtin::synergies("santello")

@@ -31,9 +31,19 @@ fn tripod_q() -> Vec<f64> {
 /// tripod posture.
 fn recording(n: usize, hz: f64, options: RecorderOptions) -> Vec<u8> {
     let mut r = Recorder::new(Cursor::new(Vec::new()), options).unwrap();
-    let js = r.channel("/joint_states", JointState::TYPE, &[OfferedQos::reliable(10)]).unwrap();
+    let js = r
+        .channel(
+            "/joint_states",
+            JointState::TYPE,
+            &[OfferedQos::reliable(10)],
+        )
+        .unwrap();
     let ct = r
-        .channel("/grasp/contacts", HandContactArray::TYPE, &[OfferedQos::reliable(10)])
+        .channel(
+            "/grasp/contacts",
+            HandContactArray::TYPE,
+            &[OfferedQos::reliable(10)],
+        )
         .unwrap();
     let t0 = 1_000_000_000_000u64;
     r.write(ct, t0, t0, &common::tripod_contacts()).unwrap();
@@ -297,9 +307,19 @@ fn replay_is_deterministic_and_analyses_every_joint_state() {
 /// joint values ahead has to follow or give up on.
 fn mixed_recording() -> Vec<u8> {
     let mut r = Recorder::new(Cursor::new(Vec::new()), small_chunks()).unwrap();
-    let js = r.channel("/joint_states", JointState::TYPE, &[OfferedQos::reliable(10)]).unwrap();
+    let js = r
+        .channel(
+            "/joint_states",
+            JointState::TYPE,
+            &[OfferedQos::reliable(10)],
+        )
+        .unwrap();
     let ct = r
-        .channel("/grasp/contacts", HandContactArray::TYPE, &[OfferedQos::reliable(10)])
+        .channel(
+            "/grasp/contacts",
+            HandContactArray::TYPE,
+            &[OfferedQos::reliable(10)],
+        )
         .unwrap();
     let t0 = 1_000_000_000_000u64;
     let mut t = t0;
@@ -559,7 +579,13 @@ fn killed_file(n: u64) -> Vec<u8> {
         ..RecorderOptions::default()
     };
     let mut r = Recorder::new(file.clone(), options).unwrap();
-    let js = r.channel("/joint_states", JointState::TYPE, &[OfferedQos::reliable(10)]).unwrap();
+    let js = r
+        .channel(
+            "/joint_states",
+            JointState::TYPE,
+            &[OfferedQos::reliable(10)],
+        )
+        .unwrap();
     let mut rng = rand::rngs::StdRng::seed_from_u64(3);
     for k in 0..100 + n {
         let (t, msg) = joint_state(k, &mut rng);
@@ -583,7 +609,13 @@ fn killed_recorder_recovers_the_open_chunks_blocks() {
         ..RecorderOptions::default()
     };
     let mut r = Recorder::new(std::io::BufWriter::new(file.clone()), options).unwrap();
-    let js = r.channel("/joint_states", JointState::TYPE, &[OfferedQos::reliable(10)]).unwrap();
+    let js = r
+        .channel(
+            "/joint_states",
+            JointState::TYPE,
+            &[OfferedQos::reliable(10)],
+        )
+        .unwrap();
     let mut rng = rand::rngs::StdRng::seed_from_u64(7);
     let mut times = Vec::new();
     let mut sizes = Vec::new();
@@ -643,9 +675,19 @@ fn chunked_recording(n: u64, chunk_size: u64) -> (Vec<u8>, Vec<u64>) {
     };
     let mut r = Recorder::new(Cursor::new(Vec::new()), options).unwrap();
     let ct = r
-        .channel("/grasp/contacts", HandContactArray::TYPE, &[OfferedQos::reliable(10)])
+        .channel(
+            "/grasp/contacts",
+            HandContactArray::TYPE,
+            &[OfferedQos::reliable(10)],
+        )
         .unwrap();
-    let js = r.channel("/joint_states", JointState::TYPE, &[OfferedQos::reliable(10)]).unwrap();
+    let js = r
+        .channel(
+            "/joint_states",
+            JointState::TYPE,
+            &[OfferedQos::reliable(10)],
+        )
+        .unwrap();
     let t0 = 1_000_000_000_000u64 - 1;
     r.write(ct, t0, t0, &common::tripod_contacts()).unwrap();
     let mut times = vec![t0];
