@@ -17,6 +17,7 @@ pub mod log;
 pub mod markers;
 pub mod msgs;
 mod node;
+pub mod offered_qos;
 mod param_server;
 pub mod params;
 pub mod processor;
