@@ -9,8 +9,9 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Bound of the whole pytest run (the suite takes about 40 s here).
-const PYTEST_TIMEOUT: Duration = Duration::from_secs(300);
+/// Bound of the whole pytest run (the suite takes about 2 min on this 2-core machine
+/// when idle, nearly 4 min when other builds share it).
+const PYTEST_TIMEOUT: Duration = Duration::from_secs(900);
 
 fn setup_venv() {
     let status = Command::new("bash")
