@@ -211,7 +211,14 @@ pub fn link_capsules(hand: &HandModel, kin: &HandData) -> Vec<(usize, usize, Cap
 /// A link of a hand: `(finger, link)`.
 pub type LinkId = (usize, usize);
 
-/// Pairs of links of different fingers whose capsules overlap by more than `tol`:
+/// The overlap of two link capsules, as a fraction of the thinner one's radius, up
+/// to which two fingers side by side press on each other (a finger's capsule
+/// stands for its soft outline) rather than cross: beyond it the axis of one link
+/// is inside the other's capsule.
+pub const CROSSING_FRACTION: f64 = 1.0;
+
+/// Pairs of links of different fingers that cross: their capsules overlap by more
+/// than `tol` and more than [`CROSSING_FRACTION`] of the thinner one's radius.
 /// `((finger, link), (finger, link), depth)`.
 pub fn finger_crossings(hand: &HandModel, kin: &HandData, tol: f64) -> Vec<(LinkId, LinkId, f64)> {
     let caps = link_capsules(hand, kin);
@@ -224,7 +231,8 @@ pub fn finger_crossings(hand: &HandModel, kin: &HandData, tol: f64) -> Vec<(Link
             let d = segment_distance(&a.segment.a, &a.segment.b, &b.segment.a, &b.segment.b)
                 - a.radius
                 - b.radius;
-            if d < -tol {
+            let allowed = tol.max(CROSSING_FRACTION * a.radius.min(b.radius));
+            if d < -allowed {
                 out.push(((*fa, *la), (*fb, *lb), -d));
             }
         }

@@ -108,7 +108,7 @@ def test_analyze_on_demand_matches_the_stream_and_leaves_it_alone(harness, tripo
 def test_plan_grasps_ranked_deterministic_and_streaming_goes_on(harness, tripod_reference):
     h = harness
     client = h.node.create_client(PlanGrasps, f"{NODE}/plan_grasps")
-    req = PlanGrasps.Request(object="sphere:0.035", samples=12, metric="isotropy", seed=3, max_grasps=5)
+    req = PlanGrasps.Request(object="box:0.05,0.05,0.05", samples=12, metric="isotropy", seed=3, max_grasps=5)
     assert client.wait_for_service(timeout_sec=10.0)
     future = client.call_async(req)
     # The stream is answered while the plan runs.
@@ -125,9 +125,10 @@ def test_plan_grasps_ranked_deterministic_and_streaming_goes_on(harness, tripod_
         assert list(g.joint_names) == JOINT_NAMES and len(g.joint_positions) == 20
         assert len(g.contacts) >= 2 and len(g.object_points) == len(g.contacts)
         assert g.score == g.isotropy_index
-        # Contact points on the sphere's surface (m).
+        # Contact points on the cube's surface (m), within the planner's contact
+        # tolerance (0.05 mm).
         for p in g.object_points:
-            assert np.linalg.norm([p.x, p.y, p.z]) == pytest.approx(0.035, abs=1e-6)
+            assert max(abs(p.x), abs(p.y), abs(p.z)) == pytest.approx(0.025, abs=1e-7)
         q = g.hand_pose.orientation
         assert np.linalg.norm([q.x, q.y, q.z, q.w]) == pytest.approx(1.0, abs=1e-12)
     again = call(h, client, req, "~/plan_grasps again", timeout=120.0)
