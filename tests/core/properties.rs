@@ -240,7 +240,8 @@ fn analysis_identities_hold_on_random_grasps() {
     );
 }
 
-fn dh(alpha: f64, a: f64, theta: f64, d: f64) -> Matrix4<f64> {
+/// The DH transform of one row, written out independently of the library's.
+pub(crate) fn dh(alpha: f64, a: f64, theta: f64, d: f64) -> Matrix4<f64> {
     let (ct, st, ca, sa) = (theta.cos(), theta.sin(), alpha.cos(), alpha.sin());
     Matrix4::new(
         ct,

@@ -445,27 +445,7 @@ fn dh_prismatic_rows_vary_d() {
     let q = [7.0, 0.6, 7.0, 0.6];
     let mut kin = HandData::new(&hand);
     forward_kinematics(&hand, &mut kin, &q).unwrap();
-    let dh = |alpha: f64, a: f64, theta: f64, d: f64| {
-        let (ct, st, ca, sa) = (theta.cos(), theta.sin(), alpha.cos(), alpha.sin());
-        nalgebra::Matrix4::new(
-            ct,
-            -st * ca,
-            st * sa,
-            a * ct,
-            st,
-            ct * ca,
-            -ct * sa,
-            a * st,
-            0.0,
-            sa,
-            ca,
-            d,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-        )
-    };
+    let dh = super::properties::dh;
     for (f, z) in [(0, 1.0), (1, -1.0)] {
         let base = nalgebra::Matrix4::new(
             1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, z, 0.0, 0.0, 0.0, 0.0, 1.0,
