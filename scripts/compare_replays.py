@@ -6,8 +6,11 @@ compared field by field, floats bit for bit. Fields that hold measured wall time
 (`compute_time_us`, `force_solve_time_us`) and the diagnostics topics (their values are
 timings and rates) are left out; everything else must be equal.
 
-Usage: compare_replays.py A.mcap B.mcap   (run with the project venv's python:
-       .venv/bin/python, made by scripts/setup-ros.sh)
+Usage: compare_replays.py [--rtol R --atol A] A.mcap B.mcap   (run with the project
+       venv's python: .venv/bin/python, made by scripts/setup-ros.sh)
+With --rtol (and --atol, default 0), two floats are equal when |a − b| ≤ R·max(|a|, |b|)
++ A instead of bit for bit, and the largest difference is reported: for changes
+that reorder floating-point operations.
 Exit status 0 when equal, 1 with the first differences printed otherwise.
 """
 
@@ -19,13 +22,19 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 TIMING_FIELDS = {"compute_time_us", "force_solve_time_us"}
+# (rtol, atol) when floats are compared numerically; None: bit for bit.
+TOLERANCE = None
+# The largest |a − b| and |a − b| / max(|a|, |b|) seen among floats compared numerically.
+LARGEST = {"abs": 0.0, "rel": 0.0}
 SKIP_TOPICS = {"/diagnostics"}
 
 
 def plain(value):
     """A decoded message as nested lists and dicts, floats as their bit patterns."""
     if isinstance(value, float):
-        return ("f64", struct.pack("<d", value).hex()) if not math.isnan(value) else ("nan",)
+        if math.isnan(value):
+            return ("nan",)
+        return ("f64", struct.pack("<d", value).hex(), value)
     if isinstance(value, (list, tuple)):
         return [plain(v) for v in value]
     if isinstance(value, (bytes, bytearray)):
@@ -50,7 +59,24 @@ def read(path):
     return topics
 
 
+def floats_equal(a, b):
+    if a[1] == b[1]:
+        return True
+    if TOLERANCE is None:
+        return False
+    rtol, atol = TOLERANCE
+    x, y = a[2], b[2]
+    d = abs(x - y)
+    scale = max(abs(x), abs(y))
+    LARGEST["abs"] = max(LARGEST["abs"], d)
+    if scale > 0:
+        LARGEST["rel"] = max(LARGEST["rel"], d / scale)
+    return d <= rtol * scale + atol
+
+
 def first_difference(a, b, path=""):
+    if isinstance(a, tuple) and isinstance(b, tuple) and a[0] == b[0] == "f64":
+        return None if floats_equal(a, b) else f"{path}: {a[2]!r} != {b[2]!r}"
     if type(a) is not type(b):
         return f"{path}: {a!r} != {b!r}"
     if isinstance(a, dict):
@@ -73,10 +99,28 @@ def first_difference(a, b, path=""):
 
 
 def main():
-    if len(sys.argv) != 3:
+    global TOLERANCE
+    args = sys.argv[1:]
+    rtol = atol = None
+    try:
+        while args and args[0].startswith("--"):
+            flag, value = args[0], float(args[1])
+            if flag == "--rtol":
+                rtol = value
+            elif flag == "--atol":
+                atol = value
+            else:
+                raise ValueError(flag)
+            args = args[2:]
+    except (IndexError, ValueError):
         print(__doc__, file=sys.stderr)
         return 2
-    a, b = read(sys.argv[1]), read(sys.argv[2])
+    if len(args) != 2 or (atol is not None and rtol is None):
+        print(__doc__, file=sys.stderr)
+        return 2
+    if rtol is not None:
+        TOLERANCE = (rtol, atol or 0.0)
+    a, b = read(args[0]), read(args[1])
     problems = []
     if set(a) != set(b):
         problems.append(f"topics differ: {sorted(set(a) ^ set(b))}")
@@ -101,7 +145,13 @@ def main():
     for p in problems[:10]:
         print(p)
     counts = ", ".join(f"{t} {len(m)}" for t, m in sorted(a.items()))
-    print(f"{'EQUAL' if not problems else 'DIFFERENT'}: {compared} messages compared ({counts})")
+    verdict = "EQUAL" if not problems else "DIFFERENT"
+    if TOLERANCE is not None:
+        verdict += (
+            f" (rtol {TOLERANCE[0]:g}, atol {TOLERANCE[1]:g}; largest difference"
+            f" {LARGEST['abs']:.3g}, relative {LARGEST['rel']:.3g})"
+        )
+    print(f"{verdict}: {compared} messages compared ({counts})")
     return 0 if not problems else 1
 
 

@@ -54,24 +54,34 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn scenario(contacts: usize, kind: &str) -> Scenario {
+/// The tripod's hand and posture with `contacts` fingertip contacts of `kind`, on
+/// the 4 Santello synergies or, `full`, fully actuated (S = I).
+fn scenario(contacts: usize, kind: &str, full: bool) -> Scenario {
     let mut v = common::tripod_json();
     v["contacts"] = (0..contacts)
         .map(|f| serde_json::json!({"finger": f, "link": 3, "alpha": 1.0, "type": kind}))
         .collect();
-    v.as_object_mut().unwrap().remove("force");
+    let o = v.as_object_mut().unwrap();
+    o.remove("force");
+    if full {
+        o.remove("synergies");
+        o.remove("delta_zr");
+    }
     serde_json::from_value(v).unwrap()
 }
 
 #[test]
 fn update_does_not_allocate() {
-    for (nc, kind) in [
-        (3, "hard_finger"),
-        (5, "hard_finger"),
-        (3, "soft_finger"),
-        (5, "complete"),
+    for (nc, kind, full) in [
+        (3, "hard_finger", false),
+        (5, "hard_finger", false),
+        (3, "soft_finger", false),
+        (5, "complete", false),
+        (5, "hard_finger", true),
+        (3, "soft_finger", true),
     ] {
-        let (model, q) = scenario(nc, kind).build().unwrap();
+        let (model, q) = scenario(nc, kind, full).build().unwrap();
+        assert_eq!(model.synergies.is_identity(), full);
         let mut ws = GraspWorkspace::new(&model);
         let mut qv: Vec<f64> = q.iter().copied().collect();
         assert_eq!(update(&model, &mut ws, &qv).unwrap(), GraspStatus::Ok);
@@ -84,7 +94,11 @@ fn update_does_not_allocate() {
         }
         COUNTING.with(|c| c.set(false));
         let n = allocs() - before;
-        assert_eq!(n, 0, "{nc} {kind} contacts: {n} allocations in 200 updates");
+        assert_eq!(
+            n, 0,
+            "{nc} {kind} contacts (S = I: {full}): {n} allocations in 200 updates"
+        );
+        assert_eq!(ws.subspaces.bases_from_decomposition(), full);
     }
 }
 

@@ -12,6 +12,19 @@
 //! V = Vq X S Y   P = Pq X S Y   Q = X S Y   T = Uq X S Y
 //! ```
 //!
+//! For a fully actuated hand (S = I) the joint and synergy springs act in series,
+//! Ks = (Kq⁻¹ + Kz⁻¹)⁻¹, and the same maps follow from one factorisation of
+//! Uq + Ks, solved for the nl columns of Pqᵀ rather than twice for nq columns:
+//!
+//! ```text
+//! W = (Uq + Ks)⁻¹ Pqᵀ      Q = (Uq + Ks)⁻¹ Ks = I − W J     P = Pq Q = Wᵀ Ks
+//! T = Uq Q = Jᵀ P          Y = X⁻¹ Q = Q + Kq⁻¹ T           V = Vq Q
+//! ```
+//!
+//! (Q = X Y = (Uq + Kq)⁻¹ Kq (Uq X + Kz)⁻¹ Kz = ((I + Kz Kq⁻¹) Uq + Kz)⁻¹ Kz, and
+//! (I + Kz Kq⁻¹)⁻¹ Kz = Ks; Uq = Jᵀ Pq.) The sparse J and the usually diagonal
+//! stiffness are right factors there, whose zeros the product kernel skips.
+//!
 //! Every size follows `nl`, the row count of H, so soft-finger and complete
 //! contacts are handled (SynGrasp assumes 3 rows per contact and fails there).
 //! Geometric stiffness terms (Kju, Kjq, Ksz) are zero, as in SynGrasp's default.
@@ -55,8 +68,8 @@ pub struct QuasiStaticData {
     pub pq: DMatrix<f64>,
     /// Uq = Jᵀ Pq (nq × nq).
     pub uq: DMatrix<f64>,
-    /// Z = Sᵀ Uq X S (nz × nz).
-    pub z: DMatrix<f64>,
+    /// Z = Sᵀ Uq X S (nz × nz; not formed for S = I).
+    z: DMatrix<f64>,
     /// (G Kc Gᵀ)⁻¹.
     pub gkg_inv: Matrix6<f64>,
     /// Kc Gᵀ (nl × 6).
@@ -70,6 +83,10 @@ pub struct QuasiStaticData {
     uq_xs: DMatrix<f64>,
     chol_q: DMatrix<f64>,
     chol_z: DMatrix<f64>,
+    /// S = I: W = (Uq + Ks)⁻¹ Pqᵀ (nq × nl), Wᵀ, Pᵀ and Tᵀ Kq⁻¹.
+    w: DMatrix<f64>,
+    wt: DMatrix<f64>,
+    yt: DMatrix<f64>,
     /// Status of the last update.
     pub status: QuasiStaticStatus,
 }
@@ -99,6 +116,9 @@ impl QuasiStaticData {
             uq_xs: DMatrix::zeros(nq, nz),
             chol_q: DMatrix::zeros(nq, nq),
             chol_z: DMatrix::zeros(nz, nz),
+            w: DMatrix::zeros(nq, nl),
+            wt: DMatrix::zeros(nl, nq),
+            yt: DMatrix::zeros(nq, nz),
             status: QuasiStaticStatus::Ok,
         }
     }
@@ -192,6 +212,14 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     // kernel exploits (each contact row involves only its own finger's joints).
     qs.pq.transpose_to(&mut qs.pqt);
     crate::math::linalg::mul_to(&qs.pqt, &grasp.j, &mut qs.uq);
+    match model.series_stiffness() {
+        Some(ks) => full_actuation_maps(model, grasp, ks, qs),
+        None => synergy_maps(model, qs),
+    }
+}
+
+/// X S, Z, Y and the maps for synergies (the formulas of the module doc).
+fn synergy_maps(model: &GraspModel, qs: &mut QuasiStaticData) -> QuasiStaticStatus {
     // X S = (Uq + Kq)⁻¹ Kq S: solving for the nz columns of X S rather than the
     // nq columns of X (which `joint_map` computes on request).
     crate::math::linalg::copy_to(&qs.uq, &mut qs.chol_q);
@@ -202,11 +230,7 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     }
     // Z = Sᵀ Uq X S ; Y = (Z + Kz)⁻¹ Kz
     crate::math::linalg::mul_to(&qs.uq, &qs.xs, &mut qs.uq_xs);
-    if model.synergies.is_identity() {
-        crate::math::linalg::copy_to(&qs.uq_xs, &mut qs.z);
-    } else {
-        crate::math::linalg::mul_to(model.synergies.st(), &qs.uq_xs, &mut qs.z);
-    }
+    crate::math::linalg::mul_to(model.synergies.st(), &qs.uq_xs, &mut qs.z);
     crate::math::linalg::copy_to(&qs.z, &mut qs.chol_z);
     crate::math::linalg::add_to(&model.kz, &mut qs.chol_z);
     crate::math::linalg::copy_to(&model.kz, &mut qs.y);
@@ -218,6 +242,42 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     crate::math::linalg::mul_to(&qs.vq, &qs.q, &mut qs.v);
     crate::math::linalg::mul_to(&qs.pq, &qs.q, &mut qs.p);
     crate::math::linalg::mul_to(&qs.uq, &qs.q, &mut qs.t);
+    QuasiStaticStatus::Ok
+}
+
+/// The maps for S = I from one factorisation of Uq + Ks (the module doc).
+fn full_actuation_maps(
+    model: &GraspModel,
+    grasp: &GraspData,
+    ks: &DMatrix<f64>,
+    qs: &mut QuasiStaticData,
+) -> QuasiStaticStatus {
+    // W = (Uq + Ks)⁻¹ Pqᵀ
+    crate::math::linalg::copy_to(&qs.uq, &mut qs.chol_q);
+    crate::math::linalg::add_to(ks, &mut qs.chol_q);
+    crate::math::linalg::copy_to(&qs.pqt, &mut qs.w);
+    if !spd_solve_in_place(&mut qs.chol_q, &mut qs.w) {
+        return QuasiStaticStatus::SingularHand;
+    }
+    // Q = I − W J (Uq = Pqᵀ J)
+    crate::math::linalg::mul_to(&qs.w, &grasp.j, &mut qs.q);
+    qs.q.neg_mut();
+    for i in 0..qs.q.nrows() {
+        qs.q[(i, i)] += 1.0;
+    }
+    // P = Wᵀ Ks (Pᵀ = Qᵀ Pqᵀ = Ks (Uq + Ks)⁻¹ Pqᵀ)
+    qs.w.transpose_to(&mut qs.wt);
+    crate::math::linalg::mul_to(&qs.wt, ks, &mut qs.p);
+    // T = Jᵀ P, as (Pᵀ J)ᵀ; the Pᵀ goes in `w`, which is done with.
+    qs.p.transpose_to(&mut qs.w);
+    crate::math::linalg::mul_to(&qs.w, &grasp.j, &mut qs.uq_xs);
+    qs.uq_xs.transpose_to(&mut qs.t);
+    // Y = Q + Kq⁻¹ T = Q + (Tᵀ Kq⁻¹)ᵀ
+    crate::math::linalg::mul_to(&qs.uq_xs, model.kq_inv(), &mut qs.yt);
+    qs.yt.transpose_to(&mut qs.y);
+    crate::math::linalg::add_to(&qs.q, &mut qs.y);
+    // V = Vq Q
+    crate::math::linalg::mul_to(&qs.vq, &qs.q, &mut qs.v);
     QuasiStaticStatus::Ok
 }
 
@@ -240,7 +300,7 @@ pub struct QuasiStaticSolution {
     pub delta_tau: DVector<f64>,
     /// Joint motion Δq (nq).
     pub delta_q: DVector<f64>,
-    /// Synergy force variation Δσ = Z Y Δz_r (nz).
+    /// Synergy force variation Δσ = Z Y Δz_r = Sᵀ T Δz_r (nz).
     pub delta_sigma: DVector<f64>,
     /// Actual synergy variation Δz (nz).
     pub delta_z: DVector<f64>,
@@ -254,14 +314,14 @@ pub fn quasistatic_solution(
     qs: &QuasiStaticData,
     delta_zr: &DVector<f64>,
 ) -> QuasiStaticSolution {
-    let dz = &qs.y * delta_zr;
+    let delta_tau = &qs.t * delta_zr;
     QuasiStaticSolution {
         delta_u: &qs.v * delta_zr,
         delta_lambda: &qs.p * delta_zr,
-        delta_tau: &qs.t * delta_zr,
         delta_q: &qs.q * delta_zr,
-        delta_sigma: &qs.z * &dz,
-        delta_z: dz,
+        delta_sigma: model.synergies.st() * &delta_tau,
+        delta_tau,
+        delta_z: &qs.y * delta_zr,
         delta_qr: model.synergies.s() * delta_zr,
     }
 }

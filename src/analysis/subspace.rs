@@ -1,7 +1,7 @@
 //! Subspaces of the quasi-static model: controllable internal forces R(P),
 //! rigid-body motions N(P), and SynGrasp's `SGgraspAnalysis` (E, N(J), N(Jᵀ)).
 
-use nalgebra::{Bidiagonal, DMatrix, DMatrixView, SMatrix, SVD};
+use nalgebra::{DMatrix, DMatrixView, SMatrix, SVD};
 
 /// Relative rank tolerance, times machine epsilon.
 ///
@@ -93,23 +93,71 @@ pub fn range_null(m: &DMatrix<f64>, tol: f64) -> RangeNull {
 /// 1998). This is the one definition of rank in this module: it does not depend on
 /// nalgebra's implicit-shift QR iteration, whose singular values are sometimes
 /// wrong (dimforge/nalgebra#1172), and costs about a tenth of a full SVD.
-/// Allocates (see [`ControllableSubspaces::update_rank`] for the stack path).
+/// Allocates its buffers (see [`ControllableSubspaces::update_rank`] for the
+/// allocation-free path).
 pub fn numerical_rank(m: &DMatrix<f64>, tol: f64) -> usize {
-    if m.is_empty() {
-        return 0;
+    RankCount::new(m.nrows(), m.ncols()).count(m, tol)
+}
+
+/// Buffers of the rank count of one matrix shape: the bidiagonalisation of the
+/// tall orientation (`m` or its transpose) and its scratch.
+#[derive(Debug, Clone)]
+struct RankCount {
+    work: Vec<f64>,
+    d: Vec<f64>,
+    e: Vec<f64>,
+    v: Vec<f64>,
+    s: Vec<f64>,
+}
+
+impl RankCount {
+    fn new(rows: usize, cols: usize) -> Self {
+        let (tall, short) = (rows.max(cols), rows.min(cols));
+        RankCount {
+            work: vec![0.0; tall * short],
+            d: vec![0.0; short],
+            e: vec![0.0; short.saturating_sub(1)],
+            v: vec![0.0; short],
+            s: vec![0.0; tall],
+        }
     }
-    let scale = m.amax();
-    // Negated so that NaN counts as rank 0 rather than as full rank.
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
-    if !(scale > 0.0) || !(tol >= 0.0) {
-        return 0;
+
+    /// The number of singular values of `m` above `tol` (no allocation).
+    fn count(&mut self, m: &DMatrix<f64>, tol: f64) -> usize {
+        if m.is_empty() {
+            return 0;
+        }
+        let scale = m.amax();
+        // Negated so that NaN counts as rank 0 rather than as full rank.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(scale > 0.0) || !(tol >= 0.0) {
+            return 0;
+        }
+        let (rows, cols) = m.shape();
+        let (tall, short) = (rows.max(cols), rows.min(cols));
+        let inv = 1.0 / scale;
+        if rows >= cols {
+            for (w, x) in self.work.iter_mut().zip(m.as_slice()) {
+                *w = x * inv;
+            }
+        } else {
+            // The transpose, column-major: column i of mᵀ is row i of m.
+            for (i, col) in self.work.chunks_exact_mut(tall).enumerate() {
+                for (j, w) in col.iter_mut().enumerate() {
+                    *w = m[(i, j)] * inv;
+                }
+            }
+        }
+        crate::math::cod::bidiagonalize(
+            &mut self.work,
+            (tall, short),
+            &mut self.d,
+            &mut self.e,
+            &mut self.v,
+            &mut self.s,
+        );
+        count_above(&self.d, &self.e, tol / scale)
     }
-    let bd = Bidiagonal::new(m / scale);
-    count_above(
-        bd.diagonal().as_slice(),
-        bd.off_diagonal().as_slice(),
-        tol / scale,
-    )
 }
 
 /// Number of singular values of the bidiagonal matrix with diagonal `d` and
@@ -163,6 +211,14 @@ pub struct ControllableSubspaces {
     corange: DMatrix<f64>,
     rank: usize,
     class: SvdClass,
+    /// The complete orthogonal decomposition of P for a fully actuated hand
+    /// ([`ControllableSubspaces::for_full_actuation`]); the SVD of its class
+    /// where the decomposition's residual is not below the rank tolerance.
+    cod: Option<crate::math::cod::Cod>,
+    /// Whether the last bases came from `cod`.
+    from_cod: bool,
+    /// The rank count's buffers.
+    counter: RankCount,
     /// Whether range, null and corange belong to the last P (`update`) or are
     /// stale (`update_rank`).
     bases: bool,
@@ -212,7 +268,23 @@ impl ControllableSubspaces {
             corange: DMatrix::zeros(nz, nz),
             rank: 0,
             class: SvdClass::for_shape(nl, nz),
+            cod: None,
+            from_cod: false,
+            counter: RankCount::new(nl, nz),
             bases: true,
+        }
+    }
+
+    /// Buffers for the P (nl × nq) of a fully actuated hand (S = I), whose bases
+    /// come from a complete orthogonal decomposition ([`crate::math::cod`]): two
+    /// Householder sweeps instead of the SVD of a nl × nq matrix with both
+    /// factors, the largest of an update. Any orthonormal bases of R(P), N(P) and
+    /// N(P)^⊥ serve (the force problem and the reports use the subspaces); for
+    /// synergy hands the bases stay the singular vectors.
+    pub fn for_full_actuation(nl: usize, nq: usize) -> Self {
+        ControllableSubspaces {
+            cod: Some(crate::math::cod::Cod::new(nl, nq)),
+            ..Self::new(nl, nq)
         }
     }
 
@@ -253,6 +325,13 @@ impl ControllableSubspaces {
         self.corange.columns(0, self.rank)
     }
 
+    /// Whether the bases of the last [`update`](Self::update) came from the complete
+    /// orthogonal decomposition of a fully actuated hand's P
+    /// ([`for_full_actuation`](Self::for_full_actuation)) rather than from an SVD.
+    pub fn bases_from_decomposition(&self) -> bool {
+        self.from_cod
+    }
+
     /// Dimension of the controllable internal forces (rank of P).
     pub fn internal_forces_dim(&self) -> usize {
         self.rank
@@ -273,6 +352,19 @@ impl ControllableSubspaces {
         self.rank = self.count_rank(p, tol);
         self.bases = true;
         let rank = self.rank;
+        self.from_cod = false;
+        if let Some(cod) = &mut self.cod {
+            if rank == 0 {
+                self.null.fill_with_identity();
+                self.from_cod = true;
+                return;
+            }
+            let fit = cod.bases(p, rank, &mut self.range, &mut self.corange, &mut self.null);
+            if fit.is_some_and(|residual| residual <= tol) {
+                self.from_cod = true;
+                return;
+            }
+        }
         match self.class {
             SvdClass::C9x4 => self.update_9x4(p, tol, rank),
             SvdClass::C18x4 => self.update_18x4(p, tol, rank),
@@ -292,28 +384,15 @@ impl ControllableSubspaces {
     /// (the pipeline: at force solves).
     ///
     /// # Performance
-    /// No allocation for P up to 36 × 24.
+    /// No allocation.
     pub fn update_rank(&mut self, p: &DMatrix<f64>) {
         self.rank = self.count_rank(p, rank_tolerance(p));
         self.bases = false;
     }
 
-    /// [`numerical_rank`] on a stack matrix of the model's size class.
-    fn count_rank(&self, p: &DMatrix<f64>, tol: f64) -> usize {
-        let (nl, nz) = p.shape();
-        match (nl.max(nz), nl.min(nz)) {
-            (r, c) if r <= 9 && c <= 4 => rank_9x4(p, tol),
-            (r, c) if r <= 18 && c <= 4 => rank_18x4(p, tol),
-            (r, c) if r <= 18 && c <= 6 => rank_18x6(p, tol),
-            (r, c) if r <= 36 && c <= 6 => rank_36x6(p, tol),
-            (r, c) if r <= 18 && c <= 12 => rank_18x12(p, tol),
-            // A fully actuated 20-joint hand with 5 hard contacts (P 15 × 20).
-            (r, c) if r <= 20 && c <= 15 => rank_20x15(p, tol),
-            (r, c) if r <= 36 && c <= 12 => rank_36x12(p, tol),
-            (r, c) if r <= 20 && c <= 20 => rank_20x20(p, tol),
-            (r, c) if r <= 36 && c <= 24 => rank_36x24(p, tol),
-            _ => numerical_rank(p, tol),
-        }
+    /// [`numerical_rank`] on the buffers sized for the model.
+    fn count_rank(&mut self, p: &DMatrix<f64>, tol: f64) -> usize {
+        self.counter.count(p, tol)
     }
 
     /// The allocating path: [`range_null`] with its checked SVD.
@@ -421,49 +500,6 @@ impl ControllableSubspaces {
     fixed_svd_update!(update_20x20, 20, 20);
     fixed_svd_update!(update_36x24, 36, 24);
 }
-
-/// [`numerical_rank`] of `p` on an R × C stack matrix (R ≥ C), `p` or its
-/// transpose, whichever is tall (`p` fits: the class was chosen for its shape):
-/// the bidiagonalisation of the tall shape is the cheaper, and the smallest class
-/// that fits is taken (classes of their own, not the SVD's: no padding block is
-/// needed for a count). A macro, as the SVD updates: nalgebra's decompositions
-/// need typenum dimensions, which const generics cannot name.
-macro_rules! fixed_rank {
-    ($name:ident, $r:literal, $c:literal) => {
-        fn $name(p: &DMatrix<f64>, tol: f64) -> usize {
-            let (nl, nz) = p.shape();
-            let scale = p.amax();
-            #[allow(clippy::neg_cmp_op_on_partial_ord)]
-            if !(scale > 0.0) || !(tol >= 0.0) {
-                return 0;
-            }
-            // Zero padding adds zero singular values only.
-            let mut a = SMatrix::<f64, $r, $c>::zeros();
-            if nl >= nz {
-                a.view_mut((0, 0), (nl, nz)).copy_from(p);
-            } else {
-                a.view_mut((0, 0), (nz, nl)).tr_copy_from(p);
-            }
-            a /= scale;
-            let bd = Bidiagonal::new(a);
-            count_above(
-                bd.diagonal().as_slice(),
-                bd.off_diagonal().as_slice(),
-                tol / scale,
-            )
-        }
-    };
-}
-
-fixed_rank!(rank_9x4, 9, 4);
-fixed_rank!(rank_18x4, 18, 4);
-fixed_rank!(rank_18x6, 18, 6);
-fixed_rank!(rank_36x6, 36, 6);
-fixed_rank!(rank_18x12, 18, 12);
-fixed_rank!(rank_20x15, 20, 15);
-fixed_rank!(rank_36x12, 36, 12);
-fixed_rank!(rank_20x20, 20, 20);
-fixed_rank!(rank_36x24, 36, 24);
 
 /// E = R(P) and Zrb = N(P) with [`rank_tolerance`] (allocating convenience form).
 pub fn controllable_subspaces(p: &DMatrix<f64>) -> ControllableSubspaces {
@@ -579,6 +615,47 @@ mod tests {
         }
     }
 
+    #[test]
+    fn full_actuation_bases_span_the_svds_subspaces() {
+        // Rank-deficient products of the shapes of fully actuated grasps; the last
+        // has full row rank, the second a zero block of columns.
+        for &(nl, nq, rank, seed) in &[
+            (15, 20, 9, 1u64),
+            (15, 24, 9, 2),
+            (9, 9, 3, 3),
+            (9, 8, 6, 4),
+            (12, 16, 12, 5),
+        ] {
+            let mut b = noise(rank, nq, seed + 50);
+            if seed == 2 {
+                b.columns_mut(20, 4).fill(0.0);
+            }
+            let p = noise(nl, rank, seed) * b * 1e-3;
+            let svd = range_null(&p, rank_tolerance(&p));
+            let mut s = ControllableSubspaces::for_full_actuation(nl, nq);
+            s.update(&p);
+            assert!(s.from_cod, "{nl}×{nq}: the SVD was taken");
+            assert_eq!(s.internal_forces_dim(), svd.rank, "{nl}×{nq}");
+            let e = s.internal_forces().into_owned();
+            let (v, n) = (s.force_zr().into_owned(), s.rb_zr().into_owned());
+            let d = [
+                (projector(&e) - projector(&svd.range)).amax(),
+                (projector(&v) - projector(&svd.corange)).amax(),
+                (projector(&n) - projector(&svd.null)).amax(),
+            ];
+            assert!(d.iter().all(|d| *d < 1e-12), "{nl}×{nq}: {d:?}");
+            let id = |k| DMatrix::<f64>::identity(k, k);
+            assert!((e.transpose() * &e - id(rank)).amax() < 1e-14);
+            assert!((n.transpose() * &n - id(nq - rank)).amax() < 1e-14);
+            assert!((&p * &n).amax() < 1e-15);
+        }
+        // The zero matrix: no internal forces, every motion rigid.
+        let mut s = ControllableSubspaces::for_full_actuation(6, 8);
+        s.update(&DMatrix::zeros(6, 8));
+        assert_eq!((s.internal_forces_dim(), s.rigid_body_dim()), (0, 8));
+        assert_eq!(s.rb_zr().into_owned(), DMatrix::<f64>::identity(8, 8));
+    }
+
     /// A deterministic pseudo-random matrix (entries in [−1, 1)).
     fn noise(r: usize, c: usize, seed: u64) -> DMatrix<f64> {
         let mut x = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
@@ -629,6 +706,41 @@ mod tests {
             numerical_rank(&DMatrix::from_element(3, 3, f64::NAN), 1e-9),
             0
         );
+    }
+
+    #[test]
+    fn workspace_count_equals_the_svds_on_spread_singular_values() {
+        // Matrices U diag(σ) Vᵀ with σ over 12 decades, tall and wide, against the
+        // checked SVD's count at tolerances between the singular values.
+        for (m, n, seed) in [
+            (15, 20, 1u64),
+            (20, 15, 2),
+            (9, 4, 3),
+            (36, 24, 4),
+            (6, 6, 5),
+        ] {
+            let k = m.min(n);
+            let u = noise(m, k, seed).qr().q();
+            let v = noise(n, k, seed + 9).qr().q();
+            let sigma = DMatrix::from_diagonal(&nalgebra::DVector::from_fn(k, |i, _| {
+                10f64.powf(-12.0 * i as f64 / (k - 1) as f64)
+            }));
+            let a = &u * sigma * v.transpose();
+            let svd = crate::math::linalg::checked_svd(&a);
+            let mut sv: Vec<f64> = svd.s.iter().copied().collect();
+            sv.sort_by(|x, y| y.total_cmp(x));
+            let mut s = ControllableSubspaces::new(m, n);
+            for i in 0..k - 1 {
+                let tol = (sv[i] * sv[i + 1]).sqrt();
+                assert_eq!(
+                    s.count_rank(&a, tol),
+                    i + 1,
+                    "{m}×{n} between σ{i} and σ{}",
+                    i + 1
+                );
+                assert_eq!(numerical_rank(&a, tol), i + 1);
+            }
+        }
     }
 
     #[test]

@@ -76,12 +76,17 @@ fn sorted_eigenvalues(m: &Matrix6<f64>) -> [f64; 6] {
 pub(crate) fn singular_values_6(at: &mut DMatrix<f64>) -> [f64; 6] {
     debug_assert_eq!(at.ncols(), 6);
     const MAX_SWEEPS: usize = 60;
+    let n = at.nrows();
+    let data = at.as_mut_slice();
     for _ in 0..MAX_SWEEPS {
         let mut rotated = false;
         for i in 0..5 {
             for j in i + 1..6 {
+                // Columns i < j of the column-major n × 6 slice.
+                let (lo, hi) = data.split_at_mut(j * n);
+                let (ci, cj) = (&mut lo[i * n..(i + 1) * n], &mut hi[..n]);
                 let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
-                for (a, b) in at.column(i).iter().zip(at.column(j).iter()) {
+                for (a, b) in ci.iter().zip(cj.iter()) {
                     alpha += a * a;
                     beta += b * b;
                     gamma += a * b;
@@ -94,10 +99,10 @@ pub(crate) fn singular_values_6(at: &mut DMatrix<f64>) -> [f64; 6] {
                 let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
                 let c = 1.0 / (1.0 + t * t).sqrt();
                 let s = c * t;
-                for r in 0..at.nrows() {
-                    let (a, b) = (at[(r, i)], at[(r, j)]);
-                    at[(r, i)] = c * a - s * b;
-                    at[(r, j)] = s * a + c * b;
+                for (a, b) in ci.iter_mut().zip(cj.iter_mut()) {
+                    let (x, y) = (*a, *b);
+                    *a = c * x - s * y;
+                    *b = s * x + c * y;
                 }
             }
         }

@@ -240,6 +240,92 @@ fn analysis_identities_hold_on_random_grasps() {
     );
 }
 
+/// A fully actuated hand takes the series-stiffness maps and the complete
+/// orthogonal decomposition; the same grasp with its actuators in reverse order
+/// (S = Π, a permutation, with a scalar Kz) takes SynGrasp's formulas and the SVD.
+/// Both give the same maps (Q Π, Πᵀ Y Π, …) and subspaces, on random grasps of
+/// every built-in hand.
+#[test]
+fn full_actuation_maps_equal_the_synergy_formulas() {
+    let mut rng = StdRng::seed_from_u64(23);
+    let (mut compared, mut decomposed) = (0, 0);
+    for name in HANDS {
+        let hand = builtin::hand(name).unwrap();
+        for _ in 0..12 {
+            let q = random_q(&hand, &mut rng);
+            let drawn = random_model(&hand, &mut rng, &q);
+            let stiffness = StiffnessSpec {
+                contact: Stiffness::Scalar(rng.random_range(0.5..10.0)),
+                joint: Stiffness::Matrix(DMatrix::from_diagonal(&DVector::from_fn(
+                    hand.nq,
+                    |_, _| rng.random_range(0.5..10.0),
+                ))),
+                synergy: Stiffness::Scalar(rng.random_range(0.5..10.0)),
+                wrist: Stiffness::Scalar(1.0),
+            };
+            let q0 = DVector::from_column_slice(&q);
+            let build = |synergies| {
+                GraspModel::new(
+                    hand.clone(),
+                    synergies,
+                    drawn.contacts.clone(),
+                    ObjectSpec::default(),
+                    &stiffness,
+                )
+                .unwrap()
+            };
+            let full = build(Synergies::identity(q0.clone()));
+            let nq = hand.nq;
+            let perm = DMatrix::from_fn(nq, nq, |i, j| f64::from(u8::from(i + j == nq - 1)));
+            let general = build(Synergies::new(perm.clone(), q0).unwrap());
+            assert!(full.series_stiffness().is_some() && general.series_stiffness().is_none());
+            let (mut a, mut b) = (GraspWorkspace::new(&full), GraspWorkspace::new(&general));
+            let sa = update(&full, &mut a, &q).unwrap();
+            let sb = update(&general, &mut b, &q).unwrap();
+            assert_eq!(sa, sb, "{name}");
+            if sa != GraspStatus::Ok {
+                continue;
+            }
+            compared += 1;
+            for (key, x, y) in [
+                ("V", &a.qs.v * &perm, &b.qs.v),
+                ("P", &a.qs.p * &perm, &b.qs.p),
+                ("Q", &a.qs.q * &perm, &b.qs.q),
+                ("T", &a.qs.t * &perm, &b.qs.t),
+                ("Y", perm.transpose() * &a.qs.y * &perm, &b.qs.y),
+            ] {
+                let d = (x - y).amax();
+                assert!(
+                    d <= 1e-10 * y.amax().max(1e-300),
+                    "{name} {key}: differs by {d:e}"
+                );
+            }
+            let (sa, sb) = (&a.subspaces, &b.subspaces);
+            assert_eq!(sa.internal_forces_dim(), sb.internal_forces_dim(), "{name}");
+            assert!(!sb.bases_from_decomposition());
+            decomposed += usize::from(sa.bases_from_decomposition());
+            let proj = |m: DMatrix<f64>| &m * m.transpose();
+            for (key, x, y) in [
+                (
+                    "E",
+                    sa.internal_forces().into_owned(),
+                    sb.internal_forces().into_owned(),
+                ),
+                ("Zrb", sa.rb_zr().into_owned(), &perm * sb.rb_zr()),
+                ("N(P)⊥", sa.force_zr().into_owned(), &perm * sb.force_zr()),
+            ] {
+                let d = (proj(x) - proj(y)).amax();
+                assert!(d <= 1e-8, "{name} {key}: projectors differ by {d:e}");
+            }
+        }
+    }
+    assert!(compared >= 50, "only {compared} of 72 grasps were regular");
+    assert!(
+        decomposed == compared,
+        "{decomposed} of {compared} bases from the decomposition"
+    );
+}
+
 /// The DH transform of one row, written out independently of the library's.
 pub(crate) fn dh(alpha: f64, a: f64, theta: f64, d: f64) -> Matrix4<f64> {
     let (ct, st, ca, sa) = (theta.cos(), theta.sin(), alpha.cos(), alpha.sin());

@@ -1,0 +1,375 @@
+//! Orthonormal bases of the range, the row space and the null space of a matrix of
+//! known rank, from a complete orthogonal decomposition, in place.
+//!
+//! For an m × n matrix A of numerical rank r:
+//!
+//! 1. Householder QR with column pivoting, stopped after r steps:
+//!    A Π = Q [R₁₁ R₁₂; 0 R₂₂], with ‖R₂₂‖_F what the r steps leave behind;
+//! 2. Householder QR of [R₁₁ R₁₂]ᵀ = Z [T; 0] (n × r).
+//!
+//! Then Q's first r columns are a basis of R(A), Π Z's first r columns of the row
+//! space N(A)^⊥ and its last n − r columns of N(A), each orthonormal to rounding;
+//! they are exact for A − Q₂ R₂₂ Πᵀ, a matrix within ‖R₂₂‖_F of A. Column pivoting
+//! reveals the rank of the matrices it meets here (products of stiffness-weighted
+//! maps); the caller checks ‖R₂₂‖_F against its rank tolerance and takes an SVD
+//! where it is not small. It costs a few Householder sweeps where an SVD with both
+//! factors iterates, and the buffers are sized once.
+
+use nalgebra::DMatrix;
+
+/// Buffers of [`Cod::bases`] for an m × n matrix.
+#[derive(Debug, Clone)]
+pub struct Cod {
+    a: DMatrix<f64>,
+    perm: Vec<usize>,
+    tau: Vec<f64>,
+    w: DMatrix<f64>,
+    tau_w: Vec<f64>,
+    z: DMatrix<f64>,
+}
+
+/// A Householder reflector H = I − τ v vᵀ with v₀ = 1 that maps x to β e₁
+/// (LAPACK's `dlarfg`): overwrites x[1..] with v[1..], returns (β, τ).
+fn reflector(x: &mut [f64]) -> (f64, f64) {
+    let alpha = x[0];
+    let tail = dot(&x[1..], &x[1..]);
+    if tail == 0.0 {
+        return (alpha, 0.0);
+    }
+    let norm = (alpha * alpha + tail).sqrt();
+    let beta = if alpha > 0.0 { -norm } else { norm };
+    let scale = 1.0 / (alpha - beta);
+    for v in &mut x[1..] {
+        *v *= scale;
+    }
+    (beta, (beta - alpha) / beta)
+}
+
+/// x · y in four interleaved partial sums (independent chains the CPU overlaps).
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let tail: f64 = xc
+        .remainder()
+        .iter()
+        .zip(yc.remainder())
+        .map(|(a, b)| a * b)
+        .sum();
+    for (a, b) in xc.zip(yc) {
+        for k in 0..4 {
+            acc[k] += a[k] * b[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Applies H = I − τ v vᵀ (v₀ = 1, v[1..] = `v`) to `col`.
+fn apply(v: &[f64], tau: f64, col: &mut [f64]) {
+    if tau == 0.0 {
+        return;
+    }
+    let s = tau * (col[0] + dot(&col[1..], v));
+    col[0] -= s;
+    for (c, vi) in col[1..].iter_mut().zip(v) {
+        *c -= s * vi;
+    }
+}
+
+impl Cod {
+    /// Buffers for an m × n matrix.
+    pub fn new(m: usize, n: usize) -> Self {
+        Cod {
+            a: DMatrix::zeros(m, n),
+            perm: (0..n).collect(),
+            tau: vec![0.0; m.min(n)],
+            w: DMatrix::zeros(n, m.min(n)),
+            tau_w: vec![0.0; m.min(n)],
+            z: DMatrix::zeros(n, n),
+        }
+    }
+
+    /// Writes orthonormal bases of R(`a`) into the first `rank` columns of `range`
+    /// (m rows), of N(`a`)^⊥ into the first `rank` columns of `corange` and of
+    /// N(`a`) into the first n − `rank` columns of `null` (n rows each), and returns
+    /// ‖R₂₂‖_F, the norm of what the bases leave out of `a` (0 for `rank` =
+    /// min(m, n)). `None`, with the outputs unspecified, when a pivot column
+    /// vanishes before `rank` steps (the rank is lower than claimed).
+    ///
+    /// # Panics
+    /// Shapes other than those of [`Cod::new`], or `rank` > min(m, n) (programming
+    /// errors).
+    ///
+    /// # Performance
+    /// No allocation.
+    pub fn bases(
+        &mut self,
+        a: &DMatrix<f64>,
+        rank: usize,
+        range: &mut DMatrix<f64>,
+        corange: &mut DMatrix<f64>,
+        null: &mut DMatrix<f64>,
+    ) -> Option<f64> {
+        let (m, n) = a.shape();
+        assert_eq!(self.a.shape(), (m, n), "Cod: shape");
+        assert!(rank <= m.min(n), "Cod: rank {rank} of a {m} × {n} matrix");
+        assert!(range.nrows() == m && range.ncols() >= rank, "Cod: range");
+        assert!(
+            corange.nrows() == n && corange.ncols() >= rank,
+            "Cod: corange"
+        );
+        assert!(null.nrows() == n && null.ncols() >= n - rank, "Cod: null");
+        self.a.as_mut_slice().copy_from_slice(a.as_slice());
+        for (k, p) in self.perm.iter_mut().enumerate() {
+            *p = k;
+        }
+        let sq = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
+        // 1. r steps of QR with column pivoting on the column-major slice.
+        let am = self.a.as_mut_slice();
+        for k in 0..rank {
+            let (mut best, mut best_norm) = (k, -1.0);
+            for j in k..n {
+                let c = sq(&am[j * m + k..(j + 1) * m]);
+                if c > best_norm {
+                    (best, best_norm) = (j, c);
+                }
+            }
+            // Negated so that NaN also stops.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(best_norm > 0.0) {
+                return None;
+            }
+            if best != k {
+                let (lo, hi) = am.split_at_mut(best * m);
+                lo[k * m..(k + 1) * m].swap_with_slice(&mut hi[..m]);
+                self.perm.swap(k, best);
+            }
+            let (head, rest) = am.split_at_mut((k + 1) * m);
+            let pivot = &mut head[k * m + k..];
+            let (beta, tau) = reflector(pivot);
+            pivot[0] = beta;
+            self.tau[k] = tau;
+            let v = &pivot[1..];
+            for col in rest.chunks_exact_mut(m) {
+                apply(v, tau, &mut col[k..]);
+            }
+        }
+        let residual: f64 = (rank..n).map(|j| sq(&am[j * m + rank..(j + 1) * m])).sum();
+        let am = self.a.as_slice();
+        // Q's first r columns: H₀ ⋯ H_{r−1} [I; 0] (reflector k leaves the
+        // columns before k at their unit vectors).
+        {
+            let e = range.as_mut_slice();
+            e[..m * rank].fill(0.0);
+            for c in 0..rank {
+                e[c * m + c] = 1.0;
+            }
+            for k in (0..rank).rev() {
+                let v = &am[k * m + k + 1..(k + 1) * m];
+                for c in k..rank {
+                    apply(v, self.tau[k], &mut e[c * m + k..(c + 1) * m]);
+                }
+            }
+        }
+        // 2. W = [R₁₁ R₁₂]ᵀ (n × r), then its QR; Z = H'₀ ⋯ H'_{r−1} in full.
+        let w = self.w.as_mut_slice();
+        for i in 0..rank {
+            let col = &mut w[i * n..(i + 1) * n];
+            col[..i].fill(0.0);
+            for (j, x) in col.iter_mut().enumerate().skip(i) {
+                *x = am[j * m + i];
+            }
+        }
+        for k in 0..rank {
+            let (head, rest) = w.split_at_mut((k + 1) * n);
+            let pivot = &mut head[k * n + k..];
+            let (beta, tau) = reflector(pivot);
+            pivot[0] = beta;
+            self.tau_w[k] = tau;
+            let v = &pivot[1..];
+            for col in rest.chunks_exact_mut(n).take(rank - k - 1) {
+                apply(v, tau, &mut col[k..]);
+            }
+        }
+        let z = self.z.as_mut_slice();
+        z.fill(0.0);
+        for c in 0..n {
+            z[c * n + c] = 1.0;
+        }
+        for k in (0..rank).rev() {
+            let v = &w[k * n + k + 1..(k + 1) * n];
+            let tau = self.tau_w[k];
+            for col in z.chunks_exact_mut(n).skip(k) {
+                apply(v, tau, &mut col[k..]);
+            }
+        }
+        // Back from the pivoted coordinates: x = Π y, x[perm[i]] = y[i].
+        let (cr, nl) = (corange.as_mut_slice(), null.as_mut_slice());
+        for (c, col) in z.chunks_exact(n).enumerate() {
+            let out = if c < rank {
+                &mut cr[c * n..(c + 1) * n]
+            } else {
+                &mut nl[(c - rank) * n..(c - rank + 1) * n]
+            };
+            for (&p, &v) in self.perm.iter().zip(col) {
+                out[p] = v;
+            }
+        }
+        Some(residual.sqrt())
+    }
+}
+
+/// Householder bidiagonalisation (Golub–Kahan) of the m × n column-major matrix
+/// `a` (m ≥ n), in place: writes the diagonal into `d` (n) and the superdiagonal
+/// into `e` (n − 1) of an upper bidiagonal B = U₁ᵀ a V₁, whose singular values
+/// are those of `a` (backward stable: exactly those of a matrix within a few
+/// ε‖a‖ of it). `v` (n) and `s` (m) are scratch.
+///
+/// # Panics
+/// Slices of other lengths, or m < n (programming errors).
+///
+/// # Performance
+/// No allocation.
+pub fn bidiagonalize(
+    a: &mut [f64],
+    (m, n): (usize, usize),
+    d: &mut [f64],
+    e: &mut [f64],
+    v: &mut [f64],
+    s: &mut [f64],
+) {
+    assert!(m >= n && a.len() == m * n && d.len() == n && e.len() + 1 >= n);
+    assert!(v.len() >= n && s.len() >= m);
+    for k in 0..n {
+        // Left reflector: column k, rows k..m, applied to the columns after it.
+        let (head, rest) = a.split_at_mut((k + 1) * m);
+        let col = &mut head[k * m + k..];
+        let (beta, tau) = reflector(col);
+        for c in rest.chunks_exact_mut(m) {
+            apply(&col[1..], tau, &mut c[k..]);
+        }
+        d[k] = beta;
+        if k + 1 == n {
+            break;
+        }
+        // Right reflector: row k over columns k+1..n, applied to rows k+1..m a
+        // column at a time: s = A v, then A −= τ s vᵀ.
+        let w = n - k - 1;
+        for (j, x) in v[..w].iter_mut().enumerate() {
+            *x = a[(k + 1 + j) * m + k];
+        }
+        let (beta, tau) = reflector(&mut v[..w]);
+        e[k] = beta;
+        if tau == 0.0 {
+            continue;
+        }
+        v[0] = 1.0;
+        let (r0, len) = (k + 1, m - k - 1);
+        let acc = &mut s[..len];
+        acc.fill(0.0);
+        for (j, &vj) in v[..w].iter().enumerate() {
+            let c = &a[(k + 1 + j) * m + r0..(k + 1 + j) * m + r0 + len];
+            for (x, y) in acc.iter_mut().zip(c) {
+                *x += vj * y;
+            }
+        }
+        for (j, &vj) in v[..w].iter().enumerate() {
+            let c = &mut a[(k + 1 + j) * m + r0..(k + 1 + j) * m + r0 + len];
+            for (x, y) in c.iter_mut().zip(acc.iter()) {
+                *x -= tau * vj * y;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rnd(r: usize, c: usize, seed: u64) -> DMatrix<f64> {
+        let mut s = seed;
+        DMatrix::from_fn(r, c, |_, _| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        })
+    }
+
+    fn orthonormal(b: &DMatrix<f64>) -> f64 {
+        (b.transpose() * b - DMatrix::identity(b.ncols(), b.ncols())).amax()
+    }
+
+    #[test]
+    fn bases_of_a_low_rank_matrix_span_its_subspaces() {
+        for (m, n, r, seed) in [
+            (15, 20, 9, 1),
+            (9, 4, 3, 2),
+            (20, 15, 15, 3),
+            (6, 6, 6, 4),
+            (24, 24, 10, 5),
+        ] {
+            let a = rnd(m, r, seed) * rnd(r, n, seed + 100);
+            let mut cod = Cod::new(m, n);
+            let (mut range, mut corange, mut null) = (
+                DMatrix::zeros(m, m.min(n)),
+                DMatrix::zeros(n, n),
+                DMatrix::zeros(n, n),
+            );
+            let res = cod
+                .bases(&a, r, &mut range, &mut corange, &mut null)
+                .unwrap();
+            let scale = a.norm();
+            assert!(res < 1e-13 * scale, "{m}×{n} rank {r}: R22 {res}");
+            let (e, v, nb) = (
+                range.columns(0, r).into_owned(),
+                corange.columns(0, r).into_owned(),
+                null.columns(0, n - r).into_owned(),
+            );
+            assert!(orthonormal(&e) < 1e-14 && orthonormal(&v) < 1e-14 && orthonormal(&nb) < 1e-14);
+            // A = E Eᵀ A = A V Vᵀ, A N = 0, and [V N] is square orthogonal.
+            assert!((&e * e.transpose() * &a - &a).amax() < 1e-13 * scale);
+            assert!((&a * &v * v.transpose() - &a).amax() < 1e-13 * scale);
+            assert!((&a * &nb).amax() < 1e-13 * scale);
+            assert!((v.transpose() * &nb).amax() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn the_residual_is_what_a_lower_rank_leaves_out() {
+        let a = rnd(8, 2, 7) * rnd(2, 5, 8);
+        let mut cod = Cod::new(8, 5);
+        let (mut range, mut corange, mut null) = (
+            DMatrix::zeros(8, 5),
+            DMatrix::zeros(5, 5),
+            DMatrix::zeros(5, 5),
+        );
+        // Rank 1 of a rank-2 matrix leaves at least σ₂ behind (and at most √n σ₂
+        // for a pivoting that reveals the rank).
+        let res = cod
+            .bases(&a, 1, &mut range, &mut corange, &mut null)
+            .unwrap();
+        let mut s: Vec<f64> = a
+            .clone()
+            .svd(false, false)
+            .singular_values
+            .iter()
+            .copied()
+            .collect();
+        s.sort_by(|x, y| y.total_cmp(x));
+        assert!(
+            res >= s[1] * (1.0 - 1e-12) && res <= 5f64.sqrt() * s[1],
+            "residual {res}, σ₂ {}",
+            s[1]
+        );
+        // A zero matrix has no pivot.
+        assert!(cod
+            .bases(
+                &DMatrix::zeros(8, 5),
+                1,
+                &mut range,
+                &mut corange,
+                &mut null
+            )
+            .is_none());
+    }
+}
