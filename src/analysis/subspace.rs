@@ -230,6 +230,7 @@ enum SvdClass {
     C18x4,
     C18x6,
     C36x6,
+    C16x8,
     C18x12,
     C36x12,
     C20x20,
@@ -246,6 +247,9 @@ impl SvdClass {
             (18, 4, SvdClass::C18x4),
             (18, 6, SvdClass::C18x6),
             (36, 6, SvdClass::C36x6),
+            // Five hard contacts and 7 or 8 synergies (15 × 8): the next class,
+            // 36 × 12, costs five times as much.
+            (16, 8, SvdClass::C16x8),
             (18, 12, SvdClass::C18x12),
             (36, 12, SvdClass::C36x12),
             // A fully actuated 20-joint hand with 5 hard contacts (15 × 20): the
@@ -370,6 +374,7 @@ impl ControllableSubspaces {
             SvdClass::C18x4 => self.update_18x4(p, tol, rank),
             SvdClass::C18x6 => self.update_18x6(p, tol, rank),
             SvdClass::C36x6 => self.update_36x6(p, tol, rank),
+            SvdClass::C16x8 => self.update_16x8(p, tol, rank),
             SvdClass::C18x12 => self.update_18x12(p, tol, rank),
             SvdClass::C36x12 => self.update_36x12(p, tol, rank),
             SvdClass::C20x20 => self.update_20x20(p, tol, rank),
@@ -495,6 +500,7 @@ impl ControllableSubspaces {
     fixed_svd_update!(update_18x4, 18, 4);
     fixed_svd_update!(update_18x6, 18, 6);
     fixed_svd_update!(update_36x6, 36, 6);
+    fixed_svd_update!(update_16x8, 16, 8);
     fixed_svd_update!(update_18x12, 18, 12);
     fixed_svd_update!(update_36x12, 36, 12);
     fixed_svd_update!(update_20x20, 20, 20);
@@ -595,6 +601,8 @@ mod tests {
             (12, 6, 4),
             (30, 4, 3),
             (15, 10, 6),
+            (15, 8, 5),
+            (16, 7, 7),
             (30, 12, 5),
             (15, 20, 9),
             (30, 20, 8),
