@@ -25,7 +25,8 @@
 //! assert_eq!(ws.subspaces.internal_forces_dim(), 3);
 //! ```
 //!
-//! Cargo features: `cli` (default: the binary, with `ros`, `mcap` and `plot`), `ros`
+//! Cargo features: `cli` (default: the binary, with `ros`, `mcap`, `plot` and `gui`),
+//! `gui` (`graspkit gui`, the browser front end), `ros`
 //! (the node and replay), `mcap` (recording), `plot` (figures), `qhull` (Qhull's
 //! whole-hull ε, for comparison). Without default features the library is the core and
 //! the file formats.
@@ -34,6 +35,8 @@ pub mod analysis;
 pub mod error;
 pub mod forces;
 pub mod formats;
+#[cfg(feature = "gui")]
+pub mod gui;
 pub mod mapping;
 pub mod math;
 pub mod model;

@@ -43,6 +43,9 @@ enum Command {
     /// nothing (no message is an input of the config, or no joint state names a
     /// joint of the hand).
     Replay(cli::replay::Args),
+    /// Serve the GUI (SynGrasp's, in the browser) on 127.0.0.1: hand, object,
+    /// sliders, contacts, close all, grasp, analysis, export, recordings.
+    Gui(cli::gui::Args),
 }
 
 fn main() -> ExitCode {
@@ -63,6 +66,7 @@ fn main() -> ExitCode {
         Command::MapSynergies(a) => done(cli::map_synergies::run(a)),
         Command::Node(a) => done(cli::node::run(a, &ros_args)),
         Command::Replay(a) => cli::replay::run(a),
+        Command::Gui(a) => done(cli::gui::run(a)),
     };
     match result {
         Ok(code) => code,

@@ -4,6 +4,7 @@
 
 pub mod analyze;
 pub mod bench;
+pub mod gui;
 pub mod map_synergies;
 pub mod node;
 pub mod optimize;

@@ -635,8 +635,26 @@ pub fn close_hand(
     }
     let pose = kin.world_from_hand;
     forward_kinematics(hand, &mut kin, &q)?;
+    let contacts = detect_contacts(hand, &kin, object, tol);
+    Ok(ClosedHand {
+        pose,
+        q: DVector::from_vec(q),
+        contacts,
+    })
+}
+
+/// The contacts of a hand posed by `kin` with `object`: each link whose capsule
+/// is within `tol` of the object (signed gap ≤ `tol`, penetration included), at
+/// the capsule's closest point; at most one per link. The detection that closes
+/// [`close_hand`].
+pub fn detect_contacts(
+    hand: &HandModel,
+    kin: &HandData,
+    object: &GraspObject,
+    tol: f64,
+) -> Vec<DetectedContact> {
     let mut contacts = Vec::new();
-    for (f, l, cap) in link_capsules(hand, &kin) {
+    for (f, l, cap) in link_capsules(hand, kin) {
         if let Some(c) = link_contact(&cap, object, tol) {
             if c.dist <= tol {
                 let (a, b) = (cap.segment.a, cap.segment.b);
@@ -653,11 +671,7 @@ pub fn close_hand(
             }
         }
     }
-    Ok(ClosedHand {
-        pose,
-        q: DVector::from_vec(q),
-        contacts,
-    })
+    contacts
 }
 
 /// A coupled gripper centres itself on the object: when closing a finger has

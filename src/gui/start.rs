@@ -1,0 +1,81 @@
+//! The starting state of `graspkit gui --scenario FILE`: the scenario's hand,
+//! joint values, Santello synergies and contacts, with the object as a sphere
+//! through the contacts around the scenario's object centre.
+
+use super::session::Registry;
+use crate::formats::scenario::{JointValues, Scenario, SynergySpec};
+use crate::formats::{InputError, InputResult};
+use serde_json::{json, Value};
+
+/// The page's state of a scenario (its hand kept under the key `scenario`).
+///
+/// # Errors
+/// The scenario does not analyse; palm contacts or synergies other than
+/// Santello's (the page has no sliders for them).
+pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value> {
+    let unsupported = |field: &str, message: &str| InputError::Invalid {
+        field: format!("--scenario: {field}"),
+        message: message.into(),
+    };
+    if s.contacts.iter().any(|c| c.palm.is_some()) {
+        return Err(unsupported("contacts", "the GUI places contacts on links only, not on the palm"));
+    }
+    let synergies = match &s.synergies {
+        None => 0,
+        Some(SynergySpec::Santello(n)) => *n,
+        Some(_) => {
+            return Err(unsupported(
+                "synergies",
+                "the GUI's synergy sliders are the Santello synergies (`santello: N`) of the paradigmatic hand",
+            ))
+        }
+    };
+    registry.scenario_hand(s)?;
+    let report = crate::report::analyze::analyze(s)?;
+    let q: Vec<f64> = match (&s.q, report["q"].as_array()) {
+        (JointValues::Values(v), _) if v.len() == registry.hand("scenario")?.model.nq => v.clone(),
+        (_, Some(a)) => a.iter().filter_map(Value::as_f64).collect(),
+        _ => return Err(unsupported("q", "no joint values")),
+    };
+    let point = |v: &Value| -> Option<[f64; 3]> {
+        let a = v.as_array()?;
+        Some([a.first()?.as_f64()?, a.get(1)?.as_f64()?, a.get(2)?.as_f64()?])
+    };
+    let center = point(&report["object_center"]).unwrap_or([0.0; 3]);
+    let points: Vec<[f64; 3]> = report["contact_points"]
+        .as_array()
+        .map(|a| a.iter().filter_map(point).collect())
+        .unwrap_or_default();
+    let normals: Vec<[f64; 3]> = report["contact_normals"]
+        .as_array()
+        .map(|a| a.iter().filter_map(point).collect())
+        .unwrap_or_default();
+    let dist = |p: &[f64; 3]| {
+        ((p[0] - center[0]).powi(2) + (p[1] - center[1]).powi(2) + (p[2] - center[2]).powi(2)).sqrt()
+    };
+    let radius = if points.is_empty() {
+        1.0
+    } else {
+        (points.iter().map(dist).sum::<f64>() / points.len() as f64).max(1e-6)
+    };
+    let grasp: Vec<Value> = s
+        .contacts
+        .iter()
+        .zip(&normals)
+        .map(|(c, n)| json!({"finger": c.finger, "link": c.link, "alpha": c.alpha, "normal": n}))
+        .collect();
+    let force = s.force.as_ref().map_or(json!({"mu": 0.5, "fmin": 1.0, "fmax": 30.0}), |f| {
+        json!({"mu": f.mu, "fmin": f.fmin, "fmax": f.fmax})
+    });
+    Ok(json!({
+        "hand": "scenario",
+        "synergies": synergies,
+        "q0": q,
+        "z": vec![0.0; synergies],
+        "wrist": {"position": [0.0, 0.0, 0.0], "rpy": [0.0, 0.0, 0.0]},
+        "object": {"shape": "sphere", "radius": radius, "pose": {"position": center, "rpy": [0.0, 0.0, 0.0]}},
+        "grasp": grasp,
+        "contact_type": s.contacts.first().map_or(json!("hard_finger"), |c| json!(c.kind)),
+        "force": force,
+    }))
+}

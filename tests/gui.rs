@@ -1,0 +1,280 @@
+//! `graspkit gui`: the server over raw HTTP (assets only, bounded bodies, loopback
+//! by default, errors as JSON, `--scenario`), and the page in a real browser
+//! (headless Chromium driven by Playwright: tests/gui/browser.mjs, installed by
+//! scripts/setup-gui.sh).
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const BIN: &str = env!("CARGO_BIN_EXE_graspkit");
+
+/// A running `graspkit gui`, killed when dropped.
+struct Server {
+    child: Child,
+    url: String,
+    port: u16,
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn start(args: &[&str]) -> Server {
+    let mut child = Command::new(BIN)
+        .args(["gui", "--port", "0"])
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("graspkit gui starts");
+    let stdout = child.stdout.take().expect("stdout");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut first = String::new();
+        let mut r = BufReader::new(stdout);
+        let _ = r.read_line(&mut first);
+        let _ = tx.send(first);
+        // Keep draining so the server never blocks on a full pipe.
+        let _ = std::io::copy(&mut r, &mut std::io::sink());
+    });
+    let line = match rx.recv_timeout(Duration::from_secs(60)) {
+        Ok(l) => l,
+        Err(_) => {
+            let _ = child.kill();
+            panic!("graspkit gui printed no address within 60 s");
+        }
+    };
+    let url = line
+        .trim()
+        .strip_prefix("graspkit gui: serving ")
+        .unwrap_or_else(|| panic!("unexpected first line: {line:?}"))
+        .to_string();
+    let port = url
+        .trim_end_matches('/')
+        .rsplit(':')
+        .next()
+        .and_then(|p| p.parse().ok())
+        .unwrap_or_else(|| panic!("no port in {url}"));
+    Server { child, url, port }
+}
+
+/// One raw HTTP/1.1 request: (status, body).
+fn request(port: u16, method: &str, path: &str, host: &str, body: &[u8]) -> (u16, Vec<u8>) {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).expect("connect");
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    let head = format!(
+        "{method} {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\nContent-Length: {}\r\nContent-Type: application/json\r\n\r\n",
+        body.len()
+    );
+    s.write_all(head.as_bytes()).unwrap();
+    // A refused body may close the connection before it is all sent.
+    let _ = s.write_all(body);
+    let mut raw = Vec::new();
+    let _ = s.read_to_end(&mut raw);
+    let text = String::from_utf8_lossy(&raw);
+    let status: u16 = text
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or_else(|| panic!("no status line in {text:?}"));
+    let at = raw
+        .windows(4)
+        .position(|w| w == b"\r\n\r\n")
+        .map_or(raw.len(), |p| p + 4);
+    (status, raw[at..].to_vec())
+}
+
+fn get(server: &Server, path: &str) -> (u16, Vec<u8>) {
+    request(server.port, "GET", path, &format!("127.0.0.1:{}", server.port), b"")
+}
+
+fn post(server: &Server, path: &str, body: &[u8]) -> (u16, Vec<u8>) {
+    request(server.port, "POST", path, &format!("127.0.0.1:{}", server.port), body)
+}
+
+fn json(body: &[u8]) -> serde_json::Value {
+    serde_json::from_slice(body)
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(body)))
+}
+
+#[test]
+fn binds_loopback_and_serves_only_its_assets() {
+    let server = start(&[]);
+    assert!(server.url.starts_with("http://127.0.0.1:"), "{}", server.url);
+    let (status, page) = get(&server, "/");
+    assert_eq!(status, 200);
+    assert!(String::from_utf8_lossy(&page).contains("<canvas") || String::from_utf8_lossy(&page).contains("canvas-holder"));
+    assert_eq!(get(&server, "/app.js").0, 200);
+    for path in [
+        "/../Cargo.toml",
+        "/..%2fCargo.toml",
+        "/src/gui/mod.rs",
+        "//etc/passwd",
+        "/app.js/../../Cargo.toml",
+        "/Cargo.toml",
+    ] {
+        let (status, body) = get(&server, path);
+        assert_eq!(status, 404, "{path}");
+        assert!(json(&body)["error"].is_string(), "{path}");
+    }
+    // Another Host (DNS rebinding) is refused.
+    let (status, _) = request(server.port, "GET", "/api/hands", "evil.example:80", b"");
+    assert_eq!(status, 403);
+    // Bad requests are JSON errors and the server goes on.
+    let (status, body) = post(&server, "/api/update", b"{not json");
+    assert_eq!(status, 400);
+    assert!(json(&body)["error"].as_str().unwrap().starts_with("state: "));
+    let (status, body) = post(&server, "/api/upload/hand?name=h.yaml", b"fingers: [");
+    assert_eq!(status, 400);
+    assert!(json(&body)["error"].as_str().unwrap().starts_with("h.yaml: "), "{}", String::from_utf8_lossy(&body));
+    let big = vec![b' '; 16 * 1024 * 1024 + 10];
+    let (status, body) = post(&server, "/api/upload/object?name=m.stl", &big);
+    assert_eq!(status, 413);
+    assert!(json(&body)["error"].as_str().unwrap().contains("16 MiB"));
+    let (status, body) = get(&server, "/api/hand?key=nope");
+    assert_eq!(status, 400);
+    assert!(json(&body)["error"].as_str().unwrap().contains("unknown hand `nope`"));
+    let (status, hands) = get(&server, "/api/hands");
+    assert_eq!(status, 200);
+    assert!(json(&hands)["builtin"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|h| h == "paradigmatic"));
+}
+
+#[test]
+fn the_state_of_a_scenario_exports_a_scenario_with_the_same_analysis() {
+    let tripod = format!("{ROOT}/config/scenarios/tripod.json");
+    let server = start(&["--scenario", &tripod]);
+    let (_, hands) = get(&server, "/api/hands");
+    let start = json(&hands)["start"].clone();
+    assert_eq!(start["grasp"].as_array().unwrap().len(), 3);
+    let (status, text) = post(&server, "/api/scenario", start.to_string().as_bytes());
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&text));
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gui-scenario");
+    std::fs::create_dir_all(&dir).unwrap();
+    let exported = dir.join("exported.json");
+    std::fs::write(&exported, &text).unwrap();
+    let analyze = |p: &Path| {
+        let out = Command::new(BIN).arg("analyze").arg(p).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        json(&out.stdout)
+    };
+    let (a, b) = (analyze(Path::new(&tripod)), analyze(&exported));
+    for k in [
+        "min_singular_value_G",
+        "isotropy_index",
+        "manipulability_ellipsoid_volume",
+        "dist_singular_configuration",
+    ] {
+        let (x, y) = (a["quality"][k].as_f64().unwrap(), b["quality"][k].as_f64().unwrap());
+        assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{k}: {x} vs {y}");
+    }
+    assert_eq!(a["internal_forces_dim"], b["internal_forces_dim"]);
+    // The page's update answers with the same numbers as the exported file.
+    let (status, update) = post(&server, "/api/update", start.to_string().as_bytes());
+    assert_eq!(status, 200);
+    let update = json(&update);
+    assert_eq!(update["analysis"]["quality"], b["quality"]);
+    assert_eq!(update["analysis"]["ferrari_canny"], b["ferrari_canny"]);
+}
+
+#[test]
+fn a_missing_scenario_is_an_error() {
+    let out = Command::new(BIN)
+        .args(["gui", "--port", "0", "--scenario", "/nonexistent/s.json"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cannot read /nonexistent/s.json"), "{err}");
+}
+
+/// Runs a command to completion within `limit`, killing it past that.
+fn run_bounded(cmd: &mut Command, limit: Duration, what: &str) -> std::process::Output {
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{what}: cannot start: {e}"));
+    let (mut out, mut err) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
+    let o = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = out.read_to_end(&mut v);
+        v
+    });
+    let e = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = err.read_to_end(&mut v);
+        v
+    });
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "{what}: no answer within {} s\n{}",
+                limit.as_secs(),
+                String::from_utf8_lossy(&e.join().unwrap_or_default())
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    std::process::Output {
+        status,
+        stdout: o.join().unwrap_or_default(),
+        stderr: e.join().unwrap_or_default(),
+    }
+}
+
+#[test]
+fn the_page_works_in_headless_chromium() {
+    let setup = run_bounded(
+        &mut Command::new("bash").arg(format!("{ROOT}/scripts/setup-gui.sh")),
+        Duration::from_secs(900),
+        "scripts/setup-gui.sh",
+    );
+    assert!(
+        setup.status.success(),
+        "scripts/setup-gui.sh failed (Chromium and playwright-core are needed for this test):\n{}",
+        String::from_utf8_lossy(&setup.stderr)
+    );
+    let server = start(&[]);
+    let out_dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gui-browser");
+    let _ = std::fs::remove_dir_all(&out_dir);
+    let run = run_bounded(
+        Command::new("node")
+            .arg(format!("{ROOT}/tests/gui/browser.mjs"))
+            .arg(&server.url)
+            .arg(BIN)
+            .arg(&out_dir)
+            .arg("--recording")
+            .arg(format!("{ROOT}/bags/paradigmatic_santello1_tripod.mcap"))
+            .arg("--config")
+            .arg(format!("{ROOT}/bags/paradigmatic_santello.yaml"))
+            .current_dir(format!("{ROOT}/tests/gui")),
+        Duration::from_secs(240),
+        "tests/gui/browser.mjs",
+    );
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    eprintln!("{stdout}");
+    assert!(
+        run.status.success(),
+        "the browser test failed:\n{}\n{}",
+        stdout,
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(out_dir.join("gui.png").is_file());
+}
