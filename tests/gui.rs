@@ -92,11 +92,23 @@ fn request(port: u16, method: &str, path: &str, host: &str, body: &[u8]) -> (u16
 }
 
 fn get(server: &Server, path: &str) -> (u16, Vec<u8>) {
-    request(server.port, "GET", path, &format!("127.0.0.1:{}", server.port), b"")
+    request(
+        server.port,
+        "GET",
+        path,
+        &format!("127.0.0.1:{}", server.port),
+        b"",
+    )
 }
 
 fn post(server: &Server, path: &str, body: &[u8]) -> (u16, Vec<u8>) {
-    request(server.port, "POST", path, &format!("127.0.0.1:{}", server.port), body)
+    request(
+        server.port,
+        "POST",
+        path,
+        &format!("127.0.0.1:{}", server.port),
+        body,
+    )
 }
 
 fn json(body: &[u8]) -> serde_json::Value {
@@ -107,10 +119,17 @@ fn json(body: &[u8]) -> serde_json::Value {
 #[test]
 fn binds_loopback_and_serves_only_its_assets() {
     let server = start(&[]);
-    assert!(server.url.starts_with("http://127.0.0.1:"), "{}", server.url);
+    assert!(
+        server.url.starts_with("http://127.0.0.1:"),
+        "{}",
+        server.url
+    );
     let (status, page) = get(&server, "/");
     assert_eq!(status, 200);
-    assert!(String::from_utf8_lossy(&page).contains("<canvas") || String::from_utf8_lossy(&page).contains("canvas-holder"));
+    assert!(
+        String::from_utf8_lossy(&page).contains("<canvas")
+            || String::from_utf8_lossy(&page).contains("canvas-holder")
+    );
     assert_eq!(get(&server, "/app.js").0, 200);
     for path in [
         "/../Cargo.toml",
@@ -130,17 +149,30 @@ fn binds_loopback_and_serves_only_its_assets() {
     // Bad requests are JSON errors and the server goes on.
     let (status, body) = post(&server, "/api/update", b"{not json");
     assert_eq!(status, 400);
-    assert!(json(&body)["error"].as_str().unwrap().starts_with("state: "));
+    assert!(json(&body)["error"]
+        .as_str()
+        .unwrap()
+        .starts_with("state: "));
     let (status, body) = post(&server, "/api/upload/hand?name=h.yaml", b"fingers: [");
     assert_eq!(status, 400);
-    assert!(json(&body)["error"].as_str().unwrap().starts_with("h.yaml: "), "{}", String::from_utf8_lossy(&body));
+    assert!(
+        json(&body)["error"]
+            .as_str()
+            .unwrap()
+            .starts_with("h.yaml: "),
+        "{}",
+        String::from_utf8_lossy(&body)
+    );
     let big = vec![b' '; 16 * 1024 * 1024 + 10];
     let (status, body) = post(&server, "/api/upload/object?name=m.stl", &big);
     assert_eq!(status, 413);
     assert!(json(&body)["error"].as_str().unwrap().contains("16 MiB"));
     let (status, body) = get(&server, "/api/hand?key=nope");
     assert_eq!(status, 400);
-    assert!(json(&body)["error"].as_str().unwrap().contains("unknown hand `nope`"));
+    assert!(json(&body)["error"]
+        .as_str()
+        .unwrap()
+        .contains("unknown hand `nope`"));
     let (status, hands) = get(&server, "/api/hands");
     assert_eq!(status, 200);
     assert!(json(&hands)["builtin"]
@@ -165,7 +197,11 @@ fn the_state_of_a_scenario_exports_a_scenario_with_the_same_analysis() {
     std::fs::write(&exported, &text).unwrap();
     let analyze = |p: &Path| {
         let out = Command::new(BIN).arg("analyze").arg(p).output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         json(&out.stdout)
     };
     let (a, b) = (analyze(Path::new(&tripod)), analyze(&exported));
@@ -175,7 +211,10 @@ fn the_state_of_a_scenario_exports_a_scenario_with_the_same_analysis() {
         "manipulability_ellipsoid_volume",
         "dist_singular_configuration",
     ] {
-        let (x, y) = (a["quality"][k].as_f64().unwrap(), b["quality"][k].as_f64().unwrap());
+        let (x, y) = (
+            a["quality"][k].as_f64().unwrap(),
+            b["quality"][k].as_f64().unwrap(),
+        );
         assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{k}: {x} vs {y}");
     }
     assert_eq!(a["internal_forces_dim"], b["internal_forces_dim"]);

@@ -37,7 +37,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     })?;
     let url = gui.url();
     if !gui.addr().ip().is_loopback() {
-        eprintln!("graspkit gui: warning: listening on {}, reachable from the network", gui.addr());
+        eprintln!(
+            "graspkit gui: warning: listening on {}, reachable from the network",
+            gui.addr()
+        );
     }
     println!("graspkit gui: serving {url}");
     if a.open {

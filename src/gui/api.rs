@@ -11,9 +11,7 @@ use crate::formats::{InputError, InputResult};
 use crate::model::hand::HandModel;
 use crate::model::kinematics::{forward_kinematics, HandData};
 use crate::model::object::{GraspObject, ObjectKind};
-use crate::planning::{
-    close_hand, detect_contacts, open_configuration, Metric, PlannerSettings,
-};
+use crate::planning::{close_hand, detect_contacts, open_configuration, Metric, PlannerSettings};
 use crate::report::optimize::{optimize, OptimizeOptions};
 use nalgebra::{DMatrix, Isometry3, Matrix3, Point3, Vector3};
 use serde_json::{json, Value};
@@ -87,7 +85,13 @@ pub fn hand_info(registry: &Registry, key: &str) -> InputResult<Value> {
     let mut kin = HandData::new(hand);
     forward_kinematics(hand, &mut kin, &q_start)?;
     let n = kin.fingertips.len().max(1) as f64;
-    let center = Point3::from(kin.fingertips.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n);
+    let center = Point3::from(
+        kin.fingertips
+            .iter()
+            .map(|p| p.coords)
+            .sum::<Vector3<f64>>()
+            / n,
+    );
     let nearest = kin
         .fingertips
         .iter()
@@ -171,7 +175,11 @@ fn hand_geometry(hand: &HandModel, kin: &HandData) -> Value {
 }
 
 /// The live contacts of the posed hand with the object (the planner's detection).
-fn live_contacts(r: &Resolved, kin: &HandData, state: &State) -> Vec<crate::planning::DetectedContact> {
+fn live_contacts(
+    r: &Resolved,
+    kin: &HandData,
+    state: &State,
+) -> Vec<crate::planning::DetectedContact> {
     let settings = planner_settings(&r.hand.model, state);
     detect_contacts(&r.hand.model, kin, &r.object, settings.tolerance)
 }
@@ -207,7 +215,11 @@ fn matrix_of(v: &Value) -> Option<DMatrix<f64>> {
 
 fn vec3_of(v: &Value) -> Option<Vector3<f64>> {
     let a = v.as_array()?;
-    Some(Vector3::new(a.first()?.as_f64()?, a.get(1)?.as_f64()?, a.get(2)?.as_f64()?))
+    Some(Vector3::new(
+        a.first()?.as_f64()?,
+        a.get(1)?.as_f64()?,
+        a.get(2)?.as_f64()?,
+    ))
 }
 
 /// The value of a planner metric in an analysis (`force_margin` from the
@@ -230,9 +242,8 @@ fn metric_value(metric: Metric, report: &Value, forces: &Value) -> Value {
 fn analysis(state: &State, registry: &Registry, size: f64) -> InputResult<Value> {
     let (scenario, _, r) = state.scenario(registry)?;
     let report = crate::report::analyze::analyze(&scenario)?;
-    let forces = optimize(&scenario, &OptimizeOptions::default()).unwrap_or_else(|e| {
-        json!({"status": "error", "error": e.to_string()})
-    });
+    let forces = optimize(&scenario, &OptimizeOptions::default())
+        .unwrap_or_else(|e| json!({"status": "error", "error": e.to_string()}));
     let w = r.wrist;
     let points: Vec<Point3<f64>> = report["contact_points"]
         .as_array()
@@ -260,7 +271,11 @@ fn analysis(state: &State, registry: &Registry, size: f64) -> InputResult<Value>
             })
             .collect();
         let largest = f.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        let k = if largest > 0.0 { 0.3 * size / largest } else { 0.0 };
+        let k = if largest > 0.0 {
+            0.3 * size / largest
+        } else {
+            0.0
+        };
         draw["forces"] = json!(points
             .iter()
             .zip(&f)
@@ -440,7 +455,13 @@ pub fn figure(registry: &Registry, state: &State, png: bool) -> InputResult<Vec<
     };
     let opts = PlotOptions {
         views: View::ALL.to_vec(),
-        show: vec![Show::Hand, Show::Contacts, Show::Cones, Show::Forces, Show::Object],
+        show: vec![
+            Show::Hand,
+            Show::Contacts,
+            Show::Cones,
+            Show::Forces,
+            Show::Object,
+        ],
         object,
         ..PlotOptions::default()
     };
@@ -450,7 +471,11 @@ pub fn figure(registry: &Registry, state: &State, png: bool) -> InputResult<Vec<
             message: e.to_string(),
         }
     })?;
-    let format = if png { ImageFormat::Png } else { ImageFormat::Svg };
+    let format = if png {
+        ImageFormat::Png
+    } else {
+        ImageFormat::Svg
+    };
     figure.render(format).map_err(|e| InputError::Invalid {
         field: "figure".into(),
         message: e.to_string(),

@@ -42,7 +42,13 @@ mod tests {
     fn only_the_table_is_served() {
         assert!(find("/").is_some());
         assert!(find("/app.js").is_some());
-        for p in ["/../Cargo.toml", "/app.js/..", "//etc/passwd", "/%2e%2e/Cargo.toml", "/src/gui/mod.rs"] {
+        for p in [
+            "/../Cargo.toml",
+            "/app.js/..",
+            "//etc/passwd",
+            "/%2e%2e/Cargo.toml",
+            "/src/gui/mod.rs",
+        ] {
             assert!(find(p).is_none(), "{p}");
         }
     }

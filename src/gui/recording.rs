@@ -8,12 +8,12 @@ use super::session::{safe_file_name, Registry};
 use crate::formats::{InputError, InputResult};
 use crate::model::hand::HandModel;
 use crate::model::kinematics::{forward_kinematics, HandData};
-use crate::record::reader::read_path;
 use crate::record::decode_cdr;
+use crate::record::reader::read_path;
+use crate::replay::{InputMessage, ReplayOptions, ReplayTap};
 use crate::ros::config::NodeConfig;
 use crate::ros::msgs::{DiagnosticArray, GraspState, MarkerArray, WrenchStamped};
 use crate::ros::processor::{Clock, OutputSink};
-use crate::replay::{InputMessage, ReplayOptions, ReplayTap};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -208,7 +208,10 @@ pub fn frame(registry: &Registry, id: &str, index: usize) -> InputResult<Value> 
     let (t, s) = r.frames.get(index).ok_or_else(|| {
         invalid(
             "index",
-            format!("{index} is past the last frame ({})", r.frames.len().saturating_sub(1)),
+            format!(
+                "{index} is past the last frame ({})",
+                r.frames.len().saturating_sub(1)
+            ),
         )
     })?;
     let hand = &r.hand;
@@ -250,7 +253,11 @@ pub fn frame(registry: &Registry, id: &str, index: usize) -> InputResult<Value> 
         .iter()
         .map(|f| (f.x * f.x + f.y * f.y + f.z * f.z).sqrt())
         .fold(0.0, f64::max);
-    let k = if largest > 0.0 { 0.3 * size / largest } else { 0.0 };
+    let k = if largest > 0.0 {
+        0.3 * size / largest
+    } else {
+        0.0
+    };
     let forces: Vec<Value> = if s.forces_status == GraspState::FORCES_OPTIMAL {
         s.contact_points
             .iter()

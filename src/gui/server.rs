@@ -168,10 +168,18 @@ fn answer(ctx: &Context, mut rq: tiny_http::Request) {
         .as_ref()
         .is_some_and(|hosts| !header(&rq, "Host").is_some_and(|h| hosts.iter().any(|k| k == h)))
     {
-        Err(Failure(403, "this server answers its loopback address only".into()))
+        Err(Failure(
+            403,
+            "this server answers its loopback address only".into(),
+        ))
     } else {
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| route(ctx, &mut rq)))
-            .unwrap_or_else(|_| Err(Failure(500, "internal error (the request was dropped; the server goes on)".into())))
+            .unwrap_or_else(|_| {
+                Err(Failure(
+                    500,
+                    "internal error (the request was dropped; the server goes on)".into(),
+                ))
+            })
     };
     let (status, kind, body) = match result {
         Ok(a) => a,
@@ -262,7 +270,10 @@ fn state(rq: &mut tiny_http::Request) -> Result<State, Failure> {
 fn route(ctx: &Context, rq: &mut tiny_http::Request) -> Answer {
     let url = rq.url().to_string();
     let (path, q) = url.split_once('?').unwrap_or((url.as_str(), ""));
-    let get = matches!(rq.method(), tiny_http::Method::Get | tiny_http::Method::Head);
+    let get = matches!(
+        rq.method(),
+        tiny_http::Method::Get | tiny_http::Method::Head
+    );
     let post = *rq.method() == tiny_http::Method::Post;
     if get {
         if let Some((kind, bytes)) = assets::find(path) {
@@ -342,7 +353,10 @@ mod tests {
 
     #[test]
     fn query_values_are_percent_decoded() {
-        assert_eq!(query("a=1&name=my%20hand.yaml", "name").as_deref(), Some("my hand.yaml"));
+        assert_eq!(
+            query("a=1&name=my%20hand.yaml", "name").as_deref(),
+            Some("my hand.yaml")
+        );
         assert_eq!(query("name=a+b%2", "name").as_deref(), Some("a b%2"));
         assert_eq!(query("x=1", "name"), None);
         assert_eq!(decode("%zz%41"), "%zzA");

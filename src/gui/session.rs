@@ -286,7 +286,10 @@ impl Registry {
         let lower = name.to_ascii_lowercase();
         let model = if lower.ends_with(".urdf") {
             urdf_hand(text, &UrdfHandOptions::default(), None, &name)?
-        } else if [".yaml", ".yml", ".json"].iter().any(|e| lower.ends_with(e)) {
+        } else if [".yaml", ".yml", ".json"]
+            .iter()
+            .any(|e| lower.ends_with(e))
+        {
             if is_description(text) {
                 return Err(InputError::Invalid {
                     field: name,

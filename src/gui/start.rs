@@ -18,7 +18,10 @@ pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value
         message: message.into(),
     };
     if s.contacts.iter().any(|c| c.palm.is_some()) {
-        return Err(unsupported("contacts", "the GUI places contacts on links only, not on the palm"));
+        return Err(unsupported(
+            "contacts",
+            "the GUI places contacts on links only, not on the palm",
+        ));
     }
     let synergies = match &s.synergies {
         None => 0,
@@ -39,7 +42,11 @@ pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value
     };
     let point = |v: &Value| -> Option<[f64; 3]> {
         let a = v.as_array()?;
-        Some([a.first()?.as_f64()?, a.get(1)?.as_f64()?, a.get(2)?.as_f64()?])
+        Some([
+            a.first()?.as_f64()?,
+            a.get(1)?.as_f64()?,
+            a.get(2)?.as_f64()?,
+        ])
     };
     let center = point(&report["object_center"]).unwrap_or([0.0; 3]);
     let points: Vec<[f64; 3]> = report["contact_points"]
@@ -51,7 +58,8 @@ pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value
         .map(|a| a.iter().filter_map(point).collect())
         .unwrap_or_default();
     let dist = |p: &[f64; 3]| {
-        ((p[0] - center[0]).powi(2) + (p[1] - center[1]).powi(2) + (p[2] - center[2]).powi(2)).sqrt()
+        ((p[0] - center[0]).powi(2) + (p[1] - center[1]).powi(2) + (p[2] - center[2]).powi(2))
+            .sqrt()
     };
     let radius = if points.is_empty() {
         1.0
@@ -64,9 +72,10 @@ pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value
         .zip(&normals)
         .map(|(c, n)| json!({"finger": c.finger, "link": c.link, "alpha": c.alpha, "normal": n}))
         .collect();
-    let force = s.force.as_ref().map_or(json!({"mu": 0.5, "fmin": 1.0, "fmax": 30.0}), |f| {
-        json!({"mu": f.mu, "fmin": f.fmin, "fmax": f.fmax})
-    });
+    let force = s.force.as_ref().map_or(
+        json!({"mu": 0.5, "fmin": 1.0, "fmax": 30.0}),
+        |f| json!({"mu": f.mu, "fmin": f.fmin, "fmax": f.fmax}),
+    );
     Ok(json!({
         "hand": "scenario",
         "synergies": synergies,

@@ -116,7 +116,7 @@ try {
     for (const m of options) {
       await page.selectOption('#metric', m);
       const shown = await page.$eval('#metric-value', (e) => e.dataset.value);
-      const value = await gk((k) => window.graspkit.last.analysis.metrics[k], m);
+      const value = await page.evaluate((k) => window.graspkit.last.analysis.metrics[k], m);
       assert.equal(shown, value === null ? '' : String(value), m);
     }
     await page.selectOption('#metric', 'isotropy');
@@ -172,8 +172,24 @@ try {
 
   if (benchN > 0) {
     await step('bench', async () => {
-      results.timings_ms = await page.evaluate((n) => window.graspkit.benchmark(n, 0), benchN);
+      // The paradigmatic hand from its start posture closed on the box moved 15 mm
+      // toward the fingertips: a 5-contact grasp.
+      await page.evaluate(() => {
+        const g = window.graspkit;
+        g.state.q0 = g.info.state.q0.slice();
+        g.state.z = g.state.z.map(() => 0);
+        g.state.grasp = [];
+        g.state.object.pose.position[1] = g.info.state.object.pose.position[1] + 15;
+      });
+      let n = await updates();
+      await page.click('#close-all');
+      await waitUpdate(n);
+      n = await updates();
+      await page.click('#grasp');
+      await waitUpdate(n);
       results.bench_contacts = await gk('window.graspkit.state.grasp.length');
+      results.bench_force_closure = await gk('window.graspkit.last.analysis.force_closure');
+      results.timings_ms = await page.evaluate((k) => window.graspkit.benchmark(k, 0), benchN);
     });
   }
 
@@ -217,10 +233,15 @@ try {
       await page.waitForFunction(() => window.graspkit.frame && window.graspkit.recording);
       const frames = await gk('window.graspkit.recording.frames');
       assert.ok(frames > 100, `${frames} frames`);
-      const first = await gk('window.graspkit.frame');
-      await page.evaluate((k) => { const t = document.querySelector('#timeline'); t.value = String(k); t.dispatchEvent(new Event('input')); }, frames - 1);
-      await page.waitForFunction((k) => window.graspkit.frame.index === k, frames - 1);
-      const last = await gk('window.graspkit.frame');
+      const scrub = async (k) => {
+        await page.evaluate((i) => { const t = document.querySelector('#timeline'); t.value = String(i); t.dispatchEvent(new Event('input')); }, k);
+        await page.waitForFunction((i) => window.graspkit.frame.index === i, k);
+        return gk('window.graspkit.frame');
+      };
+      // A quarter of the way the hand is still opened along synergy 1; at the end
+      // it holds the tripod posture.
+      const first = await scrub(Math.floor(frames / 4));
+      const last = await scrub(frames - 1);
       assert.equal(last.status, 'OK');
       assert.equal(last.contacts.length, 3);
       assert.ok(Number.isFinite(last.quality.isotropy_index));
