@@ -281,7 +281,7 @@ fn run_bounded(cmd: &mut Command, limit: Duration, what: &str) -> std::process::
 #[test]
 fn the_page_works_in_headless_chromium() {
     let setup = run_bounded(
-        &mut Command::new("bash").arg(format!("{ROOT}/scripts/setup-gui.sh")),
+        Command::new("bash").arg(format!("{ROOT}/scripts/setup-gui.sh")),
         Duration::from_secs(900),
         "scripts/setup-gui.sh",
     );
@@ -316,4 +316,20 @@ fn the_page_works_in_headless_chromium() {
         String::from_utf8_lossy(&run.stderr)
     );
     assert!(out_dir.join("gui.png").is_file());
+}
+
+#[test]
+fn the_embedded_page_is_what_its_sources_build() {
+    let check = run_bounded(
+        Command::new("bash")
+            .arg(format!("{ROOT}/scripts/build-gui.sh"))
+            .arg("--check"),
+        Duration::from_secs(300),
+        "scripts/build-gui.sh --check",
+    );
+    assert!(
+        check.status.success(),
+        "scripts/build-gui.sh --check failed:\n{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
 }

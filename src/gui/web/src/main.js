@@ -577,6 +577,13 @@ $('timeline').addEventListener('input', () => showFrame(Number($('timeline').val
 // Moves synergy slider `index` through `n` values, waiting for each redraw:
 // the round trip (request → answer), the redraw, and input → frame (ms).
 gk.benchmark = async (n = 200, index = 0) => {
+  // First the request alone (no redraw): the server and the connection.
+  const fetchOnly = [];
+  for (let i = 0; i < n; i++) {
+    const t0 = performance.now();
+    await api('/api/update', gk.state);
+    fetchOnly.push(performance.now() - t0);
+  }
   const t = gk.timings; for (const k of Object.keys(t)) t[k] = [];
   const r = $(`syn-${index}`) || $('joint-0');
   const base = Number(r.value);
@@ -586,7 +593,7 @@ gk.benchmark = async (n = 200, index = 0) => {
     await gk.updateDone;
   }
   const stats = (a) => { const s = [...a].sort((x, y) => x - y); const q = (p) => s[Math.min(s.length - 1, Math.floor(p * s.length))]; return { n: s.length, median: q(0.5), p95: q(0.95) }; };
-  return Object.fromEntries(Object.entries(t).map(([k, a]) => [k, stats(a)]));
+  return { fetch_only: stats(fetchOnly), ...Object.fromEntries(Object.entries(t).map(([k, a]) => [k, stats(a)])) };
 };
 
 // ---------------------------------------------------------------- start
