@@ -21,6 +21,17 @@ struct Server {
 
 impl Drop for Server {
     fn drop(&mut self) {
+        // SIGTERM first (the server removes its upload folder), then SIGKILL.
+        let _ = Command::new("kill")
+            .arg(self.child.id().to_string())
+            .status();
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(5) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
@@ -224,6 +235,61 @@ fn the_state_of_a_scenario_exports_a_scenario_with_the_same_analysis() {
     let update = json(&update);
     assert_eq!(update["analysis"]["quality"], b["quality"]);
     assert_eq!(update["analysis"]["ferrari_canny"], b["ferrari_canny"]);
+}
+
+#[test]
+fn an_uploaded_hand_is_kept_in_a_private_folder_removed_on_exit() {
+    let server = start(&[]);
+    let hand = std::fs::read(format!("{ROOT}/config/hands/three_fingered.yaml")).unwrap();
+    let (status, info) = post(
+        &server,
+        "/api/upload/hand?name=..%2F..%2Fmy%20hand.yaml",
+        &hand,
+    );
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&info));
+    let info = json(&info);
+    assert_eq!(info["name"], "three_fingered");
+    let key = info["key"].as_str().unwrap().to_string();
+    // The state it starts with analyses once grasped; its scenario names the file by
+    // its (cleaned) name.
+    let mut state = info["state"].clone();
+    let (_, closed) = post(&server, "/api/close", state.to_string().as_bytes());
+    state["q0"] = json(&closed)["q0"].clone();
+    let (status, grasp) = post(&server, "/api/grasp", state.to_string().as_bytes());
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&grasp));
+    state["grasp"] = json(&grasp)["grasp"].clone();
+    let (status, text) = post(&server, "/api/scenario", state.to_string().as_bytes());
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&text));
+    assert_eq!(json(&text)["hand"], "my_hand.yaml");
+    assert_eq!(state["hand"], key.as_str());
+    let dir = std::env::temp_dir().join(format!(
+        "graspkit-gui-{}-{}",
+        server.child.id(),
+        server.port
+    ));
+    assert!(dir.is_dir(), "{}", dir.display());
+    let files: Vec<_> = walk(&dir);
+    assert_eq!(files.len(), 1, "{files:?}");
+    assert!(files[0].ends_with("my_hand.yaml"));
+    drop(server);
+    assert!(
+        !dir.exists(),
+        "{} is left after the server ended",
+        dir.display()
+    );
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
 }
 
 #[test]

@@ -55,6 +55,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             eprintln!("graspkit gui: cannot open a browser ({opener}: {e}); open {url}");
         }
     }
+    // Ctrl-C or SIGTERM: remove the uploaded files, then exit.
+    let uploads = gui.upload_dir().to_path_buf();
+    ctrlc::set_handler(move || {
+        let _ = std::fs::remove_dir_all(&uploads);
+        std::process::exit(130);
+    })
+    .context("cannot install the Ctrl-C handler")?;
     gui.serve();
     Ok(())
 }

@@ -129,6 +129,12 @@ impl Gui {
         self.addr
     }
 
+    /// The private folder of the uploaded hand files (removed when the server
+    /// is dropped; a process ended by a signal should remove it itself).
+    pub fn upload_dir(&self) -> &std::path::Path {
+        &self.ctx.upload_dir
+    }
+
     /// The page's address.
     pub fn url(&self) -> String {
         match self.addr {
