@@ -24,7 +24,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use serde_json::Value;
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 pyo3::create_exception!(
     graspkit,
@@ -309,7 +309,15 @@ struct Grasp {
     scenario: Scenario,
     model: Arc<GraspModel>,
     q: DVector<f64>,
+    pool: Pool,
 }
+
+/// Workspaces of dropped analyses of one grasp, reused by later ones (warm, and no
+/// allocation per `analyze`).
+type Pool = Arc<Mutex<Vec<Box<GraspWorkspace>>>>;
+
+/// The most workspaces a pool keeps.
+const POOL_SIZE: usize = 8;
 
 fn scenario_of(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     if scenario.is_instance_of::<PyDict>() {
@@ -405,6 +413,7 @@ impl Grasp {
             scenario,
             model: Arc::new(model),
             q,
+            pool: Arc::default(),
         })
     }
     /// The scenario's name.
@@ -462,16 +471,18 @@ impl Grasp {
     fn analyze(&self, py: Python<'_>, q: Option<&Bound<'_, PyAny>>) -> PyResult<Analysis> {
         let q = self.joints(q)?;
         let model = Arc::clone(&self.model);
+        let reused = self.pool.lock().ok().and_then(|mut p| p.pop());
         let (ws, status) = py
             .detach(|| {
-                let mut ws = GraspWorkspace::new(&model);
+                let mut ws = reused.unwrap_or_else(|| Box::new(GraspWorkspace::new(&model)));
                 update(&model, &mut ws, q.as_slice()).map(|s| (ws, s))
             })
             .map_err(|e| input_error(e.into()))?;
         let (mu, tc) = self.epsilon_friction();
         Ok(Analysis {
             model,
-            ws,
+            ws: Some(ws),
+            pool: Arc::clone(&self.pool),
             status,
             q,
             epsilon_mu: mu,
@@ -546,7 +557,10 @@ impl Grasp {
 #[pyclass(frozen, module = "graspkit")]
 struct Analysis {
     model: Arc<GraspModel>,
-    ws: GraspWorkspace,
+    /// Present until the analysis is dropped, when it goes back to `pool`.
+    /// (Boxed: moving an analysis moves a pointer, not the workspace.)
+    ws: Option<Box<GraspWorkspace>>,
+    pool: Pool,
     status: GraspStatus,
     q: DVector<f64>,
     epsilon_mu: f64,
@@ -571,9 +585,25 @@ fn manipulability_dict<'py>(py: Python<'py>, m: &Manipulability) -> PyResult<Bou
     Ok(d)
 }
 
+impl Drop for Analysis {
+    fn drop(&mut self) {
+        if let (Some(ws), Ok(mut pool)) = (self.ws.take(), self.pool.lock()) {
+            if pool.len() < POOL_SIZE {
+                pool.push(ws);
+            }
+        }
+    }
+}
+
 impl Analysis {
+    fn ws(&self) -> &GraspWorkspace {
+        self.ws
+            .as_ref()
+            .expect("the workspace is taken only by drop")
+    }
+
     fn need_bases(&self, what: &str) -> PyResult<()> {
-        if self.status != GraspStatus::Ok || !self.ws.subspaces.has_bases() {
+        if self.status != GraspStatus::Ok || !self.ws().subspaces.has_bases() {
             return Err(PyRuntimeError::new_err(format!(
                 "{what}: the grasp is singular at this configuration (status {})",
                 status_name(self.status)
@@ -597,67 +627,67 @@ impl Analysis {
     #[getter(H)]
     fn h<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.grasp.h)
+        ws_view(this, &a.ws().grasp.h)
     }
     /// Grasp matrix G (6 × nl).
     #[getter(G)]
     fn g<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.grasp.g)
+        ws_view(this, &a.ws().grasp.g)
     }
     /// Hand Jacobian J (nl × nq).
     #[getter(J)]
     fn j<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.grasp.j)
+        ws_view(this, &a.ws().grasp.j)
     }
     /// J·S (nl × nz).
     #[getter(JS)]
     fn js<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.grasp.js)
+        ws_view(this, &a.ws().grasp.js)
     }
     /// Δz_r → object displacement (6 × nz).
     #[getter(V)]
     fn v<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.qs.v)
+        ws_view(this, &a.ws().qs.v)
     }
     /// Δz_r → contact forces (nl × nz).
     #[getter(P)]
     fn p<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.qs.p)
+        ws_view(this, &a.ws().qs.p)
     }
     /// Δz_r → joint displacement (nq × nz).
     #[getter(Q)]
     fn qmap<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.qs.q)
+        ws_view(this, &a.ws().qs.q)
     }
     /// Δz_r → joint torques (nq × nz).
     #[getter(T)]
     fn t<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.qs.t)
+        ws_view(this, &a.ws().qs.t)
     }
     /// Δz_r → actual synergy displacement (nz × nz).
     #[getter(Y)]
     fn y<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.qs.y)
+        ws_view(this, &a.ws().qs.y)
     }
     /// Δq_r → object displacement (6 × nq).
     #[getter(Vq)]
     fn vq<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.qs.vq)
+        ws_view(this, &a.ws().qs.vq)
     }
     /// Δq_r → contact forces (nl × nq).
     #[getter(Pq)]
     fn pq<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws.qs.pq)
+        ws_view(this, &a.ws().qs.pq)
     }
     /// `ok`, `singular_grasp` (G·Kc·Gᵀ singular) or `singular_hand` (the hand
     /// compliance is not positive definite).
@@ -680,34 +710,34 @@ impl Analysis {
     /// Grasp stiffness K (6 × 6).
     #[getter(K)]
     fn k<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let k = &this.get().ws.stiffness.k;
+        let k = &this.get().ws().stiffness.k;
         // SAFETY: as the other views.
         unsafe { view(this.as_any(), 6, 6, k.as_slice()) }
     }
     /// Δz_r → joint reference... SynGrasp's X (nq × nz; None when not defined).
     #[getter(X)]
     fn x<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        joint_map(&self.model, &self.ws.qs).map(|x| mat(py, &x))
+        joint_map(&self.model, &self.ws().qs).map(|x| mat(py, &x))
     }
     /// Fingertip positions (fingers × 3).
     #[getter]
     fn fingertips<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        points(py, &self.ws.grasp.kin.fingertips)
+        points(py, &self.ws().grasp.kin.fingertips)
     }
     /// Contact points (nc × 3).
     #[getter]
     fn contact_points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        points(py, &self.ws.grasp.contact_points)
+        points(py, &self.ws().grasp.contact_points)
     }
     /// Inward unit contact normals (nc × 3).
     #[getter]
     fn contact_normals<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.ws.grasp.contact_normals)
+        vectors(py, &self.ws().grasp.contact_normals)
     }
     /// Object centre (3).
     #[getter]
     fn object_center<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let c = self.ws.grasp.object_center;
+        let c = self.ws().grasp.object_center;
         vect(py, &[c.x, c.y, c.z])
     }
     /// An orthonormal basis E of the controllable internal forces R(P) (nl × dim).
@@ -715,7 +745,7 @@ impl Analysis {
     fn e<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
         a.need_bases("E")?;
-        let sub = &a.ws.subspaces;
+        let sub = &a.ws().subspaces;
         let e = sub.internal_forces();
         let (rows, cols) = (e.nrows(), e.ncols());
         if cols == 0 {
@@ -735,13 +765,13 @@ impl Analysis {
     #[getter]
     fn internal_forces_dim(&self) -> PyResult<usize> {
         self.need_bases("internal_forces_dim")?;
-        Ok(self.ws.subspaces.internal_forces_dim())
+        Ok(self.ws().subspaces.internal_forces_dim())
     }
     /// Rigid-body motions: a basis `Zrb` of N(P) (nz × dim) and its images `Urb`
     /// (object), `Qrb` (joints), `Lrb` (contact forces), `Trb` (torques); `dim`.
     fn rigid_body_motions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         self.need_bases("rigid_body_motions")?;
-        let rb = rigid_body_motions(&self.ws.qs, &self.ws.subspaces.rb_zr().into_owned());
+        let rb = rigid_body_motions(&self.ws().qs, &self.ws().subspaces.rb_zr().into_owned());
         let d = PyDict::new(py);
         d.set_item("dim", rb.zrb.ncols())?;
         d.set_item("Zrb", mat(py, &rb.zrb))?;
@@ -780,7 +810,7 @@ impl Analysis {
                 status_name(self.status)
             )));
         }
-        let sol = quasistatic_solution(&self.model, &self.ws.qs, &DVector::from_vec(dz));
+        let sol = quasistatic_solution(&self.model, &self.ws().qs, &DVector::from_vec(dz));
         let d = PyDict::new(py);
         for (k, v) in [
             ("delta_u", &sol.delta_u),
@@ -800,7 +830,7 @@ impl Analysis {
     /// `uniformity_of_transformation`) and `singular_configuration`.
     #[getter]
     fn quality<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let m = self.ws.metrics();
+        let m = self.ws().metrics();
         let d = PyDict::new(py);
         d.set_item("min_singular_value_G", m.min_singular_value_g)?;
         d.set_item("isotropy_index", m.isotropy_index)?;
@@ -826,8 +856,8 @@ impl Analysis {
         if self.status != GraspStatus::Ok {
             return Ok(None);
         }
-        let g = &self.ws.grasp;
-        homogeneous_solution(&self.model, g, &self.ws.qs)
+        let g = &self.ws().grasp;
+        homogeneous_solution(&self.model, g, &self.ws().qs)
             .and_then(|gamma| kinematic_manipulability(&gamma, None, None))
             .map(|m| manipulability_dict(py, &m))
             .transpose()
@@ -837,8 +867,8 @@ impl Analysis {
         if self.status != GraspStatus::Ok {
             return Ok(None);
         }
-        let g = &self.ws.grasp;
-        homogeneous_solution(&self.model, g, &self.ws.qs)
+        let g = &self.ws().grasp;
+        homogeneous_solution(&self.model, g, &self.ws().qs)
             .and_then(|gamma| force_manipulability(&gamma, None, None))
             .map(|m| manipulability_dict(py, &m))
             .transpose()
@@ -846,7 +876,7 @@ impl Analysis {
     /// SynGrasp's `SGgraspAnalysis` bases: `active_internal_forces`,
     /// `internal_motions`, `structural_forces`.
     fn grasp_analysis<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let ga = grasp_analysis(&self.ws.grasp.g, &self.ws.grasp.j);
+        let ga = grasp_analysis(&self.ws().grasp.g, &self.ws().grasp.j);
         let d = PyDict::new(py);
         d.set_item(
             "active_internal_forces",
@@ -879,7 +909,7 @@ impl Analysis {
             field_error(e.to_string(), Some(field))
         })?;
         let eps = py
-            .detach(|| ferrari_canny(&self.model, &self.ws.grasp, &settings))
+            .detach(|| ferrari_canny(&self.model, &self.ws().grasp, &settings))
             .map_err(|e| input_error(e.into()))?;
         let d = PyDict::new(py);
         d.set_item("epsilon", eps.epsilon)?;

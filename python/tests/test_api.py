@@ -176,3 +176,17 @@ def test_replay_states():
     assert last["contact_points"].shape == (3, 3)
     # SI: the tripod's contact points are centimetres from the palm, in metres.
     assert 0.01 < np.abs(last["contact_points"]).max() < 0.3
+
+
+def test_a_reused_workspace_gives_the_results_of_a_fresh_one():
+    g = gk.Grasp(TRIPOD)
+    q = g.q.copy()
+    q[2] -= 0.1
+    for _ in range(3):
+        g.analyze()  # dropped at once: its workspace goes back to the grasp's pool
+    reused = g.analyze(q)
+    fresh = gk.Grasp(TRIPOD).analyze(q)
+    for k in ["G", "J", "V", "P", "Q", "T", "Y", "K", "E"]:
+        assert np.array_equal(getattr(reused, k), getattr(fresh, k)), k
+    assert reused.quality == fresh.quality
+    assert reused.epsilon == fresh.epsilon

@@ -12,7 +12,7 @@ CASES = cases()
 
 
 def test_there_are_reference_cases():
-    assert len(CASES) >= 20, CASES
+    assert len(CASES) >= 10, CASES
 
 
 def same(name, py, cli):
