@@ -277,14 +277,14 @@ fn hand_names() -> Vec<&'static str> {
     graspkit::formats::builtin::hand_names()
 }
 
+/// A synergy matrix and its reference posture.
+type SynergyArrays<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// The Santello synergies of the paradigmatic hand: (S, q0), S is 20 × n (all 15
 /// when `n` is None), q0 the mean posture (rad).
 #[pyfunction]
 #[pyo3(signature = (n=None))]
-fn santello<'py>(
-    py: Python<'py>,
-    n: Option<usize>,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+fn santello<'py>(py: Python<'py>, n: Option<usize>) -> PyResult<SynergyArrays<'py>> {
     let all = graspkit::formats::builtin::synergies("santello").map_err(input_error)?;
     let available = all.s.first().map_or(0, Vec::len);
     if let Some(k) = n {
@@ -714,7 +714,8 @@ impl Analysis {
         // SAFETY: as the other views.
         unsafe { view(this.as_any(), 6, 6, k.as_slice()) }
     }
-    /// Δz_r → joint reference... SynGrasp's X (nq × nz; None when not defined).
+    /// X = (Uq + Kq)⁻¹ Kq (nq × nq): reference joint motion → joint motion without
+    /// synergies (None when Uq + Kq is singular). Computed (allocated) when read.
     #[getter(X)]
     fn x<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
         joint_map(&self.model, &self.ws().qs).map(|x| mat(py, &x))
