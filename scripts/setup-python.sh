@@ -4,9 +4,8 @@
 # graspkit.distributed use: numpy, pyarrow, ray, pytest.
 #
 # Idempotent: a stamp file records the hash of the pip packages' list; when it
-# matches they are not installed again. The extension is built every time (cargo
-# rebuilds only what changed: a few seconds when nothing did) and installed again
-# only when the wheel differs from the one installed.
+# matches they are not installed again. The extension is built and installed every
+# time (cargo rebuilds only what changed: about 15 s in all when nothing did).
 #
 # Usage: scripts/setup-python.sh            (from anywhere; the venv is <repo>/.venv)
 #        GRASPKIT_VENV=/path/venv scripts/setup-python.sh
@@ -18,7 +17,6 @@ ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 VENV="${GRASPKIT_VENV:-$ROOT/.venv}"
 PYTHON="${PYTHON:-python3}"
 STAMP="$VENV/.graspkit-setup-python.stamp"
-WHEEL_STAMP="$VENV/.graspkit-python-wheel.stamp"
 
 PIP_PACKAGES=(
   "maturin>=1.9,<2" "numpy>=1.23" "pyarrow>=14" "ray>=2.9" "pytest>=7"
@@ -57,13 +55,6 @@ rm -rf "$WHEELS"
 (cd "$ROOT/python" && "$VENV/bin/maturin" build --release --quiet -i "$VENV/bin/python" -o "$WHEELS") ||
   { log "maturin build failed"; exit 1; }
 WHEEL="$(ls "$WHEELS"/graspkit-*.whl)"
-WHASH="$(sha256sum "$WHEEL" | cut -d' ' -f1)"
-if [[ -f "$WHEEL_STAMP" && "$(cat "$WHEEL_STAMP")" == "$WHASH" ]] &&
-  "$VENV/bin/python" -c "import graspkit" >/dev/null 2>&1; then
-  log "graspkit up to date"
-else
-  "$VENV/bin/pip" install --quiet --force-reinstall --no-deps "$WHEEL"
-  echo "$WHASH" >"$WHEEL_STAMP"
-fi
+"$VENV/bin/pip" install --quiet --force-reinstall --no-deps "$WHEEL"
 "$VENV/bin/python" -c "import graspkit, graspkit.distributed" || { log "graspkit does not import"; exit 1; }
 log "ready: $VENV (graspkit $("$VENV/bin/python" -c 'import graspkit; print(graspkit.__version__)'))"
