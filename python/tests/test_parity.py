@@ -55,8 +55,9 @@ def test_analyze_equals_cli(case, graspkit_bin):
     if r["rb_dim"]:
         for k in ["Zrb", "Urb", "Qrb"]:
             same(k, rb[k], r["rb_" + k])
-        assert np.linalg.norm(rb["Lrb"]) == r["rb_Lrb_norm"]
-        assert np.linalg.norm(rb["Trb"]) == r["rb_Trb_norm"]
+        # The norms here are numpy's (another summation order): equal to rounding.
+        assert np.isclose(np.linalg.norm(rb["Lrb"]), r["rb_Lrb_norm"], rtol=1e-12, atol=0)
+        assert np.isclose(np.linalg.norm(rb["Trb"]), r["rb_Trb_norm"], rtol=1e-12, atol=0)
     for k, v in r["quality"].items():
         assert a.quality[k] == v, k
     km = a.kinematic_manipulability()
