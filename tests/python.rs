@@ -51,7 +51,14 @@ fn python_suite() {
     );
     let python = Path::new(ROOT).join(".venv/bin/python");
     let pytest = Command::new(&python)
-        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "python/tests"])
+        .args([
+            "-m",
+            "pytest",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            "python/tests",
+        ])
         .current_dir(ROOT)
         .env("GRASPKIT_BIN", env!("CARGO_BIN_EXE_graspkit"))
         // Ray: no usage reports, nothing but loopback.
