@@ -82,10 +82,13 @@ impl Gui {
     /// The address cannot be bound; the `--scenario` cannot be loaded.
     pub fn bind(options: GuiOptions) -> Result<Gui, InputError> {
         let addr = SocketAddr::new(options.address, options.port);
-        let server = tiny_http::Server::http(addr).map_err(|e| InputError::Invalid {
+        let cannot_listen = |e: &dyn std::fmt::Display| InputError::Invalid {
             field: "--port".into(),
             message: format!("cannot listen on {addr}: {e}"),
-        })?;
+        };
+        let listener = listener(addr).map_err(|e| cannot_listen(&e))?;
+        let server =
+            tiny_http::Server::from_listener(listener, None).map_err(|e| cannot_listen(&e))?;
         let addr = server
             .server_addr()
             .to_ip()
@@ -159,6 +162,21 @@ impl Gui {
             let _ = t.join();
         }
     }
+}
+
+/// A listening socket with `TCP_NODELAY`, which the accepted connections inherit
+/// (Linux): tiny_http writes an answer's head and body separately, and with Nagle's
+/// algorithm a body shorter than a segment would wait for the browser's delayed
+/// acknowledgement of the head (40 ms) before leaving.
+fn listener(addr: SocketAddr) -> std::io::Result<std::net::TcpListener> {
+    use socket2::{Domain, Protocol, Socket, Type};
+    let socket = Socket::new(Domain::for_address(addr), Type::STREAM, Some(Protocol::TCP))?;
+    #[cfg(unix)]
+    socket.set_reuse_address(true)?;
+    socket.set_tcp_nodelay(true)?;
+    socket.bind(&addr.into())?;
+    socket.listen(128)?;
+    Ok(socket.into())
 }
 
 fn header<'a>(rq: &'a tiny_http::Request, name: &str) -> Option<&'a str> {
