@@ -46,10 +46,10 @@ pub mod plot;
 pub mod quality;
 #[cfg(feature = "mcap")]
 pub mod record;
-#[cfg(feature = "ros")]
+#[cfg(feature = "replay")]
 pub mod replay;
 pub mod report;
-#[cfg(feature = "ros")]
+#[cfg(feature = "replay")]
 pub mod ros;
 pub mod stream;
 

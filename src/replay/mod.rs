@@ -15,6 +15,7 @@
 //! played, never what the core computes: it runs on recorded time either way.
 
 pub mod pace;
+#[cfg(feature = "ros")]
 pub mod publish;
 
 use crate::record::reader::{self, ReadReport, RecordedMessage};

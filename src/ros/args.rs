@@ -24,9 +24,9 @@
 //! then those of `-p` in their order (a later value wins), over the config's.
 
 use crate::ros::config::NodeConfig;
-use crate::ros::node::resolve_topic;
 use crate::ros::params::{RuntimeParams, PARAMETERS};
-use ros2_client::ParameterValue;
+use crate::ros::rcl::ParameterValue;
+use crate::ros::resolve_topic;
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
@@ -331,7 +331,7 @@ impl RosArgs {
         }
         config.node_name = name;
         let ns = config.namespace.clone();
-        let fqn = crate::ros::node::node_fqn(&ns, &config.node_name);
+        let fqn = crate::ros::node_fqn(&ns, &config.node_name);
         // Topics: expanded, then the first matching rule.
         let remap = |topic: &mut String| -> Result<(), RosArgsError> {
             let full = expand(topic, &ns, &fqn)?;

@@ -6,15 +6,20 @@
 //! `--disable-rosout-logs` `/rosout`.
 
 use crate::ros::args::LogLevel;
+#[cfg(feature = "ros")]
 use ros2_client::rosout::{NodeLoggingHandle, RosoutRaw};
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
-use std::sync::{Mutex, RwLock};
+#[cfg(feature = "ros")]
+use std::sync::Mutex;
+use std::sync::RwLock;
 
 static LEVEL: AtomicU8 = AtomicU8::new(LogLevel::Info as u8);
 static CONSOLE: AtomicBool = AtomicBool::new(true);
 static NAME: RwLock<String> = RwLock::new(String::new());
+#[cfg(feature = "ros")]
 static ROSOUT: Mutex<Option<(NodeLoggingHandle, String)>> = Mutex::new(None);
 
+#[cfg(feature = "ros")]
 /// Sends the log to `/rosout` through `handle` (the node's), under the logger name
 /// of the node `fqn` (`/robot1/grasp` logs as `robot1.grasp`); `None` stops it.
 pub fn attach_rosout(handle: Option<NodeLoggingHandle>, fqn: &str) {
@@ -43,6 +48,7 @@ pub fn log(level: LogLevel, message: &str) {
     if !enabled(level) {
         return;
     }
+    #[cfg(feature = "ros")]
     if let Ok(r) = ROSOUT.lock() {
         if let Some((handle, name)) = r.as_ref() {
             let l = match level {

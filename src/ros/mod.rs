@@ -16,16 +16,23 @@ pub mod convert;
 pub mod log;
 pub mod markers;
 pub mod msgs;
+#[cfg(feature = "ros")]
 mod node;
 pub mod offered_qos;
+#[cfg(feature = "ros")]
 mod param_server;
 pub mod params;
 pub mod processor;
+pub mod rcl;
+mod recording;
 pub mod robot_description;
+#[cfg(feature = "ros")]
 pub mod services;
 pub mod tf;
 pub mod time;
 
 pub use convert::{contact_set, fill_grasp_state, gz_located_contacts};
 pub use markers::markers;
+#[cfg(feature = "ros")]
 pub use node::*;
+pub use recording::*;

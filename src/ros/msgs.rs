@@ -4,6 +4,7 @@
 //! Standard messages: `std_msgs`, `geometry_msgs`, `sensor_msgs`, `diagnostic_msgs`,
 //! `visualization_msgs` of ROS 2 Kilted. graspkit's own: `msg/msg/*.msg`.
 
+#[cfg(feature = "ros")]
 use ros2_client::{Message, MessageTypeName};
 use serde::de::{self, SeqAccess, Visitor};
 use serde::ser::SerializeTuple;
@@ -523,11 +524,13 @@ pub struct GzContacts {
 macro_rules! ros_message {
     ($($t:ident => $pkg:literal / $name:literal),* $(,)?) => {
         $(
+            #[cfg(feature = "ros")]
             impl Message for $t {}
             impl $t {
                 /// The type as `pkg/msg/Type` (MCAP schema name).
                 pub const TYPE: &'static str = concat!($pkg, "/msg/", $name);
                 /// The ROS 2 type name.
+                #[cfg(feature = "ros")]
                 pub fn type_name() -> MessageTypeName {
                     MessageTypeName::new($pkg, $name)
                 }

@@ -26,9 +26,9 @@ use crate::forces::{ForceObjective, ForceSettings};
 use crate::formats::InputResult;
 use crate::quality::epsilon::EpsilonSettings;
 use crate::ros::config::NodeConfig;
+use crate::ros::rcl::raw;
+use crate::ros::rcl::ParameterValue;
 use crate::stream::{setting_key, PipelineSettings};
-use ros2_client::parameters::raw;
-use ros2_client::ParameterValue;
 use std::time::Duration;
 
 /// MCAP topic of recorded parameter changes (the standard ROS 2 topic).
@@ -848,7 +848,7 @@ mod tests {
     fn recorded_events_replay_in_order_and_refusals_are_reported() {
         let mut p = params();
         let event = ParameterEvent {
-            stamp: ros2_client::ROSTime::from_nanos(1_000_000_000).into(),
+            stamp: crate::ros::rcl::event_stamp(1_000_000_000),
             node: "/graspkit".into(),
             new_parameters: vec![],
             changed_parameters: vec![
@@ -877,7 +877,7 @@ mod tests {
             value: ParameterValue::Double(v).into(),
         };
         let event = ParameterEvent {
-            stamp: ros2_client::ROSTime::from_nanos(1_000_000_000).into(),
+            stamp: crate::ros::rcl::event_stamp(1_000_000_000),
             node: "/graspkit".into(),
             new_parameters: vec![],
             changed_parameters: vec![

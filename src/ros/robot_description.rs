@@ -3,13 +3,20 @@
 //! transient local, so a late subscriber still gets it), read once at start-up.
 //! The hand is then fixed for the node's life; a new description needs a restart.
 
+#[cfg(feature = "ros")]
 use super::{ros_err, topic_name, NodeError, RunOptions};
+#[cfg(feature = "ros")]
 use crate::ros::config::NodeConfig;
+#[cfg(feature = "ros")]
 use crate::stream::Pipeline;
+#[cfg(feature = "ros")]
 use futures::FutureExt;
+#[cfg(feature = "ros")]
 use ros2_client::qos::{Durability, History, WhenFull};
+#[cfg(feature = "ros")]
 use ros2_client::{Context, Message, MessageTypeName, NodeName, NodeOptions, QosProfile};
 use serde::{Deserialize, Serialize};
+#[cfg(feature = "ros")]
 use std::time::Duration;
 
 /// `std_msgs/msg/String` carrying a URDF document.
@@ -19,6 +26,7 @@ pub struct RobotDescription {
     pub data: String,
 }
 
+#[cfg(feature = "ros")]
 impl Message for RobotDescription {}
 
 impl RobotDescription {
@@ -26,6 +34,7 @@ impl RobotDescription {
     pub const TYPE: &'static str = "std_msgs/msg/String";
 }
 
+#[cfg(feature = "ros")]
 /// The QoS robot_state_publisher uses for `robot_description`.
 pub fn qos() -> QosProfile {
     QosProfile::subscription_default()
@@ -34,6 +43,7 @@ pub fn qos() -> QosProfile {
         .history(History::KeepLast { depth: 1 })
 }
 
+#[cfg(feature = "ros")]
 /// Waits up to `timeout` for the URDF on `topic` (resolved in `namespace`), on a
 /// short-lived participant of its own.
 ///
@@ -95,6 +105,7 @@ pub fn fetch(
     }
 }
 
+#[cfg(feature = "ros")]
 /// The pipeline of `config` with the hand read from `robot_description`, and the
 /// URDF it was built from.
 ///

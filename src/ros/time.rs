@@ -23,12 +23,14 @@ pub struct ClockMsg {
     pub clock: Time,
 }
 
+#[cfg(feature = "ros")]
 impl ros2_client::Message for ClockMsg {}
 
 impl ClockMsg {
     /// The type as `pkg/msg/Type`.
     pub const TYPE: &'static str = "rosgraph_msgs/msg/Clock";
     /// The ROS 2 type name.
+    #[cfg(feature = "ros")]
     pub fn type_name() -> ros2_client::MessageTypeName {
         ros2_client::MessageTypeName::new("rosgraph_msgs", "Clock")
     }
