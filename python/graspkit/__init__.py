@@ -158,11 +158,24 @@ def read_recording(path: str | os.PathLike) -> Iterator[tuple[str, int, dict | b
     message). A message of a type graspkit reads (joint states, contact arrays,
     wrenches, TF, Gazebo contacts, GraspStates, diagnostics, markers) is a dict with
     numpy arrays (points and vectors as n x 3; a GraspState's `grasp_matrix` 6 x n and
-    `stiffness` 6 x 6, SI); any other message is its CDR bytes."""
-    for topic, time, schema, msg in _native.read_recording(path):
-        if isinstance(msg, dict) and schema.endswith("GraspState"):
-            msg = _grasp_state(msg)
-        yield topic, time, msg
+    `stiffness` 6 x 6, SI); any other message is its CDR bytes.
+
+    The messages stream: a thread reads and decodes ahead of the loop (at most 1024
+    messages), so a recording of any length is never held decoded, and leaving the
+    loop early stops the decoding. A path that is not a recording raises OSError
+    here, before the first message."""
+    reader = _native.read_recording(path)
+
+    def messages() -> Iterator[tuple[str, int, dict | bytes]]:
+        try:
+            for topic, time, schema, msg in reader:
+                if isinstance(msg, dict) and schema.endswith("GraspState"):
+                    msg = _grasp_state(msg)
+                yield topic, time, msg
+        finally:
+            reader.close()
+
+    return messages()
 
 
 class Replay:

@@ -1106,38 +1106,122 @@ fn decode(schema: &str, data: &[u8]) -> Option<Value> {
     }
 }
 
-/// Every message of a recording (MCAP file, rosbag2 bag directory, sqlite3 bag):
-/// a list of (topic, log time in ns, schema, message). A message of a type graspkit
-/// knows (its inputs and outputs) is a dict (numpy arrays for numeric arrays); any
-/// other, or one that does not decode, its CDR bytes. Damaged chunks are skipped as
-/// `graspkit replay` skips them. Releases the GIL while reading.
+/// A message read in the background: (topic, log time in ns, schema, the decoded
+/// message or its CDR bytes), or the error that ended the read.
+enum ReadItem {
+    Message(String, u64, String, Result<Value, Vec<u8>>),
+    Failed(String),
+}
+
+/// Messages read ahead of the consumer: enough to keep the reading thread busy
+/// while Python converts, few enough that a large recording is never held decoded.
+const READ_AHEAD: usize = 1024;
+
+/// The messages of a recording, read by a thread of its own while Python iterates
+/// (`read_recording`). Holds at most [`READ_AHEAD`] decoded messages; dropping it
+/// (or `close()`) stops the thread's decoding.
+#[pyclass(module = "graspkit._native")]
+struct RecordingReader {
+    rx: Mutex<Option<std::sync::mpsc::Receiver<ReadItem>>>,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+    path: PathBuf,
+}
+
+impl RecordingReader {
+    fn finish(&self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        *self.rx.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+}
+
+impl Drop for RecordingReader {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+#[pymethods]
+impl RecordingReader {
+    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    /// The next (topic, log time in ns, schema, message); waits for the reading
+    /// thread without the GIL. Raises `OSError` where the read failed (a later file
+    /// of a bag that cannot be read), after the messages read before it.
+    fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let item = py.detach(|| {
+            let rx = self.rx.lock().unwrap_or_else(|e| e.into_inner());
+            rx.as_ref().and_then(|rx| rx.recv().ok())
+        });
+        match item {
+            None => {
+                self.finish();
+                Ok(None)
+            }
+            Some(ReadItem::Failed(e)) => {
+                self.finish();
+                Err(PyOSError::new_err(format!("{}: {e}", self.path.display())))
+            }
+            Some(ReadItem::Message(topic, time, schema, msg)) => {
+                let msg = match msg {
+                    Ok(v) => to_py(py, &v)?,
+                    Err(bytes) => PyBytes::new(py, &bytes).into_any(),
+                };
+                Ok(Some((topic, time, schema, msg).into_pyobject(py)?.into_any()))
+            }
+        }
+    }
+
+    /// Stops the read: the thread decodes no further message and the iterator ends.
+    fn close(&self) {
+        self.finish();
+    }
+}
+
+/// Every message of a recording (MCAP file, rosbag2 bag directory, sqlite3 bag), as
+/// an iterator of (topic, log time in ns, schema, message) read ahead by a thread of
+/// its own. A message of a type graspkit knows (its inputs and outputs) is a dict
+/// (numpy arrays for numeric arrays); any other, or one that does not decode, its
+/// CDR bytes. Damaged chunks are skipped as `graspkit replay` skips them. A path
+/// that is not a recording raises `OSError` here; a later file of a bag that cannot
+/// be read raises it from the iteration.
 #[pyfunction]
-fn read_recording<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyList>> {
-    type Row = (String, u64, String, Result<Value, Vec<u8>>);
-    let rows: Vec<Row> = py
-        .detach(|| {
-            let mut rows = Vec::new();
-            graspkit::record::reader::read_path(&path, |m| {
+fn read_recording(py: Python<'_>, path: PathBuf) -> PyResult<RecordingReader> {
+    py.detach(|| graspkit::record::reader::input_files(&path))
+        .map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))?;
+    let (tx, rx) = std::sync::mpsc::sync_channel(READ_AHEAD);
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let thread_stop = Arc::clone(&stop);
+    let thread_path = path.clone();
+    std::thread::Builder::new()
+        .name("graspkit-read".into())
+        .spawn(move || {
+            let mut open = true;
+            let read = graspkit::record::reader::read_path(&thread_path, |m| {
+                if !open || thread_stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    open = false;
+                    return;
+                }
                 let decoded = decode(m.schema, m.data).ok_or_else(|| m.data.to_vec());
-                rows.push((
+                let item = ReadItem::Message(
                     m.topic.to_string(),
                     m.log_time,
                     m.schema.to_string(),
                     decoded,
-                ));
-            })
-            .map(|_| rows)
+                );
+                open = tx.send(item).is_ok();
+            });
+            if let (Err(e), true) = (read, open) {
+                let _ = tx.send(ReadItem::Failed(e.to_string()));
+            }
         })
-        .map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))?;
-    let list = PyList::empty(py);
-    for (topic, time, schema, msg) in rows {
-        let msg = match msg {
-            Ok(v) => to_py(py, &v)?,
-            Err(bytes) => PyBytes::new(py, &bytes).into_any(),
-        };
-        list.append((topic, time, schema, msg))?;
-    }
-    Ok(list)
+        .map_err(|e| PyRuntimeError::new_err(format!("cannot start a reading thread: {e}")))?;
+    Ok(RecordingReader {
+        rx: Mutex::new(Some(rx)),
+        stop,
+        path,
+    })
 }
 
 struct Collect {
@@ -1289,6 +1373,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(map_synergies, m)?)?;
     m.add_function(wrap_pyfunction!(read_recording, m)?)?;
+    m.add_class::<RecordingReader>()?;
     m.add_function(wrap_pyfunction!(replay, m)?)?;
     Ok(())
 }

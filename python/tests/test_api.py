@@ -111,7 +111,7 @@ def test_errors_name_the_field():
     with pytest.raises(OSError):
         gk.Grasp(ROOT / "no" / "such.json")
     with pytest.raises(OSError):
-        list(gk.read_recording(ROOT / "no" / "such.mcap"))
+        gk.read_recording(ROOT / "no" / "such.mcap")
     assert issubclass(gk.InputError, ValueError)
 
 
@@ -163,6 +163,33 @@ def test_read_recording():
     assert js["position"].dtype == np.float64 and js["position"].shape == (20,)
     times = [t for _, t, _ in msgs]
     assert times == sorted(times)
+
+
+def test_read_recording_streams():
+    bag = ROOT / "bags" / "paradigmatic_santello1_tripod.mcap"
+    whole = [(topic, t) for topic, t, _ in gk.read_recording(bag)]
+    assert len(whole) > 300
+    # Leaving the loop early, and several readers at once, each in order.
+    first = gk.read_recording(bag)
+    second = gk.read_recording(bag)
+    head = [next(first)[:2] for _ in range(10)]
+    assert head == whole[:10]
+    assert [(topic, t) for topic, t, _ in second] == whole
+    first.close()
+    with pytest.raises(StopIteration):
+        next(first)
+    # The native reader ends, and stays ended.
+    native = gk._native.read_recording(bag)
+    assert sum(1 for _ in native) == len(whole)
+    with pytest.raises(StopIteration):
+        next(native)
+
+
+def test_read_recording_of_a_file_that_is_not_one(tmp_path):
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not a recording at all")
+    with pytest.raises(OSError, match="junk.mcap"):
+        list(gk.read_recording(junk))
 
 
 def test_replay_states():
