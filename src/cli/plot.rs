@@ -55,6 +55,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         show,
         size,
         object,
+        posed_object: None,
         synergy_z: a.z,
         objective: a.objective,
     };

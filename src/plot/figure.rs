@@ -17,7 +17,7 @@ use crate::model::contact::ContactType;
 use crate::model::grasp::GraspModel;
 use crate::model::hand::HandModel;
 use crate::model::kinematics::{forward_kinematics, HandData};
-use crate::model::object::ObjectKind;
+use crate::model::object::{GraspObject, ObjectKind};
 use nalgebra::{DVector, Isometry3, Matrix3, Point3, Vector3};
 
 /// Finger colours (Okabe–Ito, colour-blind safe), cycled.
@@ -197,9 +197,12 @@ impl<'a> Analysed<'a> {
     /// centre), its centre and its frame.
     fn object_layer(&self, scene: &mut Scene) {
         let c = self.ws.grasp.object_center;
-        match &self.opts.object {
-            Some(kind) => add_object_shape(scene, kind, &Isometry3::translation(c.x, c.y, c.z)),
-            None => {
+        match (&self.opts.posed_object, &self.opts.object) {
+            (Some(object), _) => add_posed_object(scene, object),
+            (None, Some(kind)) => {
+                add_object_shape(scene, kind, &Isometry3::translation(c.x, c.y, c.z));
+            }
+            (None, None) => {
                 let mut pts = self.ws.grasp.contact_points.clone();
                 pts.push(c);
                 scene.push(
@@ -868,7 +871,7 @@ pub fn add_object_shape(scene: &mut Scene, kind: &ObjectKind, pose: &Isometry3<f
             );
         }
         // A mesh kind carries no geometry: callers with the object draw it
-        // (`plan_figure::add_posed_object`); `--object` takes primitives only.
+        // (`add_posed_object`); `--object` takes primitives only.
         ObjectKind::Mesh { ref source, .. } => {
             scene.legend(
                 format!("object: mesh {source} (not drawn)"),
@@ -877,6 +880,51 @@ pub fn add_object_shape(scene: &mut Scene, kind: &ObjectKind, pose: &Isometry3<f
             );
         }
     }
+}
+
+/// Adds `object` with its pose: a primitive through [`add_object_shape`], a mesh as
+/// the silhouette of its vertices (exact for a convex mesh).
+pub fn add_posed_object(scene: &mut Scene, object: &GraspObject) {
+    let ObjectKind::Mesh { source, convex, .. } = &object.kind else {
+        add_object_shape(scene, &object.kind, &object.pose);
+        return;
+    };
+    let color = OBJECT.alpha(0.35);
+    let sp = object.shape_pose();
+    let shape = object.shape();
+    let local: &[Point3<f64>] = if let Some(c) = shape.as_convex_polyhedron() {
+        c.points()
+    } else if let Some(m) = shape.as_trimesh() {
+        m.vertices()
+    } else {
+        &[]
+    };
+    let points = local.iter().map(|p| sp * p).collect();
+    let what = if *convex {
+        "convex hull"
+    } else {
+        "silhouette of the hull"
+    };
+    scene.push(
+        Layer::Solid,
+        color,
+        Shape::Hull {
+            points,
+            edges: Vec::new(),
+        },
+    );
+    scene.legend(
+        format!("object: mesh {} ({what})", file_name(source)),
+        color,
+        LegendKind::Fill,
+    );
+}
+
+/// The last component of a path (a mesh's source in legends).
+pub(crate) fn file_name(source: &str) -> String {
+    std::path::Path::new(source)
+        .file_name()
+        .map_or(source.to_string(), |f| f.to_string_lossy().into_owned())
 }
 
 /// A number with 3 significant digits (no exponent for ordinary magnitudes).

@@ -38,7 +38,7 @@ pub use projection::{PixelRect, Projection, View};
 
 use crate::forces::ForceObjective;
 use crate::formats::InputError;
-use crate::model::object::ObjectKind;
+use crate::model::object::{GraspObject, ObjectKind};
 use thiserror::Error;
 
 /// Errors of building or drawing a figure.
@@ -211,7 +211,7 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), PlotError> {
 }
 
 /// Choices of a figure.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct PlotOptions {
     /// Views, one panel each.
     pub views: Vec<View>,
@@ -219,8 +219,12 @@ pub struct PlotOptions {
     pub show: Vec<Show>,
     /// Width and height in pixels; `None`: 1100 × 800 for one view, 1500 × 1150 for more.
     pub size: Option<(u32, u32)>,
-    /// The planner's object shape, drawn at the object centre (`object` item).
+    /// The planner's object shape, drawn at the object centre, world-aligned
+    /// (`object` item).
     pub object: Option<ObjectKind>,
+    /// The object with its pose in the hand's frame (rotation and meshes
+    /// included), drawn instead of `object` where given (`object` item).
+    pub posed_object: Option<GraspObject>,
     /// Synergy activation z of the `synergy` item; `None`: the scenario's
     /// `delta_zr`, else the first synergy at unit amplitude.
     pub synergy_z: Option<Vec<f64>>,
@@ -236,6 +240,7 @@ impl Default for PlotOptions {
             show: Show::defaults(),
             size: None,
             object: None,
+            posed_object: None,
             synergy_z: None,
             objective: ForceObjective::Margin,
         }

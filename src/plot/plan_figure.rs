@@ -3,7 +3,7 @@
 
 use super::draw::Figure;
 use super::figure::{
-    add_hand, add_object_frame, add_object_shape, fmt, hand_size, CONTACT, NORMAL, OBJECT,
+    add_hand, add_object_frame, add_posed_object, file_name, fmt, hand_size, CONTACT, NORMAL,
 };
 use super::scene::{Layer, LegendKind, Scene, Shape};
 use super::View;
@@ -11,51 +11,6 @@ use crate::model::hand::HandModel;
 use crate::model::kinematics::{forward_kinematics, HandData};
 use crate::model::object::{GraspObject, ObjectKind};
 use crate::planning::{Metric, PlannedGrasp};
-use nalgebra::Point3;
-
-/// Adds `object` with its pose: a primitive through [`add_object_shape`], a mesh as
-/// the silhouette of its vertices (exact for a convex mesh).
-pub fn add_posed_object(scene: &mut Scene, object: &GraspObject) {
-    let ObjectKind::Mesh { source, convex, .. } = &object.kind else {
-        add_object_shape(scene, &object.kind, &object.pose);
-        return;
-    };
-    let color = OBJECT.alpha(0.35);
-    let sp = object.shape_pose();
-    let shape = object.shape();
-    let local: &[Point3<f64>] = if let Some(c) = shape.as_convex_polyhedron() {
-        c.points()
-    } else if let Some(m) = shape.as_trimesh() {
-        m.vertices()
-    } else {
-        &[]
-    };
-    let points = local.iter().map(|p| sp * p).collect();
-    let what = if *convex {
-        "convex hull"
-    } else {
-        "silhouette of the hull"
-    };
-    scene.push(
-        Layer::Solid,
-        color,
-        Shape::Hull {
-            points,
-            edges: Vec::new(),
-        },
-    );
-    scene.legend(
-        format!("object: mesh {} ({what})", file_name(source)),
-        color,
-        LegendKind::Fill,
-    );
-}
-
-fn file_name(source: &str) -> String {
-    std::path::Path::new(source)
-        .file_name()
-        .map_or(source.to_string(), |f| f.to_string_lossy().into_owned())
-}
 
 /// The figure of one planned grasp.
 ///

@@ -1022,3 +1022,75 @@ fn figure_has_title_views_units_and_legend() {
         .iter()
         .any(|t| t.ends_with(" mm") && t.chars().next().unwrap().is_ascii_digit()));
 }
+
+/// An object given with its pose (the GUI's export) is drawn rotated, and a mesh
+/// object is drawn (the hull of its vertices), not only named.
+#[test]
+fn posed_objects_keep_their_rotation_and_meshes() {
+    use graspkit::model::object::GraspObject;
+    use nalgebra::{Isometry3, UnitQuaternion};
+    let s = common::tripod();
+    let (model, q) = s.build().unwrap();
+    let mut ws = GraspWorkspace::new(&model);
+    update(&model, &mut ws, q.as_slice()).unwrap();
+    let c = ws.grasp.object_center;
+    let rotation = UnitQuaternion::from_euler_angles(0.3, -0.5, 0.9);
+    let pose = Isometry3::from_parts(c.coords.into(), rotation);
+    let hulls = |object: GraspObject| {
+        let opts = PlotOptions {
+            show: vec![Show::Object],
+            views: vec![View::Iso],
+            posed_object: Some(object),
+            ..Default::default()
+        };
+        let fig = scenario_figure(&s, &opts).unwrap();
+        check_svg(&fig.to_svg().unwrap(), fig.size);
+        let labels: Vec<String> = fig.scene.legend.iter().map(|e| e.label.clone()).collect();
+        let points: Vec<Vec<Point3<f64>>> = fig
+            .scene
+            .items
+            .iter()
+            .filter_map(|i| match &i.shape {
+                Shape::Hull { points, .. } => Some(points.clone()),
+                _ => None,
+            })
+            .collect();
+        (labels, points)
+    };
+    let boxed = GraspObject::new(
+        graspkit::model::object::ObjectKind::Box {
+            size: [40.0, 30.0, 20.0],
+        },
+        pose,
+    )
+    .unwrap();
+    let (labels, hulls_drawn) = hulls(boxed);
+    assert!(
+        labels.iter().any(|l| l.starts_with("object: box")),
+        "{labels:?}"
+    );
+    assert_eq!(hulls_drawn.len(), 1);
+    // The corner (+x, +y, +z) of the box, rotated: drawn where the pose puts it,
+    // not where a world-aligned box would have it.
+    let corner = pose * Point3::new(20.0, 15.0, 10.0);
+    let aligned = c + Vector3::new(20.0, 15.0, 10.0);
+    assert!(hulls_drawn[0].iter().any(|p| (p - corner).norm() < 1e-9));
+    assert!(hulls_drawn[0].iter().all(|p| (p - aligned).norm() > 1.0));
+    // A tetrahedron as an ASCII STL, posed the same way.
+    let stl = "solid t\n\
+        facet normal 0 0 -1\nouter loop\nvertex 0 0 0\nvertex 0 10 0\nvertex 10 0 0\nendloop\nendfacet\n\
+        facet normal 0 -1 0\nouter loop\nvertex 0 0 0\nvertex 10 0 0\nvertex 0 0 10\nendloop\nendfacet\n\
+        facet normal -1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 10\nvertex 0 10 0\nendloop\nendfacet\n\
+        facet normal 1 1 1\nouter loop\nvertex 10 0 0\nvertex 0 10 0\nvertex 0 0 10\nendloop\nendfacet\n\
+        endsolid t\n";
+    let mesh =
+        GraspObject::mesh_from_bytes(stl.as_bytes(), "stl", 1.0, false, "t.stl", pose).unwrap();
+    let apex = mesh.shape_pose() * Point3::new(10.0, 0.0, 0.0);
+    let (labels, hulls_drawn) = hulls(mesh);
+    assert!(
+        labels.iter().any(|l| l.starts_with("object: mesh t.stl")),
+        "{labels:?}"
+    );
+    assert_eq!(hulls_drawn.len(), 1);
+    assert!(hulls_drawn[0].iter().any(|p| (p - apex).norm() < 1e-9));
+}
