@@ -193,19 +193,64 @@ fn binds_loopback_and_serves_only_its_assets() {
         .any(|h| h == "paradigmatic"));
 }
 
+/// Every number of two analyses equal to 1e-9 relative (the exported scenario
+/// gives the object centre and normals explicitly, through the page's frames).
+fn assert_same_numbers(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1.0),
+                "{at}: {x} vs {y}"
+            );
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len(), "{at}: lengths");
+            for (i, (x, y)) in x.iter().zip(y).enumerate() {
+                assert_same_numbers(x, y, &format!("{at}[{i}]"));
+            }
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            let keys = |m: &serde_json::Map<String, Value>| m.keys().cloned().collect::<Vec<_>>();
+            assert_eq!(keys(x), keys(y), "{at}: keys");
+            for (k, v) in x {
+                if at.is_empty() && k == "name" {
+                    continue;
+                }
+                assert_same_numbers(v, &y[k], &format!("{at}.{k}"));
+            }
+        }
+        _ => assert_eq!(a, b, "{at}"),
+    }
+}
+
+/// A scenario with what the page has no controls for: mixed contact types, a
+/// stiffness block, an external wrench, `delta_zr`, a torsional coefficient.
+const MIXED: &str = r#"{
+  "name": "mixed",
+  "hand": "paradigmatic",
+  "q": "santello_mean",
+  "synergies": {"santello": 3},
+  "contacts": [
+    {"finger": 0, "link": 3, "alpha": 1.0, "type": "hard_finger"},
+    {"finger": 1, "link": 3, "alpha": 0.8, "type": "soft_finger"},
+    {"finger": 2, "link": 3, "alpha": 1.0, "type": "complete"},
+    {"finger": 3, "link": 3, "alpha": 0.9, "type": "hard_finger"}
+  ],
+  "stiffness": {"contact": 2.5, "joint": 0.7, "synergy": 3.0},
+  "delta_zr": [0.0, 0.5, -0.2],
+  "force": {"mu": 0.6, "fmin": 0.5, "fmax": 25, "k": 0.02,
+            "w": [0.0, 0.0, -1.5, 0.0, 0.0, 0.0], "torsional_coefficient": 1.5}
+}"#;
+
 #[test]
 fn the_state_of_a_scenario_exports_a_scenario_with_the_same_analysis() {
-    let tripod = format!("{ROOT}/config/scenarios/tripod.json");
-    let server = start(&["--scenario", &tripod]);
-    let (_, hands) = get(&server, "/api/hands");
-    let start = json(&hands)["start"].clone();
-    assert_eq!(start["grasp"].as_array().unwrap().len(), 3);
-    let (status, text) = post(&server, "/api/scenario", start.to_string().as_bytes());
-    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&text));
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gui-scenario");
     std::fs::create_dir_all(&dir).unwrap();
-    let exported = dir.join("exported.json");
-    std::fs::write(&exported, &text).unwrap();
+    let mixed = dir.join("mixed.json");
+    std::fs::write(&mixed, MIXED).unwrap();
+    let tripod = PathBuf::from(format!("{ROOT}/config/scenarios/tripod.json"));
     let analyze = |p: &Path| {
         let out = Command::new(BIN).arg("analyze").arg(p).output().unwrap();
         assert!(
@@ -215,26 +260,44 @@ fn the_state_of_a_scenario_exports_a_scenario_with_the_same_analysis() {
         );
         json(&out.stdout)
     };
-    let (a, b) = (analyze(Path::new(&tripod)), analyze(&exported));
-    for k in [
-        "min_singular_value_G",
-        "isotropy_index",
-        "manipulability_ellipsoid_volume",
-        "dist_singular_configuration",
-    ] {
-        let (x, y) = (
-            a["quality"][k].as_f64().unwrap(),
-            b["quality"][k].as_f64().unwrap(),
+    for (scenario, contacts) in [(&tripod, 3), (&mixed, 4)] {
+        let server = start(&["--scenario", scenario.to_str().unwrap()]);
+        let (_, hands) = get(&server, "/api/hands");
+        let start = json(&hands)["start"].clone();
+        assert_eq!(start["grasp"].as_array().unwrap().len(), contacts);
+        let (status, text) = post(&server, "/api/scenario", start.to_string().as_bytes());
+        assert_eq!(status, 200, "{}", String::from_utf8_lossy(&text));
+        let exported = dir.join("exported.json");
+        std::fs::write(&exported, &text).unwrap();
+        let (a, b) = (analyze(scenario), analyze(&exported));
+        let what = scenario.display().to_string();
+        assert_same_numbers(&a, &b, "");
+        assert!(
+            a["quality"]["min_singular_value_G"].as_f64().unwrap() > 0.0,
+            "{what}"
         );
-        assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{k}: {x} vs {y}");
+        // The page's update answers with the same numbers as the exported file.
+        let (status, update) = post(&server, "/api/update", start.to_string().as_bytes());
+        assert_eq!(status, 200);
+        let update = json(&update);
+        assert_eq!(update["analysis"]["quality"], b["quality"], "{what}");
+        assert_eq!(
+            update["analysis"]["ferrari_canny"], b["ferrari_canny"],
+            "{what}"
+        );
+        // A new grasp keeps the blocks that do not depend on the contacts.
+        let (status, grasped) = post(&server, "/api/grasp", start.to_string().as_bytes());
+        if status == 200 {
+            let kept = &json(&grasped)["kept"];
+            assert!(kept.get("lambda").is_none(), "{what}: {kept}");
+            assert_eq!(kept.get("w"), start["kept"].get("w"), "{what}");
+            assert_eq!(
+                kept.get("stiffness"),
+                start["kept"].get("stiffness"),
+                "{what}"
+            );
+        }
     }
-    assert_eq!(a["internal_forces_dim"], b["internal_forces_dim"]);
-    // The page's update answers with the same numbers as the exported file.
-    let (status, update) = post(&server, "/api/update", start.to_string().as_bytes());
-    assert_eq!(status, 200);
-    let update = json(&update);
-    assert_eq!(update["analysis"]["quality"], b["quality"]);
-    assert_eq!(update["analysis"]["ferrari_canny"], b["ferrari_canny"]);
 }
 
 #[test]

@@ -8,7 +8,7 @@ use crate::model::contact::{Contact, ContactType};
 use crate::model::grasp::{GraspModel, ObjectSpec, Stiffness, StiffnessSpec};
 use crate::model::synergy::Synergies;
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// Joint values: explicit, or the mean posture of the Santello data.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -35,7 +35,7 @@ pub enum SynergySpec {
 }
 
 /// A scalar or matrix stiffness.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(untagged)]
 pub enum StiffnessValue {
     /// k · I.
@@ -45,16 +45,20 @@ pub enum StiffnessValue {
 }
 
 /// Stiffness block.
-#[derive(Debug, Clone, Deserialize, PartialEq, Default)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
 pub struct StiffnessBlock {
     /// Contact stiffness Kc.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub contact: Option<StiffnessValue>,
     /// Joint stiffness Kq.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub joint: Option<StiffnessValue>,
     /// Synergy stiffness Kz.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub synergy: Option<StiffnessValue>,
     /// Wrist stiffness Kw.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub wrist: Option<StiffnessValue>,
 }
 

@@ -425,12 +425,16 @@ pub fn grasp(registry: &Registry, state: &State) -> InputResult<Value> {
                 link: c.link,
                 alpha: c.alpha,
                 normal: [n.x, n.y, n.z],
+                kind: None,
             }
         })
         .collect();
-    Ok(json!({"grasp": contacts.iter().map(|c| json!({
-        "finger": c.finger, "link": c.link, "alpha": c.alpha, "normal": c.normal
-    })).collect::<Vec<_>>()}))
+    Ok(json!({
+        "grasp": contacts.iter().map(|c| json!({
+            "finger": c.finger, "link": c.link, "alpha": c.alpha, "normal": c.normal
+        })).collect::<Vec<_>>(),
+        "kept": state.kept.without_contact_blocks(),
+    }))
 }
 
 /// The exported scenario's text (what `graspkit analyze` reads).
@@ -449,10 +453,9 @@ pub fn scenario_text(registry: &Registry, state: &State) -> InputResult<String> 
 pub fn figure(registry: &Registry, state: &State, png: bool) -> InputResult<Vec<u8>> {
     use crate::plot::{ImageFormat, PlotOptions, Show, View};
     let (scenario, _, r) = state.scenario(registry)?;
-    let object = match &r.object.kind {
-        ObjectKind::Mesh { .. } => None,
-        k => Some(k.clone()),
-    };
+    // The scenario is in the hand's frame: the object keeps its rotation there.
+    let mut posed = r.object.clone();
+    posed.pose = r.wrist.inverse() * r.object.pose;
     let opts = PlotOptions {
         views: View::ALL.to_vec(),
         show: vec![
@@ -462,7 +465,7 @@ pub fn figure(registry: &Registry, state: &State, png: bool) -> InputResult<Vec<
             Show::Forces,
             Show::Object,
         ],
-        object,
+        posed_object: Some(posed),
         ..PlotOptions::default()
     };
     let figure = crate::plot::figure::scenario_figure(&scenario, &opts).map_err(|e| {

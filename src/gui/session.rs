@@ -14,7 +14,7 @@ use crate::model::hand::HandModel;
 use crate::model::object::{GraspObject, ObjectKind};
 use crate::model::synergy::Synergies;
 use nalgebra::{DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -90,6 +90,54 @@ pub struct GraspContact {
     pub alpha: f64,
     /// Inward normal, object frame.
     pub normal: [f64; 3],
+    /// Its own contact model (a loaded scenario's); absent: the state's
+    /// `contact_type`.
+    #[serde(default, rename = "type")]
+    pub kind: Option<ContactType>,
+}
+
+/// A loaded scenario's blocks the page has no controls for, exported with the
+/// grasp as they came, so that the page shows, and exports, the scenario's numbers.
+#[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct KeptBlocks {
+    /// The `stiffness` block.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<Value>,
+    /// `delta_zr`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delta_zr: Option<Value>,
+    /// The force block's external wrench `w`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub w: Option<Value>,
+    /// The force block's `k`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k: Option<Value>,
+    /// The force block's `torsional_coefficient`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torsional_coefficient: Option<Value>,
+    /// The force block's given contact forces `lambda` (one value per contact
+    /// force component: dropped with the contacts they belong to).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<Value>,
+}
+
+impl KeptBlocks {
+    /// What stays when the grasp's contacts are replaced: the blocks that do not
+    /// depend on them (a contact stiffness given as a matrix, and `lambda`, do).
+    pub fn without_contact_blocks(&self) -> KeptBlocks {
+        let mut kept = self.clone();
+        kept.lambda = None;
+        if let Some(Value::Object(block)) = kept.stiffness.as_mut() {
+            if block.get("contact").is_some_and(Value::is_array) {
+                block.remove("contact");
+            }
+            if block.is_empty() {
+                kept.stiffness = None;
+            }
+        }
+        kept
+    }
 }
 
 /// Force optimisation and ε settings of the page.
@@ -144,6 +192,9 @@ pub struct State {
     /// Synergy whose motion is drawn (q and q + S eᵢ overlaid), if any.
     #[serde(default)]
     pub synergy_motion: Option<usize>,
+    /// A loaded scenario's blocks without controls on the page.
+    #[serde(default)]
+    pub kept: KeptBlocks,
 }
 
 fn hard_finger() -> ContactType {
@@ -619,9 +670,11 @@ impl State {
             .iter()
             .map(|c| {
                 json!({"finger": c.finger, "link": c.link, "alpha": c.alpha,
-                       "type": self.contact_type})
+                       "type": c.kind.unwrap_or(self.contact_type)})
             })
             .collect();
+        let kept = &self.kept;
+        let or = |v: &Option<Value>, default: Value| v.clone().unwrap_or(default);
         let mut s = json!({
             "name": "gui",
             "hand": r.hand.scenario_hand,
@@ -629,8 +682,23 @@ impl State {
             "contacts": contacts,
             "object": {"center": [center.x, center.y, center.z], "normals": normals},
             "force": {"mu": self.force.mu, "fmin": self.force.fmin, "fmax": self.force.fmax,
-                      "w": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]},
+                      "w": or(&kept.w, json!([0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))},
         });
+        for (key, value) in [
+            ("k", &kept.k),
+            ("torsional_coefficient", &kept.torsional_coefficient),
+            ("lambda", &kept.lambda),
+        ] {
+            if let Some(v) = value {
+                s["force"][key] = v.clone();
+            }
+        }
+        if let Some(v) = &kept.stiffness {
+            s["stiffness"] = v.clone();
+        }
+        if let Some(v) = &kept.delta_zr {
+            s["delta_zr"] = v.clone();
+        }
         if self.synergies > 0 {
             s["synergies"] = json!({"santello": self.synergies});
         }

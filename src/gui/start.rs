@@ -1,6 +1,8 @@
 //! The starting state of `graspkit gui --scenario FILE`: the scenario's hand,
-//! joint values, Santello synergies and contacts, with the object as a sphere
-//! through the contacts around the scenario's object centre.
+//! joint values, Santello synergies and contacts (each with its contact type), with
+//! the object as a sphere through the contacts around the scenario's object centre;
+//! the blocks the page has no controls for (stiffness, `delta_zr`, the external
+//! wrench, `k`, `lambda`, the torsional coefficient) kept as they are.
 
 use super::session::Registry;
 use crate::formats::scenario::{JointValues, Scenario, SynergySpec};
@@ -70,12 +72,35 @@ pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value
         .contacts
         .iter()
         .zip(&normals)
-        .map(|(c, n)| json!({"finger": c.finger, "link": c.link, "alpha": c.alpha, "normal": n}))
+        .map(|(c, n)| {
+            json!({"finger": c.finger, "link": c.link, "alpha": c.alpha, "normal": n,
+                   "type": c.kind})
+        })
         .collect();
     let force = s.force.as_ref().map_or(
         json!({"mu": 0.5, "fmin": 1.0, "fmax": 30.0}),
         |f| json!({"mu": f.mu, "fmin": f.fmin, "fmax": f.fmax}),
     );
+    // What the page has no controls for goes with the grasp, unchanged.
+    let mut kept = serde_json::Map::new();
+    if let Some(k) = &s.stiffness {
+        kept.insert("stiffness".into(), json!(k));
+    }
+    if let Some(dz) = &s.delta_zr {
+        kept.insert("delta_zr".into(), json!(dz));
+    }
+    if let Some(f) = &s.force {
+        kept.insert("k".into(), json!(f.k));
+        if let Some(w) = &f.w {
+            kept.insert("w".into(), json!(w));
+        }
+        if let Some(l) = &f.lambda {
+            kept.insert("lambda".into(), json!(l));
+        }
+        if let Some(e) = f.torsional_coefficient {
+            kept.insert("torsional_coefficient".into(), json!(e));
+        }
+    }
     Ok(json!({
         "hand": "scenario",
         "synergies": synergies,
@@ -86,5 +111,6 @@ pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value
         "grasp": grasp,
         "contact_type": s.contacts.first().map_or(json!("hard_finger"), |c| json!(c.kind)),
         "force": force,
+        "kept": kept,
     }))
 }

@@ -152,7 +152,30 @@ function drawHand(hand, size, material = mat.link) {
   }
 }
 
+// The object's geometry, kept while its shape and sizes stay (a slider move changes
+// the pose only): rebuilding a 40-segment sphere at every update costs a frame.
+let objectCache = { key: null, geometry: null };
+
+function objectGeometry(o) {
+  const key = JSON.stringify([o.shape, o.size, o.radius, o.height, o.shape === 'mesh' ? gk.state.object.mesh : null]);
+  if (objectCache.key === key && objectCache.geometry) return objectCache.geometry;
+  const g = buildObjectGeometry(o);
+  if (objectCache.geometry) objectCache.geometry.dispose();
+  objectCache = { key: g ? key : null, geometry: g };
+  return g;
+}
+
 function objectMesh(o) {
+  const g = objectGeometry(o);
+  if (!g) return null;
+  const mesh = new THREE.Mesh(g, mat.object);
+  const p = o.pose;
+  mesh.position.copy(v(p.position));
+  mesh.quaternion.set(p.quaternion_xyzw[0], p.quaternion_xyzw[1], p.quaternion_xyzw[2], p.quaternion_xyzw[3]);
+  return mesh;
+}
+
+function buildObjectGeometry(o) {
   let g;
   if (o.shape === 'box') g = new THREE.BoxGeometry(o.size[0], o.size[1], o.size[2]);
   else if (o.shape === 'sphere') g = new THREE.SphereGeometry(o.radius, 40, 24);
@@ -167,12 +190,7 @@ function objectMesh(o) {
     g.setIndex(m.triangles);
     g.computeVertexNormals();
   } else return null;
-  const mesh = new THREE.Mesh(g, mat.object);
-  mesh.userData.dispose = true;
-  const p = o.pose;
-  mesh.position.copy(v(p.position));
-  mesh.quaternion.set(p.quaternion_xyzw[0], p.quaternion_xyzw[1], p.quaternion_xyzw[2], p.quaternion_xyzw[3]);
-  return mesh;
+  return g;
 }
 
 function ellipsoid(e, material) {
@@ -394,11 +412,22 @@ async function runUpdate() {
 
 const fmt = (x) => (x === null || x === undefined ? '–' : typeof x === 'number' ? (Math.abs(x) >= 1e4 || (Math.abs(x) < 1e-3 && x !== 0) ? x.toExponential(4) : x.toFixed(5)) : String(x));
 
+// The grasp's contact models in words: one, or how many of each.
+function contactTypes(grasp) {
+  const counts = new Map();
+  for (const c of grasp) {
+    const t = (c.type || gk.state.contact_type).replace('_', ' ');
+    counts.set(t, (counts.get(t) || 0) + 1);
+  }
+  if (counts.size === 1) return [...counts.keys()][0];
+  return [...counts].map(([t, n]) => `${n} ${t}`).join(', ');
+}
+
 function showReadouts(answer) {
   const live = answer.live_contacts || [];
   $('live-contacts').textContent = `${live.length} link(s) touching the object` + (live.length ? ': ' + live.map((c) => `f${c.finger} l${c.link}`).join(', ') : '');
   const g = gk.state.grasp;
-  $('grasp-contacts').textContent = g.length ? `grasp: ${g.length} contacts (${gk.state.contact_type.replace('_', ' ')})` : 'no grasp';
+  $('grasp-contacts').textContent = g.length ? `grasp: ${g.length} contacts (${contactTypes(g)})` : 'no grasp';
   const a = answer.analysis;
   const metric = $('metric').value;
   $('metric-name').textContent = $('metric').selectedOptions[0].textContent + ':';
@@ -431,7 +460,13 @@ $('metric').addEventListener('change', () => gk.last && showReadouts(gk.last));
 for (const id of ['show-forces', 'show-cones', 'show-ellipsoid']) $(id).addEventListener('change', () => { if (gk.last) { rebuild(gk.last); draw(); } });
 $('synergy-motion').addEventListener('change', () => { const x = $('synergy-motion').value; gk.state.synergy_motion = x === '' ? null : Number(x); requestUpdate(); });
 $('mu').addEventListener('change', () => { gk.state.force.mu = Number($('mu').value); requestUpdate(); });
-$('contact-type').addEventListener('change', () => { gk.state.contact_type = $('contact-type').value; requestUpdate(); });
+// The drop-down sets one contact model for the whole grasp (a loaded scenario's
+// per-contact models included).
+$('contact-type').addEventListener('change', () => {
+  gk.state.contact_type = $('contact-type').value;
+  gk.state.grasp.forEach((c) => { delete c.type; });
+  requestUpdate();
+});
 $('synergy-count').addEventListener('change', () => {
   const n = Number($('synergy-count').value);
   // Fold the synergy activations into the joints, then start the new set at 0.
@@ -511,6 +546,7 @@ $('grasp').addEventListener('click', async () => {
   try {
     const out = await api('/api/grasp', gk.state);
     gk.state.grasp = out.grasp;
+    gk.state.kept = out.kept;
     showError(null);
     await requestUpdate();
   } catch (e) { showError(e); }
