@@ -20,6 +20,8 @@ mod grippers;
 mod hull_distance;
 #[path = "core/layout.rs"]
 mod layout;
+#[path = "core/link_solids.rs"]
+mod link_solids;
 #[path = "core/mapping.rs"]
 mod mapping;
 #[path = "core/mutations.rs"]

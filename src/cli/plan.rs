@@ -34,6 +34,15 @@ pub struct Args {
     /// Joint increment while closing (rad).
     #[arg(long, default_value_t = 0.02)]
     step: f64,
+    /// Thickness (mm) of the palm of a hand without palm collision geometry: the
+    /// convex hull of the finger bases thickened along the approach axis; 0: no
+    /// palm.
+    #[arg(long, default_value_t = 10.0)]
+    palm_thickness: f64,
+    /// Links and palm that end within this distance (mm) of the object without
+    /// touching it are listed as the grasp's near misses.
+    #[arg(long, default_value_t = 2.0)]
+    near_miss: f64,
     /// Contact model of the planned grasps: hard_finger, soft_finger or complete
     /// (a two-finger gripper needs soft_finger).
     #[arg(long, default_value = "hard_finger")]
@@ -70,12 +79,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         fmin: a.fmin,
         fmax: a.fmax,
         step: a.step,
+        palm_thickness: a.palm_thickness,
+        near_miss: a.near_miss,
         ..Default::default()
     };
     // The library's rules, naming the flags.
     settings.validate().map_err(|e| {
         e.renamed(|f| match f {
             "samples" | "seed" | "mu" | "fmin" | "fmax" | "step" => format!("--{f}"),
+            "palm_thickness" => "--palm-thickness".into(),
+            "near_miss" => "--near-miss".into(),
             other => other.into(),
         })
     })?;

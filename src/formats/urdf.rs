@@ -496,6 +496,7 @@ fn shape(g: &urdf_rs::Geometry) -> GeometryShape {
         urdf_rs::Geometry::Mesh { filename, scale } => GeometryShape::Mesh {
             filename: filename.clone(),
             scale: scale.map_or(Vector3::repeat(1.0), |s| Vector3::from(s.0)),
+            hull: None,
         },
     }
 }

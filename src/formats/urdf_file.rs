@@ -144,6 +144,9 @@ pub fn urdf_hand(
             }
         }
     }
+    for warning in load_collision_meshes(&mut hand, base_dir, what)? {
+        eprintln!("warning: {warning}");
+    }
     match options.length_unit.as_deref() {
         None | Some("m") => Ok(hand),
         Some("mm") => Ok(hand.scaled(1e3, "mm")),
@@ -151,6 +154,138 @@ pub fn urdf_hand(
             field: format!("{what}: length_unit"),
             message: format!("`{other}` is not supported (m or mm)"),
         }),
+    }
+}
+
+/// Loads the STL and OBJ meshes of the `<collision>` elements: each becomes the
+/// convex hull of its vertices (URDF `scale` applied per axis), which the planner
+/// collides with (MuJoCo, too, collides a mesh as its convex hull). A mesh is
+/// found by its path (relative paths were made absolute against the URDF's
+/// directory), a `file://` URI, or a `package://name/…` URI resolved through
+/// `ROS_PACKAGE_PATH` (a directory `name` in one of its entries, or an entry
+/// named `name`) and `AMENT_PREFIX_PATH` (`share/name` in a prefix).
+///
+/// A mesh that cannot be located (an unresolvable `package://` URI or other
+/// scheme, a relative path in URDF text read without a directory) or that is
+/// in another format (Collada `.dae`, …) is not loaded: its link collides as a
+/// capsule of the link radius, and a warning naming the link and the file is
+/// returned. A located STL or OBJ file that is missing, unreadable, malformed
+/// or flat is an error naming the link.
+///
+/// # Errors
+/// [`InputError::Invalid`] with field `{what}: link `…` collision mesh`.
+pub fn load_collision_meshes(
+    hand: &mut HandModel,
+    base_dir: Option<&Path>,
+    what: &str,
+) -> InputResult<Vec<String>> {
+    use crate::model::hand::GeometryRole;
+    let mut warnings = Vec::new();
+    for g in &mut hand.geometry {
+        if g.role != GeometryRole::Collision {
+            continue;
+        }
+        let GeometryShape::Mesh {
+            filename,
+            scale,
+            hull,
+        } = &mut g.shape
+        else {
+            continue;
+        };
+        let field = format!("{what}: link `{}` collision mesh `{filename}`", g.link);
+        let fallback = |why: &str| format!("{field}: {why}; the link collides as a capsule");
+        let Some(path) = locate_mesh(filename, base_dir) else {
+            warnings.push(fallback("cannot be located"));
+            continue;
+        };
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .unwrap_or_default();
+        if ext != "stl" && ext != "obj" {
+            warnings.push(fallback("only STL and OBJ meshes are loaded"));
+            continue;
+        }
+        let bad = |message: String| InputError::Invalid {
+            field: field.clone(),
+            message,
+        };
+        if !scale.iter().all(|v| v.is_finite() && *v != 0.0) {
+            return Err(bad(format!(
+                "scale {:?} must be finite and non-zero",
+                scale.as_slice()
+            )));
+        }
+        let bytes = std::fs::read(&path)
+            .map_err(|e| bad(format!("cannot read {}: {e}", path.display())))?;
+        let (vertices, _) = crate::model::object::read_mesh(&bytes, &ext)
+            .map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        let points: Vec<nalgebra::Point3<f64>> = vertices
+            .iter()
+            .map(|p| nalgebra::Point3::from(p.coords.component_mul(scale)))
+            .collect();
+        if points
+            .iter()
+            .any(|p| !p.coords.iter().all(|v| v.is_finite()))
+        {
+            return Err(bad(format!("{}: a vertex is not finite", path.display())));
+        }
+        let flat = || bad(format!("{}: the mesh is flat or empty", path.display()));
+        let convex = (points.len() >= 4)
+            .then(|| parry3d_f64::shape::ConvexPolyhedron::from_convex_hull(&points))
+            .flatten()
+            .ok_or_else(flat)?;
+        let extent = points
+            .iter()
+            .map(|p| p.coords.amax())
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE);
+        let volume = parry3d_f64::shape::Shape::mass_properties(&convex, 1.0).mass();
+        if volume.is_nan() || volume <= 1e-9 * extent.powi(3) {
+            return Err(flat());
+        }
+        *hull = Some(std::sync::Arc::new(convex.points().to_vec()));
+    }
+    Ok(warnings)
+}
+
+/// The file a mesh reference names, if it can be found: see
+/// [`load_collision_meshes`].
+fn locate_mesh(filename: &str, base_dir: Option<&Path>) -> Option<PathBuf> {
+    if let Some(p) = filename.strip_prefix("file://") {
+        return Some(PathBuf::from(p));
+    }
+    if let Some(rest) = filename.strip_prefix("package://") {
+        let (package, inner) = rest.split_once('/')?;
+        let env_paths = |name: &str| -> Vec<PathBuf> {
+            std::env::var_os(name)
+                .map(|v| std::env::split_paths(&v).collect())
+                .unwrap_or_default()
+        };
+        let ros1 = env_paths("ROS_PACKAGE_PATH").into_iter().flat_map(|d| {
+            let named = d.file_name().is_some_and(|n| n == package);
+            [Some(d.join(package)), named.then_some(d)]
+                .into_iter()
+                .flatten()
+        });
+        let ament = env_paths("AMENT_PREFIX_PATH")
+            .into_iter()
+            .map(|d| d.join("share").join(package));
+        return ros1
+            .chain(ament)
+            .map(|d| d.join(inner))
+            .find(|p| p.is_file());
+    }
+    if filename.contains("://") {
+        return None;
+    }
+    let p = Path::new(filename);
+    if p.is_absolute() {
+        Some(p.to_path_buf())
+    } else {
+        base_dir.map(|d| d.join(p))
     }
 }
 

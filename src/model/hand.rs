@@ -213,6 +213,11 @@ pub enum GeometryShape {
         filename: String,
         /// Scale per axis from mesh units to the model's length unit.
         scale: Vector3<f64>,
+        /// The vertices of the mesh's convex hull, `scale` applied, in the
+        /// model's length unit, when the file was loaded (collision meshes of a
+        /// URDF hand file, see [`crate::formats::urdf_file`]); `None`: not loaded
+        /// (the planner then collides the link as a capsule).
+        hull: Option<std::sync::Arc<Vec<Point3<f64>>>>,
     },
 }
 
@@ -594,7 +599,12 @@ impl HandModel {
                     *length *= factor;
                 }
                 GeometryShape::Sphere { radius } => *radius *= factor,
-                GeometryShape::Mesh { scale, .. } => *scale *= factor,
+                GeometryShape::Mesh { scale, hull, .. } => {
+                    *scale *= factor;
+                    if let Some(h) = hull {
+                        *h = std::sync::Arc::new(h.iter().map(|p| p * factor).collect());
+                    }
+                }
             }
         }
         out

@@ -304,55 +304,10 @@ impl GraspObject {
         if !(scale > 0.0 && scale.is_finite()) {
             return Err(bad(format!("scale must be positive, is {scale}")));
         }
-        let (vertices, triangles) = match ext {
-            "obj" => {
-                let opts = tobj::LoadOptions {
-                    triangulate: true,
-                    single_index: true,
-                    ignore_points: true,
-                    ignore_lines: true,
-                };
-                let (models, _materials) =
-                    tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &opts, |_| {
-                        Err(tobj::LoadError::OpenFileFailed)
-                    })
-                    .map_err(|e| bad(format!("cannot load OBJ: {e}")))?;
-                let mut vertices = Vec::new();
-                let mut triangles = Vec::new();
-                for m in models {
-                    let base = vertices.len() as u32;
-                    for p in m.mesh.positions.chunks_exact(3) {
-                        vertices.push(Point3::new(p[0] as f64, p[1] as f64, p[2] as f64) * scale);
-                    }
-                    for t in m.mesh.indices.chunks_exact(3) {
-                        triangles.push([base + t[0], base + t[1], base + t[2]]);
-                    }
-                }
-                (vertices, triangles)
-            }
-            "stl" => {
-                let mesh = stl_io::read_stl(&mut std::io::Cursor::new(bytes))
-                    .map_err(|e| bad(format!("cannot load STL: {e}")))?;
-                let vertices = mesh
-                    .vertices
-                    .iter()
-                    .map(|v| Point3::new(v[0] as f64, v[1] as f64, v[2] as f64) * scale)
-                    .collect();
-                let triangles = mesh
-                    .faces
-                    .iter()
-                    .map(|t| {
-                        [
-                            t.vertices[0] as u32,
-                            t.vertices[1] as u32,
-                            t.vertices[2] as u32,
-                        ]
-                    })
-                    .collect();
-                (vertices, triangles)
-            }
-            other => return Err(bad(format!("unknown mesh format `.{other}` (obj or stl)"))),
-        };
+        let (mut vertices, triangles) = read_mesh(bytes, ext).map_err(bad)?;
+        for v in &mut vertices {
+            *v *= scale;
+        }
         GraspObject::from_mesh(vertices, triangles, convex, source, pose)
     }
 
@@ -602,4 +557,65 @@ pub struct ObjectFile {
     pub rotation_rpy: Option<[f64; 3]>,
     /// Orientation as a quaternion (x, y, z, w).
     pub quaternion_xyzw: Option<[f64; 4]>,
+}
+
+/// A triangle mesh: vertices and triangles (vertex indices).
+pub type MeshData = (Vec<Point3<f64>>, Vec<[u32; 3]>);
+
+/// The mesh in the bytes of an OBJ (`ext` = `obj`; material files are not read)
+/// or STL (`stl`, ASCII or binary) file, in the file's units; the caller names
+/// the file in its errors.
+///
+/// # Errors
+/// Malformed data or an unknown format: the reason.
+pub fn read_mesh(bytes: &[u8], ext: &str) -> Result<MeshData, String> {
+    Ok(match ext {
+        "obj" => {
+            let opts = tobj::LoadOptions {
+                triangulate: true,
+                single_index: true,
+                ignore_points: true,
+                ignore_lines: true,
+            };
+            let (models, _materials) =
+                tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &opts, |_| {
+                    Err(tobj::LoadError::OpenFileFailed)
+                })
+                .map_err(|e| format!("cannot load OBJ: {e}"))?;
+            let mut vertices = Vec::new();
+            let mut triangles = Vec::new();
+            for m in models {
+                let base = vertices.len() as u32;
+                for p in m.mesh.positions.chunks_exact(3) {
+                    vertices.push(Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+                }
+                for t in m.mesh.indices.chunks_exact(3) {
+                    triangles.push([base + t[0], base + t[1], base + t[2]]);
+                }
+            }
+            (vertices, triangles)
+        }
+        "stl" => {
+            let mesh = stl_io::read_stl(&mut std::io::Cursor::new(bytes))
+                .map_err(|e| format!("cannot load STL: {e}"))?;
+            let vertices = mesh
+                .vertices
+                .iter()
+                .map(|v| Point3::new(v[0] as f64, v[1] as f64, v[2] as f64))
+                .collect();
+            let triangles = mesh
+                .faces
+                .iter()
+                .map(|t| {
+                    [
+                        t.vertices[0] as u32,
+                        t.vertices[1] as u32,
+                        t.vertices[2] as u32,
+                    ]
+                })
+                .collect();
+            (vertices, triangles)
+        }
+        other => return Err(format!("unknown mesh format `.{other}` (obj or stl)")),
+    })
 }

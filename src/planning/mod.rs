@@ -1,8 +1,10 @@
 //! Grasp planning (SynGrasp's `SGgraspPlanner`, `SGcloseHand`, `SGgenerateCloud`,
 //! `SGevaluateOffset`), with parry3d contact queries.
 //!
-//! Links are capsules around their kinematic segments (radius from the hand
-//! model). A pregrasp places the hand on a sphere around the object with its
+//! Links collide as their URDF collision shapes where the hand has them
+//! (boxes, cylinders, spheres, capsules, STL/OBJ meshes as their convex hulls),
+//! else as capsules around their kinematic segments (radius from the hand
+//! model): see [`solids`]. A pregrasp places the hand on a sphere around the object with its
 //! approach axis toward the centre and a random roll; the hand then moves along the
 //! approach axis until a link touches the object (a shape cast, not fixed steps),
 //! backs off by a clearance, and closes: each finger's active joints move toward
@@ -25,8 +27,11 @@
 //! capsules of different fingers overlapping beyond the tolerance, where they did
 //! not at the open posture), is dropped with the reason. Links (and the palm) that
 //! end within [`PlannerSettings::near_miss`] of the object without touching it are
-//! reported with each grasp ([`PlannedGrasp::near_misses`]). Links collide as
-//! capsules of the link radius; the URDF links' own collision shapes are not used.
+//! reported with each grasp ([`PlannedGrasp::near_misses`]). The approach, the
+//! closing, the contacts, these checks and the near misses all use the same
+//! link solids ([`solids::HandSolids`]). A contact on a link with collision
+//! shapes is the shapes' closest point to the object; the grasp model places it
+//! on the link's kinematic segment at the projection of that point.
 
 pub mod solids;
 
@@ -42,8 +47,6 @@ use crate::model::synergy::Synergies;
 use crate::quality::epsilon::{ferrari_canny, EpsilonSettings};
 use crate::quality::QualityMetrics;
 use nalgebra::{DVector, Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
-use parry3d_f64::query::{self, ShapeCastOptions};
-use parry3d_f64::shape::Capsule;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -353,48 +356,28 @@ impl Plan {
     }
 }
 
-use solids::{link_capsules, PalmSolid};
+use solids::{link_bodies, link_body, HandSolids};
 
 fn segment_alpha(a: &Point3<f64>, b: &Point3<f64>, p: &Point3<f64>) -> f64 {
     let d = b - a;
     ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
 }
 
-/// Gap between one link's capsule and the object: (signed distance, contact).
-fn link_contact(
-    capsule: &Capsule,
-    object: &GraspObject,
-    prediction: f64,
-) -> Option<parry3d_f64::query::Contact> {
-    query::contact(
-        &Isometry3::identity(),
-        capsule,
-        &object.shape_pose(),
-        object.shape(),
-        prediction,
-    )
-    .ok()
-    .flatten()
-}
-
 /// The links of one finger within `tol` of the object, with their contacts (one
-/// contact query per link, `tol` as prediction distance).
+/// contact query per link solid, `tol` as prediction distance).
 fn finger_touches(
     hand: &HandModel,
+    solids: &HandSolids,
     kin: &HandData,
     finger: usize,
     object: &GraspObject,
     tol: f64,
 ) -> Vec<(usize, parry3d_f64::query::Contact)> {
-    let f = &hand.fingers[finger];
-    (0..f.joints.len())
+    (0..hand.fingers[finger].joints.len())
         .filter_map(|l| {
-            let (a, b) = kin.link_segments[f.first_joint + l];
-            if (b - a).norm() <= 1e-9 {
-                return None;
-            }
-            let cap = Capsule::new(a, b, f.link_radius);
-            link_contact(&cap, object, tol).map(|c| (l, c))
+            link_body(hand, solids, kin, finger, l)?
+                .contact(object, tol)
+                .map(|c| (l, c))
         })
         .collect()
 }
@@ -403,12 +386,13 @@ fn finger_touches(
 /// is within `tol` of it (`None`: every link is farther than `tol`).
 fn finger_gap(
     hand: &HandModel,
+    solids: &HandSolids,
     kin: &HandData,
     finger: usize,
     object: &GraspObject,
     tol: f64,
 ) -> Option<f64> {
-    finger_touches(hand, kin, finger, object, tol)
+    finger_touches(hand, solids, kin, finger, object, tol)
         .into_iter()
         .map(|(_, c)| c.dist)
         .reduce(f64::min)
@@ -507,12 +491,35 @@ fn closing_limit_and_step(hand: &HandModel, j: usize, dir: f64, step: f64) -> (f
     }
 }
 
-/// Closes the hand at `pose` from `q_open` onto `object` (SGcloseHand).
+/// Closes the hand at `pose` from `q_open` onto `object` (SGcloseHand), its
+/// links colliding as [`HandSolids::links_only`].
 ///
 /// # Errors
 /// No active joint to close, or `q_open` of the wrong size.
 pub fn close_hand(
     hand: &HandModel,
+    object: &GraspObject,
+    pose: Isometry3<f64>,
+    q_open: &[f64],
+    settings: &PlannerSettings,
+) -> GraspResult<ClosedHand> {
+    close_hand_with(
+        hand,
+        &HandSolids::links_only(hand),
+        object,
+        pose,
+        q_open,
+        settings,
+    )
+}
+
+/// [`close_hand`] with the hand's solids built once by the caller.
+///
+/// # Errors
+/// No active joint to close, or `q_open` of the wrong size.
+pub fn close_hand_with(
+    hand: &HandModel,
+    solids: &HandSolids,
     object: &GraspObject,
     pose: Isometry3<f64>,
     q_open: &[f64],
@@ -546,7 +553,7 @@ pub fn close_hand(
         let gap = |kin: &HandData| {
             group
                 .iter()
-                .filter_map(|&f| finger_gap(hand, kin, f, object, tol))
+                .filter_map(|&f| finger_gap(hand, solids, kin, f, object, tol))
                 .reduce(f64::min)
         };
         // A finger already touching at the open pose does not close.
@@ -617,7 +624,7 @@ pub fn close_hand(
             }
             // Stop the touching links' joints and all proximal ones (a touch on a
             // mimic finger only stops the closing: no link of this finger touches).
-            let deepest_touch = finger_touches(hand, &kin, fi, object, tol)
+            let deepest_touch = finger_touches(hand, solids, &kin, fi, object, tol)
                 .into_iter()
                 .filter(|(_, c)| c.dist <= tol)
                 .map(|(l, _)| l)
@@ -629,13 +636,13 @@ pub fn close_hand(
         }
         if group.len() > 1 {
             centre_on_object(
-                hand, object, &mut kin, &mut q, &joints, &group, &dirs, settings,
+                hand, solids, object, &mut kin, &mut q, &joints, &group, &dirs, settings,
             )?;
         }
     }
     let pose = kin.world_from_hand;
     forward_kinematics(hand, &mut kin, &q)?;
-    let contacts = detect_contacts(hand, &kin, object, tol);
+    let contacts = detect_contacts_with(hand, solids, &kin, object, tol);
     Ok(ClosedHand {
         pose,
         q: DVector::from_vec(q),
@@ -643,9 +650,10 @@ pub fn close_hand(
     })
 }
 
-/// The contacts of a hand posed by `kin` with `object`: each link whose capsule
-/// is within `tol` of the object (signed gap ≤ `tol`, penetration included), at
-/// the capsule's closest point; at most one per link. The detection that closes
+/// The contacts of a hand posed by `kin` with `object`: each link whose solid
+/// ([`HandSolids::links_only`]: its collision shapes, else its capsule) is within
+/// `tol` of the object (signed gap ≤ `tol`, penetration included), at the
+/// solid's closest point; at most one per link. The detection that closes
 /// [`close_hand`].
 pub fn detect_contacts(
     hand: &HandModel,
@@ -653,12 +661,27 @@ pub fn detect_contacts(
     object: &GraspObject,
     tol: f64,
 ) -> Vec<DetectedContact> {
+    detect_contacts_with(hand, &HandSolids::links_only(hand), kin, object, tol)
+}
+
+/// [`detect_contacts`] with the hand's solids built by the caller.
+pub fn detect_contacts_with(
+    hand: &HandModel,
+    solids: &HandSolids,
+    kin: &HandData,
+    object: &GraspObject,
+    tol: f64,
+) -> Vec<DetectedContact> {
     let mut contacts = Vec::new();
-    for (f, l, cap) in link_capsules(hand, kin) {
-        if let Some(c) = link_contact(&cap, object, tol) {
+    for (f, l, body) in link_bodies(hand, solids, kin) {
+        if let Some(c) = body.contact(object, tol) {
             if c.dist <= tol {
-                let (a, b) = (cap.segment.a, cap.segment.b);
-                let alpha = segment_alpha(&a, &b, &c.point1);
+                let (a, b) = kin.link_segments[hand.fingers[f].first_joint + l];
+                let alpha = if (b - a).norm() > 1e-9 {
+                    segment_alpha(&a, &b, &c.point1)
+                } else {
+                    0.0
+                };
                 contacts.push(DetectedContact {
                     finger: f,
                     link: l,
@@ -684,6 +707,7 @@ pub fn detect_contacts(
 #[allow(clippy::too_many_arguments)]
 fn centre_on_object(
     hand: &HandModel,
+    solids: &HandSolids,
     object: &GraspObject,
     kin: &mut HandData,
     q: &mut [f64],
@@ -697,7 +721,7 @@ fn centre_on_object(
     let touching: Vec<usize> = group
         .iter()
         .copied()
-        .filter(|&f| finger_gap(hand, kin, f, object, tol).is_some_and(|g| g <= tol))
+        .filter(|&f| finger_gap(hand, solids, kin, f, object, tol).is_some_and(|g| g <= tol))
         .collect();
     let free: Vec<usize> = group
         .iter()
@@ -710,7 +734,7 @@ fn centre_on_object(
     if free.is_empty() {
         return Ok(());
     }
-    let Some((link, c)) = finger_touches(hand, kin, anchor_finger, object, tol)
+    let Some((link, c)) = finger_touches(hand, solids, kin, anchor_finger, object, tol)
         .into_iter()
         .filter(|(_, c)| c.dist <= tol)
         .min_by(|a, b| a.1.dist.total_cmp(&b.1.dist))
@@ -761,10 +785,10 @@ fn centre_on_object(
         let clipped = at(t, kin, q)?;
         let penetrates = touching
             .iter()
-            .any(|&f| finger_gap(hand, kin, f, object, tol).is_some_and(|g| g < -tol));
+            .any(|&f| finger_gap(hand, solids, kin, f, object, tol).is_some_and(|g| g < -tol));
         let touched = free
             .iter()
-            .any(|&f| finger_gap(hand, kin, f, object, tol).is_some());
+            .any(|&f| finger_gap(hand, solids, kin, f, object, tol).is_some());
         if penetrates {
             at(last_free, kin, q)?;
             return Ok(());
@@ -777,7 +801,7 @@ fn centre_on_object(
                 at(mid, kin, q)?;
                 let gap = free
                     .iter()
-                    .filter_map(|&f| finger_gap(hand, kin, f, object, tol))
+                    .filter_map(|&f| finger_gap(hand, solids, kin, f, object, tol))
                     .reduce(f64::min);
                 match gap {
                     None => lo = mid,
@@ -888,7 +912,7 @@ fn orthogonal(v: &Vector3<f64>) -> Unit<Vector3<f64>> {
 #[allow(clippy::too_many_arguments)]
 pub fn approach(
     hand: &HandModel,
-    palm: &[PalmSolid],
+    solids: &HandSolids,
     object: &GraspObject,
     pose: Isometry3<f64>,
     q_open: &[f64],
@@ -901,23 +925,12 @@ pub fn approach(
     kin.world_from_hand = pose;
     forward_kinematics(hand, &mut kin, q_open)?;
     let mut toi = travel;
-    for (_, _, cap) in link_capsules(hand, &kin) {
-        let hit = query::cast_shapes(
-            &Isometry3::identity(),
-            &dir,
-            &cap,
-            &object.shape_pose(),
-            &Vector3::zeros(),
-            object.shape(),
-            ShapeCastOptions::with_max_time_of_impact(travel),
-        )
-        .ok()
-        .flatten();
-        if let Some(h) = hit {
-            toi = toi.min(h.time_of_impact);
+    for (_, _, body) in link_bodies(hand, solids, &kin) {
+        if let Some(t) = body.time_of_impact(&dir, object, travel) {
+            toi = toi.min(t);
         }
     }
-    if let Some(t) = solids::palm_time_of_impact(palm, &pose, &dir, object, travel) {
+    if let Some(t) = solids::palm_time_of_impact(&solids.palm, &pose, &dir, object, travel) {
         toi = toi.min(t);
     }
     let s = (toi - clearance).max(0.0);
@@ -935,7 +948,7 @@ pub fn approach(
 /// A configuration of the wrong size.
 fn solid_checks(
     hand: &HandModel,
-    palm: &[PalmSolid],
+    solids: &HandSolids,
     built_in: &[(solids::LinkId, solids::LinkId)],
     object: &GraspObject,
     closed: &ClosedHand,
@@ -947,7 +960,7 @@ fn solid_checks(
     forward_kinematics(hand, &mut kin, closed.q.as_slice())?;
     let mut near = Vec::new();
     let mut reason = None;
-    if let Some(g) = solids::palm_gap(palm, &closed.pose, object) {
+    if let Some(g) = solids::palm_gap(&solids.palm, &closed.pose, object) {
         if g < -tol {
             reason = Some(format!("the palm penetrates the object by {:.3e}", -g));
         } else if g > tol && g <= settings.near_miss {
@@ -958,7 +971,7 @@ fn solid_checks(
         }
     }
     if reason.is_none() {
-        let crossing = solids::finger_crossings(hand, &kin, tol)
+        let crossing = solids::finger_crossings(hand, solids, &kin, tol)
             .into_iter()
             .find(|(a, b, _)| !built_in.contains(&(*a, *b)));
         if let Some(((fa, la), (fb, lb), depth)) = crossing {
@@ -967,11 +980,11 @@ fn solid_checks(
             ));
         }
     }
-    for (f, l, cap) in link_capsules(hand, &kin) {
+    for (f, l, body) in link_bodies(hand, solids, &kin) {
         if closed.contacts.iter().any(|c| c.finger == f && c.link == l) {
             continue;
         }
-        if let Some(c) = link_contact(&cap, object, settings.near_miss) {
+        if let Some(c) = body.contact(object, settings.near_miss) {
             if c.dist > tol && c.dist <= settings.near_miss {
                 near.push(NearMiss {
                     part: NearPart::Link { finger: f, link: l },
@@ -1053,12 +1066,12 @@ pub fn plan(
     settings.validate()?;
     active_joints(hand, settings)?;
     let (_, axis) = approach_geometry(hand, q_open)?;
-    let palm = solids::palm_solids(hand, &axis, settings.palm_thickness);
+    let solids = HandSolids::new(hand, &axis, settings.palm_thickness);
     // Overlaps of different fingers' links at the open posture are the hand's
     // build (adjacent knuckles), not crossings.
     let mut open_kin = HandData::new(hand);
     forward_kinematics(hand, &mut open_kin, q_open)?;
-    let built_in: Vec<_> = solids::finger_crossings(hand, &open_kin, settings.tolerance)
+    let built_in: Vec<_> = solids::finger_crossings(hand, &solids, &open_kin, settings.tolerance)
         .into_iter()
         .map(|(a, b, _)| (a, b))
         .collect();
@@ -1069,7 +1082,7 @@ pub fn plan(
         .map(|(index, pose)| {
             let start = approach(
                 hand,
-                &palm,
+                &solids,
                 object,
                 *pose,
                 q_open,
@@ -1077,9 +1090,9 @@ pub fn plan(
                 offset + object.bounding_radius(),
                 settings.clearance,
             )?;
-            let closed = close_hand(hand, object, start, q_open, settings)?;
+            let closed = close_hand_with(hand, &solids, object, start, q_open, settings)?;
             let (collision, near_misses) =
-                solid_checks(hand, &palm, &built_in, object, &closed, settings)?;
+                solid_checks(hand, &solids, &built_in, object, &closed, settings)?;
             let (quality, epsilon, force_margin, dropped) = match collision {
                 Some(reason) => (None, None, None, Some(reason)),
                 None => match evaluate(hand, object, &closed, settings) {

@@ -119,6 +119,7 @@ pub fn run_plan(
     let report = json!({
         "hand": hand.name,
         "length_unit": hand.length_unit,
+        "joints": hand.joint_names().collect::<Vec<_>>(),
         "object": object_json(&object),
         "metric": p.metric.name(),
         "larger_is_better": p.metric.larger_is_better(),

@@ -154,6 +154,14 @@ fn plan_flags_out_of_range_exit_2_naming_the_flag() {
             vec!["--samples", "100000000"],
             "--samples: must be between 1 and 100000, got 100000000",
         ),
+        (
+            vec!["--palm-thickness=-1"],
+            "--palm-thickness: must be finite and ≥ 0, got -1",
+        ),
+        (
+            vec!["--near-miss", "nan"],
+            "--near-miss: must be finite and ≥ 0, got NaN",
+        ),
     ] {
         let all: Vec<&str> = base.iter().copied().chain(args.iter().copied()).collect();
         let (code, out, err) = plan(&all);
@@ -202,4 +210,73 @@ fn plan_draws_the_best_grasp_with_figure() {
     ]);
     assert_eq!(code, 2);
     assert!(err.contains("--figure best.jpg"), "{err}");
+}
+
+/// `--palm-thickness` and `--near-miss` reach the planner: the DH three-fingered
+/// hand's palm (the hull of its finger bases) of 0 mm is no palm (no grasp
+/// dropped for it, no palm near miss); a thick one stops or drops grasps that
+/// the thin one kept; a near-miss distance of 0 lists none, a larger one at
+/// least as many as the default with every gap within it.
+#[test]
+fn plan_palm_thickness_and_near_miss_flags_reach_the_planner() {
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "--hand",
+            "three_fingered",
+            "--object",
+            "box:50,50,50",
+            "--samples",
+            "30",
+            "--seed",
+            "3",
+        ];
+        args.extend_from_slice(extra);
+        let (code, out, err) = plan(&args);
+        assert_eq!(code, 0, "{extra:?}: {err}");
+        serde_json::from_str(&out).unwrap()
+    };
+    let all = |v: &serde_json::Value| -> Vec<serde_json::Value> {
+        let mut g = v["grasps"].as_array().unwrap().clone();
+        g.extend(v["dropped"].as_array().unwrap().iter().cloned());
+        g.sort_by_key(|g| g["index"].as_u64().unwrap());
+        assert_eq!(g.len(), 30);
+        g
+    };
+    let palm_dropped = |v: &serde_json::Value| {
+        all(v)
+            .iter()
+            .filter(|g| g["dropped"].as_str().is_some_and(|r| r.contains("palm")))
+            .count()
+    };
+    let near = |v: &serde_json::Value, part: &str| -> Vec<f64> {
+        all(v)
+            .iter()
+            .flat_map(|g| g["near_misses"].as_array().unwrap().clone())
+            .filter(|n| n["part"] == part)
+            .map(|n| n["gap"].as_f64().unwrap())
+            .collect()
+    };
+    let none = run(&["--palm-thickness", "0"]);
+    assert_eq!(palm_dropped(&none), 0);
+    assert!(near(&none, "palm").is_empty());
+    let thick = run(&["--palm-thickness", "60"]);
+    let moved = all(&none)
+        .iter()
+        .zip(all(&thick).iter())
+        .filter(|(a, b)| a["pose"] != b["pose"] || a["dropped"] != b["dropped"])
+        .count();
+    assert!(moved > 0, "a 60 mm palm changes some grasp");
+    let default = run(&[]);
+    let wide = run(&["--near-miss", "10"]);
+    let (d, w) = (near(&default, "link"), near(&wide, "link"));
+    assert!(
+        !d.is_empty() && w.len() >= d.len(),
+        "{} vs {}",
+        d.len(),
+        w.len()
+    );
+    assert!(d.iter().all(|g| *g <= 2.0) && w.iter().all(|g| *g <= 10.0));
+    assert!(w.iter().any(|g| *g > 2.0), "some link ends 2–10 mm away");
+    let zero = run(&["--near-miss", "0"]);
+    assert!(near(&zero, "link").is_empty() && near(&zero, "palm").is_empty());
 }

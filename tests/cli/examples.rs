@@ -251,6 +251,7 @@ fn pen_rigid_body_motions_move_the_contacts_with_the_pen() {
         .collect();
     eig.sort_by(f64::total_cmp);
     let kinematic = p.kinematic.as_ref().expect("six synergies move the pen");
+    assert_eq!(kinematic.eigenvalues.len(), eig.len());
     for (a, b) in kinematic.eigenvalues.iter().zip(&eig) {
         assert!((a - b).abs() < 1e-8 * b.abs().max(1.0), "{a} vs {b}");
     }
@@ -328,6 +329,7 @@ fn pen_palm_contact_locks_the_pen_with_six_synergies_and_pivots_it_with_nine() {
         .copied()
         .collect();
     eig.sort_by(f64::total_cmp);
+    assert_eq!(k.eigenvalues.len(), eig.len());
     for (a, b) in k.eigenvalues.iter().zip(&eig) {
         assert!((a - b).abs() < 1e-8 * b.abs().max(1.0), "{a} vs {b}");
     }

@@ -364,8 +364,8 @@ fn planner_epsilon_uses_its_friction() {
 /// The palm is solid: with the URDF three_fingered hand (palm box 100 × 100 ×
 /// 10 mm) on a 50 mm cube no kept grasp has a point of the palm box inside the
 /// cube (checked on a grid of the box against the cube's signed distance, not
-/// with the planner's query), and every link that ends near the cube without
-/// touching it is reported as a near miss with its gap.
+/// with the planner's query), and every link (a collision cylinder) that ends
+/// near the cube without touching it is reported as a near miss with its gap.
 #[test]
 fn the_palm_is_solid_and_near_misses_are_reported() {
     use graspkit::planning::NearPart;
@@ -377,6 +377,8 @@ fn the_palm_is_solid_and_near_misses_are_reported() {
         None,
     )
     .unwrap();
+    let cylinders = crate::link_solids::link_cylinders(&hand);
+    assert_eq!(cylinders.len(), hand.nq);
     let obj = GraspObject::parse("box:0.05,0.05,0.05").unwrap();
     let settings = PlannerSettings {
         samples: 60,
@@ -392,6 +394,7 @@ fn the_palm_is_solid_and_near_misses_are_reported() {
         let mut kin = HandData::new(&hand);
         kin.world_from_hand = g.hand.pose;
         forward_kinematics(&hand, &mut kin, g.hand.q.as_slice()).unwrap();
+        let posed = crate::link_solids::posed_cylinders(&hand, &cylinders, &kin);
         if g.dropped.as_deref().is_some_and(|r| r.contains("palm")) {
             continue;
         }
@@ -419,25 +422,39 @@ fn the_palm_is_solid_and_near_misses_are_reported() {
                 if g.hand.contacts.iter().any(|c| c.finger == f && c.link == l) {
                     continue;
                 }
+                // The link is its collision cylinder, inside the capsule of its
+                // segment: its gap lies between the capsule's (sampled axis) and
+                // the least over points of its surface.
                 let (a, b) = kin.link_segments[finger.first_joint + l];
-                let gap = (0..=400)
+                let lower = (0..=400)
                     .map(|s| obj.signed_distance(&(a + (b - a) * (s as f64 / 400.0))))
                     .fold(f64::INFINITY, f64::min)
                     - finger.link_radius;
+                let (_, at, r, len) = posed[finger.first_joint + l];
+                let upper = crate::link_solids::cylinder_surface(&at, r, len)
+                    .iter()
+                    .map(|p| obj.signed_distance(p))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(lower <= upper + 1e-9);
                 let reported = g
                     .near_misses
                     .iter()
                     .find(|n| n.part == NearPart::Link { finger: f, link: l });
-                if gap > tol + 1e-5 && gap < settings.near_miss - 1e-5 {
-                    let n = reported.unwrap_or_else(|| {
-                        panic!(
-                            "grasp {}: finger {f} link {l} at {gap} not reported",
-                            g.index
-                        )
-                    });
-                    assert!((n.gap - gap).abs() < 1e-5, "reported {} vs {gap}", n.gap);
+                if let Some(n) = reported {
+                    assert!(
+                        n.gap >= lower - 1e-6 && n.gap <= upper + 1e-6,
+                        "reported {} outside [{lower}, {upper}]",
+                        n.gap
+                    );
                     near += 1;
-                } else if gap > settings.near_miss + 1e-5 {
+                }
+                if lower > tol + 1e-5 && upper < settings.near_miss - 1e-5 {
+                    assert!(
+                        reported.is_some(),
+                        "grasp {}: finger {f} link {l} in [{lower}, {upper}] not reported",
+                        g.index
+                    );
+                } else if lower > settings.near_miss + 1e-5 {
                     assert!(reported.is_none());
                 }
             }

@@ -119,6 +119,7 @@ fn compare(a: &HandModel, b: &HandModel, label: &str) {
             let ra = analyse(a, q, contacts);
             let rb = analyse(b, q, contacts);
             let ctx = format!("{label}, q #{qi}, contacts #{ci}");
+            assert_eq!(ra.tips.len(), rb.tips.len(), "{ctx}");
             for (f, (ta, tb)) in ra.tips.iter().zip(&rb.tips).enumerate() {
                 assert!(
                     (ta - tb).amax() <= 1e-9 * ta.amax().max(1.0),
@@ -546,7 +547,9 @@ fn tilted_hand_segments_and_meshes() {
     assert_eq!(mesh.frame, GeometryFrame::Hand);
     assert!((mesh.frame_from_geometry.translation.vector.x - 0.1).abs() < 1e-15);
     match &mesh.shape {
-        GeometryShape::Mesh { filename, scale } => {
+        GeometryShape::Mesh {
+            filename, scale, ..
+        } => {
             assert_eq!(filename, "meshes/palm.stl");
             assert_eq!(*scale, Vector3::repeat(0.001));
         }

@@ -231,6 +231,8 @@ fn recorded_parameter_changes_apply_at_their_time() {
         let (_, r) = ref09.iter().find(|(t9, _)| t9 == t).unwrap();
         // Equal to the solver's tolerance: the optimiser of a long-lived problem
         // has seen other data before (clarabel's update_data), not the same path.
+        assert_eq!(st.contact_forces.len(), r.contact_forces.len(), "at {t}");
+        assert!(!st.contact_forces.is_empty(), "at {t}");
         for (a, b) in st.contact_forces.iter().zip(&r.contact_forces) {
             let d = [a.x - b.x, a.y - b.y, a.z - b.z];
             assert!(d.iter().all(|v| v.abs() < 1e-6), "{a:?} vs {b:?} at {t}");

@@ -171,17 +171,24 @@ fn paced_replay_plays_inputs_then_results_on_the_scaled_timeline() {
     // Each input comes before the GraspState it causes (same stamp), which follows
     // it before the next input.
     let mut last_input: Option<Time> = None;
+    let mut followed = 0;
     for (_, _, e) in &tap.events {
         match e {
             Event::Input(_, stamp) => last_input = Some(*stamp),
             Event::State(s) => {
                 if let Some(stamp) = last_input {
                     assert_eq!(s.header.stamp, stamp);
+                    followed += 1;
                 }
             }
             _ => {}
         }
     }
+    // At most the state published before the first input follows none.
+    assert!(
+        followed + 1 >= tap.states().len(),
+        "{followed} states checked"
+    );
     check_schedule(&tap, rate);
     // Diagnostics every 0.2 s (the config's period) of the 3 s recorded from the
     // contacts to the last joint state, counting the joint states received so far.
