@@ -498,6 +498,19 @@ pub fn documented_wrenches(
     mu: f64,
     e: f64,
 ) -> DMatrix<f64> {
+    documented_wrenches_with_edges(points, normals, soft, center, mu, e, 8)
+}
+
+/// [`documented_wrenches`] with `edges` cone edges per contact (θ_j = 2πj/edges).
+pub fn documented_wrenches_with_edges(
+    points: &[Vector3<f64>],
+    normals: &[Vector3<f64>],
+    soft: &[bool],
+    center: &Vector3<f64>,
+    mu: f64,
+    e: f64,
+    edges: usize,
+) -> DMatrix<f64> {
     let l = points
         .iter()
         .map(|p| (p - center).norm())
@@ -513,8 +526,8 @@ pub fn documented_wrenches(
         let t1 = n.cross(&a).normalize();
         let t2 = n.cross(&t1);
         let r = p - center;
-        for j in 0..8 {
-            let th = std::f64::consts::TAU * j as f64 / 8.0;
+        for j in 0..edges {
+            let th = std::f64::consts::TAU * j as f64 / edges as f64;
             let f = n + mu * (th.cos() * t1 + th.sin() * t2);
             let t = r.cross(&f) / l;
             cols.push(Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z));
@@ -658,4 +671,147 @@ fn node_and_analyze_give_one_grasp_one_epsilon() {
         (eps - brute).abs() <= 1e-9 * brute,
         "analyze ε {eps}, documented rule {brute}"
     );
+}
+
+/// A unit direction u orthogonal to every column of `w` (a left singular vector
+/// of a zero singular value, from nalgebra's SVD of the 6 × 6 W Wᵀ): the set
+/// spans less than R⁶, so the origin is not inside its hull.
+fn null_direction(w: &DMatrix<f64>) -> Vector6<f64> {
+    let m: Matrix6<f64> = Matrix6::from_iterator((w * w.transpose()).iter().copied());
+    let eig = m.symmetric_eigen();
+    let (k, smallest) = eig
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .unwrap();
+    assert!(
+        *smallest <= 1e-12 * eig.eigenvalues.amax(),
+        "the wrenches span R⁶: {}",
+        eig.eigenvalues
+    );
+    eig.eigenvectors.column(k).into_owned()
+}
+
+/// Every column of `w` is orthogonal to `u`: the origin is on the boundary of
+/// their hull (no force closure), shown without the library's search.
+fn assert_in_hyperplane(w: &DMatrix<f64>, u: &Vector6<f64>, what: &str) {
+    assert!(w.ncols() > 0);
+    for c in 0..w.ncols() {
+        let col: Vector6<f64> = w.fixed_view::<6, 1>(0, c).into();
+        assert!(
+            u.dot(&col).abs() <= 1e-9 * u.norm() * col.norm(),
+            "{what}: wrench {c} has u·w = {}",
+            u.dot(&col)
+        );
+    }
+}
+
+/// The node's ε with its own edge count (5) and torsional coefficient (3 mm),
+/// neither the default, and per-contact μ (the smallest used) equals the
+/// documented rule's on the contact points, normals and centre the node
+/// publishes; hard contacts without friction, whose wrenches lie in a
+/// hyperplane through the origin (found here), give ε = 0.
+#[test]
+fn node_epsilon_uses_its_edges_and_is_zero_without_force_closure() {
+    use graspkit::stream::{ContactInput, ContactSetInput};
+    let mut p = common::node_test_config().build_pipeline().unwrap();
+    let mut settings = p.settings().clone();
+    settings.epsilon_edges = 5;
+    settings.torsional_coefficient = 0.003;
+    p.set_settings(settings).unwrap();
+    let set = |fingers: &[&str], mus: &[f64], kind: ContactType| ContactSetInput {
+        contacts: fingers
+            .iter()
+            .zip(mus)
+            .map(|(f, mu)| ContactInput {
+                finger: (*f).into(),
+                link: 3,
+                alpha: 1.0,
+                kind,
+                mu: *mu,
+                offset: [0.0; 3],
+            })
+            .collect(),
+        object_center: None,
+        normals: None,
+    };
+    let geometry = |out: &graspkit::stream::GraspOutput| {
+        let v = |a: &[f64; 3]| Vector3::new(a[0], a[1], a[2]);
+        let points: Vec<_> = out.contact_points.iter().map(v).collect();
+        let normals: Vec<_> = out.contact_normals.iter().map(v).collect();
+        (points, normals, v(&out.object_center))
+    };
+    p.set_contacts(&set(
+        &["thumb", "index", "middle"],
+        &[0.8, 0.6, 0.75],
+        ContactType::SoftFinger,
+    ))
+    .unwrap();
+    let out = p.update().clone();
+    let eps = out
+        .ferrari_canny
+        .expect("evaluated at the first update")
+        .epsilon;
+    let (points, normals, center) = geometry(&out);
+    assert_eq!(points.len(), 3);
+    let w = documented_wrenches_with_edges(&points, &normals, &[true; 3], &center, 0.6, 0.003, 5);
+    assert_eq!(w.ncols(), 3 * (5 + 2));
+    let brute = brute_force_epsilon(&w);
+    assert!(brute > 0.0, "the soft tripod is force closure");
+    assert!(
+        (eps - brute).abs() <= 1e-9 * brute,
+        "node ε {eps}, documented rule (5 edges, e = 3 mm, μ = 0.6) {brute}"
+    );
+    // With 8 edges the rule gives another value: the edge count matters here.
+    let eight = brute_force_epsilon(&documented_wrenches_with_edges(
+        &points, &normals, &[true; 3], &center, 0.6, 0.003, 8,
+    ));
+    assert!((eight - brute).abs() > 1e-6 * brute, "{eight} vs {brute}");
+
+    // Without friction the tripod's hard contacts push only along their normals:
+    // three wrenches, which cannot span R⁶.
+    let mut frictionless = p.settings().clone();
+    frictionless.mu = 0.0;
+    p.set_settings(frictionless).unwrap();
+    p.set_contacts(&set(
+        &["thumb", "index", "middle"],
+        &[0.0; 3],
+        ContactType::HardFinger,
+    ))
+    .unwrap();
+    let out = p.update().clone();
+    let fc = out.ferrari_canny.expect("evaluated at the first update");
+    let (points, normals, center) = geometry(&out);
+    assert_eq!(points.len(), 3);
+    let w = documented_wrenches_with_edges(&points, &normals, &[false; 3], &center, 0.0, 0.0, 5);
+    assert_in_hyperplane(&w, &null_direction(&w), "node, μ = 0");
+    assert_eq!(fc.epsilon, 0.0, "no force closure");
+}
+
+/// `analyze` without force closure: the tripod's hard contacts with μ = 0 (not
+/// the default) report ε = 0 and no force closure, where the documented rule's
+/// wrenches (the three normals) lie in a hyperplane through the origin found
+/// here by an eigen-decomposition.
+#[test]
+fn analyze_epsilon_is_zero_without_force_closure() {
+    let mut j = common::tripod_json();
+    j["force"]["mu"] = 0.0.into();
+    let scenario = Scenario::from_json(&j.to_string()).unwrap();
+    let report = graspkit::report::analyze::analyze(&scenario).unwrap();
+    let fc = &report["ferrari_canny"];
+    assert_eq!(fc["mu"].as_f64(), Some(0.0));
+    let points = vec3s(&report["contact_points"]);
+    let normals = vec3s(&report["contact_normals"]);
+    assert_eq!(points.len(), 3);
+    let c = &report["object_center"];
+    let center = Vector3::new(
+        c[0].as_f64().unwrap(),
+        c[1].as_f64().unwrap(),
+        c[2].as_f64().unwrap(),
+    );
+    let w = documented_wrenches(&points, &normals, &[false; 3], &center, 0.0, 0.0);
+    assert_in_hyperplane(&w, &null_direction(&w), "analyze, μ = 0");
+    assert_eq!(fc["epsilon"].as_f64(), Some(0.0));
+    assert_eq!(fc["force_closure"].as_bool(), Some(false));
 }
