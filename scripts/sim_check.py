@@ -2,7 +2,7 @@
 """The planner's grasps checked in MuJoCo, an independent physics simulator.
 
 Loads a hand's URDF into MuJoCo (its collision geometry: boxes, cylinders,
-spheres, meshes), adds the planned object as a mocap body, and for each grasp of
+spheres, meshes), adds the planned object as a free body, and for each grasp of
 `graspkit plan --json` reports sets the joints and the object's pose in the palm
 frame, runs mj_forward and reads MuJoCo's contacts (geom margin 2 mm, so that
 `dist` is the signed distance of every pair closer than 2 mm; negative:
@@ -40,7 +40,10 @@ SLACK = 1e-4
 
 def load(urdf_path, obj):
     spec = mujoco.MjSpec.from_file(urdf_path)
-    body = spec.worldbody.add_body(name="grasp_object", mocap=True)
+    # A free body, not a mocap one: MuJoCo does not collide two static bodies, and
+    # the palm (the URDF's root link) is fused into the static world body.
+    body = spec.worldbody.add_body(name="grasp_object")
+    body.add_freejoint(name="grasp_object_free")
     shape = obj["shape"]
     if shape == "box":
         geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in obj["size"]])
@@ -103,8 +106,9 @@ def measure(model, data, plan, grasp):
     mujoco.mju_rotVecQuat(rel, ot - ht, hinv)
     relq = np.zeros(4)
     mujoco.mju_mulQuat(relq, hinv, oq)
-    data.mocap_pos[0] = rel
-    data.mocap_quat[0] = relq
+    free = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "grasp_object_free")]
+    data.qpos[free : free + 3] = rel
+    data.qpos[free + 3 : free + 7] = relq
     mujoco.mj_forward(model, data)
     obj_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "grasp_object")
     palm_dist = None
