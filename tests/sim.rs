@@ -5,7 +5,8 @@
 //! plans: MuJoCo's collision detection (mj_forward, contact `dist`) must find no
 //! kept grasp with the palm or a link inside the object, or two fingers
 //! overlapping, beyond the planner's tolerance plus 0.1 mm, and every grasp
-//! dropped for the palm or a crossing must penetrate there.
+//! dropped for the palm or a crossing must penetrate there; the same check
+//! fails on a plan made without the hand's solids.
 //!
 //! Fails (never skips) when the venv cannot be made, for example without
 //! network on the first run.
@@ -118,6 +119,57 @@ fn planned_grasps_are_clear_in_mujoco() {
     for object in ["cube", "sphere", "cylinder"] {
         assert!(stdout.contains(&format!("{object}.json: ")), "{stdout}");
     }
+    // The check can fail: the hand without solids (the URDF's `<collision>`
+    // elements removed for the planner, no palm hull) puts its palm inside the
+    // cube, and MuJoCo, colliding the full URDF, says so.
+    let urdf =
+        std::fs::read_to_string(Path::new(ROOT).join("config/hands/three_fingered.urdf")).unwrap();
+    let mut bare = String::new();
+    let mut rest = urdf.as_str();
+    while let Some(i) = rest.find("<collision>") {
+        bare.push_str(&rest[..i]);
+        let end = rest[i..].find("</collision>").expect("closed element") + i;
+        rest = &rest[end + "</collision>".len()..];
+    }
+    bare.push_str(rest);
+    assert!(!bare.contains("<collision>") && bare.len() < urdf.len());
+    std::fs::write(dir.join("bare.urdf"), bare).unwrap();
+    let yaml = std::fs::read_to_string(&hand)
+        .unwrap()
+        .replace("urdf: three_fingered.urdf", "urdf: bare.urdf");
+    std::fs::write(dir.join("bare.yaml"), yaml).unwrap();
+    let bare_plan = dir.join("bare_cube.json");
+    let child = Command::new(env!("CARGO_BIN_EXE_graspkit"))
+        .args(["plan", "--hand"])
+        .arg(dir.join("bare.yaml"))
+        .args(["--object", "box:0.05,0.05,0.05", "--samples", "40"])
+        .args(["--seed", "7", "--palm-thickness", "0", "--out"])
+        .arg(&bare_plan)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = wait(child, RUN_TIMEOUT, "graspkit plan, no solids");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let child = Command::new(Path::new(ROOT).join(".venv/bin/python"))
+        .arg(Path::new(ROOT).join("scripts/sim_check.py"))
+        .arg("check")
+        .arg(Path::new(ROOT).join("config/hands/three_fingered.urdf"))
+        .arg(&bare_plan)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = wait(child, RUN_TIMEOUT, "scripts/sim_check.py check, no solids");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains(": palm "), "{stdout}");
     assert!(start.elapsed() < RUN_TIMEOUT);
     let _ = std::fs::remove_dir_all(&dir);
 }
