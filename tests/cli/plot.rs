@@ -685,6 +685,7 @@ fn objective_chooses_the_drawn_optimal_forces() {
                 )
             })
             .collect();
+        assert_eq!(drawn.len(), lam.len(), "one force arrow per contact");
         let k = drawn[0].norm() / lam[0].norm();
         for (d, l) in drawn.iter().zip(&lam) {
             assert!((d - l * k).norm() < 1e-9 * d.norm(), "{objective:?}");
