@@ -287,16 +287,15 @@ fn the_state_of_a_scenario_exports_a_scenario_with_the_same_analysis() {
         );
         // A new grasp keeps the blocks that do not depend on the contacts.
         let (status, grasped) = post(&server, "/api/grasp", start.to_string().as_bytes());
-        if status == 200 {
-            let kept = &json(&grasped)["kept"];
-            assert!(kept.get("lambda").is_none(), "{what}: {kept}");
-            assert_eq!(kept.get("w"), start["kept"].get("w"), "{what}");
-            assert_eq!(
-                kept.get("stiffness"),
-                start["kept"].get("stiffness"),
-                "{what}"
-            );
-        }
+        assert_eq!(status, 200, "{what}: {}", String::from_utf8_lossy(&grasped));
+        let kept = &json(&grasped)["kept"];
+        assert!(kept.get("lambda").is_none(), "{what}: {kept}");
+        assert_eq!(kept.get("w"), start["kept"].get("w"), "{what}");
+        assert_eq!(
+            kept.get("stiffness"),
+            start["kept"].get("stiffness"),
+            "{what}"
+        );
     }
 }
 
