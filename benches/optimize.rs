@@ -6,8 +6,9 @@
 //! hard enough — so `5_contacts_infeasible` times the certificate path.
 //!
 //! `solve` is what a control loop pays per update once the optimiser exists:
-//! λ₀, clarabel's data update (the sparsity pattern is kept) and the
-//! interior-point solve. `update_and_solve` adds the full grasp update of a
+//! λ₀, the data of the conic program and the default solver (the dense
+//! interior-point method, clarabel's data update and solve where it does not
+//! certify). `update_and_solve` adds the full grasp update of a
 //! slightly moved hand. `setup_and_solve` builds the optimiser from scratch
 //! (clarabel set-up with its symbolic factorisation) for comparison.
 //!
@@ -126,6 +127,8 @@ fn bench_replay_problem(c: &mut Criterion) {
             fmax: 30.0,
             torsional_coefficient: 0.002,
             iterative_refinement: refinement,
+            // Refinement is clarabel's.
+            solver: graspkit::forces::SolverChoice::Clarabel,
             ..ForceSettings::default()
         };
         let mut opt = ForceOptimizer::new(model, settings).unwrap();
@@ -143,5 +146,93 @@ fn bench_replay_problem(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_optimize, bench_replay_problem);
+#[path = "../examples/support/bench_grasp.rs"]
+mod bench_grasp;
+
+/// The replay benchmark's force problem along the replay benchmark's trajectory
+/// (Santello synergy 1, open to closed, 500 configurations analysed beforehand and
+/// solved in turn, no load): the default solver (the warm active-set method from
+/// the previous optimum, the dense interior-point method where it does not
+/// certify, clarabel where neither does), the interior-point method from its
+/// cold start at every solve, clarabel alone re-solving through its data update,
+/// and clarabel set up afresh for each solve.
+fn bench_replay_trajectory(c: &mut Criterion) {
+    use graspkit::forces::{ForceSolver, SolverChoice};
+    let n = 500;
+    let mut traj = bench_grasp::Trajectory::new();
+    let model = traj.set(0, n).0.clone();
+    let configs: Vec<GraspWorkspace> = (0..n).map(|i| traj.set(i, n).1.clone()).collect();
+    let auto = bench_grasp::force_settings();
+    let clarabel = ForceSettings {
+        solver: SolverChoice::Clarabel,
+        ..auto.clone()
+    };
+    let mut group = c.benchmark_group("margin_replay_trajectory");
+    for warm in [true, false] {
+        let mut opt = ForceOptimizer::new(&model, auto.clone()).unwrap();
+        opt.set_warm_start(warm);
+        let mut by = [0usize; 3];
+        for ws in &configs {
+            let sol = opt.solve(&model, ws, &[0.0; 6]).unwrap();
+            assert!(sol.is_optimal(), "{:?}", sol.status);
+            by[match sol.solver {
+                Some(ForceSolver::ActiveSet) => 0,
+                Some(ForceSolver::DenseIpm) => 1,
+                _ => 2,
+            }] += 1;
+        }
+        let name = if warm { "default" } else { "dense_ipm_cold" };
+        eprintln!(
+            "{name}: of {n} trajectory problems in turn, active set {}, dense IPM {}, clarabel {}",
+            by[0], by[1], by[2]
+        );
+        let mut k = 0;
+        group.bench_function(format!("{name}/solve"), |b| {
+            b.iter(|| {
+                k = (k + 1) % n;
+                black_box(
+                    opt.solve(&model, &configs[k], black_box(&[0.0; 6]))
+                        .unwrap()
+                        .friction_margin,
+                )
+            })
+        });
+    }
+    let mut k = 0;
+    let mut opt = ForceOptimizer::new(&model, clarabel.clone()).unwrap();
+    assert!(opt
+        .solve(&model, &configs[0], &[0.0; 6])
+        .unwrap()
+        .is_optimal());
+    group.bench_function("clarabel/resolve", |b| {
+        b.iter(|| {
+            k = (k + 1) % n;
+            black_box(
+                opt.solve(&model, &configs[k], black_box(&[0.0; 6]))
+                    .unwrap()
+                    .friction_margin,
+            )
+        })
+    });
+    group.bench_function("clarabel/setup_and_solve", |b| {
+        b.iter(|| {
+            k = (k + 1) % n;
+            let mut fresh = ForceOptimizer::new(&model, clarabel.clone()).unwrap();
+            black_box(
+                fresh
+                    .solve(&model, &configs[k], black_box(&[0.0; 6]))
+                    .unwrap()
+                    .friction_margin,
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_optimize,
+    bench_replay_problem,
+    bench_replay_trajectory
+);
 criterion_main!(benches);

@@ -14,7 +14,9 @@
 //!
 //! A candidate is `NAME:key=value,...` on top of the optimiser's defaults; keys:
 //! ir, ir_max, ir_rel, ir_abs, ir_stop, sreg, sreg_c, sreg_p, dreg, dreg_eps,
-//! dreg_delta, eq, eq_max, eq_min, eq_maxs, method, tol, step. `default` is the
+//! dreg_delta, eq, eq_max, eq_min, eq_maxs, method, tol, step (clarabel's), warm
+//! (`warm=false`: the interior-point method from its cold start at every solve,
+//! without the warm active-set method). `default` is the
 //! optimiser as it is (margin: refinement off, repeated with it where clarabel
 //! does not finish). `compare` also runs `refined` (refinement on) and a tight
 //! reference (tolerances 1e-10, refinement to 1e-16; or `$TIGHT`).
@@ -52,6 +54,7 @@ fn parse(s: &str) -> Candidate {
 
 fn optimizer(model: &GraspModel, c: &Candidate) -> ForceOptimizer {
     let mut o = ForceOptimizer::new(model, settings()).unwrap();
+    let mut warm = true;
     let s = o.clarabel_settings_mut();
     for (k, v) in &c.spec {
         let f = || v.parse::<f64>().expect("number");
@@ -80,9 +83,11 @@ fn optimizer(model: &GraspModel, c: &Candidate) -> ForceOptimizer {
                 s.tol_feas = f();
             }
             "step" => s.max_step_fraction = f(),
+            "warm" => warm = b(),
             other => panic!("unknown key {other}"),
         }
     }
+    o.set_warm_start(warm);
     o
 }
 

@@ -26,6 +26,8 @@ mod mapping;
 mod mutations;
 #[path = "core/optimize.rs"]
 mod optimize;
+#[path = "core/optimize_fast.rs"]
+mod optimize_fast;
 #[path = "core/optimize_refinement.rs"]
 mod optimize_refinement;
 #[path = "core/palm.rs"]

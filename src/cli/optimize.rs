@@ -1,7 +1,7 @@
 //! `graspkit optimize`: the optimal contact forces of a scenario as one JSON object.
 
 use anyhow::Context;
-use graspkit::forces::{ForceObjective, ParticularSolution};
+use graspkit::forces::{ForceObjective, ParticularSolution, SolverChoice};
 use graspkit::formats::scenario::Scenario;
 use graspkit::report::optimize::OptimizeOptions;
 use std::path::PathBuf;
@@ -23,6 +23,10 @@ pub struct Args {
     /// Soft-finger torsional coefficient, in the hand model's length unit.
     #[arg(long)]
     torsional_coefficient: Option<f64>,
+    /// Solver: auto (graspkit's dense interior-point method, clarabel where it
+    /// cannot certify an optimum) or clarabel.
+    #[arg(long, default_value = "auto")]
+    solver: SolverChoice,
     /// Pretty-print the JSON.
     #[arg(long)]
     pretty: bool,
@@ -35,6 +39,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         particular: a.particular,
         safety_angle: a.safety_angle,
         torsional_coefficient: a.torsional_coefficient,
+        solver: a.solver,
     };
     let report = graspkit::report::optimize::optimize(&s, &options)
         .with_context(|| format!("scenario {}", a.scenario.display()))?;

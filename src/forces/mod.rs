@@ -32,18 +32,24 @@
 //!   (τ = Jᵀλ) and the synergies change it only through the object's motion.
 //!
 //! The objectives are those of [`ForceObjective`], each a single SOCP solve;
-//! [`ForceOptimizer`] sets clarabel up once and re-solves with data updates; an
+//! [`ForceOptimizer`] keeps the problem's structure and solves it first with a
+//! dense interior-point method made for these small programs, whose answer it
+//! takes only with a certificate of optimality; clarabel (set up once, re-solved
+//! with data updates) answers the rest ([`SolverChoice`], [`ForceSolver`]); an
 //! infeasible problem names its constraints ([`BindingConstraint`]).
 //!
 //! # Files
 //! `settings.rs` ([`ForceSettings`] and its one validation), `problem.rs` (the
-//! rows, cones and data of the conic program), `solver.rs` ([`ForceOptimizer`]),
+//! rows, cones and data of the conic program), `ipm.rs` (the dense
+//! interior-point method), `solver.rs` ([`ForceOptimizer`]),
 //! `solution.rs` ([`ForceSolution`]), `certificate.rs` (infeasibility),
 //! `error.rs`, `checks.rs` (SynGrasp's checks).
 
+mod active;
 mod certificate;
 pub mod checks;
 mod error;
+mod ipm;
 mod problem;
 mod settings;
 mod solution;
@@ -54,6 +60,7 @@ pub use error::OptimizeError;
 pub use problem::ConstraintKind;
 pub use settings::{
     ForceObjective, ForceSettings, ForceSettingsBuilder, ParticularSolution, Refinement,
+    SolverChoice,
 };
-pub use solution::{ContactForce, ForceSolution, ForceStatus};
+pub use solution::{ContactForce, ForceSolution, ForceSolver, ForceStatus};
 pub use solver::{optimize_forces, ForceOptimizer, ACCEPT_VIOLATION};

@@ -63,6 +63,8 @@ pub(super) struct Problem {
     pub nh: usize,
     /// Rows.
     pub m: usize,
+    /// Rows of the nonnegative orthant (the first rows).
+    pub nonneg: usize,
     pub blocks: Vec<Block>,
     /// Rows whose slack depends on λ (they get a nonzero per y column).
     lam_rows: Vec<usize>,
@@ -208,6 +210,7 @@ impl Problem {
         Problem {
             nh,
             m,
+            nonneg: n_nonneg,
             a_nz: vec![0.0; nh * lam_rows.len() + nnz_t],
             blocks,
             lam_rows,
@@ -305,6 +308,25 @@ impl Problem {
         for r in 0..self.m {
             self.b[r] = self.c.row(r).tr_dot(lambda0) + self.e[r];
         }
+    }
+
+    /// A = [−C E, −d] dense, column-major (m × (nh + 1)), for the data of the
+    /// last [`Problem::fill_data`].
+    pub fn dense_a(&self, out: &mut [f64]) {
+        let m = self.m;
+        for j in 0..self.nh {
+            for r in 0..m {
+                out[j * m + r] = -self.ce[(r, j)];
+            }
+        }
+        for r in 0..m {
+            out[self.nh * m + r] = -self.d[r];
+        }
+    }
+
+    /// The lengths of the second-order cones, in row order.
+    pub fn soc_lens(&self) -> impl Iterator<Item = usize> + '_ {
+        self.blocks.iter().filter(|b| b.soc).map(|b| b.len)
     }
 
     /// The CSC pattern of A.

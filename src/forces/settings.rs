@@ -168,6 +168,48 @@ impl Refinement {
     }
 }
 
+/// Which solver answers a force problem ([`ForceSettings::solver`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SolverChoice {
+    /// graspkit's dense interior-point method first (a Mehrotra
+    /// predictor–corrector on the normal equations of the Nesterov–Todd scaled
+    /// Newton system, every buffer kept in the optimiser), accepted only with a
+    /// certificate of optimality: primal and dual points strictly inside their
+    /// cones with residuals below 1e-12 and a duality gap below 1e-13 (relative), and every
+    /// cone and bound met. Where it does not certify an optimum — an infeasible
+    /// problem in particular — clarabel solves the problem and decides. The
+    /// [`ForceObjective::MinTorque`] objective is always clarabel's (its λ
+    /// is flat enough near the optimum that the two solvers' λ differed by up
+    /// to 1.4e-5 relative on the tests' problems).
+    /// [`ForceSolution::solver`](super::ForceSolution::solver) says which one
+    /// answered. Default.
+    #[default]
+    Auto,
+    /// clarabel only.
+    Clarabel,
+}
+
+impl SolverChoice {
+    /// The name used in reports (`auto`, `clarabel`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolverChoice::Auto => "auto",
+            SolverChoice::Clarabel => "clarabel",
+        }
+    }
+}
+
+impl std::str::FromStr for SolverChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(SolverChoice::Auto),
+            "clarabel" => Ok(SolverChoice::Clarabel),
+            other => Err(format!("unknown solver `{other}` (known: auto, clarabel)")),
+        }
+    }
+}
+
 /// Settings of the force optimisation (build them with [`ForceSettingsBuilder`]).
 ///
 /// Every front end names the values as here: the scenario's `force` block (`mu`,
@@ -212,6 +254,11 @@ pub struct ForceSettings {
     pub iterative_refinement: Refinement,
     /// Time limit per solve, seconds (infinite: none). Default infinite.
     pub time_limit: f64,
+    /// Which solver answers. Default [`SolverChoice::Auto`]: the dense
+    /// interior-point method, clarabel where it cannot certify an optimum.
+    /// The tolerances, iteration and time limits and refinement above are
+    /// clarabel's.
+    pub solver: SolverChoice,
 }
 
 impl Default for ForceSettings {
@@ -231,6 +278,7 @@ impl Default for ForceSettings {
             max_iter: 100,
             iterative_refinement: Refinement::Auto,
             time_limit: f64::INFINITY,
+            solver: SolverChoice::Auto,
         }
     }
 }
@@ -374,6 +422,10 @@ impl ForceSettingsBuilder {
     setter!(
         /// Sets [`ForceSettings::time_limit`] (seconds).
         time_limit: f64
+    );
+    setter!(
+        /// Sets [`ForceSettings::solver`].
+        solver: SolverChoice
     );
 
     /// Sets per-contact friction coefficients ([`ForceSettings::contact_mu`]).

@@ -41,6 +41,31 @@ impl ForceStatus {
     }
 }
 
+/// The solver that answered a force problem ([`ForceSolution::solver`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ForceSolver {
+    /// graspkit's warm active-set Newton method, started from the previous
+    /// optimum's active set, with its primal–dual certificate of optimality
+    /// ([`SolverChoice::Auto`](super::SolverChoice::Auto)).
+    ActiveSet,
+    /// graspkit's dense interior-point method, with its certificate of
+    /// optimality ([`SolverChoice::Auto`](super::SolverChoice::Auto)).
+    DenseIpm,
+    /// clarabel.
+    Clarabel,
+}
+
+impl ForceSolver {
+    /// `active_set`, `dense_ipm` or `clarabel`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ForceSolver::ActiveSet => "active_set",
+            ForceSolver::DenseIpm => "dense_ipm",
+            ForceSolver::Clarabel => "clarabel",
+        }
+    }
+}
+
 /// The force at one contact of an optimal solution.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactForce {
@@ -102,7 +127,11 @@ pub struct ForceSolution {
     pub friction_margin: f64,
     /// clarabel accepted the point only at its reduced tolerances.
     pub reduced_accuracy: bool,
-    /// Interior-point iterations (of both solves when a solve without
+    /// The solver whose answer this is: an optimum certified by the dense
+    /// interior-point method, or clarabel's answer (every infeasible problem is
+    /// clarabel's); `None` when no solver ran (a rank-deficient basis).
+    pub solver: Option<ForceSolver>,
+    /// Interior-point iterations of the solver that answered (of both solves when a solve without
     /// refinement was repeated with it: [`ForceOptimizer::refinement_retries`](super::ForceOptimizer::refinement_retries)).
     pub iterations: u32,
     /// Time of the whole solve (λ₀, data update, clarabel, post-processing).
@@ -138,6 +167,7 @@ impl ForceSolution {
                 .collect(),
             friction_margin: 0.0,
             reduced_accuracy: false,
+            solver: None,
             iterations: 0,
             solve_time: Duration::ZERO,
         }

@@ -2,12 +2,14 @@
 //! of the controllable internal forces, clarabel set up once per structure and
 //! re-solved with data updates.
 
+use super::active::ActiveSet;
 use super::certificate::{certificate, BindingConstraint};
 use super::error::invalid;
+use super::ipm::{DenseIpm, IpmStatus, TOLERANCES};
 use super::problem::{frictional, Problem};
 use super::{
-    ForceObjective, ForceSettings, ForceSolution, ForceStatus, OptimizeError, ParticularSolution,
-    Refinement,
+    ForceObjective, ForceSettings, ForceSolution, ForceSolver, ForceStatus, OptimizeError,
+    ParticularSolution, Refinement, SolverChoice,
 };
 use crate::analysis::quasistatic::{spd_inverse6, spd_solve_in_place};
 use crate::analysis::{GraspStatus, GraspWorkspace};
@@ -65,7 +67,17 @@ pub struct ForceOptimizer {
     problem: Option<Problem>,
     /// clarabel set up for `problem`; `None` until the first solve of it.
     solver: Option<DefaultSolver<f64>>,
+    /// The dense interior-point method's buffers for `problem`
+    /// ([`SolverChoice::Auto`]).
+    ipm: Option<DenseIpm>,
+    /// The warm active-set Newton method in front of it, started from the last
+    /// optimum's active set.
+    active: Option<ActiveSet>,
+    warm_start: bool,
     builds: usize,
+    /// Solves the dense method did not certify, answered by clarabel.
+    fallbacks: usize,
+
     /// Solves repeated with refinement on ([`Refinement::Auto`]).
     refinement_retries: usize,
     /// Contact models of the model the optimiser was built for.
@@ -125,7 +137,12 @@ impl ForceOptimizer {
             settings,
             problem: None,
             solver: None,
+            ipm: None,
+            active: None,
+            warm_start: true,
             builds: 0,
+            fallbacks: 0,
+
             refinement_retries: 0,
             kinds: model.contacts.iter().map(|c| c.kind).collect(),
             comp: DMatrix::zeros(nl, nl),
@@ -148,6 +165,17 @@ impl ForceOptimizer {
         &mut self.clarabel_settings
     }
 
+    /// Turns the warm active-set method of [`SolverChoice::Auto`] off or on
+    /// (experiments only: `examples/force_tuning.rs` measures the
+    /// interior-point method alone with it).
+    #[doc(hidden)]
+    pub fn set_warm_start(&mut self, on: bool) {
+        self.warm_start = on;
+        if let Some(act) = self.active.as_mut() {
+            act.cool();
+        }
+    }
+
     /// clarabel's information on the last solve (experiments only).
     #[doc(hidden)]
     pub fn clarabel_info(&self) -> Option<&clarabel::solver::DefaultInfo<f64>> {
@@ -159,10 +187,17 @@ impl ForceOptimizer {
         &self.solution
     }
 
-    /// How many times the conic problem was set up from scratch (once, plus once
-    /// per change of the internal-force dimension nh).
+    /// How many times the conic problem's structure was built (once, plus once
+    /// per change of the internal-force dimension nh); clarabel is set up for a
+    /// structure at its first solve that the dense method does not certify.
     pub fn builds(&self) -> usize {
         self.builds
+    }
+
+    /// How many solves of [`SolverChoice::Auto`] the dense interior-point method
+    /// did not certify, so that clarabel answered them (every infeasible one).
+    pub fn fallbacks(&self) -> usize {
+        self.fallbacks
     }
 
     /// How many solves without iterative refinement ([`Refinement::Auto`], margin
@@ -177,7 +212,17 @@ impl ForceOptimizer {
         if self.problem.as_ref().is_some_and(|p| p.nh == nh) {
             return;
         }
-        self.problem = Some(Problem::new(model, self.settings.objective, nh));
+        let problem = Problem::new(model, self.settings.objective, nh);
+        // min_torque stays clarabel's: its optimum is flat in λ, and the dense
+        // method's λ differed from clarabel's (at 1e-12 tolerances) by up to
+        // 1.4e-5 relative where the objectives agreed to 1e-9.
+        let dense = self.settings.solver == SolverChoice::Auto
+            && self.settings.objective != ForceObjective::MinTorque;
+        let lens: Vec<usize> = problem.soc_lens().collect();
+        self.ipm = dense.then(|| DenseIpm::new(problem.m, nh + 1, problem.nonneg, &lens));
+        self.active = dense.then(|| ActiveSet::new(problem.m, nh + 1, problem.nonneg, &lens));
+        self.problem = Some(problem);
+        self.builds += 1;
         self.solver = None;
         self.solution.y = DVector::zeros(nh);
         self.solution.basis = DMatrix::zeros(model.nl, nh);
@@ -286,6 +331,7 @@ impl ForceOptimizer {
             self.ensure_problem(model, nh);
             self.solution
                 .fail("the internal-force basis P·V is rank deficient".into());
+            self.solution.solver = None;
             self.solution.solve_time = start.elapsed();
             return Ok(&self.solution);
         }
@@ -293,6 +339,61 @@ impl ForceOptimizer {
         let problem = self.problem.as_mut().expect("problem built");
         problem.fill_rows(model, ws, &self.settings);
         problem.fill_data(&self.basis.columns(0, nh), &self.solution.lambda0);
+        if let (Some(ipm), Some(act)) = (self.ipm.as_mut(), self.active.as_mut()) {
+            problem.dense_a(&mut ipm.a);
+            // The warm active-set method first, then the interior-point method
+            // from its cold start; each answer only with its certificate.
+            // The previous optimum's forces in this solve's coordinates: E and
+            // λ₀ change with the configuration (and E's columns may turn), the
+            // forces and multipliers little.
+            if self.warm_start && self.solution.status == ForceStatus::Optimal {
+                let e = self.basis.columns(0, nh);
+                for j in 0..nh {
+                    let mut v = 0.0;
+                    for i in 0..model.nl {
+                        v += e[(i, j)] * (self.solution.lambda[i] - self.solution.lambda0[i]);
+                    }
+                    act.x[j] = v;
+                }
+            }
+            let answered =
+                if self.warm_start && act.solve(&ipm.a, &problem.b, &problem.q, &TOLERANCES) {
+                    Some((ForceSolver::ActiveSet, &act.x, act.iterations))
+                } else if ipm.solve(&problem.b, &problem.q, &TOLERANCES) == IpmStatus::Optimal {
+                    if self.warm_start {
+                        act.warm_from(&ipm.x, &ipm.s, &ipm.z);
+                    }
+                    Some((ForceSolver::DenseIpm, &ipm.x, ipm.iterations))
+                } else {
+                    None
+                };
+            if let Some((by, x, iterations)) = answered {
+                self.solution.y.as_mut_slice().copy_from_slice(&x[..nh]);
+                self.solution.objective_value = x[nh];
+                self.solution.fill_from_y(
+                    model,
+                    ws,
+                    &self.settings,
+                    self.basis.columns(0, nh),
+                    &self.r,
+                    &mut self.u,
+                );
+                let violation =
+                    problem.max_violation(&self.solution.lambda, self.solution.objective_value);
+                if violation <= ACCEPT_VIOLATION * (1.0 + self.settings.fmax) {
+                    self.solution.status = ForceStatus::Optimal;
+                    self.solution.objective = self.settings.objective;
+                    self.solution.reduced_accuracy = false;
+                    self.solution.solver = Some(by);
+                    self.solution.iterations = iterations;
+                    self.solution.solve_time = start.elapsed();
+                    return Ok(&self.solution);
+                }
+                act.cool();
+            }
+            self.fallbacks += 1;
+        }
+        let problem = self.problem.as_mut().expect("problem built");
         let solver_ready = match self.solver.as_mut() {
             Some(solver) => {
                 solver.update_A(&problem.a_nz).is_ok() && solver.update_b(&problem.b).is_ok()
@@ -314,7 +415,6 @@ impl ForceOptimizer {
             )
             .map_err(|e| OptimizeError::Solver(e.to_string()))?;
             self.solver = Some(solver);
-            self.builds += 1;
         }
         let solver = self.solver.as_mut().expect("solver built");
         solver.solve();
@@ -347,6 +447,7 @@ impl ForceOptimizer {
             }
         }
         self.solution.iterations = iterations;
+        self.solution.solver = Some(ForceSolver::Clarabel);
         self.solution.objective = self.settings.objective;
         self.solution.reduced_accuracy = status == SolverStatus::AlmostSolved;
         enum Next {
@@ -362,6 +463,11 @@ impl ForceOptimizer {
                 } else {
                     self.solution.y.as_mut_slice().copy_from_slice(&x[..nh]);
                     self.solution.objective_value = x[nh];
+                    if let Some(act) = self.active.as_mut() {
+                        if status == SolverStatus::Solved && self.warm_start {
+                            act.warm_from(x, &solver.solution.s, &solver.solution.z);
+                        }
+                    }
                     Next::Optimal
                 }
             }

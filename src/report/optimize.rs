@@ -4,6 +4,7 @@
 use crate::analysis::{update, GraspStatus, GraspWorkspace};
 use crate::forces::{
     ForceObjective, ForceOptimizer, ForceSettings, ForceStatus, OptimizeError, ParticularSolution,
+    SolverChoice,
 };
 use crate::formats::scenario::{ForceBlock, Scenario};
 use crate::formats::{InputError, InputResult};
@@ -21,6 +22,8 @@ pub struct OptimizeOptions {
     pub safety_angle: Option<f64>,
     /// Soft-finger torsional coefficient, model length unit (`None`: the default).
     pub torsional_coefficient: Option<f64>,
+    /// Which solver answers (default [`SolverChoice::Auto`]).
+    pub solver: SolverChoice,
 }
 
 impl Default for OptimizeOptions {
@@ -30,6 +33,7 @@ impl Default for OptimizeOptions {
             particular: ParticularSolution::GraspStiffness,
             safety_angle: None,
             torsional_coefficient: None,
+            solver: SolverChoice::Auto,
         }
     }
 }
@@ -111,6 +115,7 @@ pub fn optimize(scenario: &Scenario, options: &OptimizeOptions) -> InputResult<V
     let mut settings = ForceSettings {
         objective: options.objective,
         particular: options.particular,
+        solver: options.solver,
         ..force_settings(force, &model.hand.length_unit)?
     };
     if let Some(a) = options.safety_angle {
@@ -134,8 +139,9 @@ pub fn optimize(scenario: &Scenario, options: &OptimizeOptions) -> InputResult<V
     }
     let mut opt = ForceOptimizer::new(&model, settings).map_err(input_error)?;
     let first = opt.solve(&model, &ws, &w).map_err(input_error)?.clone();
-    // A second solve of the same data goes through clarabel's data-update path:
-    // the time a control loop sees per update.
+    // A second solve of the same data reuses the optimiser (the dense method's
+    // buffers, clarabel's data-update path): the time a control loop sees per
+    // update.
     let resolve_us = opt
         .solve(&model, &ws, &w)
         .map_err(input_error)?
@@ -220,6 +226,7 @@ pub fn optimize(scenario: &Scenario, options: &OptimizeOptions) -> InputResult<V
             out.insert("reason".into(), json!(reason));
         }
     }
+    out.insert("solver".into(), json!(sol.solver.map(|s| s.as_str())));
     out.insert("reduced_accuracy".into(), json!(sol.reduced_accuracy));
     out.insert("iterations".into(), json!(sol.iterations));
     out.insert(

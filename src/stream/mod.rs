@@ -348,6 +348,9 @@ pub struct ForceResult {
     pub friction_margin: f64,
     /// Wall time of the solve, µs.
     pub solve_time_us: f64,
+    /// The solver that answered (`dense_ipm`, `clarabel`, a user stage's own
+    /// name); empty when none did.
+    pub solver: &'static str,
 }
 
 impl ForceResult {
@@ -357,6 +360,7 @@ impl ForceResult {
             moments: vec![[0.0; 3]; model.nc()],
             friction_margin: 0.0,
             solve_time_us: 0.0,
+            solver: "",
         }
     }
 }
@@ -479,6 +483,7 @@ impl ForceStage for OptimizerStage {
             Err(e) => return ForceOutcome::NumericalFailure(format!("force optimiser: {e}")),
         };
         result.solve_time_us = sol.solve_time.as_secs_f64() * 1e6;
+        result.solver = sol.solver.map_or("", |s| s.as_str());
         match &sol.status {
             ForceStatus::Optimal => {
                 result.lambda.copy_from(&sol.lambda);
@@ -570,6 +575,10 @@ pub struct GraspOutput {
     pub force_solve_time_us: f64,
     /// Whether this update ran the force stage.
     pub forces_solved: bool,
+    /// The solver that answered the last force solve (`dense_ipm`: graspkit's
+    /// dense interior-point method with its certificate of optimality;
+    /// `clarabel`); empty when none did.
+    pub force_solver: &'static str,
     /// Whether this update evaluated the Ferrari–Canny ε.
     pub epsilon_evaluated: bool,
     /// Wall time of the last Ferrari–Canny evaluation, µs (0 if none).
@@ -611,6 +620,7 @@ impl GraspOutput {
             forces_age: None,
             force_solve_time_us: 0.0,
             forces_solved: false,
+            force_solver: "",
             epsilon_evaluated: false,
             epsilon_time_us: 0.0,
             link_segments: Vec::new(),
@@ -641,6 +651,7 @@ impl GraspOutput {
         self.friction_margin = 0.0;
         self.forces_age = None;
         self.forces_solved = false;
+        self.force_solver = "";
         self.epsilon_evaluated = false;
     }
 
@@ -1620,6 +1631,7 @@ impl Pipeline {
                 torsional_coefficient: settings.torsional_coefficient,
                 contact_set: g.id,
             };
+            g.force.solver = "";
             let mut outcome = stage.solve(&g.model, &g.ws, &problem, &mut g.force);
             if outcome == ForceOutcome::Optimal {
                 let bad = g
@@ -1639,6 +1651,7 @@ impl Pipeline {
             out.forces_solved = true;
         }
         out.force_solve_time_us = finite(g.force.solve_time_us);
+        out.force_solver = g.force.solver;
         let Some((outcome, at)) = &g.last_solve else {
             return due;
         };
@@ -1676,6 +1689,10 @@ impl Pipeline {
                     );
                 }
             }
+        }
+        if !out.force_solver.is_empty() {
+            push_note(&mut out.message, "forces solved by ");
+            out.message.push_str(out.force_solver);
         }
         due
     }

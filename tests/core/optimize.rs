@@ -1252,7 +1252,12 @@ fn data_updates_stay_exact_when_the_load_changes_by_orders_of_magnitude() {
 #[test]
 fn an_iteration_limit_is_a_numerical_failure_without_nan() {
     let (model, ws) = common::tripod_analysed();
-    let s = ForceSettingsBuilder::default().max_iter(2).build().unwrap();
+    // clarabel's iteration limit (the dense method's own is fixed).
+    let s = ForceSettingsBuilder::default()
+        .max_iter(2)
+        .solver(graspkit::forces::SolverChoice::Clarabel)
+        .build()
+        .unwrap();
     let mut opt = ForceOptimizer::new(&model, s).unwrap();
     let sol = opt
         .solve(&model, &ws, &[0.0, 0.0, -1.0, 0.0, 0.0, 0.0])

@@ -25,11 +25,13 @@ const W_LOAD: [f64; 6] = [0.5, -0.3, -2.0, 0.01, -0.005, 0.002];
 
 use crate::bench_grasp::{self, equilibrium, violation, Trajectory};
 
-/// The benchmark config's force settings with `objective` and `refinement`.
+/// The benchmark config's force settings with `objective` and `refinement`,
+/// clarabel alone (refinement is clarabel's).
 fn settings(objective: ForceObjective, refinement: Refinement) -> ForceSettings {
     ForceSettings {
         objective,
         iterative_refinement: refinement,
+        solver: graspkit::forces::SolverChoice::Clarabel,
         ..bench_grasp::force_settings()
     }
 }

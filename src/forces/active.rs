@@ -1,0 +1,493 @@
+//! A warm active-set Newton method for the force problem's cone programs
+//! (min cᵀx subject to A x + s = b, s in one nonnegative orthant and
+//! second-order cones, the form of [`super::ipm`]).
+//!
+//! From the previous optimum it takes which constraints were active — an
+//! orthant row at zero, a second-order cone with s on its boundary (s ≠ 0), a
+//! cone with s at its apex (s = 0; the margin objective's limiting contact
+//! without tangential force) — and solves the optimality conditions of those
+//! constraints by Newton's method: Aᵀz + c = 0 with z free on the rows held at
+//! zero (sᵢ = 0: the active orthant rows and the apex cones' rows) and
+//! z = αⱼ J̄ sⱼ (J̄ = diag(1, −1, …, −1)) on the boundary cones with
+//! ½ sⱼᵀJ̄sⱼ = 0, s = b − A x. The system is square and symmetric,
+//!
+//! ```text
+//! [ −Σ αⱼ AⱼᵀJ̄Aⱼ   aᵢ   gⱼ ] [Δx ]   [ −(Aᵀz + c) ]
+//! [  aᵢᵀ            0    0  ] [Δzᵢ] = [  sᵢ        ]
+//! [  gⱼᵀ            0    0  ] [Δαⱼ]   [ ½ sⱼᵀJ̄sⱼ   ]
+//! ```
+//!
+//! (aᵢ a row of A, gⱼ = AⱼᵀJ̄sⱼ), solved densely by LU with partial pivoting.
+//! A point is answered only with a primal–dual certificate: s = b − A x in
+//! every cone, z in every dual cone, ‖Aᵀz + c‖ and the duality gap sᵀz within
+//! the tolerances of the interior-point method (which weak duality turns into a
+//! bound on the distance to the optimum). Where that fails it drops the
+//! constraints whose multipliers came out negative, adds those s violates, and
+//! tries again a few times; then it says so, and the interior-point method
+//! decides (and its optimum warms the method for the next solve).
+
+// Index loops read as the formulas do; negated comparisons make NaN fail.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
+use super::ipm::Tolerances;
+
+/// Newton steps per active set.
+const MAX_NEWTON: u32 = 8;
+/// Active sets tried per solve.
+const MAX_ROUNDS: u32 = 4;
+
+/// The method's warm state and buffers for one problem structure.
+pub(super) struct ActiveSet {
+    m: usize,
+    n: usize,
+    nonneg: usize,
+    /// (first row, length) of each second-order cone.
+    soc: Vec<(usize, usize)>,
+    /// Whether the state below comes from an optimum of this structure.
+    warm: bool,
+    /// The point: x, the multipliers of the rows held at zero (active orthant
+    /// rows, the rows of cones at their apex; by row) and the cones' α.
+    pub x: Vec<f64>,
+    zr: Vec<f64>,
+    alpha: Vec<f64>,
+    /// Active orthant rows, and each cone's state.
+    act_r: Vec<bool>,
+    mode: Vec<Mode>,
+    /// Work: s = b − A x, z, the rows held at zero, the boundary cones, the
+    /// KKT matrix (column-major, at most N × N) and right-hand side, gⱼ (n
+    /// per cone).
+    s: Vec<f64>,
+    z: Vec<f64>,
+    rows: Vec<usize>,
+    cones: Vec<usize>,
+    kkt: Vec<f64>,
+    rhs: Vec<f64>,
+    g: Vec<f64>,
+    /// Newton steps of the last solve.
+    pub iterations: u32,
+}
+
+impl ActiveSet {
+    /// Buffers for m rows (the first `nonneg` the orthant, then the cones of
+    /// `soc_lens`) and n variables; cold.
+    pub fn new(m: usize, n: usize, nonneg: usize, soc_lens: &[usize]) -> Self {
+        let mut soc = Vec::with_capacity(soc_lens.len());
+        let mut r = nonneg;
+        for &len in soc_lens {
+            soc.push((r, len));
+            r += len;
+        }
+        debug_assert_eq!(r, m, "the cones cover the rows");
+        let nc = soc.len();
+        let big = n + m;
+        ActiveSet {
+            m,
+            n,
+            nonneg,
+            soc,
+            warm: false,
+            x: vec![0.0; n],
+            zr: vec![0.0; m],
+            alpha: vec![0.0; nc],
+            act_r: vec![false; nonneg],
+            mode: vec![Mode::Inactive; nc],
+            s: vec![0.0; m],
+            z: vec![0.0; m],
+            rows: Vec::with_capacity(m),
+            cones: Vec::with_capacity(nc),
+            kkt: vec![0.0; big * big],
+            rhs: vec![0.0; big],
+            g: vec![0.0; n * nc],
+            iterations: 0,
+        }
+    }
+
+    /// Takes the active set and the point from a certified optimum (x, s, z) of
+    /// the same structure: a row or cone is active where its z is further from
+    /// zero than its s from the cone's boundary (the two differ by orders of
+    /// magnitude at a strictly complementary optimum); an active cone whose s
+    /// is within 1e-7 (relative) of zero is at its apex. An active cone that is
+    /// neither (near its apex with z on the dual cone's boundary) leaves the
+    /// method cold.
+    pub fn warm_from(&mut self, x: &[f64], s: &[f64], z: &[f64]) {
+        self.warm = false;
+        if x.iter().chain(s).chain(z).any(|v| !v.is_finite()) {
+            return;
+        }
+        let bs = 1.0 + amax(s);
+        self.x.copy_from_slice(x);
+        for i in 0..self.nonneg {
+            let active = z[i] > s[i].max(0.0) / bs;
+            self.act_r[i] = active;
+            self.zr[i] = if active { z[i] } else { 0.0 };
+        }
+        for (j, &(r, len)) in self.soc.iter().enumerate() {
+            let (sj, zj) = (&s[r..r + len], &z[r..r + len]);
+            let dist = (sj[0] - norm(&sj[1..])).max(0.0) / bs;
+            self.alpha[j] = 0.0;
+            self.mode[j] = if !(zj[0] > dist) {
+                Mode::Inactive
+            } else if sj[0] <= 1e-7 * bs {
+                if !(zj[0] - norm(&zj[1..]) > 1e-9 * zj[0]) {
+                    return;
+                }
+                self.zr[r..r + len].copy_from_slice(zj);
+                Mode::Apex
+            } else {
+                self.alpha[j] = zj[0] / sj[0];
+                Mode::Boundary
+            };
+        }
+        self.warm = true;
+    }
+
+    /// Forgets the warm state.
+    pub fn cool(&mut self) {
+        self.warm = false;
+    }
+
+    /// Solves from the warm state for A (column-major m × n), b and c; `true`
+    /// with a certified optimum in `x`. A failed solve leaves the method cold.
+    pub fn solve(&mut self, a: &[f64], b: &[f64], c: &[f64], tol: &Tolerances) -> bool {
+        self.iterations = 0;
+        if !self.warm {
+            return false;
+        }
+        self.warm = false;
+        let bnorm = 1.0 + amax(b);
+        let cnorm = 1.0 + amax(c);
+        for _round in 0..MAX_ROUNDS {
+            self.collect();
+            let mut prev = f64::INFINITY;
+            for it in 0..=MAX_NEWTON {
+                let res = self.residual(a, b, c, bnorm, cnorm);
+                if !res.is_finite() {
+                    return false;
+                }
+                if res <= 1e-15 || it == MAX_NEWTON || (it >= 2 && res > 0.5 * prev) {
+                    break;
+                }
+                prev = res;
+                if !self.newton_step(a, c) {
+                    return false;
+                }
+                self.iterations += 1;
+            }
+            match self.certify(a, c, tol, bnorm, cnorm) {
+                Verdict::Optimal => {
+                    self.warm = true;
+                    return true;
+                }
+                Verdict::Fail => return false,
+                Verdict::Adjust => {}
+            }
+        }
+        false
+    }
+
+    /// The indices of the active rows and cones.
+    fn collect(&mut self) {
+        self.rows.clear();
+        self.cones.clear();
+        for i in 0..self.nonneg {
+            if self.act_r[i] {
+                self.rows.push(i);
+            }
+        }
+        for (j, &(r, len)) in self.soc.iter().enumerate() {
+            match self.mode[j] {
+                Mode::Boundary => self.cones.push(j),
+                Mode::Apex => self.rows.extend(r..r + len),
+                Mode::Inactive => {}
+            }
+        }
+    }
+
+    /// s = b − A x, z from the multipliers, and the largest scaled residual of
+    /// the active conditions (stationarity relative to 1 + ‖c‖, the
+    /// constraints relative to 1 + ‖b‖).
+    fn residual(&mut self, a: &[f64], b: &[f64], c: &[f64], bnorm: f64, cnorm: f64) -> f64 {
+        let (m, n) = (self.m, self.n);
+        self.s.copy_from_slice(b);
+        for j in 0..n {
+            let xj = self.x[j];
+            let col = &a[j * m..(j + 1) * m];
+            for i in 0..m {
+                self.s[i] -= col[i] * xj;
+            }
+        }
+        self.z.iter_mut().for_each(|v| *v = 0.0);
+        let mut worst = 0.0_f64;
+        for &i in &self.rows {
+            self.z[i] = self.zr[i];
+            worst = worst.max(self.s[i].abs() / bnorm);
+        }
+        for &j in &self.cones {
+            let (r, len) = self.soc[j];
+            let al = self.alpha[j];
+            let sj = &self.s[r..r + len];
+            self.z[r] = al * sj[0];
+            for k in 1..len {
+                self.z[r + k] = -al * sj[k];
+            }
+            worst = worst.max(0.5 * jdot(sj, sj).abs() / (bnorm * bnorm));
+        }
+        for j in 0..n {
+            let d = dot(&a[j * m..(j + 1) * m], &self.z) + c[j];
+            worst = worst.max(d.abs() / cnorm);
+        }
+        worst
+    }
+
+    /// One Newton step on the active conditions at the current s, z.
+    fn newton_step(&mut self, a: &[f64], c: &[f64]) -> bool {
+        let (m, n) = (self.m, self.n);
+        let (k1, k2) = (self.rows.len(), self.cones.len());
+        let big = n + k1 + k2;
+        let kkt = &mut self.kkt[..big * big];
+        kkt.iter_mut().for_each(|v| *v = 0.0);
+        // Kxx = −Σ αⱼ AⱼᵀJ̄Aⱼ and gⱼ = AⱼᵀJ̄sⱼ.
+        for (q, &j) in self.cones.iter().enumerate() {
+            let (r, len) = self.soc[j];
+            let al = self.alpha[j];
+            let g = &mut self.g[q * n..(q + 1) * n];
+            for p in 0..n {
+                let cp = &a[p * m + r..p * m + r + len];
+                g[p] = jdot(cp, &self.s[r..r + len]);
+                for l in p..n {
+                    let cl = &a[l * m + r..l * m + r + len];
+                    let v = -al * jdot(cp, cl);
+                    kkt[p * big + l] += v;
+                }
+            }
+        }
+        for p in 0..n {
+            for l in p + 1..n {
+                kkt[l * big + p] = kkt[p * big + l];
+            }
+        }
+        for (q, &i) in self.rows.iter().enumerate() {
+            let col = n + q;
+            for p in 0..n {
+                let v = a[p * m + i];
+                kkt[col * big + p] = v;
+                kkt[p * big + col] = v;
+            }
+        }
+        for q in 0..k2 {
+            let col = n + k1 + q;
+            for p in 0..n {
+                let v = self.g[q * n + p];
+                kkt[col * big + p] = v;
+                kkt[p * big + col] = v;
+            }
+        }
+        // Right-hand side: −(Aᵀz + c), sᵢ, ½ sⱼᵀJ̄sⱼ.
+        let rhs = &mut self.rhs[..big];
+        for p in 0..n {
+            rhs[p] = -(dot(&a[p * m..(p + 1) * m], &self.z) + c[p]);
+        }
+        for (q, &i) in self.rows.iter().enumerate() {
+            rhs[n + q] = self.s[i];
+        }
+        for (q, &j) in self.cones.iter().enumerate() {
+            let (r, len) = self.soc[j];
+            let sj = &self.s[r..r + len];
+            rhs[n + k1 + q] = 0.5 * jdot(sj, sj);
+        }
+        if !lu_solve(kkt, big, rhs) {
+            return false;
+        }
+        for p in 0..n {
+            self.x[p] += rhs[p];
+        }
+        for (q, &i) in self.rows.iter().enumerate() {
+            self.zr[i] += rhs[n + q];
+        }
+        for (q, &j) in self.cones.iter().enumerate() {
+            self.alpha[j] += rhs[n + k1 + q];
+        }
+        true
+    }
+
+    /// The certificate at the current point (s, z as [`Self::residual`] left
+    /// them): optimal, or which constraints to change.
+    fn certify(
+        &mut self,
+        a: &[f64],
+        c: &[f64],
+        tol: &Tolerances,
+        bnorm: f64,
+        cnorm: f64,
+    ) -> Verdict {
+        let m = self.m;
+        let eps_p = tol.feas * bnorm;
+        let eps_d = tol.feas * cnorm;
+        let mut adjust = false;
+        // Primal: s in every cone; dual: every multiplier nonnegative.
+        for i in 0..self.nonneg {
+            if self.act_r[i] {
+                if !(self.zr[i] >= -eps_d) {
+                    self.act_r[i] = false;
+                    self.zr[i] = 0.0;
+                    adjust = true;
+                }
+            } else if !(self.s[i] >= -eps_p) {
+                self.act_r[i] = true;
+                self.zr[i] = 0.0;
+                adjust = true;
+            }
+        }
+        for (j, &(r, len)) in self.soc.iter().enumerate() {
+            let sj = &self.s[r..r + len];
+            let viol = norm(&sj[1..]) - sj[0];
+            match self.mode[j] {
+                Mode::Boundary => {
+                    if !(sj[0] > 0.0) {
+                        return Verdict::Fail;
+                    }
+                    if !(self.alpha[j] >= 0.0) {
+                        self.mode[j] = Mode::Inactive;
+                        self.alpha[j] = 0.0;
+                        adjust = true;
+                    } else if !(viol <= eps_p) {
+                        return Verdict::Fail;
+                    }
+                }
+                Mode::Apex => {
+                    if !(viol <= eps_p) {
+                        return Verdict::Fail;
+                    }
+                }
+                Mode::Inactive => {
+                    if !(viol <= eps_p) {
+                        self.mode[j] = Mode::Boundary;
+                        self.alpha[j] = 0.0;
+                        adjust = true;
+                    }
+                }
+            }
+        }
+        if adjust {
+            return Verdict::Adjust;
+        }
+        // z in the dual cones (the orthant's checked above; a boundary cone's
+        // z = α J̄ s is in the cone within α times s's distance; an apex cone's
+        // is free in the Newton system).
+        for &(r, len) in &self.soc {
+            let zj = &self.z[r..r + len];
+            if !(norm(&zj[1..]) - zj[0] <= eps_d) {
+                return Verdict::Fail;
+            }
+        }
+        // Dual residual and gap.
+        let n = self.n;
+        for j in 0..n {
+            let d = dot(&a[j * m..(j + 1) * m], &self.z) + c[j];
+            if !(d.abs() <= eps_d) {
+                return Verdict::Fail;
+            }
+        }
+        let gap = dot(&self.s, &self.z).abs();
+        let pcost = dot(c, &self.x);
+        let rel = gap / pcost.abs().max(1e-300);
+        if gap <= tol.gap_abs || rel <= tol.gap_rel {
+            Verdict::Optimal
+        } else {
+            Verdict::Fail
+        }
+    }
+}
+
+/// A cone's part in the active set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// s inside, z = 0.
+    Inactive,
+    /// s on the boundary, s ≠ 0: z = α J̄ s.
+    Boundary,
+    /// s = 0, z free (checked to be in the cone).
+    Apex,
+}
+
+enum Verdict {
+    Optimal,
+    Adjust,
+    Fail,
+}
+
+/// Solves K x = r in place (K column-major, n × n, overwritten by its LU
+/// factors) by Gaussian elimination with partial pivoting; `false` if K is
+/// numerically singular.
+fn lu_solve(k: &mut [f64], n: usize, r: &mut [f64]) -> bool {
+    let mut scale = 0.0_f64;
+    for v in k.iter() {
+        scale = scale.max(v.abs());
+    }
+    let tiny = 1e-14 * scale;
+    for j in 0..n {
+        let mut p = j;
+        let mut best = k[j * n + j].abs();
+        for i in j + 1..n {
+            let v = k[j * n + i].abs();
+            if v > best {
+                best = v;
+                p = i;
+            }
+        }
+        if !(best > tiny) {
+            return false;
+        }
+        if p != j {
+            for col in 0..n {
+                k.swap(col * n + j, col * n + p);
+            }
+            r.swap(j, p);
+        }
+        let d = k[j * n + j];
+        for i in j + 1..n {
+            k[j * n + i] /= d;
+        }
+        for col in j + 1..n {
+            let f = k[col * n + j];
+            if f != 0.0 {
+                for i in j + 1..n {
+                    k[col * n + i] -= k[j * n + i] * f;
+                }
+            }
+        }
+        let rj = r[j];
+        for i in j + 1..n {
+            r[i] -= k[j * n + i] * rj;
+        }
+    }
+    for j in (0..n).rev() {
+        let v = r[j] / k[j * n + j];
+        r[j] = v;
+        for i in 0..j {
+            r[i] -= k[j * n + i] * v;
+        }
+    }
+    true
+}
+
+/// uᵀJ̄v = u₀v₀ − u₁ᵀv₁.
+fn jdot(u: &[f64], v: &[f64]) -> f64 {
+    let mut acc = u[0] * v[0];
+    for k in 1..u.len() {
+        acc -= u[k] * v[k];
+    }
+    acc
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+fn amax(a: &[f64]) -> f64 {
+    a.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+}
