@@ -128,6 +128,7 @@ class Grasp:
         particular: str = "grasp_stiffness",
         safety_angle: float | None = None,
         torsional_coefficient: float | None = None,
+        solver: str = "auto",
     ) -> dict[str, Any]: ...
     def bench(self, iterations: int = 2000) -> dict[str, Any]: ...
 

@@ -495,8 +495,11 @@ impl Grasp {
     /// the scenario's). Objective `margin`, `min_normal` or `min_torque`;
     /// particular solution `grasp_stiffness` or `pseudo_inverse`. Returns a dict
     /// (numpy arrays for vectors and matrices); an infeasible problem is a result
-    /// with `status` and the binding constraints. Releases the GIL.
-    #[pyo3(signature = (q=None, objective="margin", particular="grasp_stiffness", safety_angle=None, torsional_coefficient=None))]
+    /// with `status` and the binding constraints; `solver` (`auto`: graspkit's
+    /// certified fast path, clarabel where it does not certify; or `clarabel`) is
+    /// `graspkit optimize --solver`, and the result's `solver` names the one that
+    /// answered. Releases the GIL.
+    #[pyo3(signature = (q=None, objective="margin", particular="grasp_stiffness", safety_angle=None, torsional_coefficient=None, solver="auto"))]
     fn optimize<'py>(
         &self,
         py: Python<'py>,
@@ -505,6 +508,7 @@ impl Grasp {
         particular: &str,
         safety_angle: Option<f64>,
         torsional_coefficient: Option<f64>,
+        solver: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let mut scenario = self.scenario.clone();
         if let Some(q) = q {
@@ -515,6 +519,7 @@ impl Grasp {
             particular: particular.parse().map_err(|e| invalid("particular", e))?,
             safety_angle,
             torsional_coefficient,
+            solver: solver.parse().map_err(|e| invalid("solver", e))?,
         };
         let report = py
             .detach(|| graspkit::report::optimize::optimize(&scenario, &options))

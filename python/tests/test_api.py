@@ -37,6 +37,16 @@ def test_grasp_from_parts_equals_the_scenario_file():
     assert a.epsilon == b.epsilon
 
 
+def test_the_solver_is_chosen_and_named():
+    g = gk.Grasp(ROOT / "config" / "scenarios" / "tripod.json")
+    fast, exact = g.optimize(), g.optimize(solver="clarabel")
+    assert exact["solver"] == "clarabel"
+    assert fast["solver"] in ("active_set", "dense_ipm", "clarabel")
+    assert fast["status"] == exact["status"] == "optimal"
+    lf, le = np.asarray(fast["lambda"]), np.asarray(exact["lambda"])
+    assert np.abs(lf - le).max() <= 1e-6 * max(1.0, np.abs(le).max())
+
+
 def test_santello_synergies():
     S, q0 = gk.santello(4)
     assert S.shape == (20, 4) and q0.shape == (20,)
@@ -96,6 +106,9 @@ def test_errors_name_the_field():
     with pytest.raises(gk.InputError) as e:
         g.optimize(objective="fastest")
     assert e.value.field == "objective"
+    with pytest.raises(gk.InputError) as e:
+        g.optimize(solver="fastest")
+    assert e.value.field == "solver"
     with pytest.raises(gk.InputError) as e:
         gk.plan("three_fingered", "box:50,50,50", samples=0)
     assert e.value.field == "samples"
