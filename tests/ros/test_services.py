@@ -4,6 +4,8 @@ alone; ~/plan_grasps plans grasps around an object with the node's hand, ranked,
 deterministic for a seed, while the streaming analysis goes on; bad requests are
 answered, not crashed."""
 
+import re
+
 import numpy as np
 import pytest
 import rclpy
@@ -75,15 +77,23 @@ def test_analyze_on_demand_matches_the_stream_and_leaves_it_alone(harness, tripo
         if s.ferrari_canny_age_s == 0.0 and s.forces_age_s == 0.0:
             break
         s = h.send_joints(JOINT_NAMES, q)
-    # The stream re-solves the force problem from its previous data (clarabel's data
-    # update), the service solves it afresh: the optimum agrees to round-off.
+    # The stream re-solves the force problem warm from its previous optimum, the
+    # service solves it afresh: the optimum agrees to round-off, and the status names
+    # the solver that answered each (the warm active set, the dense method, clarabel).
     forces = {"contact_forces", "contact_moments", "friction_margin"}
-    assert_same(comparable(s), comparable(got), skip=TIMING_FIELDS | forces | {"ferrari_canny_age_s"})
+    skip = TIMING_FIELDS | forces | {"ferrari_canny_age_s", "status_message"}
+    assert_same(comparable(s), comparable(got), skip=skip)
+    solved_by = re.compile(r"^forces solved by (active_set|dense_ipm|clarabel)$")
+    assert solved_by.match(s.status_message), s.status_message
+    assert solved_by.match(got.status_message), got.status_message
     a, b = comparable(s), comparable(got)
     for k in sorted(forces):
         x = np.array([[v["x"], v["y"], v["z"]] for v in a[k]] if isinstance(a[k], list) else a[k])
         y = np.array([[v["x"], v["y"], v["z"]] for v in b[k]] if isinstance(b[k], list) else b[k])
-        assert x.shape == y.shape and np.allclose(x, y, rtol=1e-9, atol=1e-12), (k, x, y)
+        # Both optima certified to the solvers' tolerances: equal to 1e-6 of the
+        # largest force, the agreement the fast path is held to against clarabel.
+        assert x.shape == y.shape, (k, x, y)
+        assert np.abs(x - y).max() <= 1e-6 * max(1.0, np.abs(y).max()), (k, x, y)
     # Another contact set on demand: the stream keeps its own.
     two = [c for c in TRIPOD if c[0] != "middle"]
     other = call(h, client, analyze_request(q, two), "~/analyze").state
