@@ -601,11 +601,7 @@ impl<W: Write + Seek> McapSink<W> {
         stamp: Time,
         msg: &T,
     ) -> Result<(), String> {
-        let publish = if stamp.is_zero() {
-            clock.time_ns
-        } else {
-            crate::ros::msgs::time_ns(&stamp)
-        };
+        let publish = crate::ros::msgs::publish_ns(&stamp, clock.time_ns);
         match self.recorder.write(ch, clock.time_ns, publish, msg) {
             Ok(()) => Ok(()),
             Err(e) => {

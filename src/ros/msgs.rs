@@ -555,6 +555,16 @@ pub fn time_ns(t: &Time) -> u64 {
     (t.sec.max(0) as u64) * 1_000_000_000 + u64::from(t.nanosec)
 }
 
+/// The publish time of a recorded message: its header stamp, or the log time `log_ns`
+/// where the stamp is zero (a message without its own time).
+pub fn publish_ns(stamp: &Time, log_ns: u64) -> u64 {
+    if stamp.is_zero() {
+        log_ns
+    } else {
+        time_ns(stamp)
+    }
+}
+
 /// The ROS time of nanoseconds since the epoch.
 pub fn ns_time(ns: u64) -> Time {
     Time {

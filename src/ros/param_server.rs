@@ -32,18 +32,7 @@ pub struct ParamStore {
 
 /// A `ParameterValue` of type NOT_SET: the answer for a name the node does not have.
 fn not_set() -> raw::ParameterValue {
-    raw::ParameterValue {
-        ptype: raw::ParameterType::NOT_SET,
-        boolean_value: false,
-        int_value: 0,
-        double_value: 0.0,
-        string_value: String::new(),
-        byte_array: Vec::new(),
-        bool_array: Vec::new(),
-        int_array: Vec::new(),
-        double_array: Vec::new(),
-        string_array: Vec::new(),
-    }
+    ParameterValue::NotSet.into()
 }
 
 impl ParamStore {

@@ -257,11 +257,7 @@ impl NodeRecorder {
         stamp: Time,
         msg: &T,
     ) -> Result<(), String> {
-        let publish = if stamp.is_zero() {
-            clock.time_ns
-        } else {
-            crate::ros::msgs::time_ns(&stamp)
-        };
+        let publish = crate::ros::msgs::publish_ns(&stamp, clock.time_ns);
         self.recorder
             .write(channel, clock.time_ns, publish, msg)
             .map_err(|e| format!("recording: {e}"))
