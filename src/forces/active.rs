@@ -29,7 +29,7 @@
 // Index loops read as the formulas do; negated comparisons make NaN fail.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
-use super::ipm::Tolerances;
+use super::ipm::{amax, cone_rows, dot, norm, Tolerances};
 
 /// Newton steps per active set.
 const MAX_NEWTON: u32 = 8;
@@ -71,13 +71,7 @@ impl ActiveSet {
     /// Buffers for m rows (the first `nonneg` the orthant, then the cones of
     /// `soc_lens`) and n variables; cold.
     pub fn new(m: usize, n: usize, nonneg: usize, soc_lens: &[usize]) -> Self {
-        let mut soc = Vec::with_capacity(soc_lens.len());
-        let mut r = nonneg;
-        for &len in soc_lens {
-            soc.push((r, len));
-            r += len;
-        }
-        debug_assert_eq!(r, m, "the cones cover the rows");
+        let soc = cone_rows(m, nonneg, soc_lens);
         let nc = soc.len();
         let big = n + m;
         ActiveSet {
@@ -478,16 +472,4 @@ fn jdot(u: &[f64], v: &[f64]) -> f64 {
         acc -= u[k] * v[k];
     }
     acc
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-fn norm(a: &[f64]) -> f64 {
-    dot(a, a).sqrt()
-}
-
-fn amax(a: &[f64]) -> f64 {
-    a.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
 }

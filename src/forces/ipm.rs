@@ -126,13 +126,7 @@ impl DenseIpm {
     /// Buffers for m rows (the first `nonneg` of them the orthant, then the cones
     /// of `soc_lens` in order) and n variables.
     pub fn new(m: usize, n: usize, nonneg: usize, soc_lens: &[usize]) -> Self {
-        let mut soc = Vec::with_capacity(soc_lens.len());
-        let mut r = nonneg;
-        for &len in soc_lens {
-            soc.push((r, len));
-            r += len;
-        }
-        debug_assert_eq!(r, m, "the cones cover the rows");
+        let soc = cone_rows(m, nonneg, soc_lens);
         let v = |k: usize| vec![0.0; k];
         DenseIpm {
             m,
@@ -702,15 +696,28 @@ fn chol_solve(l: &[f64], n: usize, r: &mut [f64]) {
     }
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+/// The (first row, length) of each second-order cone of m rows whose first
+/// `nonneg` rows are the orthant and the rest the cones of `soc_lens` in order.
+pub(super) fn cone_rows(m: usize, nonneg: usize, soc_lens: &[usize]) -> Vec<(usize, usize)> {
+    let mut soc = Vec::with_capacity(soc_lens.len());
+    let mut r = nonneg;
+    for &len in soc_lens {
+        soc.push((r, len));
+        r += len;
+    }
+    debug_assert_eq!(r, m, "the cones cover the rows");
+    soc
+}
+
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-fn norm(a: &[f64]) -> f64 {
+pub(super) fn norm(a: &[f64]) -> f64 {
     dot(a, a).sqrt()
 }
 
-fn amax(a: &[f64]) -> f64 {
+pub(super) fn amax(a: &[f64]) -> f64 {
     a.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
 }
 
