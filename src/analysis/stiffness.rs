@@ -40,10 +40,16 @@ impl StiffnessData {
 /// No allocation.
 pub fn grasp_stiffness(model: &GraspModel, grasp: &GraspData, out: &mut StiffnessData) -> bool {
     crate::math::linalg::copy_to(model.kc_inv(), &mut out.compliance);
-    crate::math::linalg::mul_to(&grasp.j, model.kq_inv(), &mut out.j_kq);
-    crate::math::linalg::gemm(&mut out.compliance, 1.0, &out.j_kq, &grasp.jt, 1.0);
-    crate::math::linalg::mul_to(&grasp.js, model.kz_inv(), &mut out.js_kz);
-    crate::math::linalg::gemm(&mut out.compliance, 1.0, &out.js_kz, &grasp.jst, 1.0);
+    if let Some(series) = model.series_compliance() {
+        // S = I: J Kq⁻¹ Jᵀ + J Kz⁻¹ Jᵀ = J (Kq⁻¹ + Kz⁻¹) Jᵀ, one product.
+        crate::math::linalg::mul_to(&grasp.j, series, &mut out.j_kq);
+        crate::math::linalg::gemm(&mut out.compliance, 1.0, &out.j_kq, &grasp.jt, 1.0);
+    } else {
+        crate::math::linalg::mul_to(&grasp.j, model.kq_inv(), &mut out.j_kq);
+        crate::math::linalg::gemm(&mut out.compliance, 1.0, &out.j_kq, &grasp.jt, 1.0);
+        crate::math::linalg::mul_to(&grasp.js, model.kz_inv(), &mut out.js_kz);
+        crate::math::linalg::gemm(&mut out.compliance, 1.0, &out.js_kz, &grasp.jst, 1.0);
+    }
     crate::math::linalg::copy_to(&out.compliance, &mut out.chol);
     crate::math::linalg::copy_to(&grasp.gt, &mut out.solved);
     if !spd_solve_in_place(&mut out.chol, &mut out.solved) {

@@ -26,10 +26,40 @@ pub struct Cod {
     w: DMatrix<f64>,
     tau_w: Vec<f64>,
     z: DMatrix<f64>,
+    /// The compact WY form Z = I − V T Vᵀ of the second QR's reflectors:
+    /// V (n × r), Vᵀ, T (r × r upper triangular), V T and a column of Vᵀ vᵢ.
+    wy_v: Vec<f64>,
+    wy_vt: Vec<f64>,
+    wy_t: Vec<f64>,
+    wy_y: Vec<f64>,
+    wy_s: Vec<f64>,
+}
+
+/// Calls `$body` compiled for AVX2 when the CPU has it (four lanes for the dot
+/// products' four partial sums and the axpys instead of SSE2's two), else as
+/// compiled. AVX2 alone, not FMA: the same operations in the same order, so the
+/// same bits on every CPU. What `$body` calls is `#[inline(always)]`, so the
+/// whole sweep is compiled in the AVX2 context.
+macro_rules! with_avx2 {
+    (($($arg:ident : $ty:ty = $val:expr),*) -> $ret:ty $body:block) => {{
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2($($arg: $ty),*) -> $ret $body
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            #[allow(unused_unsafe)]
+            return unsafe { avx2($($val),*) };
+        }
+        #[inline(always)]
+        fn plain($($arg: $ty),*) -> $ret $body
+        plain($($val),*)
+    }};
 }
 
 /// A Householder reflector H = I − τ v vᵀ with v₀ = 1 that maps x to β e₁
 /// (LAPACK's `dlarfg`): overwrites x[1..] with v[1..], returns (β, τ).
+#[inline(always)]
 fn reflector(x: &mut [f64]) -> (f64, f64) {
     let alpha = x[0];
     let tail = dot(&x[1..], &x[1..]);
@@ -46,6 +76,7 @@ fn reflector(x: &mut [f64]) -> (f64, f64) {
 }
 
 /// x · y in four interleaved partial sums (independent chains the CPU overlaps).
+#[inline(always)]
 fn dot(x: &[f64], y: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
@@ -64,6 +95,7 @@ fn dot(x: &[f64], y: &[f64]) -> f64 {
 }
 
 /// Applies H = I − τ v vᵀ (v₀ = 1, v[1..] = `v`) to `col`.
+#[inline(always)]
 fn apply(v: &[f64], tau: f64, col: &mut [f64]) {
     if tau == 0.0 {
         return;
@@ -85,6 +117,11 @@ impl Cod {
             w: DMatrix::zeros(n, m.min(n)),
             tau_w: vec![0.0; m.min(n)],
             z: DMatrix::zeros(n, n),
+            wy_v: vec![0.0; n * m.min(n)],
+            wy_vt: vec![0.0; n * m.min(n)],
+            wy_t: vec![0.0; m.min(n) * m.min(n)],
+            wy_y: vec![0.0; n * m.min(n)],
+            wy_s: vec![0.0; m.min(n)],
         }
     }
 
@@ -102,6 +139,22 @@ impl Cod {
     /// # Performance
     /// No allocation.
     pub fn bases(
+        &mut self,
+        a: &DMatrix<f64>,
+        rank: usize,
+        range: &mut DMatrix<f64>,
+        corange: &mut DMatrix<f64>,
+        null: &mut DMatrix<f64>,
+    ) -> Option<f64> {
+        with_avx2!((cod: &mut Cod = self, a: &DMatrix<f64> = a, rank: usize = rank,
+            range: &mut DMatrix<f64> = range, corange: &mut DMatrix<f64> = corange,
+            null: &mut DMatrix<f64> = null) -> Option<f64> {
+            cod.bases_impl(a, rank, range, corange, null)
+        })
+    }
+
+    #[inline(always)]
+    fn bases_impl(
         &mut self,
         a: &DMatrix<f64>,
         rank: usize,
@@ -190,17 +243,48 @@ impl Cod {
                 apply(v, tau, &mut col[k..]);
             }
         }
+        // Z = H'₀ ⋯ H'_{r−1} = I − V T Vᵀ (LAPACK's `dlarft`, forward and
+        // columnwise), formed by two products instead of r reflections of n
+        // columns.
         let z = self.z.as_mut_slice();
-        z.fill(0.0);
-        for c in 0..n {
-            z[c * n + c] = 1.0;
-        }
-        for k in (0..rank).rev() {
-            let v = &w[k * n + k + 1..(k + 1) * n];
-            let tau = self.tau_w[k];
-            for col in z.chunks_exact_mut(n).skip(k) {
-                apply(v, tau, &mut col[k..]);
+        if rank == 0 {
+            z.fill(0.0);
+        } else {
+            let r = rank;
+            let vm = &mut self.wy_v[..n * r];
+            for (k, col) in vm.chunks_exact_mut(n).enumerate() {
+                col[..k].fill(0.0);
+                col[k] = 1.0;
+                col[k + 1..].copy_from_slice(&w[k * n + k + 1..(k + 1) * n]);
             }
+            let vt = &mut self.wy_vt[..r * n];
+            for (i, col) in vt.chunks_exact_mut(r).enumerate() {
+                for (k, x) in col.iter_mut().enumerate() {
+                    *x = vm[k * n + i];
+                }
+            }
+            // T[..i, i] = −τᵢ T[..i, ..i] V[:, ..i]ᵀ vᵢ, T[i, i] = τᵢ.
+            let t = &mut self.wy_t[..r * r];
+            t.fill(0.0);
+            let sv = &mut self.wy_s[..r];
+            for i in 0..r {
+                let tau = self.tau_w[i];
+                // vᵢ is zero above row i.
+                for (j, x) in sv.iter_mut().enumerate().take(i) {
+                    *x = dot(&vm[j * n + i..(j + 1) * n], &vm[i * n + i..(i + 1) * n]);
+                }
+                for row in 0..i {
+                    let acc: f64 = (row..i).map(|j| t[j * r + row] * sv[j]).sum();
+                    t[i * r + row] = -tau * acc;
+                }
+                t[i * r + i] = tau;
+            }
+            let y = &mut self.wy_y[..n * r];
+            crate::math::linalg::mul_slices(y, vm, t, (n, r), 1.0, 0.0);
+            crate::math::linalg::mul_slices(z, y, vt, (n, r), -1.0, 0.0);
+        }
+        for c in 0..n {
+            z[c * n + c] += 1.0;
         }
         // Back from the pivoted coordinates: x = Π y, x[perm[i]] = y[i].
         let (cr, nl) = (corange.as_mut_slice(), null.as_mut_slice());
@@ -218,6 +302,65 @@ impl Cod {
     }
 }
 
+/// The R factor of the Householder QR of a tall m × k matrix (k ≤ m), whose
+/// singular values are the matrix's (to a few ulps of its largest: Householder
+/// QR is backward stable).
+#[derive(Debug, Clone)]
+pub struct HouseholderQr {
+    /// On and above the diagonal, R; below, the reflectors' v[1..].
+    v: DMatrix<f64>,
+}
+
+impl HouseholderQr {
+    /// Buffers for an m × k matrix.
+    pub fn new(m: usize, k: usize) -> Self {
+        assert!(k <= m, "HouseholderQr: {m} × {k} is not tall");
+        HouseholderQr {
+            v: DMatrix::zeros(m, k),
+        }
+    }
+
+    /// Factors `a` (m × k, the shape of [`HouseholderQr::new`]).
+    ///
+    /// # Performance
+    /// No allocation.
+    pub fn factor(&mut self, a: &DMatrix<f64>) {
+        with_avx2!((qr: &mut HouseholderQr = self, a: &DMatrix<f64> = a) -> () {
+            qr.factor_impl(a)
+        })
+    }
+
+    #[inline(always)]
+    fn factor_impl(&mut self, a: &DMatrix<f64>) {
+        assert_eq!(a.shape(), self.v.shape(), "HouseholderQr: shape");
+        let (m, kk) = a.shape();
+        self.v.as_mut_slice().copy_from_slice(a.as_slice());
+        let w = self.v.as_mut_slice();
+        for k in 0..kk {
+            let (head, rest) = w.split_at_mut((k + 1) * m);
+            let pivot = &mut head[k * m + k..];
+            let (beta, tau) = reflector(pivot);
+            pivot[0] = beta;
+            let v = &pivot[1..];
+            for col in rest.chunks_exact_mut(m) {
+                apply(v, tau, &mut col[k..]);
+            }
+        }
+    }
+
+    /// Writes the k × k upper triangular factor R (column-major, zeros below the
+    /// diagonal) of the last [`factor`](Self::factor) into `r` (k²).
+    pub fn r(&self, r: &mut [f64]) {
+        let (m, k) = self.v.shape();
+        assert_eq!(r.len(), k * k, "HouseholderQr: R is {k} × {k}");
+        let w = self.v.as_slice();
+        for (j, col) in r.chunks_exact_mut(k).enumerate() {
+            col[..=j].copy_from_slice(&w[j * m..j * m + j + 1]);
+            col[j + 1..].fill(0.0);
+        }
+    }
+}
+
 /// Householder bidiagonalisation (Golub–Kahan) of the m × n column-major matrix
 /// `a` (m ≥ n), in place: writes the diagonal into `d` (n) and the superdiagonal
 /// into `e` (n − 1) of an upper bidiagonal B = U₁ᵀ a V₁, whose singular values
@@ -230,6 +373,21 @@ impl Cod {
 /// # Performance
 /// No allocation.
 pub fn bidiagonalize(
+    a: &mut [f64],
+    shape: (usize, usize),
+    d: &mut [f64],
+    e: &mut [f64],
+    v: &mut [f64],
+    s: &mut [f64],
+) {
+    with_avx2!((a: &mut [f64] = a, shape: (usize, usize) = shape, d: &mut [f64] = d,
+        e: &mut [f64] = e, v: &mut [f64] = v, s: &mut [f64] = s) -> () {
+        bidiagonalize_impl(a, shape, d, e, v, s)
+    })
+}
+
+#[inline(always)]
+fn bidiagonalize_impl(
     a: &mut [f64],
     (m, n): (usize, usize),
     d: &mut [f64],
@@ -331,6 +489,20 @@ mod tests {
             assert!((&a * &v * v.transpose() - &a).amax() < 1e-13 * scale);
             assert!((&a * &nb).amax() < 1e-13 * scale);
             assert!((v.transpose() * &nb).amax() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn householder_r_has_the_gram_matrix_of_the_input() {
+        for (m, k, seed) in [(24, 6, 21), (9, 6, 22), (6, 6, 23)] {
+            let a = rnd(m, k, seed);
+            let mut qr = HouseholderQr::new(m, k);
+            qr.factor(&a);
+            let mut r = vec![0.0; k * k];
+            qr.r(&mut r);
+            let r = DMatrix::from_column_slice(k, k, &r);
+            assert!((r.transpose() * &r - a.transpose() * &a).amax() < 1e-13);
+            assert!((0..k).all(|j| (j + 1..k).all(|i| r[(i, j)] == 0.0)));
         }
     }
 

@@ -116,6 +116,34 @@ where
     Some(())
 }
 
+/// `out = alpha · a · b + beta · out` for packed column-major slices: `a` is
+/// m × k, `b` k × n and `out` m × n, with n = `b.len() / k` (the product kernel
+/// of [`gemm`], for buffers sized for the largest case and used in part).
+///
+/// # Panics
+/// k = 0 or slices of inconsistent lengths (programming errors).
+pub(crate) fn mul_slices(
+    out: &mut [f64],
+    a: &[f64],
+    b: &[f64],
+    (m, k): (usize, usize),
+    alpha: f64,
+    beta: f64,
+) {
+    assert!(k > 0 && a.len() == m * k && b.len().is_multiple_of(k));
+    assert_eq!(out.len(), m * (b.len() / k), "mul_slices: output");
+    if m == 0 {
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        unsafe { skip_zeros_kernel_avx2(out, a, b, m, k, alpha, beta) };
+        return;
+    }
+    skip_zeros_kernel(out, a, b, m, k, alpha, beta);
+}
+
 /// The packed kernel, column by column. Each output column is accumulated in
 /// registers, a block of rows at a time (blocks of 16 while more than 24 rows
 /// remain, then the rest in one block), over every k: the same operations on every element in the same order as a column

@@ -128,6 +128,9 @@ pub struct GraspModel {
     /// For S = I, the joint and synergy springs in series, (Kq⁻¹ + Kz⁻¹)⁻¹ (nq × nq);
     /// empty otherwise ([`GraspModel::series_stiffness`]).
     ks: DMatrix<f64>,
+    /// For S = I, Kq⁻¹ + Kz⁻¹ (nq × nq); empty otherwise
+    /// ([`GraspModel::series_compliance`]).
+    ks_inv: DMatrix<f64>,
     /// Number of contact force/moment components: the rows of H.
     pub nl: usize,
     /// Row offset in λ of each contact's moment components (after all force rows).
@@ -228,10 +231,10 @@ impl GraspModel {
         let (kz, kz_inv) = stiffness.synergy.materialize("synergy", synergies.nz())?;
         let (kw, _) = stiffness.wrist.materialize("wrist", 6)?;
         let kq_s = &kq * synergies.s();
-        let ks = if synergies.is_identity() {
-            series_stiffness(&kq_inv, &kz_inv)?
+        let (ks, ks_inv) = if synergies.is_identity() {
+            (series_stiffness(&kq_inv, &kz_inv)?, &kq_inv + &kz_inv)
         } else {
-            DMatrix::zeros(0, 0)
+            (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0))
         };
         Ok(GraspModel {
             hand,
@@ -247,6 +250,7 @@ impl GraspModel {
             kw,
             kq_s,
             ks,
+            ks_inv,
             nl,
             moment_offsets,
             id: {
@@ -281,6 +285,12 @@ impl GraspModel {
     /// need one factorisation instead of two. `None` for synergies.
     pub fn series_stiffness(&self) -> Option<&DMatrix<f64>> {
         self.synergies.is_identity().then_some(&self.ks)
+    }
+
+    /// For a fully actuated hand (S = I), Kq⁻¹ + Kz⁻¹, the compliance of the joint
+    /// and actuator springs in series. `None` for synergies.
+    pub fn series_compliance(&self) -> Option<&DMatrix<f64>> {
+        self.synergies.is_identity().then_some(&self.ks_inv)
     }
 
     /// The identity a workspace built for this model (or a clone of it) records.

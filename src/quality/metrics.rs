@@ -41,6 +41,8 @@ pub struct QualityData {
     gj: DMatrix<f64>,
     ho: DMatrix<f64>,
     hot: DMatrix<f64>,
+    /// The QR of H_Oᵀ (nq > 6), whose R has H_O's singular values.
+    qr: Option<crate::math::cod::HouseholderQr>,
     /// The metrics of the last update.
     pub metrics: QualityMetrics,
 }
@@ -52,6 +54,7 @@ impl QualityData {
             gj: DMatrix::zeros(6, nq),
             ho: DMatrix::zeros(6, nq),
             hot: DMatrix::zeros(nq, 6),
+            qr: (nq > 6).then(|| crate::math::cod::HouseholderQr::new(nq, 6)),
             metrics: QualityMetrics::default(),
         }
     }
@@ -75,9 +78,30 @@ fn sorted_eigenvalues(m: &Matrix6<f64>) -> [f64; 6] {
 /// No allocation; 6·5/2 column pairs per sweep, a handful of sweeps.
 pub(crate) fn singular_values_6(at: &mut DMatrix<f64>) -> [f64; 6] {
     debug_assert_eq!(at.ncols(), 6);
-    const MAX_SWEEPS: usize = 60;
     let n = at.nrows();
-    let data = at.as_mut_slice();
+    jacobi_singular_values(at.as_mut_slice(), n)
+}
+
+/// [`singular_values_6`] of the n × 6 `at` (n > 6, the shape of `qr`) from its
+/// QR: the rotations run on the 6 × 6 R (Householder QR is backward stable, so
+/// R's singular values are those of `at` to a few ulps of σ_max), n/6 times
+/// fewer operations per sweep.
+pub(crate) fn singular_values_6_qr(
+    qr: &mut crate::math::cod::HouseholderQr,
+    at: &DMatrix<f64>,
+) -> [f64; 6] {
+    qr.factor(at);
+    let mut r = [0.0; 36];
+    qr.r(&mut r);
+    jacobi_singular_values(&mut r, 6)
+}
+
+/// One-sided Jacobi on the columns of the n × 6 column-major `data`.
+fn jacobi_singular_values(data: &mut [f64], n: usize) -> [f64; 6] {
+    const MAX_SWEEPS: usize = 60;
+    if n == 0 {
+        return [0.0; 6];
+    }
     for _ in 0..MAX_SWEEPS {
         let mut rotated = false;
         for i in 0..5 {
@@ -111,8 +135,8 @@ pub(crate) fn singular_values_6(at: &mut DMatrix<f64>) -> [f64; 6] {
         }
     }
     let mut sv = [0.0; 6];
-    for (k, v) in sv.iter_mut().enumerate() {
-        *v = at.column(k).norm();
+    for (v, col) in sv.iter_mut().zip(data.chunks_exact(n)) {
+        *v = col.iter().map(|x| x * x).sum::<f64>().sqrt();
     }
     sv.sort_by(f64::total_cmp);
     sv
@@ -158,7 +182,10 @@ pub fn quality_metrics(
             crate::math::linalg::mul_to(&grasp.g, j, &mut data.gj);
             crate::math::linalg::mul_to(inv, &data.gj, &mut data.ho);
             data.ho.transpose_to(&mut data.hot);
-            let sv = singular_values_6(&mut data.hot);
+            let sv = match &mut data.qr {
+                Some(qr) => singular_values_6_qr(qr, &data.hot),
+                None => singular_values_6(&mut data.hot),
+            };
             // H_O is formed with (G Gᵀ)⁻¹, whose round-off grows as κ(G)².
             let kappa = if smin > 0.0 {
                 (smax / smin).powi(2)
@@ -200,9 +227,11 @@ mod tests {
             * DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&sigma))
             * v.transpose();
         let mut at = a.transpose();
+        let mut qr = crate::math::cod::HouseholderQr::new(9, 6);
+        let from_r = singular_values_6_qr(&mut qr, &at);
         let sv = singular_values_6(&mut at);
-        for (got, want) in sv.iter().zip(sigma) {
-            assert!((got - want).abs() <= 1e-14 * 30.0, "{sv:?}");
+        for (got, want) in sv.iter().chain(&from_r).zip(sigma.iter().chain(&sigma)) {
+            assert!((got - want).abs() <= 1e-14 * 30.0, "{sv:?} {from_r:?}");
         }
         assert!(!rank_deficient(&sv, 9, 1.0));
         assert!(
