@@ -164,6 +164,7 @@ pub fn compute_case(synergies: usize, palm: bool) -> Result<PenWriting> {
         stiffness: None,
         delta_zr: None,
         force: None,
+        ferrari_canny: None,
         base_dir: None,
     };
     // SGmakeObject on the three finger contacts: centre at the centroid,

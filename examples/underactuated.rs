@@ -99,6 +99,7 @@ fn analyse(
         stiffness: Some(stiffness),
         delta_zr: Some(delta_zr),
         force: None,
+        ferrari_canny: None,
         base_dir: None,
     };
     let (model, q) = scenario.build()?;

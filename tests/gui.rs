@@ -226,7 +226,8 @@ fn assert_same_numbers(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
 }
 
 /// A scenario with what the page has no controls for: mixed contact types, a
-/// stiffness block, an external wrench, `delta_zr`, a torsional coefficient.
+/// stiffness block, an external wrench, `delta_zr`, a torsional coefficient, ε's
+/// cone edges.
 const MIXED: &str = r#"{
   "name": "mixed",
   "hand": "paradigmatic",
@@ -241,7 +242,8 @@ const MIXED: &str = r#"{
   "stiffness": {"contact": 2.5, "joint": 0.7, "synergy": 3.0},
   "delta_zr": [0.0, 0.5, -0.2],
   "force": {"mu": 0.6, "fmin": 0.5, "fmax": 25, "k": 0.02,
-            "w": [0.0, 0.0, -1.5, 0.0, 0.0, 0.0], "torsional_coefficient": 1.5}
+            "w": [0.0, 0.0, -1.5, 0.0, 0.0, 0.0], "torsional_coefficient": 1.5},
+  "ferrari_canny": {"edges": 12}
 }"#;
 
 #[test]
@@ -272,6 +274,8 @@ fn the_state_of_a_scenario_exports_a_scenario_with_the_same_analysis() {
         let (a, b) = (analyze(scenario), analyze(&exported));
         let what = scenario.display().to_string();
         assert_same_numbers(&a, &b, "");
+        let edges = if contacts == 4 { 12 } else { 8 };
+        assert_eq!(b["ferrari_canny"]["edges"], edges, "{}", scenario.display());
         assert!(
             a["quality"]["min_singular_value_G"].as_f64().unwrap() > 0.0,
             "{what}"

@@ -487,6 +487,7 @@ impl Grasp {
             q,
             epsilon_mu: mu,
             epsilon_torsional: tc,
+            epsilon_edges: self.scenario.ferrari_canny.as_ref().map(|f| f.edges),
         })
     }
 
@@ -569,6 +570,8 @@ struct Analysis {
     status: GraspStatus,
     q: DVector<f64>,
     epsilon_mu: f64,
+    /// The scenario's `ferrari_canny.edges`, if it gives them.
+    epsilon_edges: Option<usize>,
     epsilon_torsional: f64,
 }
 
@@ -896,7 +899,8 @@ impl Analysis {
     /// `force_closure`, `mu`, `torsional_coefficient`, `edges`,
     /// `characteristic_length`, `weakest_direction` (6). Friction defaults to the
     /// scenario's `force.mu` (0.5 without a force block), the torsional
-    /// coefficient to the scenario's (1 mm in the hand's unit). Releases the GIL.
+    /// coefficient to the scenario's (2 mm in the hand's unit), the edges to the
+    /// scenario's `ferrari_canny.edges` (8 without). Releases the GIL.
     #[pyo3(signature = (mu=None, torsional_coefficient=None, edges=None))]
     fn ferrari_canny<'py>(
         &self,
@@ -907,7 +911,7 @@ impl Analysis {
     ) -> PyResult<Bound<'py, PyDict>> {
         let tc = torsional_coefficient.unwrap_or(self.epsilon_torsional);
         let mut settings = EpsilonSettings::with_friction(mu.unwrap_or(self.epsilon_mu), tc);
-        if let Some(e) = edges {
+        if let Some(e) = edges.or(self.epsilon_edges) {
             settings.edges = e;
         }
         settings.validate().map_err(|e| {

@@ -43,6 +43,13 @@ pub struct Args {
     /// touching it are listed as the grasp's near misses.
     #[arg(long, default_value_t = 2.0)]
     near_miss: f64,
+    /// Torsional coefficient e (mm) of soft-finger and complete contacts: ε's
+    /// torsional edges ±μe and the force margin's cone ‖(λₜ, m/e)‖ ≤ μλₙ.
+    #[arg(long, default_value_t = 2.0)]
+    torsional_coefficient: f64,
+    /// Friction-cone edges per contact of ε's linearisation (3 to 1000).
+    #[arg(long, default_value_t = 8)]
+    epsilon_edges: usize,
     /// Contact model of the planned grasps: hard_finger, soft_finger or complete
     /// (a two-finger gripper needs soft_finger).
     #[arg(long, default_value = "hard_finger")]
@@ -81,6 +88,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         step: a.step,
         palm_thickness: a.palm_thickness,
         near_miss: a.near_miss,
+        torsional_coefficient: a.torsional_coefficient,
+        epsilon_edges: a.epsilon_edges,
         ..Default::default()
     };
     // The library's rules, naming the flags.
@@ -89,6 +98,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "samples" | "seed" | "mu" | "fmin" | "fmax" | "step" => format!("--{f}"),
             "palm_thickness" => "--palm-thickness".into(),
             "near_miss" => "--near-miss".into(),
+            "torsional_coefficient" => "--torsional-coefficient".into(),
+            "epsilon_edges" => "--epsilon-edges".into(),
             other => other.into(),
         })
     })?;

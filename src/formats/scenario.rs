@@ -101,6 +101,21 @@ pub struct ForceBlock {
     pub torsional_coefficient: Option<f64>,
 }
 
+/// Settings of the Ferrari–Canny ε (the node's `ferrari_canny` parameters of the
+/// same names).
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FerrariCannyBlock {
+    /// Friction-cone edges per contact of ε's linearisation (3 to 1000; absent:
+    /// 8).
+    #[serde(default = "default_epsilon_edges")]
+    pub edges: usize,
+}
+
+fn default_epsilon_edges() -> usize {
+    crate::quality::epsilon::EpsilonSettings::default().edges
+}
+
 /// The torsional coefficient e of a grasp that does not give one, metres: 2 mm,
 /// the node's `forces.torsional_coefficient` default (for a uniform circular
 /// contact patch of radius a, e = 2a/3: a 3 mm patch).
@@ -245,6 +260,9 @@ pub struct Scenario {
     /// Force checks.
     #[serde(default)]
     pub force: Option<ForceBlock>,
+    /// Ferrari–Canny ε settings; absent: 8 cone edges.
+    #[serde(default)]
+    pub ferrari_canny: Option<FerrariCannyBlock>,
     /// Directory of the scenario file, for relative hand paths.
     #[serde(skip)]
     pub base_dir: Option<std::path::PathBuf>,

@@ -120,6 +120,9 @@ pub struct KeptBlocks {
     /// force component: dropped with the contacts they belong to).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lambda: Option<Value>,
+    /// The `ferrari_canny` block (ε's cone edges).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ferrari_canny: Option<Value>,
 }
 
 impl KeptBlocks {
@@ -698,6 +701,9 @@ impl State {
         }
         if let Some(v) = &kept.delta_zr {
             s["delta_zr"] = v.clone();
+        }
+        if let Some(v) = &kept.ferrari_canny {
+            s["ferrari_canny"] = v.clone();
         }
         if self.synergies > 0 {
             s["synergies"] = json!({"santello": self.synergies});

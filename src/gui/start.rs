@@ -2,7 +2,8 @@
 //! joint values, Santello synergies and contacts (each with its contact type), with
 //! the object as a sphere through the contacts around the scenario's object centre;
 //! the blocks the page has no controls for (stiffness, `delta_zr`, the external
-//! wrench, `k`, `lambda`, the torsional coefficient) kept as they are.
+//! wrench, `k`, `lambda`, the torsional coefficient, the `ferrari_canny` block)
+//! kept as they are.
 
 use super::session::Registry;
 use crate::formats::scenario::{JointValues, Scenario, SynergySpec};
@@ -100,6 +101,9 @@ pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value
         if let Some(e) = f.torsional_coefficient {
             kept.insert("torsional_coefficient".into(), json!(e));
         }
+    }
+    if let Some(fc) = &s.ferrari_canny {
+        kept.insert("ferrari_canny".into(), json!(fc));
     }
     Ok(json!({
         "hand": "scenario",

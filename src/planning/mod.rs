@@ -162,6 +162,8 @@ pub struct PlannerSettings {
     /// Torsional coefficient e of soft-finger and complete contacts (length
     /// unit): ε's torsional edges ±μe and the force margin's cone.
     pub torsional_coefficient: f64,
+    /// Friction-cone edges per contact of ε's linearisation.
+    pub epsilon_edges: usize,
 }
 
 impl Default for PlannerSettings {
@@ -182,6 +184,7 @@ impl Default for PlannerSettings {
             near_miss: 2.0,
             contact: ContactType::HardFinger,
             torsional_coefficient: 2.0,
+            epsilon_edges: 8,
         }
     }
 }
@@ -199,6 +202,7 @@ impl PlannerSettings {
             mu: self.mu,
             fmin: self.fmin,
             fmax: self.fmax,
+            torsional_coefficient: self.torsional_coefficient,
             ..Default::default()
         }
     }
@@ -217,11 +221,14 @@ impl PlannerSettings {
         }
     }
 
-    /// The settings of ε: `mu`, the rest at their defaults.
+    /// The settings of ε: `mu`, the torsional edges ±μe of soft-finger and
+    /// complete contacts from `torsional_coefficient` (the rule of `analyze` and
+    /// the node, [`EpsilonSettings::with_friction`]) and `epsilon_edges`; the
+    /// torque scale at its default.
     pub fn epsilon_settings(&self) -> EpsilonSettings {
         EpsilonSettings {
-            mu: self.mu,
-            ..Default::default()
+            edges: self.epsilon_edges,
+            ..EpsilonSettings::with_friction(self.mu, self.torsional_coefficient)
         }
     }
 
@@ -242,7 +249,13 @@ impl PlannerSettings {
         Rule::NonNegative.check("palm_thickness", self.palm_thickness)?;
         Rule::NonNegative.check("near_miss", self.near_miss)?;
         self.force_settings().validate()?;
-        self.epsilon_settings().validate()
+        self.epsilon_settings().validate().map_err(|e| {
+            e.renamed(|f| match f {
+                "edges" => "epsilon_edges".into(),
+                "torsional" => "torsional_coefficient".into(),
+                other => other.into(),
+            })
+        })
     }
 }
 

@@ -179,7 +179,18 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
             crate::formats::scenario::default_torsional_coefficient(unit),
         ),
     };
-    let eps_settings = EpsilonSettings::with_friction(mu, torsional_coefficient);
+    let mut eps_settings = EpsilonSettings::with_friction(mu, torsional_coefficient);
+    if let Some(fc) = &scenario.ferrari_canny {
+        eps_settings.edges = fc.edges;
+    }
+    eps_settings.validate().map_err(|e| InputError::Invalid {
+        field: match e.field.as_str() {
+            "edges" => "ferrari_canny.edges".into(),
+            "mu" => "force.mu".into(),
+            _ => "force.torsional_coefficient".into(),
+        },
+        message: e.message(),
+    })?;
     let eps = ferrari_canny(&model, g, &eps_settings)?;
     out.insert(
         "ferrari_canny".into(),

@@ -913,9 +913,9 @@ impl Plans {
         let settings = match super::services::plan_settings(
             &req,
             p.mu,
-            p.forces_fmin,
-            p.forces_fmax,
+            (p.forces_fmin, p.forces_fmax),
             p.forces_torsional_coefficient,
+            p.epsilon_edges,
         ) {
             Ok(s) => s,
             Err(message) => {

@@ -110,14 +110,14 @@ impl Message for PlanGraspsResponse {}
 /// Most pregrasps one request may ask for.
 pub const MAX_SAMPLES: u32 = 10_000;
 
-/// The planner settings of a request, with the node's μ, force bounds and torsional
-/// coefficient (m); or why not, naming the field.
+/// The planner settings of a request, with the node's μ, force bounds, torsional
+/// coefficient (m) and ε's cone edges; or why not, naming the field.
 pub fn plan_settings(
     r: &PlanGraspsRequest,
     mu: f64,
-    fmin: f64,
-    fmax: f64,
+    (fmin, fmax): (f64, f64),
     torsional_coefficient: f64,
+    epsilon_edges: usize,
 ) -> Result<PlannerSettings, String> {
     let samples = if r.samples == 0 { 100 } else { r.samples };
     if samples > MAX_SAMPLES {
@@ -147,6 +147,7 @@ pub fn plan_settings(
         fmin,
         fmax,
         torsional_coefficient,
+        epsilon_edges,
         ..PlannerSettings::default().with_lengths_scaled(1e-3)
     };
     settings.validate().map_err(|e| e.to_string())?;

@@ -162,6 +162,14 @@ fn plan_flags_out_of_range_exit_2_naming_the_flag() {
             vec!["--near-miss", "nan"],
             "--near-miss: must be finite and ≥ 0, got NaN",
         ),
+        (
+            vec!["--torsional-coefficient", "0"],
+            "--torsional-coefficient: must be finite and > 0, got 0",
+        ),
+        (
+            vec!["--epsilon-edges", "2"],
+            "--epsilon-edges: must be between 3 and 1000, got 2",
+        ),
     ] {
         let all: Vec<&str> = base.iter().copied().chain(args.iter().copied()).collect();
         let (code, out, err) = plan(&all);

@@ -608,6 +608,67 @@ fn analyze_epsilon_uses_the_scenarios_friction_and_torsion() {
     }
 }
 
+/// `analyze` evaluates ε with the scenario's `ferrari_canny.edges` (here 5 and
+/// 7, with a soft-finger tripod and a torsional coefficient): its ε equals the
+/// brute-force hull of the documented rule's wrenches with as many edges, and
+/// an edge count outside 3..=1000 is refused naming the field.
+#[test]
+fn analyze_epsilon_uses_the_scenarios_edges() {
+    let mut seen = Vec::new();
+    for edges in [5usize, 7] {
+        let mut j = common::tripod_json();
+        for c in j["contacts"].as_array_mut().unwrap() {
+            c["type"] = "soft_finger".into();
+        }
+        j["force"]["mu"] = 0.4.into();
+        j["force"]["torsional_coefficient"] = 2.5.into();
+        j["ferrari_canny"] = serde_json::json!({ "edges": edges });
+        let scenario = Scenario::from_json(&j.to_string()).unwrap();
+        let report = graspkit::report::analyze::analyze(&scenario).unwrap();
+        let fc = &report["ferrari_canny"];
+        assert_eq!(fc["edges"].as_u64(), Some(edges as u64));
+        let points = vec3s(&report["contact_points"]);
+        let normals = vec3s(&report["contact_normals"]);
+        let c = &report["object_center"];
+        let center = Vector3::new(
+            c[0].as_f64().unwrap(),
+            c[1].as_f64().unwrap(),
+            c[2].as_f64().unwrap(),
+        );
+        let soft = vec![true; points.len()];
+        let w = documented_wrenches_with_edges(&points, &normals, &soft, &center, 0.4, 2.5, edges);
+        assert_eq!(w.ncols(), points.len() * (edges + 2));
+        let brute = brute_force_epsilon(&w);
+        let eps = fc["epsilon"].as_f64().unwrap();
+        assert!(brute > 0.0, "{edges} edges: force closure");
+        assert!(
+            (eps - brute).abs() <= 1e-9 * brute,
+            "{edges} edges: analyze ε = {eps}, documented rule ε = {brute}"
+        );
+        seen.push(eps);
+    }
+    assert!(
+        (seen[0] - seen[1]).abs() > 1e-6 * seen[1],
+        "the edge count matters: {seen:?}"
+    );
+    for bad in [2usize, 1001] {
+        let mut j = common::tripod_json();
+        j["ferrari_canny"] = serde_json::json!({ "edges": bad });
+        let scenario = Scenario::from_json(&j.to_string()).unwrap();
+        let err = graspkit::report::analyze::analyze(&scenario)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("ferrari_canny.edges") && err.contains("between 3 and 1000"),
+            "{bad}: {err}"
+        );
+    }
+    let mut j = common::tripod_json();
+    j["ferrari_canny"] = serde_json::json!({ "edge": 5 });
+    let err = Scenario::from_json(&j.to_string()).unwrap_err().to_string();
+    assert!(err.contains("edge"), "{err}");
+}
+
 /// One grasp, one ε: the node's pipeline (SI, per-contact μ, the smallest used)
 /// and `analyze` (mm, the same μ and the default torsional coefficient) give the
 /// tripod with soft-finger contacts the same ε, and both equal the documented

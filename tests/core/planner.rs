@@ -361,6 +361,94 @@ fn planner_epsilon_uses_its_friction() {
     }
 }
 
+/// The planner's ε of soft-finger grasps follows its torsional coefficient and
+/// its edge count (neither at its default): each kept grasp's ε equals the
+/// documented rule's with ±μe torsional edges and 5 cone edges, built
+/// independently; and the force margin of the soft-finger cone follows e.
+#[test]
+fn planner_epsilon_uses_its_torsion_and_edges() {
+    use graspkit::model::contact::ContactType;
+    let hand = builtin::hand("three_fingered").unwrap();
+    let obj = GraspObject::parse("box:50,50,50").unwrap();
+    let (mu, e, edges) = (0.5, 3.0, 5);
+    let settings = |torsional_coefficient: f64| PlannerSettings {
+        samples: 24,
+        seed: 5,
+        metric: Metric::Epsilon,
+        mu,
+        contact: ContactType::SoftFinger,
+        torsional_coefficient,
+        epsilon_edges: edges,
+        ..Default::default()
+    };
+    let p = plan(
+        &hand,
+        &obj,
+        &open_configuration(&hand),
+        &settings(e),
+        &|| {},
+    )
+    .unwrap();
+    let mut closure = 0;
+    for g in &p.ranked {
+        let points: Vec<_> = g
+            .hand
+            .contacts
+            .iter()
+            .map(|c| c.link_point.coords)
+            .collect();
+        let normals: Vec<_> = g.hand.contacts.iter().map(|c| -c.object_normal).collect();
+        let w = super::epsilon::documented_wrenches_with_edges(
+            &points,
+            &normals,
+            &vec![true; points.len()],
+            &obj.center().coords,
+            mu,
+            e,
+            edges,
+        );
+        let (eps, fc, _, _) = graspkit::quality::epsilon::epsilon(&w).unwrap();
+        let planned = g.epsilon.unwrap();
+        assert!(
+            (planned - eps).abs() <= 1e-9 * eps.max(1e-9),
+            "grasp {}: planner ε {planned}, documented rule {eps}",
+            g.index
+        );
+        closure += usize::from(fc);
+    }
+    assert!(closure > 0, "some grasp is force closure");
+    // The same pregrasps with a smaller torsional coefficient: the same grasps,
+    // and a force margin no larger for any (a narrower torsional cone), smaller
+    // for some.
+    let q = plan(
+        &hand,
+        &obj,
+        &open_configuration(&hand),
+        &settings(0.2),
+        &|| {},
+    )
+    .unwrap();
+    let (mut compared, mut smaller) = (0, 0);
+    for g in &p.ranked {
+        let Some(h) = q.ranked.iter().find(|h| h.index == g.index) else {
+            continue;
+        };
+        if let (Some(a), Some(b)) = (g.force_margin, h.force_margin) {
+            compared += 1;
+            assert!(
+                b <= a + 1e-6 * a.abs().max(1.0),
+                "grasp {}: {b} > {a}",
+                g.index
+            );
+            smaller += usize::from(b < a - 1e-6 * a.abs().max(1.0));
+        }
+    }
+    assert!(
+        compared > 0 && smaller > 0,
+        "{smaller} of {compared} margins smaller"
+    );
+}
+
 /// The palm is solid: with the URDF three_fingered hand (palm box 100 × 100 ×
 /// 10 mm) on a 50 mm cube no kept grasp has a point of the palm box inside the
 /// cube (checked on a grid of the box against the cube's signed distance, not
