@@ -227,12 +227,15 @@ fn measure(c: Candidate, n: usize, load: bool) {
     let mut o = optimizer(m, &c);
     setup_solve(&mut o, m, ws, &w);
     let mut iters = 0u64;
+    let mut by = std::collections::BTreeMap::<&str, usize>::new();
     for i in 1..n {
         let (m, ws) = traj.set(i, n);
         iters += measured_solve(&mut o, m, ws, black_box(&w)) as u64;
+        let solver = o.solution().solver.map_or("none", |s| s.as_str());
+        *by.entry(solver).or_default() += 1;
     }
     println!(
-        "{}: {} measured solves, {:.2} iterations on average",
+        "{}: {} measured solves, {:.2} iterations on average, answered by {by:?}",
         c.name,
         n - 1,
         iters as f64 / (n - 1) as f64

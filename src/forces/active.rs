@@ -6,7 +6,8 @@
 //! orthant row at zero, a second-order cone with s on its boundary (s ≠ 0), a
 //! cone with s at its apex (s = 0; the margin objective's limiting contact
 //! without tangential force) — and solves the optimality conditions of those
-//! constraints by Newton's method: Aᵀz + c = 0 with z free on the rows held at
+//! constraints by a damped Newton method (each step halved until the largest
+//! scaled residual falls): Aᵀz + c = 0 with z free on the rows held at
 //! zero (sᵢ = 0: the active orthant rows and the apex cones' rows) and
 //! z = αⱼ J̄ sⱼ (J̄ = diag(1, −1, …, −1)) on the boundary cones with
 //! ½ sⱼᵀJ̄sⱼ = 0, s = b − A x. The system is square and symmetric,
@@ -32,7 +33,9 @@
 use super::ipm::{amax, cone_rows, dot, norm, Tolerances};
 
 /// Newton steps per active set.
-const MAX_NEWTON: u32 = 8;
+const MAX_NEWTON: u32 = 12;
+/// Smallest fraction of a Newton step the damping tries.
+const MIN_STEP: f64 = 1.0 / 16.0;
 /// Active sets tried per solve.
 const MAX_ROUNDS: u32 = 4;
 
@@ -152,20 +155,35 @@ impl ActiveSet {
         let cnorm = 1.0 + amax(c);
         for _round in 0..MAX_ROUNDS {
             self.collect();
-            let mut prev = f64::INFINITY;
-            for it in 0..=MAX_NEWTON {
-                let res = self.residual(a, b, c, bnorm, cnorm);
+            let mut res = self.residual(a, b, c, bnorm, cnorm);
+            for _ in 0..MAX_NEWTON {
                 if !res.is_finite() {
                     return false;
                 }
-                if res <= 1e-15 || it == MAX_NEWTON || (it >= 2 && res > 0.5 * prev) {
+                if res <= 1e-15 {
                     break;
                 }
-                prev = res;
                 if !self.newton_step(a, c) {
                     return false;
                 }
                 self.iterations += 1;
+                // Damped: the step halved until the residual falls (a full
+                // step from a warm start far from the root can overshoot).
+                self.apply_step(1.0);
+                let mut step = 1.0;
+                let mut next = self.residual(a, b, c, bnorm, cnorm);
+                while !(next < res) && step > MIN_STEP {
+                    self.apply_step(-0.5 * step);
+                    step *= 0.5;
+                    next = self.residual(a, b, c, bnorm, cnorm);
+                }
+                if !(next < res) {
+                    // No progress (the rounding level): back to the best point.
+                    self.apply_step(-step);
+                    self.residual(a, b, c, bnorm, cnorm);
+                    break;
+                }
+                res = next;
             }
             match self.certify(a, c, tol, bnorm, cnorm) {
                 Verdict::Optimal => {
@@ -233,7 +251,8 @@ impl ActiveSet {
         worst
     }
 
-    /// One Newton step on the active conditions at the current s, z.
+    /// The Newton direction of the active conditions at the current s, z, into
+    /// `rhs`; `false` if the system is singular.
     fn newton_step(&mut self, a: &[f64], c: &[f64]) -> bool {
         let (m, n) = (self.m, self.n);
         let (k1, k2) = (self.rows.len(), self.cones.len());
@@ -289,19 +308,22 @@ impl ActiveSet {
             let sj = &self.s[r..r + len];
             rhs[n + k1 + q] = 0.5 * jdot(sj, sj);
         }
-        if !lu_solve(kkt, big, rhs) {
-            return false;
-        }
+        lu_solve(kkt, big, rhs)
+    }
+
+    /// Adds `t` times the Newton direction of [`Self::newton_step`] to the point.
+    fn apply_step(&mut self, t: f64) {
+        let (n, k1) = (self.n, self.rows.len());
+        let rhs = &self.rhs;
         for p in 0..n {
-            self.x[p] += rhs[p];
+            self.x[p] += t * rhs[p];
         }
         for (q, &i) in self.rows.iter().enumerate() {
-            self.zr[i] += rhs[n + q];
+            self.zr[i] += t * rhs[n + q];
         }
         for (q, &j) in self.cones.iter().enumerate() {
-            self.alpha[j] += rhs[n + k1 + q];
+            self.alpha[j] += t * rhs[n + k1 + q];
         }
-        true
     }
 
     /// The certificate at the current point (s, z as [`Self::residual`] left
