@@ -19,6 +19,10 @@
 //! ```
 //!
 //! (aᵢ a row of A, gⱼ = AⱼᵀJ̄sⱼ), solved densely by LU with partial pivoting.
+//! Where Newton's method from the warm point does not converge (a warm point
+//! far from the root), it follows the path F(x) = (1 − θ) F(x₀) of the
+//! conditions F from the warm point x₀ (θ = 0) to the root (θ = 1) in steps of
+//! θ, halved where a step's Newton iteration does not converge.
 //! A point is answered only with a primal–dual certificate: s = b − A x in
 //! every cone, z in every dual cone, ‖Aᵀz + c‖ and the duality gap sᵀz within
 //! the tolerances of the interior-point method (which weak duality turns into a
@@ -36,6 +40,15 @@ use super::ipm::{amax, cone_rows, dot, norm, Tolerances};
 const MAX_NEWTON: u32 = 12;
 /// Smallest fraction of a Newton step the damping tries.
 const MIN_STEP: f64 = 1.0 / 16.0;
+/// The residual at which Newton's method from the warm point has converged;
+/// above it the method follows the path from the warm point instead.
+const CONVERGED: f64 = 1e-13;
+/// The residual to which each intermediate point of the path is solved.
+const PATH_TOL: f64 = 1e-9;
+/// Smallest step of θ along the path.
+const MIN_PATH_STEP: f64 = 1.0 / 64.0;
+/// Newton steps per solve after which the path is given up.
+const MAX_PATH_NEWTON: u32 = 30;
 /// Active sets tried per solve.
 const MAX_ROUNDS: u32 = 4;
 
@@ -66,6 +79,16 @@ pub(super) struct ActiveSet {
     kkt: Vec<f64>,
     rhs: Vec<f64>,
     g: Vec<f64>,
+    /// The active conditions F at the current point and at the round's start
+    /// (the Newton system's order: stationarity, held rows, boundary cones).
+    f: Vec<f64>,
+    f0: Vec<f64>,
+    /// A point to go back to.
+    x_save: Vec<f64>,
+    /// A row-major (m × n).
+    at: Vec<f64>,
+    zr_save: Vec<f64>,
+    alpha_save: Vec<f64>,
     /// Newton steps of the last solve.
     pub iterations: u32,
 }
@@ -95,6 +118,12 @@ impl ActiveSet {
             kkt: vec![0.0; big * big],
             rhs: vec![0.0; big],
             g: vec![0.0; n * nc],
+            f: vec![0.0; big],
+            f0: vec![0.0; big],
+            x_save: vec![0.0; n],
+            at: vec![0.0; m * n],
+            zr_save: vec![0.0; m],
+            alpha_save: vec![0.0; nc],
             iterations: 0,
         }
     }
@@ -153,37 +182,45 @@ impl ActiveSet {
         self.warm = false;
         let bnorm = 1.0 + amax(b);
         let cnorm = 1.0 + amax(c);
+        let (m, n) = (self.m, self.n);
+        for j in 0..n {
+            for i in 0..m {
+                self.at[i * n + j] = a[j * m + i];
+            }
+        }
         for _round in 0..MAX_ROUNDS {
             self.collect();
-            let mut res = self.residual(a, b, c, bnorm, cnorm);
-            for _ in 0..MAX_NEWTON {
-                if !res.is_finite() {
+            let res0 = self.residual(a, b, c, bnorm, cnorm, 1.0);
+            if !res0.is_finite() {
+                return false;
+            }
+            let big = self.n + self.rows.len() + self.cones.len();
+            self.f0[..big].copy_from_slice(&self.f[..big]);
+            self.save_point();
+            let Some(res) = self.newton(a, b, c, (bnorm, cnorm), 1.0) else {
+                return false;
+            };
+            if !(res <= CONVERGED) {
+                // Newton from the warm point did not get there: follow the path
+                // F(x) = (1 − θ) F(x₀) from θ = 0 (the warm point) to θ = 1.
+                self.restore_point();
+                let (mut theta, mut dt) = (0.0_f64, 0.5_f64);
+                while theta < 1.0 && dt >= MIN_PATH_STEP && self.iterations < MAX_PATH_NEWTON {
+                    let next = (theta + dt).min(1.0);
+                    let target = if next < 1.0 { PATH_TOL } else { CONVERGED };
+                    self.save_point();
+                    match self.newton(a, b, c, (bnorm, cnorm), next) {
+                        Some(r) if r <= target => theta = next,
+                        _ => {
+                            self.restore_point();
+                            dt *= 0.5;
+                        }
+                    }
+                }
+                if theta < 1.0 {
                     return false;
                 }
-                if res <= 1e-15 {
-                    break;
-                }
-                if !self.newton_step(a, c) {
-                    return false;
-                }
-                self.iterations += 1;
-                // Damped: the step halved until the residual falls (a full
-                // step from a warm start far from the root can overshoot).
-                self.apply_step(1.0);
-                let mut step = 1.0;
-                let mut next = self.residual(a, b, c, bnorm, cnorm);
-                while !(next < res) && step > MIN_STEP {
-                    self.apply_step(-0.5 * step);
-                    step *= 0.5;
-                    next = self.residual(a, b, c, bnorm, cnorm);
-                }
-                if !(next < res) {
-                    // No progress (the rounding level): back to the best point.
-                    self.apply_step(-step);
-                    self.residual(a, b, c, bnorm, cnorm);
-                    break;
-                }
-                res = next;
+                self.residual(a, b, c, bnorm, cnorm, 1.0);
             }
             match self.certify(a, c, tol, bnorm, cnorm) {
                 Verdict::Optimal => {
@@ -195,6 +232,67 @@ impl ActiveSet {
             }
         }
         false
+    }
+
+    /// Damped Newton steps on F(x) = (1 − θ) F₀ (F₀ in `f0`) until the largest
+    /// scaled residual is at most [`PATH_TOL`] (θ < 1) or rounding level
+    /// (θ = 1), stops falling, or after [`MAX_NEWTON`] steps; the last
+    /// residual, `None` on a singular system or a non-finite value. s and z are
+    /// left at the last point.
+    fn newton(
+        &mut self,
+        a: &[f64],
+        b: &[f64],
+        c: &[f64],
+        (bnorm, cnorm): (f64, f64),
+        theta: f64,
+    ) -> Option<f64> {
+        let stop = if theta < 1.0 { PATH_TOL } else { 1e-15 };
+        let mut res = self.residual(a, b, c, bnorm, cnorm, theta);
+        for _ in 0..MAX_NEWTON {
+            if !res.is_finite() {
+                return None;
+            }
+            if res <= stop {
+                break;
+            }
+            if !self.newton_step(a, theta) {
+                return None;
+            }
+            self.iterations += 1;
+            // Damped: the step halved until the residual falls (a full step
+            // from a point far from the root can overshoot).
+            self.apply_step(1.0);
+            let mut step = 1.0;
+            let mut next = self.residual(a, b, c, bnorm, cnorm, theta);
+            while !(next < res) && step > MIN_STEP {
+                self.apply_step(-0.5 * step);
+                step *= 0.5;
+                next = self.residual(a, b, c, bnorm, cnorm, theta);
+            }
+            if !(next < res) {
+                // No progress (the rounding level): back to the best point.
+                self.apply_step(-step);
+                self.residual(a, b, c, bnorm, cnorm, theta);
+                break;
+            }
+            res = next;
+        }
+        res.is_finite().then_some(res)
+    }
+
+    /// Keeps the point (x, the row multipliers, the cones' α) to go back to.
+    fn save_point(&mut self) {
+        self.x_save.copy_from_slice(&self.x);
+        self.zr_save.copy_from_slice(&self.zr);
+        self.alpha_save.copy_from_slice(&self.alpha);
+    }
+
+    /// Goes back to the point of the last [`Self::save_point`].
+    fn restore_point(&mut self) {
+        self.x.copy_from_slice(&self.x_save);
+        self.zr.copy_from_slice(&self.zr_save);
+        self.alpha.copy_from_slice(&self.alpha_save);
     }
 
     /// The indices of the active rows and cones.
@@ -215,11 +313,22 @@ impl ActiveSet {
         }
     }
 
-    /// s = b − A x, z from the multipliers, and the largest scaled residual of
-    /// the active conditions (stationarity relative to 1 + ‖c‖, the
-    /// constraints relative to 1 + ‖b‖).
-    fn residual(&mut self, a: &[f64], b: &[f64], c: &[f64], bnorm: f64, cnorm: f64) -> f64 {
+    /// s = b − A x, z from the multipliers, the active conditions F in `f`
+    /// (−(Aᵀz + c), the held rows' sᵢ, the boundary cones' ½ sⱼᵀJ̄sⱼ) and the
+    /// largest scaled residual of F − (1 − θ) F₀ (stationarity relative to
+    /// 1 + ‖c‖, the constraints relative to 1 + ‖b‖).
+    fn residual(
+        &mut self,
+        a: &[f64],
+        b: &[f64],
+        c: &[f64],
+        bnorm: f64,
+        cnorm: f64,
+        theta: f64,
+    ) -> f64 {
         let (m, n) = (self.m, self.n);
+        let k1 = self.rows.len();
+        let w0 = 1.0 - theta;
         self.s.copy_from_slice(b);
         for j in 0..n {
             let xj = self.x[j];
@@ -230,11 +339,13 @@ impl ActiveSet {
         }
         self.z.iter_mut().for_each(|v| *v = 0.0);
         let mut worst = 0.0_f64;
-        for &i in &self.rows {
+        for (q, &i) in self.rows.iter().enumerate() {
             self.z[i] = self.zr[i];
-            worst = worst.max(self.s[i].abs() / bnorm);
+            let f = self.s[i];
+            self.f[n + q] = f;
+            worst = worst.max((f - w0 * self.f0[n + q]).abs() / bnorm);
         }
-        for &j in &self.cones {
+        for (q, &j) in self.cones.iter().enumerate() {
             let (r, len) = self.soc[j];
             let al = self.alpha[j];
             let sj = &self.s[r..r + len];
@@ -242,35 +353,47 @@ impl ActiveSet {
             for k in 1..len {
                 self.z[r + k] = -al * sj[k];
             }
-            worst = worst.max(0.5 * jdot(sj, sj).abs() / (bnorm * bnorm));
+            let f = 0.5 * jdot(sj, sj);
+            self.f[n + k1 + q] = f;
+            worst = worst.max((f - w0 * self.f0[n + k1 + q]).abs() / (bnorm * bnorm));
         }
         for j in 0..n {
-            let d = dot(&a[j * m..(j + 1) * m], &self.z) + c[j];
-            worst = worst.max(d.abs() / cnorm);
+            let f = -(dot(&a[j * m..(j + 1) * m], &self.z) + c[j]);
+            self.f[j] = f;
+            worst = worst.max((f - w0 * self.f0[j]).abs() / cnorm);
         }
         worst
     }
 
     /// The Newton direction of the active conditions at the current s, z, into
     /// `rhs`; `false` if the system is singular.
-    fn newton_step(&mut self, a: &[f64], c: &[f64]) -> bool {
+    fn newton_step(&mut self, a: &[f64], theta: f64) -> bool {
         let (m, n) = (self.m, self.n);
         let (k1, k2) = (self.rows.len(), self.cones.len());
         let big = n + k1 + k2;
         let kkt = &mut self.kkt[..big * big];
         kkt.iter_mut().for_each(|v| *v = 0.0);
-        // Kxx = −Σ αⱼ AⱼᵀJ̄Aⱼ and gⱼ = AⱼᵀJ̄sⱼ.
+        // Kxx = −Σ αⱼ AⱼᵀJ̄Aⱼ and gⱼ = AⱼᵀJ̄sⱼ, row by row of Aⱼ (rows of `at`).
         for (q, &j) in self.cones.iter().enumerate() {
             let (r, len) = self.soc[j];
             let al = self.alpha[j];
             let g = &mut self.g[q * n..(q + 1) * n];
-            for p in 0..n {
-                let cp = &a[p * m + r..p * m + r + len];
-                g[p] = jdot(cp, &self.s[r..r + len]);
-                for l in p..n {
-                    let cl = &a[l * m + r..l * m + r + len];
-                    let v = -al * jdot(cp, cl);
-                    kkt[p * big + l] += v;
+            g.iter_mut().for_each(|v| *v = 0.0);
+            for k in 0..len {
+                let row = &self.at[(r + k) * n..(r + k + 1) * n];
+                let (sign, sk) = if k == 0 {
+                    (1.0, self.s[r])
+                } else {
+                    (-1.0, -self.s[r + k])
+                };
+                let w = -al * sign;
+                for p in 0..n {
+                    g[p] += row[p] * sk;
+                    let v = w * row[p];
+                    let col = &mut kkt[p * big + p..p * big + n];
+                    for (c, &rl) in col.iter_mut().zip(&row[p..]) {
+                        *c += v * rl;
+                    }
                 }
             }
         }
@@ -295,18 +418,11 @@ impl ActiveSet {
                 kkt[p * big + col] = v;
             }
         }
-        // Right-hand side: −(Aᵀz + c), sᵢ, ½ sⱼᵀJ̄sⱼ.
+        // Right-hand side: F − (1 − θ) F₀ (F as [`Self::residual`] left it).
         let rhs = &mut self.rhs[..big];
-        for p in 0..n {
-            rhs[p] = -(dot(&a[p * m..(p + 1) * m], &self.z) + c[p]);
-        }
-        for (q, &i) in self.rows.iter().enumerate() {
-            rhs[n + q] = self.s[i];
-        }
-        for (q, &j) in self.cones.iter().enumerate() {
-            let (r, len) = self.soc[j];
-            let sj = &self.s[r..r + len];
-            rhs[n + k1 + q] = 0.5 * jdot(sj, sj);
+        let w0 = 1.0 - theta;
+        for k in 0..big {
+            rhs[k] = self.f[k] - w0 * self.f0[k];
         }
         lu_solve(kkt, big, rhs)
     }
@@ -461,27 +577,30 @@ fn lu_solve(k: &mut [f64], n: usize, r: &mut [f64]) -> bool {
             r.swap(j, p);
         }
         let d = k[j * n + j];
-        for i in j + 1..n {
-            k[j * n + i] /= d;
+        for v in &mut k[j * n + j + 1..(j + 1) * n] {
+            *v /= d;
         }
-        for col in j + 1..n {
-            let f = k[col * n + j];
+        // The columns right of j, less the multipliers times their row j.
+        let (head, tail) = k.split_at_mut((j + 1) * n);
+        let lj = &head[j * n + j + 1..];
+        for col in tail.chunks_exact_mut(n) {
+            let f = col[j];
             if f != 0.0 {
-                for i in j + 1..n {
-                    k[col * n + i] -= k[j * n + i] * f;
+                for (v, &l) in col[j + 1..].iter_mut().zip(lj) {
+                    *v -= l * f;
                 }
             }
         }
         let rj = r[j];
-        for i in j + 1..n {
-            r[i] -= k[j * n + i] * rj;
+        for (v, &l) in r[j + 1..n].iter_mut().zip(lj) {
+            *v -= l * rj;
         }
     }
     for j in (0..n).rev() {
         let v = r[j] / k[j * n + j];
         r[j] = v;
-        for i in 0..j {
-            r[i] -= k[j * n + i] * v;
+        for (ri, &u) in r[..j].iter_mut().zip(&k[j * n..j * n + j]) {
+            *ri -= u * v;
         }
     }
     true
