@@ -46,7 +46,7 @@ const CONVERGED: f64 = 1e-13;
 /// The residual to which each intermediate point of the path is solved.
 const PATH_TOL: f64 = 1e-9;
 /// Smallest step of θ along the path.
-const MIN_PATH_STEP: f64 = 1.0 / 64.0;
+const MIN_PATH_STEP: f64 = 1.0 / 4.0;
 /// Newton steps per solve after which the path is given up.
 const MAX_PATH_NEWTON: u32 = 30;
 /// Active sets tried per solve.
