@@ -57,6 +57,12 @@ const REFINE_STEPS: usize = 2;
 /// Refinement steps of the combined direction against the unscaled equations.
 const KKT_REFINE_STEPS: usize = 1;
 
+/// The direction is refined only where it leaves a residual of the linear
+/// equations above this fraction of the feasibility tolerance: below it the
+/// step changes the residuals by less than a thousandth of what the stopping
+/// test accepts.
+const REFINE_BELOW: f64 = 1e-3;
+
 /// Outcome of a dense solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum IpmStatus {
@@ -233,7 +239,9 @@ impl DenseIpm {
             self.newton();
             self.unscale_direction();
             for _ in 0..KKT_REFINE_STEPS {
-                self.refine_direction();
+                if !self.refine_direction(tol.feas * REFINE_BELOW, bnorm, cnorm) {
+                    break;
+                }
             }
             let alpha = (0.99 * self.max_step(&self.dst).min(self.max_step(&self.dzt))).min(1.0);
             if !(alpha > 1e-10) {
@@ -508,10 +516,12 @@ impl DenseIpm {
     /// One step of iterative refinement of the combined direction against the
     /// unscaled linear equations A Δx + Δs = −rp and AᵀΔz = −rd: their residuals
     /// are solved for with the same factorisation (a zero complementarity
-    /// right-hand side) and the correction added. The normal equations lose
+    /// right-hand side) and the correction added; `false` (and no step) where
+    /// both residuals are already at most `below` relative to 1 + ‖b‖∞ and
+    /// 1 + ‖c‖∞. The normal equations lose
     /// accuracy as the scaling grows ill-conditioned near the optimum; this keeps
     /// the residuals falling to the end.
-    fn refine_direction(&mut self) {
+    fn refine_direction(&mut self, below: f64, bnorm: f64, cnorm: f64) -> bool {
         let (m, n) = (self.m, self.n);
         for i in 0..m {
             self.ep[i] = self.ds[i] + self.rp[i];
@@ -523,6 +533,9 @@ impl DenseIpm {
                 self.ep[i] += col[i] * xj;
             }
             self.ed[j] = dot(col, &self.dz) + self.rd[j];
+        }
+        if amax(&self.ep) <= below * bnorm && amax(&self.ed) <= below * cnorm {
+            return false;
         }
         self.save_dx.copy_from_slice(&self.dx);
         self.save_dzt.copy_from_slice(&self.dzt);
@@ -541,6 +554,7 @@ impl DenseIpm {
             self.dst[i] += self.save_dst[i];
         }
         self.unscale_direction();
+        true
     }
 
     /// t1 = λ \ (−λ∘λ − Δs̃ₐ∘Δz̃ₐ + σμ e): the combined step's scaled right-hand side.
