@@ -36,7 +36,7 @@
 
 use super::ipm::{amax, cone_rows, dot, norm, Tolerances};
 
-/// Newton steps per active set.
+/// Newton steps per call of `ActiveSet::newton` (one θ of the path).
 const MAX_NEWTON: u32 = 12;
 /// Smallest fraction of a Newton step the damping tries.
 const MIN_STEP: f64 = 1.0 / 16.0;
