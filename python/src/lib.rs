@@ -487,7 +487,7 @@ impl Grasp {
             q,
             epsilon_mu: mu,
             epsilon_torsional: tc,
-            epsilon_edges: self.scenario.ferrari_canny.as_ref().map(|f| f.edges),
+            epsilon_edges: self.scenario.ferrari_canny.as_ref().and_then(|f| f.edges),
         })
     }
 

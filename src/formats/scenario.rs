@@ -107,13 +107,9 @@ pub struct ForceBlock {
 #[serde(deny_unknown_fields)]
 pub struct FerrariCannyBlock {
     /// Friction-cone edges per contact of ε's linearisation (3 to 1000; absent:
-    /// 8).
-    #[serde(default = "default_epsilon_edges")]
-    pub edges: usize,
-}
-
-fn default_epsilon_edges() -> usize {
-    crate::quality::epsilon::EpsilonSettings::default().edges
+    /// ε's default, 8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub edges: Option<usize>,
 }
 
 /// The torsional coefficient e of a grasp that does not give one, metres: 2 mm,

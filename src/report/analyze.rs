@@ -180,8 +180,8 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
         ),
     };
     let mut eps_settings = EpsilonSettings::with_friction(mu, torsional_coefficient);
-    if let Some(fc) = &scenario.ferrari_canny {
-        eps_settings.edges = fc.edges;
+    if let Some(edges) = scenario.ferrari_canny.as_ref().and_then(|f| f.edges) {
+        eps_settings.edges = edges;
     }
     eps_settings.validate().map_err(|e| InputError::Invalid {
         field: match e.field.as_str() {
