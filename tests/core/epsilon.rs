@@ -542,6 +542,24 @@ pub fn documented_wrenches_with_edges(
     DMatrix::from_fn(6, cols.len(), |r, c| cols[c][r])
 }
 
+/// The contact points, the contact normals and the object centre of an
+/// `analyze` report.
+fn report_geometry(
+    report: &serde_json::Value,
+) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vector3<f64>) {
+    let c = &report["object_center"];
+    let center = Vector3::new(
+        c[0].as_f64().unwrap(),
+        c[1].as_f64().unwrap(),
+        c[2].as_f64().unwrap(),
+    );
+    (
+        vec3s(&report["contact_points"]),
+        vec3s(&report["contact_normals"]),
+        center,
+    )
+}
+
 fn vec3s(v: &serde_json::Value) -> Vec<Vector3<f64>> {
     v.as_array()
         .unwrap()
@@ -579,14 +597,7 @@ fn analyze_epsilon_uses_the_scenarios_friction_and_torsion() {
         assert_eq!(fc["mu"].as_f64(), Some(mu));
         assert_eq!(fc["torsional_coefficient"].as_f64(), Some(e));
         assert_eq!(fc["edges"].as_u64(), Some(8));
-        let points = vec3s(&report["contact_points"]);
-        let normals = vec3s(&report["contact_normals"]);
-        let c = &report["object_center"];
-        let center = Vector3::new(
-            c[0].as_f64().unwrap(),
-            c[1].as_f64().unwrap(),
-            c[2].as_f64().unwrap(),
-        );
+        let (points, normals, center) = report_geometry(&report);
         let soft = vec![kind != "hard_finger"; points.len()];
         let w = documented_wrenches(&points, &normals, &soft, &center, mu, e);
         let brute = brute_force_epsilon(&w);
@@ -627,14 +638,7 @@ fn analyze_epsilon_uses_the_scenarios_edges() {
         let report = graspkit::report::analyze::analyze(&scenario).unwrap();
         let fc = &report["ferrari_canny"];
         assert_eq!(fc["edges"].as_u64(), Some(edges as u64));
-        let points = vec3s(&report["contact_points"]);
-        let normals = vec3s(&report["contact_normals"]);
-        let c = &report["object_center"];
-        let center = Vector3::new(
-            c[0].as_f64().unwrap(),
-            c[1].as_f64().unwrap(),
-            c[2].as_f64().unwrap(),
-        );
+        let (points, normals, center) = report_geometry(&report);
         let soft = vec![true; points.len()];
         let w = documented_wrenches_with_edges(&points, &normals, &soft, &center, 0.4, 2.5, edges);
         assert_eq!(w.ncols(), points.len() * (edges + 2));

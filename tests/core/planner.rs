@@ -315,6 +315,20 @@ fn bad_meshes_and_object_files_are_clear_errors() {
     }
 }
 
+/// A planned grasp's contact points on the links and its inward contact normals.
+fn contact_geometry(
+    g: &graspkit::planning::PlannedGrasp,
+) -> (Vec<nalgebra::Vector3<f64>>, Vec<nalgebra::Vector3<f64>>) {
+    let points = g
+        .hand
+        .contacts
+        .iter()
+        .map(|c| c.link_point.coords)
+        .collect();
+    let normals = g.hand.contacts.iter().map(|c| -c.object_normal).collect();
+    (points, normals)
+}
+
 /// The planner's ε is the documented one with its own μ (not the default): the
 /// wrenches of each kept grasp's hard-finger contacts, built from the rule
 /// independently, give the ε the planner reports.
@@ -333,13 +347,7 @@ fn planner_epsilon_uses_its_friction() {
         let p = plan(&hand, &obj, &open_configuration(&hand), &settings, &|| {}).unwrap();
         let mut closure = 0;
         for g in &p.ranked {
-            let points: Vec<_> = g
-                .hand
-                .contacts
-                .iter()
-                .map(|c| c.link_point.coords)
-                .collect();
-            let normals: Vec<_> = g.hand.contacts.iter().map(|c| -c.object_normal).collect();
+            let (points, normals) = contact_geometry(g);
             let w = super::epsilon::documented_wrenches(
                 &points,
                 &normals,
@@ -391,13 +399,7 @@ fn planner_epsilon_uses_its_torsion_and_edges() {
     .unwrap();
     let mut closure = 0;
     for g in &p.ranked {
-        let points: Vec<_> = g
-            .hand
-            .contacts
-            .iter()
-            .map(|c| c.link_point.coords)
-            .collect();
-        let normals: Vec<_> = g.hand.contacts.iter().map(|c| -c.object_normal).collect();
+        let (points, normals) = contact_geometry(g);
         let w = super::epsilon::documented_wrenches_with_edges(
             &points,
             &normals,
