@@ -160,8 +160,9 @@ pub(crate) fn rank_deficient(sv: &[f64; 6], n: usize, kappa: f64) -> bool {
 /// [`QualityMetrics::singular_configuration`] for the rank rule).
 ///
 /// # Performance
-/// No allocation: a 6 × 6 eigenproblem on the stack and Jacobi rotations of
-/// the workspace's copy of H_Oᵀ.
+/// No allocation: a 6 × 6 eigenproblem on the stack, and Jacobi rotations of
+/// the R of the QR of the workspace's copy of H_Oᵀ (of H_Oᵀ itself for at most
+/// 6 joints).
 pub fn quality_metrics(
     grasp: &GraspData,
     ggt_inv: Option<&Matrix6<f64>>,
