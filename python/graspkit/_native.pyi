@@ -146,6 +146,8 @@ def plan(
     step: float = 0.02,
     contact: str = "hard_finger",
     threads: int | None = None,
+    torsional_coefficient: float = 2.0,
+    epsilon_edges: int = 8,
 ) -> dict[str, Any]: ...
 def map_synergies(
     robot: Hand | _PathLike,

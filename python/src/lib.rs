@@ -958,10 +958,12 @@ impl Analysis {
 /// SynGrasp's grasp planner (`graspkit plan`): pregrasps around `object`
 /// (`box:X,Y,Z`, `sphere:R`, `cylinder:R,H` in the hand's unit, or a mesh or
 /// object file), approach, close, rank by `metric`. The same seed gives the same
-/// plan, on any number of `threads` (None: all cores). Returns the report as a dict
+/// plan, on any number of `threads` (None: all cores). `torsional_coefficient`
+/// (the hand's unit) and `epsilon_edges` are those of `plan
+/// --torsional-coefficient` and `--epsilon-edges`. Returns the report as a dict
 /// (numpy arrays for vectors and matrices). Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (hand, object, samples=100, metric="isotropy", seed=1, mu=0.5, fmin=1.0, fmax=30.0, step=0.02, contact="hard_finger", threads=None))]
+#[pyo3(signature = (hand, object, samples=100, metric="isotropy", seed=1, mu=0.5, fmin=1.0, fmax=30.0, step=0.02, contact="hard_finger", threads=None, torsional_coefficient=2.0, epsilon_edges=8))]
 #[allow(clippy::too_many_arguments)]
 fn plan<'py>(
     py: Python<'py>,
@@ -976,6 +978,8 @@ fn plan<'py>(
     step: f64,
     contact: &str,
     threads: Option<usize>,
+    torsional_coefficient: f64,
+    epsilon_edges: usize,
 ) -> PyResult<Bound<'py, PyAny>> {
     use graspkit::planning::{Metric, PlannerSettings};
     let hand = name_or_path(hand, "hand")?;
@@ -1002,6 +1006,8 @@ fn plan<'py>(
         fmin,
         fmax,
         step,
+        torsional_coefficient,
+        epsilon_edges,
         ..Default::default()
     };
     settings
@@ -1177,7 +1183,9 @@ impl RecordingReader {
                     Ok(v) => to_py(py, &v)?,
                     Err(bytes) => PyBytes::new(py, &bytes).into_any(),
                 };
-                Ok(Some((topic, time, schema, msg).into_pyobject(py)?.into_any()))
+                Ok(Some(
+                    (topic, time, schema, msg).into_pyobject(py)?.into_any(),
+                ))
             }
         }
     }

@@ -116,6 +116,12 @@ def test_errors_name_the_field():
         gk.plan("three_fingered", "box:50,50,50", metric="beauty")
     assert e.value.field == "metric"
     with pytest.raises(gk.InputError) as e:
+        gk.plan("three_fingered", "box:50,50,50", epsilon_edges=2)
+    assert e.value.field == "epsilon_edges"
+    with pytest.raises(gk.InputError) as e:
+        gk.plan("three_fingered", "box:50,50,50", torsional_coefficient=0.0)
+    assert e.value.field == "torsional_coefficient"
+    with pytest.raises(gk.InputError) as e:
         g.analyze().ferrari_canny(mu=-1)
     assert e.value.field == "mu"
     with pytest.raises(gk.InputError) as e:
