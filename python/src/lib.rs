@@ -521,6 +521,7 @@ impl Grasp {
             safety_angle,
             torsional_coefficient,
             solver: solver.parse().map_err(|e| invalid("solver", e))?,
+            resolve: true,
         };
         let report = py
             .detach(|| graspkit::report::optimize::optimize(&scenario, &options))

@@ -40,6 +40,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         safety_angle: a.safety_angle,
         torsional_coefficient: a.torsional_coefficient,
         solver: a.solver,
+        resolve: true,
     };
     let report = graspkit::report::optimize::optimize(&s, &options)
         .with_context(|| format!("scenario {}", a.scenario.display()))?;

@@ -4,6 +4,7 @@
 use super::hand_file::{parse_hand, parse_synergies, SynergyFile};
 use super::{InputError, InputResult};
 use crate::model::hand::HandModel;
+use std::sync::OnceLock;
 
 /// Names and YAML text of the built-in hands.
 pub const HANDS: &[(&str, &str)] = &[
@@ -35,14 +36,30 @@ pub fn hand_names() -> Vec<&'static str> {
     HANDS.iter().map(|(n, _)| *n).collect()
 }
 
+/// Each built-in hand and synergy set, parsed once per process (a clone is far
+/// cheaper than the YAML parse: a GUI or Python update builds its scenario anew).
+static HAND_MODELS: [OnceLock<HandModel>; HANDS.len()] = [const { OnceLock::new() }; HANDS.len()];
+static SYNERGY_FILES: [OnceLock<SynergyFile>; SYNERGIES.len()] =
+    [const { OnceLock::new() }; SYNERGIES.len()];
+
+/// The parsed value of `cell`, parsing it on first use (a failed parse is not kept).
+fn parsed<T: Clone>(cell: &OnceLock<T>, parse: impl FnOnce() -> InputResult<T>) -> InputResult<T> {
+    if let Some(v) = cell.get() {
+        return Ok(v.clone());
+    }
+    let v = parse()?;
+    Ok(cell.get_or_init(|| v).clone())
+}
+
 /// The built-in hand `name`.
 ///
 /// # Errors
 /// [`InputError::Invalid`] listing the known names.
 pub fn hand(name: &str) -> InputResult<HandModel> {
-    let (_, text) = HANDS
+    let (i, (_, text)) = HANDS
         .iter()
-        .find(|(n, _)| *n == name)
+        .enumerate()
+        .find(|(_, (n, _))| *n == name)
         .ok_or_else(|| InputError::Invalid {
             field: "hand".into(),
             message: format!(
@@ -50,7 +67,9 @@ pub fn hand(name: &str) -> InputResult<HandModel> {
                 hand_names().join(", ")
             ),
         })?;
-    parse_hand(text, &format!("built-in hand {name}"))
+    parsed(&HAND_MODELS[i], || {
+        parse_hand(text, &format!("built-in hand {name}"))
+    })
 }
 
 /// The built-in synergy set `name`.
@@ -58,13 +77,15 @@ pub fn hand(name: &str) -> InputResult<HandModel> {
 /// # Errors
 /// [`InputError::Invalid`] for an unknown name.
 pub fn synergies(name: &str) -> InputResult<SynergyFile> {
-    let (_, text) =
-        SYNERGIES
-            .iter()
-            .find(|(n, _)| *n == name)
-            .ok_or_else(|| InputError::Invalid {
-                field: "synergies".into(),
-                message: format!("unknown synergy set `{name}` (built-in: santello)"),
-            })?;
-    parse_synergies(text, &format!("built-in synergies {name}"))
+    let (i, (_, text)) = SYNERGIES
+        .iter()
+        .enumerate()
+        .find(|(_, (n, _))| *n == name)
+        .ok_or_else(|| InputError::Invalid {
+            field: "synergies".into(),
+            message: format!("unknown synergy set `{name}` (built-in: santello)"),
+        })?;
+    parsed(&SYNERGY_FILES[i], || {
+        parse_synergies(text, &format!("built-in synergies {name}"))
+    })
 }

@@ -242,7 +242,11 @@ fn metric_value(metric: Metric, report: &Value, forces: &Value) -> Value {
 fn analysis(state: &State, registry: &Registry, size: f64) -> InputResult<Value> {
     let (scenario, _, r) = state.scenario(registry)?;
     let report = crate::report::analyze::analyze(&scenario)?;
-    let forces = optimize(&scenario, &OptimizeOptions::default())
+    let options = OptimizeOptions {
+        resolve: false,
+        ..OptimizeOptions::default()
+    };
+    let forces = optimize(&scenario, &options)
         .unwrap_or_else(|e| json!({"status": "error", "error": e.to_string()}));
     let w = r.wrist;
     let points: Vec<Point3<f64>> = report["contact_points"]

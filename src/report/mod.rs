@@ -32,57 +32,86 @@ pub struct FiniteCheck<'a> {
 /// # Errors
 /// [`InputError::Invalid`] naming the field.
 pub fn ensure_finite(report: &Value, check: &FiniteCheck) -> InputResult<()> {
-    // Iterative walk: a report's depth is the report's, but no recursion at all is
-    // cheaper to trust.
-    let mut stack: Vec<(String, String, &Value)> = vec![(String::new(), String::new(), report)];
-    while let Some((path, pattern, v)) = stack.pop() {
-        if check.nullable.iter().any(|n| *n == pattern) {
-            continue;
-        }
+    // Iterative walk (no recursion at all is cheaper to trust) over the path's
+    // segments; the path strings are written only at a `null`, which is rare.
+    let mut stack: Vec<(usize, Segment, &Value)> = vec![(0, Segment::Root, report)];
+    let mut path: Vec<Segment> = Vec::new();
+    while let Some((depth, segment, v)) = stack.pop() {
+        path.truncate(depth);
+        path.push(segment);
         match v {
             Value::Null => {
-                let cause = check
-                    .inputs
-                    .iter()
-                    .find(|(out, _)| {
-                        out.is_empty()
-                            || pattern == *out
-                            || pattern
-                                .strip_prefix(out)
-                                .is_some_and(|r| r.starts_with(['.', '[']))
-                    })
-                    .map_or_else(
-                        || "an input value is too large (the result exceeds ±1.8e308)".to_string(),
-                        |(_, input)| {
-                            format!("`{input}` is too large (the result exceeds ±1.8e308)")
-                        },
-                    );
-                return Err(InputError::Invalid {
-                    field: path,
-                    message: format!("the result is not a finite number: {cause}"),
-                });
+                if let Some(e) = null_error(&path, check) {
+                    return Err(e);
+                }
             }
             Value::Array(items) => {
                 for (i, item) in items.iter().enumerate().rev() {
-                    stack.push((format!("{path}[{i}]"), format!("{pattern}[]"), item));
+                    stack.push((depth + 1, Segment::Index(i), item));
                 }
             }
             Value::Object(map) => {
                 for (k, item) in map.iter().rev() {
-                    let join = |p: &str| {
-                        if p.is_empty() {
-                            k.clone()
-                        } else {
-                            format!("{p}.{k}")
-                        }
-                    };
-                    stack.push((join(&path), join(&pattern), item));
+                    stack.push((depth + 1, Segment::Key(k), item));
                 }
             }
             Value::Bool(_) | Value::Number(_) | Value::String(_) => {}
         }
     }
     Ok(())
+}
+
+/// One step of a path into a report.
+#[derive(Debug, Clone, Copy)]
+enum Segment<'a> {
+    Root,
+    Key(&'a str),
+    Index(usize),
+}
+
+/// The error of a `null` at `path`, or `None` when the path or one of its
+/// ancestors is nullable.
+fn null_error(path: &[Segment], check: &FiniteCheck) -> Option<InputError> {
+    let (mut field, mut pattern) = (String::new(), String::new());
+    let nullable = |p: &str| check.nullable.contains(&p);
+    for segment in path {
+        match segment {
+            Segment::Root => {}
+            Segment::Key(k) => {
+                for s in [&mut field, &mut pattern] {
+                    if !s.is_empty() {
+                        s.push('.');
+                    }
+                    s.push_str(k);
+                }
+            }
+            Segment::Index(i) => {
+                field.push_str(&format!("[{i}]"));
+                pattern.push_str("[]");
+            }
+        }
+        if nullable(&pattern) {
+            return None;
+        }
+    }
+    let cause = check
+        .inputs
+        .iter()
+        .find(|(out, _)| {
+            out.is_empty()
+                || pattern == *out
+                || pattern
+                    .strip_prefix(out)
+                    .is_some_and(|r| r.starts_with(['.', '[']))
+        })
+        .map_or_else(
+            || "an input value is too large (the result exceeds ±1.8e308)".to_string(),
+            |(_, input)| format!("`{input}` is too large (the result exceeds ±1.8e308)"),
+        );
+    Some(InputError::Invalid {
+        field,
+        message: format!("the result is not a finite number: {cause}"),
+    })
 }
 
 #[cfg(test)]

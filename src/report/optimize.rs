@@ -24,6 +24,9 @@ pub struct OptimizeOptions {
     pub torsional_coefficient: Option<f64>,
     /// Which solver answers (default [`SolverChoice::Auto`]).
     pub solver: SolverChoice,
+    /// Solve a second time with the same optimiser and report that solve's time as
+    /// `resolve_time_us` (default); `false`: one solve, no `resolve_time_us`.
+    pub resolve: bool,
 }
 
 impl Default for OptimizeOptions {
@@ -34,6 +37,7 @@ impl Default for OptimizeOptions {
             safety_angle: None,
             torsional_coefficient: None,
             solver: SolverChoice::Auto,
+            resolve: true,
         }
     }
 }
@@ -142,12 +146,17 @@ pub fn optimize(scenario: &Scenario, options: &OptimizeOptions) -> InputResult<V
     // A second solve of the same data reuses the optimiser (the dense method's
     // buffers, clarabel's data-update path): the time a control loop sees per
     // update.
-    let resolve_us = opt
-        .solve(&model, &ws, &w)
-        .map_err(input_error)?
-        .solve_time
-        .as_secs_f64()
-        * 1e6;
+    let resolve_us = if options.resolve {
+        Some(
+            opt.solve(&model, &ws, &w)
+                .map_err(input_error)?
+                .solve_time
+                .as_secs_f64()
+                * 1e6,
+        )
+    } else {
+        None
+    };
     let sol = first;
     let mut out = Map::new();
     out.insert("name".into(), json!(scenario.name));
@@ -237,7 +246,9 @@ pub fn optimize(scenario: &Scenario, options: &OptimizeOptions) -> InputResult<V
         "solve_time_us".into(),
         json!(sol.solve_time.as_secs_f64() * 1e6),
     );
-    out.insert("resolve_time_us".into(), json!(resolve_us));
+    if let Some(us) = resolve_us {
+        out.insert("resolve_time_us".into(), json!(us));
+    }
     let report = Value::Object(out);
     // Every force follows from the load: an overflow is `force.w`'s.
     super::ensure_finite(
