@@ -190,6 +190,7 @@ try {
       results.bench_contacts = await gk('window.graspkit.state.grasp.length');
       results.bench_force_closure = await gk('window.graspkit.last.analysis.force_closure');
       results.timings_ms = await page.evaluate((k) => window.graspkit.benchmark(k, 0), benchN);
+      results.renderer = await gk('window.graspkit.renderer');
     });
   }
 

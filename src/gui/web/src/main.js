@@ -45,7 +45,7 @@ const gk = {
   last: null, // the last update answer
   meshes: {}, // uploaded meshes by id: {vertices, triangles}
   recording: null,
-  timings: { roundtrip: [], render: [], frame: [], server: [] },
+  timings: { roundtrip: [], render: [], rebuild: [], draw: [], readouts: [], frame: [], server: [] },
   updates: 0,
   ready: false,
 };
@@ -53,7 +53,23 @@ window.graspkit = gk;
 
 // ---------------------------------------------------------------- 3-D view
 const holder = $('canvas-holder');
-const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+// The WebGL renderer's name, and whether it is a software rasteriser (no GPU:
+// SwiftShader, llvmpipe), which computes every multisampled pixel on the CPU: there
+// the view is drawn without multisample antialiasing, which costs it most of a frame.
+const glRenderer = (() => {
+  try {
+    const gl = document.createElement('canvas').getContext('webgl2') || document.createElement('canvas').getContext('webgl');
+    if (!gl) return '';
+    const info = gl.getExtension('WEBGL_debug_renderer_info');
+    const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+    const lose = gl.getExtension('WEBGL_lose_context');
+    if (lose) lose.loseContext();
+    return name;
+  } catch (_) { return ''; }
+})();
+const softwareRaster = /swiftshader|llvmpipe|softpipe|software/i.test(glRenderer);
+gk.renderer = { name: glRenderer, software: softwareRaster, antialias: !softwareRaster };
+const renderer = new THREE.WebGLRenderer({ antialias: !softwareRaster, preserveDrawingBuffer: true });
 renderer.setPixelRatio(window.devicePixelRatio || 1);
 renderer.setClearColor(0xf7f8fa, 1);
 holder.appendChild(renderer.domElement);
@@ -395,13 +411,16 @@ async function runUpdate() {
       const received = performance.now();
       gk.last = answer;
       rebuild(answer);
+      const rebuilt = performance.now();
       draw();
+      const rendered = performance.now();
       showReadouts(answer);
       const drawn = performance.now();
       await new Promise((r) => requestAnimationFrame(() => r()));
       const frame = performance.now();
       const t = gk.timings;
       t.roundtrip.push(received - sent); t.render.push(drawn - received); t.frame.push(frame - started); t.server.push(answer.server_ms);
+      t.rebuild.push(rebuilt - received); t.draw.push(rendered - rebuilt); t.readouts.push(drawn - rendered);
       for (const k of Object.keys(t)) if (t[k].length > 5000) t[k].shift();
       gk.updates += 1;
     } while (pending);
