@@ -246,49 +246,86 @@ const MIXED: &str = r#"{
   "ferrari_canny": {"edges": 12}
 }"#;
 
+/// `graspkit analyze FILE`'s report.
+fn analyze(p: &Path) -> serde_json::Value {
+    let out = Command::new(BIN).arg("analyze").arg(p).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}: {}",
+        p.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    json(&out.stdout)
+}
+
+/// A folder of this test binary's files.
+fn test_dir(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `graspkit gui --scenario FILE`: its starting state has `contacts` contacts, and
+/// the scenario it exports analyses with every number of FILE's, as does the page's
+/// update. Returns the server, the starting state, the exported scenario and its
+/// report.
+fn exports_the_same_analysis(
+    scenario: &Path,
+    contacts: usize,
+    dir: &Path,
+) -> (
+    Server,
+    serde_json::Value,
+    serde_json::Value,
+    serde_json::Value,
+) {
+    let what = scenario.display().to_string();
+    let server = start(&["--scenario", scenario.to_str().unwrap()]);
+    let (_, hands) = get(&server, "/api/hands");
+    let start = json(&hands)["start"].clone();
+    assert_eq!(start["grasp"].as_array().unwrap().len(), contacts, "{what}");
+    let (status, text) = post(&server, "/api/scenario", start.to_string().as_bytes());
+    assert_eq!(status, 200, "{what}: {}", String::from_utf8_lossy(&text));
+    let name = scenario.file_stem().unwrap().to_string_lossy();
+    let exported = dir.join(format!("{name}.exported.json"));
+    std::fs::write(&exported, &text).unwrap();
+    let (a, b) = (analyze(scenario), analyze(&exported));
+    assert_same_numbers(&a, &b, "");
+    assert!(
+        a["quality"]["min_singular_value_G"].as_f64().unwrap() > 0.0,
+        "{what}"
+    );
+    // The page's update answers with the same numbers as the exported file.
+    let (status, update) = post(&server, "/api/update", start.to_string().as_bytes());
+    assert_eq!(status, 200, "{what}");
+    let update = json(&update);
+    assert_eq!(update["analysis"]["quality"], b["quality"], "{what}");
+    assert_eq!(
+        update["analysis"]["ferrari_canny"], b["ferrari_canny"],
+        "{what}"
+    );
+    assert_eq!(
+        update["analysis"]["draw"]["contacts"]
+            .as_array()
+            .unwrap()
+            .len(),
+        contacts,
+        "{what}"
+    );
+    (server, start, json(&text), b)
+}
+
 #[test]
 fn the_state_of_a_scenario_exports_a_scenario_with_the_same_analysis() {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gui-scenario");
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = test_dir("gui-scenario");
     let mixed = dir.join("mixed.json");
     std::fs::write(&mixed, MIXED).unwrap();
     let tripod = PathBuf::from(format!("{ROOT}/config/scenarios/tripod.json"));
-    let analyze = |p: &Path| {
-        let out = Command::new(BIN).arg("analyze").arg(p).output().unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        json(&out.stdout)
-    };
     for (scenario, contacts) in [(&tripod, 3), (&mixed, 4)] {
-        let server = start(&["--scenario", scenario.to_str().unwrap()]);
-        let (_, hands) = get(&server, "/api/hands");
-        let start = json(&hands)["start"].clone();
-        assert_eq!(start["grasp"].as_array().unwrap().len(), contacts);
-        let (status, text) = post(&server, "/api/scenario", start.to_string().as_bytes());
-        assert_eq!(status, 200, "{}", String::from_utf8_lossy(&text));
-        let exported = dir.join("exported.json");
-        std::fs::write(&exported, &text).unwrap();
-        let (a, b) = (analyze(scenario), analyze(&exported));
         let what = scenario.display().to_string();
-        assert_same_numbers(&a, &b, "");
+        let (server, start, _, b) = exports_the_same_analysis(scenario, contacts, &dir);
         let edges = if contacts == 4 { 12 } else { 8 };
-        assert_eq!(b["ferrari_canny"]["edges"], edges, "{}", scenario.display());
-        assert!(
-            a["quality"]["min_singular_value_G"].as_f64().unwrap() > 0.0,
-            "{what}"
-        );
-        // The page's update answers with the same numbers as the exported file.
-        let (status, update) = post(&server, "/api/update", start.to_string().as_bytes());
-        assert_eq!(status, 200);
-        let update = json(&update);
-        assert_eq!(update["analysis"]["quality"], b["quality"], "{what}");
-        assert_eq!(
-            update["analysis"]["ferrari_canny"], b["ferrari_canny"],
-            "{what}"
-        );
+        assert_eq!(b["ferrari_canny"]["edges"], edges, "{what}");
         // A new grasp keeps the blocks that do not depend on the contacts.
         let (status, grasped) = post(&server, "/api/grasp", start.to_string().as_bytes());
         assert_eq!(status, 200, "{what}: {}", String::from_utf8_lossy(&grasped));
@@ -301,6 +338,200 @@ fn the_state_of_a_scenario_exports_a_scenario_with_the_same_analysis() {
             "{what}"
         );
     }
+}
+
+/// The tripod with a soft-finger palm contact between its fingertip contacts.
+const PALM: &str = r#"{
+  "name": "palm",
+  "hand": "paradigmatic",
+  "q": "santello_mean",
+  "synergies": {"santello": 4},
+  "contacts": [
+    {"finger": 0, "link": 3, "alpha": 1.0, "type": "hard_finger"},
+    {"palm": [-16.0, 45.0, 0.0], "type": "soft_finger"},
+    {"finger": 1, "link": 3, "alpha": 1.0, "type": "hard_finger"},
+    {"finger": 2, "link": 3, "alpha": 1.0, "type": "hard_finger"}
+  ],
+  "stiffness": {"contact": 2.0, "joint": 0.5},
+  "force": {"mu": 0.5, "fmin": 1, "fmax": 30, "w": [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]}
+}"#;
+
+#[test]
+fn a_scenario_with_a_palm_contact_keeps_it_in_the_grasp_and_the_export() {
+    let dir = test_dir("gui-palm");
+    let file = dir.join("palm.json");
+    std::fs::write(&file, PALM).unwrap();
+    let (server, start, exported, report) = exports_the_same_analysis(&file, 4, &dir);
+    let palm = serde_json::json!([-16.0, 45.0, 0.0]);
+    assert_eq!(start["grasp"][1]["palm"], palm, "{start}");
+    assert_eq!(
+        exported["contacts"][1],
+        serde_json::json!({"palm": palm, "type": "soft_finger"})
+    );
+    assert_eq!(report["contact_points"][1], palm);
+    // A new grasp is the detected link contacts followed by the palm contact.
+    let (_, closed) = post(&server, "/api/close", start.to_string().as_bytes());
+    let mut state = start.clone();
+    state["q0"] = json(&closed)["q0"].clone();
+    let (status, grasped) = post(&server, "/api/grasp", state.to_string().as_bytes());
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&grasped));
+    let grasp = json(&grasped)["grasp"].as_array().unwrap().clone();
+    assert!(grasp.len() > 1, "{grasp:?}");
+    let last = grasp.last().unwrap();
+    assert_eq!(last["palm"], palm);
+    assert_eq!(last["type"], "soft_finger");
+    assert_eq!(last["normal"], start["grasp"][1]["normal"]);
+    assert_eq!(grasp.iter().filter(|c| c.get("palm").is_some()).count(), 1);
+    state["grasp"] = serde_json::Value::Array(grasp.clone());
+    let (status, text) = post(&server, "/api/scenario", state.to_string().as_bytes());
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&text));
+    assert_eq!(json(&text)["contacts"][grasp.len() - 1]["palm"], palm);
+    // Released, the grasp has no palm contact: the next one is links only.
+    state["grasp"] = serde_json::json!([]);
+    let (status, grasped) = post(&server, "/api/grasp", state.to_string().as_bytes());
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&grasped));
+    assert!(json(&grasped)["grasp"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|c| c.get("palm").is_none()));
+    // A palm contact with a link is refused, naming the form.
+    let mut bad = start.clone();
+    bad["grasp"][1]["finger"] = serde_json::json!(0);
+    let (status, body) = post(&server, "/api/update", bad.to_string().as_bytes());
+    assert_eq!(status, 400);
+    let error = json(&body)["error"].as_str().unwrap().to_string();
+    assert!(error.contains("a palm contact (`palm`)"), "{error}");
+}
+
+/// The three-fingered hand (8 joints) with two synergies of its own: all joints
+/// flexing, and the two thumb-side fingers spreading.
+const MATRIX_S: [[f64; 2]; 8] = [
+    [0.5, 0.0],
+    [0.5, 0.0],
+    [0.0, 0.6],
+    [0.5, 0.0],
+    [0.5, 0.1],
+    [0.0, -0.6],
+    [0.5, 0.0],
+    [0.5, -0.1],
+];
+
+fn three_fingered_scenario(synergies: serde_json::Value) -> String {
+    serde_json::json!({
+        "name": "three_fingered_synergies",
+        "hand": "three_fingered",
+        "q": [0.813, 0.6131, 0.7428, 0.4892, 0.7531, 0.7964, 0.1611, 0.1791],
+        "synergies": synergies,
+        "contacts": [
+            {"finger": 2, "link": 2, "alpha": 1.0, "type": "hard_finger"},
+            {"finger": 0, "link": 1, "alpha": 1.0, "type": "soft_finger"},
+            {"finger": 1, "link": 2, "alpha": 1.0, "type": "hard_finger"}
+        ],
+        "stiffness": {"contact": 1.5, "synergy": 2.0},
+        "delta_zr": [0.2, -0.1],
+        "force": {"mu": 0.37, "fmin": 1, "fmax": 30,
+                  "w": [0.121, -0.503, -0.446, 0.545, 0.015, 0.123]}
+    })
+    .to_string()
+}
+
+#[test]
+fn a_scenario_with_its_own_synergy_matrix_gets_its_sliders_and_exports_it() {
+    let dir = test_dir("gui-synergy-matrix");
+    let matrix = serde_json::json!(MATRIX_S);
+    let file = dir.join("matrix.json");
+    std::fs::write(
+        &file,
+        three_fingered_scenario(serde_json::json!({ "matrix": matrix })),
+    )
+    .unwrap();
+    // The same synergies from a synergy file.
+    std::fs::write(
+        dir.join("three_fingered_synergies.json"),
+        serde_json::json!({"hand": "three_fingered", "q0": vec![0.0; 8], "S": matrix}).to_string(),
+    )
+    .unwrap();
+    let from_file = dir.join("from_file.json");
+    std::fs::write(
+        &from_file,
+        three_fingered_scenario(serde_json::json!({"file": "three_fingered_synergies.json"})),
+    )
+    .unwrap();
+    for scenario in [&file, &from_file] {
+        let what = scenario.display().to_string();
+        let (server, start, exported, _) = exports_the_same_analysis(scenario, 3, &dir);
+        assert_eq!(start["synergies"], 2, "{what}");
+        assert_eq!(start["synergy_matrix"], matrix, "{what}");
+        assert_eq!(start["z"], serde_json::json!([0.0, 0.0]), "{what}");
+        assert_eq!(
+            exported["synergies"],
+            serde_json::json!({ "matrix": matrix })
+        );
+        // The sliders move the joints along the columns: q = q0 + S z.
+        let mut state = start.clone();
+        state["z"] = serde_json::json!([0.3, -0.2]);
+        let (status, update) = post(&server, "/api/update", state.to_string().as_bytes());
+        assert_eq!(status, 200, "{what}");
+        let q = json(&update)["q"].clone();
+        for (j, row) in MATRIX_S.iter().enumerate() {
+            let want = start["q0"][j].as_f64().unwrap() + 0.3 * row[0] - 0.2 * row[1];
+            let got = q[j].as_f64().unwrap();
+            assert!((got - want).abs() < 1e-12, "{what}: q[{j}] {got} vs {want}");
+        }
+        // One synergy: the first column alone is exported.
+        let mut one = start.clone();
+        one["synergies"] = serde_json::json!(1);
+        one["z"] = serde_json::json!([0.0]);
+        one["kept"] = serde_json::json!({});
+        let (status, text) = post(&server, "/api/scenario", one.to_string().as_bytes());
+        assert_eq!(status, 200, "{what}: {}", String::from_utf8_lossy(&text));
+        let column: Vec<[f64; 1]> = MATRIX_S.iter().map(|r| [r[0]]).collect();
+        assert_eq!(
+            json(&text)["synergies"],
+            serde_json::json!({ "matrix": column })
+        );
+        // Bad matrices and counts are errors naming the field.
+        for (field, value, message) in [
+            (
+                "synergy_matrix",
+                serde_json::json!([[1.0, 0.0]]),
+                "synergy_matrix",
+            ),
+            (
+                "synergy_matrix",
+                serde_json::json!([[1.0], [0.0, 1.0], [0.0], [0.0], [0.0], [0.0], [0.0], [0.0]]),
+                "synergy_matrix[1]",
+            ),
+            ("synergies", serde_json::json!(3), "synergies"),
+        ] {
+            let mut bad = start.clone();
+            bad[field] = value;
+            let (status, body) = post(&server, "/api/update", bad.to_string().as_bytes());
+            assert_eq!(status, 400, "{what}: {field}");
+            let error = json(&body)["error"].as_str().unwrap().to_string();
+            assert!(error.starts_with(&format!("{message}: ")), "{error}");
+        }
+    }
+}
+
+#[test]
+fn a_scenario_that_does_not_analyse_is_an_error_naming_the_field() {
+    let dir = test_dir("gui-bad-scenario");
+    let file = dir.join("bad.json");
+    std::fs::write(
+        &file,
+        three_fingered_scenario(serde_json::json!({"matrix": [[1.0, 0.0], [0.0, 1.0]]})),
+    )
+    .unwrap();
+    let out = Command::new(BIN)
+        .args(["gui", "--port", "0", "--scenario"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("synergies.matrix"), "{err}");
 }
 
 #[test]

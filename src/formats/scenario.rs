@@ -264,7 +264,8 @@ pub struct Scenario {
     pub base_dir: Option<std::path::PathBuf>,
 }
 
-fn matrix(rows: &[Vec<f64>], field: &str) -> InputResult<DMatrix<f64>> {
+/// The matrix of `rows`, or an error naming `field` (empty, ragged, non-finite).
+pub(crate) fn matrix(rows: &[Vec<f64>], field: &str) -> InputResult<DMatrix<f64>> {
     let cols = rows.first().map_or(0, Vec::len);
     if rows.is_empty() || cols == 0 {
         return Err(InputError::Invalid {

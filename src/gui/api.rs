@@ -398,7 +398,9 @@ pub fn close(registry: &Registry, state: &State) -> InputResult<Value> {
 }
 
 /// "Grasp": the contacts detected at the state's posture become the grasp (the
-/// object's inward normals there, in the object's frame).
+/// object's inward normals there, in the object's frame), followed by the palm
+/// contacts of the state's grasp (a loaded scenario's: the detection finds links
+/// only), kept as they are.
 ///
 /// # Errors
 /// An inconsistent state; no contact detected.
@@ -424,15 +426,15 @@ pub fn grasp(registry: &Registry, state: &State) -> InputResult<Value> {
                 finger: c.finger,
                 link: c.link,
                 alpha: c.alpha,
+                palm: None,
                 normal: [n.x, n.y, n.z],
                 kind: None,
             }
         })
+        .chain(state.grasp.iter().filter(|c| c.palm.is_some()).copied())
         .collect();
     Ok(json!({
-        "grasp": contacts.iter().map(|c| json!({
-            "finger": c.finger, "link": c.link, "alpha": c.alpha, "normal": c.normal
-        })).collect::<Vec<_>>(),
+        "grasp": contacts.iter().map(GraspContact::to_json).collect::<Vec<_>>(),
         "kept": state.kept.without_contact_blocks(),
     }))
 }

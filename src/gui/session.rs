@@ -77,23 +77,81 @@ pub struct ObjectState {
     pub pose: Pose,
 }
 
-/// A contact of the grasp: on a link at `alpha`, with the object's inward normal
-/// there in the object's frame (it turns with the object).
+/// A contact of the grasp: on a link at `alpha`, or on the palm at a point of the
+/// hand frame (a loaded scenario's: the live detection finds links only), with the
+/// object's inward normal there in the object's frame (it turns with the object).
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "RawGraspContact")]
 pub struct GraspContact {
-    /// Finger index.
+    /// Finger index (0 for a palm contact).
     pub finger: usize,
-    /// Link index in the finger.
+    /// Link index in the finger (0 for a palm contact).
     pub link: usize,
-    /// Position along the link, [0, 1].
+    /// Position along the link, [0, 1] (0 for a palm contact).
     pub alpha: f64,
+    /// Palm contact: the point in the hand frame (hand's unit); `None` on a link.
+    pub palm: Option<[f64; 3]>,
     /// Inward normal, object frame.
     pub normal: [f64; 3],
     /// Its own contact model (a loaded scenario's); absent: the state's
     /// `contact_type`.
-    #[serde(default, rename = "type")]
     pub kind: Option<ContactType>,
+}
+
+/// A grasp contact as the page sends it, before the link and palm forms are told
+/// apart (the scenario's forms: `finger`, `link`, `alpha`, or `palm`).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGraspContact {
+    finger: Option<usize>,
+    link: Option<usize>,
+    alpha: Option<f64>,
+    palm: Option<[f64; 3]>,
+    normal: [f64; 3],
+    #[serde(default, rename = "type")]
+    kind: Option<ContactType>,
+}
+
+impl TryFrom<RawGraspContact> for GraspContact {
+    type Error = String;
+    fn try_from(r: RawGraspContact) -> Result<Self, String> {
+        let (finger, link, alpha) = match (r.palm, r.finger, r.link, r.alpha) {
+            (Some(_), None, None, None) => (0, 0, 0.0),
+            (Some(_), ..) => {
+                return Err("a palm contact (`palm`) takes no `finger`, `link` or `alpha`".into())
+            }
+            (None, Some(f), Some(l), Some(a)) => (f, l, a),
+            (None, ..) => {
+                return Err(
+                    "a grasp contact needs `finger`, `link` and `alpha` (a link contact) or `palm` (a palm contact)"
+                        .into(),
+                )
+            }
+        };
+        Ok(GraspContact {
+            finger,
+            link,
+            alpha,
+            palm: r.palm,
+            normal: r.normal,
+            kind: r.kind,
+        })
+    }
+}
+
+impl GraspContact {
+    /// The contact as the page holds it (`type` only when it has its own).
+    pub fn to_json(&self) -> Value {
+        let mut v = match self.palm {
+            Some(p) => json!({"palm": p, "normal": self.normal}),
+            None => json!({"finger": self.finger, "link": self.link, "alpha": self.alpha,
+                           "normal": self.normal}),
+        };
+        if let Some(k) = self.kind {
+            v["type"] = json!(k);
+        }
+        v
+    }
 }
 
 /// A loaded scenario's blocks the page has no controls for, exported with the
@@ -171,9 +229,15 @@ impl Default for ForceState {
 pub struct State {
     /// Hand key: a built-in name, `upload:N` or `scenario`.
     pub hand: String,
-    /// Number of Santello synergies (paradigmatic hand), 0 for none (S = I).
+    /// Number of synergies: the first columns of `synergy_matrix` when given,
+    /// else of the Santello synergies (paradigmatic hand); 0 for none (the hand's
+    /// default, S = I or its mimic coupling).
     #[serde(default)]
     pub synergies: usize,
+    /// A loaded scenario's synergy matrix (its `synergies` matrix or file, through
+    /// the hand's coupling): nq rows, one column per synergy. Absent: Santello's.
+    #[serde(default)]
+    pub synergy_matrix: Option<Vec<Vec<f64>>>,
     /// Joint values of the joint sliders (radians or hand length unit).
     pub q0: Vec<f64>,
     /// Synergy activations: q = q0 + S z.
@@ -563,6 +627,61 @@ pub struct Resolved {
 }
 
 impl State {
+    /// The state's synergies: the first `synergies` columns of `synergy_matrix`,
+    /// or of the hand's Santello synergies; `None` for 0.
+    ///
+    /// # Errors
+    /// A matrix of the wrong size or with a non-finite entry, more synergies than
+    /// columns, Santello synergies of another hand than the paradigmatic one.
+    fn synergies_of(&self, hand: &HandEntry) -> InputResult<Option<Synergies>> {
+        let too_many = |available: usize| InputError::Invalid {
+            field: "synergies".into(),
+            message: format!(
+                "{} synergies asked for, between 1 and {available} available",
+                self.synergies
+            ),
+        };
+        if let Some(rows) = &self.synergy_matrix {
+            let nq = hand.model.nq;
+            let m = crate::formats::scenario::matrix(rows, "synergy_matrix")?;
+            if m.nrows() != nq {
+                return Err(InputError::Invalid {
+                    field: "synergy_matrix".into(),
+                    message: format!(
+                        "has {} rows, hand `{}` has {nq} joints",
+                        m.nrows(),
+                        hand.model.name
+                    ),
+                });
+            }
+            if self.synergies == 0 {
+                return Ok(None);
+            }
+            if self.synergies > m.ncols() {
+                return Err(too_many(m.ncols()));
+            }
+            let s = m.columns(0, self.synergies).into_owned();
+            return Ok(Some(Synergies::new(
+                s,
+                DVector::from_column_slice(&self.q0),
+            )?));
+        }
+        if self.synergies == 0 {
+            return Ok(None);
+        }
+        let all = hand.santello.as_ref().ok_or_else(|| InputError::Invalid {
+            field: "synergies".into(),
+            message: format!(
+                "the Santello synergies are defined for the 20-joint paradigmatic hand, not `{}`",
+                hand.model.name
+            ),
+        })?;
+        if self.synergies > all.nz() {
+            return Err(too_many(all.nz()));
+        }
+        Ok(Some(all.first(self.synergies)?))
+    }
+
     /// Resolves the state: checks sizes and values, builds q, the wrist pose and
     /// the object.
     ///
@@ -588,28 +707,7 @@ impl State {
             });
         }
         let mut q = DVector::from_vec(self.q0.clone());
-        let synergies = if self.synergies == 0 {
-            None
-        } else {
-            let all = hand.santello.as_ref().ok_or_else(|| InputError::Invalid {
-                field: "synergies".into(),
-                message: format!(
-                    "the Santello synergies are defined for the 20-joint paradigmatic hand, not `{}`",
-                    hand.model.name
-                ),
-            })?;
-            if self.synergies > all.nz() {
-                return Err(InputError::Invalid {
-                    field: "synergies".into(),
-                    message: format!(
-                        "{} synergies asked for, between 1 and {} available",
-                        self.synergies,
-                        all.nz()
-                    ),
-                });
-            }
-            Some(all.first(self.synergies)?)
-        };
+        let synergies = self.synergies_of(&hand)?;
         let nz = synergies.as_ref().map_or(0, Synergies::nz);
         if !self.z.is_empty() || nz > 0 {
             if self.z.len() != nz {
@@ -668,14 +766,21 @@ impl State {
             let h = hand_from_world.rotation * world;
             normals.push(json!([h.x, h.y, h.z]));
         }
-        let contacts: Vec<Value> = self
-            .grasp
-            .iter()
-            .map(|c| {
-                json!({"finger": c.finger, "link": c.link, "alpha": c.alpha,
-                       "type": c.kind.unwrap_or(self.contact_type)})
-            })
-            .collect();
+        let mut contacts = Vec::with_capacity(self.grasp.len());
+        for (i, c) in self.grasp.iter().enumerate() {
+            let kind = c.kind.unwrap_or(self.contact_type);
+            contacts.push(match c.palm {
+                Some(p) if !p.iter().all(|v| v.is_finite()) => {
+                    return Err(InputError::Invalid {
+                        field: format!("grasp[{i}].palm"),
+                        message: "a coordinate is not finite".into(),
+                    })
+                }
+                Some(p) => json!({"palm": p, "type": kind}),
+                None => json!({"finger": c.finger, "link": c.link, "alpha": c.alpha,
+                               "type": kind}),
+            });
+        }
         let kept = &self.kept;
         let or = |v: &Option<Value>, default: Value| v.clone().unwrap_or(default);
         let mut s = json!({
@@ -705,8 +810,17 @@ impl State {
         if let Some(v) = &kept.ferrari_canny {
             s["ferrari_canny"] = v.clone();
         }
-        if self.synergies > 0 {
-            s["synergies"] = json!({"santello": self.synergies});
+        match (&self.synergy_matrix, &r.synergies) {
+            (Some(_), Some(syn)) => {
+                let rows: Vec<Vec<f64>> = syn
+                    .s()
+                    .row_iter()
+                    .map(|row| row.iter().copied().collect())
+                    .collect();
+                s["synergies"] = json!({ "matrix": rows });
+            }
+            (None, Some(_)) => s["synergies"] = json!({"santello": self.synergies}),
+            (_, None) => {}
         }
         Ok((s, r))
     }
@@ -782,4 +896,41 @@ impl ObjectState {
 /// A point of the hand frame in the world.
 pub fn to_world(wrist: &Isometry3<f64>, p: &[f64]) -> Point3<f64> {
     wrist * Point3::new(p[0], p[1], p[2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn contact(text: &str) -> Result<GraspContact, serde_json::Error> {
+        serde_json::from_str(text)
+    }
+
+    #[test]
+    fn a_grasp_contact_is_on_a_link_or_on_the_palm() {
+        let link =
+            contact(r#"{"finger": 1, "link": 2, "alpha": 0.5, "normal": [0, 0, 1]}"#).unwrap();
+        assert_eq!((link.finger, link.link, link.palm), (1, 2, None));
+        let palm =
+            contact(r#"{"palm": [1, 2, 3], "normal": [0, 0, 1], "type": "soft_finger"}"#).unwrap();
+        assert_eq!(palm.palm, Some([1.0, 2.0, 3.0]));
+        assert_eq!(palm.kind, Some(ContactType::SoftFinger));
+        for c in [link, palm] {
+            assert_eq!(contact(&c.to_json().to_string()).unwrap(), c);
+        }
+        for (text, message) in [
+            (
+                r#"{"palm": [1, 2, 3], "link": 0, "normal": [0, 0, 1]}"#,
+                "takes no",
+            ),
+            (r#"{"finger": 0, "alpha": 1, "normal": [0, 0, 1]}"#, "needs"),
+            (
+                r#"{"palm": [1, 2, 3], "normal": [0, 0, 1], "x": 1}"#,
+                "unknown field",
+            ),
+        ] {
+            let e = contact(text).unwrap_err().to_string();
+            assert!(e.contains(message), "{text}: {e}");
+        }
+    }
 }

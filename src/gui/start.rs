@@ -1,9 +1,9 @@
 //! The starting state of `graspkit gui --scenario FILE`: the scenario's hand,
-//! joint values, Santello synergies and contacts (each with its contact type), with
-//! the object as a sphere through the contacts around the scenario's object centre;
-//! the blocks the page has no controls for (stiffness, `delta_zr`, the external
-//! wrench, `k`, `lambda`, the torsional coefficient, the `ferrari_canny` block)
-//! kept as they are.
+//! joint values, synergies and contacts (each with its contact type, palm contacts
+//! included), with the object as a sphere through the contacts around the
+//! scenario's object centre; the blocks the page has no controls for (stiffness,
+//! `delta_zr`, the external wrench, `k`, `lambda`, the torsional coefficient, the
+//! `ferrari_canny` block) kept as they are.
 
 use super::session::Registry;
 use crate::formats::scenario::{JointValues, Scenario, SynergySpec};
@@ -11,33 +11,33 @@ use crate::formats::{InputError, InputResult};
 use serde_json::{json, Value};
 
 /// The page's state of a scenario (its hand kept under the key `scenario`).
+/// Santello synergies stay a count (the page offers the first N of them); an
+/// explicit matrix or a synergy file becomes the state's `synergy_matrix` (nq
+/// rows, through the hand's coupling), one slider per column.
 ///
 /// # Errors
-/// The scenario does not analyse; palm contacts or synergies other than
-/// Santello's (the page has no sliders for them).
+/// The scenario does not analyse.
 pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value> {
     let unsupported = |field: &str, message: &str| InputError::Invalid {
         field: format!("--scenario: {field}"),
         message: message.into(),
     };
-    if s.contacts.iter().any(|c| c.palm.is_some()) {
-        return Err(unsupported(
-            "contacts",
-            "the GUI places contacts on links only, not on the palm",
-        ));
-    }
-    let synergies = match &s.synergies {
-        None => 0,
-        Some(SynergySpec::Santello(n)) => *n,
-        Some(_) => {
-            return Err(unsupported(
-                "synergies",
-                "the GUI's synergy sliders are the Santello synergies (`santello: N`) of the paradigmatic hand",
-            ))
-        }
-    };
     registry.scenario_hand(s)?;
     let report = crate::report::analyze::analyze(s)?;
+    let (synergies, synergy_matrix) = match &s.synergies {
+        None => (0, None),
+        Some(SynergySpec::Santello(n)) => (*n, None),
+        Some(SynergySpec::Matrix(_) | SynergySpec::File(_)) => {
+            let (model, _) = s.build()?;
+            let rows: Vec<Vec<f64>> = model
+                .synergies
+                .s()
+                .row_iter()
+                .map(|r| r.iter().copied().collect())
+                .collect();
+            (model.synergies.nz(), Some(rows))
+        }
+    };
     let q: Vec<f64> = match (&s.q, report["q"].as_array()) {
         (JointValues::Values(v), _) if v.len() == registry.hand("scenario")?.model.nq => v.clone(),
         (_, Some(a)) => a.iter().filter_map(Value::as_f64).collect(),
@@ -73,9 +73,10 @@ pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value
         .contacts
         .iter()
         .zip(&normals)
-        .map(|(c, n)| {
-            json!({"finger": c.finger, "link": c.link, "alpha": c.alpha, "normal": n,
-                   "type": c.kind})
+        .map(|(c, n)| match c.palm {
+            Some(p) => json!({"palm": p, "normal": n, "type": c.kind}),
+            None => json!({"finger": c.finger, "link": c.link, "alpha": c.alpha, "normal": n,
+                           "type": c.kind}),
         })
         .collect();
     let force = s.force.as_ref().map_or(
@@ -108,6 +109,7 @@ pub fn state_of_scenario(registry: &Registry, s: &Scenario) -> InputResult<Value
     Ok(json!({
         "hand": "scenario",
         "synergies": synergies,
+        "synergy_matrix": synergy_matrix,
         "q0": q,
         "z": vec![0.0; synergies],
         "wrist": {"position": [0.0, 0.0, 0.0], "rpy": [0.0, 0.0, 0.0]},
