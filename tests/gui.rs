@@ -656,6 +656,13 @@ fn the_page_works_in_headless_chromium() {
     let server = start(&[]);
     let out_dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gui-browser");
     let _ = std::fs::remove_dir_all(&out_dir);
+    let scenario = test_dir("gui-browser-scenario").join("synergies.json");
+    std::fs::write(
+        &scenario,
+        three_fingered_scenario(serde_json::json!({ "matrix": MATRIX_S })),
+    )
+    .unwrap();
+    let with_scenario = start(&["--scenario", scenario.to_str().unwrap()]);
     let run = run_bounded(
         Command::new("node")
             .arg(format!("{ROOT}/tests/gui/browser.mjs"))
@@ -666,6 +673,8 @@ fn the_page_works_in_headless_chromium() {
             .arg(format!("{ROOT}/bags/paradigmatic_santello1_tripod.mcap"))
             .arg("--config")
             .arg(format!("{ROOT}/bags/paradigmatic_santello.yaml"))
+            .arg("--scenario-url")
+            .arg(&with_scenario.url)
             .current_dir(format!("{ROOT}/tests/gui")),
         Duration::from_secs(240),
         "tests/gui/browser.mjs",

@@ -2,6 +2,7 @@
 // Debian's headless Chromium against a running server.
 //
 //   node tests/gui/browser.mjs URL GRASPKIT_BIN OUT_DIR [--bench N] [--screenshot FILE]
+//     [--recording FILE [--config FILE]] [--scenario-url URL]
 //
 // Checks: the page loads with no console errors; "close all" on the default box
 // gives contacts and "grasp" reports force closure; a synergy slider moves the hand
@@ -9,7 +10,10 @@
 // `graspkit analyze`, gives the page's numbers; the SVG/PNG export works; a bad
 // upload shows the command line's error and the server keeps serving; an upload
 // over the limit is refused; a recording opens and its timeline scrubs; the
-// screenshot shows the hand. Prints one JSON line of results (and the timings of
+// screenshot shows the hand; with `--scenario-url` (a server started with a
+// `--scenario` whose synergies are a 2-column matrix), the page has one synergy
+// slider per column, they move the hand, and the export gives the page's numbers.
+// Prints one JSON line of results (and the timings of
 // `--bench N` slider moves); exits 1 with the failed check's message.
 import { chromium } from 'playwright-core';
 import assert from 'node:assert/strict';
@@ -26,6 +30,7 @@ const opt = (name) => { const i = rest.indexOf(name); return i >= 0 ? rest[i + 1
 const benchN = Number(opt('--bench') || 0);
 const screenshotPath = opt('--screenshot') || path.join(outDir, 'gui.png');
 const recordingPath = opt('--recording');
+const scenarioUrl = opt('--scenario-url');
 fs.mkdirSync(outDir, { recursive: true });
 
 const results = {};
@@ -249,6 +254,47 @@ try {
       assert.ok(moved > 1e-3, `the hand did not follow the recording (${moved} m)`);
       assert.match(await page.textContent('#recording-info'), /frame \d+\/\d+/);
       results.recording_frames = frames;
+    });
+  }
+
+  if (scenarioUrl) {
+    await step('a scenario synergy matrix gives one slider per column, moving the hand', async () => {
+      const p = await context.newPage();
+      p.setDefaultTimeout(30_000);
+      p.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+      p.on('pageerror', (e) => consoleErrors.push(String(e)));
+      await p.goto(scenarioUrl);
+      await p.waitForFunction(() => window.graspkit && window.graspkit.ready);
+      assert.equal(await p.isVisible('#error'), false, `error shown: ${await p.textContent('#error')}`);
+      assert.equal(await p.evaluate(() => window.graspkit.state.synergy_matrix[0].length), 2);
+      assert.equal(await p.$$eval('#synergy-sliders input[type=range]', (r) => r.length), 2);
+      assert.equal(await p.inputValue('#synergy-count'), '2');
+      assert.match(await p.textContent('#synergy-count-label'), /scenario synergies/);
+      const sample = () => p.evaluate(() => ({ tips: window.graspkit.last.hand.fingertips, value: document.querySelector('#metric-value').dataset.value }));
+      for (const id of ['#syn-0', '#syn-1']) {
+        const before = await sample();
+        const n = await p.evaluate(() => window.graspkit.updates);
+        await p.evaluate((sel) => {
+          const r = document.querySelector(sel);
+          r.value = String(Number(r.value) + 0.4);
+          r.dispatchEvent(new Event('input'));
+        }, id);
+        await p.waitForFunction((k) => window.graspkit.updates > k && !document.querySelector('#error:not([hidden])'), n);
+        const after = await sample();
+        const moved = Math.max(...before.tips.map((q, i) => Math.hypot(...q.map((x, k) => x - after.tips[i][k]))));
+        assert.ok(moved > 0.5, `${id}: fingertips moved by ${moved}`);
+        assert.notEqual(after.value, before.value, `${id}: the quality read-out did not change`);
+      }
+      const a = await p.evaluate(() => window.graspkit.last.analysis);
+      assert.ok(a && !a.error, `analysis: ${a && a.error}`);
+      const [download] = await Promise.all([p.waitForEvent('download'), p.click('#export-scenario')]);
+      const file = path.join(outDir, 'scenario-synergies.json');
+      await download.saveAs(file);
+      assert.equal(JSON.parse(fs.readFileSync(file, 'utf8')).synergies.matrix[0].length, 2);
+      const cli = JSON.parse(execFileSync(bin, ['analyze', file], { encoding: 'utf8' }));
+      assert.deepEqual(cli.quality, a.quality, 'quality');
+      assert.deepEqual(cli.G, a.G, 'G');
+      await p.close();
     });
   }
 

@@ -317,9 +317,13 @@ function buildSliders() {
       value: state.q0[i], disabled: j.mimic, onInput: (x) => { state.q0[i] = x; requestUpdate(); },
     });
   });
+  // A loaded scenario's synergy matrix (one slider per column), else the hand's
+  // Santello synergies.
+  const available = state.synergy_matrix ? state.synergy_matrix[0].length : info.santello;
   const sc = $('synergy-count'); sc.textContent = '';
-  for (let n = 0; n <= info.santello; n++) sc.add(new Option(String(n), String(n), false, n === state.synergies));
-  $('synergy-count-label').hidden = info.santello === 0;
+  for (let n = 0; n <= available; n++) sc.add(new Option(String(n), String(n), false, n === state.synergies));
+  $('synergy-count-label').hidden = available === 0;
+  $('synergy-source').textContent = state.synergy_matrix ? 'scenario synergies' : 'Santello synergies';
   buildSynergySliders();
   const wrist = $('wrist-sliders'); wrist.textContent = '';
   poseSliders(wrist, 'wrist', state.wrist, size);
