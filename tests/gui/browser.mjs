@@ -1,7 +1,7 @@
 // Browser test of `graspkit gui`, run by tests/gui.rs: Playwright's driver on
 // Debian's headless Chromium against a running server.
 //
-//   node tests/gui/browser.mjs URL GRASPKIT_BIN OUT_DIR [--bench N] [--screenshot FILE]
+//   node tests/gui/browser.mjs URL GRASPKIT_BIN OUT_DIR [--bench N] [--screenshot FILE] [--viewport WxH]
 //     [--recording FILE [--config FILE]] [--scenario-url URL]
 //
 // Checks: the page loads with no console errors; "close all" on the default box
@@ -23,13 +23,14 @@ import path from 'node:path';
 
 const [url, bin, outDir, ...rest] = process.argv.slice(2);
 if (!url || !bin || !outDir) {
-  console.error('usage: browser.mjs URL GRASPKIT_BIN OUT_DIR [--bench N] [--screenshot FILE] [--recording FILE]');
+  console.error('usage: browser.mjs URL GRASPKIT_BIN OUT_DIR [--bench N] [--screenshot FILE] [--recording FILE] [--viewport WxH]');
   process.exit(2);
 }
 const opt = (name) => { const i = rest.indexOf(name); return i >= 0 ? rest[i + 1] : undefined; };
 const benchN = Number(opt('--bench') || 0);
 const screenshotPath = opt('--screenshot') || path.join(outDir, 'gui.png');
 const recordingPath = opt('--recording');
+const [viewWidth, viewHeight] = (opt('--viewport') || '1280x800').split('x').map(Number);
 const scenarioUrl = opt('--scenario-url');
 fs.mkdirSync(outDir, { recursive: true });
 
@@ -57,7 +58,7 @@ const browser = await chromium.launch({
 });
 let failed = null;
 try {
-  const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, acceptDownloads: true });
+  const context = await browser.newContext({ viewport: { width: viewWidth, height: viewHeight }, acceptDownloads: true });
   const page = await context.newPage();
   page.setDefaultTimeout(30_000);
   const consoleErrors = [];
@@ -196,6 +197,7 @@ try {
       results.bench_force_closure = await gk('window.graspkit.last.analysis.force_closure');
       results.timings_ms = await page.evaluate((k) => window.graspkit.benchmark(k, 0), benchN);
       results.renderer = await gk('window.graspkit.renderer');
+      results.drawn = await gk('window.graspkit.drawn');
     });
   }
 

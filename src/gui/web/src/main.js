@@ -90,18 +90,25 @@ scene.add(dynamic);
 const unitCylinder = new THREE.CylinderGeometry(1, 1, 1, 20, 1);
 const unitSphere = new THREE.SphereGeometry(1, 24, 16);
 const unitCone = new THREE.ConeGeometry(1, 1, 28, 1, true);
+// Physically based shading where a GPU draws; Lambert's cheaper diffuse shading on a
+// software rasteriser, where every fragment of PBR shading costs CPU time.
+const material = (p) => {
+  if (!softwareRaster) return new THREE.MeshStandardMaterial(p);
+  const { roughness, metalness, ...lambert } = p;
+  return new THREE.MeshLambertMaterial(lambert);
+};
 const mat = {
-  link: new THREE.MeshStandardMaterial({ color: 0x6f8fb0, roughness: 0.55, metalness: 0.05 }),
-  joint: new THREE.MeshStandardMaterial({ color: 0x2f4a66, roughness: 0.5 }),
-  tip: new THREE.MeshStandardMaterial({ color: 0x1f3346, roughness: 0.5 }),
-  palm: new THREE.MeshStandardMaterial({ color: 0x9fb6cc, roughness: 0.7, side: THREE.DoubleSide }),
-  ghost: new THREE.MeshStandardMaterial({ color: 0xd08a2e, transparent: true, opacity: 0.45 }),
-  object: new THREE.MeshStandardMaterial({ color: 0xc9b48a, transparent: true, opacity: 0.55, roughness: 0.8, side: THREE.DoubleSide, depthWrite: false }),
-  live: new THREE.MeshStandardMaterial({ color: 0xe0402a }),
-  contact: new THREE.MeshStandardMaterial({ color: 0xb0181a }),
-  cone: new THREE.MeshStandardMaterial({ color: 0x3a9d5d, transparent: true, opacity: 0.28, side: THREE.DoubleSide, depthWrite: false }),
-  ellipsoid: new THREE.MeshStandardMaterial({ color: 0x8a5cc2, transparent: true, opacity: 0.35, depthWrite: false }),
-  rotEllipsoid: new THREE.MeshStandardMaterial({ color: 0x2ba3b5, transparent: true, opacity: 0.3, depthWrite: false }),
+  link: material({ color: 0x6f8fb0, roughness: 0.55, metalness: 0.05 }),
+  joint: material({ color: 0x2f4a66, roughness: 0.5 }),
+  tip: material({ color: 0x1f3346, roughness: 0.5 }),
+  palm: material({ color: 0x9fb6cc, roughness: 0.7, side: THREE.DoubleSide }),
+  ghost: material({ color: 0xd08a2e, transparent: true, opacity: 0.45 }),
+  object: material({ color: 0xc9b48a, transparent: true, opacity: 0.55, roughness: 0.8, side: THREE.DoubleSide, depthWrite: false }),
+  live: material({ color: 0xe0402a }),
+  contact: material({ color: 0xb0181a }),
+  cone: material({ color: 0x3a9d5d, transparent: true, opacity: 0.28, side: THREE.DoubleSide, depthWrite: false }),
+  ellipsoid: material({ color: 0x8a5cc2, transparent: true, opacity: 0.35, depthWrite: false }),
+  rotEllipsoid: material({ color: 0x2ba3b5, transparent: true, opacity: 0.3, depthWrite: false }),
 };
 const Y = new THREE.Vector3(0, 1, 0);
 const v = (a) => new THREE.Vector3(a[0], a[1], a[2]);
@@ -110,18 +117,34 @@ function segment(a, b, r, material) {
   const A = v(a); const B = v(b);
   const d = B.clone().sub(A); const len = d.length();
   if (!(len > 1e-12)) return;
-  const m = new THREE.Mesh(unitCylinder, material);
-  m.scale.set(r, len, r);
-  m.position.copy(A).addScaledVector(d, 0.5);
-  m.quaternion.setFromUnitVectors(Y, d.normalize());
-  dynamic.add(m);
+  const position = A.clone().addScaledVector(d, 0.5);
+  const rotation = new THREE.Quaternion().setFromUnitVectors(Y, d.normalize());
+  instance(unitCylinder, material, position, rotation, new THREE.Vector3(r, len, r));
 }
 
 function ball(p, r, material) {
-  const m = new THREE.Mesh(unitSphere, material);
-  m.scale.setScalar(r);
-  m.position.copy(v(p));
-  dynamic.add(m);
+  instance(unitSphere, material, v(p), new THREE.Quaternion(), new THREE.Vector3(r, r, r));
+}
+
+// The links, joints, fingertips and contact points: many copies of two unit
+// geometries, drawn as one instanced mesh per geometry and material (a draw call
+// each instead of one per part).
+const batches = new Map();
+function instance(geometry, material, position, rotation, scale) {
+  const key = `${geometry.uuid}/${material.uuid}`;
+  if (!batches.has(key)) batches.set(key, { geometry, material, matrices: [] });
+  batches.get(key).matrices.push(new THREE.Matrix4().compose(position, rotation, scale));
+}
+function flushInstances() {
+  for (const { geometry, material, matrices } of batches.values()) {
+    const m = new THREE.InstancedMesh(geometry, material, matrices.length);
+    matrices.forEach((x, i) => m.setMatrixAt(i, x));
+    m.instanceMatrix.needsUpdate = true;
+    m.computeBoundingBox();
+    m.computeBoundingSphere();
+    dynamic.add(m);
+  }
+  batches.clear();
 }
 
 function arrow(from, vec, color, len) {
@@ -261,6 +284,7 @@ function rebuild(frame) {
     }
     if (showForces) for (const f of frame.forces) arrow(f.from, f.vector, 0xd81b60);
   }
+  flushInstances();
 }
 
 function resize() {
@@ -275,6 +299,7 @@ window.addEventListener('resize', resize);
 function draw() {
   sun.position.copy(camera.position);
   renderer.render(scene, camera);
+  gk.drawn = { calls: renderer.info.render.calls, triangles: renderer.info.render.triangles };
 }
 
 // The four views of `plot`: MATLAB's view(3) (azimuth −37.5°, elevation 30°),
