@@ -297,6 +297,16 @@ try {
       const cli = JSON.parse(execFileSync(bin, ['analyze', file], { encoding: 'utf8' }));
       assert.deepEqual(cli.quality, a.quality, 'quality');
       assert.deepEqual(cli.G, a.G, 'G');
+      // Another hand, then the scenario's again: the scenario's state comes back.
+      const start = await p.evaluate(() => window.graspkit.scenarioStart);
+      for (const key of ['paradigmatic', 'scenario']) {
+        const n = await p.evaluate(() => window.graspkit.updates);
+        await p.selectOption('#hand-select', key);
+        await p.waitForFunction((k) => window.graspkit.updates > k, n);
+      }
+      assert.deepEqual(await p.evaluate(() => window.graspkit.state.grasp), start.grasp, 'the scenario grasp after re-selection');
+      assert.deepEqual(await p.evaluate(() => window.graspkit.state.synergy_matrix), start.synergy_matrix, 'the scenario synergies after re-selection');
+      assert.equal(await p.$$eval('#synergy-sliders input[type=range]', (r) => r.length), 2);
       await p.close();
     });
   }

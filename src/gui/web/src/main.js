@@ -541,7 +541,10 @@ async function loadHand(info, start) {
 }
 
 $('hand-select').addEventListener('change', async () => {
-  try { await loadHand(await api(`/api/hand?key=${encodeURIComponent($('hand-select').value)}`)); } catch (e) { showError(e); }
+  const key = $('hand-select').value;
+  // The scenario's hand comes back with the scenario's state (its grasp, synergies
+  // and kept blocks), not the hand's default one.
+  try { await loadHand(await api(`/api/hand?key=${encodeURIComponent(key)}`), key === 'scenario' ? gk.scenarioStart : undefined); } catch (e) { showError(e); }
 });
 
 async function upload(input, path) {
@@ -686,6 +689,7 @@ async function start() {
     const hands = await api('/api/hands');
     for (const name of hands.builtin) $('hand-select').add(new Option(name, name));
     if (hands.start) {
+      gk.scenarioStart = hands.start;
       const info = await api('/api/hand?key=scenario');
       $('hand-select').add(new Option(`${info.name} (scenario)`, 'scenario', true, true));
       await loadHand(info, hands.start);
