@@ -19,6 +19,10 @@
 //! ```
 //!
 //! (aᵢ a row of A, gⱼ = AⱼᵀJ̄sⱼ), solved densely by LU with partial pivoting.
+//! The factors are kept for chord steps (the same matrix, F at the new point),
+//! within a solve and into the next one while the active constraints are the
+//! same, as long as each step cuts the residual by at least [`CHORD_RATE`];
+//! otherwise the matrix is factorised afresh at the current point.
 //! Where Newton's method from the warm point does not converge (a warm point
 //! far from the root), it follows the path F(x) = (1 − θ) F(x₀) of the
 //! conditions F from the warm point x₀ (θ = 0) to the root (θ = 1) in steps of
@@ -36,8 +40,14 @@
 
 use super::ipm::{amax, cone_rows, dot, norm, Tolerances};
 
-/// Newton steps per call of `ActiveSet::newton` (one θ of the path).
+/// Newton steps (factorisations) per call of `ActiveSet::newton` (one θ of
+/// the path).
 const MAX_NEWTON: u32 = 12;
+/// Steps per call of `ActiveSet::newton`, chord steps included.
+const MAX_STEPS: u32 = 24;
+/// A chord step (the factors of an earlier point) is kept where it multiplies
+/// the residual by at most this.
+const CHORD_RATE: f64 = 0.25;
 /// Smallest fraction of a Newton step the damping tries.
 const MIN_STEP: f64 = 1.0 / 16.0;
 /// The residual at which Newton's method from the warm point has converged;
@@ -47,7 +57,7 @@ const CONVERGED: f64 = 1e-13;
 const PATH_TOL: f64 = 1e-9;
 /// Smallest step of θ along the path.
 const MIN_PATH_STEP: f64 = 1.0 / 4.0;
-/// Newton steps per solve after which the path is given up.
+/// Newton steps (factorisations) per solve after which the path is given up.
 const MAX_PATH_NEWTON: u32 = 30;
 /// Active sets tried per solve.
 const MAX_ROUNDS: u32 = 4;
@@ -89,8 +99,17 @@ pub(super) struct ActiveSet {
     at: Vec<f64>,
     zr_save: Vec<f64>,
     alpha_save: Vec<f64>,
-    /// Newton steps of the last solve.
+    /// The point, s, z and F before the current Newton step.
+    step_start: StepStart,
+    /// Row interchanges of the factorised `kkt`; whether `kkt` holds factors,
+    /// and the active rows and cones they are of.
+    piv: Vec<usize>,
+    factored: bool,
+    factored_rows: Vec<usize>,
+    factored_cones: Vec<usize>,
+    /// Steps (Newton and chord) and factorisations of the last solve.
     pub iterations: u32,
+    factorizations: u32,
 }
 
 impl ActiveSet {
@@ -124,7 +143,20 @@ impl ActiveSet {
             at: vec![0.0; m * n],
             zr_save: vec![0.0; m],
             alpha_save: vec![0.0; nc],
+            step_start: StepStart {
+                x: vec![0.0; n],
+                zr: vec![0.0; m],
+                alpha: vec![0.0; nc],
+                s: vec![0.0; m],
+                z: vec![0.0; m],
+                f: vec![0.0; big],
+            },
+            piv: vec![0; big],
+            factored: false,
+            factored_rows: Vec::with_capacity(m),
+            factored_cones: Vec::with_capacity(nc),
             iterations: 0,
+            factorizations: 0,
         }
     }
 
@@ -176,6 +208,7 @@ impl ActiveSet {
     /// with a certified optimum in `x`. A failed solve leaves the method cold.
     pub fn solve(&mut self, a: &[f64], b: &[f64], c: &[f64], tol: &Tolerances) -> bool {
         self.iterations = 0;
+        self.factorizations = 0;
         if !self.warm {
             return false;
         }
@@ -205,7 +238,7 @@ impl ActiveSet {
                 // F(x) = (1 − θ) F(x₀) from θ = 0 (the warm point) to θ = 1.
                 self.restore_point();
                 let (mut theta, mut dt) = (0.0_f64, 0.5_f64);
-                while theta < 1.0 && dt >= MIN_PATH_STEP && self.iterations < MAX_PATH_NEWTON {
+                while theta < 1.0 && dt >= MIN_PATH_STEP && self.factorizations < MAX_PATH_NEWTON {
                     let next = (theta + dt).min(1.0);
                     let target = if next < 1.0 { PATH_TOL } else { CONVERGED };
                     self.save_point();
@@ -234,9 +267,10 @@ impl ActiveSet {
         false
     }
 
-    /// Damped Newton steps on F(x) = (1 − θ) F₀ (F₀ in `f0`) until the largest
-    /// scaled residual is at most [`PATH_TOL`] (θ < 1) or rounding level
-    /// (θ = 1), stops falling, or after [`MAX_NEWTON`] steps; the last
+    /// Damped Newton steps and chord steps on F(x) = (1 − θ) F₀ (F₀ in `f0`)
+    /// until the largest scaled residual is at most [`PATH_TOL`] (θ < 1) or
+    /// rounding level (θ = 1), stops falling, or after [`MAX_NEWTON`]
+    /// factorisations or [`MAX_STEPS`] steps; the last
     /// residual, `None` on a singular system or a non-finite value. s and z are
     /// left at the last point.
     fn newton(
@@ -249,31 +283,72 @@ impl ActiveSet {
     ) -> Option<f64> {
         let stop = if theta < 1.0 { PATH_TOL } else { 1e-15 };
         let mut res = self.residual(a, b, c, bnorm, cnorm, theta);
-        for _ in 0..MAX_NEWTON {
+        // Whether `kkt` holds the factors of an earlier point for these active
+        // constraints (of this solve or an earlier one: the previous optimum's
+        // Jacobian is close to this one's), and how many factorisations this
+        // call made.
+        let mut factors =
+            self.factored && self.factored_rows == self.rows && self.factored_cones == self.cones;
+        let mut factorized = 0;
+        for _ in 0..MAX_STEPS {
             if !res.is_finite() {
                 return None;
             }
             if res <= stop {
                 break;
             }
-            if !self.newton_step(a, theta) {
+            // At the root's rounding level (θ = 1, the residual at most
+            // CONVERGED) a full step that does not help ends the iteration:
+            // shorter ones, or a fresh factorisation, would only change the
+            // rounding.
+            let rounding = theta >= 1.0 && res <= CONVERGED;
+            if factors {
+                // A chord step: the factors of the earlier point, F at this
+                // one. Kept where it cuts the residual by CHORD_RATE (any cut at
+                // the rounding level); otherwise a Newton step from here.
+                self.solve_direction(theta);
+                self.iterations += 1;
+                self.keep_step_start();
+                self.apply_step(1.0);
+                let next = self.residual(a, b, c, bnorm, cnorm, theta);
+                if next <= CHORD_RATE * res || (rounding && next < res) {
+                    res = next;
+                    continue;
+                }
+                self.back_to_step_start();
+                if rounding {
+                    break;
+                }
+            }
+            if factorized == MAX_NEWTON {
+                break;
+            }
+            if !self.factor(a) {
+                self.factored = false;
                 return None;
             }
+            self.factored = true;
+            self.factored_rows.clone_from(&self.rows);
+            self.factored_cones.clone_from(&self.cones);
+            factors = true;
+            factorized += 1;
+            self.factorizations += 1;
+            self.solve_direction(theta);
             self.iterations += 1;
+            self.keep_step_start();
             // Damped: the step halved until the residual falls (a full step
             // from a point far from the root can overshoot).
             self.apply_step(1.0);
             let mut step = 1.0;
             let mut next = self.residual(a, b, c, bnorm, cnorm, theta);
-            while !(next < res) && step > MIN_STEP {
+            while !(next < res) && step > MIN_STEP && !rounding {
                 self.apply_step(-0.5 * step);
                 step *= 0.5;
                 next = self.residual(a, b, c, bnorm, cnorm, theta);
             }
             if !(next < res) {
-                // No progress (the rounding level): back to the best point.
-                self.apply_step(-step);
-                self.residual(a, b, c, bnorm, cnorm, theta);
+                // No progress: back to the best point (and its s, z and F).
+                self.back_to_step_start();
                 break;
             }
             res = next;
@@ -286,6 +361,31 @@ impl ActiveSet {
         self.x_save.copy_from_slice(&self.x);
         self.zr_save.copy_from_slice(&self.zr);
         self.alpha_save.copy_from_slice(&self.alpha);
+    }
+
+    /// Keeps the point with its s, z and F before a Newton step.
+    fn keep_step_start(&mut self) {
+        let big = self.n + self.rows.len() + self.cones.len();
+        let st = &mut self.step_start;
+        st.x.copy_from_slice(&self.x);
+        st.zr.copy_from_slice(&self.zr);
+        st.alpha.copy_from_slice(&self.alpha);
+        st.s.copy_from_slice(&self.s);
+        st.z.copy_from_slice(&self.z);
+        st.f[..big].copy_from_slice(&self.f[..big]);
+    }
+
+    /// Goes back to the point of the last [`Self::keep_step_start`], with the
+    /// s, z and F [`Self::residual`] left there.
+    fn back_to_step_start(&mut self) {
+        let big = self.n + self.rows.len() + self.cones.len();
+        let st = &self.step_start;
+        self.x.copy_from_slice(&st.x);
+        self.zr.copy_from_slice(&st.zr);
+        self.alpha.copy_from_slice(&st.alpha);
+        self.s.copy_from_slice(&st.s);
+        self.z.copy_from_slice(&st.z);
+        self.f[..big].copy_from_slice(&st.f[..big]);
     }
 
     /// Goes back to the point of the last [`Self::save_point`].
@@ -365,9 +465,9 @@ impl ActiveSet {
         worst
     }
 
-    /// The Newton direction of the active conditions at the current s, z, into
-    /// `rhs`; `false` if the system is singular.
-    fn newton_step(&mut self, a: &[f64], theta: f64) -> bool {
+    /// The Jacobian of the active conditions at the current s, z, factorised
+    /// into `kkt` and `piv`; `false` if it is singular.
+    fn factor(&mut self, a: &[f64]) -> bool {
         let (m, n) = (self.m, self.n);
         let (k1, k2) = (self.rows.len(), self.cones.len());
         let big = n + k1 + k2;
@@ -418,16 +518,22 @@ impl ActiveSet {
                 kkt[p * big + col] = v;
             }
         }
-        // Right-hand side: F − (1 − θ) F₀ (F as [`Self::residual`] left it).
+        lu_factor(kkt, big, &mut self.piv[..big])
+    }
+
+    /// The direction of the factorised Jacobian for F − (1 − θ) F₀ (F as
+    /// [`Self::residual`] left it), into `rhs`.
+    fn solve_direction(&mut self, theta: f64) {
+        let big = self.n + self.rows.len() + self.cones.len();
         let rhs = &mut self.rhs[..big];
         let w0 = 1.0 - theta;
         for k in 0..big {
             rhs[k] = self.f[k] - w0 * self.f0[k];
         }
-        lu_solve(kkt, big, rhs)
+        lu_solve(&self.kkt[..big * big], big, &self.piv[..big], rhs);
     }
 
-    /// Adds `t` times the Newton direction of [`Self::newton_step`] to the point.
+    /// Adds `t` times the direction of [`Self::solve_direction`] to the point.
     fn apply_step(&mut self, t: f64) {
         let (n, k1) = (self.n, self.rows.len());
         let rhs = &self.rhs;
@@ -531,6 +637,16 @@ impl ActiveSet {
     }
 }
 
+/// The state before a Newton step (see [`ActiveSet::keep_step_start`]).
+struct StepStart {
+    x: Vec<f64>,
+    zr: Vec<f64>,
+    alpha: Vec<f64>,
+    s: Vec<f64>,
+    z: Vec<f64>,
+    f: Vec<f64>,
+}
+
 /// A cone's part in the active set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Mode {
@@ -548,10 +664,11 @@ enum Verdict {
     Fail,
 }
 
-/// Solves K x = r in place (K column-major, n × n, overwritten by its LU
-/// factors) by Gaussian elimination with partial pivoting; `false` if K is
+/// Factorises K (column-major, n × n) in place into P K = L U by Gaussian
+/// elimination with partial pivoting (row j swapped with row `piv[j]`, L unit
+/// lower triangular below the diagonal, U on and above it); `false` if K is
 /// numerically singular.
-fn lu_solve(k: &mut [f64], n: usize, r: &mut [f64]) -> bool {
+fn lu_factor(k: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
     let mut scale = 0.0_f64;
     for v in k.iter() {
         scale = scale.max(v.abs());
@@ -570,11 +687,11 @@ fn lu_solve(k: &mut [f64], n: usize, r: &mut [f64]) -> bool {
         if !(best > tiny) {
             return false;
         }
+        piv[j] = p;
         if p != j {
             for col in 0..n {
                 k.swap(col * n + j, col * n + p);
             }
-            r.swap(j, p);
         }
         let d = k[j * n + j];
         for v in &mut k[j * n + j + 1..(j + 1) * n] {
@@ -591,9 +708,22 @@ fn lu_solve(k: &mut [f64], n: usize, r: &mut [f64]) -> bool {
                 }
             }
         }
+    }
+    true
+}
+
+/// Solves K x = r in place for the factors of [`lu_factor`].
+fn lu_solve(k: &[f64], n: usize, piv: &[usize], r: &mut [f64]) {
+    // The interchanges first: L's columns are stored in the final row order.
+    for j in 0..n {
+        r.swap(j, piv[j]);
+    }
+    for j in 0..n {
         let rj = r[j];
-        for (v, &l) in r[j + 1..n].iter_mut().zip(lj) {
-            *v -= l * rj;
+        if rj != 0.0 {
+            for (v, &l) in r[j + 1..n].iter_mut().zip(&k[j * n + j + 1..(j + 1) * n]) {
+                *v -= l * rj;
+            }
         }
     }
     for j in (0..n).rev() {
@@ -603,7 +733,6 @@ fn lu_solve(k: &mut [f64], n: usize, r: &mut [f64]) -> bool {
             *ri -= u * v;
         }
     }
-    true
 }
 
 /// uᵀJ̄v = u₀v₀ − u₁ᵀv₁.

@@ -11,7 +11,7 @@ use crate::analysis::GraspWorkspace;
 use crate::model::contact::ContactType;
 use crate::model::grasp::GraspModel;
 use clarabel::solver::SupportedConeT;
-use nalgebra::{DMatrix, DMatrixView, DVector};
+use nalgebra::DVector;
 
 /// Which constraint of the force problem.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,11 +71,15 @@ pub(super) struct Problem {
     /// Coefficient of t in each row's slack (structurally nonzero where ≠ 0).
     d: Vec<f64>,
     pub cones: Vec<SupportedConeT<f64>>,
-    /// Slack coefficients on λ, one row per constraint row (m × nl).
-    c: DMatrix<f64>,
+    /// Slack coefficients on λ, one sparse row per constraint row: row r's
+    /// entries are `c_col[c_ptr[r]..c_ptr[r + 1]]` and `c_val` likewise.
+    c_ptr: Vec<usize>,
+    c_col: Vec<usize>,
+    c_val: Vec<f64>,
     /// Constant of each row's slack.
     e: Vec<f64>,
-    ce: DMatrix<f64>,
+    /// C E, column-major (m × nh).
+    ce: Vec<f64>,
     /// The nonzeros of A, column by column.
     pub a_nz: Vec<f64>,
     pub b: Vec<f64>,
@@ -216,28 +220,35 @@ impl Problem {
             lam_rows,
             d,
             cones,
-            c: DMatrix::zeros(m, model.nl),
+            c_ptr: Vec::with_capacity(m + 1),
+            c_col: Vec::with_capacity(m * model.nl),
+            c_val: Vec::with_capacity(m * model.nl),
             e: vec![0.0; m],
-            ce: DMatrix::zeros(m, nh),
+            ce: vec![0.0; m * nh],
             b: vec![0.0; m],
             q,
         }
     }
 
-    /// Fills the λ-coefficients `c` and constants `e` of every row for the
-    /// current geometry.
+    /// Fills the λ-coefficients `c` (row by row, sparse) and constants `e` of
+    /// every row for the current geometry.
     pub fn fill_rows(&mut self, model: &GraspModel, ws: &GraspWorkspace, s: &ForceSettings) {
-        self.c.fill(0.0);
-        self.e.iter_mut().for_each(|v| *v = 0.0);
+        self.c_ptr.clear();
+        self.c_col.clear();
+        self.c_val.clear();
+        self.c_ptr.push(0);
         let shrink = s.objective != ForceObjective::Margin;
+        let mut rows = SparseRows {
+            ptr: &mut self.c_ptr,
+            col: &mut self.c_col,
+            val: &mut self.c_val,
+        };
         for b in &self.blocks {
             let r = b.start;
             match (b.kind, b.contact) {
                 (ConstraintKind::MinNormalForce, Some(i)) => {
                     let n = ws.grasp.contact_normals[i];
-                    for k in 0..3 {
-                        self.c[(r, 3 * i + k)] = n[k];
-                    }
+                    rows.push((0..3).map(|k| (3 * i + k, n[k])));
                     self.e[r] = -s.fmin;
                 }
                 (ConstraintKind::FrictionCone, Some(i)) => {
@@ -249,64 +260,118 @@ impl Problem {
                         mu
                     };
                     let (t1, t2) = crate::math::frames::tangent_basis_least_aligned(&n);
-                    for k in 0..3 {
-                        self.c[(r, 3 * i + k)] = mu_eff * n[k];
-                        self.c[(r + 1, 3 * i + k)] = t1[k];
-                        self.c[(r + 2, 3 * i + k)] = t2[k];
-                    }
+                    rows.push((0..3).map(|k| (3 * i + k, mu_eff * n[k])));
+                    rows.push((0..3).map(|k| (3 * i + k, t1[k])));
+                    rows.push((0..3).map(|k| (3 * i + k, t2[k])));
                     if b.len == 4 {
-                        self.c[(r + 3, model.moment_offsets[i])] = 1.0 / s.torsional_coefficient;
+                        rows.push(std::iter::once((
+                            model.moment_offsets[i],
+                            1.0 / s.torsional_coefficient,
+                        )));
+                    }
+                    for k in 0..b.len {
+                        self.e[r + k] = 0.0;
                     }
                 }
                 (ConstraintKind::MaxForce, Some(i)) => {
-                    self.e[r] = s.fmax;
+                    rows.push(std::iter::empty());
                     for k in 0..3 {
-                        self.c[(r + 1 + k, 3 * i + k)] = 1.0;
+                        rows.push(std::iter::once((3 * i + k, 1.0)));
+                    }
+                    self.e[r] = s.fmax;
+                    for k in 1..4 {
+                        self.e[r + k] = 0.0;
                     }
                 }
                 (ConstraintKind::Objective, None) if !b.soc => {
                     // t − Σ λₙ ≥ 0 over the frictional contacts.
-                    for (i, c) in model.contacts.iter().enumerate() {
-                        if frictional(c.kind) {
-                            let n = ws.grasp.contact_normals[i];
-                            for k in 0..3 {
-                                self.c[(r, 3 * i + k)] = -n[k];
-                            }
-                        }
-                    }
+                    let normals = &ws.grasp.contact_normals;
+                    rows.push(
+                        model
+                            .contacts
+                            .iter()
+                            .enumerate()
+                            .filter(|(_, c)| frictional(c.kind))
+                            .flat_map(|(i, _)| (0..3).map(move |k| (3 * i + k, -normals[i][k]))),
+                    );
+                    self.e[r] = 0.0;
                 }
                 (ConstraintKind::Objective, None) => {
                     // (t, Jᵀλ) in the second-order cone.
+                    rows.push(std::iter::empty());
                     for k in 0..model.nq() {
-                        for l in 0..model.nl {
-                            self.c[(r + 1 + k, l)] = ws.grasp.j[(l, k)];
-                        }
+                        rows.push((0..model.nl).map(|l| (l, ws.grasp.j[(l, k)])));
+                    }
+                    for k in 0..b.len {
+                        self.e[r + k] = 0.0;
                     }
                 }
-                _ => {}
+                _ => {
+                    for _ in 0..b.len {
+                        rows.push(std::iter::empty());
+                    }
+                    for k in 0..b.len {
+                        self.e[r + k] = 0.0;
+                    }
+                }
             }
+        }
+        debug_assert_eq!(self.c_ptr.len(), self.m + 1);
+    }
+
+    /// Row r of C: (λ index, coefficient).
+    fn c_row(&self, r: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let (lo, hi) = (self.c_ptr[r], self.c_ptr[r + 1]);
+        self.c_col[lo..hi]
+            .iter()
+            .copied()
+            .zip(self.c_val[lo..hi].iter().copied())
+    }
+
+    /// C λ of row r.
+    fn c_dot(&self, r: usize, lambda: &[f64]) -> f64 {
+        self.c_row(r).map(|(l, v)| v * lambda[l]).sum()
+    }
+
+    /// C E and b = C λ₀ + e for the basis E (nl × nh, column-major in `basis`)
+    /// and the particular solution λ₀; A = [−C E, −d] is then [`Problem::dense_a`]
+    /// (dense) or [`Problem::fill_a_nz`] (its nonzeros).
+    pub fn fill_data(&mut self, basis: &[f64], nl: usize, lambda0: &DVector<f64>) {
+        let m = self.m;
+        for j in 0..self.nh {
+            let e = &basis[j * nl..(j + 1) * nl];
+            let out = &mut self.ce[j * m..(j + 1) * m];
+            for r in 0..m {
+                let (lo, hi) = (self.c_ptr[r], self.c_ptr[r + 1]);
+                let mut acc = 0.0;
+                for (&l, &v) in self.c_col[lo..hi].iter().zip(&self.c_val[lo..hi]) {
+                    acc += v * e[l];
+                }
+                out[r] = acc;
+            }
+        }
+        let l0 = lambda0.as_slice();
+        for r in 0..m {
+            self.b[r] = self.c_dot(r, l0) + self.e[r];
         }
     }
 
-    /// A = [−C E, −d] (its nonzeros, in the pattern's order) and b = C λ₀ + e,
-    /// for the basis E (nl × nh) and the particular solution λ₀.
-    pub fn fill_data(&mut self, basis: &DMatrixView<'_, f64>, lambda0: &DVector<f64>) {
-        crate::math::linalg::mul_to(&self.c, basis, &mut self.ce);
+    /// The nonzeros of A = [−C E, −d] in the pattern's order, for the data of
+    /// the last [`Problem::fill_data`] (clarabel's).
+    pub fn fill_a_nz(&mut self) {
+        let m = self.m;
         let mut k = 0;
         for j in 0..self.nh {
             for &r in &self.lam_rows {
-                self.a_nz[k] = -self.ce[(r, j)];
+                self.a_nz[k] = -self.ce[j * m + r];
                 k += 1;
             }
         }
-        for r in 0..self.m {
+        for r in 0..m {
             if self.d[r] != 0.0 {
                 self.a_nz[k] = -self.d[r];
                 k += 1;
             }
-        }
-        for r in 0..self.m {
-            self.b[r] = self.c.row(r).tr_dot(lambda0) + self.e[r];
         }
     }
 
@@ -314,10 +379,8 @@ impl Problem {
     /// last [`Problem::fill_data`].
     pub fn dense_a(&self, out: &mut [f64]) {
         let m = self.m;
-        for j in 0..self.nh {
-            for r in 0..m {
-                out[j * m + r] = -self.ce[(r, j)];
-            }
+        for (o, &v) in out[..self.nh * m].iter_mut().zip(&self.ce) {
+            *o = -v;
         }
         for r in 0..m {
             out[self.nh * m + r] = -self.d[r];
@@ -346,7 +409,8 @@ impl Problem {
     /// Largest violation of any cone or bound at the forces λ and objective
     /// variable t, from the rows themselves (slack = C λ + d t + e).
     pub fn max_violation(&self, lambda: &DVector<f64>, t: f64) -> f64 {
-        let slack = |r: usize| self.c.row(r).tr_dot(lambda) + self.d[r] * t + self.e[r];
+        let lambda = lambda.as_slice();
+        let slack = |r: usize| self.c_dot(r, lambda) + self.d[r] * t + self.e[r];
         let mut worst = 0.0_f64;
         for b in &self.blocks {
             let v = if b.soc {
@@ -366,5 +430,23 @@ impl Problem {
             }
         }
         worst
+    }
+}
+
+/// The rows of C being filled, one after another.
+struct SparseRows<'a> {
+    ptr: &'a mut Vec<usize>,
+    col: &'a mut Vec<usize>,
+    val: &'a mut Vec<f64>,
+}
+
+impl SparseRows<'_> {
+    /// Appends one row's entries (λ index, coefficient).
+    fn push(&mut self, entries: impl IntoIterator<Item = (usize, f64)>) {
+        for (l, v) in entries {
+            self.col.push(l);
+            self.val.push(v);
+        }
+        self.ptr.push(self.col.len());
     }
 }

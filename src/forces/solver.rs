@@ -338,7 +338,11 @@ impl ForceOptimizer {
         self.ensure_problem(model, nh);
         let problem = self.problem.as_mut().expect("problem built");
         problem.fill_rows(model, ws, &self.settings);
-        problem.fill_data(&self.basis.columns(0, nh), &self.solution.lambda0);
+        problem.fill_data(
+            &self.basis.as_slice()[..model.nl * nh],
+            model.nl,
+            &self.solution.lambda0,
+        );
         if let (Some(ipm), Some(act)) = (self.ipm.as_mut(), self.active.as_mut()) {
             problem.dense_a(&mut ipm.a);
             // The warm active-set method first, then the interior-point method
@@ -394,6 +398,7 @@ impl ForceOptimizer {
             self.fallbacks += 1;
         }
         let problem = self.problem.as_mut().expect("problem built");
+        problem.fill_a_nz();
         let solver_ready = match self.solver.as_mut() {
             Some(solver) => {
                 solver.update_A(&problem.a_nz).is_ok() && solver.update_b(&problem.b).is_ok()
