@@ -186,6 +186,7 @@ fn bench_replay_trajectory(c: &mut Criterion) {
             "{name}: of {n} trajectory problems in turn, active set {}, dense IPM {}, clarabel {}",
             by[0], by[1], by[2]
         );
+        per_solve(name, &mut opt, &model, &configs);
         let mut k = 0;
         group.bench_function(format!("{name}/solve"), |b| {
             b.iter(|| {
@@ -204,6 +205,7 @@ fn bench_replay_trajectory(c: &mut Criterion) {
         .solve(&model, &configs[0], &[0.0; 6])
         .unwrap()
         .is_optimal());
+    per_solve("clarabel_resolve", &mut opt, &model, &configs);
     group.bench_function("clarabel/resolve", |b| {
         b.iter(|| {
             k = (k + 1) % n;
@@ -227,6 +229,43 @@ fn bench_replay_trajectory(c: &mut Criterion) {
         })
     });
     group.finish();
+}
+
+/// The distribution of single solves along the trajectory (criterion's figure
+/// for a solve of the next problem in turn is the trajectory's mean, which the
+/// few interior-point fallbacks dominate; the issue's target is the median
+/// solve): five passes over the trajectory in turn, each solve timed on its
+/// own, printed as median, 10th and 90th percentile and mean.
+fn per_solve(
+    name: &str,
+    opt: &mut ForceOptimizer,
+    model: &graspkit::model::grasp::GraspModel,
+    configs: &[GraspWorkspace],
+) {
+    let mut t = Vec::with_capacity(5 * configs.len());
+    for _ in 0..5 {
+        for ws in configs {
+            let t0 = std::time::Instant::now();
+            black_box(
+                opt.solve(model, ws, black_box(&[0.0; 6]))
+                    .unwrap()
+                    .friction_margin,
+            );
+            t.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
+    }
+    let mean = t.iter().sum::<f64>() / t.len() as f64;
+    t.sort_by(f64::total_cmp);
+    let q = |p: f64| t[((t.len() - 1) as f64 * p).round() as usize];
+    eprintln!(
+        "{name}: single solves along the trajectory ({} timed): median {:.1} µs, \
+         10th percentile {:.1} µs, 90th percentile {:.1} µs, mean {:.1} µs",
+        t.len(),
+        q(0.5),
+        q(0.1),
+        q(0.9),
+        mean
+    );
 }
 
 criterion_group!(

@@ -341,13 +341,13 @@ impl Problem {
         for j in 0..self.nh {
             let e = &basis[j * nl..(j + 1) * nl];
             let out = &mut self.ce[j * m..(j + 1) * m];
-            for r in 0..m {
+            for (r, o) in out.iter_mut().enumerate() {
                 let (lo, hi) = (self.c_ptr[r], self.c_ptr[r + 1]);
                 let mut acc = 0.0;
                 for (&l, &v) in self.c_col[lo..hi].iter().zip(&self.c_val[lo..hi]) {
                     acc += v * e[l];
                 }
-                out[r] = acc;
+                *o = acc;
             }
         }
         let l0 = lambda0.as_slice();
