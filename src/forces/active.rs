@@ -86,6 +86,12 @@ pub(super) struct ActiveSet {
     z: Vec<f64>,
     rows: Vec<usize>,
     cones: Vec<usize>,
+    /// Every row of the active constraints (the held rows and the boundary
+    /// cones' rows), ascending: the rows where z can be nonzero and the only
+    /// ones of s that F reads.
+    live: Vec<usize>,
+    /// Aᵀz.
+    atz: Vec<f64>,
     kkt: Vec<f64>,
     rhs: Vec<f64>,
     g: Vec<f64>,
@@ -134,6 +140,8 @@ impl ActiveSet {
             z: vec![0.0; m],
             rows: Vec::with_capacity(m),
             cones: Vec::with_capacity(nc),
+            live: Vec::with_capacity(m),
+            atz: vec![0.0; n],
             kkt: vec![0.0; big * big],
             rhs: vec![0.0; big],
             g: vec![0.0; n * nc],
@@ -223,7 +231,7 @@ impl ActiveSet {
         }
         for _round in 0..MAX_ROUNDS {
             self.collect();
-            let res0 = self.residual(a, b, c, bnorm, cnorm, 1.0);
+            let res0 = self.residual(b, c, bnorm, cnorm, 1.0);
             if !res0.is_finite() {
                 return false;
             }
@@ -253,8 +261,9 @@ impl ActiveSet {
                 if theta < 1.0 {
                     return false;
                 }
-                self.residual(a, b, c, bnorm, cnorm, 1.0);
+                self.residual(b, c, bnorm, cnorm, 1.0);
             }
+            self.full_slack(a, b);
             match self.certify(a, c, tol, bnorm, cnorm) {
                 Verdict::Optimal => {
                     self.warm = true;
@@ -281,8 +290,8 @@ impl ActiveSet {
         (bnorm, cnorm): (f64, f64),
         theta: f64,
     ) -> Option<f64> {
-        let stop = if theta < 1.0 { PATH_TOL } else { 1e-15 };
-        let mut res = self.residual(a, b, c, bnorm, cnorm, theta);
+        let stop = if theta < 1.0 { PATH_TOL } else { CONVERGED };
+        let mut res = self.residual(b, c, bnorm, cnorm, theta);
         // Whether `kkt` holds the factors of an earlier point for these active
         // constraints (of this solve or an earlier one: the previous optimum's
         // Jacobian is close to this one's), and how many factorisations this
@@ -310,7 +319,7 @@ impl ActiveSet {
                 self.iterations += 1;
                 self.keep_step_start();
                 self.apply_step(1.0);
-                let next = self.residual(a, b, c, bnorm, cnorm, theta);
+                let next = self.residual(b, c, bnorm, cnorm, theta);
                 if next <= CHORD_RATE * res || (rounding && next < res) {
                     res = next;
                     continue;
@@ -340,11 +349,11 @@ impl ActiveSet {
             // from a point far from the root can overshoot).
             self.apply_step(1.0);
             let mut step = 1.0;
-            let mut next = self.residual(a, b, c, bnorm, cnorm, theta);
+            let mut next = self.residual(b, c, bnorm, cnorm, theta);
             while !(next < res) && step > MIN_STEP && !rounding {
                 self.apply_step(-0.5 * step);
                 step *= 0.5;
-                next = self.residual(a, b, c, bnorm, cnorm, theta);
+                next = self.residual(b, c, bnorm, cnorm, theta);
             }
             if !(next < res) {
                 // No progress: back to the best point (and its s, z and F).
@@ -399,43 +408,54 @@ impl ActiveSet {
     fn collect(&mut self) {
         self.rows.clear();
         self.cones.clear();
+        self.live.clear();
         for i in 0..self.nonneg {
             if self.act_r[i] {
                 self.rows.push(i);
+                self.live.push(i);
             }
         }
         for (j, &(r, len)) in self.soc.iter().enumerate() {
             match self.mode[j] {
                 Mode::Boundary => self.cones.push(j),
                 Mode::Apex => self.rows.extend(r..r + len),
-                Mode::Inactive => {}
+                Mode::Inactive => continue,
+            }
+            self.live.extend(r..r + len);
+        }
+    }
+
+    /// s = b − A x on every row (the residual computes it on the live rows
+    /// only).
+    fn full_slack(&mut self, a: &[f64], b: &[f64]) {
+        let m = self.m;
+        self.s.copy_from_slice(b);
+        for (j, &xj) in self.x.iter().enumerate() {
+            for (si, &aij) in self.s.iter_mut().zip(&a[j * m..(j + 1) * m]) {
+                *si -= aij * xj;
             }
         }
     }
 
-    /// s = b − A x, z from the multipliers, the active conditions F in `f`
-    /// (−(Aᵀz + c), the held rows' sᵢ, the boundary cones' ½ sⱼᵀJ̄sⱼ) and the
-    /// largest scaled residual of F − (1 − θ) F₀ (stationarity relative to
-    /// 1 + ‖c‖, the constraints relative to 1 + ‖b‖).
-    fn residual(
-        &mut self,
-        a: &[f64],
-        b: &[f64],
-        c: &[f64],
-        bnorm: f64,
-        cnorm: f64,
-        theta: f64,
-    ) -> f64 {
-        let (m, n) = (self.m, self.n);
+    /// s = b − A x on the live rows, z from the multipliers, the active
+    /// conditions F in `f` (−(Aᵀz + c), the held rows' sᵢ, the boundary cones'
+    /// ½ sⱼᵀJ̄sⱼ) and the largest scaled residual of F − (1 − θ) F₀
+    /// (stationarity relative to 1 + ‖c‖, the constraints relative to
+    /// 1 + ‖b‖). The other rows' s are left as they were ([`Self::full_slack`]
+    /// before the certificate). The sums run in the order of the dense
+    /// products (row order; the rows left out contribute exact zeros), so the
+    /// numbers are the dense ones'.
+    fn residual(&mut self, b: &[f64], c: &[f64], bnorm: f64, cnorm: f64, theta: f64) -> f64 {
+        let n = self.n;
         let k1 = self.rows.len();
         let w0 = 1.0 - theta;
-        self.s.copy_from_slice(b);
-        for j in 0..n {
-            let xj = self.x[j];
-            let col = &a[j * m..(j + 1) * m];
-            for i in 0..m {
-                self.s[i] -= col[i] * xj;
+        for &i in &self.live {
+            let row = &self.at[i * n..(i + 1) * n];
+            let mut si = b[i];
+            for (&aij, &xj) in row.iter().zip(&self.x) {
+                si -= aij * xj;
             }
+            self.s[i] = si;
         }
         self.z.iter_mut().for_each(|v| *v = 0.0);
         let mut worst = 0.0_f64;
@@ -457,8 +477,15 @@ impl ActiveSet {
             self.f[n + k1 + q] = f;
             worst = worst.max((f - w0 * self.f0[n + k1 + q]).abs() / (bnorm * bnorm));
         }
+        self.atz.iter_mut().for_each(|v| *v = 0.0);
+        for &i in &self.live {
+            let zi = self.z[i];
+            for (g, &aij) in self.atz.iter_mut().zip(&self.at[i * n..(i + 1) * n]) {
+                *g += aij * zi;
+            }
+        }
         for j in 0..n {
-            let f = -(dot(&a[j * m..(j + 1) * m], &self.z) + c[j]);
+            let f = -(self.atz[j] + c[j]);
             self.f[j] = f;
             worst = worst.max((f - w0 * self.f0[j]).abs() / cnorm);
         }
