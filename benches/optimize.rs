@@ -155,7 +155,10 @@ mod bench_grasp;
 /// the previous optimum, the dense interior-point method where it does not
 /// certify, clarabel where neither does), the interior-point method from its
 /// cold start at every solve, clarabel alone re-solving through its data update,
-/// and clarabel set up afresh for each solve.
+/// and clarabel set up afresh for each solve. Criterion times the next problem
+/// in turn, so its figure is the trajectory's mean; before each of the first
+/// three, [`per_solve`] prints the distribution of single solves (the median
+/// is the measure).
 fn bench_replay_trajectory(c: &mut Criterion) {
     use graspkit::forces::{ForceSolver, SolverChoice};
     let n = 500;

@@ -99,10 +99,11 @@ forces:
   torsional_coefficient: 0.002  # m, soft fingers: |(f_t, m/e)| <= mu·f_n
   # Most solves per second; 0: solve at every update. Between solves GraspState
   # carries the last forces with forces_age_s > 0 and object_wrench is not published;
-  # every joint state is still analysed (G, K, metrics). A solve takes ~0.2 ms for 5
-  # fingertips; at 1 kHz a solve per update costs about half a core on a 2-core
-  # machine (scripts/bench_node.py), hence 100 by default. The first update of a new
-  # contact set always solves.
+  # every joint state is still analysed (G, K, metrics). A solve takes a median of
+  # ~20 µs for 5 fingertips, but with the internal-force bases it needs a solve per
+  # update at 1 kHz costs ~8 % more of a core (32 % instead of 24 % on a 2-core machine,
+  # scripts/bench_node.py), hence 100 by default. The first update of a new contact
+  # set always solves.
   max_rate_hz: 100
 
 # Ferrari–Canny ε (L1 grasp wrench space, GraspIt!'s metric; ≈ 0.45 ms for 5 contacts ×

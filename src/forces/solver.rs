@@ -35,12 +35,14 @@ pub const ACCEPT_VIOLATION: f64 = 1e-6;
 /// computed at set-up; the tests check that later solves stay as exact as a
 /// fresh set-up when the load changes by orders of magnitude.
 ///
-/// Measured on the project's 2-core machine (`benches/optimize.rs`, medians of
-/// three runs while other builds shared the machine): the margin solve takes
-/// 72–98 µs for 3 and 149–217 µs for 5 fingertip contacts (SynGrasp's
-/// fminsearch: 118 ms); a fresh set-up adds up to about 60 µs. Most of the time
-/// is clarabel's 8–13 interior-point iterations. The margin objective solves
-/// without clarabel's iterative refinement ([`Refinement::Auto`]): on the replay
+/// Measured on the project's 2-core machine (`benches/optimize.rs`,
+/// `margin_replay_trajectory`, docs/benchmarks.md): along the replay
+/// benchmark's trajectory (5 fingertip contacts) the default solve has a median
+/// of 16–25 µs (the warm active-set method certifies 448 of 499 solves), clarabel's
+/// re-solve through its data update about 200 µs (8–13 interior-point
+/// iterations); SynGrasp's fminsearch takes 118 ms for the tripod. clarabel
+/// solves the margin objective without its iterative refinement
+/// ([`Refinement::Auto`]): on the replay
 /// benchmark's grasp (paradigmatic hand, 5 fingertip contacts) 2.04 M instead of
 /// 3.01 M instructions per solve (callgrind, `examples/force_tuning.rs`) with the
 /// same residuals; `tests/optimize_refinement.rs` pins the forces to the refined
