@@ -19,6 +19,10 @@
 //! ```
 //!
 //! (aᵢ a row of A, gⱼ = AⱼᵀJ̄sⱼ), solved densely by LU with partial pivoting.
+//! The factors are kept for chord steps (the same matrix, F at the new point),
+//! within a solve and into the next one while the active constraints are the
+//! same, as long as each step cuts the residual by at least [`CHORD_RATE`];
+//! otherwise the matrix is factorised afresh at the current point.
 //! Where Newton's method from the warm point does not converge (a warm point
 //! far from the root), it follows the path F(x) = (1 − θ) F(x₀) of the
 //! conditions F from the warm point x₀ (θ = 0) to the root (θ = 1) in steps of
@@ -36,8 +40,14 @@
 
 use super::ipm::{amax, cone_rows, dot, norm, Tolerances};
 
-/// Newton steps per call of `ActiveSet::newton` (one θ of the path).
+/// Newton steps (factorisations) per call of `ActiveSet::newton` (one θ of
+/// the path).
 const MAX_NEWTON: u32 = 12;
+/// Steps per call of `ActiveSet::newton`, chord steps included.
+const MAX_STEPS: u32 = 24;
+/// A chord step (the factors of an earlier point) is kept where it multiplies
+/// the residual by at most this.
+const CHORD_RATE: f64 = 0.25;
 /// Smallest fraction of a Newton step the damping tries.
 const MIN_STEP: f64 = 1.0 / 16.0;
 /// The residual at which Newton's method from the warm point has converged;
@@ -47,7 +57,7 @@ const CONVERGED: f64 = 1e-13;
 const PATH_TOL: f64 = 1e-9;
 /// Smallest step of θ along the path.
 const MIN_PATH_STEP: f64 = 1.0 / 4.0;
-/// Newton steps per solve after which the path is given up.
+/// Newton steps (factorisations) per solve after which the path is given up.
 const MAX_PATH_NEWTON: u32 = 30;
 /// Active sets tried per solve.
 const MAX_ROUNDS: u32 = 4;
@@ -76,6 +86,12 @@ pub(super) struct ActiveSet {
     z: Vec<f64>,
     rows: Vec<usize>,
     cones: Vec<usize>,
+    /// Every row of the active constraints (the held rows and the boundary
+    /// cones' rows), ascending: the rows where z can be nonzero and the only
+    /// ones of s that F reads.
+    live: Vec<usize>,
+    /// Aᵀz.
+    atz: Vec<f64>,
     kkt: Vec<f64>,
     rhs: Vec<f64>,
     g: Vec<f64>,
@@ -89,8 +105,17 @@ pub(super) struct ActiveSet {
     at: Vec<f64>,
     zr_save: Vec<f64>,
     alpha_save: Vec<f64>,
-    /// Newton steps of the last solve.
+    /// The point, s, z and F before the current Newton step.
+    step_start: StepStart,
+    /// Row interchanges of the factorised `kkt`; whether `kkt` holds factors,
+    /// and the active rows and cones they are of.
+    piv: Vec<usize>,
+    factored: bool,
+    factored_rows: Vec<usize>,
+    factored_cones: Vec<usize>,
+    /// Steps (Newton and chord) and factorisations of the last solve.
     pub iterations: u32,
+    factorizations: u32,
 }
 
 impl ActiveSet {
@@ -115,6 +140,8 @@ impl ActiveSet {
             z: vec![0.0; m],
             rows: Vec::with_capacity(m),
             cones: Vec::with_capacity(nc),
+            live: Vec::with_capacity(m),
+            atz: vec![0.0; n],
             kkt: vec![0.0; big * big],
             rhs: vec![0.0; big],
             g: vec![0.0; n * nc],
@@ -124,7 +151,20 @@ impl ActiveSet {
             at: vec![0.0; m * n],
             zr_save: vec![0.0; m],
             alpha_save: vec![0.0; nc],
+            step_start: StepStart {
+                x: vec![0.0; n],
+                zr: vec![0.0; m],
+                alpha: vec![0.0; nc],
+                s: vec![0.0; m],
+                z: vec![0.0; m],
+                f: vec![0.0; big],
+            },
+            piv: vec![0; big],
+            factored: false,
+            factored_rows: Vec::with_capacity(m),
+            factored_cones: Vec::with_capacity(nc),
             iterations: 0,
+            factorizations: 0,
         }
     }
 
@@ -176,6 +216,7 @@ impl ActiveSet {
     /// with a certified optimum in `x`. A failed solve leaves the method cold.
     pub fn solve(&mut self, a: &[f64], b: &[f64], c: &[f64], tol: &Tolerances) -> bool {
         self.iterations = 0;
+        self.factorizations = 0;
         if !self.warm {
             return false;
         }
@@ -190,7 +231,7 @@ impl ActiveSet {
         }
         for _round in 0..MAX_ROUNDS {
             self.collect();
-            let res0 = self.residual(a, b, c, bnorm, cnorm, 1.0);
+            let res0 = self.residual(b, c, bnorm, cnorm, 1.0);
             if !res0.is_finite() {
                 return false;
             }
@@ -205,7 +246,7 @@ impl ActiveSet {
                 // F(x) = (1 − θ) F(x₀) from θ = 0 (the warm point) to θ = 1.
                 self.restore_point();
                 let (mut theta, mut dt) = (0.0_f64, 0.5_f64);
-                while theta < 1.0 && dt >= MIN_PATH_STEP && self.iterations < MAX_PATH_NEWTON {
+                while theta < 1.0 && dt >= MIN_PATH_STEP && self.factorizations < MAX_PATH_NEWTON {
                     let next = (theta + dt).min(1.0);
                     let target = if next < 1.0 { PATH_TOL } else { CONVERGED };
                     self.save_point();
@@ -220,8 +261,9 @@ impl ActiveSet {
                 if theta < 1.0 {
                     return false;
                 }
-                self.residual(a, b, c, bnorm, cnorm, 1.0);
+                self.residual(b, c, bnorm, cnorm, 1.0);
             }
+            self.full_slack(a, b);
             match self.certify(a, c, tol, bnorm, cnorm) {
                 Verdict::Optimal => {
                     self.warm = true;
@@ -234,9 +276,10 @@ impl ActiveSet {
         false
     }
 
-    /// Damped Newton steps on F(x) = (1 − θ) F₀ (F₀ in `f0`) until the largest
-    /// scaled residual is at most [`PATH_TOL`] (θ < 1) or rounding level
-    /// (θ = 1), stops falling, or after [`MAX_NEWTON`] steps; the last
+    /// Damped Newton steps and chord steps on F(x) = (1 − θ) F₀ (F₀ in `f0`)
+    /// until the largest scaled residual is at most [`PATH_TOL`] (θ < 1) or
+    /// rounding level (θ = 1), stops falling, or after [`MAX_NEWTON`]
+    /// factorisations or [`MAX_STEPS`] steps; the last
     /// residual, `None` on a singular system or a non-finite value. s and z are
     /// left at the last point.
     fn newton(
@@ -247,33 +290,74 @@ impl ActiveSet {
         (bnorm, cnorm): (f64, f64),
         theta: f64,
     ) -> Option<f64> {
-        let stop = if theta < 1.0 { PATH_TOL } else { 1e-15 };
-        let mut res = self.residual(a, b, c, bnorm, cnorm, theta);
-        for _ in 0..MAX_NEWTON {
+        let stop = if theta < 1.0 { PATH_TOL } else { CONVERGED };
+        let mut res = self.residual(b, c, bnorm, cnorm, theta);
+        // Whether `kkt` holds the factors of an earlier point for these active
+        // constraints (of this solve or an earlier one: the previous optimum's
+        // Jacobian is close to this one's), and how many factorisations this
+        // call made.
+        let mut factors =
+            self.factored && self.factored_rows == self.rows && self.factored_cones == self.cones;
+        let mut factorized = 0;
+        for _ in 0..MAX_STEPS {
             if !res.is_finite() {
                 return None;
             }
             if res <= stop {
                 break;
             }
-            if !self.newton_step(a, theta) {
+            // At the root's rounding level (θ = 1, the residual at most
+            // CONVERGED) a full step that does not help ends the iteration:
+            // shorter ones, or a fresh factorisation, would only change the
+            // rounding.
+            let rounding = theta >= 1.0 && res <= CONVERGED;
+            if factors {
+                // A chord step: the factors of the earlier point, F at this
+                // one. Kept where it cuts the residual by CHORD_RATE (any cut at
+                // the rounding level); otherwise a Newton step from here.
+                self.solve_direction(theta);
+                self.iterations += 1;
+                self.keep_step_start();
+                self.apply_step(1.0);
+                let next = self.residual(b, c, bnorm, cnorm, theta);
+                if next <= CHORD_RATE * res || (rounding && next < res) {
+                    res = next;
+                    continue;
+                }
+                self.back_to_step_start();
+                if rounding {
+                    break;
+                }
+            }
+            if factorized == MAX_NEWTON {
+                break;
+            }
+            if !self.factor(a) {
+                self.factored = false;
                 return None;
             }
+            self.factored = true;
+            self.factored_rows.clone_from(&self.rows);
+            self.factored_cones.clone_from(&self.cones);
+            factors = true;
+            factorized += 1;
+            self.factorizations += 1;
+            self.solve_direction(theta);
             self.iterations += 1;
+            self.keep_step_start();
             // Damped: the step halved until the residual falls (a full step
             // from a point far from the root can overshoot).
             self.apply_step(1.0);
             let mut step = 1.0;
-            let mut next = self.residual(a, b, c, bnorm, cnorm, theta);
-            while !(next < res) && step > MIN_STEP {
+            let mut next = self.residual(b, c, bnorm, cnorm, theta);
+            while !(next < res) && step > MIN_STEP && !rounding {
                 self.apply_step(-0.5 * step);
                 step *= 0.5;
-                next = self.residual(a, b, c, bnorm, cnorm, theta);
+                next = self.residual(b, c, bnorm, cnorm, theta);
             }
             if !(next < res) {
-                // No progress (the rounding level): back to the best point.
-                self.apply_step(-step);
-                self.residual(a, b, c, bnorm, cnorm, theta);
+                // No progress: back to the best point (and its s, z and F).
+                self.back_to_step_start();
                 break;
             }
             res = next;
@@ -288,6 +372,31 @@ impl ActiveSet {
         self.alpha_save.copy_from_slice(&self.alpha);
     }
 
+    /// Keeps the point with its s, z and F before a Newton step.
+    fn keep_step_start(&mut self) {
+        let big = self.n + self.rows.len() + self.cones.len();
+        let st = &mut self.step_start;
+        st.x.copy_from_slice(&self.x);
+        st.zr.copy_from_slice(&self.zr);
+        st.alpha.copy_from_slice(&self.alpha);
+        st.s.copy_from_slice(&self.s);
+        st.z.copy_from_slice(&self.z);
+        st.f[..big].copy_from_slice(&self.f[..big]);
+    }
+
+    /// Goes back to the point of the last [`Self::keep_step_start`], with the
+    /// s, z and F [`Self::residual`] left there.
+    fn back_to_step_start(&mut self) {
+        let big = self.n + self.rows.len() + self.cones.len();
+        let st = &self.step_start;
+        self.x.copy_from_slice(&st.x);
+        self.zr.copy_from_slice(&st.zr);
+        self.alpha.copy_from_slice(&st.alpha);
+        self.s.copy_from_slice(&st.s);
+        self.z.copy_from_slice(&st.z);
+        self.f[..big].copy_from_slice(&st.f[..big]);
+    }
+
     /// Goes back to the point of the last [`Self::save_point`].
     fn restore_point(&mut self) {
         self.x.copy_from_slice(&self.x_save);
@@ -299,43 +408,54 @@ impl ActiveSet {
     fn collect(&mut self) {
         self.rows.clear();
         self.cones.clear();
+        self.live.clear();
         for i in 0..self.nonneg {
             if self.act_r[i] {
                 self.rows.push(i);
+                self.live.push(i);
             }
         }
         for (j, &(r, len)) in self.soc.iter().enumerate() {
             match self.mode[j] {
                 Mode::Boundary => self.cones.push(j),
                 Mode::Apex => self.rows.extend(r..r + len),
-                Mode::Inactive => {}
+                Mode::Inactive => continue,
+            }
+            self.live.extend(r..r + len);
+        }
+    }
+
+    /// s = b − A x on every row (the residual computes it on the live rows
+    /// only).
+    fn full_slack(&mut self, a: &[f64], b: &[f64]) {
+        let m = self.m;
+        self.s.copy_from_slice(b);
+        for (j, &xj) in self.x.iter().enumerate() {
+            for (si, &aij) in self.s.iter_mut().zip(&a[j * m..(j + 1) * m]) {
+                *si -= aij * xj;
             }
         }
     }
 
-    /// s = b − A x, z from the multipliers, the active conditions F in `f`
-    /// (−(Aᵀz + c), the held rows' sᵢ, the boundary cones' ½ sⱼᵀJ̄sⱼ) and the
-    /// largest scaled residual of F − (1 − θ) F₀ (stationarity relative to
-    /// 1 + ‖c‖, the constraints relative to 1 + ‖b‖).
-    fn residual(
-        &mut self,
-        a: &[f64],
-        b: &[f64],
-        c: &[f64],
-        bnorm: f64,
-        cnorm: f64,
-        theta: f64,
-    ) -> f64 {
-        let (m, n) = (self.m, self.n);
+    /// s = b − A x on the live rows, z from the multipliers, the active
+    /// conditions F in `f` (−(Aᵀz + c), the held rows' sᵢ, the boundary cones'
+    /// ½ sⱼᵀJ̄sⱼ) and the largest scaled residual of F − (1 − θ) F₀
+    /// (stationarity relative to 1 + ‖c‖, the constraints relative to
+    /// 1 + ‖b‖). The other rows' s are left as they were ([`Self::full_slack`]
+    /// before the certificate). The sums run in the order of the dense
+    /// products (row order; the rows left out contribute exact zeros), so the
+    /// numbers are the dense ones'.
+    fn residual(&mut self, b: &[f64], c: &[f64], bnorm: f64, cnorm: f64, theta: f64) -> f64 {
+        let n = self.n;
         let k1 = self.rows.len();
         let w0 = 1.0 - theta;
-        self.s.copy_from_slice(b);
-        for j in 0..n {
-            let xj = self.x[j];
-            let col = &a[j * m..(j + 1) * m];
-            for i in 0..m {
-                self.s[i] -= col[i] * xj;
+        for &i in &self.live {
+            let row = &self.at[i * n..(i + 1) * n];
+            let mut si = b[i];
+            for (&aij, &xj) in row.iter().zip(&self.x) {
+                si -= aij * xj;
             }
+            self.s[i] = si;
         }
         self.z.iter_mut().for_each(|v| *v = 0.0);
         let mut worst = 0.0_f64;
@@ -357,17 +477,24 @@ impl ActiveSet {
             self.f[n + k1 + q] = f;
             worst = worst.max((f - w0 * self.f0[n + k1 + q]).abs() / (bnorm * bnorm));
         }
+        self.atz.iter_mut().for_each(|v| *v = 0.0);
+        for &i in &self.live {
+            let zi = self.z[i];
+            for (g, &aij) in self.atz.iter_mut().zip(&self.at[i * n..(i + 1) * n]) {
+                *g += aij * zi;
+            }
+        }
         for j in 0..n {
-            let f = -(dot(&a[j * m..(j + 1) * m], &self.z) + c[j]);
+            let f = -(self.atz[j] + c[j]);
             self.f[j] = f;
             worst = worst.max((f - w0 * self.f0[j]).abs() / cnorm);
         }
         worst
     }
 
-    /// The Newton direction of the active conditions at the current s, z, into
-    /// `rhs`; `false` if the system is singular.
-    fn newton_step(&mut self, a: &[f64], theta: f64) -> bool {
+    /// The Jacobian of the active conditions at the current s, z, factorised
+    /// into `kkt` and `piv`; `false` if it is singular.
+    fn factor(&mut self, a: &[f64]) -> bool {
         let (m, n) = (self.m, self.n);
         let (k1, k2) = (self.rows.len(), self.cones.len());
         let big = n + k1 + k2;
@@ -418,16 +545,22 @@ impl ActiveSet {
                 kkt[p * big + col] = v;
             }
         }
-        // Right-hand side: F − (1 − θ) F₀ (F as [`Self::residual`] left it).
+        lu_factor(kkt, big, &mut self.piv[..big])
+    }
+
+    /// The direction of the factorised Jacobian for F − (1 − θ) F₀ (F as
+    /// [`Self::residual`] left it), into `rhs`.
+    fn solve_direction(&mut self, theta: f64) {
+        let big = self.n + self.rows.len() + self.cones.len();
         let rhs = &mut self.rhs[..big];
         let w0 = 1.0 - theta;
         for k in 0..big {
             rhs[k] = self.f[k] - w0 * self.f0[k];
         }
-        lu_solve(kkt, big, rhs)
+        lu_solve(&self.kkt[..big * big], big, &self.piv[..big], rhs);
     }
 
-    /// Adds `t` times the Newton direction of [`Self::newton_step`] to the point.
+    /// Adds `t` times the direction of [`Self::solve_direction`] to the point.
     fn apply_step(&mut self, t: f64) {
         let (n, k1) = (self.n, self.rows.len());
         let rhs = &self.rhs;
@@ -531,6 +664,16 @@ impl ActiveSet {
     }
 }
 
+/// The state before a Newton step (see [`ActiveSet::keep_step_start`]).
+struct StepStart {
+    x: Vec<f64>,
+    zr: Vec<f64>,
+    alpha: Vec<f64>,
+    s: Vec<f64>,
+    z: Vec<f64>,
+    f: Vec<f64>,
+}
+
 /// A cone's part in the active set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Mode {
@@ -548,10 +691,11 @@ enum Verdict {
     Fail,
 }
 
-/// Solves K x = r in place (K column-major, n × n, overwritten by its LU
-/// factors) by Gaussian elimination with partial pivoting; `false` if K is
+/// Factorises K (column-major, n × n) in place into P K = L U by Gaussian
+/// elimination with partial pivoting (row j swapped with row `piv[j]`, L unit
+/// lower triangular below the diagonal, U on and above it); `false` if K is
 /// numerically singular.
-fn lu_solve(k: &mut [f64], n: usize, r: &mut [f64]) -> bool {
+fn lu_factor(k: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
     let mut scale = 0.0_f64;
     for v in k.iter() {
         scale = scale.max(v.abs());
@@ -570,11 +714,11 @@ fn lu_solve(k: &mut [f64], n: usize, r: &mut [f64]) -> bool {
         if !(best > tiny) {
             return false;
         }
+        piv[j] = p;
         if p != j {
             for col in 0..n {
                 k.swap(col * n + j, col * n + p);
             }
-            r.swap(j, p);
         }
         let d = k[j * n + j];
         for v in &mut k[j * n + j + 1..(j + 1) * n] {
@@ -591,9 +735,22 @@ fn lu_solve(k: &mut [f64], n: usize, r: &mut [f64]) -> bool {
                 }
             }
         }
+    }
+    true
+}
+
+/// Solves K x = r in place for the factors of [`lu_factor`].
+fn lu_solve(k: &[f64], n: usize, piv: &[usize], r: &mut [f64]) {
+    // The interchanges first: L's columns are stored in the final row order.
+    for j in 0..n {
+        r.swap(j, piv[j]);
+    }
+    for j in 0..n {
         let rj = r[j];
-        for (v, &l) in r[j + 1..n].iter_mut().zip(lj) {
-            *v -= l * rj;
+        if rj != 0.0 {
+            for (v, &l) in r[j + 1..n].iter_mut().zip(&k[j * n + j + 1..(j + 1) * n]) {
+                *v -= l * rj;
+            }
         }
     }
     for j in (0..n).rev() {
@@ -603,7 +760,6 @@ fn lu_solve(k: &mut [f64], n: usize, r: &mut [f64]) -> bool {
             *ri -= u * v;
         }
     }
-    true
 }
 
 /// uᵀJ̄v = u₀v₀ − u₁ᵀv₁.
