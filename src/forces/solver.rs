@@ -38,7 +38,7 @@ pub const ACCEPT_VIOLATION: f64 = 1e-6;
 /// Measured on the project's 2-core machine (`benches/optimize.rs`,
 /// `margin_replay_trajectory`, docs/benchmarks.md): along the replay
 /// benchmark's trajectory (5 fingertip contacts) the default solve has a median
-/// of 16–25 µs (the warm active-set method certifies 448 of 499 solves), clarabel's
+/// of 15–25 µs (the warm active-set method certifies 448 of 499 solves), clarabel's
 /// re-solve through its data update about 200 µs (8–13 interior-point
 /// iterations); SynGrasp's fminsearch takes 118 ms for the tripod. clarabel
 /// solves the margin objective without its iterative refinement
