@@ -1,5 +1,5 @@
 //! One grasp update, end to end: kinematics → contacts, H, G, J → quality metrics →
-//! quasi-static maps and controllable internal forces → stiffness ([`Stage`]).
+//! stiffness → quasi-static maps and controllable internal forces ([`Stage`]).
 //!
 //! [`GraspWorkspace`] bundles the per-stage data; [`update`] runs every stage
 //! ([`update_with`] can leave the subspace bases for later).
@@ -113,10 +113,11 @@ pub enum Stage {
     Contacts,
     /// The matrix quality metrics.
     Metrics,
+    /// The grasp stiffness K (for S = I also the equivalent contact stiffness
+    /// times J, which the maps of a fully actuated hand are built on).
+    Stiffness,
     /// The quasi-static maps and the controllable subspaces (E).
     QuasiStatic,
-    /// The grasp stiffness K.
-    Stiffness,
 }
 
 impl Stage {
@@ -125,8 +126,8 @@ impl Stage {
         Stage::Kinematics,
         Stage::Contacts,
         Stage::Metrics,
-        Stage::QuasiStatic,
         Stage::Stiffness,
+        Stage::QuasiStatic,
     ];
 
     /// The stage's name in `graspkit bench`'s report.
@@ -143,8 +144,9 @@ impl Stage {
 
 /// Runs one stage of the update for joint values `q` (read by
 /// [`Stage::Kinematics`] only), on the results of the stages before it. The
-/// quasi-static stage sets `ws.status`; the stiffness stage runs only when that is
-/// `Ok` (there are no maps otherwise) and may turn it into `SingularHand`.
+/// stiffness stage sets `ws.status` (`SingularHand` where the equivalent
+/// compliance is not positive definite); the quasi-static stage runs only when
+/// that is `Ok` and may turn it into `SingularGrasp` or `SingularHand`.
 ///
 /// # Errors
 /// As [`update`], from the kinematics and contacts stages.
@@ -165,8 +167,18 @@ pub fn run_stage(
             let ggt_inv = spd_inverse6(&ws.grasp.ggt);
             quality_metrics(&ws.grasp, ggt_inv.as_ref(), &ws.grasp.j, &mut ws.quality);
         }
+        Stage::Stiffness => {
+            ws.status = if grasp_stiffness(model, &ws.grasp, &mut ws.stiffness) {
+                GraspStatus::Ok
+            } else {
+                GraspStatus::SingularHand
+            };
+        }
         Stage::QuasiStatic => {
-            ws.status = match quasistatic_maps(model, &ws.grasp, &mut ws.qs) {
+            if ws.status != GraspStatus::Ok {
+                return Ok(());
+            }
+            ws.status = match quasistatic_maps(model, &ws.grasp, &ws.stiffness, &mut ws.qs) {
                 QuasiStaticStatus::Ok => GraspStatus::Ok,
                 QuasiStaticStatus::SingularGrasp => GraspStatus::SingularGrasp,
                 QuasiStaticStatus::SingularHand => GraspStatus::SingularHand,
@@ -176,12 +188,6 @@ pub fn run_stage(
                     SubspaceDetail::Bases => ws.subspaces.update(&ws.qs.p),
                     SubspaceDetail::RankOnly => ws.subspaces.update_rank(&ws.qs.p),
                 }
-            }
-        }
-        Stage::Stiffness => {
-            if ws.status == GraspStatus::Ok && !grasp_stiffness(model, &ws.grasp, &mut ws.stiffness)
-            {
-                ws.status = GraspStatus::SingularHand;
             }
         }
     }

@@ -13,24 +13,31 @@
 //! ```
 //!
 //! For a fully actuated hand (S = I) the joint and synergy springs act in series,
-//! Ks = (Kq⁻¹ + Kz⁻¹)⁻¹, and the same maps follow from one factorisation of
-//! Uq + Ks, solved for the nl columns of Pqᵀ rather than twice for nq columns:
+//! with the compliance Cs = Kq⁻¹ + Kz⁻¹, and the hand in series with the contacts
+//! has the equivalent contact stiffness Kceq = (Kc⁻¹ + J Cs Jᵀ)⁻¹, the matrix of
+//! the grasp stiffness K = G Kceq Gᵀ ([`crate::analysis::stiffness`]). A reference
+//! motion Δq_r then gives Δλ = Kceq (J Δq_r − Gᵀ Δu) with G Δλ = 0, so every map
+//! follows from the stiffness stage's one factorisation of the nl × nl Kc⁻¹ +
+//! J Cs Jᵀ (solved for Gᵀ and J) and the 6 × 6 K:
 //!
 //! ```text
-//! W = (Uq + Ks)⁻¹ Pqᵀ      Q = (Uq + Ks)⁻¹ Ks = I − W J     P = Pq Q = Wᵀ Ks
-//! T = Uq Q = Jᵀ P          Y = X⁻¹ Q = Q + Kq⁻¹ T           V = Vq Q
+//! V = K⁻¹ (Kceq Gᵀ)ᵀ J     P = Kceq J − (Kceq Gᵀ) V
+//! T = Jᵀ P                 Q = I − Cs T              Y = I − Kz⁻¹ T
 //! ```
 //!
-//! (Q = X Y = (Uq + Kq)⁻¹ Kq (Uq X + Kz)⁻¹ Kz = ((I + Kz Kq⁻¹) Uq + Kz)⁻¹ Kz, and
-//! (I + Kz Kq⁻¹)⁻¹ Kz = Ks; Uq = Jᵀ Pq.) The sparse J and the usually diagonal
-//! stiffness are right factors there, whose zeros the product kernel skips.
+//! (Δτ = Jᵀ Δλ = Ks (Δq_r − Δq) with Ks = Cs⁻¹, and Δσ = Δτ = Kz (Δz_r − Δz).)
+//! These are SynGrasp's maps: P = Pq X Y with X Y = (Uq + Ks)⁻¹ Ks, by the
+//! push-through identity. SynGrasp's formulas factorise the nq × nq Uq + Kq and
+//! Z + Kz instead; the sparse J and the usually diagonal compliances are right
+//! factors here, whose zeros the product kernel skips.
 //!
 //! Every size follows `nl`, the row count of H, so soft-finger and complete
 //! contacts are handled (SynGrasp assumes 3 rows per contact and fails there).
 //! Geometric stiffness terms (Kju, Kjq, Ksz) are zero, as in SynGrasp's default.
 
+use crate::analysis::stiffness::StiffnessData;
 use crate::model::grasp::{GraspData, GraspModel};
-use nalgebra::{Cholesky, DMatrix, DVector, Matrix6};
+use nalgebra::{Cholesky, DMatrix, DMatrixView, DVector, Matrix6};
 
 /// Smallest accepted ratio of the smallest to the largest squared Cholesky pivot
 /// of G·Kc·Gᵀ: below it the grasp cannot resist some object wrench.
@@ -66,8 +73,8 @@ pub struct QuasiStaticData {
     pub vq: DMatrix<f64>,
     /// Joint motion → contact forces (nl × nq).
     pub pq: DMatrix<f64>,
-    /// Uq = Jᵀ Pq (nq × nq).
-    pub uq: DMatrix<f64>,
+    /// Uq = Jᵀ Pq (nq × nq; synergies only, not formed for S = I).
+    uq: DMatrix<f64>,
     /// Z = Sᵀ Uq X S (nz × nz; not formed for S = I).
     z: DMatrix<f64>,
     /// (G Kc Gᵀ)⁻¹.
@@ -83,10 +90,13 @@ pub struct QuasiStaticData {
     uq_xs: DMatrix<f64>,
     chol_q: DMatrix<f64>,
     chol_z: DMatrix<f64>,
-    /// S = I: W = (Uq + Ks)⁻¹ Pqᵀ (nq × nl), Wᵀ, Pᵀ and Tᵀ Kq⁻¹.
-    w: DMatrix<f64>,
-    wt: DMatrix<f64>,
-    yt: DMatrix<f64>,
+    /// S = I: (Kceq Gᵀ)ᵀ (6 × nl), (Kceq Gᵀ)ᵀ J (6 × nq), Pᵀ (nq × nl),
+    /// Tᵀ = Pᵀ J and Tᵀ Cs or Tᵀ Kz⁻¹ (nq × nq).
+    ft: DMatrix<f64>,
+    ftj: DMatrix<f64>,
+    pt: DMatrix<f64>,
+    ptj: DMatrix<f64>,
+    ptj_c: DMatrix<f64>,
     /// Status of the last update.
     pub status: QuasiStaticStatus,
 }
@@ -95,6 +105,9 @@ impl QuasiStaticData {
     /// Allocates the buffers for `model`.
     pub fn new(model: &GraspModel) -> Self {
         let (nl, nq, nz) = (model.nl, model.nq(), model.nz());
+        let full = model.synergies.is_identity();
+        // The synergy formulas' buffers (empty for S = I).
+        let (sq, sz) = if full { (0, 0) } else { (nq, nz) };
         QuasiStaticData {
             v: DMatrix::zeros(6, nz),
             p: DMatrix::zeros(nl, nz),
@@ -103,22 +116,24 @@ impl QuasiStaticData {
             y: DMatrix::zeros(nz, nz),
             vq: DMatrix::zeros(6, nq),
             pq: DMatrix::zeros(nl, nq),
-            uq: DMatrix::zeros(nq, nq),
-            z: DMatrix::zeros(nz, nz),
+            uq: DMatrix::zeros(sq, sq),
+            z: DMatrix::zeros(sz, sz),
             gkg_inv: Matrix6::zeros(),
             kc_gt: DMatrix::zeros(nl, 6),
             kc_j: DMatrix::zeros(nl, nq),
             g_kc: DMatrix::zeros(6, nl),
             gkcj: DMatrix::zeros(6, nq),
             pinv_gk: DMatrix::zeros(nl, 6),
-            pqt: DMatrix::zeros(nq, nl),
-            xs: DMatrix::zeros(nq, nz),
-            uq_xs: DMatrix::zeros(nq, nz),
-            chol_q: DMatrix::zeros(nq, nq),
-            chol_z: DMatrix::zeros(nz, nz),
-            w: DMatrix::zeros(nq, nl),
-            wt: DMatrix::zeros(nl, nq),
-            yt: DMatrix::zeros(nq, nz),
+            pqt: DMatrix::zeros(sq, nl),
+            xs: DMatrix::zeros(sq, sz),
+            uq_xs: DMatrix::zeros(sq, sz),
+            chol_q: DMatrix::zeros(sq, sq),
+            chol_z: DMatrix::zeros(sz, sz),
+            ft: DMatrix::zeros(6, if full { nl } else { 0 }),
+            ftj: DMatrix::zeros(6, if full { nq } else { 0 }),
+            pt: DMatrix::zeros(if full { nq } else { 0 }, nl),
+            ptj: DMatrix::zeros(if full { nq } else { 0 }, nq),
+            ptj_c: DMatrix::zeros(if full { nq } else { 0 }, nq),
             status: QuasiStaticStatus::Ok,
         }
     }
@@ -171,20 +186,31 @@ pub fn spd_inverse6(m: &Matrix6<f64>) -> Option<Matrix6<f64>> {
     Some(ch.inverse())
 }
 
-/// Computes the quasi-static maps for the current grasp matrices.
+/// Computes the quasi-static maps for the current grasp matrices. For a fully
+/// actuated hand (S = I) they are built on the equivalent contact stiffness in
+/// `stiffness`, which must hold the [`grasp_stiffness`] of the same grasp (the
+/// update runs that stage first).
 ///
 /// # Performance
 /// No allocation: writes into `qs`.
+///
+/// [`grasp_stiffness`]: crate::analysis::stiffness::grasp_stiffness
 pub fn quasistatic_maps(
     model: &GraspModel,
     grasp: &GraspData,
+    stiffness: &StiffnessData,
     qs: &mut QuasiStaticData,
 ) -> QuasiStaticStatus {
-    qs.status = compute(model, grasp, qs);
+    qs.status = compute(model, grasp, stiffness, qs);
     qs.status
 }
 
-fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> QuasiStaticStatus {
+fn compute(
+    model: &GraspModel,
+    grasp: &GraspData,
+    stiffness: &StiffnessData,
+    qs: &mut QuasiStaticData,
+) -> QuasiStaticStatus {
     let g = &grasp.g;
     let j = &grasp.j;
     // Kc Gᵀ and G Kc Gᵀ
@@ -206,20 +232,23 @@ fn compute(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) -> Q
     crate::math::linalg::mul_to(&qs.kc_gt, &qs.gkg_inv, &mut qs.pinv_gk);
     crate::math::linalg::copy_to(&qs.kc_j, &mut qs.pq);
     crate::math::linalg::gemm(&mut qs.pq, -1.0, &qs.pinv_gk, &qs.gkcj, 1.0);
-    // Uq = Jᵀ Pq ; X = (Uq + Kq)⁻¹ Kq
+    match (model.series_compliance(), stiffness.kceq_j()) {
+        (Some(cs), Some(kceq_j)) => full_actuation_maps(model, grasp, stiffness, kceq_j, cs, qs),
+        _ => synergy_maps(model, grasp, qs),
+    }
+}
+
+/// Uq, X S, Z, Y and the maps for synergies (the formulas of the module doc).
+fn synergy_maps(
+    model: &GraspModel,
+    grasp: &GraspData,
+    qs: &mut QuasiStaticData,
+) -> QuasiStaticStatus {
     // Uq = Jᵀ Kc' J with Kc' = Kc − Kc Gᵀ(G Kc Gᵀ)⁻¹G Kc symmetric, so Uq = Pqᵀ J:
     // the same matrix with the sparse J as the right factor, which the product
     // kernel exploits (each contact row involves only its own finger's joints).
     qs.pq.transpose_to(&mut qs.pqt);
     crate::math::linalg::mul_to(&qs.pqt, &grasp.j, &mut qs.uq);
-    match model.series_stiffness() {
-        Some(ks) => full_actuation_maps(model, grasp, ks, qs),
-        None => synergy_maps(model, qs),
-    }
-}
-
-/// X S, Z, Y and the maps for synergies (the formulas of the module doc).
-fn synergy_maps(model: &GraspModel, qs: &mut QuasiStaticData) -> QuasiStaticStatus {
     // X S = (Uq + Kq)⁻¹ Kq S: solving for the nz columns of X S rather than the
     // nq columns of X (which `joint_map` computes on request).
     crate::math::linalg::copy_to(&qs.uq, &mut qs.chol_q);
@@ -245,46 +274,51 @@ fn synergy_maps(model: &GraspModel, qs: &mut QuasiStaticData) -> QuasiStaticStat
     QuasiStaticStatus::Ok
 }
 
-/// The maps for S = I from one factorisation of Uq + Ks (the module doc).
+/// The maps for S = I on the equivalent contact stiffness (the module doc):
+/// `kceq_j` = Kceq J and `cs` = Kq⁻¹ + Kz⁻¹.
 fn full_actuation_maps(
     model: &GraspModel,
     grasp: &GraspData,
-    ks: &DMatrix<f64>,
+    stiffness: &StiffnessData,
+    kceq_j: DMatrixView<'_, f64>,
+    cs: &DMatrix<f64>,
     qs: &mut QuasiStaticData,
 ) -> QuasiStaticStatus {
-    // W = (Uq + Ks)⁻¹ Pqᵀ
-    crate::math::linalg::copy_to(&qs.uq, &mut qs.chol_q);
-    crate::math::linalg::add_to(ks, &mut qs.chol_q);
-    crate::math::linalg::copy_to(&qs.pqt, &mut qs.w);
-    if !spd_solve_in_place(&mut qs.chol_q, &mut qs.w) {
-        return QuasiStaticStatus::SingularHand;
+    let Some(k_inv) = spd_inverse6(&stiffness.k) else {
+        return QuasiStaticStatus::SingularGrasp;
+    };
+    // V = K⁻¹ (Kceq Gᵀ)ᵀ J, with the sparse J as the right factor.
+    let f = stiffness.kceq_gt();
+    f.transpose_to(&mut qs.ft);
+    crate::math::linalg::mul_to(&qs.ft, &grasp.j, &mut qs.ftj);
+    crate::math::linalg::mul_to(&k_inv, &qs.ftj, &mut qs.v);
+    // P = Kceq J − (Kceq Gᵀ) V
+    qs.p.copy_from(&kceq_j);
+    crate::math::linalg::gemm(&mut qs.p, -1.0, &f, &qs.v, 1.0);
+    // T = Jᵀ P = (Pᵀ J)ᵀ
+    qs.p.transpose_to(&mut qs.pt);
+    crate::math::linalg::mul_to(&qs.pt, &grasp.j, &mut qs.ptj);
+    qs.ptj.transpose_to(&mut qs.t);
+    // Q = I − Cs T and Y = I − Kz⁻¹ T, as I − (Tᵀ C)ᵀ for the symmetric C.
+    for (c, out) in [(cs, &mut qs.q), (model.kz_inv(), &mut qs.y)] {
+        crate::math::linalg::mul_to(&qs.ptj, c, &mut qs.ptj_c);
+        qs.ptj_c.transpose_to(out);
+        out.neg_mut();
+        for i in 0..out.nrows() {
+            out[(i, i)] += 1.0;
+        }
     }
-    // Q = I − W J (Uq = Pqᵀ J)
-    crate::math::linalg::mul_to(&qs.w, &grasp.j, &mut qs.q);
-    qs.q.neg_mut();
-    for i in 0..qs.q.nrows() {
-        qs.q[(i, i)] += 1.0;
-    }
-    // P = Wᵀ Ks (Pᵀ = Qᵀ Pqᵀ = Ks (Uq + Ks)⁻¹ Pqᵀ)
-    qs.w.transpose_to(&mut qs.wt);
-    crate::math::linalg::mul_to(&qs.wt, ks, &mut qs.p);
-    // T = Jᵀ P, as (Pᵀ J)ᵀ; the Pᵀ goes in `w`, which is done with.
-    qs.p.transpose_to(&mut qs.w);
-    crate::math::linalg::mul_to(&qs.w, &grasp.j, &mut qs.uq_xs);
-    qs.uq_xs.transpose_to(&mut qs.t);
-    // Y = Q + Kq⁻¹ T = Q + (Tᵀ Kq⁻¹)ᵀ
-    crate::math::linalg::mul_to(&qs.uq_xs, model.kq_inv(), &mut qs.yt);
-    qs.yt.transpose_to(&mut qs.y);
-    crate::math::linalg::add_to(&qs.q, &mut qs.y);
-    // V = Vq Q
-    crate::math::linalg::mul_to(&qs.vq, &qs.q, &mut qs.v);
     QuasiStaticStatus::Ok
 }
 
 /// X = (Uq + Kq)⁻¹ Kq (nq × nq): reference joint motion → joint motion without
-/// synergies. Not part of the per-update path (allocates).
-pub fn joint_map(model: &GraspModel, qs: &QuasiStaticData) -> Option<DMatrix<f64>> {
-    let a = &qs.uq + &model.kq;
+/// synergies, with Uq = Pqᵀ J. Not part of the per-update path (allocates).
+pub fn joint_map(
+    model: &GraspModel,
+    grasp: &GraspData,
+    qs: &QuasiStaticData,
+) -> Option<DMatrix<f64>> {
+    let a = qs.pq.transpose() * &grasp.j + &model.kq;
     Some(Cholesky::new(a)?.solve(&model.kq))
 }
 

@@ -3,7 +3,7 @@
 
 use crate::analysis::quasistatic::spd_solve_in_place;
 use crate::model::grasp::{GraspData, GraspModel};
-use nalgebra::{DMatrix, Matrix6};
+use nalgebra::{DMatrix, DMatrixView, Matrix6};
 
 /// Buffers and result of the grasp stiffness.
 #[derive(Debug, Clone)]
@@ -15,6 +15,9 @@ pub struct StiffnessData {
     j_kq: DMatrix<f64>,
     js_kz: DMatrix<f64>,
     chol: DMatrix<f64>,
+    /// Ceq⁻¹ Gᵀ (nl × 6), Ceq the equivalent compliance; for S = I followed by
+    /// Ceq⁻¹ J (nl × nq), which the quasi-static maps of a fully actuated hand
+    /// are built on ([`StiffnessData::kceq_j`]).
     solved: DMatrix<f64>,
 }
 
@@ -28,8 +31,28 @@ impl StiffnessData {
             j_kq: DMatrix::zeros(nl, nq),
             js_kz: DMatrix::zeros(nl, nz),
             chol: DMatrix::zeros(nl, nl),
-            solved: DMatrix::zeros(nl, 6),
+            solved: DMatrix::zeros(
+                nl,
+                if model.synergies.is_identity() {
+                    6 + nq
+                } else {
+                    6
+                },
+            ),
         }
+    }
+
+    /// Kceq Gᵀ (nl × 6), Kceq = Ceq⁻¹ the equivalent contact stiffness, of the
+    /// last [`grasp_stiffness`].
+    pub fn kceq_gt(&self) -> DMatrixView<'_, f64> {
+        self.solved.columns(0, 6)
+    }
+
+    /// Kceq J (nl × nq) of the last [`grasp_stiffness`] for a fully actuated hand
+    /// (S = I); `None` for synergies.
+    pub fn kceq_j(&self) -> Option<DMatrixView<'_, f64>> {
+        let n = self.solved.ncols() - 6;
+        (n > 0).then(|| self.solved.columns(6, n))
     }
 }
 
@@ -51,12 +74,17 @@ pub fn grasp_stiffness(model: &GraspModel, grasp: &GraspData, out: &mut Stiffnes
         crate::math::linalg::gemm(&mut out.compliance, 1.0, &out.js_kz, &grasp.jst, 1.0);
     }
     crate::math::linalg::copy_to(&out.compliance, &mut out.chol);
-    crate::math::linalg::copy_to(&grasp.gt, &mut out.solved);
+    out.solved.columns_mut(0, 6).copy_from(&grasp.gt);
+    let n = out.solved.ncols() - 6;
+    if n > 0 {
+        // S = I: Kceq J for the quasi-static maps, from the same factorisation.
+        out.solved.columns_mut(6, n).copy_from(&grasp.j);
+    }
     if !spd_solve_in_place(&mut out.chol, &mut out.solved) {
         out.k = Matrix6::zeros();
         return false;
     }
-    crate::math::linalg::mul_to(&grasp.g, &out.solved, &mut out.k);
+    crate::math::linalg::mul_to(&grasp.g, &out.solved.columns(0, 6), &mut out.k);
     // Symmetrise: K is symmetric in exact arithmetic.
     out.k = (out.k + out.k.transpose()) * 0.5;
     true

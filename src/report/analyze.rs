@@ -82,7 +82,7 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
     ] {
         out.insert(k.into(), mat(m));
     }
-    if let Some(x) = crate::analysis::quasistatic::joint_map(&model, qs) {
+    if let Some(x) = crate::analysis::quasistatic::joint_map(&model, g, qs) {
         out.insert("X".into(), mat(&x));
     }
     if let Some(dz) = &scenario.delta_zr {
