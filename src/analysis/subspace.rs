@@ -122,6 +122,44 @@ impl RankCount {
         }
     }
 
+    /// The numbers of singular values above each of `tols` of the r × r
+    /// triangular factor of `cod`'s last decomposition
+    /// ([`crate::math::cod::Cod::triangular_factor`]; r at most the short side of
+    /// this counter's shape). No allocation.
+    fn count_triangular<const K: usize>(
+        &mut self,
+        cod: &crate::math::cod::Cod,
+        r: usize,
+        tols: [f64; K],
+    ) -> [usize; K] {
+        let mut out = [0; K];
+        if r == 0 {
+            return out;
+        }
+        let t = &mut self.work[..r * r];
+        cod.triangular_factor(r, t);
+        let scale = t.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        // Negated so that NaN counts as rank 0.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(scale > 0.0) {
+            return out;
+        }
+        let inv = 1.0 / scale;
+        t.iter_mut().for_each(|x| *x *= inv);
+        crate::math::cod::bidiagonalize(
+            t,
+            (r, r),
+            &mut self.d[..r],
+            &mut self.e[..r - 1],
+            &mut self.v[..r],
+            &mut self.s[..r],
+        );
+        for (n, tol) in out.iter_mut().zip(tols) {
+            *n = count_above(&self.d[..r], &self.e[..r - 1], tol / scale);
+        }
+        out
+    }
+
     /// The number of singular values of `m` above `tol` (no allocation).
     fn count(&mut self, m: &DMatrix<f64>, tol: f64) -> usize {
         if m.is_empty() {
@@ -353,10 +391,18 @@ impl ControllableSubspaces {
     /// No allocation for P up to 36 × 24.
     pub fn update(&mut self, p: &DMatrix<f64>) {
         let tol = rank_tolerance(p);
-        self.rank = self.count_rank(p, tol);
         self.bases = true;
-        let rank = self.rank;
         self.from_cod = false;
+        if let Some(rank) = self.revealed_rank(p, tol) {
+            self.rank = rank;
+            self.from_cod = true;
+            if rank == 0 {
+                self.null.fill_with_identity();
+            }
+            return;
+        }
+        self.rank = self.count_rank(p, tol);
+        let rank = self.rank;
         if let Some(cod) = &mut self.cod {
             if rank == 0 {
                 self.null.fill_with_identity();
@@ -398,6 +444,40 @@ impl ControllableSubspaces {
     /// [`numerical_rank`] on the buffers sized for the model.
     fn count_rank(&mut self, p: &DMatrix<f64>, tol: f64) -> usize {
         self.counter.count(p, tol)
+    }
+
+    /// For a fully actuated hand: the bases from the complete orthogonal
+    /// decomposition with the rank its column pivoting reveals, and that rank,
+    /// where it is provably [`numerical_rank`]'s count; `None` otherwise (the
+    /// caller counts and decomposes again).
+    ///
+    /// The pivoting stops at the first r with ‖R₂₂‖_F = ρ ≤ `tol`; the r × r
+    /// triangular factor T of the second QR has the singular values of
+    /// [R₁₁ R₁₂], within ρ of P's (Weyl). Each decomposition's singular values
+    /// are exact for a matrix within γ = 4·m·n·ε·‖P‖_F of its input (Householder
+    /// reductions are backward stable, with a few ε·‖P‖ in practice), so when T has
+    /// as many singular values above tol + ρ + 2γ as above tol − ρ − 2γ, none of
+    /// P's lies within γ of tol and the Sturm count on P's own bidiagonal form
+    /// gives the same number; r is P's rank when that number is r. The rank then
+    /// costs a bidiagonalisation of the r × r T instead of the nq × nl Pᵀ, and
+    /// the bases are those of [`crate::math::cod::Cod::bases`] for that rank, bit
+    /// for bit (the same pivoting steps).
+    fn revealed_rank(&mut self, p: &DMatrix<f64>, tol: f64) -> Option<usize> {
+        let cod = self.cod.as_mut()?;
+        let (rank, rho) =
+            cod.bases_to_tolerance(p, tol, &mut self.range, &mut self.corange, &mut self.null)?;
+        let (m, n) = p.shape();
+        let gamma = 4.0 * (m * n) as f64 * f64::EPSILON * p.norm();
+        let margin = rho + 2.0 * gamma;
+        // Negated so that NaN also declines.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(margin < tol) {
+            return None;
+        }
+        let [above, below] = self
+            .counter
+            .count_triangular(cod, rank, [tol + margin, tol - margin]);
+        (above == rank && below == rank).then_some(rank)
     }
 
     /// The allocating path: [`range_null`] with its checked SVD.
@@ -662,6 +742,53 @@ mod tests {
         s.update(&DMatrix::zeros(6, 8));
         assert_eq!((s.internal_forces_dim(), s.rigid_body_dim()), (0, 8));
         assert_eq!(s.rb_zr().into_owned(), DMatrix::<f64>::identity(8, 8));
+    }
+
+    #[test]
+    fn revealed_rank_is_the_sturm_count_and_declines_near_the_tolerance() {
+        // Products with singular values 1 … 1e-3 and, past the rank, ones far below,
+        // near or above the tolerance.
+        for &(nl, nq, rank, seed) in &[(15, 24, 9, 7u64), (15, 20, 5, 8), (9, 8, 3, 9)] {
+            for &(tail, decides) in &[(0.0, true), (1e-14, true), (1e-7, true), (2.2e-10, false)] {
+                let (u, v) = (
+                    noise(nl, nl, seed).qr().q(),
+                    noise(nq, nq, seed + 1).qr().q(),
+                );
+                let k = nl.min(nq);
+                let sigma = DMatrix::from_fn(nl, nq, |i, j| {
+                    if i != j || i >= k {
+                        0.0
+                    } else if i < rank {
+                        10f64.powf(-3.0 * i as f64 / rank as f64)
+                    } else {
+                        tail
+                    }
+                });
+                let p = &u * sigma * v.transpose();
+                let tol = rank_tolerance(&p);
+                let count = numerical_rank(&p, tol);
+                let mut s = ControllableSubspaces::for_full_actuation(nl, nq);
+                let revealed = s.revealed_rank(&p, tol);
+                if decides {
+                    assert_eq!(revealed, Some(count), "{nl}×{nq}, tail {tail:e}");
+                    // The bases are Cod::bases' for that rank, bit for bit.
+                    let (e, c, n) = (s.range.clone(), s.corange.clone(), s.null.clone());
+                    let mut cod = crate::math::cod::Cod::new(nl, nq);
+                    cod.bases(&p, count, &mut s.range, &mut s.corange, &mut s.null)
+                        .unwrap();
+                    assert_eq!(s.range.columns(0, count), e.columns(0, count));
+                    assert_eq!(s.corange.columns(0, count), c.columns(0, count));
+                    assert_eq!(s.null.columns(0, nq - count), n.columns(0, nq - count));
+                } else {
+                    // Singular values just below the tolerance whose sum of squares
+                    // is above it: the pivoting runs past the rank, and `update`
+                    // takes the count.
+                    assert_eq!(revealed, None, "{nl}×{nq}, tail {tail:e}");
+                    s.update(&p);
+                    assert_eq!(s.internal_forces_dim(), count);
+                }
+            }
+        }
     }
 
     /// A deterministic pseudo-random matrix (entries in [−1, 1)).

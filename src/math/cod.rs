@@ -146,10 +146,58 @@ impl Cod {
         corange: &mut DMatrix<f64>,
         null: &mut DMatrix<f64>,
     ) -> Option<f64> {
-        with_avx2!((cod: &mut Cod = self, a: &DMatrix<f64> = a, rank: usize = rank,
+        self.decompose(a, Stop::Rank(rank), range, corange, null)
+            .map(|(_, residual)| residual)
+    }
+
+    /// [`bases`](Self::bases) with the rank that column pivoting reveals: the
+    /// pivoting stops at the first step r whose trailing block has ‖R₂₂‖_F ≤ `tol`.
+    /// Returns r and ‖R₂₂‖_F; the singular values of the r × r
+    /// [`triangular_factor`](Self::triangular_factor) are then those of A up to
+    /// ‖R₂₂‖_F (Weyl) and rounding, which is how a caller confirms r as A's rank
+    /// at `tol`. `None` as for [`bases`](Self::bases).
+    ///
+    /// # Performance
+    /// No allocation.
+    pub fn bases_to_tolerance(
+        &mut self,
+        a: &DMatrix<f64>,
+        tol: f64,
+        range: &mut DMatrix<f64>,
+        corange: &mut DMatrix<f64>,
+        null: &mut DMatrix<f64>,
+    ) -> Option<(usize, f64)> {
+        self.decompose(a, Stop::Tolerance(tol), range, corange, null)
+    }
+
+    /// Copies the r × r upper triangular T of the last decomposition's second QR
+    /// ([R₁₁ R₁₂]ᵀ = Z [T; 0], so [R₁₁ R₁₂] = Tᵀ Z₁ᵀ has T's singular values) into
+    /// `out` (r × r column-major, the strict lower triangle zero).
+    ///
+    /// # Panics
+    /// `out` shorter than r² or r above the last decomposition's steps is not
+    /// checked beyond the slice bounds (a programming error).
+    pub fn triangular_factor(&self, r: usize, out: &mut [f64]) {
+        let n = self.w.nrows();
+        let w = self.w.as_slice();
+        for (j, col) in out[..r * r].chunks_exact_mut(r).enumerate() {
+            col[..=j].copy_from_slice(&w[j * n..j * n + j + 1]);
+            col[j + 1..].fill(0.0);
+        }
+    }
+
+    fn decompose(
+        &mut self,
+        a: &DMatrix<f64>,
+        stop: Stop,
+        range: &mut DMatrix<f64>,
+        corange: &mut DMatrix<f64>,
+        null: &mut DMatrix<f64>,
+    ) -> Option<(usize, f64)> {
+        with_avx2!((cod: &mut Cod = self, a: &DMatrix<f64> = a, stop: Stop = stop,
             range: &mut DMatrix<f64> = range, corange: &mut DMatrix<f64> = corange,
-            null: &mut DMatrix<f64> = null) -> Option<f64> {
-            cod.bases_impl(a, rank, range, corange, null)
+            null: &mut DMatrix<f64> = null) -> Option<(usize, f64)> {
+            cod.bases_impl(a, stop, range, corange, null)
         })
     }
 
@@ -157,20 +205,24 @@ impl Cod {
     fn bases_impl(
         &mut self,
         a: &DMatrix<f64>,
-        rank: usize,
+        stop: Stop,
         range: &mut DMatrix<f64>,
         corange: &mut DMatrix<f64>,
         null: &mut DMatrix<f64>,
-    ) -> Option<f64> {
+    ) -> Option<(usize, f64)> {
         let (m, n) = a.shape();
         assert_eq!(self.a.shape(), (m, n), "Cod: shape");
-        assert!(rank <= m.min(n), "Cod: rank {rank} of a {m} × {n} matrix");
-        assert!(range.nrows() == m && range.ncols() >= rank, "Cod: range");
+        let steps = match stop {
+            Stop::Rank(rank) => rank,
+            Stop::Tolerance(_) => m.min(n),
+        };
+        assert!(steps <= m.min(n), "Cod: rank {steps} of a {m} × {n} matrix");
+        assert!(range.nrows() == m && range.ncols() >= steps, "Cod: range");
         assert!(
-            corange.nrows() == n && corange.ncols() >= rank,
+            corange.nrows() == n && corange.ncols() >= steps,
             "Cod: corange"
         );
-        assert!(null.nrows() == n && null.ncols() >= n - rank, "Cod: null");
+        assert!(null.nrows() == n && null.ncols() >= n - steps, "Cod: null");
         self.a.as_mut_slice().copy_from_slice(a.as_slice());
         for (k, p) in self.perm.iter_mut().enumerate() {
             *p = k;
@@ -178,12 +230,20 @@ impl Cod {
         let sq = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
         // 1. r steps of QR with column pivoting on the column-major slice.
         let am = self.a.as_mut_slice();
-        for k in 0..rank {
-            let (mut best, mut best_norm) = (k, -1.0);
+        let mut rank = steps;
+        for k in 0..steps {
+            let (mut best, mut best_norm, mut trailing) = (k, -1.0, 0.0);
             for j in k..n {
                 let c = sq(&am[j * m + k..(j + 1) * m]);
+                trailing += c;
                 if c > best_norm {
                     (best, best_norm) = (j, c);
+                }
+            }
+            if let Stop::Tolerance(tol) = stop {
+                if trailing.sqrt() <= tol {
+                    rank = k;
+                    break;
                 }
             }
             // Negated so that NaN also stops.
@@ -298,8 +358,17 @@ impl Cod {
                 out[p] = v;
             }
         }
-        Some(residual.sqrt())
+        Some((rank, residual.sqrt()))
     }
+}
+
+/// Where the column pivoting of [`Cod`] stops.
+#[derive(Debug, Clone, Copy)]
+enum Stop {
+    /// After this many steps.
+    Rank(usize),
+    /// At the first step whose trailing block's Frobenius norm is at most this.
+    Tolerance(f64),
 }
 
 /// The R factor of the Householder QR of a tall m × k matrix (k ≤ m), whose
