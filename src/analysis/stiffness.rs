@@ -74,11 +74,12 @@ pub fn grasp_stiffness(model: &GraspModel, grasp: &GraspData, out: &mut Stiffnes
         crate::math::linalg::gemm(&mut out.compliance, 1.0, &out.js_kz, &grasp.jst, 1.0);
     }
     crate::math::linalg::copy_to(&out.compliance, &mut out.chol);
-    out.solved.columns_mut(0, 6).copy_from(&grasp.gt);
-    let n = out.solved.ncols() - 6;
-    if n > 0 {
-        // S = I: Kceq J for the quasi-static maps, from the same factorisation.
-        out.solved.columns_mut(6, n).copy_from(&grasp.j);
+    // [Gᵀ J] for S = I (Kceq J for the quasi-static maps, from the same
+    // factorisation), else Gᵀ: packed column-major, so two slice copies.
+    let (gt, j) = out.solved.as_mut_slice().split_at_mut(grasp.gt.len());
+    gt.copy_from_slice(grasp.gt.as_slice());
+    if !j.is_empty() {
+        j.copy_from_slice(grasp.j.as_slice());
     }
     if !spd_solve_in_place(&mut out.chol, &mut out.solved) {
         out.k = Matrix6::zeros();
