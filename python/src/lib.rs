@@ -727,7 +727,7 @@ impl Analysis {
     /// synergies (None when Uq + Kq is singular). Computed (allocated) when read.
     #[getter(X)]
     fn x<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        joint_map(&self.model, &self.ws().qs).map(|x| mat(py, &x))
+        joint_map(&self.model, &self.ws().grasp, &self.ws().qs).map(|x| mat(py, &x))
     }
     /// Fingertip positions (fingers × 3).
     #[getter]
