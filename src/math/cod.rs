@@ -146,7 +146,7 @@ impl Cod {
         corange: &mut DMatrix<f64>,
         null: &mut DMatrix<f64>,
     ) -> Option<f64> {
-        self.decompose(a, Stop::Rank(rank), range, corange, null)
+        self.decompose(a, Stop::Rank(rank), (range, corange, null))
             .map(|(_, residual)| residual)
     }
 
@@ -167,7 +167,7 @@ impl Cod {
         corange: &mut DMatrix<f64>,
         null: &mut DMatrix<f64>,
     ) -> Option<(usize, f64)> {
-        self.decompose(a, Stop::Tolerance(tol), range, corange, null)
+        self.decompose(a, Stop::Tolerance(tol), (range, corange, null))
     }
 
     /// Copies the r × r upper triangular T of the last decomposition's second QR
@@ -186,18 +186,10 @@ impl Cod {
         }
     }
 
-    fn decompose(
-        &mut self,
-        a: &DMatrix<f64>,
-        stop: Stop,
-        range: &mut DMatrix<f64>,
-        corange: &mut DMatrix<f64>,
-        null: &mut DMatrix<f64>,
-    ) -> Option<(usize, f64)> {
+    fn decompose(&mut self, a: &DMatrix<f64>, stop: Stop, out: Bases<'_>) -> Option<(usize, f64)> {
         with_avx2!((cod: &mut Cod = self, a: &DMatrix<f64> = a, stop: Stop = stop,
-            range: &mut DMatrix<f64> = range, corange: &mut DMatrix<f64> = corange,
-            null: &mut DMatrix<f64> = null) -> Option<(usize, f64)> {
-            cod.bases_impl(a, stop, range, corange, null)
+            out: Bases<'_> = out) -> Option<(usize, f64)> {
+            cod.bases_impl(a, stop, out)
         })
     }
 
@@ -206,9 +198,7 @@ impl Cod {
         &mut self,
         a: &DMatrix<f64>,
         stop: Stop,
-        range: &mut DMatrix<f64>,
-        corange: &mut DMatrix<f64>,
-        null: &mut DMatrix<f64>,
+        (range, corange, null): Bases<'_>,
     ) -> Option<(usize, f64)> {
         let (m, n) = a.shape();
         assert_eq!(self.a.shape(), (m, n), "Cod: shape");
@@ -361,6 +351,13 @@ impl Cod {
         Some((rank, residual.sqrt()))
     }
 }
+
+/// Where [`Cod`] writes the bases of R(A), N(A)^⊥ and N(A).
+type Bases<'a> = (
+    &'a mut DMatrix<f64>,
+    &'a mut DMatrix<f64>,
+    &'a mut DMatrix<f64>,
+);
 
 /// Where the column pivoting of [`Cod`] stops.
 #[derive(Debug, Clone, Copy)]
