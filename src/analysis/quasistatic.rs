@@ -105,9 +105,11 @@ impl QuasiStaticData {
     /// Allocates the buffers for `model`.
     pub fn new(model: &GraspModel) -> Self {
         let (nl, nq, nz) = (model.nl, model.nq(), model.nz());
+        // The synergy formulas' buffers (empty for S = I), and those of S = I
+        // (empty for synergies).
         let full = model.synergies.is_identity();
-        // The synergy formulas' buffers (empty for S = I).
         let (sq, sz) = if full { (0, 0) } else { (nq, nz) };
+        let (fl, fq) = if full { (nl, nq) } else { (0, 0) };
         QuasiStaticData {
             v: DMatrix::zeros(6, nz),
             p: DMatrix::zeros(nl, nz),
@@ -129,11 +131,11 @@ impl QuasiStaticData {
             uq_xs: DMatrix::zeros(sq, sz),
             chol_q: DMatrix::zeros(sq, sq),
             chol_z: DMatrix::zeros(sz, sz),
-            ft: DMatrix::zeros(6, if full { nl } else { 0 }),
-            ftj: DMatrix::zeros(6, if full { nq } else { 0 }),
-            pt: DMatrix::zeros(if full { nq } else { 0 }, nl),
-            ptj: DMatrix::zeros(if full { nq } else { 0 }, nq),
-            ptj_c: DMatrix::zeros(if full { nq } else { 0 }, nq),
+            ft: DMatrix::zeros(6, fl),
+            ftj: DMatrix::zeros(6, fq),
+            pt: DMatrix::zeros(fq, fl),
+            ptj: DMatrix::zeros(fq, fq),
+            ptj_c: DMatrix::zeros(fq, fq),
             status: QuasiStaticStatus::Ok,
         }
     }

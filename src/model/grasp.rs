@@ -63,19 +63,6 @@ impl Stiffness {
     }
 }
 
-/// (Kq⁻¹ + Kz⁻¹)⁻¹ from the two compliances, symmetrised (the sum of two SPD
-/// matrices is SPD, so the factorisation fails only on overflow).
-fn series_stiffness(kq_inv: &DMatrix<f64>, kz_inv: &DMatrix<f64>) -> GraspResult<DMatrix<f64>> {
-    let c = kq_inv + kz_inv;
-    let ks = Cholesky::new(c)
-        .ok_or_else(|| GraspError::BadStiffness {
-            which: "joint and synergy".into(),
-            reason: "the series compliance Kq⁻¹ + Kz⁻¹ is not positive definite".into(),
-        })?
-        .inverse();
-    Ok((&ks + ks.transpose()) * 0.5)
-}
-
 /// The stiffness of a grasp, as given by the user.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct StiffnessSpec {
@@ -125,9 +112,6 @@ pub struct GraspModel {
     pub kw: DMatrix<f64>,
     /// Kq S (nq × nz), constant, so the update does not recompute it.
     kq_s: DMatrix<f64>,
-    /// For S = I, the joint and synergy springs in series, (Kq⁻¹ + Kz⁻¹)⁻¹ (nq × nq);
-    /// empty otherwise ([`GraspModel::series_stiffness`]).
-    ks: DMatrix<f64>,
     /// For S = I, Kq⁻¹ + Kz⁻¹ (nq × nq); empty otherwise
     /// ([`GraspModel::series_compliance`]).
     ks_inv: DMatrix<f64>,
@@ -231,10 +215,10 @@ impl GraspModel {
         let (kz, kz_inv) = stiffness.synergy.materialize("synergy", synergies.nz())?;
         let (kw, _) = stiffness.wrist.materialize("wrist", 6)?;
         let kq_s = &kq * synergies.s();
-        let (ks, ks_inv) = if synergies.is_identity() {
-            (series_stiffness(&kq_inv, &kz_inv)?, &kq_inv + &kz_inv)
+        let ks_inv = if synergies.is_identity() {
+            &kq_inv + &kz_inv
         } else {
-            (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0))
+            DMatrix::zeros(0, 0)
         };
         Ok(GraspModel {
             hand,
@@ -249,7 +233,6 @@ impl GraspModel {
             kz_inv,
             kw,
             kq_s,
-            ks,
             ks_inv,
             nl,
             moment_offsets,
@@ -280,15 +263,9 @@ impl GraspModel {
         &self.kq_s
     }
 
-    /// For a fully actuated hand (S = I), Ks = (Kq⁻¹ + Kz⁻¹)⁻¹: the joint and the
-    /// synergy (here: actuator) springs in series, with which the quasi-static maps
-    /// need one factorisation instead of two. `None` for synergies.
-    pub fn series_stiffness(&self) -> Option<&DMatrix<f64>> {
-        self.synergies.is_identity().then_some(&self.ks)
-    }
-
     /// For a fully actuated hand (S = I), Kq⁻¹ + Kz⁻¹, the compliance of the joint
-    /// and actuator springs in series. `None` for synergies.
+    /// and actuator springs in series, on which the stiffness and the quasi-static
+    /// maps are built. `None` for synergies.
     pub fn series_compliance(&self) -> Option<&DMatrix<f64>> {
         self.synergies.is_identity().then_some(&self.ks_inv)
     }

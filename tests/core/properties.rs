@@ -278,7 +278,7 @@ fn full_actuation_maps_equal_the_synergy_formulas() {
             let nq = hand.nq;
             let perm = DMatrix::from_fn(nq, nq, |i, j| f64::from(u8::from(i + j == nq - 1)));
             let general = build(Synergies::new(perm.clone(), q0).unwrap());
-            assert!(full.series_stiffness().is_some() && general.series_stiffness().is_none());
+            assert!(full.series_compliance().is_some() && general.series_compliance().is_none());
             let (mut a, mut b) = (GraspWorkspace::new(&full), GraspWorkspace::new(&general));
             let sa = update(&full, &mut a, &q).unwrap();
             let sb = update(&general, &mut b, &q).unwrap();
