@@ -11,7 +11,7 @@ use super::{
     ForceObjective, ForceSettings, ForceSolution, ForceSolver, ForceStatus, OptimizeError,
     ParticularSolution, Refinement, SolverChoice,
 };
-use crate::analysis::quasistatic::{spd_inverse6, spd_solve_in_place};
+use crate::analysis::quasistatic::spd_inverse6;
 use crate::analysis::{GraspStatus, GraspWorkspace};
 use crate::model::contact::ContactType;
 use crate::model::grasp::GraspModel;
@@ -84,8 +84,6 @@ pub struct ForceOptimizer {
     refinement_retries: usize,
     /// Contact models of the model the optimiser was built for.
     kinds: Vec<ContactType>,
-    comp: DMatrix<f64>,
-    x6: DMatrix<f64>,
     /// Orthonormal basis of R(P) used for λ = λ₀ + E y (nl × nh, in the first
     /// nh columns of an nl × nz buffer).
     basis: DMatrix<f64>,
@@ -147,8 +145,6 @@ impl ForceOptimizer {
 
             refinement_retries: 0,
             kinds: model.contacts.iter().map(|c| c.kind).collect(),
-            comp: DMatrix::zeros(nl, nl),
-            x6: DMatrix::zeros(nl, 6),
             basis: DMatrix::zeros(nl, model.nz()),
             r: DMatrix::zeros(model.nz(), model.nz()),
             u: DVector::zeros(model.nz()),
@@ -249,18 +245,12 @@ impl ForceOptimizer {
                 ws.qs.kc_gt.mul_to(&v, l0);
             }
             ParticularSolution::GraspStiffness => {
-                // X = Ceq⁻¹ Gᵀ, K = G X (the grasp stiffness), λ₀ = −X K⁻¹ w.
-                self.comp.copy_from(&ws.stiffness.compliance);
-                self.x6.copy_from(&ws.grasp.gt);
-                if !spd_solve_in_place(&mut self.comp, &mut self.x6) {
-                    return Err(OptimizeError::GraspNotReady(GraspStatus::SingularHand));
-                }
-                let mut k = nalgebra::Matrix6::zeros();
-                crate::math::linalg::mul_to(&ws.grasp.g, &self.x6, &mut k);
-                let k = (k + k.transpose()) * 0.5;
-                let inv = spd_inverse6(&k).ok_or_else(singular)?;
+                // X = Ceq⁻¹ Gᵀ and K = G X (the grasp stiffness), both from the
+                // update's stiffness stage (`solve` runs on an `Ok` update only);
+                // λ₀ = −X K⁻¹ w.
+                let inv = spd_inverse6(&ws.stiffness.k).ok_or_else(singular)?;
                 let v = inv * w;
-                self.x6.mul_to(&v, l0);
+                ws.stiffness.kceq_gt().mul_to(&v, l0);
             }
         }
         l0.neg_mut();
