@@ -9,16 +9,21 @@
 //! constraints by a damped Newton method (each step halved until the largest
 //! scaled residual falls): Aᵀz + c = 0 with z free on the rows held at
 //! zero (sᵢ = 0: the active orthant rows and the apex cones' rows) and
-//! z = αⱼ J̄ sⱼ (J̄ = diag(1, −1, …, −1)) on the boundary cones with
-//! ½ sⱼᵀJ̄sⱼ = 0, s = b − A x. The system is square and symmetric,
+//! zⱼ = βⱼ φⱼ, φⱼ = (1, −uⱼ), uⱼ = s̄ⱼ/‖s̄ⱼ‖ on the boundary cones (sⱼ = (sⱼ₀, s̄ⱼ))
+//! with sⱼ₀ − ‖s̄ⱼ‖ = 0, s = b − A x. The system is square and symmetric,
 //!
 //! ```text
-//! [ −Σ αⱼ AⱼᵀJ̄Aⱼ   aᵢ   gⱼ ] [Δx ]   [ −(Aᵀz + c) ]
-//! [  aᵢᵀ            0    0  ] [Δzᵢ] = [  sᵢ        ]
-//! [  gⱼᵀ            0    0  ] [Δαⱼ]   [ ½ sⱼᵀJ̄sⱼ   ]
+//! [ Σ βⱼ/‖s̄ⱼ‖ Āⱼᵀ(I − uⱼuⱼᵀ)Āⱼ   aᵢ   gⱼ ] [Δx ]   [ −(Aᵀz + c)   ]
+//! [  aᵢᵀ                          0    0  ] [Δzᵢ] = [  sᵢ          ]
+//! [  gⱼᵀ                          0    0  ] [Δβⱼ]   [ sⱼ₀ − ‖s̄ⱼ‖   ]
 //! ```
 //!
-//! (aᵢ a row of A, gⱼ = AⱼᵀJ̄sⱼ), solved densely by LU with partial pivoting.
+//! (aᵢ a row of A, Āⱼ the cone's rows after its first, gⱼ = Aⱼᵀφⱼ), solved
+//! densely by LU with partial pivoting. The boundary is written as
+//! sⱼ₀ = ‖s̄ⱼ‖, whose gradient φⱼ has unit size at every boundary point, rather
+//! than as ½ sⱼᵀJ̄sⱼ = 0 (J̄ = diag(1, −1, …, −1)), whose gradient J̄sⱼ shrinks
+//! with sⱼ: near a cone's apex the quadratic form's Newton steps overshoot, and
+//! the damping then crawls.
 //! The factors are kept for chord steps (the same matrix, F at the new point),
 //! within a solve and into the next one while the active constraints are the
 //! same, as long as each step cuts the residual by at least [`CHORD_RATE`];
@@ -72,10 +77,11 @@ pub(super) struct ActiveSet {
     /// Whether the state below comes from an optimum of this structure.
     warm: bool,
     /// The point: x, the multipliers of the rows held at zero (active orthant
-    /// rows, the rows of cones at their apex; by row) and the cones' α.
+    /// rows, the rows of cones at their apex; by row) and the boundary cones'
+    /// β (zⱼ₀; see the module's system).
     pub x: Vec<f64>,
     zr: Vec<f64>,
-    alpha: Vec<f64>,
+    beta: Vec<f64>,
     /// Active orthant rows, and each cone's state.
     act_r: Vec<bool>,
     mode: Vec<Mode>,
@@ -95,6 +101,8 @@ pub(super) struct ActiveSet {
     kkt: Vec<f64>,
     rhs: Vec<f64>,
     g: Vec<f64>,
+    /// Āⱼᵀuⱼ of one boundary cone.
+    ua: Vec<f64>,
     /// The active conditions F at the current point and at the round's start
     /// (the Newton system's order: stationarity, held rows, boundary cones).
     f: Vec<f64>,
@@ -104,7 +112,7 @@ pub(super) struct ActiveSet {
     /// A row-major (m × n).
     at: Vec<f64>,
     zr_save: Vec<f64>,
-    alpha_save: Vec<f64>,
+    beta_save: Vec<f64>,
     /// The point, s, z and F before the current Newton step.
     step_start: StepStart,
     /// Row interchanges of the factorised `kkt`; whether `kkt` holds factors,
@@ -133,7 +141,7 @@ impl ActiveSet {
             warm: false,
             x: vec![0.0; n],
             zr: vec![0.0; m],
-            alpha: vec![0.0; nc],
+            beta: vec![0.0; nc],
             act_r: vec![false; nonneg],
             mode: vec![Mode::Inactive; nc],
             s: vec![0.0; m],
@@ -145,16 +153,17 @@ impl ActiveSet {
             kkt: vec![0.0; big * big],
             rhs: vec![0.0; big],
             g: vec![0.0; n * nc],
+            ua: vec![0.0; n],
             f: vec![0.0; big],
             f0: vec![0.0; big],
             x_save: vec![0.0; n],
             at: vec![0.0; m * n],
             zr_save: vec![0.0; m],
-            alpha_save: vec![0.0; nc],
+            beta_save: vec![0.0; nc],
             step_start: StepStart {
                 x: vec![0.0; n],
                 zr: vec![0.0; m],
-                alpha: vec![0.0; nc],
+                beta: vec![0.0; nc],
                 s: vec![0.0; m],
                 z: vec![0.0; m],
                 f: vec![0.0; big],
@@ -190,7 +199,7 @@ impl ActiveSet {
         for (j, &(r, len)) in self.soc.iter().enumerate() {
             let (sj, zj) = (&s[r..r + len], &z[r..r + len]);
             let dist = (sj[0] - norm(&sj[1..])).max(0.0) / bs;
-            self.alpha[j] = 0.0;
+            self.beta[j] = 0.0;
             self.mode[j] = if !(zj[0] > dist) {
                 Mode::Inactive
             } else if sj[0] <= 1e-7 * bs {
@@ -200,7 +209,7 @@ impl ActiveSet {
                 self.zr[r..r + len].copy_from_slice(zj);
                 Mode::Apex
             } else {
-                self.alpha[j] = zj[0] / sj[0];
+                self.beta[j] = zj[0];
                 Mode::Boundary
             };
         }
@@ -365,11 +374,11 @@ impl ActiveSet {
         res.is_finite().then_some(res)
     }
 
-    /// Keeps the point (x, the row multipliers, the cones' α) to go back to.
+    /// Keeps the point (x, the row multipliers, the cones' β) to go back to.
     fn save_point(&mut self) {
         self.x_save.copy_from_slice(&self.x);
         self.zr_save.copy_from_slice(&self.zr);
-        self.alpha_save.copy_from_slice(&self.alpha);
+        self.beta_save.copy_from_slice(&self.beta);
     }
 
     /// Keeps the point with its s, z and F before a Newton step.
@@ -378,7 +387,7 @@ impl ActiveSet {
         let st = &mut self.step_start;
         st.x.copy_from_slice(&self.x);
         st.zr.copy_from_slice(&self.zr);
-        st.alpha.copy_from_slice(&self.alpha);
+        st.beta.copy_from_slice(&self.beta);
         st.s.copy_from_slice(&self.s);
         st.z.copy_from_slice(&self.z);
         st.f[..big].copy_from_slice(&self.f[..big]);
@@ -391,7 +400,7 @@ impl ActiveSet {
         let st = &self.step_start;
         self.x.copy_from_slice(&st.x);
         self.zr.copy_from_slice(&st.zr);
-        self.alpha.copy_from_slice(&st.alpha);
+        self.beta.copy_from_slice(&st.beta);
         self.s.copy_from_slice(&st.s);
         self.z.copy_from_slice(&st.z);
         self.f[..big].copy_from_slice(&st.f[..big]);
@@ -401,7 +410,7 @@ impl ActiveSet {
     fn restore_point(&mut self) {
         self.x.copy_from_slice(&self.x_save);
         self.zr.copy_from_slice(&self.zr_save);
-        self.alpha.copy_from_slice(&self.alpha_save);
+        self.beta.copy_from_slice(&self.beta_save);
     }
 
     /// The indices of the active rows and cones.
@@ -465,17 +474,21 @@ impl ActiveSet {
             self.f[n + q] = f;
             worst = worst.max((f - w0 * self.f0[n + q]).abs() / bnorm);
         }
+        let mut degenerate = false;
         for (q, &j) in self.cones.iter().enumerate() {
             let (r, len) = self.soc[j];
-            let al = self.alpha[j];
+            let be = self.beta[j];
             let sj = &self.s[r..r + len];
-            self.z[r] = al * sj[0];
+            let nt = norm(&sj[1..]);
+            // s̄ = 0 leaves φ undefined: the cone is at (or through) its apex.
+            degenerate |= !(nt > 0.0);
+            self.z[r] = be;
             for k in 1..len {
-                self.z[r + k] = -al * sj[k];
+                self.z[r + k] = -be * sj[k] / nt;
             }
-            let f = 0.5 * jdot(sj, sj);
+            let f = sj[0] - nt;
             self.f[n + k1 + q] = f;
-            worst = worst.max((f - w0 * self.f0[n + k1 + q]).abs() / (bnorm * bnorm));
+            worst = worst.max((f - w0 * self.f0[n + k1 + q]).abs() / bnorm);
         }
         self.atz.iter_mut().for_each(|v| *v = 0.0);
         for &i in &self.live {
@@ -489,6 +502,14 @@ impl ActiveSet {
             self.f[j] = f;
             worst = worst.max((f - w0 * self.f0[j]).abs() / cnorm);
         }
+        // f64::max drops a NaN operand: a non-finite F is reported as such.
+        if degenerate
+            || !self.f[..n + k1 + self.cones.len()]
+                .iter()
+                .all(|v| v.is_finite())
+        {
+            return f64::NAN;
+        }
         worst
     }
 
@@ -500,27 +521,38 @@ impl ActiveSet {
         let big = n + k1 + k2;
         let kkt = &mut self.kkt[..big * big];
         kkt.iter_mut().for_each(|v| *v = 0.0);
-        // Kxx = −Σ αⱼ AⱼᵀJ̄Aⱼ and gⱼ = AⱼᵀJ̄sⱼ, row by row of Aⱼ (rows of `at`).
+        // Kxx = Σ βⱼ/‖s̄ⱼ‖ Āⱼᵀ(I − uⱼuⱼᵀ)Āⱼ and gⱼ = Aⱼᵀφⱼ (Āⱼ the cone's rows
+        // after its first, uⱼ = s̄ⱼ/‖s̄ⱼ‖, φⱼ = (1, −uⱼ)), row by row of Aⱼ
+        // (rows of `at`); the lower triangle, mirrored below.
         for (q, &j) in self.cones.iter().enumerate() {
             let (r, len) = self.soc[j];
-            let al = self.alpha[j];
+            let nt = norm(&self.s[r + 1..r + len]);
+            if !(nt > 0.0) {
+                return false;
+            }
+            let w = self.beta[j] / nt;
             let g = &mut self.g[q * n..(q + 1) * n];
-            g.iter_mut().for_each(|v| *v = 0.0);
-            for k in 0..len {
+            let ua = &mut self.ua[..n];
+            ua.iter_mut().for_each(|v| *v = 0.0);
+            for k in 1..len {
+                let uk = self.s[r + k] / nt;
                 let row = &self.at[(r + k) * n..(r + k + 1) * n];
-                let (sign, sk) = if k == 0 {
-                    (1.0, self.s[r])
-                } else {
-                    (-1.0, -self.s[r + k])
-                };
-                let w = -al * sign;
                 for p in 0..n {
-                    g[p] += row[p] * sk;
+                    ua[p] += uk * row[p];
                     let v = w * row[p];
                     let col = &mut kkt[p * big + p..p * big + n];
                     for (c, &rl) in col.iter_mut().zip(&row[p..]) {
                         *c += v * rl;
                     }
+                }
+            }
+            let row0 = &self.at[r * n..(r + 1) * n];
+            for p in 0..n {
+                g[p] = row0[p] - ua[p];
+                let v = w * ua[p];
+                let col = &mut kkt[p * big + p..p * big + n];
+                for (c, &ul) in col.iter_mut().zip(&ua[p..]) {
+                    *c -= v * ul;
                 }
             }
         }
@@ -571,7 +603,7 @@ impl ActiveSet {
             self.zr[i] += t * rhs[n + q];
         }
         for (q, &j) in self.cones.iter().enumerate() {
-            self.alpha[j] += t * rhs[n + k1 + q];
+            self.beta[j] += t * rhs[n + k1 + q];
         }
     }
 
@@ -611,9 +643,9 @@ impl ActiveSet {
                     if !(sj[0] > 0.0) {
                         return Verdict::Fail;
                     }
-                    if !(self.alpha[j] >= 0.0) {
+                    if !(self.beta[j] >= 0.0) {
                         self.mode[j] = Mode::Inactive;
-                        self.alpha[j] = 0.0;
+                        self.beta[j] = 0.0;
                         adjust = true;
                     } else if !(viol <= eps_p) {
                         return Verdict::Fail;
@@ -627,7 +659,7 @@ impl ActiveSet {
                 Mode::Inactive => {
                     if !(viol <= eps_p) {
                         self.mode[j] = Mode::Boundary;
-                        self.alpha[j] = 0.0;
+                        self.beta[j] = 0.0;
                         adjust = true;
                     }
                 }
@@ -637,7 +669,7 @@ impl ActiveSet {
             return Verdict::Adjust;
         }
         // z in the dual cones (the orthant's checked above; a boundary cone's
-        // z = α J̄ s is in the cone within α times s's distance; an apex cone's
+        // z = β φ is on the dual cone's boundary to rounding; an apex cone's
         // is free in the Newton system).
         for &(r, len) in &self.soc {
             let zj = &self.z[r..r + len];
@@ -668,7 +700,7 @@ impl ActiveSet {
 struct StepStart {
     x: Vec<f64>,
     zr: Vec<f64>,
-    alpha: Vec<f64>,
+    beta: Vec<f64>,
     s: Vec<f64>,
     z: Vec<f64>,
     f: Vec<f64>,
@@ -679,7 +711,7 @@ struct StepStart {
 enum Mode {
     /// s inside, z = 0.
     Inactive,
-    /// s on the boundary, s ≠ 0: z = α J̄ s.
+    /// s on the boundary, s ≠ 0: z = β (1, −s̄/‖s̄‖).
     Boundary,
     /// s = 0, z free (checked to be in the cone).
     Apex,
@@ -760,13 +792,4 @@ fn lu_solve(k: &[f64], n: usize, piv: &[usize], r: &mut [f64]) {
             *ri -= u * v;
         }
     }
-}
-
-/// uᵀJ̄v = u₀v₀ − u₁ᵀv₁.
-fn jdot(u: &[f64], v: &[f64]) -> f64 {
-    let mut acc = u[0] * v[0];
-    for k in 1..u.len() {
-        acc -= u[k] * v[k];
-    }
-    acc
 }
