@@ -100,11 +100,10 @@ forces:
   # Most solves per second; 0: solve at every update. Between solves GraspState
   # carries the last forces with forces_age_s > 0 and object_wrench is not published;
   # every joint state is still analysed (G, K, metrics). A solve takes a median of
-  # ~16-20 µs for 5 fingertips; with the internal-force bases it needs, a solve per
-  # update at 1 kHz takes 22-25 % of a core on a 2-core machine (19 % at 100 Hz;
-  # scripts/bench_node.py), and replay then falls short of its 20 000 messages/s,
-  # hence 100 by default. The first update of a new contact set always solves.
-  max_rate_hz: 100
+  # ~13-15 µs for 5 fingertips (p99 ~25-45 µs); a solve per update at 1 kHz takes
+  # 21-24 % of a core on a 2-core machine (scripts/bench_node.py), hence every update
+  # by default. The first update of a new contact set always solves.
+  max_rate_hz: 0
 
 # Ferrari–Canny ε (L1 grasp wrench space, GraspIt!'s metric; ≈ 0.45 ms for 5 contacts ×
 # 8 edges): at most rate_hz evaluations per second (0: never), the last value in

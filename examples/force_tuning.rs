@@ -12,6 +12,11 @@
 //!   target/profiling/examples/force_tuning measure 'ir2:ir_max=2'
 //! ```
 //!
+//! ```sh
+//! # the trajectory's cone programs as JSON, for other solvers (scripts/bench_ecos.py)
+//! cargo run --release --example force_tuning -- -n 500 export /tmp/programs.json
+//! ```
+//!
 //! A candidate is `NAME:key=value,...` on top of the optimiser's defaults; keys:
 //! ir, ir_max, ir_rel, ir_abs, ir_stop, sreg, sreg_c, sreg_p, dreg, dreg_eps,
 //! dreg_delta, eq, eq_max, eq_min, eq_maxs, method, tol, step (clarabel's), warm
@@ -242,6 +247,34 @@ fn measure(c: Candidate, n: usize, load: bool) {
     );
 }
 
+/// Writes the cone program of each solve along the trajectory (the default
+/// optimiser, no load) with the optimiser's objective value and solver, as one
+/// JSON document: {"programs": [{rows, cols, a (column-major), b, q, nonneg,
+/// soc, objective, solver}, ...]}.
+fn export(n: usize, path: &str) {
+    let mut traj = Trajectory::new();
+    let (m, _) = traj.set(0, n);
+    let mut o = optimizer(m, &parse("default"));
+    let mut programs = Vec::with_capacity(n);
+    for i in 0..n {
+        let (m, ws) = traj.set(i, n);
+        let sol = o.solve(m, ws, &W_ZERO).unwrap();
+        assert!(sol.is_optimal(), "config {i}: {:?}", sol.status);
+        let (objective, solver) = (
+            sol.objective_value,
+            sol.solver.map_or("none", |s| s.as_str()),
+        );
+        let p = o.conic_program().expect("the program of an optimal solve");
+        programs.push(serde_json::json!({
+            "rows": p.rows, "cols": p.cols, "a": p.a, "b": p.b, "q": p.q,
+            "nonneg": p.nonneg, "soc": p.soc, "objective": objective, "solver": solver,
+        }));
+    }
+    let doc = serde_json::json!({ "programs": programs });
+    std::fs::write(path, serde_json::to_string(&doc).unwrap()).unwrap();
+    println!("{n} programs written to {path}");
+}
+
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let mut n = 300;
@@ -257,8 +290,9 @@ fn main() {
     match args.first().map(String::as_str) {
         Some("compare") => compare(args[1..].iter().map(|s| parse(s)).collect(), n),
         Some("measure") => measure(parse(&args[1]), n, load),
+        Some("export") => export(n, &args[1]),
         _ => eprintln!(
-            "usage: force_tuning [-n N] compare CANDIDATE... | measure [--load] CANDIDATE"
+            "usage: force_tuning [-n N] compare CANDIDATE... | measure [--load] CANDIDATE | export FILE.json"
         ),
     }
 }

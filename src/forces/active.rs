@@ -448,7 +448,7 @@ impl ActiveSet {
 
     /// s = b − A x on the live rows, z from the multipliers, the active
     /// conditions F in `f` (−(Aᵀz + c), the held rows' sᵢ, the boundary cones'
-    /// ½ sⱼᵀJ̄sⱼ) and the largest scaled residual of F − (1 − θ) F₀
+    /// sⱼ₀ − ‖s̄ⱼ‖) and the largest scaled residual of F − (1 − θ) F₀
     /// (stationarity relative to 1 + ‖c‖, the constraints relative to
     /// 1 + ‖b‖). The other rows' s are left as they were ([`Self::full_slack`]
     /// before the certificate). The sums run in the order of the dense

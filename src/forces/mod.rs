@@ -63,4 +63,4 @@ pub use settings::{
     SolverChoice,
 };
 pub use solution::{ContactForce, ForceSolution, ForceSolver, ForceStatus};
-pub use solver::{optimize_forces, ForceOptimizer, ACCEPT_VIOLATION};
+pub use solver::{optimize_forces, ConicProgram, ForceOptimizer, ACCEPT_VIOLATION};

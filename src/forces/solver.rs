@@ -79,6 +79,8 @@ pub struct ForceOptimizer {
     builds: usize,
     /// Solves the dense method did not certify, answered by clarabel.
     fallbacks: usize,
+    /// Whether `problem` holds the data of the last solve.
+    filled: bool,
 
     /// Solves repeated with refinement on ([`Refinement::Auto`]).
     refinement_retries: usize,
@@ -142,6 +144,7 @@ impl ForceOptimizer {
             warm_start: true,
             builds: 0,
             fallbacks: 0,
+            filled: false,
 
             refinement_retries: 0,
             kinds: model.contacts.iter().map(|c| c.kind).collect(),
@@ -202,6 +205,27 @@ impl ForceOptimizer {
     /// objective) clarabel did not finish, so that they were repeated with it.
     pub fn refinement_retries(&self) -> usize {
         self.refinement_retries
+    }
+
+    /// The cone program of the last solve, for other solvers and tools: `None`
+    /// when that solve stopped before it (bad input, a grasp not ready, a
+    /// rank-deficient basis). The variables are x = (y, t), λ = λ₀ + E y
+    /// ([`ForceSolution::basis`], [`ForceSolution::lambda0`]), t the objective's
+    /// variable. Allocates.
+    pub fn conic_program(&self) -> Option<ConicProgram> {
+        let p = self.problem.as_ref().filter(|_| self.filled)?;
+        let cols = p.nh + 1;
+        let mut a = vec![0.0; p.m * cols];
+        p.dense_a(&mut a);
+        Some(ConicProgram {
+            rows: p.m,
+            cols,
+            a,
+            b: p.b.clone(),
+            q: p.q.clone(),
+            nonneg: p.nonneg,
+            soc: p.soc_lens().collect(),
+        })
     }
 
     /// Builds (or rebuilds) the problem for `nh` and sizes the solution's `y`
@@ -279,6 +303,7 @@ impl ForceOptimizer {
         w: &[f64],
     ) -> Result<&ForceSolution, OptimizeError> {
         let start = Instant::now();
+        self.filled = false;
         if w.len() != 6 {
             return Err(invalid(
                 "w",
@@ -335,6 +360,7 @@ impl ForceOptimizer {
             model.nl,
             &self.solution.lambda0,
         );
+        self.filled = true;
         if let (Some(ipm), Some(act)) = (self.ipm.as_mut(), self.active.as_mut()) {
             problem.dense_a(&mut ipm.a);
             // The warm active-set method first, then the interior-point method
@@ -536,6 +562,27 @@ impl ForceOptimizer {
         }
         true
     }
+}
+
+/// A force problem as a second-order cone program in the standard form of
+/// conic solvers (clarabel, ECOS, SCS, MOSEK): minimise qᵀx subject to
+/// A x + s = b, with s in the nonnegative orthant on the first `nonneg` rows and
+/// in second-order cones {(s₀, s̄) : ‖s̄‖ ≤ s₀} on the following rows, of the
+/// lengths `soc` in row order ([`ForceOptimizer::conic_program`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConicProgram {
+    /// Rows of A (constraints).
+    pub rows: usize,
+    /// Columns of A (variables).
+    pub cols: usize,
+    /// A, column-major (rows × cols).
+    pub a: Vec<f64>,
+    pub b: Vec<f64>,
+    pub q: Vec<f64>,
+    /// Rows of the nonnegative orthant (the first rows).
+    pub nonneg: usize,
+    /// Lengths of the second-order cones, in row order after the orthant.
+    pub soc: Vec<usize>,
 }
 
 /// One-shot convenience: builds a [`ForceOptimizer`] and solves once.

@@ -1337,3 +1337,76 @@ fn grasp_stiffness_particular_solution_is_the_quasistatic_response_to_the_load()
     }
     assert!(checked >= 12, "only {checked} grasps checked");
 }
+
+#[test]
+fn the_exported_cone_program_is_the_solved_one() {
+    let (model, ws) = common::tripod_analysed();
+    let w = [0.3, -0.2, -2.0, 0.01, 0.0, -0.005];
+    for objective in OBJECTIVES {
+        let s = tripod_settings(objective);
+        let mut opt = ForceOptimizer::new(&model, s).unwrap();
+        let sol = opt.solve(&model, &ws, &w).unwrap().clone();
+        assert!(sol.is_optimal(), "{objective:?}: {:?}", sol.status);
+        let p = opt.conic_program().expect("a program after a solve");
+        let nh = sol.y.len();
+        assert_eq!(
+            (p.cols, p.a.len(), p.b.len(), p.q.len()),
+            (nh + 1, p.rows * (nh + 1), p.rows, nh + 1)
+        );
+        assert_eq!(p.nonneg + p.soc.iter().sum::<usize>(), p.rows);
+        // The optimiser's point: x = (y, t), s = b − A x in the cones, qᵀx its
+        // objective (clarabel minimises; the margin objective maximises t).
+        let mut x = sol.y.as_slice().to_vec();
+        x.push(sol.objective_value);
+        let a = DMatrix::from_column_slice(p.rows, p.cols, &p.a);
+        let slack = DVector::from_column_slice(&p.b) - &a * DVector::from_column_slice(&x);
+        let tol = 1e-7 * (1.0 + p.b.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+        assert!(
+            slack.rows(0, p.nonneg).iter().all(|&v| v >= -tol),
+            "{objective:?}: orthant"
+        );
+        let mut r = p.nonneg;
+        for &len in &p.soc {
+            let c = slack.rows(r, len);
+            assert!(
+                c.rows(1, len - 1).norm() <= c[0] + tol,
+                "{objective:?}: cone at row {r}"
+            );
+            r += len;
+        }
+        // Solved on its own by clarabel: the same optimal value.
+        let csc = CscMatrix::from(
+            a.row_iter()
+                .map(|row| row.iter().copied().collect::<Vec<_>>())
+                .collect::<Vec<_>>()
+                .as_slice(),
+        );
+        let mut cones = vec![SupportedConeT::NonnegativeConeT(p.nonneg)];
+        cones.extend(p.soc.iter().map(|&l| SupportedConeT::SecondOrderConeT(l)));
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .build()
+            .unwrap();
+        let pz = CscMatrix::zeros((p.cols, p.cols));
+        let mut solver = DefaultSolver::new(&pz, &p.q, &csc, &p.b, &cones, settings).unwrap();
+        solver.solve();
+        assert_eq!(
+            solver.solution.status,
+            SolverStatus::Solved,
+            "{objective:?}"
+        );
+        let own: f64 = p.q.iter().zip(&x).map(|(q, x)| q * x).sum();
+        assert!(
+            (solver.solution.obj_val - own).abs() <= 1e-6 * (1.0 + own.abs()),
+            "{objective:?}: clarabel {} against {own}",
+            solver.solution.obj_val
+        );
+    }
+    // A solve refused before the program (a wrench of 5 values) leaves none.
+    let mut opt = ForceOptimizer::new(&model, tripod_settings(ForceObjective::Margin)).unwrap();
+    assert!(opt.conic_program().is_none());
+    opt.solve(&model, &ws, &w).unwrap();
+    assert!(opt.conic_program().is_some());
+    assert!(opt.solve(&model, &ws, &w[..5]).is_err());
+    assert!(opt.conic_program().is_none());
+}
