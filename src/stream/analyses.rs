@@ -16,18 +16,17 @@ use crate::quality::epsilon::{ferrari_canny, Epsilon, EpsilonSettings};
 use nalgebra::DVector;
 use std::time::Instant;
 
-/// What every analysis of an update computes of the subspaces: GraspState carries
-/// their dimensions; the bases (E for the force optimiser) are computed at a force
-/// solve only.
-const SUBSPACE_DETAIL: SubspaceDetail = SubspaceDetail::RankOnly;
-
-/// The grasp analysis of one update (on whichever thread).
+/// The grasp analysis of one update (on whichever thread). `detail`: the
+/// subspace bases (E for the force optimiser) for an update with a force solve,
+/// their dimensions only otherwise (GraspState carries the dimensions); counting
+/// the rank first and decomposing again at the solve would do the work twice.
 pub(crate) fn analyse(
     model: &GraspModel,
     ws: &mut GraspWorkspace,
     q: &[f64],
+    detail: SubspaceDetail,
 ) -> GraspResult<GraspStatus> {
-    update_with(model, ws, q, SUBSPACE_DETAIL)
+    update_with(model, ws, q, detail)
 }
 
 /// A Ferrari–Canny evaluation and its wall time.
@@ -65,14 +64,16 @@ pub(crate) struct Stages {
 /// [`Analyses::epsilon`] if ε is due, then [`Analyses::finish`].
 pub(crate) trait Analyses {
     /// The grasp analysis of `q` for the contact set of `model` (`model_id`
-    /// identifies it) in `ws`; the source may replace `ws` by a workspace of the
-    /// same model holding that analysis.
+    /// identifies it) in `ws`, with the subspaces to `detail` where it is computed
+    /// here; the source may replace `ws` by a workspace of the same model holding
+    /// that analysis (with or without the bases).
     fn analyse(
         &mut self,
         model: &GraspModel,
         model_id: u64,
         ws: &mut Box<GraspWorkspace>,
         q: &DVector<f64>,
+        detail: SubspaceDetail,
     ) -> GraspResult<GraspStatus>;
 
     /// Ferrari–Canny ε of the analysis in `ws` with `settings`.
@@ -101,7 +102,8 @@ impl Analyses for Inline {
         _model_id: u64,
         ws: &mut Box<GraspWorkspace>,
         q: &DVector<f64>,
+        detail: SubspaceDetail,
     ) -> GraspResult<GraspStatus> {
-        analyse(model, ws, q.as_slice())
+        analyse(model, ws, q.as_slice(), detail)
     }
 }

@@ -28,7 +28,7 @@
 mod analyses;
 pub mod prefetch;
 
-use crate::analysis::{GraspStatus, GraspWorkspace};
+use crate::analysis::{GraspStatus, GraspWorkspace, SubspaceDetail};
 use crate::error::SettingError;
 pub use crate::forces::ForceObjective;
 use crate::forces::{ForceOptimizer, ForceSettings, ForceStatus};
@@ -1044,7 +1044,7 @@ impl Pipeline {
     /// [`Pipeline::enable_prefetch`], possibly another one than without). The
     /// subspace bases are those of the last force solve's update, or none
     /// ([`ControllableSubspaces::has_bases`](crate::analysis::subspace::ControllableSubspaces::has_bases)):
-    /// updates count their dimensions only.
+    /// updates without a solve count their dimensions only.
     pub fn grasp(&self) -> Option<(&GraspModel, &GraspWorkspace)> {
         self.grasp.as_ref().map(|g| (&*g.model, &*g.ws))
     }
@@ -1449,7 +1449,17 @@ impl Pipeline {
                     Some(p) => p,
                     None => &mut inline,
                 };
-                let analysed = Self::analyse(g, &self.q, source, out);
+                // A solve due at this update needs the subspace bases: the
+                // analysis computes them at once rather than the rank alone.
+                let detail = if self.settings.optimize_forces
+                    && self.force_stage.is_some()
+                    && Self::solve_due(g, &self.settings, now)
+                {
+                    SubspaceDetail::Bases
+                } else {
+                    SubspaceDetail::RankOnly
+                };
+                let analysed = Self::analyse(g, &self.q, source, detail, out);
                 // The analysis ran the kinematics of this q (here or on the worker:
                 // the same numbers) unless its geometry failed.
                 if g.geometry_current {
@@ -1494,9 +1504,10 @@ impl Pipeline {
         g: &mut ActiveGrasp,
         q: &DVector<f64>,
         source: &mut dyn Analyses,
+        detail: SubspaceDetail,
         out: &mut GraspOutput,
     ) -> bool {
-        let result = source.analyse(&g.model, g.model_id, &mut g.ws, q);
+        let result = source.analyse(&g.model, g.model_id, &mut g.ws, q, detail);
         g.geometry_current = result.is_ok();
         let status = match result {
             Ok(s) => s,
@@ -1588,6 +1599,15 @@ impl Pipeline {
         Some(due)
     }
 
+    /// Whether a force solve is due at `now` for this contact set: its first, or
+    /// the force period (`forces.max_rate_hz`) since the last.
+    fn solve_due(g: &ActiveGrasp, settings: &PipelineSettings, now: Instant) -> bool {
+        match (&g.last_solve, settings.force_period) {
+            (None, _) | (_, None) => true,
+            (Some((_, at)), Some(p)) => now.saturating_duration_since(*at) >= p,
+        }
+    }
+
     /// The force stage, at most once per `force_period` (the first update of a
     /// contact set always solves); between solves the last result is reported
     /// with its age. `true` when it solved.
@@ -1613,13 +1633,10 @@ impl Pipeline {
             );
             return false;
         };
-        let due = match (&g.last_solve, settings.force_period) {
-            (None, _) | (_, None) => true,
-            (Some((_, at)), Some(p)) => now.saturating_duration_since(*at) >= p,
-        };
+        let due = Self::solve_due(g, settings, now);
         if due {
-            // The analyses count the subspace dimensions only: E now, unless the
-            // worker computed it ahead.
+            // E, unless the analysis computed it (a solve was due when it ran,
+            // here or ahead on the worker).
             g.ws.ensure_subspace_bases();
             let problem = ForceProblem {
                 external_wrench: wrench,

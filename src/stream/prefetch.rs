@@ -32,7 +32,7 @@
 //! [`analysis::update`]: crate::analysis::update
 
 use super::analyses::{analyse, evaluate_epsilon, Analyses, Stages, TimedEpsilon};
-use crate::analysis::{GraspStatus, GraspWorkspace};
+use crate::analysis::{GraspStatus, GraspWorkspace, SubspaceDetail};
 use crate::error::GraspResult;
 use crate::model::grasp::GraspModel;
 use crate::quality::epsilon::EpsilonSettings;
@@ -233,12 +233,14 @@ impl Prefetcher {
             .name("graspkit-prefetch".into())
             .spawn(move || {
                 for mut job in jobs_rx {
-                    let result = analyse(&job.model, &mut job.ws, job.q.as_slice());
-                    // As the pipeline: ε and the bases only after a complete
-                    // analysis.
-                    if job.forecast.bases && matches!(result, Ok(GraspStatus::Ok)) {
-                        job.ws.ensure_subspace_bases();
-                    }
+                    // As the pipeline: the bases for a solve (computed only
+                    // after complete maps), ε only after a complete analysis.
+                    let detail = if job.forecast.bases {
+                        SubspaceDetail::Bases
+                    } else {
+                        SubspaceDetail::RankOnly
+                    };
+                    let result = analyse(&job.model, &mut job.ws, job.q.as_slice(), detail);
                     let epsilon = match (&result, job.forecast.epsilon) {
                         (Ok(GraspStatus::Ok), Some(settings)) => Some(AheadEpsilon {
                             settings,
@@ -477,6 +479,7 @@ impl Analyses for Prefetcher {
         model_id: u64,
         ws: &mut Box<GraspWorkspace>,
         q: &DVector<f64>,
+        detail: SubspaceDetail,
     ) -> GraspResult<GraspStatus> {
         match self.take(model_id, q) {
             Some(mut t) => {
@@ -488,7 +491,7 @@ impl Analyses for Prefetcher {
             }
             None => {
                 self.current = Ahead::default();
-                analyse(model, ws, q.as_slice())
+                analyse(model, ws, q.as_slice(), detail)
             }
         }
     }
