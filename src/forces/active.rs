@@ -474,14 +474,12 @@ impl ActiveSet {
             self.f[n + q] = f;
             worst = worst.max((f - w0 * self.f0[n + q]).abs() / bnorm);
         }
-        let mut degenerate = false;
         for (q, &j) in self.cones.iter().enumerate() {
             let (r, len) = self.soc[j];
             let be = self.beta[j];
             let sj = &self.s[r..r + len];
+            // s̄ = 0 leaves φ undefined (0/0: NaN in z, so in Aᵀz and F).
             let nt = norm(&sj[1..]);
-            // s̄ = 0 leaves φ undefined: the cone is at (or through) its apex.
-            degenerate |= !(nt > 0.0);
             self.z[r] = be;
             for k in 1..len {
                 self.z[r + k] = -be * sj[k] / nt;
@@ -503,10 +501,9 @@ impl ActiveSet {
             worst = worst.max((f - w0 * self.f0[j]).abs() / cnorm);
         }
         // f64::max drops a NaN operand: a non-finite F is reported as such.
-        if degenerate
-            || !self.f[..n + k1 + self.cones.len()]
-                .iter()
-                .all(|v| v.is_finite())
+        if !self.f[..n + k1 + self.cones.len()]
+            .iter()
+            .all(|v| v.is_finite())
         {
             return f64::NAN;
         }
