@@ -475,7 +475,9 @@ impl Grasp {
         let (ws, status) = py
             .detach(|| {
                 let mut ws = reused.unwrap_or_else(|| Box::new(GraspWorkspace::new(&model)));
-                update(&model, &mut ws, q.as_slice()).map(|s| (ws, s))
+                let status = update(&model, &mut ws, q.as_slice())?;
+                ws.ensure_rigid_hand_maps(&model);
+                Ok::<_, graspkit::GraspError>((ws, status))
             })
             .map_err(|e| input_error(e.into()))?;
         let (mu, tc) = self.epsilon_friction();
@@ -690,13 +692,25 @@ impl Analysis {
     #[getter(Vq)]
     fn vq<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws().qs.vq)
+        match a.ws().qs.vq() {
+            Some(m) => ws_view(this, m),
+            None => Err(PyRuntimeError::new_err(format!(
+                "Vq: the grasp is singular at this configuration (status {})",
+                status_name(a.status)
+            ))),
+        }
     }
     /// Δq_r → contact forces (nl × nq).
     #[getter(Pq)]
     fn pq<'py>(this: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = this.get();
-        ws_view(this, &a.ws().qs.pq)
+        match a.ws().qs.pq() {
+            Some(m) => ws_view(this, m),
+            None => Err(PyRuntimeError::new_err(format!(
+                "Pq: the grasp is singular at this configuration (status {})",
+                status_name(a.status)
+            ))),
+        }
     }
     /// `ok`, `singular_grasp` (G·Kc·Gᵀ singular) or `singular_hand` (the hand
     /// compliance is not positive definite).

@@ -97,6 +97,17 @@ impl GraspWorkspace {
         }
     }
 
+    /// Forms the rigid-hand maps Vq and Pq ([`QuasiStaticData::vq`]) of the last
+    /// update if it did not (a fully actuated hand's update leaves them out);
+    /// nothing to do when the update was not `Ok`.
+    ///
+    /// [`QuasiStaticData::vq`]: crate::analysis::quasistatic::QuasiStaticData::vq
+    pub fn ensure_rigid_hand_maps(&mut self, model: &GraspModel) {
+        if self.status == GraspStatus::Ok {
+            crate::analysis::quasistatic::rigid_hand_maps(model, &self.grasp, &mut self.qs);
+        }
+    }
+
     /// Quality metrics of the last update.
     pub fn metrics(&self) -> QualityMetrics {
         self.quality.metrics
@@ -176,6 +187,7 @@ pub fn run_stage(
         }
         Stage::QuasiStatic => {
             if ws.status != GraspStatus::Ok {
+                ws.qs.clear_rigid();
                 return Ok(());
             }
             ws.status = match quasistatic_maps(model, &ws.grasp, &ws.stiffness, &mut ws.qs) {

@@ -69,10 +69,12 @@ pub struct QuasiStaticData {
     pub t: DMatrix<f64>,
     /// Δz_r → actual synergy values Δz (nz × nz).
     pub y: DMatrix<f64>,
-    /// Joint motion → object motion, without synergies (6 × nq).
-    pub vq: DMatrix<f64>,
-    /// Joint motion → contact forces (nl × nq).
-    pub pq: DMatrix<f64>,
+    /// Joint motion → object motion, without synergies (6 × nq): [`vq`](Self::vq).
+    vq: DMatrix<f64>,
+    /// Joint motion → contact forces (nl × nq): [`pq`](Self::pq).
+    pq: DMatrix<f64>,
+    /// Whether `vq` and `pq` belong to the last update.
+    rigid: bool,
     /// Uq = Jᵀ Pq (nq × nq; synergies only, not formed for S = I).
     uq: DMatrix<f64>,
     /// Z = Sᵀ Uq X S (nz × nz; not formed for S = I).
@@ -136,8 +138,28 @@ impl QuasiStaticData {
             pt: DMatrix::zeros(fq, fl),
             ptj: DMatrix::zeros(fq, fq),
             ptj_c: DMatrix::zeros(fq, fq),
+            rigid: false,
             status: QuasiStaticStatus::Ok,
         }
+    }
+
+    /// Vq = (G Kc Gᵀ)⁻¹ G Kc J (6 × nq): joint motion → object motion with the
+    /// joints held rigid. Part of the synergy formulas, so formed by every update
+    /// of a synergy hand; a fully actuated hand's maps do without it, and it is
+    /// formed on request by [`rigid_hand_maps`] (`None` until then).
+    pub fn vq(&self) -> Option<&DMatrix<f64>> {
+        self.rigid.then_some(&self.vq)
+    }
+
+    /// Pq = (I − Kc Gᵀ (G Kc Gᵀ)⁻¹ G) Kc J (nl × nq): joint motion → contact
+    /// forces with the joints held rigid; `None` as for [`vq`](Self::vq).
+    pub fn pq(&self) -> Option<&DMatrix<f64>> {
+        self.rigid.then_some(&self.pq)
+    }
+
+    /// Marks Vq and Pq stale (an update that did not reach the maps).
+    pub(crate) fn clear_rigid(&mut self) {
+        self.rigid = false;
     }
 }
 
@@ -214,7 +236,6 @@ fn compute(
     qs: &mut QuasiStaticData,
 ) -> QuasiStaticStatus {
     let g = &grasp.g;
-    let j = &grasp.j;
     // Kc Gᵀ and G Kc Gᵀ
     // Kc Gᵀ = (G Kc)ᵀ (Kc symmetric): Kc as the right factor, where the product
     // kernel skips the zeros of a diagonal stiffness.
@@ -226,6 +247,19 @@ fn compute(
         return QuasiStaticStatus::SingularGrasp;
     };
     qs.gkg_inv = gkg_inv;
+    qs.rigid = false;
+    match (model.series_compliance(), stiffness.kceq_j()) {
+        (Some(cs), Some(kceq_j)) => full_actuation_maps(model, grasp, stiffness, kceq_j, cs, qs),
+        _ => {
+            rigid_maps(model, grasp, qs);
+            synergy_maps(model, grasp, qs)
+        }
+    }
+}
+
+/// Vq and Pq from Kc Gᵀ and (G Kc Gᵀ)⁻¹ (the module doc).
+fn rigid_maps(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) {
+    let (g, j) = (&grasp.g, &grasp.j);
     // Vq = (G Kc Gᵀ)⁻¹ G Kc J, using Kcᵀ = Kc
     crate::math::linalg::mul_to(&model.kc, j, &mut qs.kc_j);
     crate::math::linalg::mul_to(g, &qs.kc_j, &mut qs.gkcj);
@@ -234,9 +268,18 @@ fn compute(
     crate::math::linalg::mul_to(&qs.kc_gt, &qs.gkg_inv, &mut qs.pinv_gk);
     crate::math::linalg::copy_to(&qs.kc_j, &mut qs.pq);
     crate::math::linalg::gemm(&mut qs.pq, -1.0, &qs.pinv_gk, &qs.gkcj, 1.0);
-    match (model.series_compliance(), stiffness.kceq_j()) {
-        (Some(cs), Some(kceq_j)) => full_actuation_maps(model, grasp, stiffness, kceq_j, cs, qs),
-        _ => synergy_maps(model, grasp, qs),
+    qs.rigid = true;
+}
+
+/// Forms [`QuasiStaticData::vq`] and [`QuasiStaticData::pq`] for the last
+/// update where it did not (a fully actuated hand's; a synergy hand's update
+/// forms them itself). Nothing to do after an update whose maps failed.
+///
+/// # Performance
+/// No allocation.
+pub fn rigid_hand_maps(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) {
+    if qs.status == QuasiStaticStatus::Ok && !qs.rigid {
+        rigid_maps(model, grasp, qs);
     }
 }
 

@@ -104,6 +104,8 @@ pub fn numerical_rank(m: &DMatrix<f64>, tol: f64) -> usize {
 #[derive(Debug, Clone)]
 struct RankCount {
     work: Vec<f64>,
+    /// The inverse of a triangular factor (short²).
+    inv: Vec<f64>,
     d: Vec<f64>,
     e: Vec<f64>,
     v: Vec<f64>,
@@ -115,6 +117,7 @@ impl RankCount {
         let (tall, short) = (rows.max(cols), rows.min(cols));
         RankCount {
             work: vec![0.0; tall * short],
+            inv: vec![0.0; short * short],
             d: vec![0.0; short],
             e: vec![0.0; short.saturating_sub(1)],
             v: vec![0.0; short],
@@ -158,6 +161,42 @@ impl RankCount {
             *n = count_above(&self.d[..r], &self.e[..r - 1], tol / scale);
         }
         out
+    }
+
+    /// Whether every singular value of the r × r triangular factor T of `cod`'s
+    /// last decomposition is provably above `x`, by enough that
+    /// [`count_triangular`](Self::count_triangular) counts r at `x` too: σ_min(T)
+    /// ≥ 1/‖T⁻¹‖_F, with T⁻¹ from back substitution (about r³/6 multiply-adds
+    /// where the count takes a bidiagonalisation). The computed inverse is
+    /// within c·r·ε·‖T‖_F·‖T⁻¹‖_F of its norm (Higham, *Accuracy and Stability*,
+    /// §8.3), accepted here only while that is below half; the count's own
+    /// rounding (its bidiagonal form is exact for a T within a few r²·ε·‖T‖ of
+    /// it) is added to `x`. `false` decides nothing. No allocation.
+    fn triangular_clearly_above(&mut self, cod: &crate::math::cod::Cod, r: usize, x: f64) -> bool {
+        if r == 0 {
+            return true;
+        }
+        let t = &mut self.work[..r * r];
+        cod.triangular_factor(r, t);
+        let inv = &mut self.inv[..r * r];
+        for j in 0..r {
+            let col = &mut inv[j * r..(j + 1) * r];
+            col.fill(0.0);
+            col[j] = 1.0 / t[j * r + j];
+            for i in (0..j).rev() {
+                let s: f64 = (i + 1..=j).map(|k| t[k * r + i] * col[k]).sum();
+                col[i] = -s / t[i * r + i];
+            }
+        }
+        let norm = |m: &[f64]| m.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let (tn, xn) = (norm(t), norm(inv));
+        let u = 64.0 * (r * r) as f64 * f64::EPSILON;
+        // Negated so that NaN and infinity decline.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(xn > 0.0 && u * tn * xn <= 0.5) {
+            return false;
+        }
+        1.0 / (1.5 * xn) > x + u * tn
     }
 
     /// The number of singular values of `m` above `tol` (no allocation).
@@ -459,7 +498,9 @@ impl ControllableSubspaces {
     /// as many singular values above tol + ρ + 2γ as above tol − ρ − 2γ, none of
     /// P's lies within γ of tol and the Sturm count on P's own bidiagonal form
     /// gives the same number; r is P's rank when that number is r. The rank then
-    /// costs a bidiagonalisation of the r × r T instead of the nq × nl Pᵀ, and
+    /// costs the inverse of the r × r T where its smallest singular value is
+    /// clearly above tol + ρ + 2γ (every T of a sound grasp), else a
+    /// bidiagonalisation of T, instead of that of the nq × nl Pᵀ; and
     /// the bases are those of [`crate::math::cod::Cod::bases`] for that rank, bit
     /// for bit (the same pivoting steps).
     fn revealed_rank(&mut self, p: &DMatrix<f64>, tol: f64) -> Option<usize> {
@@ -473,6 +514,12 @@ impl ControllableSubspaces {
         #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(margin < tol) {
             return None;
+        }
+        if self
+            .counter
+            .triangular_clearly_above(cod, rank, tol + margin)
+        {
+            return Some(rank);
         }
         let [above, below] = self
             .counter
@@ -742,6 +789,51 @@ mod tests {
         s.update(&DMatrix::zeros(6, 8));
         assert_eq!((s.internal_forces_dim(), s.rigid_body_dim()), (0, 8));
         assert_eq!(s.rb_zr().into_owned(), DMatrix::<f64>::identity(8, 8));
+    }
+
+    #[test]
+    fn the_inverse_bound_decides_only_where_the_count_agrees() {
+        for &(nl, nq, rank, seed) in &[(15, 24, 9, 17u64), (15, 20, 12, 18), (9, 8, 6, 19)] {
+            for smin in [1e-1f64, 1e-4, 1e-9] {
+                let (u, v) = (
+                    noise(nl, nl, seed).qr().q(),
+                    noise(nq, nq, seed + 1).qr().q(),
+                );
+                let sigma = DMatrix::from_fn(nl, nq, |i, j| {
+                    if i != j || i >= rank {
+                        0.0
+                    } else {
+                        smin.powf(i as f64 / (rank - 1) as f64)
+                    }
+                });
+                let p = &u * sigma * v.transpose();
+                let mut s = ControllableSubspaces::for_full_actuation(nl, nq);
+                let cod = s.cod.as_mut().unwrap();
+                let (r, _) = cod
+                    .bases_to_tolerance(
+                        &p,
+                        rank_tolerance(&p),
+                        &mut s.range,
+                        &mut s.corange,
+                        &mut s.null,
+                    )
+                    .unwrap();
+                assert_eq!(r, rank);
+                let cod = s.cod.as_ref().unwrap();
+                let mut decided = 0;
+                for f in [0.1, 0.2, 0.5, 0.9, 0.999, 1.001, 2.0] {
+                    let x = f * smin;
+                    let clear = s.counter.triangular_clearly_above(cod, r, x);
+                    let [count] = s.counter.count_triangular(cod, r, [x]);
+                    assert!(!clear || count == r, "{nl}×{nq} σ_min {smin:e}, x {x:e}");
+                    assert!(!clear || f < 1.0, "{nl}×{nq} σ_min {smin:e}, x {x:e}");
+                    decided += usize::from(clear);
+                }
+                // 1/‖T⁻¹‖_F ≥ σ_min/√r: at least x ≤ σ_min/(1.5·√r·1.01) decides.
+                let first = (1.0 / (1.5 * (r as f64).sqrt() * 1.01)).min(1.0);
+                assert!(decided >= [0.1, 0.2, 0.5].iter().filter(|&&f| f <= first).count());
+            }
+        }
     }
 
     #[test]

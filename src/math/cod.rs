@@ -18,22 +18,48 @@
 use nalgebra::DMatrix;
 
 /// Buffers of [`Cod::bases`] for an m × n matrix.
+///
+/// The sweeps run on row-major copies whose rows are padded to a multiple of
+/// [`LANES`] columns, a reflector applied to four columns at a time in the lanes
+/// of one register: column j's dot product, update and squared norm take the
+/// same operations in the same order as the column-at-a-time sweep
+/// ([`apply`], [`dot`]), so the same bits, but four columns share every
+/// instruction and every chain of additions runs beside three others.
 #[derive(Debug, Clone)]
 pub struct Cod {
-    a: DMatrix<f64>,
+    m: usize,
+    n: usize,
+    /// A, row-major (m × `np`, np = n rounded up to the lanes; padding zero).
+    a: Vec<f64>,
+    np: usize,
     perm: Vec<usize>,
     tau: Vec<f64>,
-    w: DMatrix<f64>,
+    /// v[1..] of the first QR's reflectors: reflector k in column k (m rows,
+    /// from row k + 1).
+    v: Vec<f64>,
+    /// Squared norms of the trailing part of each column (np).
+    norms: Vec<f64>,
+    /// A pivot column gathered for its reflector (max(m, n)).
+    x: Vec<f64>,
+    /// Q's first r columns, row-major (m × `sp`, sp = min(m, n) rounded up).
+    e: Vec<f64>,
+    /// W = [R₁₁ R₁₂]ᵀ and then its R, row-major (n × sp).
+    w: Vec<f64>,
+    sp: usize,
     tau_w: Vec<f64>,
-    z: DMatrix<f64>,
     /// The compact WY form Z = I − V T Vᵀ of the second QR's reflectors:
-    /// V (n × r), Vᵀ, T (r × r upper triangular), V T and a column of Vᵀ vᵢ.
+    /// V (n × r), Vᵀ, T (r × r upper triangular), Π V, Π V T and a column of
+    /// Vᵀ vᵢ.
     wy_v: Vec<f64>,
     wy_vt: Vec<f64>,
     wy_t: Vec<f64>,
+    wy_vp: Vec<f64>,
     wy_y: Vec<f64>,
     wy_s: Vec<f64>,
 }
+
+/// Columns per register in [`Cod`]'s sweeps (f64 lanes of AVX2).
+const LANES: usize = 4;
 
 /// Calls `$body` compiled for AVX2 when the CPU has it (four lanes for the dot
 /// products' four partial sums and the axpys instead of SSE2's two), else as
@@ -110,18 +136,28 @@ fn apply(v: &[f64], tau: f64, col: &mut [f64]) {
 impl Cod {
     /// Buffers for an m × n matrix.
     pub fn new(m: usize, n: usize) -> Self {
+        let s = m.min(n);
+        let (np, sp) = (n.div_ceil(LANES) * LANES, s.div_ceil(LANES) * LANES);
         Cod {
-            a: DMatrix::zeros(m, n),
+            m,
+            n,
+            a: vec![0.0; m * np],
+            np,
             perm: (0..n).collect(),
-            tau: vec![0.0; m.min(n)],
-            w: DMatrix::zeros(n, m.min(n)),
-            tau_w: vec![0.0; m.min(n)],
-            z: DMatrix::zeros(n, n),
-            wy_v: vec![0.0; n * m.min(n)],
-            wy_vt: vec![0.0; n * m.min(n)],
-            wy_t: vec![0.0; m.min(n) * m.min(n)],
-            wy_y: vec![0.0; n * m.min(n)],
-            wy_s: vec![0.0; m.min(n)],
+            tau: vec![0.0; s],
+            v: vec![0.0; m * s],
+            norms: vec![0.0; np],
+            x: vec![0.0; m.max(n)],
+            e: vec![0.0; m * sp],
+            w: vec![0.0; n * sp],
+            sp,
+            tau_w: vec![0.0; s],
+            wy_v: vec![0.0; n * s],
+            wy_vt: vec![0.0; n * s],
+            wy_t: vec![0.0; s * s],
+            wy_vp: vec![0.0; n * s],
+            wy_y: vec![0.0; n * s],
+            wy_s: vec![0.0; s],
         }
     }
 
@@ -178,11 +214,11 @@ impl Cod {
     /// `out` shorter than r² or r above the last decomposition's steps is not
     /// checked beyond the slice bounds (a programming error).
     pub fn triangular_factor(&self, r: usize, out: &mut [f64]) {
-        let n = self.w.nrows();
-        let w = self.w.as_slice();
+        let sp = self.sp;
         for (j, col) in out[..r * r].chunks_exact_mut(r).enumerate() {
-            col[..=j].copy_from_slice(&w[j * n..j * n + j + 1]);
-            col[j + 1..].fill(0.0);
+            for (i, x) in col.iter_mut().enumerate() {
+                *x = if i <= j { self.w[i * sp + j] } else { 0.0 };
+            }
         }
     }
 
@@ -201,7 +237,7 @@ impl Cod {
         (range, corange, null): Bases<'_>,
     ) -> Option<(usize, f64)> {
         let (m, n) = a.shape();
-        assert_eq!(self.a.shape(), (m, n), "Cod: shape");
+        assert_eq!((self.m, self.n), (m, n), "Cod: shape");
         let steps = match stop {
             Stop::Rank(rank) => rank,
             Stop::Tolerance(_) => m.min(n),
@@ -213,18 +249,29 @@ impl Cod {
             "Cod: corange"
         );
         assert!(null.nrows() == n && null.ncols() >= n - steps, "Cod: null");
-        self.a.as_mut_slice().copy_from_slice(a.as_slice());
+        let (np, sp) = (self.np, self.sp);
+        // Row-major A; the padding columns stay zero (every sweep maps a zero
+        // column to itself).
+        for (j, col) in a.as_slice().chunks_exact(m).enumerate() {
+            for (i, &x) in col.iter().enumerate() {
+                self.a[i * np + j] = x;
+            }
+        }
         for (k, p) in self.perm.iter_mut().enumerate() {
             *p = k;
         }
-        let sq = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
-        // 1. r steps of QR with column pivoting on the column-major slice.
-        let am = self.a.as_mut_slice();
+        // 1. r steps of QR with column pivoting. The squared norms of the
+        // columns' trailing parts (rows k..m at step k) come from the update of
+        // the step before, or from a pass of their own.
+        let am = &mut self.a[..];
+        let mut fresh = false;
         let mut rank = steps;
         for k in 0..steps {
+            if !fresh {
+                column_norms(am, np, k, m - k, lane_start(k), &mut self.norms);
+            }
             let (mut best, mut best_norm, mut trailing) = (k, -1.0, 0.0);
-            for j in k..n {
-                let c = sq(&am[j * m + k..(j + 1) * m]);
+            for (j, &c) in self.norms.iter().enumerate().take(n).skip(k) {
                 trailing += c;
                 if c > best_norm {
                     (best, best_norm) = (j, c);
@@ -242,71 +289,89 @@ impl Cod {
                 return None;
             }
             if best != k {
-                let (lo, hi) = am.split_at_mut(best * m);
-                lo[k * m..(k + 1) * m].swap_with_slice(&mut hi[..m]);
+                for row in am.chunks_exact_mut(np) {
+                    row.swap(k, best);
+                }
                 self.perm.swap(k, best);
             }
-            let (head, rest) = am.split_at_mut((k + 1) * m);
-            let pivot = &mut head[k * m + k..];
-            let (beta, tau) = reflector(pivot);
-            pivot[0] = beta;
-            self.tau[k] = tau;
-            let v = &pivot[1..];
-            for col in rest.chunks_exact_mut(m) {
-                apply(v, tau, &mut col[k..]);
+            let x = &mut self.x[..m - k];
+            for (i, xi) in x.iter_mut().enumerate() {
+                *xi = am[(k + i) * np + k];
             }
+            let (beta, tau) = reflector(x);
+            self.tau[k] = tau;
+            self.v[k * m + k + 1..(k + 1) * m].copy_from_slice(&x[1..]);
+            fresh = tau != 0.0;
+            if fresh {
+                let norms = Some(&mut self.norms[..]);
+                reflect_lanes(am, np, k, &x[1..], tau, lane_start(k + 1), norms);
+            }
+            am[k * np + k] = beta;
         }
-        let residual: f64 = (rank..n).map(|j| sq(&am[j * m + rank..(j + 1) * m])).sum();
-        let am = self.a.as_slice();
+        // The norms are those of step `rank` unless the last step left its
+        // columns as they were.
+        if rank == steps && !fresh {
+            column_norms(am, np, rank, m - rank, lane_start(rank), &mut self.norms);
+        }
+        let residual: f64 = self.norms[rank..n].iter().sum();
         // Q's first r columns: H₀ ⋯ H_{r−1} [I; 0] (reflector k leaves the
         // columns before k at their unit vectors).
         {
-            let e = range.as_mut_slice();
-            e[..m * rank].fill(0.0);
+            let e = &mut self.e[..];
+            e.fill(0.0);
             for c in 0..rank {
-                e[c * m + c] = 1.0;
+                e[c * sp + c] = 1.0;
             }
             for k in (0..rank).rev() {
-                let v = &am[k * m + k + 1..(k + 1) * m];
-                for c in k..rank {
-                    apply(v, self.tau[k], &mut e[c * m + k..(c + 1) * m]);
+                let tau = self.tau[k];
+                if tau != 0.0 {
+                    let v = &self.v[k * m + k + 1..(k + 1) * m];
+                    reflect_lanes(e, sp, k, v, tau, lane_start(k), None);
+                }
+            }
+            let out = range.as_mut_slice();
+            for c in 0..rank {
+                for i in 0..m {
+                    out[c * m + i] = e[i * sp + c];
                 }
             }
         }
         // 2. W = [R₁₁ R₁₂]ᵀ (n × r), then its QR; Z = H'₀ ⋯ H'_{r−1} in full.
-        let w = self.w.as_mut_slice();
-        for i in 0..rank {
-            let col = &mut w[i * n..(i + 1) * n];
-            col[..i].fill(0.0);
-            for (j, x) in col.iter_mut().enumerate().skip(i) {
-                *x = am[j * m + i];
+        let w = &mut self.w[..];
+        w.fill(0.0);
+        for (j, row) in w.chunks_exact_mut(sp).enumerate() {
+            for (i, x) in row.iter_mut().enumerate().take(rank.min(j + 1)) {
+                *x = self.a[i * np + j];
             }
         }
+        let vm = &mut self.wy_v[..n * rank];
         for k in 0..rank {
-            let (head, rest) = w.split_at_mut((k + 1) * n);
-            let pivot = &mut head[k * n + k..];
-            let (beta, tau) = reflector(pivot);
-            pivot[0] = beta;
-            self.tau_w[k] = tau;
-            let v = &pivot[1..];
-            for col in rest.chunks_exact_mut(n).take(rank - k - 1) {
-                apply(v, tau, &mut col[k..]);
+            let x = &mut self.x[..n - k];
+            for (i, xi) in x.iter_mut().enumerate() {
+                *xi = w[(k + i) * sp + k];
             }
+            let (beta, tau) = reflector(x);
+            self.tau_w[k] = tau;
+            let col = &mut vm[k * n..(k + 1) * n];
+            col[..k].fill(0.0);
+            col[k] = 1.0;
+            col[k + 1..].copy_from_slice(&x[1..]);
+            if tau != 0.0 && k + 1 < rank {
+                reflect_lanes(w, sp, k, &x[1..], tau, lane_start(k + 1), None);
+            }
+            w[k * sp + k] = beta;
         }
         // Z = H'₀ ⋯ H'_{r−1} = I − V T Vᵀ (LAPACK's `dlarft`, forward and
         // columnwise), formed by two products instead of r reflections of n
-        // columns.
-        let z = self.z.as_mut_slice();
+        // columns, and back from the pivoted coordinates (x = Π y, x[perm[i]] =
+        // y[i]) on the way: Π Z = Π − (Π V) T Vᵀ, whose first r columns are the
+        // basis of N(A)^⊥ and the others that of N(A). Permuting the rows of the
+        // left factor leaves each entry's operations as they were.
+        let (cr, nl) = (corange.as_mut_slice(), null.as_mut_slice());
         if rank == 0 {
-            z.fill(0.0);
+            nl[..n * n].fill(0.0);
         } else {
             let r = rank;
-            let vm = &mut self.wy_v[..n * r];
-            for (k, col) in vm.chunks_exact_mut(n).enumerate() {
-                col[..k].fill(0.0);
-                col[k] = 1.0;
-                col[k + 1..].copy_from_slice(&w[k * n + k + 1..(k + 1) * n]);
-            }
             let vt = &mut self.wy_vt[..r * n];
             for (i, col) in vt.chunks_exact_mut(r).enumerate() {
                 for (k, x) in col.iter_mut().enumerate() {
@@ -329,26 +394,162 @@ impl Cod {
                 }
                 t[i * r + i] = tau;
             }
+            let vp = &mut self.wy_vp[..n * r];
+            for (src, dst) in vm.chunks_exact(n).zip(vp.chunks_exact_mut(n)) {
+                for (&p, &x) in self.perm.iter().zip(src) {
+                    dst[p] = x;
+                }
+            }
             let y = &mut self.wy_y[..n * r];
-            crate::math::linalg::mul_slices(y, vm, t, (n, r), 1.0, 0.0);
-            crate::math::linalg::mul_slices(z, y, vt, (n, r), -1.0, 0.0);
+            crate::math::linalg::mul_slices(y, vp, t, (n, r), 1.0, 0.0);
+            let (vt_co, vt_null) = vt.split_at(r * r);
+            crate::math::linalg::mul_slices(&mut cr[..n * r], y, vt_co, (n, r), -1.0, 0.0);
+            if r < n {
+                let nn = &mut nl[..n * (n - r)];
+                crate::math::linalg::mul_slices(nn, y, vt_null, (n, r), -1.0, 0.0);
+            }
         }
-        for c in 0..n {
-            z[c * n + c] += 1.0;
-        }
-        // Back from the pivoted coordinates: x = Π y, x[perm[i]] = y[i].
-        let (cr, nl) = (corange.as_mut_slice(), null.as_mut_slice());
-        for (c, col) in z.chunks_exact(n).enumerate() {
-            let out = if c < rank {
-                &mut cr[c * n..(c + 1) * n]
+        for (c, &p) in self.perm.iter().enumerate() {
+            if c < rank {
+                cr[c * n + p] += 1.0;
             } else {
-                &mut nl[(c - rank) * n..(c - rank + 1) * n]
-            };
-            for (&p, &v) in self.perm.iter().zip(col) {
-                out[p] = v;
+                nl[(c - rank) * n + p] += 1.0;
             }
         }
         Some((rank, residual.sqrt()))
+    }
+}
+
+/// The first lane of the register holding column `j`.
+#[inline(always)]
+fn lane_start(j: usize) -> usize {
+    j / LANES * LANES
+}
+
+/// The squared norms of rows `r0 .. r0 + len` of the columns from `first` on of
+/// the row-major `a` (row length `stride`, a multiple of [`LANES`]) into
+/// `norms[first..stride]`: `Σ x²` in row order from −0, as `iter().sum()`.
+#[inline(always)]
+fn column_norms(a: &[f64], stride: usize, r0: usize, len: usize, first: usize, norms: &mut [f64]) {
+    assert!(
+        stride.is_multiple_of(LANES)
+            && first.is_multiple_of(LANES)
+            && (r0 + len) * stride <= a.len()
+            && stride <= norms.len()
+    );
+    let mut g = first;
+    while g < stride {
+        let mut acc = [-0.0f64; LANES];
+        for i in r0..r0 + len {
+            // SAFETY: row i < r0 + len and g + LANES ≤ stride (both multiples of
+            // LANES), so the four entries lie in `a` (asserted above).
+            let x = unsafe { lanes(a, i * stride + g) };
+            for l in 0..LANES {
+                acc[l] += x[l] * x[l];
+            }
+        }
+        norms[g..g + LANES].copy_from_slice(&acc);
+        g += LANES;
+    }
+}
+
+/// The four entries of `a` from `at`.
+///
+/// # Safety
+/// `at + LANES ≤ a.len()`.
+#[inline(always)]
+unsafe fn lanes(a: &[f64], at: usize) -> [f64; LANES] {
+    debug_assert!(at + LANES <= a.len());
+    // SAFETY: in bounds by the caller's contract; [f64; 4] has f64's alignment
+    // requirement at most, and `read_unaligned` needs none.
+    unsafe { a.as_ptr().add(at).cast::<[f64; LANES]>().read_unaligned() }
+}
+
+/// Stores four entries of `a` from `at`.
+///
+/// # Safety
+/// `at + LANES ≤ a.len()`.
+#[inline(always)]
+unsafe fn set_lanes(a: &mut [f64], at: usize, x: [f64; LANES]) {
+    debug_assert!(at + LANES <= a.len());
+    // SAFETY: as for `lanes`.
+    unsafe {
+        a.as_mut_ptr()
+            .add(at)
+            .cast::<[f64; LANES]>()
+            .write_unaligned(x)
+    }
+}
+
+/// Applies H = I − τ v vᵀ (v₀ = 1, v[1..] = `v`) to rows `r0 .. r0 + v.len() + 1`
+/// of the columns from `first` on of the row-major `a` (row length `stride`, a
+/// multiple of [`LANES`]), each column as [`apply`] would (its dot product in
+/// [`dot`]'s four partial sums and tail, then the update), four columns to a
+/// register. With `norms`, also writes the squared norms of the updated rows
+/// after the first (`Σ x²` in row order from −0, as `iter().sum()`): the norms
+/// the next pivoting step needs.
+#[inline(always)]
+fn reflect_lanes(
+    a: &mut [f64],
+    stride: usize,
+    r0: usize,
+    v: &[f64],
+    tau: f64,
+    first: usize,
+    mut norms: Option<&mut [f64]>,
+) {
+    let rows = v.len() + 1;
+    assert!(
+        stride.is_multiple_of(LANES)
+            && first.is_multiple_of(LANES)
+            && (r0 + rows) * stride <= a.len()
+            && norms.as_ref().is_none_or(|n| stride <= n.len())
+    );
+    let full = v.len() / 4;
+    let mut g = first;
+    while g < stride {
+        let at = |i: usize| (r0 + i) * stride + g;
+        // dot(col[1..], v): rows 1 + 4c + q into partial sum q, then the tail.
+        // SAFETY (every `lanes` and `set_lanes` below): rows below r0 + rows and
+        // g + LANES ≤ stride, so in bounds (asserted above).
+        let mut acc = [[0.0f64; LANES]; 4];
+        for c in 0..full {
+            for (q, accq) in acc.iter_mut().enumerate() {
+                let x = unsafe { lanes(a, at(1 + 4 * c + q)) };
+                let vi = v[4 * c + q];
+                for l in 0..LANES {
+                    accq[l] += x[l] * vi;
+                }
+            }
+        }
+        let mut tail = [-0.0f64; LANES];
+        for (i, &vi) in v.iter().enumerate().skip(4 * full) {
+            let x = unsafe { lanes(a, at(1 + i)) };
+            for l in 0..LANES {
+                tail[l] += x[l] * vi;
+            }
+        }
+        let mut head = unsafe { lanes(a, at(0)) };
+        let mut s = [0.0f64; LANES];
+        for l in 0..LANES {
+            let d = (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]) + tail[l];
+            s[l] = tau * (head[l] + d);
+            head[l] -= s[l];
+        }
+        unsafe { set_lanes(a, at(0), head) };
+        let mut sq = [-0.0f64; LANES];
+        for (i, &vi) in v.iter().enumerate() {
+            let mut x = unsafe { lanes(a, at(1 + i)) };
+            for l in 0..LANES {
+                x[l] -= s[l] * vi;
+                sq[l] += x[l] * x[l];
+            }
+            unsafe { set_lanes(a, at(1 + i), x) };
+        }
+        if let Some(n) = norms.as_deref_mut() {
+            n[g..g + LANES].copy_from_slice(&sq);
+        }
+        g += LANES;
     }
 }
 

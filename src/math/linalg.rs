@@ -269,9 +269,9 @@ fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
         return;
     }
     macro_rules! block {
-        ($f:ident, $xt:expr, $r0:expr, $rows:expr; $($k:literal)*) => {
+        ($f:ident, $xt:expr, $r0:expr, $rows:expr, $bound:expr; $($k:literal)*) => {
             match $rows {
-                $($k => $f::<$k>(t, $xt, n, $r0),)*
+                $($k => $f::<$k>(t, $xt, n, $r0, $bound),)*
                 _ => unreachable!("blocks of at most 8 rows"),
             }
         };
@@ -289,13 +289,21 @@ fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
                 }
             }
             let xt = &mut xt[..n];
+            // Rows that are zero in all four right-hand sides stay zero until the
+            // sweep reaches a nonzero one (before the first for `lower`, after the
+            // last otherwise): J's columns, a contact's rows each, are mostly
+            // zero. Skipping them leaves every other entry's operations as they
+            // were (their terms are ±0), up to the sign of an exact zero.
+            let nonzero = |row: &[f64; 4]| row.iter().any(|&v| v != 0.0);
             if lower {
-                for k in 0..blocks {
-                    block!(lower_lanes, xt, 8 * k, (n - 8 * k).min(8); 1 2 3 4 5 6 7 8);
+                let from = xt.iter().position(nonzero).unwrap_or(n);
+                for k in from / 8..blocks {
+                    block!(lower_lanes, xt, 8 * k, (n - 8 * k).min(8), from; 1 2 3 4 5 6 7 8);
                 }
             } else {
-                for k in (0..blocks).rev() {
-                    block!(upper_lanes, xt, 8 * k, (n - 8 * k).min(8); 1 2 3 4 5 6 7 8);
+                let to = xt.iter().rposition(nonzero).map_or(0, |i| i + 1);
+                for k in (0..to.div_ceil(8)).rev() {
+                    block!(upper_lanes, xt, 8 * k, (n - 8 * k).min(8), to; 1 2 3 4 5 6 7 8);
                 }
             }
             for (i, row) in xt.iter().enumerate() {
@@ -360,11 +368,12 @@ fn eliminate_lanes<const B: usize>(
 }
 
 /// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular), 4
-/// right-hand sides in lanes (`xt[i]`: row i of each).
+/// right-hand sides in lanes (`xt[i]`: row i of each), the rows before `from`
+/// zero.
 #[inline(always)]
-fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usize) {
+fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usize, from: usize) {
     let mut acc: [[f64; 4]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
-    for (j, &xj) in xt[..r0].iter().enumerate() {
+    for (j, &xj) in xt[..r0].iter().enumerate().skip(from) {
         eliminate_lanes(&mut acc, t, xj, n, j, r0);
     }
     for jj in 0..B {
@@ -383,11 +392,11 @@ fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usi
 }
 
 /// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular), 4
-/// right-hand sides in lanes.
+/// right-hand sides in lanes, the rows from `to` on zero.
 #[inline(always)]
-fn upper_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usize) {
+fn upper_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usize, to: usize) {
     let mut acc: [[f64; 4]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
-    for j in (r0 + B..n).rev() {
+    for j in (r0 + B..to.min(n)).rev() {
         eliminate_lanes(&mut acc, t, xt[j], n, j, r0);
     }
     for jj in (0..B).rev() {
@@ -748,8 +757,25 @@ mod tests {
                 let spd = &r * r.transpose() + DMatrix::identity(n, n) * n as f64;
                 let l = nalgebra::Cholesky::new(spd).unwrap().unpack();
                 let u = l.transpose();
-                let b = lcg_matrix(n, k, n as u64 + 5, true);
-                for (t, lower) in [(&l, true), (&u, false)] {
+                let dense = lcg_matrix(n, k, n as u64 + 5, true);
+                // And right-hand sides that are zero outside a window of rows
+                // (J's columns), some windows empty.
+                let windowed = DMatrix::from_fn(n, k, |i, j| {
+                    let (lo, len) = ((j * 3) % n.max(1), 1 + j % 4);
+                    if j % 5 == 4 || i < lo || i >= lo + len {
+                        if j % 2 == 0 {
+                            0.0
+                        } else {
+                            -0.0
+                        }
+                    } else {
+                        dense[(i, j)]
+                    }
+                });
+                for ((t, lower), b) in [(&l, true), (&u, false)]
+                    .into_iter()
+                    .flat_map(|tl| [(tl, &dense), (tl, &windowed)])
+                {
                     let mut want = b.clone();
                     // The one-column sweep (the kernel before the lanes) on each
                     // right-hand side.

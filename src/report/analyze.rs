@@ -56,6 +56,7 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
             return Err(InputError::SingularGrasp("the hand compliance is not positive definite".into()))
         }
     }
+    ws.ensure_rigid_hand_maps(&model);
     let g = &ws.grasp;
     let qs = &ws.qs;
     let mut out = Map::new();
@@ -77,10 +78,14 @@ pub fn analyze(scenario: &Scenario) -> InputResult<Value> {
         ("Q", &qs.q),
         ("T", &qs.t),
         ("Y", &qs.y),
-        ("Vq", &qs.vq),
-        ("Pq", &qs.pq),
     ] {
         out.insert(k.into(), mat(m));
+    }
+    // Formed for every `Ok` update by `ensure_rigid_hand_maps` above.
+    for (k, m) in [("Vq", qs.vq()), ("Pq", qs.pq())] {
+        if let Some(m) = m {
+            out.insert(k.into(), mat(m));
+        }
     }
     if let Some(x) = crate::analysis::quasistatic::joint_map(&model, g, qs) {
         out.insert("X".into(), mat(&x));
