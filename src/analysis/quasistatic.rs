@@ -239,7 +239,10 @@ fn compute(
     // Kc Gᵀ and G Kc Gᵀ
     // Kc Gᵀ = (G Kc)ᵀ (Kc symmetric): Kc as the right factor, where the product
     // kernel skips the zeros of a diagonal stiffness.
-    crate::math::linalg::mul_to(g, &model.kc, &mut qs.g_kc);
+    match model.kc_diagonal() {
+        Some(kc) => crate::math::linalg::mul_diagonal_to(g, kc, &mut qs.g_kc),
+        None => crate::math::linalg::mul_to(g, &model.kc, &mut qs.g_kc),
+    }
     qs.g_kc.transpose_to(&mut qs.kc_gt);
     let mut gkg = Matrix6::zeros();
     crate::math::linalg::mul_to(g, &qs.kc_gt, &mut gkg);
@@ -344,7 +347,22 @@ fn full_actuation_maps(
     qs.p.transpose_to(&mut qs.pt);
     crate::math::linalg::mul_to(&qs.pt, &grasp.j, &mut qs.ptj);
     qs.ptj.transpose_to(&mut qs.t);
-    // Q = I − Cs T and Y = I − Kz⁻¹ T, as I − (Tᵀ C)ᵀ for the symmetric C.
+    // Q = I − Cs T and Y = I − Kz⁻¹ T. Diagonal compliances scale T's rows
+    // (each entry −(0 + cᵢ Tᵢⱼ), as the product kernel forms it); others as
+    // I − (Tᵀ C)ᵀ for the symmetric C.
+    if let Some((cs, kz)) = model.series_diagonals() {
+        let n = qs.t.nrows();
+        for (d, out) in [(cs, &mut qs.q), (kz, &mut qs.y)] {
+            let cols = out.as_mut_slice().chunks_exact_mut(n);
+            for (j, (oc, tc)) in cols.zip(qs.t.as_slice().chunks_exact(n)).enumerate() {
+                for ((o, &t), &c) in oc.iter_mut().zip(tc).zip(d) {
+                    *o = -(0.0 + c * t);
+                }
+                oc[j] += 1.0;
+            }
+        }
+        return QuasiStaticStatus::Ok;
+    }
     for (c, out) in [(cs, &mut qs.q), (model.kz_inv(), &mut qs.y)] {
         crate::math::linalg::mul_to(&qs.ptj, c, &mut qs.ptj_c);
         qs.ptj_c.transpose_to(out);

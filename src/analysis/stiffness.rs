@@ -63,15 +63,27 @@ impl StiffnessData {
 /// No allocation.
 pub fn grasp_stiffness(model: &GraspModel, grasp: &GraspData, out: &mut StiffnessData) -> bool {
     crate::math::linalg::copy_to(model.kc_inv(), &mut out.compliance);
+    // Diagonal compliances (the usual case) scale columns instead of a product
+    // with the diagonal matrix (the same bits).
+    use crate::math::linalg::{gemm, mul_diagonal_to, mul_to};
     if let Some(series) = model.series_compliance() {
         // S = I: J Kq⁻¹ Jᵀ + J Kz⁻¹ Jᵀ = J (Kq⁻¹ + Kz⁻¹) Jᵀ, one product.
-        crate::math::linalg::mul_to(&grasp.j, series, &mut out.j_kq);
-        crate::math::linalg::gemm(&mut out.compliance, 1.0, &out.j_kq, &grasp.jt, 1.0);
+        match model.series_diagonals() {
+            Some((cs, _)) => mul_diagonal_to(&grasp.j, cs, &mut out.j_kq),
+            None => mul_to(&grasp.j, series, &mut out.j_kq),
+        }
+        gemm(&mut out.compliance, 1.0, &out.j_kq, &grasp.jt, 1.0);
     } else {
-        crate::math::linalg::mul_to(&grasp.j, model.kq_inv(), &mut out.j_kq);
-        crate::math::linalg::gemm(&mut out.compliance, 1.0, &out.j_kq, &grasp.jt, 1.0);
-        crate::math::linalg::mul_to(&grasp.js, model.kz_inv(), &mut out.js_kz);
-        crate::math::linalg::gemm(&mut out.compliance, 1.0, &out.js_kz, &grasp.jst, 1.0);
+        match model.compliance_diagonals() {
+            Some((cq, _)) => mul_diagonal_to(&grasp.j, cq, &mut out.j_kq),
+            None => mul_to(&grasp.j, model.kq_inv(), &mut out.j_kq),
+        }
+        gemm(&mut out.compliance, 1.0, &out.j_kq, &grasp.jt, 1.0);
+        match model.compliance_diagonals() {
+            Some((_, cz)) => mul_diagonal_to(&grasp.js, cz, &mut out.js_kz),
+            None => mul_to(&grasp.js, model.kz_inv(), &mut out.js_kz),
+        }
+        gemm(&mut out.compliance, 1.0, &out.js_kz, &grasp.jst, 1.0);
     }
     crate::math::linalg::copy_to(&out.compliance, &mut out.chol);
     // [Gᵀ J] for S = I (Kceq J for the quasi-static maps, from the same

@@ -420,6 +420,30 @@ unsafe fn triangular_kernel_avx2(t: &[f64], b: &mut [f64], n: usize, lower: bool
     triangular_kernel(t, b, n, lower)
 }
 
+/// `out = a · diag(d)` for packed column-major `a` and `out` (m × n, n =
+/// `d.len()`): column k scaled by d[k], each entry `0 + d[k]·a[i, k]` as the
+/// product kernel forms it with the diagonal matrix as its right factor (the
+/// same bits), without its pass over the zeros.
+///
+/// # Panics
+/// Inconsistent sizes (a programming error).
+pub(crate) fn mul_diagonal_to(a: &DMatrix<f64>, d: &[f64], out: &mut DMatrix<f64>) {
+    let m = a.nrows();
+    assert!(
+        a.ncols() == d.len() && out.shape() == a.shape(),
+        "mul_diagonal_to: sizes"
+    );
+    if m == 0 {
+        return;
+    }
+    let cols = out.as_mut_slice().chunks_exact_mut(m);
+    for ((oc, ac), &dk) in cols.zip(a.as_slice().chunks_exact(m)).zip(d) {
+        for (o, &x) in oc.iter_mut().zip(ac) {
+            *o = 0.0 + dk * x;
+        }
+    }
+}
+
 /// `dst = src` for two owned matrices of the same shape, as one slice copy
 /// (nalgebra's `copy_from` walks the elements one by one).
 ///

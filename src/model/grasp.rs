@@ -115,6 +115,12 @@ pub struct GraspModel {
     /// For S = I, Kq⁻¹ + Kz⁻¹ (nq × nq); empty otherwise
     /// ([`GraspModel::series_compliance`]).
     ks_inv: DMatrix<f64>,
+    /// The diagonals of Kq⁻¹ + Kz⁻¹ (S = I), Kc, Kq⁻¹ and Kz⁻¹ where those are
+    /// diagonal ([`GraspModel::series_diagonals`]).
+    ks_inv_diag: Option<Vec<f64>>,
+    kc_diag: Option<Vec<f64>>,
+    kq_inv_diag: Option<Vec<f64>>,
+    kz_inv_diag: Option<Vec<f64>>,
     /// Number of contact force/moment components: the rows of H.
     pub nl: usize,
     /// Row offset in λ of each contact's moment components (after all force rows).
@@ -220,6 +226,20 @@ impl GraspModel {
         } else {
             DMatrix::zeros(0, 0)
         };
+        let diagonal = |m: &DMatrix<f64>| {
+            let off = m
+                .iter()
+                .enumerate()
+                .any(|(k, &v)| v != 0.0 && k % m.nrows() != k / m.nrows());
+            (!off).then(|| m.diagonal().iter().copied().collect::<Vec<_>>())
+        };
+        let ks_inv_diag = if synergies.is_identity() {
+            diagonal(&ks_inv)
+        } else {
+            None
+        };
+        let (kq_inv_diag, kz_inv_diag) = (diagonal(&kq_inv), diagonal(&kz_inv));
+        let kc_diag = diagonal(&kc);
         Ok(GraspModel {
             hand,
             synergies,
@@ -234,6 +254,10 @@ impl GraspModel {
             kw,
             kq_s,
             ks_inv,
+            ks_inv_diag,
+            kc_diag,
+            kq_inv_diag,
+            kz_inv_diag,
             nl,
             moment_offsets,
             id: {
@@ -268,6 +292,24 @@ impl GraspModel {
     /// maps are built. `None` for synergies.
     pub fn series_compliance(&self) -> Option<&DMatrix<f64>> {
         self.synergies.is_identity().then_some(&self.ks_inv)
+    }
+
+    /// For S = I with diagonal joint and synergy compliances (the usual case):
+    /// the diagonals of [`series_compliance`](Self::series_compliance) and of
+    /// [`kz_inv`](Self::kz_inv).
+    pub fn series_diagonals(&self) -> Option<(&[f64], &[f64])> {
+        self.ks_inv_diag.as_deref().zip(self.kz_inv_diag.as_deref())
+    }
+
+    /// The diagonal of Kc where it is diagonal (the usual case).
+    pub fn kc_diagonal(&self) -> Option<&[f64]> {
+        self.kc_diag.as_deref()
+    }
+
+    /// The diagonals of [`kq_inv`](Self::kq_inv) and [`kz_inv`](Self::kz_inv)
+    /// where both are diagonal (the usual case).
+    pub fn compliance_diagonals(&self) -> Option<(&[f64], &[f64])> {
+        self.kq_inv_diag.as_deref().zip(self.kz_inv_diag.as_deref())
     }
 
     /// The identity a workspace built for this model (or a clone of it) records.

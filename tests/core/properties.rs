@@ -251,15 +251,21 @@ fn full_actuation_maps_equal_the_synergy_formulas() {
     let (mut compared, mut decomposed) = (0, 0);
     for name in HANDS {
         let hand = builtin::hand(name).unwrap();
-        for _ in 0..12 {
+        for round in 0..12 {
             let q = random_q(&hand, &mut rng);
             let drawn = random_model(&hand, &mut rng, &q);
+            // Diagonal joint stiffness, and every third grasp one with couplings
+            // (diagonal plus a positive rank-one term).
+            let mut kq = DMatrix::from_diagonal(&DVector::from_fn(hand.nq, |_, _| {
+                rng.random_range(0.5..10.0)
+            }));
+            if round % 3 == 2 {
+                let v = DVector::from_fn(hand.nq, |_, _| rng.random_range(-1.0..1.0));
+                kq += &v * v.transpose();
+            }
             let stiffness = StiffnessSpec {
                 contact: Stiffness::Scalar(rng.random_range(0.5..10.0)),
-                joint: Stiffness::Matrix(DMatrix::from_diagonal(&DVector::from_fn(
-                    hand.nq,
-                    |_, _| rng.random_range(0.5..10.0),
-                ))),
+                joint: Stiffness::Matrix(kq),
                 synergy: Stiffness::Scalar(rng.random_range(0.5..10.0)),
                 wrist: Stiffness::Scalar(1.0),
             };
@@ -279,6 +285,7 @@ fn full_actuation_maps_equal_the_synergy_formulas() {
             let perm = DMatrix::from_fn(nq, nq, |i, j| f64::from(u8::from(i + j == nq - 1)));
             let general = build(Synergies::new(perm.clone(), q0).unwrap());
             assert!(full.series_compliance().is_some() && general.series_compliance().is_none());
+            assert_eq!(full.series_diagonals().is_some(), round % 3 != 2);
             let (mut a, mut b) = (GraspWorkspace::new(&full), GraspWorkspace::new(&general));
             let sa = update(&full, &mut a, &q).unwrap();
             let sb = update(&general, &mut b, &q).unwrap();
@@ -287,6 +294,11 @@ fn full_actuation_maps_equal_the_synergy_formulas() {
                 continue;
             }
             compared += 1;
+            // The rigid-hand maps: formed by the synergy update, on request for S = I.
+            assert!(a.qs.vq().is_none() && b.qs.vq().is_some());
+            a.ensure_rigid_hand_maps(&full);
+            assert_eq!(a.qs.vq(), b.qs.vq(), "{name} Vq");
+            assert_eq!(a.qs.pq(), b.qs.pq(), "{name} Pq");
             for (key, x, y) in [
                 ("V", &a.qs.v * &perm, &b.qs.v),
                 ("P", &a.qs.p * &perm, &b.qs.p),
