@@ -505,51 +505,81 @@ fn reflect_lanes(
             && (r0 + rows) * stride <= a.len()
             && norms.as_ref().is_none_or(|n| stride <= n.len())
     );
-    let full = v.len() / 4;
     let mut g = first;
-    while g < stride {
-        let at = |i: usize| (r0 + i) * stride + g;
-        // dot(col[1..], v): rows 1 + 4c + q into partial sum q, then the tail.
-        // SAFETY (every `lanes` and `set_lanes` below): rows below r0 + rows and
-        // g + LANES ≤ stride, so in bounds (asserted above).
-        let mut acc = [[0.0f64; LANES]; 4];
-        for c in 0..full {
-            for (q, accq) in acc.iter_mut().enumerate() {
-                let x = unsafe { lanes(a, at(1 + 4 * c + q)) };
-                let vi = v[4 * c + q];
+    // Two registers at a time while there are two: their chains of additions
+    // (the partial sums, the norms) overlap.
+    while g + 2 * LANES <= stride {
+        reflect_registers::<2>(a, stride, r0, v, tau, g, norms.as_deref_mut());
+        g += 2 * LANES;
+    }
+    if g < stride {
+        reflect_registers::<1>(a, stride, r0, v, tau, g, norms);
+    }
+}
+
+/// [`reflect_lanes`] on the `R` registers of columns `g .. g + R·LANES`.
+#[inline(always)]
+fn reflect_registers<const R: usize>(
+    a: &mut [f64],
+    stride: usize,
+    r0: usize,
+    v: &[f64],
+    tau: f64,
+    g: usize,
+    norms: Option<&mut [f64]>,
+) {
+    let full = v.len() / 4;
+    let at = |i: usize, k: usize| (r0 + i) * stride + g + k * LANES;
+    // dot(col[1..], v): rows 1 + 4c + q into partial sum q, then the tail.
+    // SAFETY (every `lanes` and `set_lanes` below): rows below r0 + v.len() + 1
+    // and g + R·LANES ≤ stride, so in bounds (asserted by `reflect_lanes`).
+    let mut acc = [[[0.0f64; LANES]; 4]; R];
+    for c in 0..full {
+        for q in 0..4 {
+            let vi = v[4 * c + q];
+            for (k, acck) in acc.iter_mut().enumerate() {
+                let x = unsafe { lanes(a, at(1 + 4 * c + q, k)) };
                 for l in 0..LANES {
-                    accq[l] += x[l] * vi;
+                    acck[q][l] += x[l] * vi;
                 }
             }
         }
-        let mut tail = [-0.0f64; LANES];
-        for (i, &vi) in v.iter().enumerate().skip(4 * full) {
-            let x = unsafe { lanes(a, at(1 + i)) };
+    }
+    let mut tail = [[-0.0f64; LANES]; R];
+    for (i, &vi) in v.iter().enumerate().skip(4 * full) {
+        for (k, tk) in tail.iter_mut().enumerate() {
+            let x = unsafe { lanes(a, at(1 + i, k)) };
             for l in 0..LANES {
-                tail[l] += x[l] * vi;
+                tk[l] += x[l] * vi;
             }
         }
-        let mut head = unsafe { lanes(a, at(0)) };
-        let mut s = [0.0f64; LANES];
+    }
+    let mut s = [[0.0f64; LANES]; R];
+    for k in 0..R {
+        let mut head = unsafe { lanes(a, at(0, k)) };
         for l in 0..LANES {
-            let d = (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]) + tail[l];
-            s[l] = tau * (head[l] + d);
-            head[l] -= s[l];
+            let ak = &acc[k];
+            let d = (ak[0][l] + ak[1][l]) + (ak[2][l] + ak[3][l]) + tail[k][l];
+            s[k][l] = tau * (head[l] + d);
+            head[l] -= s[k][l];
         }
-        unsafe { set_lanes(a, at(0), head) };
-        let mut sq = [-0.0f64; LANES];
-        for (i, &vi) in v.iter().enumerate() {
-            let mut x = unsafe { lanes(a, at(1 + i)) };
+        unsafe { set_lanes(a, at(0, k), head) };
+    }
+    let mut sq = [[-0.0f64; LANES]; R];
+    for (i, &vi) in v.iter().enumerate() {
+        for k in 0..R {
+            let mut x = unsafe { lanes(a, at(1 + i, k)) };
             for l in 0..LANES {
-                x[l] -= s[l] * vi;
-                sq[l] += x[l] * x[l];
+                x[l] -= s[k][l] * vi;
+                sq[k][l] += x[l] * x[l];
             }
-            unsafe { set_lanes(a, at(1 + i), x) };
+            unsafe { set_lanes(a, at(1 + i, k), x) };
         }
-        if let Some(n) = norms.as_deref_mut() {
-            n[g..g + LANES].copy_from_slice(&sq);
+    }
+    if let Some(n) = norms {
+        for (k, sqk) in sq.iter().enumerate() {
+            n[g + k * LANES..g + (k + 1) * LANES].copy_from_slice(sqk);
         }
-        g += LANES;
     }
 }
 

@@ -8,6 +8,9 @@
 
 use nalgebra::{DMatrix, DVector, Dim, Matrix, RawStorage, RawStorageMut};
 
+/// Right-hand sides per group of the lanes triangular solves.
+const W: usize = 8;
+
 /// Widest column block that nalgebra multiplies without `matrixmultiply`.
 const BLOCK: usize = 5;
 
@@ -255,14 +258,14 @@ pub(crate) fn triangular_solve_in_place(t: &DMatrix<f64>, b: &mut DMatrix<f64>, 
     triangular_kernel(tv, bv, n, lower);
 }
 
-/// The triangular sweeps for 4 right-hand sides at a time, in lanes: the group
-/// is transposed into rows of 4 (one value per right-hand side), and each step
-/// of the sweep (`o += (−xⱼ) · tᵢⱼ`, j ascending for `lower`, descending
-/// otherwise; `xⱼ = bⱼ / tⱼⱼ`) runs on all 4 at once, on blocks of 8 rows held in
-/// registers. Each element receives the same operations in the same order as in
+/// The triangular sweeps for W = 8 right-hand sides at a time, in lanes: the
+/// group is transposed into rows of W (one value per right-hand side), and each
+/// step of the sweep (`o += (−xⱼ) · tᵢⱼ`, j ascending for `lower`, descending
+/// otherwise; `xⱼ = bⱼ / tⱼⱼ`) runs on all W at once, on blocks of 4 rows held
+/// in registers. Each element receives the same operations in the same order as in
 /// the column sweep of one right-hand side, so the same bits; the divisions, a
-/// chain within each column, go 4 to an instruction. The columns left over (and
-/// systems larger than the stack buffer) take the one-column path.
+/// chain within each column, go 4 to an instruction. Systems larger than the
+/// stack buffer take the one-column path.
 #[inline(always)]
 fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
     if n == 0 {
@@ -272,50 +275,70 @@ fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
         ($f:ident, $xt:expr, $r0:expr, $rows:expr, $bound:expr; $($k:literal)*) => {
             match $rows {
                 $($k => $f::<$k>(t, $xt, n, $r0, $bound),)*
-                _ => unreachable!("blocks of at most 8 rows"),
+                _ => unreachable!("blocks of at most ROWS rows"),
             }
         };
     }
     const MAX_N: usize = 64;
-    let blocks = n.div_ceil(8);
-    let mut rest = b;
-    if n <= MAX_N {
-        let mut xt = [[0.0f64; 4]; MAX_N];
-        let mut groups = rest.chunks_exact_mut(4 * n);
-        for bg in &mut groups {
-            for (i, row) in xt[..n].iter_mut().enumerate() {
+    // Blocks of 4 rows of 8 right-hand sides: 8 registers of accumulators, and
+    // two independent chains of divisions and eliminations per row.
+    const ROWS: usize = 4;
+    let blocks = n.div_ceil(ROWS);
+    if n > MAX_N {
+        for bc in b.chunks_exact_mut(n) {
+            column_sweep(t, bc, n, lower);
+        }
+        return;
+    }
+    let mut xt = [[0.0f64; W]; MAX_N];
+    // Groups of 4 right-hand sides; the last one padded with zero lanes (a zero
+    // right-hand side solves to zero, and each lane's operations are its own).
+    for bg in b.chunks_mut(W * n) {
+        let cols = bg.len() / n;
+        let xt = &mut xt[..n];
+        if cols == W {
+            for (i, row) in xt.iter_mut().enumerate() {
                 for (g, v) in row.iter_mut().enumerate() {
                     *v = bg[g * n + i];
                 }
             }
-            let xt = &mut xt[..n];
-            // Rows that are zero in all four right-hand sides stay zero until the
-            // sweep reaches a nonzero one (before the first for `lower`, after the
-            // last otherwise): J's columns, a contact's rows each, are mostly
-            // zero. Skipping them leaves every other entry's operations as they
-            // were (their terms are ±0), up to the sign of an exact zero.
-            let nonzero = |row: &[f64; 4]| row.iter().any(|&v| v != 0.0);
-            if lower {
-                let from = xt.iter().position(nonzero).unwrap_or(n);
-                for k in from / 8..blocks {
-                    block!(lower_lanes, xt, 8 * k, (n - 8 * k).min(8), from; 1 2 3 4 5 6 7 8);
-                }
-            } else {
-                let to = xt.iter().rposition(nonzero).map_or(0, |i| i + 1);
-                for k in (0..to.div_ceil(8)).rev() {
-                    block!(upper_lanes, xt, 8 * k, (n - 8 * k).min(8), to; 1 2 3 4 5 6 7 8);
-                }
-            }
-            for (i, row) in xt.iter().enumerate() {
-                for (g, v) in row.iter().enumerate() {
-                    bg[g * n + i] = *v;
+        } else {
+            for (i, row) in xt.iter_mut().enumerate() {
+                for (g, v) in row.iter_mut().enumerate() {
+                    *v = if g < cols { bg[g * n + i] } else { 0.0 };
                 }
             }
         }
-        rest = groups.into_remainder();
-    }
-    for bc in rest.chunks_exact_mut(n) {
-        column_sweep(t, bc, n, lower);
+        // Rows that are zero in all four right-hand sides stay zero until the
+        // sweep reaches a nonzero one (before the first for `lower`, after the
+        // last otherwise): J's columns, a contact's rows each, are mostly zero.
+        // Skipping them leaves every other entry's operations as they were
+        // (their terms are ±0), up to the sign of an exact zero.
+        let nonzero = |row: &[f64; W]| row.iter().any(|&v| v != 0.0);
+        if lower {
+            let from = xt.iter().position(nonzero).unwrap_or(n);
+            for k in from / ROWS..blocks {
+                block!(lower_lanes, xt, ROWS * k, (n - ROWS * k).min(ROWS), from; 1 2 3 4);
+            }
+        } else {
+            let to = xt.iter().rposition(nonzero).map_or(0, |i| i + 1);
+            for k in (0..to.div_ceil(ROWS)).rev() {
+                block!(upper_lanes, xt, ROWS * k, (n - ROWS * k).min(ROWS), to; 1 2 3 4);
+            }
+        }
+        if cols == W {
+            for (i, row) in xt.iter().enumerate() {
+                for (g, &v) in row.iter().enumerate() {
+                    bg[g * n + i] = v;
+                }
+            }
+        } else {
+            for (i, row) in xt.iter().enumerate() {
+                for (g, &v) in row.iter().enumerate().take(cols) {
+                    bg[g * n + i] = v;
+                }
+            }
+        }
     }
 }
 
@@ -345,13 +368,13 @@ fn column_sweep(t: &[f64], bc: &mut [f64], n: usize, lower: bool) {
     }
 }
 
-/// Subtracts solved row `j` (`xj`, 4 lanes) times rows `r0 .. r0 + B` of column `j`
+/// Subtracts solved row `j` (`xj`, W lanes) times rows `r0 .. r0 + B` of column `j`
 /// of `t` from the block's accumulators.
 #[inline(always)]
 fn eliminate_lanes<const B: usize>(
-    acc: &mut [[f64; 4]; B],
+    acc: &mut [[f64; W]; B],
     t: &[f64],
-    xj: [f64; 4],
+    xj: [f64; W],
     n: usize,
     j: usize,
     r0: usize,
@@ -361,18 +384,18 @@ fn eliminate_lanes<const B: usize>(
         .try_into()
         .expect("a block of the column");
     for i in 0..B {
-        for g in 0..4 {
+        for g in 0..W {
             acc[i][g] += coeff[g] * col[i];
         }
     }
 }
 
-/// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular), 4
+/// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular), W
 /// right-hand sides in lanes (`xt[i]`: row i of each), the rows before `from`
 /// zero.
 #[inline(always)]
-fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usize, from: usize) {
-    let mut acc: [[f64; 4]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
+fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; W]], n: usize, r0: usize, from: usize) {
+    let mut acc: [[f64; W]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
     for (j, &xj) in xt[..r0].iter().enumerate().skip(from) {
         eliminate_lanes(&mut acc, t, xj, n, j, r0);
     }
@@ -383,7 +406,7 @@ fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usi
         acc[jj] = x;
         let coeff = x.map(|v| -v);
         for i in jj + 1..B {
-            for g in 0..4 {
+            for g in 0..W {
                 acc[i][g] += coeff[g] * col[i];
             }
         }
@@ -391,11 +414,11 @@ fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usi
     xt[r0..r0 + B].copy_from_slice(&acc);
 }
 
-/// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular), 4
+/// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular), W
 /// right-hand sides in lanes, the rows from `to` on zero.
 #[inline(always)]
-fn upper_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usize, to: usize) {
-    let mut acc: [[f64; 4]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
+fn upper_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; W]], n: usize, r0: usize, to: usize) {
+    let mut acc: [[f64; W]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
     for j in (r0 + B..to.min(n)).rev() {
         eliminate_lanes(&mut acc, t, xt[j], n, j, r0);
     }
@@ -406,7 +429,7 @@ fn upper_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; 4]], n: usize, r0: usi
         acc[jj] = x;
         let coeff = x.map(|v| -v);
         for i in 0..jj {
-            for g in 0..4 {
+            for g in 0..W {
                 acc[i][g] += coeff[g] * col[i];
             }
         }
