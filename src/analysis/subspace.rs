@@ -429,10 +429,13 @@ impl ControllableSubspaces {
     /// # Performance
     /// No allocation for P up to 36 × 24.
     pub fn update(&mut self, p: &DMatrix<f64>) {
-        let tol = rank_tolerance(p);
+        // ‖P‖_F once: the tolerance and the decomposition's rounding bound both
+        // scale with it.
+        let pn = p.norm();
+        let tol = RANK_TOL_FACTOR * f64::EPSILON * pn;
         self.bases = true;
         self.from_cod = false;
-        if let Some(rank) = self.revealed_rank(p, tol) {
+        if let Some(rank) = self.revealed_rank(p, tol, pn) {
             self.rank = rank;
             self.from_cod = true;
             if rank == 0 {
@@ -503,12 +506,12 @@ impl ControllableSubspaces {
     /// bidiagonalisation of T, instead of that of the nq × nl Pᵀ; and
     /// the bases are those of [`crate::math::cod::Cod::bases`] for that rank, bit
     /// for bit (the same pivoting steps).
-    fn revealed_rank(&mut self, p: &DMatrix<f64>, tol: f64) -> Option<usize> {
+    fn revealed_rank(&mut self, p: &DMatrix<f64>, tol: f64, pn: f64) -> Option<usize> {
         let cod = self.cod.as_mut()?;
         let (rank, rho) =
             cod.bases_to_tolerance(p, tol, &mut self.range, &mut self.corange, &mut self.null)?;
         let (m, n) = p.shape();
-        let gamma = 4.0 * (m * n) as f64 * f64::EPSILON * p.norm();
+        let gamma = 4.0 * (m * n) as f64 * f64::EPSILON * pn;
         let margin = rho + 2.0 * gamma;
         // Negated so that NaN also declines.
         #[allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -860,7 +863,7 @@ mod tests {
                 let tol = rank_tolerance(&p);
                 let count = numerical_rank(&p, tol);
                 let mut s = ControllableSubspaces::for_full_actuation(nl, nq);
-                let revealed = s.revealed_rank(&p, tol);
+                let revealed = s.revealed_rank(&p, tol, p.norm());
                 if decides {
                     assert_eq!(revealed, Some(count), "{nl}×{nq}, tail {tail:e}");
                     // The bases are Cod::bases' for that rank, bit for bit.
