@@ -271,73 +271,78 @@ fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
     if n == 0 {
         return;
     }
-    macro_rules! block {
-        ($f:ident, $xt:expr, $r0:expr, $rows:expr, $bound:expr; $($k:literal)*) => {
-            match $rows {
-                $($k => $f::<$k>(t, $xt, n, $r0, $bound),)*
-                _ => unreachable!("blocks of at most ROWS rows"),
-            }
-        };
-    }
     const MAX_N: usize = 64;
-    // Blocks of 4 rows of 8 right-hand sides: 8 registers of accumulators, and
-    // two independent chains of divisions and eliminations per row.
-    const ROWS: usize = 4;
-    let blocks = n.div_ceil(ROWS);
     if n > MAX_N {
         for bc in b.chunks_exact_mut(n) {
             column_sweep(t, bc, n, lower);
         }
         return;
     }
-    let mut xt = [[0.0f64; W]; MAX_N];
-    // Groups of 4 right-hand sides; the last one padded with zero lanes (a zero
-    // right-hand side solves to zero, and each lane's operations are its own).
+    // Groups of W right-hand sides, a last one of at most 4 in 4 lanes; a
+    // group padded with zero lanes where it is short (a zero right-hand side
+    // solves to zero, and each lane's operations are its own).
     for bg in b.chunks_mut(W * n) {
-        let cols = bg.len() / n;
-        let xt = &mut xt[..n];
-        if cols == W {
-            for (i, row) in xt.iter_mut().enumerate() {
-                for (g, v) in row.iter_mut().enumerate() {
-                    *v = bg[g * n + i];
-                }
-            }
+        if bg.len() > 4 * n {
+            solve_group::<W, MAX_N>(t, bg, n, lower);
         } else {
-            for (i, row) in xt.iter_mut().enumerate() {
-                for (g, v) in row.iter_mut().enumerate() {
-                    *v = if g < cols { bg[g * n + i] } else { 0.0 };
-                }
-            }
+            solve_group::<4, MAX_N>(t, bg, n, lower);
         }
-        // Rows that are zero in all four right-hand sides stay zero until the
-        // sweep reaches a nonzero one (before the first for `lower`, after the
-        // last otherwise): J's columns, a contact's rows each, are mostly zero.
-        // Skipping them leaves every other entry's operations as they were
-        // (their terms are ±0), up to the sign of an exact zero.
-        let nonzero = |row: &[f64; W]| row.iter().any(|&v| v != 0.0);
-        if lower {
-            let from = xt.iter().position(nonzero).unwrap_or(n);
-            for k in from / ROWS..blocks {
-                block!(lower_lanes, xt, ROWS * k, (n - ROWS * k).min(ROWS), from; 1 2 3 4);
-            }
-        } else {
-            let to = xt.iter().rposition(nonzero).map_or(0, |i| i + 1);
-            for k in (0..to.div_ceil(ROWS)).rev() {
-                block!(upper_lanes, xt, ROWS * k, (n - ROWS * k).min(ROWS), to; 1 2 3 4);
-            }
+    }
+}
+
+/// The lanes sweep of [`triangular_kernel`] for the right-hand sides in `bg`
+/// (at most L columns of n ≤ MAX), transposed into n rows of L lanes on the
+/// stack.
+#[inline(always)]
+fn solve_group<const L: usize, const MAX: usize>(t: &[f64], bg: &mut [f64], n: usize, lower: bool) {
+    assert!(n <= MAX && bg.len() <= L * n);
+    // Uninitialised: its first n rows are written below before any is read (a
+    // zeroed buffer costs a memset of MAX rows per group).
+    let mut buf = [std::mem::MaybeUninit::<[f64; L]>::uninit(); MAX];
+    let cols = bg.len() / n;
+    for (i, slot) in buf[..n].iter_mut().enumerate() {
+        let mut row = [0.0f64; L];
+        for (g, v) in row.iter_mut().enumerate().take(cols) {
+            *v = bg[g * n + i];
         }
-        if cols == W {
-            for (i, row) in xt.iter().enumerate() {
-                for (g, &v) in row.iter().enumerate() {
-                    bg[g * n + i] = v;
-                }
+        slot.write(row);
+    }
+    // SAFETY: rows 0..n were initialised just above, and MaybeUninit<[f64; L]>
+    // has the layout of [f64; L].
+    let xt: &mut [[f64; L]] =
+        unsafe { &mut *(std::ptr::from_mut(&mut buf[..n]) as *mut [[f64; L]]) };
+    macro_rules! block {
+        ($f:ident, $r0:expr, $rows:expr, $bound:expr; $($k:literal)*) => {
+            match $rows {
+                $($k => $f::<$k, L>(t, xt, n, $r0, $bound),)*
+                _ => unreachable!("blocks of at most ROWS rows"),
             }
-        } else {
-            for (i, row) in xt.iter().enumerate() {
-                for (g, &v) in row.iter().enumerate().take(cols) {
-                    bg[g * n + i] = v;
-                }
-            }
+        };
+    }
+    // Blocks of 4 rows: with 8 lanes, 8 registers of accumulators and two
+    // independent chains of divisions and eliminations per row.
+    const ROWS: usize = 4;
+    let blocks = n.div_ceil(ROWS);
+    // Rows that are zero in every right-hand side of the group stay zero until
+    // the sweep reaches a nonzero one (before the first for `lower`, after the
+    // last otherwise): J's columns, a contact's rows each, are mostly zero.
+    // Skipping them leaves every other entry's operations as they were (their
+    // terms are ±0), up to the sign of an exact zero.
+    let nonzero = |row: &[f64; L]| row.iter().any(|&v| v != 0.0);
+    if lower {
+        let from = xt.iter().position(nonzero).unwrap_or(n);
+        for k in from / ROWS..blocks {
+            block!(lower_lanes, ROWS * k, (n - ROWS * k).min(ROWS), from; 1 2 3 4);
+        }
+    } else {
+        let to = xt.iter().rposition(nonzero).map_or(0, |i| i + 1);
+        for k in (0..to.div_ceil(ROWS)).rev() {
+            block!(upper_lanes, ROWS * k, (n - ROWS * k).min(ROWS), to; 1 2 3 4);
+        }
+    }
+    for (i, row) in xt.iter().enumerate() {
+        for (g, &v) in row.iter().enumerate().take(cols) {
+            bg[g * n + i] = v;
         }
     }
 }
@@ -371,10 +376,10 @@ fn column_sweep(t: &[f64], bc: &mut [f64], n: usize, lower: bool) {
 /// Subtracts solved row `j` (`xj`, W lanes) times rows `r0 .. r0 + B` of column `j`
 /// of `t` from the block's accumulators.
 #[inline(always)]
-fn eliminate_lanes<const B: usize>(
-    acc: &mut [[f64; W]; B],
+fn eliminate_lanes<const B: usize, const L: usize>(
+    acc: &mut [[f64; L]; B],
     t: &[f64],
-    xj: [f64; W],
+    xj: [f64; L],
     n: usize,
     j: usize,
     r0: usize,
@@ -384,7 +389,7 @@ fn eliminate_lanes<const B: usize>(
         .try_into()
         .expect("a block of the column");
     for i in 0..B {
-        for g in 0..W {
+        for g in 0..L {
             acc[i][g] += coeff[g] * col[i];
         }
     }
@@ -394,8 +399,14 @@ fn eliminate_lanes<const B: usize>(
 /// right-hand sides in lanes (`xt[i]`: row i of each), the rows before `from`
 /// zero.
 #[inline(always)]
-fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; W]], n: usize, r0: usize, from: usize) {
-    let mut acc: [[f64; W]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
+fn lower_lanes<const B: usize, const L: usize>(
+    t: &[f64],
+    xt: &mut [[f64; L]],
+    n: usize,
+    r0: usize,
+    from: usize,
+) {
+    let mut acc: [[f64; L]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
     for (j, &xj) in xt[..r0].iter().enumerate().skip(from) {
         eliminate_lanes(&mut acc, t, xj, n, j, r0);
     }
@@ -406,7 +417,7 @@ fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; W]], n: usize, r0: usi
         acc[jj] = x;
         let coeff = x.map(|v| -v);
         for i in jj + 1..B {
-            for g in 0..W {
+            for g in 0..L {
                 acc[i][g] += coeff[g] * col[i];
             }
         }
@@ -417,8 +428,14 @@ fn lower_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; W]], n: usize, r0: usi
 /// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular), W
 /// right-hand sides in lanes, the rows from `to` on zero.
 #[inline(always)]
-fn upper_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; W]], n: usize, r0: usize, to: usize) {
-    let mut acc: [[f64; W]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
+fn upper_lanes<const B: usize, const L: usize>(
+    t: &[f64],
+    xt: &mut [[f64; L]],
+    n: usize,
+    r0: usize,
+    to: usize,
+) {
+    let mut acc: [[f64; L]; B] = xt[r0..r0 + B].try_into().expect("a block of rows");
     for j in (r0 + B..to.min(n)).rev() {
         eliminate_lanes(&mut acc, t, xt[j], n, j, r0);
     }
@@ -429,7 +446,7 @@ fn upper_lanes<const B: usize>(t: &[f64], xt: &mut [[f64; W]], n: usize, r0: usi
         acc[jj] = x;
         let coeff = x.map(|v| -v);
         for i in 0..jj {
-            for g in 0..W {
+            for g in 0..L {
                 acc[i][g] += coeff[g] * col[i];
             }
         }
