@@ -270,17 +270,23 @@ impl Cod {
             if !fresh {
                 column_norms(am, np, k, m - k, lane_start(k), &mut self.norms);
             }
-            let (mut best, mut best_norm, mut trailing) = (k, -1.0, 0.0);
+            let (mut best, mut best_norm) = (k, -1.0);
             for (j, &c) in self.norms.iter().enumerate().take(n).skip(k) {
-                trailing += c;
                 if c > best_norm {
                     (best, best_norm) = (j, c);
                 }
             }
+            // The trailing block's norm is at least its largest column's (a
+            // floating-point sum of nonnegative terms is at least each term), so
+            // it is summed only where that column is below the tolerance.
             if let Stop::Tolerance(tol) = stop {
-                if trailing.sqrt() <= tol {
-                    rank = k;
-                    break;
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
+                if !(best_norm.sqrt() > tol) {
+                    let trailing: f64 = self.norms[k..n].iter().fold(0.0, |t, &c| t + c);
+                    if trailing.sqrt() <= tol {
+                        rank = k;
+                        break;
+                    }
                 }
             }
             // Negated so that NaN also stops.
