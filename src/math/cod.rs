@@ -20,11 +20,12 @@ use nalgebra::DMatrix;
 /// Buffers of [`Cod::bases`] for an m × n matrix.
 ///
 /// The sweeps run on row-major copies whose rows are padded to a multiple of
-/// [`LANES`] columns, a reflector applied to four columns at a time in the lanes
-/// of one register: column j's dot product, update and squared norm take the
-/// same operations in the same order as the column-at-a-time sweep
-/// ([`apply`], [`dot`]), so the same bits, but four columns share every
-/// instruction and every chain of additions runs beside three others.
+/// four columns, a reflector applied to four columns at a time in the lanes of
+/// one register (two registers at a time): column j's dot product, update and
+/// squared norm take the same operations in the same order as a
+/// column-at-a-time sweep (`apply` and `dot` here), so the same bits, but four
+/// columns share every instruction and every chain of additions runs beside
+/// others.
 #[derive(Debug, Clone)]
 pub struct Cod {
     m: usize,
