@@ -11,6 +11,9 @@ use nalgebra::{DMatrix, DVector, Dim, Matrix, RawStorage, RawStorageMut};
 /// Right-hand sides per group of the lanes triangular solves.
 const W: usize = 8;
 
+/// Largest system the lanes triangular solves hold on the stack.
+const MAX_N: usize = 64;
+
 /// Widest column block that nalgebra multiplies without `matrixmultiply`.
 const BLOCK: usize = 5;
 
@@ -271,7 +274,6 @@ fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
     if n == 0 {
         return;
     }
-    const MAX_N: usize = 64;
     if n > MAX_N {
         for bc in b.chunks_exact_mut(n) {
             column_sweep(t, bc, n, lower);
@@ -283,22 +285,22 @@ fn triangular_kernel(t: &[f64], b: &mut [f64], n: usize, lower: bool) {
     // solves to zero, and each lane's operations are its own).
     for bg in b.chunks_mut(W * n) {
         if bg.len() > 4 * n {
-            solve_group::<W, MAX_N>(t, bg, n, lower);
+            solve_group::<W>(t, bg, n, lower);
         } else {
-            solve_group::<4, MAX_N>(t, bg, n, lower);
+            solve_group::<4>(t, bg, n, lower);
         }
     }
 }
 
 /// The lanes sweep of [`triangular_kernel`] for the right-hand sides in `bg`
-/// (at most L columns of n ≤ MAX), transposed into n rows of L lanes on the
-/// stack.
+/// (at most L columns of n ≤ [`MAX_N`]), transposed into n rows of L lanes on
+/// the stack.
 #[inline(always)]
-fn solve_group<const L: usize, const MAX: usize>(t: &[f64], bg: &mut [f64], n: usize, lower: bool) {
-    assert!(n <= MAX && bg.len() <= L * n);
+fn solve_group<const L: usize>(t: &[f64], bg: &mut [f64], n: usize, lower: bool) {
+    assert!(n <= MAX_N && bg.len() <= L * n);
     // Uninitialised: its first n rows are written below before any is read (a
-    // zeroed buffer costs a memset of MAX rows per group).
-    let mut buf = [std::mem::MaybeUninit::<[f64; L]>::uninit(); MAX];
+    // zeroed buffer costs a memset of MAX_N rows per group).
+    let mut buf = [std::mem::MaybeUninit::<[f64; L]>::uninit(); MAX_N];
     let cols = bg.len() / n;
     for (i, slot) in buf[..n].iter_mut().enumerate() {
         let mut row = [0.0f64; L];
@@ -373,7 +375,7 @@ fn column_sweep(t: &[f64], bc: &mut [f64], n: usize, lower: bool) {
     }
 }
 
-/// Subtracts solved row `j` (`xj`, W lanes) times rows `r0 .. r0 + B` of column `j`
+/// Subtracts solved row `j` (`xj`, L lanes) times rows `r0 .. r0 + B` of column `j`
 /// of `t` from the block's accumulators.
 #[inline(always)]
 fn eliminate_lanes<const B: usize, const L: usize>(
@@ -395,7 +397,7 @@ fn eliminate_lanes<const B: usize, const L: usize>(
     }
 }
 
-/// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular), W
+/// Rows `r0 .. r0 + B` of a forward substitution (`t` lower triangular), L
 /// right-hand sides in lanes (`xt[i]`: row i of each), the rows before `from`
 /// zero.
 #[inline(always)]
@@ -425,7 +427,7 @@ fn lower_lanes<const B: usize, const L: usize>(
     xt[r0..r0 + B].copy_from_slice(&acc);
 }
 
-/// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular), W
+/// Rows `r0 .. r0 + B` of a back substitution (`t` upper triangular), L
 /// right-hand sides in lanes, the rows from `to` on zero.
 #[inline(always)]
 fn upper_lanes<const B: usize, const L: usize>(
