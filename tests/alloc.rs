@@ -98,7 +98,7 @@ fn update_does_not_allocate() {
             n, 0,
             "{nc} {kind} contacts (S = I: {full}): {n} allocations in 200 updates"
         );
-        assert_eq!(ws.subspaces.bases_from_decomposition(), full);
+        assert!(ws.subspaces.bases_from_decomposition());
     }
 }
 

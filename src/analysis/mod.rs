@@ -72,11 +72,7 @@ impl GraspWorkspace {
             qs: QuasiStaticData::new(model),
             stiffness: StiffnessData::new(model),
             quality: QualityData::new(model.nq()),
-            subspaces: if model.synergies.is_identity() {
-                ControllableSubspaces::for_full_actuation(model.nl, model.nq())
-            } else {
-                ControllableSubspaces::new(model.nl, model.nz())
-            },
+            subspaces: ControllableSubspaces::new(model.nl, model.nz()),
             status: GraspStatus::Ok,
             model_id: model.id(),
         }

@@ -12,24 +12,28 @@
 //! V = Vq X S Y   P = Pq X S Y   Q = X S Y   T = Uq X S Y
 //! ```
 //!
-//! For a fully actuated hand (S = I) the joint and synergy springs act in series,
-//! with the compliance Cs = Kq⁻¹ + Kz⁻¹, and the hand in series with the contacts
-//! has the equivalent contact stiffness Kceq = (Kc⁻¹ + J Cs Jᵀ)⁻¹, the matrix of
-//! the grasp stiffness K = G Kceq Gᵀ ([`crate::analysis::stiffness`]). A reference
-//! motion Δq_r then gives Δλ = Kceq (J Δq_r − Gᵀ Δu) with G Δλ = 0, so every map
-//! follows from the stiffness stage's one factorisation of the nl × nl Kc⁻¹ +
-//! J Cs Jᵀ (solved for Gᵀ and J) and the 6 × 6 K:
+//! These are SynGrasp's formulas; graspkit computes the same maps another way.
+//! The joint springs Kq and the synergy springs Kz act in series: Δq = S Δz_r −
+//! Cs Δτ with the compliance Cs = Kq⁻¹ + S Kz⁻¹ Sᵀ (Kq⁻¹ + Kz⁻¹ for a fully
+//! actuated hand, S = I). The hand in series with the contacts has the equivalent
+//! contact stiffness Kceq = (Kc⁻¹ + J Cs Jᵀ)⁻¹, the matrix of the grasp stiffness
+//! K = G Kceq Gᵀ ([`crate::analysis::stiffness`]). A reference Δz_r then gives
+//! Δλ = Kceq (J S Δz_r − Gᵀ Δu) with G Δλ = 0, so every map follows from the
+//! stiffness stage's one factorisation of the nl × nl Kc⁻¹ + J Cs Jᵀ (solved for
+//! Gᵀ and J S) and the 6 × 6 K:
 //!
 //! ```text
-//! V = K⁻¹ (Kceq Gᵀ)ᵀ J     P = Kceq J − (Kceq Gᵀ) V
-//! T = Jᵀ P                 Q = I − Cs T              Y = I − Kz⁻¹ T
+//! V = K⁻¹ (Kceq Gᵀ)ᵀ J S   P = Kceq J S − (Kceq Gᵀ) V   T = Jᵀ P
+//! Y = I − Kz⁻¹ Sᵀ T        Q = S Y − Kq⁻¹ T
 //! ```
 //!
-//! (Δτ = Jᵀ Δλ = Ks (Δq_r − Δq) with Ks = Cs⁻¹, and Δσ = Δτ = Kz (Δz_r − Δz).)
-//! These are SynGrasp's maps: P = Pq X Y with X Y = (Uq + Ks)⁻¹ Ks, by the
-//! push-through identity. SynGrasp's formulas factorise the nq × nq Uq + Kq and
-//! Z + Kz instead; the sparse J and the usually diagonal compliances are right
-//! factors here, whose zeros the product kernel skips.
+//! (Δτ = Jᵀ Δλ; Δσ = Sᵀ Δτ = Kz (Δz_r − Δz); Δq = S Δz − Kq⁻¹ Δτ.) For S = I,
+//! Q = I − Cs T and Y = I − Kz⁻¹ T. SynGrasp's formulas factorise the nq × nq
+//! Uq + Kq and the nz × nz Z + Kz instead (P = Pq X S Y with X S Y = (Uq + Kq)⁻¹
+//! Kq S (Z + Kz)⁻¹ Kz, by the push-through identity); the sparse J and the
+//! usually diagonal compliances are right factors here, whose zeros the product
+//! kernel skips. Vq and Pq, the maps with the joints held rigid, are formed on
+//! request ([`rigid_hand_maps`]).
 //!
 //! Every size follows `nl`, the row count of H, so soft-finger and complete
 //! contacts are handled (SynGrasp assumes 3 rows per contact and fails there).
@@ -37,7 +41,7 @@
 
 use crate::analysis::stiffness::StiffnessData;
 use crate::model::grasp::{GraspData, GraspModel};
-use nalgebra::{Cholesky, DMatrix, DMatrixView, DVector, Matrix6};
+use nalgebra::{Cholesky, DMatrix, DVector, Matrix6};
 
 /// Smallest accepted ratio of the smallest to the largest squared Cholesky pivot
 /// of G·Kc·Gᵀ: below it the grasp cannot resist some object wrench.
@@ -51,8 +55,9 @@ pub enum QuasiStaticStatus {
     /// G·Kc·Gᵀ is singular: the contacts do not constrain every object motion
     /// (for example two point contacts, or all contacts on one line).
     SingularGrasp,
-    /// Uq + Kq or Z + Kz is not positive definite (cannot happen for SPD
-    /// stiffness; reported rather than producing NaN).
+    /// The equivalent compliance Kc⁻¹ + J Cs Jᵀ of the stiffness stage is not
+    /// positive definite (cannot happen for SPD stiffness; reported rather than
+    /// producing NaN).
     SingularHand,
 }
 
@@ -69,36 +74,35 @@ pub struct QuasiStaticData {
     pub t: DMatrix<f64>,
     /// Δz_r → actual synergy values Δz (nz × nz).
     pub y: DMatrix<f64>,
-    /// Joint motion → object motion, without synergies (6 × nq): [`vq`](Self::vq).
+    /// Joint motion → object motion with the joints held rigid (6 × nq):
+    /// [`vq`](Self::vq).
     vq: DMatrix<f64>,
-    /// Joint motion → contact forces (nl × nq): [`pq`](Self::pq).
+    /// Joint motion → contact forces with the joints held rigid (nl × nq):
+    /// [`pq`](Self::pq).
     pq: DMatrix<f64>,
     /// Whether `vq` and `pq` belong to the last update.
     rigid: bool,
-    /// Uq = Jᵀ Pq (nq × nq; synergies only, not formed for S = I).
-    uq: DMatrix<f64>,
-    /// Z = Sᵀ Uq X S (nz × nz; not formed for S = I).
-    z: DMatrix<f64>,
-    /// (G Kc Gᵀ)⁻¹.
-    pub gkg_inv: Matrix6<f64>,
+    /// The Cholesky factor of G Kc Gᵀ ([`gkg_inv`](Self::gkg_inv)).
+    gkg: Option<Cholesky<f64, nalgebra::U6>>,
+    /// K⁻¹ ([`k_inv`](Self::k_inv)).
+    k_inv: Matrix6<f64>,
     /// Kc Gᵀ (nl × 6).
     pub kc_gt: DMatrix<f64>,
     kc_j: DMatrix<f64>,
     g_kc: DMatrix<f64>,
     gkcj: DMatrix<f64>,
     pinv_gk: DMatrix<f64>,
-    pqt: DMatrix<f64>,
-    xs: DMatrix<f64>,
-    uq_xs: DMatrix<f64>,
-    chol_q: DMatrix<f64>,
-    chol_z: DMatrix<f64>,
-    /// S = I: (Kceq Gᵀ)ᵀ (6 × nl), (Kceq Gᵀ)ᵀ J (6 × nq), Pᵀ (nq × nl),
-    /// Tᵀ = Pᵀ J and Tᵀ Cs or Tᵀ Kz⁻¹ (nq × nq).
+    /// (Kceq Gᵀ)ᵀ (6 × nl), (Kceq Gᵀ)ᵀ J S (6 × nz), Pᵀ (nz × nl), Pᵀ J (nz × nq).
     ft: DMatrix<f64>,
     ftj: DMatrix<f64>,
     pt: DMatrix<f64>,
     ptj: DMatrix<f64>,
+    /// S = I with a non-diagonal Kq⁻¹ or Kz⁻¹: Tᵀ Cs or Tᵀ Kz⁻¹ (nq × nq).
     ptj_c: DMatrix<f64>,
+    /// Synergies: Sᵀ T = Pᵀ J S and Kz⁻¹ Sᵀ T (nz × nz), Kq⁻¹ T (nq × nz).
+    w: DMatrix<f64>,
+    kz_w: DMatrix<f64>,
+    kq_t: DMatrix<f64>,
     /// Status of the last update.
     pub status: QuasiStaticStatus,
 }
@@ -107,11 +111,11 @@ impl QuasiStaticData {
     /// Allocates the buffers for `model`.
     pub fn new(model: &GraspModel) -> Self {
         let (nl, nq, nz) = (model.nl, model.nq(), model.nz());
-        // The synergy formulas' buffers (empty for S = I), and those of S = I
-        // (empty for synergies).
+        // The buffers of S = I (empty for synergies), and those of synergies
+        // (empty for S = I).
         let full = model.synergies.is_identity();
+        let fq = if full { nq } else { 0 };
         let (sq, sz) = if full { (0, 0) } else { (nq, nz) };
-        let (fl, fq) = if full { (nl, nq) } else { (0, 0) };
         QuasiStaticData {
             v: DMatrix::zeros(6, nz),
             p: DMatrix::zeros(nl, nz),
@@ -120,33 +124,29 @@ impl QuasiStaticData {
             y: DMatrix::zeros(nz, nz),
             vq: DMatrix::zeros(6, nq),
             pq: DMatrix::zeros(nl, nq),
-            uq: DMatrix::zeros(sq, sq),
-            z: DMatrix::zeros(sz, sz),
-            gkg_inv: Matrix6::zeros(),
+            gkg: None,
+            k_inv: Matrix6::zeros(),
             kc_gt: DMatrix::zeros(nl, 6),
             kc_j: DMatrix::zeros(nl, nq),
             g_kc: DMatrix::zeros(6, nl),
             gkcj: DMatrix::zeros(6, nq),
             pinv_gk: DMatrix::zeros(nl, 6),
-            pqt: DMatrix::zeros(sq, nl),
-            xs: DMatrix::zeros(sq, sz),
-            uq_xs: DMatrix::zeros(sq, sz),
-            chol_q: DMatrix::zeros(sq, sq),
-            chol_z: DMatrix::zeros(sz, sz),
-            ft: DMatrix::zeros(6, fl),
-            ftj: DMatrix::zeros(6, fq),
-            pt: DMatrix::zeros(fq, fl),
-            ptj: DMatrix::zeros(fq, fq),
+            ft: DMatrix::zeros(6, nl),
+            ftj: DMatrix::zeros(6, nz),
+            pt: DMatrix::zeros(nz, nl),
+            ptj: DMatrix::zeros(nz, nq),
             ptj_c: DMatrix::zeros(fq, fq),
+            w: DMatrix::zeros(sz, sz),
+            kz_w: DMatrix::zeros(sz, sz),
+            kq_t: DMatrix::zeros(sq, sz),
             rigid: false,
             status: QuasiStaticStatus::Ok,
         }
     }
 
     /// Vq = (G Kc Gᵀ)⁻¹ G Kc J (6 × nq): joint motion → object motion with the
-    /// joints held rigid. Part of the synergy formulas, so formed by every update
-    /// of a synergy hand; a fully actuated hand's maps do without it, and it is
-    /// formed on request by [`rigid_hand_maps`] (`None` until then).
+    /// joints held rigid. The maps do without it: it is formed on request by
+    /// [`rigid_hand_maps`] (`None` until then).
     pub fn vq(&self) -> Option<&DMatrix<f64>> {
         self.rigid.then_some(&self.vq)
     }
@@ -157,9 +157,26 @@ impl QuasiStaticData {
         self.rigid.then_some(&self.pq)
     }
 
-    /// Marks Vq and Pq stale (an update that did not reach the maps).
+    /// (G Kc Gᵀ)⁻¹ of the last `Ok` update, from the factor the update's check of
+    /// the grasp kept (six solves; the maps do without it); `None` before one.
+    pub fn gkg_inv(&self) -> Option<Matrix6<f64>> {
+        if self.status != QuasiStaticStatus::Ok {
+            return None;
+        }
+        self.gkg.as_ref().map(Cholesky::inverse)
+    }
+
+    /// K⁻¹, the inverse of the grasp stiffness, of the last `Ok` update (the maps
+    /// form it); `None` before one.
+    pub fn k_inv(&self) -> Option<&Matrix6<f64>> {
+        (self.status == QuasiStaticStatus::Ok && self.gkg.is_some()).then_some(&self.k_inv)
+    }
+
+    /// Marks Vq, Pq, (G Kc Gᵀ)⁻¹ and K⁻¹ stale (an update that did not reach the
+    /// maps).
     pub(crate) fn clear_rigid(&mut self) {
         self.rigid = false;
+        self.gkg = None;
     }
 }
 
@@ -194,6 +211,12 @@ pub(crate) fn spd_solve_in_place(buf: &mut DMatrix<f64>, rhs: &mut DMatrix<f64>)
 
 /// Inverts the 6×6 SPD matrix `m`, or `None` when it is numerically singular.
 pub fn spd_inverse6(m: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+    spd_factor6(m).map(|ch| ch.inverse())
+}
+
+/// The Cholesky factor of the 6×6 SPD matrix `m`, or `None` when `m` is
+/// numerically singular (the test of [`spd_inverse6`]).
+fn spd_factor6(m: &Matrix6<f64>) -> Option<Cholesky<f64, nalgebra::U6>> {
     let ch = Cholesky::new(*m)?;
     let l = ch.l_dirty();
     let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
@@ -207,13 +230,12 @@ pub fn spd_inverse6(m: &Matrix6<f64>) -> Option<Matrix6<f64>> {
     if !(lo > SINGULAR_PIVOT_RATIO * hi) {
         return None;
     }
-    Some(ch.inverse())
+    Some(ch)
 }
 
-/// Computes the quasi-static maps for the current grasp matrices. For a fully
-/// actuated hand (S = I) they are built on the equivalent contact stiffness in
-/// `stiffness`, which must hold the [`grasp_stiffness`] of the same grasp (the
-/// update runs that stage first).
+/// Computes the quasi-static maps for the current grasp matrices, built on the
+/// equivalent contact stiffness in `stiffness`, which must hold the
+/// [`grasp_stiffness`] of the same grasp (the update runs that stage first).
 ///
 /// # Performance
 /// No allocation: writes into `qs`.
@@ -235,6 +257,10 @@ fn compute(
     stiffness: &StiffnessData,
     qs: &mut QuasiStaticData,
 ) -> QuasiStaticStatus {
+    qs.rigid = false;
+    if !stiffness.is_regular() {
+        return QuasiStaticStatus::SingularHand;
+    }
     let g = &grasp.g;
     // Kc Gᵀ and G Kc Gᵀ
     // Kc Gᵀ = (G Kc)ᵀ (Kc symmetric): Kc as the right factor, where the product
@@ -246,37 +272,58 @@ fn compute(
     qs.g_kc.transpose_to(&mut qs.kc_gt);
     let mut gkg = Matrix6::zeros();
     crate::math::linalg::mul_to(g, &qs.kc_gt, &mut gkg);
-    let Some(gkg_inv) = spd_inverse6(&gkg) else {
+    // The check of the grasp needs the factor only; (G Kc Gᵀ)⁻¹ is formed on
+    // request.
+    qs.gkg = spd_factor6(&gkg);
+    if qs.gkg.is_none() {
+        return QuasiStaticStatus::SingularGrasp;
+    }
+    let Some(k_inv) = spd_inverse6(&stiffness.k) else {
+        qs.gkg = None;
         return QuasiStaticStatus::SingularGrasp;
     };
-    qs.gkg_inv = gkg_inv;
-    qs.rigid = false;
-    match (model.series_compliance(), stiffness.kceq_j()) {
-        (Some(cs), Some(kceq_j)) => full_actuation_maps(model, grasp, stiffness, kceq_j, cs, qs),
-        _ => {
-            rigid_maps(model, grasp, qs);
-            synergy_maps(model, grasp, qs)
-        }
+    qs.k_inv = k_inv;
+    // V = K⁻¹ (Kceq Gᵀ)ᵀ J S, with J S (the sparse J itself for S = I) as the
+    // right factor.
+    let f = stiffness.kceq_gt();
+    let kceq_js = stiffness.kceq_js();
+    f.transpose_to(&mut qs.ft);
+    crate::math::linalg::mul_to(&qs.ft, &grasp.js, &mut qs.ftj);
+    crate::math::linalg::mul_to(&k_inv, &qs.ftj, &mut qs.v);
+    // P = Kceq J S − (Kceq Gᵀ) V
+    qs.p.copy_from(&kceq_js);
+    crate::math::linalg::gemm(&mut qs.p, -1.0, &f, &qs.v, 1.0);
+    // T = Jᵀ P = (Pᵀ J)ᵀ
+    qs.p.transpose_to(&mut qs.pt);
+    crate::math::linalg::mul_to(&qs.pt, &grasp.j, &mut qs.ptj);
+    qs.ptj.transpose_to(&mut qs.t);
+    match model.series_compliance() {
+        Some(cs) => full_actuation_maps(model, cs, qs),
+        None => synergy_maps(model, grasp, qs),
     }
+    QuasiStaticStatus::Ok
 }
 
 /// Vq and Pq from Kc Gᵀ and (G Kc Gᵀ)⁻¹ (the module doc).
 fn rigid_maps(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) {
     let (g, j) = (&grasp.g, &grasp.j);
+    let Some(gkg_inv) = qs.gkg_inv() else {
+        return;
+    };
     // Vq = (G Kc Gᵀ)⁻¹ G Kc J, using Kcᵀ = Kc
     crate::math::linalg::mul_to(&model.kc, j, &mut qs.kc_j);
     crate::math::linalg::mul_to(g, &qs.kc_j, &mut qs.gkcj);
-    crate::math::linalg::mul_to(&qs.gkg_inv, &qs.gkcj, &mut qs.vq);
+    crate::math::linalg::mul_to(&gkg_inv, &qs.gkcj, &mut qs.vq);
     // Pq = Kc J − Kc Gᵀ (G Kc Gᵀ)⁻¹ (G Kc J)
-    crate::math::linalg::mul_to(&qs.kc_gt, &qs.gkg_inv, &mut qs.pinv_gk);
+    crate::math::linalg::mul_to(&qs.kc_gt, &gkg_inv, &mut qs.pinv_gk);
     crate::math::linalg::copy_to(&qs.kc_j, &mut qs.pq);
     crate::math::linalg::gemm(&mut qs.pq, -1.0, &qs.pinv_gk, &qs.gkcj, 1.0);
     qs.rigid = true;
 }
 
 /// Forms [`QuasiStaticData::vq`] and [`QuasiStaticData::pq`] for the last
-/// update where it did not (a fully actuated hand's; a synergy hand's update
-/// forms them itself). Nothing to do after an update whose maps failed.
+/// update where they are not formed yet (the maps do without them). Nothing to
+/// do after an update whose maps failed.
 ///
 /// # Performance
 /// No allocation.
@@ -286,82 +333,14 @@ pub fn rigid_hand_maps(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStat
     }
 }
 
-/// Uq, X S, Z, Y and the maps for synergies (the formulas of the module doc).
-fn synergy_maps(
-    model: &GraspModel,
-    grasp: &GraspData,
-    qs: &mut QuasiStaticData,
-) -> QuasiStaticStatus {
-    // Uq = Jᵀ Kc' J with Kc' = Kc − Kc Gᵀ(G Kc Gᵀ)⁻¹G Kc symmetric, so Uq = Pqᵀ J:
-    // the same matrix with the sparse J as the right factor, which the product
-    // kernel exploits (each contact row involves only its own finger's joints).
-    qs.pq.transpose_to(&mut qs.pqt);
-    crate::math::linalg::mul_to(&qs.pqt, &grasp.j, &mut qs.uq);
-    // X S = (Uq + Kq)⁻¹ Kq S: solving for the nz columns of X S rather than the
-    // nq columns of X (which `joint_map` computes on request).
-    crate::math::linalg::copy_to(&qs.uq, &mut qs.chol_q);
-    crate::math::linalg::add_to(&model.kq, &mut qs.chol_q);
-    crate::math::linalg::copy_to(model.kq_s(), &mut qs.xs);
-    if !spd_solve_in_place(&mut qs.chol_q, &mut qs.xs) {
-        return QuasiStaticStatus::SingularHand;
-    }
-    // Z = Sᵀ Uq X S ; Y = (Z + Kz)⁻¹ Kz
-    crate::math::linalg::mul_to(&qs.uq, &qs.xs, &mut qs.uq_xs);
-    crate::math::linalg::mul_to(model.synergies.st(), &qs.uq_xs, &mut qs.z);
-    crate::math::linalg::copy_to(&qs.z, &mut qs.chol_z);
-    crate::math::linalg::add_to(&model.kz, &mut qs.chol_z);
-    crate::math::linalg::copy_to(&model.kz, &mut qs.y);
-    if !spd_solve_in_place(&mut qs.chol_z, &mut qs.y) {
-        return QuasiStaticStatus::SingularHand;
-    }
-    // Q = X S Y ; V = Vq Q ; P = Pq Q ; T = Uq Q
-    crate::math::linalg::mul_to(&qs.xs, &qs.y, &mut qs.q);
-    crate::math::linalg::mul_to(&qs.vq, &qs.q, &mut qs.v);
-    crate::math::linalg::mul_to(&qs.pq, &qs.q, &mut qs.p);
-    crate::math::linalg::mul_to(&qs.uq, &qs.q, &mut qs.t);
-    QuasiStaticStatus::Ok
-}
-
-/// The maps for S = I on the equivalent contact stiffness (the module doc):
-/// `kceq_j` = Kceq J and `cs` = Kq⁻¹ + Kz⁻¹.
-fn full_actuation_maps(
-    model: &GraspModel,
-    grasp: &GraspData,
-    stiffness: &StiffnessData,
-    kceq_j: DMatrixView<'_, f64>,
-    cs: &DMatrix<f64>,
-    qs: &mut QuasiStaticData,
-) -> QuasiStaticStatus {
-    let Some(k_inv) = spd_inverse6(&stiffness.k) else {
-        return QuasiStaticStatus::SingularGrasp;
-    };
-    // V = K⁻¹ (Kceq Gᵀ)ᵀ J, with the sparse J as the right factor.
-    let f = stiffness.kceq_gt();
-    f.transpose_to(&mut qs.ft);
-    crate::math::linalg::mul_to(&qs.ft, &grasp.j, &mut qs.ftj);
-    crate::math::linalg::mul_to(&k_inv, &qs.ftj, &mut qs.v);
-    // P = Kceq J − (Kceq Gᵀ) V
-    qs.p.copy_from(&kceq_j);
-    crate::math::linalg::gemm(&mut qs.p, -1.0, &f, &qs.v, 1.0);
-    // T = Jᵀ P = (Pᵀ J)ᵀ
-    qs.p.transpose_to(&mut qs.pt);
-    crate::math::linalg::mul_to(&qs.pt, &grasp.j, &mut qs.ptj);
-    qs.ptj.transpose_to(&mut qs.t);
-    // Q = I − Cs T and Y = I − Kz⁻¹ T. Diagonal compliances scale T's rows
-    // (each entry −(0 + cᵢ Tᵢⱼ), as the product kernel forms it); others as
-    // I − (Tᵀ C)ᵀ for the symmetric C.
+/// Q and Y for S = I from T (the module doc), `cs` = Kq⁻¹ + Kz⁻¹.
+fn full_actuation_maps(model: &GraspModel, cs: &DMatrix<f64>, qs: &mut QuasiStaticData) {
+    // Q = I − Cs T and Y = I − Kz⁻¹ T. Diagonal compliances scale T's rows;
+    // others as I − (Tᵀ C)ᵀ for the symmetric C.
     if let Some((cs, kz)) = model.series_diagonals() {
-        let n = qs.t.nrows();
-        for (d, out) in [(cs, &mut qs.q), (kz, &mut qs.y)] {
-            let cols = out.as_mut_slice().chunks_exact_mut(n);
-            for (j, (oc, tc)) in cols.zip(qs.t.as_slice().chunks_exact(n)).enumerate() {
-                for ((o, &t), &c) in oc.iter_mut().zip(tc).zip(d) {
-                    *o = -(0.0 + c * t);
-                }
-                oc[j] += 1.0;
-            }
-        }
-        return QuasiStaticStatus::Ok;
+        crate::math::linalg::identity_minus_diagonal_mul(cs, &qs.t, &mut qs.q);
+        crate::math::linalg::identity_minus_diagonal_mul(kz, &qs.t, &mut qs.y);
+        return;
     }
     for (c, out) in [(cs, &mut qs.q), (model.kz_inv(), &mut qs.y)] {
         crate::math::linalg::mul_to(&qs.ptj, c, &mut qs.ptj_c);
@@ -371,17 +350,54 @@ fn full_actuation_maps(
             out[(i, i)] += 1.0;
         }
     }
-    QuasiStaticStatus::Ok
+}
+
+/// Y and Q for synergies from T (the module doc): Y = I − Kz⁻¹ Sᵀ T with Sᵀ T =
+/// Pᵀ J S (nz × nz), and Q = S Y − Kq⁻¹ T.
+fn synergy_maps(model: &GraspModel, grasp: &GraspData, qs: &mut QuasiStaticData) {
+    // Sᵀ T = Sᵀ Jᵀ P = (Pᵀ J S)ᵀ
+    crate::math::linalg::mul_to(&qs.pt, &grasp.js, &mut qs.kz_w);
+    qs.kz_w.transpose_to(&mut qs.w);
+    let diagonals = model.compliance_diagonals();
+    match diagonals {
+        Some((_, cz)) => crate::math::linalg::identity_minus_diagonal_mul(cz, &qs.w, &mut qs.y),
+        None => {
+            crate::math::linalg::mul_to(model.kz_inv(), &qs.w, &mut qs.kz_w);
+            qs.kz_w.neg_mut();
+            crate::math::linalg::copy_to(&qs.kz_w, &mut qs.y);
+            for i in 0..qs.y.nrows() {
+                qs.y[(i, i)] += 1.0;
+            }
+        }
+    }
+    crate::math::linalg::mul_to(model.synergies.s(), &qs.y, &mut qs.q);
+    match diagonals {
+        Some((cq, _)) => {
+            let n = qs.t.nrows();
+            let cols = qs.q.as_mut_slice().chunks_exact_mut(n);
+            for (qc, tc) in cols.zip(qs.t.as_slice().chunks_exact(n)) {
+                for ((o, &t), &c) in qc.iter_mut().zip(tc).zip(cq) {
+                    *o -= c * t;
+                }
+            }
+        }
+        None => {
+            crate::math::linalg::mul_to(model.kq_inv(), &qs.t, &mut qs.kq_t);
+            qs.q -= &qs.kq_t;
+        }
+    }
 }
 
 /// X = (Uq + Kq)⁻¹ Kq (nq × nq): reference joint motion → joint motion without
-/// synergies, with Uq = Pqᵀ J. Not part of the per-update path (allocates).
+/// synergies, with Uq = Pqᵀ J. `None` before [`rigid_hand_maps`] formed Pq for the
+/// last update, or where Uq + Kq is not positive definite. Not part of the
+/// per-update path (allocates).
 pub fn joint_map(
     model: &GraspModel,
     grasp: &GraspData,
     qs: &QuasiStaticData,
 ) -> Option<DMatrix<f64>> {
-    let a = qs.pq.transpose() * &grasp.j + &model.kq;
+    let a = qs.pq()?.transpose() * &grasp.j + &model.kq;
     Some(Cholesky::new(a)?.solve(&model.kq))
 }
 

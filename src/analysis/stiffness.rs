@@ -15,10 +15,12 @@ pub struct StiffnessData {
     j_kq: DMatrix<f64>,
     js_kz: DMatrix<f64>,
     chol: DMatrix<f64>,
-    /// Ceq⁻¹ Gᵀ (nl × 6), Ceq the equivalent compliance; for S = I followed by
-    /// Ceq⁻¹ J (nl × nq), which the quasi-static maps of a fully actuated hand
-    /// are built on ([`StiffnessData::kceq_j`]).
+    /// Ceq⁻¹ Gᵀ (nl × 6), Ceq the equivalent compliance, followed by Ceq⁻¹ J S
+    /// (nl × nz; Ceq⁻¹ J for S = I), which the quasi-static maps are built on
+    /// ([`StiffnessData::kceq_js`]).
     solved: DMatrix<f64>,
+    /// Whether the last [`grasp_stiffness`] found the compliance positive definite.
+    regular: bool,
 }
 
 impl StiffnessData {
@@ -31,14 +33,8 @@ impl StiffnessData {
             j_kq: DMatrix::zeros(nl, nq),
             js_kz: DMatrix::zeros(nl, nz),
             chol: DMatrix::zeros(nl, nl),
-            solved: DMatrix::zeros(
-                nl,
-                if model.synergies.is_identity() {
-                    6 + nq
-                } else {
-                    6
-                },
-            ),
+            solved: DMatrix::zeros(nl, 6 + nz),
+            regular: false,
         }
     }
 
@@ -48,11 +44,17 @@ impl StiffnessData {
         self.solved.columns(0, 6)
     }
 
-    /// Kceq J (nl × nq) of the last [`grasp_stiffness`] for a fully actuated hand
-    /// (S = I); `None` for synergies.
-    pub fn kceq_j(&self) -> Option<DMatrixView<'_, f64>> {
-        let n = self.solved.ncols() - 6;
-        (n > 0).then(|| self.solved.columns(6, n))
+    /// Whether the equivalent compliance of the last [`grasp_stiffness`] was
+    /// positive definite (its result and [`kceq_gt`](Self::kceq_gt),
+    /// [`kceq_js`](Self::kceq_js) are valid).
+    pub fn is_regular(&self) -> bool {
+        self.regular
+    }
+
+    /// Kceq J S (nl × nz) of the last [`grasp_stiffness`]; Kceq J for a fully
+    /// actuated hand (S = I).
+    pub fn kceq_js(&self) -> DMatrixView<'_, f64> {
+        self.solved.columns(6, self.solved.ncols() - 6)
     }
 }
 
@@ -86,14 +88,14 @@ pub fn grasp_stiffness(model: &GraspModel, grasp: &GraspData, out: &mut Stiffnes
         gemm(&mut out.compliance, 1.0, &out.js_kz, &grasp.jst, 1.0);
     }
     crate::math::linalg::copy_to(&out.compliance, &mut out.chol);
-    // [Gᵀ J] for S = I (Kceq J for the quasi-static maps, from the same
-    // factorisation), else Gᵀ: packed column-major, so two slice copies.
-    let (gt, j) = out.solved.as_mut_slice().split_at_mut(grasp.gt.len());
+    // [Gᵀ J S] (Kceq J S for the quasi-static maps, from the same
+    // factorisation; J S is a copy of J for S = I): packed column-major, so two
+    // slice copies.
+    let (gt, js) = out.solved.as_mut_slice().split_at_mut(grasp.gt.len());
     gt.copy_from_slice(grasp.gt.as_slice());
-    if !j.is_empty() {
-        j.copy_from_slice(grasp.j.as_slice());
-    }
-    if !spd_solve_in_place(&mut out.chol, &mut out.solved) {
+    js.copy_from_slice(grasp.js.as_slice());
+    out.regular = spd_solve_in_place(&mut out.chol, &mut out.solved);
+    if !out.regular {
         out.k = Matrix6::zeros();
         return false;
     }

@@ -275,11 +275,14 @@ fn count_above(d: &[f64], e: &[f64], x: f64) -> usize {
 /// Controllable internal forces E = R(P) and rigid-body synergy motions N(P),
 /// updated in place every configuration.
 ///
-/// The SVD of P runs on a stack matrix of a fixed size class, chosen once for
-/// the model's nl × nz (nalgebra's SVD of a dynamically sized matrix allocates on
-/// every call). P is embedded block-diagonally as `[P 0; 0 s·I]` with `s` far
-/// above ‖P‖_F: the padding then has its own singular values and vectors, exactly
-/// separated from P's (zero padding would mix padding directions into N(P)).
+/// The bases come from a complete orthogonal decomposition of P
+/// ([`ControllableSubspaces::new`]); where it does not resolve the rank, and for
+/// [`ControllableSubspaces::svd_only`], from an SVD. The SVD of P runs on a stack
+/// matrix of a fixed size class, chosen once for the model's nl × nz (nalgebra's
+/// SVD of a dynamically sized matrix allocates on every call). P is embedded
+/// block-diagonally as `[P 0; 0 s·I]` with `s` far above ‖P‖_F: the padding then
+/// has its own singular values and vectors, exactly separated from P's (zero
+/// padding would mix padding directions into N(P)).
 /// Larger grasps than the classes cover fall back to the allocating SVD.
 #[derive(Debug, Clone)]
 pub struct ControllableSubspaces {
@@ -288,9 +291,9 @@ pub struct ControllableSubspaces {
     corange: DMatrix<f64>,
     rank: usize,
     class: SvdClass,
-    /// The complete orthogonal decomposition of P for a fully actuated hand
-    /// ([`ControllableSubspaces::for_full_actuation`]); the SVD of its class
-    /// where the decomposition's residual is not below the rank tolerance.
+    /// The complete orthogonal decomposition of P ([`ControllableSubspaces::new`]);
+    /// `None` for [`ControllableSubspaces::svd_only`]. The SVD of its class where
+    /// the decomposition's residual is not below the rank tolerance.
     cod: Option<crate::math::cod::Cod>,
     /// Whether the last bases came from `cod`.
     from_cod: bool,
@@ -341,8 +344,10 @@ impl SvdClass {
 }
 
 impl ControllableSubspaces {
-    /// Buffers for a P of size nl × nz.
-    pub fn new(nl: usize, nz: usize) -> Self {
+    /// Buffers for a P of size nl × nz whose bases are P's singular vectors
+    /// (an SVD with both factors on every update): the reference the
+    /// decomposition of [`new`](Self::new) is checked against.
+    pub fn svd_only(nl: usize, nz: usize) -> Self {
         ControllableSubspaces {
             range: DMatrix::zeros(nl, nz.min(nl)),
             null: DMatrix::zeros(nz, nz),
@@ -356,16 +361,17 @@ impl ControllableSubspaces {
         }
     }
 
-    /// Buffers for the P (nl × nq) of a fully actuated hand (S = I), whose bases
-    /// come from a complete orthogonal decomposition ([`crate::math::cod`]): two
-    /// Householder sweeps instead of the SVD of a nl × nq matrix with both
-    /// factors, the largest of an update. Any orthonormal bases of R(P), N(P) and
-    /// N(P)^⊥ serve (the force problem and the reports use the subspaces); for
-    /// synergy hands the bases stay the singular vectors.
-    pub fn for_full_actuation(nl: usize, nq: usize) -> Self {
+    /// Buffers for a P of size nl × nz (nz = nq for a fully actuated hand), whose
+    /// bases come from a complete orthogonal decomposition ([`crate::math::cod`]):
+    /// two Householder sweeps instead of an SVD with both factors, the largest
+    /// cost of an update. Any orthonormal bases of R(P), N(P) and N(P)^⊥ serve
+    /// (the force problem and the reports use the subspaces). Where the
+    /// decomposition's residual is not below the rank tolerance, the SVD of
+    /// [`svd_only`](Self::svd_only) gives them.
+    pub fn new(nl: usize, nz: usize) -> Self {
         ControllableSubspaces {
-            cod: Some(crate::math::cod::Cod::new(nl, nq)),
-            ..Self::new(nl, nq)
+            cod: Some(crate::math::cod::Cod::new(nl, nz)),
+            ..Self::svd_only(nl, nz)
         }
     }
 
@@ -407,8 +413,7 @@ impl ControllableSubspaces {
     }
 
     /// Whether the bases of the last [`update`](Self::update) came from the complete
-    /// orthogonal decomposition of a fully actuated hand's P
-    /// ([`for_full_actuation`](Self::for_full_actuation)) rather than from an SVD.
+    /// orthogonal decomposition of P ([`new`](Self::new)) rather than from an SVD.
     pub fn bases_from_decomposition(&self) -> bool {
         self.from_cod
     }
@@ -424,7 +429,7 @@ impl ControllableSubspaces {
     }
 
     /// Recomputes both subspaces for `p` with [`rank_tolerance`]: the rank by
-    /// [`numerical_rank`]'s count, the bases from an SVD.
+    /// [`numerical_rank`]'s count, the bases from the decomposition (or an SVD).
     ///
     /// # Performance
     /// No allocation for P up to 36 × 24.
@@ -488,7 +493,7 @@ impl ControllableSubspaces {
         self.counter.count(p, tol)
     }
 
-    /// For a fully actuated hand: the bases from the complete orthogonal
+    /// The bases from the complete orthogonal
     /// decomposition with the rank its column pivoting reveals, and that rank,
     /// where it is provably [`numerical_rank`]'s count; `None` otherwise (the
     /// caller counts and decomposes again).
@@ -639,7 +644,7 @@ impl ControllableSubspaces {
 
 /// E = R(P) and Zrb = N(P) with [`rank_tolerance`] (allocating convenience form).
 pub fn controllable_subspaces(p: &DMatrix<f64>) -> ControllableSubspaces {
-    let mut s = ControllableSubspaces::new(p.nrows(), p.ncols());
+    let mut s = ControllableSubspaces::svd_only(p.nrows(), p.ncols());
     s.update(p);
     s
 }
@@ -754,15 +759,20 @@ mod tests {
     }
 
     #[test]
-    fn full_actuation_bases_span_the_svds_subspaces() {
+    fn decomposition_bases_span_the_svds_subspaces() {
         // Rank-deficient products of the shapes of fully actuated grasps; the last
         // has full row rank, the second a zero block of columns.
+        // Then those of synergy hands (nz columns), of full and deficient rank.
         for &(nl, nq, rank, seed) in &[
             (15, 20, 9, 1u64),
             (15, 24, 9, 2),
             (9, 9, 3, 3),
             (9, 8, 6, 4),
             (12, 16, 12, 5),
+            (15, 8, 8, 6),
+            (15, 8, 5, 7),
+            (9, 4, 3, 8),
+            (15, 15, 9, 9),
         ] {
             let mut b = noise(rank, nq, seed + 50);
             if seed == 2 {
@@ -770,7 +780,7 @@ mod tests {
             }
             let p = noise(nl, rank, seed) * b * 1e-3;
             let svd = range_null(&p, rank_tolerance(&p));
-            let mut s = ControllableSubspaces::for_full_actuation(nl, nq);
+            let mut s = ControllableSubspaces::new(nl, nq);
             s.update(&p);
             assert!(s.from_cod, "{nl}×{nq}: the SVD was taken");
             assert_eq!(s.internal_forces_dim(), svd.rank, "{nl}×{nq}");
@@ -788,7 +798,7 @@ mod tests {
             assert!((&p * &n).amax() < 1e-15);
         }
         // The zero matrix: no internal forces, every motion rigid.
-        let mut s = ControllableSubspaces::for_full_actuation(6, 8);
+        let mut s = ControllableSubspaces::new(6, 8);
         s.update(&DMatrix::zeros(6, 8));
         assert_eq!((s.internal_forces_dim(), s.rigid_body_dim()), (0, 8));
         assert_eq!(s.rb_zr().into_owned(), DMatrix::<f64>::identity(8, 8));
@@ -810,7 +820,7 @@ mod tests {
                     }
                 });
                 let p = &u * sigma * v.transpose();
-                let mut s = ControllableSubspaces::for_full_actuation(nl, nq);
+                let mut s = ControllableSubspaces::new(nl, nq);
                 let cod = s.cod.as_mut().unwrap();
                 let (r, _) = cod
                     .bases_to_tolerance(
@@ -862,7 +872,7 @@ mod tests {
                 let p = &u * sigma * v.transpose();
                 let tol = rank_tolerance(&p);
                 let count = numerical_rank(&p, tol);
-                let mut s = ControllableSubspaces::for_full_actuation(nl, nq);
+                let mut s = ControllableSubspaces::new(nl, nq);
                 let revealed = s.revealed_rank(&p, tol, p.norm());
                 if decides {
                     assert_eq!(revealed, Some(count), "{nl}×{nq}, tail {tail:e}");
@@ -959,7 +969,7 @@ mod tests {
             let svd = crate::math::linalg::checked_svd(&a);
             let mut sv: Vec<f64> = svd.s.iter().copied().collect();
             sv.sort_by(|x, y| y.total_cmp(x));
-            let mut s = ControllableSubspaces::new(m, n);
+            let mut s = ControllableSubspaces::svd_only(m, n);
             for i in 0..k - 1 {
                 let tol = (sv[i] * sv[i + 1]).sqrt();
                 assert_eq!(
@@ -979,7 +989,7 @@ mod tests {
             let a = noise(nl, rank, nl as u64);
             let b = noise(rank, nz, nz as u64 + 7);
             let p = &a * &b * 1e-3;
-            let mut s = ControllableSubspaces::new(nl, nz);
+            let mut s = ControllableSubspaces::svd_only(nl, nz);
             s.update_rank(&p);
             assert!(!s.has_bases());
             assert_eq!(s.internal_forces_dim(), rank, "{nl}×{nz}");
@@ -995,7 +1005,7 @@ mod tests {
     #[should_panic(expected = "bases requested after update_rank")]
     fn stale_bases_are_not_handed_out() {
         let p = noise(15, 20, 3);
-        let mut s = ControllableSubspaces::new(15, 20);
+        let mut s = ControllableSubspaces::svd_only(15, 20);
         s.update_rank(&p);
         let _ = s.internal_forces();
     }

@@ -265,14 +265,15 @@ impl ForceOptimizer {
                 ws.grasp.gt.mul_to(&v, l0);
             }
             ParticularSolution::ContactStiffness => {
-                let v = ws.qs.gkg_inv * w;
+                let inv = ws.qs.gkg_inv().ok_or_else(singular)?;
+                let v = inv * w;
                 ws.qs.kc_gt.mul_to(&v, l0);
             }
             ParticularSolution::GraspStiffness => {
                 // X = Ceq⁻¹ Gᵀ and K = G X (the grasp stiffness), both from the
-                // update's stiffness stage (`solve` runs on an `Ok` update only);
-                // λ₀ = −X K⁻¹ w.
-                let inv = spd_inverse6(&ws.stiffness.k).ok_or_else(singular)?;
+                // update's stiffness stage, and K⁻¹ from its maps (`solve` runs
+                // on an `Ok` update only); λ₀ = −X K⁻¹ w.
+                let inv = ws.qs.k_inv().ok_or_else(singular)?;
                 let v = inv * w;
                 ws.stiffness.kceq_gt().mul_to(&v, l0);
             }

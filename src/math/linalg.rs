@@ -478,12 +478,78 @@ pub(crate) fn mul_diagonal_to(a: &DMatrix<f64>, d: &[f64], out: &mut DMatrix<f64
     if m == 0 {
         return;
     }
-    let cols = out.as_mut_slice().chunks_exact_mut(m);
-    for ((oc, ac), &dk) in cols.zip(a.as_slice().chunks_exact(m)).zip(d) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        unsafe { mul_diagonal_avx2(a.as_slice(), d, out.as_mut_slice(), m) };
+        return;
+    }
+    mul_diagonal_kernel(a.as_slice(), d, out.as_mut_slice(), m);
+}
+
+#[inline(always)]
+fn mul_diagonal_kernel(a: &[f64], d: &[f64], out: &mut [f64], m: usize) {
+    for ((oc, ac), &dk) in out.chunks_exact_mut(m).zip(a.chunks_exact(m)).zip(d) {
         for (o, &x) in oc.iter_mut().zip(ac) {
             *o = 0.0 + dk * x;
         }
     }
+}
+
+/// [`mul_diagonal_kernel`] compiled for AVX2 (no FMA: the same bits).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn mul_diagonal_avx2(a: &[f64], d: &[f64], out: &mut [f64], m: usize) {
+    mul_diagonal_kernel(a, d, out, m)
+}
+
+/// `out = I − diag(d) · m` for the square packed column-major `m` and `out`
+/// (n × n, n = `d.len()`): each entry −(0 + dᵢ·mᵢⱼ), as the product kernel forms
+/// diag(d) · m, then 1 added on the diagonal.
+///
+/// # Panics
+/// Inconsistent sizes (a programming error).
+pub(crate) fn identity_minus_diagonal_mul(d: &[f64], m: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    let n = d.len();
+    assert!(
+        m.shape() == (n, n) && out.shape() == (n, n),
+        "identity_minus_diagonal_mul: sizes"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        unsafe { identity_minus_diagonal_mul_avx2(d, m.as_slice(), out.as_mut_slice()) };
+        return;
+    }
+    identity_minus_diagonal_mul_kernel(d, m.as_slice(), out.as_mut_slice());
+}
+
+#[inline(always)]
+fn identity_minus_diagonal_mul_kernel(d: &[f64], m: &[f64], out: &mut [f64]) {
+    let n = d.len();
+    if n == 0 {
+        return;
+    }
+    for (j, (oc, mc)) in out.chunks_exact_mut(n).zip(m.chunks_exact(n)).enumerate() {
+        for ((o, &x), &c) in oc.iter_mut().zip(mc).zip(d) {
+            *o = -(0.0 + c * x);
+        }
+        oc[j] += 1.0;
+    }
+}
+
+/// [`identity_minus_diagonal_mul_kernel`] compiled for AVX2 (no FMA: the same
+/// bits).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn identity_minus_diagonal_mul_avx2(d: &[f64], m: &[f64], out: &mut [f64]) {
+    identity_minus_diagonal_mul_kernel(d, m, out)
 }
 
 /// `dst = src` for two owned matrices of the same shape, as one slice copy
@@ -494,18 +560,6 @@ pub(crate) fn mul_diagonal_to(a: &DMatrix<f64>, d: &[f64], out: &mut DMatrix<f64
 pub(crate) fn copy_to(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
     assert_eq!(src.shape(), dst.shape(), "copy_to: shapes");
     dst.as_mut_slice().copy_from_slice(src.as_slice());
-}
-
-/// `dst += src` for two owned matrices of the same shape, element by element on
-/// the slices.
-///
-/// # Panics
-/// Different shapes (a programming error).
-pub(crate) fn add_to(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
-    assert_eq!(src.shape(), dst.shape(), "add_to: shapes");
-    for (d, s) in dst.as_mut_slice().iter_mut().zip(src.as_slice()) {
-        *d += *s;
-    }
 }
 
 /// `out = a · b`, without allocating.

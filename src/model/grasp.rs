@@ -110,8 +110,6 @@ pub struct GraspModel {
     kz_inv: DMatrix<f64>,
     /// Wrist stiffness Kw (6 × 6).
     pub kw: DMatrix<f64>,
-    /// Kq S (nq × nz), constant, so the update does not recompute it.
-    kq_s: DMatrix<f64>,
     /// For S = I, Kq⁻¹ + Kz⁻¹ (nq × nq); empty otherwise
     /// ([`GraspModel::series_compliance`]).
     ks_inv: DMatrix<f64>,
@@ -220,7 +218,6 @@ impl GraspModel {
         let (kq, kq_inv) = stiffness.joint.materialize("joint", hand.nq)?;
         let (kz, kz_inv) = stiffness.synergy.materialize("synergy", synergies.nz())?;
         let (kw, _) = stiffness.wrist.materialize("wrist", 6)?;
-        let kq_s = &kq * synergies.s();
         let ks_inv = if synergies.is_identity() {
             &kq_inv + &kz_inv
         } else {
@@ -252,7 +249,6 @@ impl GraspModel {
             kz,
             kz_inv,
             kw,
-            kq_s,
             ks_inv,
             ks_inv_diag,
             kc_diag,
@@ -280,11 +276,6 @@ impl GraspModel {
     /// Kz⁻¹, the synergy compliance.
     pub fn kz_inv(&self) -> &DMatrix<f64> {
         &self.kz_inv
-    }
-
-    /// Kq S (nq × nz).
-    pub fn kq_s(&self) -> &DMatrix<f64> {
-        &self.kq_s
     }
 
     /// For a fully actuated hand (S = I), Kq⁻¹ + Kz⁻¹, the compliance of the joint

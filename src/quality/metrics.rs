@@ -69,7 +69,7 @@ fn sorted_eigenvalues(m: &Matrix6<f64>) -> [f64; 6] {
 
 /// The six singular values of the 6 × n matrix whose transpose `at` holds
 /// (n × 6), ascending, by one-sided Jacobi (Hestenes) rotations of the columns
-/// of `at`, which it overwrites. The singular values come from the matrix
+/// of `at`, which it may overwrite. The singular values come from the matrix
 /// itself, not from its Gram matrix, so each is accurate to a few ulps of σ_max
 /// (the Gram matrix's eigenvalues would square the condition number, and lose
 /// every σ below √ε·σ_max). With n < 6 the missing values are round-off.
@@ -96,8 +96,91 @@ pub(crate) fn singular_values_6_qr(
     jacobi_singular_values(&mut r, 6)
 }
 
-/// One-sided Jacobi on the columns of the n × 6 column-major `data`.
+/// The pairs (i, j) of one row-cyclic sweep over 6 columns ((0, 1), (0, 2), …,
+/// (4, 5)) in wavefronts. The pairs of a wavefront share no column, and of any
+/// two pairs that share one, the earlier in the row-cyclic order is in an earlier
+/// wavefront: so each pair sees its two columns as the row-cyclic order leaves
+/// them (the same rotations, bit for bit), while the pairs of one wavefront are
+/// independent chains of divisions and square roots that the processor overlaps.
+const WAVEFRONTS: [&[(usize, usize)]; 9] = [
+    &[(0, 1)],
+    &[(0, 2)],
+    &[(0, 3), (1, 2)],
+    &[(0, 4), (1, 3)],
+    &[(0, 5), (1, 4), (2, 3)],
+    &[(1, 5), (2, 4)],
+    &[(2, 5), (3, 4)],
+    &[(3, 5)],
+    &[(4, 5)],
+];
+
+/// One-sided Jacobi on the columns of the n × 6 column-major `data` (n ≤ 6;
+/// larger n by [`jacobi_singular_values_tall`]): row-cyclic sweeps, in
+/// [`WAVEFRONTS`], on a copy padded with zero rows to 6 × 6. The padding changes
+/// no sum (a zero term added to a sum leaves it as it is, but for the sign of a
+/// zero, which the rotations' test `γ = 0` and the squared norms ignore) and
+/// stays zero under the rotations.
 fn jacobi_singular_values(data: &mut [f64], n: usize) -> [f64; 6] {
+    const MAX_SWEEPS: usize = 60;
+    if n == 0 {
+        return [0.0; 6];
+    }
+    if n > 6 {
+        return jacobi_singular_values_tall(data, n);
+    }
+    let mut cols = [[0.0f64; 6]; 6];
+    for (c, col) in cols.iter_mut().zip(data.chunks_exact(n)) {
+        c[..n].copy_from_slice(col);
+    }
+    for _ in 0..MAX_SWEEPS {
+        let mut rotated = false;
+        for wave in WAVEFRONTS {
+            let mut dots = [(0.0f64, 0.0f64, 0.0f64); 3];
+            for (d, &(i, j)) in dots.iter_mut().zip(wave) {
+                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+                for (a, b) in cols[i].iter().zip(&cols[j]) {
+                    alpha += a * a;
+                    beta += b * b;
+                    gamma += a * b;
+                }
+                *d = (alpha, beta, gamma);
+            }
+            let mut rotations = [None; 3];
+            for (r, &(alpha, beta, gamma)) in rotations.iter_mut().zip(&dots[..wave.len()]) {
+                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                    continue;
+                }
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                *r = Some((c, c * t));
+            }
+            for (r, &(i, j)) in rotations.iter().zip(wave) {
+                let Some((c, s)) = *r else { continue };
+                rotated = true;
+                let (ci, cj) = (cols[i], cols[j]);
+                for k in 0..6 {
+                    let (x, y) = (ci[k], cj[k]);
+                    cols[i][k] = c * x - s * y;
+                    cols[j][k] = s * x + c * y;
+                }
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    let mut sv = [0.0; 6];
+    for (v, col) in sv.iter_mut().zip(&cols) {
+        *v = col[..n].iter().map(|x| x * x).sum::<f64>().sqrt();
+    }
+    sv.sort_by(f64::total_cmp);
+    sv
+}
+
+/// One-sided Jacobi on the columns of the n × 6 column-major `data`, in place,
+/// for any n: the row-cyclic order pair by pair.
+fn jacobi_singular_values_tall(data: &mut [f64], n: usize) -> [f64; 6] {
     const MAX_SWEEPS: usize = 60;
     if n == 0 {
         return [0.0; 6];
@@ -210,17 +293,60 @@ pub fn quality_metrics(
 mod tests {
     use super::*;
 
-    #[test]
-    fn jacobi_singular_values_equal_an_svd_and_resolve_tiny_ones() {
-        // A 6 × 9 matrix with singular values spread over 14 decades: the
-        // Jacobi values match the prescribed ones to a few ulps of σ_max.
-        let mut seed = 7u64;
-        let mut rnd = || {
+    /// Uniform numbers in [−½, ½) from a linear congruential generator.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
             seed = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        }
+    }
+
+    #[test]
+    fn the_wavefronts_rotate_as_the_row_cyclic_order_bit_for_bit() {
+        // Random 6 × 6 triangular factors (the QR path) and n × 6 matrices (n ≤ 6),
+        // with singular values spread over up to 12 decades.
+        let mut rnd = uniform(11);
+        let mut rotated = 0;
+        for case in 0..600 {
+            let n = 1 + case % 6;
+            let spread = 10f64.powi((case % 13) as i32);
+            let mut a: Vec<f64> = (0..6 * n)
+                .map(|k| {
+                    let (row, col) = (k % n, k / n);
+                    let x = rnd() * spread.powf(-(col as f64) / 5.0);
+                    if case % 2 == 0 && n == 6 && row > col {
+                        0.0
+                    } else {
+                        x
+                    }
+                })
+                .collect();
+            if case % 50 == 7 {
+                // Two equal columns and a zero one.
+                let (c0, rest) = a.split_at_mut(n);
+                rest[..n].copy_from_slice(c0);
+                rest[2 * n..3 * n].fill(0.0);
+            }
+            let mut b = a.clone();
+            let fast = jacobi_singular_values(&mut a, n);
+            let rowwise = jacobi_singular_values_tall(&mut b, n);
+            assert_eq!(
+                fast.map(f64::to_bits),
+                rowwise.map(f64::to_bits),
+                "case {case}"
+            );
+            rotated += usize::from(fast.iter().any(|v| *v > 0.0));
+        }
+        assert_eq!(rotated, 600);
+    }
+
+    #[test]
+    fn jacobi_singular_values_equal_an_svd_and_resolve_tiny_ones() {
+        // A 6 × 9 matrix with singular values spread over 14 decades: the
+        // Jacobi values match the prescribed ones to a few ulps of σ_max.
+        let mut rnd = uniform(7);
         let u = DMatrix::from_fn(6, 6, |_, _| rnd()).qr().q();
         let v = DMatrix::from_fn(9, 6, |_, _| rnd()).qr().q();
         let sigma = [1e-13, 1e-9, 1e-5, 0.1, 2.0, 30.0];

@@ -240,13 +240,29 @@ fn analysis_identities_hold_on_random_grasps() {
     );
 }
 
-/// A fully actuated hand takes the series-stiffness maps and the complete
-/// orthogonal decomposition; the same grasp with its actuators in reverse order
-/// (S = Π, a permutation, with a scalar Kz) takes SynGrasp's formulas and the SVD.
-/// Both give the same maps (Q Π, Πᵀ Y Π, …) and subspaces, on random grasps of
-/// every built-in hand.
+/// SynGrasp's formulas for the maps (`SGquasistaticMaps`), evaluated as written:
+/// V, P, Q, T, Y.
+fn syngrasp_maps(model: &GraspModel, ws: &GraspWorkspace) -> [DMatrix<f64>; 5] {
+    let (g, j, s) = (&ws.grasp.g, &ws.grasp.j, model.synergies.s());
+    let (kc, kq, kz) = (&model.kc, &model.kq, &model.kz);
+    let gkg_inv = (g * kc * g.transpose()).try_inverse().unwrap();
+    let vq = &gkg_inv * g * kc * j;
+    let pq = kc * j - kc * g.transpose() * &vq;
+    let uq = j.transpose() * &pq;
+    let x = (&uq + kq).try_inverse().unwrap() * kq;
+    let z = s.transpose() * &uq * &x * s;
+    let y = (z + kz).try_inverse().unwrap() * kz;
+    let q = x * s * &y;
+    [&vq * &q, &pq * &q, q.clone(), &uq * &q, y]
+}
+
+/// A fully actuated hand takes the maps for S = I; the same grasp with its
+/// actuators in reverse order (S = Π, a permutation, with a scalar Kz) takes the
+/// maps for synergies. Both equal SynGrasp's formulas as written, and each other
+/// (Q Π, Πᵀ Y Π, …), with the same subspaces, on random grasps of every built-in
+/// hand.
 #[test]
-fn full_actuation_maps_equal_the_synergy_formulas() {
+fn the_maps_equal_syngrasps_formulas() {
     let mut rng = StdRng::seed_from_u64(23);
     let (mut compared, mut decomposed) = (0, 0);
     for name in HANDS {
@@ -255,22 +271,43 @@ fn full_actuation_maps_equal_the_synergy_formulas() {
             let q = random_q(&hand, &mut rng);
             let drawn = random_model(&hand, &mut rng, &q);
             // Diagonal joint stiffness, and every third grasp one with couplings
-            // (diagonal plus a positive rank-one term).
-            let mut kq = DMatrix::from_diagonal(&DVector::from_fn(hand.nq, |_, _| {
-                rng.random_range(0.5..10.0)
-            }));
-            if round % 3 == 2 {
+            // (diagonal plus a positive rank-one term); a scalar synergy stiffness,
+            // and every fourth grasp a coupled one (Kz for S = I, Πᵀ Kz Π for S = Π:
+            // the same springs on the permuted coordinates).
+            let coupled = |rng: &mut StdRng| {
+                let mut k = DMatrix::from_diagonal(&DVector::from_fn(hand.nq, |_, _| {
+                    rng.random_range(0.5..10.0)
+                }));
                 let v = DVector::from_fn(hand.nq, |_, _| rng.random_range(-1.0..1.0));
-                kq += &v * v.transpose();
-            }
-            let stiffness = StiffnessSpec {
-                contact: Stiffness::Scalar(rng.random_range(0.5..10.0)),
-                joint: Stiffness::Matrix(kq),
-                synergy: Stiffness::Scalar(rng.random_range(0.5..10.0)),
-                wrist: Stiffness::Scalar(1.0),
+                k += &v * v.transpose();
+                k
             };
+            let kq = if round % 3 == 2 {
+                coupled(&mut rng)
+            } else {
+                DMatrix::from_diagonal(&DVector::from_fn(hand.nq, |_, _| {
+                    rng.random_range(0.5..10.0)
+                }))
+            };
+            let nq = hand.nq;
+            let perm = DMatrix::from_fn(nq, nq, |i, j| f64::from(u8::from(i + j == nq - 1)));
+            let (kz_full, kz_general) = if round % 4 == 1 {
+                let kz = coupled(&mut rng);
+                let permuted = perm.transpose() * &kz * &perm;
+                (Stiffness::Matrix(kz), Stiffness::Matrix(permuted))
+            } else {
+                let k = rng.random_range(0.5..10.0);
+                (Stiffness::Scalar(k), Stiffness::Scalar(k))
+            };
+            let kc = rng.random_range(0.5..10.0);
             let q0 = DVector::from_column_slice(&q);
-            let build = |synergies| {
+            let build = |synergies, kz: &Stiffness| {
+                let stiffness = StiffnessSpec {
+                    contact: Stiffness::Scalar(kc),
+                    joint: Stiffness::Matrix(kq.clone()),
+                    synergy: kz.clone(),
+                    wrist: Stiffness::Scalar(1.0),
+                };
                 GraspModel::new(
                     hand.clone(),
                     synergies,
@@ -280,12 +317,12 @@ fn full_actuation_maps_equal_the_synergy_formulas() {
                 )
                 .unwrap()
             };
-            let full = build(Synergies::identity(q0.clone()));
-            let nq = hand.nq;
-            let perm = DMatrix::from_fn(nq, nq, |i, j| f64::from(u8::from(i + j == nq - 1)));
-            let general = build(Synergies::new(perm.clone(), q0).unwrap());
+            let full = build(Synergies::identity(q0.clone()), &kz_full);
+            let general = build(Synergies::new(perm.clone(), q0).unwrap(), &kz_general);
             assert!(full.series_compliance().is_some() && general.series_compliance().is_none());
-            assert_eq!(full.series_diagonals().is_some(), round % 3 != 2);
+            let diagonal = round % 3 != 2 && round % 4 != 1;
+            assert_eq!(full.series_diagonals().is_some(), diagonal);
+            assert_eq!(general.compliance_diagonals().is_some(), diagonal);
             let (mut a, mut b) = (GraspWorkspace::new(&full), GraspWorkspace::new(&general));
             let sa = update(&full, &mut a, &q).unwrap();
             let sb = update(&general, &mut b, &q).unwrap();
@@ -294,11 +331,24 @@ fn full_actuation_maps_equal_the_synergy_formulas() {
                 continue;
             }
             compared += 1;
-            // The rigid-hand maps: formed by the synergy update, on request for S = I.
-            assert!(a.qs.vq().is_none() && b.qs.vq().is_some());
+            // The rigid-hand maps: formed on request.
+            assert!(a.qs.vq().is_none() && b.qs.vq().is_none());
             a.ensure_rigid_hand_maps(&full);
+            b.ensure_rigid_hand_maps(&general);
+            assert!(a.qs.vq().is_some());
             assert_eq!(a.qs.vq(), b.qs.vq(), "{name} Vq");
             assert_eq!(a.qs.pq(), b.qs.pq(), "{name} Pq");
+            let keys = ["V", "P", "Q", "T", "Y"];
+            for (model, ws, label) in [(&full, &a, "S = I"), (&general, &b, "S = Π")] {
+                let ours = [&ws.qs.v, &ws.qs.p, &ws.qs.q, &ws.qs.t, &ws.qs.y];
+                for ((key, x), y) in keys.iter().zip(ours).zip(syngrasp_maps(model, ws)) {
+                    let d = (x - &y).amax();
+                    assert!(
+                        d <= 1e-9 * y.amax().max(1e-300),
+                        "{name} ({label}) {key}: differs from SynGrasp's formula by {d:e}"
+                    );
+                }
+            }
             for (key, x, y) in [
                 ("V", &a.qs.v * &perm, &b.qs.v),
                 ("P", &a.qs.p * &perm, &b.qs.p),
@@ -314,8 +364,8 @@ fn full_actuation_maps_equal_the_synergy_formulas() {
             }
             let (sa, sb) = (&a.subspaces, &b.subspaces);
             assert_eq!(sa.internal_forces_dim(), sb.internal_forces_dim(), "{name}");
-            assert!(!sb.bases_from_decomposition());
             decomposed += usize::from(sa.bases_from_decomposition());
+            decomposed += usize::from(sb.bases_from_decomposition());
             let proj = |m: DMatrix<f64>| &m * m.transpose();
             for (key, x, y) in [
                 (
@@ -333,8 +383,9 @@ fn full_actuation_maps_equal_the_synergy_formulas() {
     }
     assert!(compared >= 50, "only {compared} of 72 grasps were regular");
     assert!(
-        decomposed == compared,
-        "{decomposed} of {compared} bases from the decomposition"
+        decomposed == 2 * compared,
+        "{decomposed} of {} bases from the decomposition",
+        2 * compared
     );
 }
 
