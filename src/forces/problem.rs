@@ -329,6 +329,7 @@ impl Problem {
     }
 
     /// C λ of row r.
+    #[inline]
     fn c_dot(&self, r: usize, lambda: &[f64]) -> f64 {
         self.c_row(r).map(|(l, v)| v * lambda[l]).sum()
     }
@@ -337,17 +338,36 @@ impl Problem {
     /// and the particular solution λ₀; A = [−C E, −d] is then [`Problem::dense_a`]
     /// (dense) or [`Problem::fill_a_nz`] (its nonzeros).
     pub fn fill_data(&mut self, basis: &[f64], nl: usize, lambda0: &DVector<f64>) {
-        let m = self.m;
-        for j in 0..self.nh {
-            let e = &basis[j * nl..(j + 1) * nl];
-            let out = &mut self.ce[j * m..(j + 1) * m];
-            for (r, o) in out.iter_mut().enumerate() {
-                let (lo, hi) = (self.c_ptr[r], self.c_ptr[r + 1]);
-                let mut acc = 0.0;
-                for (&l, &v) in self.c_col[lo..hi].iter().zip(&self.c_val[lo..hi]) {
-                    acc += v * e[l];
+        let (m, nh) = (self.m, self.nh);
+        let basis = &basis[..nh * nl];
+        let ce = &mut self.ce[..m * nh];
+        // Row by row (each row's entries read once), the sum of each entry of C E
+        // as before: 0 + v₁ e₁ + v₂ e₂ + … in the row's order.
+        for (r, w) in self.c_ptr.windows(2).enumerate().take(m) {
+            let cols = &self.c_col[w[0]..w[1]];
+            let vals = &self.c_val[w[0]..w[1]];
+            let out = ce[r..].iter_mut().step_by(m);
+            match (cols, vals) {
+                ([], []) => out.for_each(|o| *o = 0.0),
+                (&[l], &[v]) => {
+                    for (o, e) in out.zip(basis.chunks_exact(nl)) {
+                        *o = 0.0 + v * e[l];
+                    }
                 }
-                *o = acc;
+                (&[l0, l1, l2], &[v0, v1, v2]) => {
+                    for (o, e) in out.zip(basis.chunks_exact(nl)) {
+                        *o = 0.0 + v0 * e[l0] + v1 * e[l1] + v2 * e[l2];
+                    }
+                }
+                _ => {
+                    for (o, e) in out.zip(basis.chunks_exact(nl)) {
+                        let mut acc = 0.0;
+                        for (&l, &v) in cols.iter().zip(vals) {
+                            acc += v * e[l];
+                        }
+                        *o = acc;
+                    }
+                }
             }
         }
         let l0 = lambda0.as_slice();

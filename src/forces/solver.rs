@@ -537,32 +537,86 @@ impl ForceOptimizer {
 
     /// E R = P V by modified Gram–Schmidt, twice (re-orthogonalisation keeps E
     /// orthonormal to rounding). `false` if a column of P V vanishes.
+    ///
+    /// On E's columns as slices, with nalgebra's arithmetic in its order (the dot
+    /// products of [`dot`], y ← −d x + y, the norm as √(0 + x·x), the division by
+    /// it): the same bits as nalgebra's column views (`Matrix::dot`, `axpy`,
+    /// `norm`, `unscale_mut`), without their per-call overhead.
     fn orthonormal_basis(&mut self, ws: &GraspWorkspace, nh: usize) -> bool {
         let v = ws.subspaces.force_zr();
-        let mut e = self.basis.columns_mut(0, nh);
-        crate::math::linalg::mul_to(&ws.qs.p, &v, &mut e);
-        self.r.fill(0.0);
+        let nl = self.basis.nrows();
+        {
+            let mut e = self.basis.columns_mut(0, nh);
+            crate::math::linalg::mul_to(&ws.qs.p, &v, &mut e);
+        }
         let scale = ws.qs.p.norm();
-        for j in 0..nh {
-            for _pass in 0..2 {
-                for k in 0..j {
-                    let d = e.column(k).dot(&e.column(j));
-                    self.r[(k, j)] += d;
-                    let (ek, mut ej) = e.columns_range_pair_mut(k, j);
-                    ej.axpy(-d, &ek, 1.0);
+        gram_schmidt(
+            &mut self.basis.as_mut_slice()[..nl * nh],
+            nl,
+            &mut self.r,
+            1e-12 * scale,
+        )
+    }
+}
+
+/// E R = E₀ in place for the nl-row columns of `e` (column-major), by modified
+/// Gram–Schmidt twice, R into the leading block of `r`; `false` (at once) if a
+/// column's norm is not above `min_norm`.
+fn gram_schmidt(e: &mut [f64], nl: usize, r: &mut DMatrix<f64>, min_norm: f64) -> bool {
+    let nh = e.len() / nl.max(1);
+    for j in 0..nh {
+        for k in 0..j {
+            r[(k, j)] = 0.0;
+        }
+        let (done, rest) = e.split_at_mut(j * nl);
+        let ej = &mut rest[..nl];
+        for _pass in 0..2 {
+            for k in 0..j {
+                let ek = &done[k * nl..(k + 1) * nl];
+                let d = dot(ek, ej);
+                r[(k, j)] += d;
+                let a = -d;
+                for (y, &x) in ej.iter_mut().zip(ek) {
+                    *y += a * x;
                 }
             }
-            let norm = e.column(j).norm();
-            // Negated so that NaN also fails.
-            #[allow(clippy::neg_cmp_op_on_partial_ord)]
-            if !(norm > 1e-12 * scale) {
-                return false;
-            }
-            self.r[(j, j)] = norm;
-            e.column_mut(j).unscale_mut(norm);
         }
-        true
+        let norm = (0.0 + dot(ej, ej)).sqrt();
+        // Negated so that NaN also fails.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(norm > min_norm) {
+            return false;
+        }
+        r[(j, j)] = norm;
+        for y in ej.iter_mut() {
+            *y /= norm;
+        }
     }
+    true
+}
+
+/// x·y as nalgebra's `Matrix::dot` sums it for a column of dynamic length: eight
+/// partial sums over the rows in blocks of 8, added in pairs (0 + 4, 1 + 5, 2 + 6,
+/// 3 + 7) to the total, then the remaining rows one at a time.
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut acc = [0.0_f64; 8];
+    let blocks = n / 8;
+    for (xb, yb) in x.chunks_exact(8).zip(y.chunks_exact(8)) {
+        for k in 0..8 {
+            acc[k] += xb[k] * yb[k];
+        }
+    }
+    let mut res = 0.0;
+    res += acc[0] + acc[4];
+    res += acc[1] + acc[5];
+    res += acc[2] + acc[6];
+    res += acc[3] + acc[7];
+    for k in 8 * blocks..n {
+        res += x[k] * y[k];
+    }
+    res
 }
 
 /// A force problem as a second-order cone program in the standard form of
@@ -598,4 +652,67 @@ pub fn optimize_forces(
 ) -> Result<ForceSolution, OptimizeError> {
     let mut opt = ForceOptimizer::new(model, settings)?;
     opt.solve(model, ws, w).cloned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{dot, gram_schmidt};
+    use nalgebra::DMatrix;
+    use rand::rngs::StdRng;
+    use rand::{Rng, SeedableRng};
+
+    /// The Gram–Schmidt of `ForceOptimizer::orthonormal_basis` as it was written on
+    /// nalgebra's column views.
+    fn views(e: &mut DMatrix<f64>, r: &mut DMatrix<f64>) {
+        r.fill(0.0);
+        for j in 0..e.ncols() {
+            for _pass in 0..2 {
+                for k in 0..j {
+                    let d = e.column(k).dot(&e.column(j));
+                    r[(k, j)] += d;
+                    let (ek, mut ej) = e.columns_range_pair_mut(k, j);
+                    ej.axpy(-d, &ek, 1.0);
+                }
+            }
+            let norm = e.column(j).norm();
+            r[(j, j)] = norm;
+            e.column_mut(j).unscale_mut(norm);
+        }
+    }
+
+    #[test]
+    fn the_slice_dot_and_gram_schmidt_are_nalgebras_bit_for_bit() {
+        let mut rng = StdRng::seed_from_u64(22);
+        for len in 0..40 {
+            for _ in 0..20 {
+                let x: Vec<f64> = (0..len).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let y: Vec<f64> = (0..len).map(|_| rng.random_range(-1e3..1e3)).collect();
+                let want = nalgebra::DVector::from_column_slice(&x)
+                    .dot(&nalgebra::DVector::from_column_slice(&y));
+                assert_eq!(dot(&x, &y).to_bits(), want.to_bits(), "length {len}");
+            }
+        }
+        for (nl, nh) in [
+            (9, 3),
+            (12, 6),
+            (15, 9),
+            (15, 12),
+            (20, 14),
+            (24, 18),
+            (36, 30),
+        ] {
+            for _ in 0..20 {
+                let e0 = DMatrix::from_fn(nl, nh, |_, _| rng.random_range(-2.0..2.0));
+                let (mut a, mut b) = (e0.clone(), e0);
+                let mut ra = DMatrix::zeros(nh, nh);
+                let mut rb = DMatrix::zeros(nh, nh);
+                views(&mut a, &mut ra);
+                let nl = b.nrows();
+                assert!(gram_schmidt(b.as_mut_slice(), nl, &mut rb, 0.0));
+                let bits = |m: &DMatrix<f64>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&a), bits(&b), "E of {nl} × {nh}");
+                assert_eq!(bits(&ra), bits(&rb), "R of {nl} × {nh}");
+            }
+        }
+    }
 }

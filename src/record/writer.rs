@@ -21,7 +21,8 @@ pub struct RecorderOptions {
     pub flush_interval: Option<Duration>,
     /// Uncompressed chunk size that closes a chunk, bytes.
     pub chunk_size: u64,
-    /// zstd level.
+    /// zstd level (default 3; replay's output takes 1, see `replay`). Every zstd
+    /// reader decodes any level.
     pub compression_level: u32,
 }
 

@@ -770,8 +770,14 @@ impl McapSink<OutFile> {
         hand: &crate::model::hand::HandModel,
         options: &ReplayOptions,
     ) -> RecordResult<Self> {
+        // zstd level 1: on the replay benchmark's output (1 MiB chunks) 1.9 times
+        // as fast as level 3 for 0.8 % more bytes (5.44 against 5.40 MB for 16.1 MB
+        // of messages). Live recordings keep level 3: at level 1 more of an open
+        // chunk stays in zstd's buffers, beyond what a SIGKILL may lose
+        // (tests/ros/record.rs, `killed_recorder_recovers_the_open_chunks_blocks`).
         let recorder_options = RecorderOptions {
             flush_interval: None,
+            compression_level: 1,
             ..RecorderOptions::default()
         };
         let mut recorder = if options.out_rosbag2 {

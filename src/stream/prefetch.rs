@@ -16,9 +16,10 @@
 //! functions of the analysis and their settings, so the pipeline uses the
 //! worker's results when its own rules say they are due there (ε: with the same
 //! settings), and computes them itself otherwise. Which thread computes is load
-//! balancing only: the worker takes the extra work when it is well ahead (three
-//! quarters of its queue done and waiting), so neither thread idles while the
-//! other has it.
+//! balancing only: the worker computes the bases wherever it predicts a solve (its
+//! decomposition also gives the rank, so they cost it little more than the rank
+//! count it replaces), and evaluates ε when it is well ahead (three quarters of its
+//! queue done and waiting), so neither thread idles while the other has it.
 //!
 //! To the pipeline the worker is a source of analyses like the one computing on
 //! the pipeline's thread (the crate-internal `Analyses` trait of
@@ -339,11 +340,13 @@ impl Prefetcher {
                 Some(period) => self.solve_forecast.predict(last, queued(), at, period),
             };
         }
-        if (forecast.epsilon_due || forecast.solve_due) && self.has_slack() {
-            forecast.bases = forecast.solve_due;
-            if forecast.epsilon_due {
-                forecast.epsilon = schedule.epsilon.map(|e| e.settings);
-            }
+        // The bases wherever a solve falls due: the decomposition that gives them
+        // also gives the rank, which the worker would otherwise count for nothing
+        // (the pipeline then decomposes P again on its own thread). ε only with
+        // slack.
+        forecast.bases = forecast.solve_due;
+        if forecast.epsilon_due && self.has_slack() {
+            forecast.epsilon = schedule.epsilon.map(|e| e.settings);
         }
         forecast
     }
