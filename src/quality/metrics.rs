@@ -147,13 +147,7 @@ fn jacobi_singular_values(data: &mut [f64], n: usize) -> [f64; 6] {
             }
             let mut rotations = [None; 3];
             for (r, &(alpha, beta, gamma)) in rotations.iter_mut().zip(&dots[..wave.len()]) {
-                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
-                    continue;
-                }
-                let zeta = (beta - alpha) / (2.0 * gamma);
-                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
-                let c = 1.0 / (1.0 + t * t).sqrt();
-                *r = Some((c, c * t));
+                *r = rotation(alpha, beta, gamma);
             }
             for (r, &(i, j)) in rotations.iter().zip(wave) {
                 let Some((c, s)) = *r else { continue };
@@ -198,14 +192,10 @@ fn jacobi_singular_values_tall(data: &mut [f64], n: usize) -> [f64; 6] {
                     beta += b * b;
                     gamma += a * b;
                 }
-                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                let Some((c, s)) = rotation(alpha, beta, gamma) else {
                     continue;
-                }
+                };
                 rotated = true;
-                let zeta = (beta - alpha) / (2.0 * gamma);
-                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
-                let c = 1.0 / (1.0 + t * t).sqrt();
-                let s = c * t;
                 for (a, b) in ci.iter_mut().zip(cj.iter_mut()) {
                     let (x, y) = (*a, *b);
                     *a = c * x - s * y;
@@ -223,6 +213,19 @@ fn jacobi_singular_values_tall(data: &mut [f64], n: usize) -> [f64; 6] {
     }
     sv.sort_by(f64::total_cmp);
     sv
+}
+
+/// The Jacobi rotation (c, s) that makes two columns with squared norms α, β and
+/// dot product γ orthogonal, or `None` where they already are to rounding.
+#[inline(always)]
+fn rotation(alpha: f64, beta: f64, gamma: f64) -> Option<(f64, f64)> {
+    if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+        return None;
+    }
+    let zeta = (beta - alpha) / (2.0 * gamma);
+    let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+    let c = 1.0 / (1.0 + t * t).sqrt();
+    Some((c, c * t))
 }
 
 /// Whether a 6 × n matrix with singular values `sv` (ascending) is rank
