@@ -311,7 +311,7 @@ impl Cod {
             fresh = tau != 0.0;
             if fresh {
                 let norms = Some(&mut self.norms[..]);
-                reflect_lanes(am, np, k, &x[1..], tau, lane_start(k + 1), norms);
+                reflect_lanes(am, np, k, &x[1..], tau, lane_start(k + 1), np, norms);
             }
             am[k * np + k] = beta;
         }
@@ -322,7 +322,10 @@ impl Cod {
         }
         let residual: f64 = self.norms[rank..n].iter().sum();
         // Q's first r columns: H₀ ⋯ H_{r−1} [I; 0] (reflector k leaves the
-        // columns before k at their unit vectors).
+        // columns before k at their unit vectors). Here and in W the columns
+        // from r on are zero and stay zero under the reflections: the sweeps
+        // stop at the register that holds column r − 1.
+        let lanes_end = rank.div_ceil(LANES) * LANES;
         {
             let e = &mut self.e[..];
             e.fill(0.0);
@@ -333,7 +336,7 @@ impl Cod {
                 let tau = self.tau[k];
                 if tau != 0.0 {
                     let v = &self.v[k * m + k + 1..(k + 1) * m];
-                    reflect_lanes(e, sp, k, v, tau, lane_start(k), None);
+                    reflect_lanes(e, sp, k, v, tau, lane_start(k), lanes_end, None);
                 }
             }
             let out = range.as_mut_slice();
@@ -364,7 +367,7 @@ impl Cod {
             col[k] = 1.0;
             col[k + 1..].copy_from_slice(&x[1..]);
             if tau != 0.0 && k + 1 < rank {
-                reflect_lanes(w, sp, k, &x[1..], tau, lane_start(k + 1), None);
+                reflect_lanes(w, sp, k, &x[1..], tau, lane_start(k + 1), lanes_end, None);
             }
             w[k * sp + k] = beta;
         }
@@ -489,8 +492,8 @@ unsafe fn set_lanes(a: &mut [f64], at: usize, x: [f64; LANES]) {
 }
 
 /// Applies H = I − τ v vᵀ (v₀ = 1, v[1..] = `v`) to rows `r0 .. r0 + v.len() + 1`
-/// of the columns from `first` on of the row-major `a` (row length `stride`, a
-/// multiple of [`LANES`]), each column as [`apply`] would (its dot product in
+/// of the columns `first .. end` of the row-major `a` (row length `stride`; all
+/// three multiples of [`LANES`]), each column as [`apply`] would (its dot product in
 /// [`dot`]'s four partial sums and tail, then the update), four columns to a
 /// register. With `norms`, also writes the squared norms of the updated rows
 /// after the first (`Σ x²` in row order from −0, as `iter().sum()`): the norms
@@ -503,23 +506,26 @@ fn reflect_lanes(
     v: &[f64],
     tau: f64,
     first: usize,
+    end: usize,
     mut norms: Option<&mut [f64]>,
 ) {
     let rows = v.len() + 1;
     assert!(
         stride.is_multiple_of(LANES)
             && first.is_multiple_of(LANES)
+            && end.is_multiple_of(LANES)
+            && end <= stride
             && (r0 + rows) * stride <= a.len()
             && norms.as_ref().is_none_or(|n| stride <= n.len())
     );
     let mut g = first;
     // Two registers at a time while there are two: their chains of additions
     // (the partial sums, the norms) overlap.
-    while g + 2 * LANES <= stride {
+    while g + 2 * LANES <= end {
         reflect_registers::<2>(a, stride, r0, v, tau, g, norms.as_deref_mut());
         g += 2 * LANES;
     }
-    if g < stride {
+    if g < end {
         reflect_registers::<1>(a, stride, r0, v, tau, g, norms);
     }
 }
