@@ -335,7 +335,9 @@ pub struct GraspData {
     pub contact_normals: Vec<Vector3<f64>>,
     /// Object centre, world.
     pub object_center: Point3<f64>,
-    /// Selection matrix H (nl × 6nc).
+    /// Selection matrix H (nl × 6nc). H, G̃ and J̃ are updated on the model's
+    /// pattern of nonzeros only; the other entries keep the zeros of
+    /// [`GraspData::new`].
     pub h: DMatrix<f64>,
     /// G̃ (6 × 6nc).
     pub gtilde: DMatrix<f64>,
@@ -444,9 +446,10 @@ pub fn contact_geometry(model: &GraspModel, data: &mut GraspData) -> GraspResult
 pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
     let nc = model.nc();
     let o = data.object_center;
-    // G̃ = [I … 0; [p−o]× … I]
-    // Slice fills: a memset, where the matrix fill walks its elements one by one.
-    data.gtilde.as_mut_slice().fill(0.0);
+    // G̃ = [I … 0; [p−o]× … I]. G̃, H and J̃ are written on the model's
+    // pattern only (which entries an update writes follows from the contacts'
+    // kinds, fingers and links): every other entry is zero from
+    // `GraspData::new` and is never written, so nothing is cleared here.
     for (i, p) in data.contact_points.iter().enumerate() {
         let r = p - o;
         for k in 0..3 {
@@ -463,7 +466,6 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
         data.gtilde[(5, c + 1)] = r.x;
     }
     // H
-    data.h.as_mut_slice().fill(0.0);
     for i in 0..nc {
         for k in 0..3 {
             data.h[(3 * i + k, 3 * i + k)] = 1.0;
@@ -498,7 +500,6 @@ pub fn grasp_matrices(model: &GraspModel, data: &mut GraspData) {
     );
     data.g.transpose_to(&mut data.gt);
     // J̃
-    data.jtilde.as_mut_slice().fill(0.0);
     for (i, c) in model.contacts.iter().enumerate() {
         if c.is_on_palm() {
             // No joint moves the palm: the contact's rows stay zero.
