@@ -20,7 +20,7 @@
 //! K = G Kceq Gᵀ ([`crate::analysis::stiffness`]). A reference Δz_r then gives
 //! Δλ = Kceq (J S Δz_r − Gᵀ Δu) with G Δλ = 0, so every map follows from the
 //! stiffness stage's one factorisation of the nl × nl Kc⁻¹ + J Cs Jᵀ (solved for
-//! Gᵀ and J S) and the 6 × 6 K:
+//! Gᵀ and J S, or inverted where J S has more columns than rows) and the 6 × 6 K:
 //!
 //! ```text
 //! V = K⁻¹ (Kceq Gᵀ)ᵀ J S   P = Kceq J S − (Kceq Gᵀ) V   T = Jᵀ P

@@ -17,8 +17,12 @@ pub struct StiffnessData {
     chol: DMatrix<f64>,
     /// Ceq⁻¹ Gᵀ (nl × 6), Ceq the equivalent compliance, followed by Ceq⁻¹ J S
     /// (nl × nz; Ceq⁻¹ J for S = I), which the quasi-static maps are built on
-    /// ([`StiffnessData::kceq_js`]).
+    /// ([`StiffnessData::kceq_js`]): solved for, or products with `kceq`.
     solved: DMatrix<f64>,
+    /// Kceq = Ceq⁻¹ (nl × nl) where J S has more columns than rows (a fully
+    /// actuated hand: nq > nl), else empty: there the nl solves of the inverse
+    /// and the products with the sparse Gᵀ and J S cost less than 6 + nz solves.
+    kceq: DMatrix<f64>,
     /// Whether the last [`grasp_stiffness`] found the compliance positive definite.
     regular: bool,
 }
@@ -34,6 +38,11 @@ impl StiffnessData {
             js_kz: DMatrix::zeros(nl, nz),
             chol: DMatrix::zeros(nl, nl),
             solved: DMatrix::zeros(nl, 6 + nz),
+            kceq: if nz > nl {
+                DMatrix::zeros(nl, nl)
+            } else {
+                DMatrix::zeros(0, 0)
+            },
             regular: false,
         }
     }
@@ -88,13 +97,25 @@ pub fn grasp_stiffness(model: &GraspModel, grasp: &GraspData, out: &mut Stiffnes
         gemm(&mut out.compliance, 1.0, &out.js_kz, &grasp.jst, 1.0);
     }
     crate::math::linalg::copy_to(&out.compliance, &mut out.chol);
-    // [Gᵀ J S] (Kceq J S for the quasi-static maps, from the same
-    // factorisation; J S is a copy of J for S = I): packed column-major, so two
-    // slice copies.
-    let (gt, js) = out.solved.as_mut_slice().split_at_mut(grasp.gt.len());
-    gt.copy_from_slice(grasp.gt.as_slice());
-    js.copy_from_slice(grasp.js.as_slice());
-    out.regular = spd_solve_in_place(&mut out.chol, &mut out.solved);
+    if out.kceq.is_empty() {
+        // Ceq⁻¹ [Gᵀ J S] (Kceq J S for the quasi-static maps, from the same
+        // factorisation): packed column-major, so two slice copies.
+        let (gt, js) = out.solved.as_mut_slice().split_at_mut(grasp.gt.len());
+        gt.copy_from_slice(grasp.gt.as_slice());
+        js.copy_from_slice(grasp.js.as_slice());
+        out.regular = spd_solve_in_place(&mut out.chol, &mut out.solved);
+    } else {
+        // Kceq itself (the solves of the identity skip its zeros above the
+        // diagonal), then Kceq Gᵀ and Kceq J S with the sparse factors on the
+        // right, where the product kernel skips their zeros.
+        out.kceq.fill_with_identity();
+        out.regular = spd_solve_in_place(&mut out.chol, &mut out.kceq);
+        if out.regular {
+            let nz = out.solved.ncols() - 6;
+            mul_to(&out.kceq, &grasp.gt, &mut out.solved.columns_mut(0, 6));
+            mul_to(&out.kceq, &grasp.js, &mut out.solved.columns_mut(6, nz));
+        }
+    }
     if !out.regular {
         out.k = Matrix6::zeros();
         return false;
