@@ -163,7 +163,7 @@ impl QuasiStaticData {
         if self.status != QuasiStaticStatus::Ok {
             return None;
         }
-        self.gkg.as_ref().map(Cholesky::inverse)
+        self.gkg.as_ref().map(cholesky_inverse6)
     }
 
     /// K⁻¹, the inverse of the grasp stiffness, of the last `Ok` update (the maps
@@ -211,7 +211,40 @@ pub(crate) fn spd_solve_in_place(buf: &mut DMatrix<f64>, rhs: &mut DMatrix<f64>)
 
 /// Inverts the 6×6 SPD matrix `m`, or `None` when it is numerically singular.
 pub fn spd_inverse6(m: &Matrix6<f64>) -> Option<Matrix6<f64>> {
-    spd_factor6(m).map(|ch| ch.inverse())
+    spd_factor6(m).map(|ch| cholesky_inverse6(&ch))
+}
+
+/// The inverse of L Lᵀ from its Cholesky factor L, as LAPACK's `dpotri`: L⁻¹ by
+/// forward substitution, then L⁻ᵀ L⁻¹, one triangle mirrored (so the result is
+/// exactly symmetric). About 100 multiply-adds on fixed-size arrays, where
+/// `Cholesky::inverse` solves the identity through generic views (a fifth of a
+/// fully actuated update's 6 × 6 work).
+fn cholesky_inverse6(ch: &Cholesky<f64, nalgebra::U6>) -> Matrix6<f64> {
+    let l = ch.l_dirty();
+    // li[i][j] = (L⁻¹)ᵢⱼ for j ≤ i.
+    let mut li = [[0.0f64; 6]; 6];
+    for j in 0..6 {
+        li[j][j] = 1.0 / l[(j, j)];
+        for i in j + 1..6 {
+            let mut s = 0.0;
+            for k in j..i {
+                s += l[(i, k)] * li[k][j];
+            }
+            li[i][j] = -s / l[(i, i)];
+        }
+    }
+    let mut inv = Matrix6::zeros();
+    for j in 0..6 {
+        for i in j..6 {
+            let mut s = 0.0;
+            for row in &li[i..] {
+                s += row[i] * row[j];
+            }
+            inv[(i, j)] = s;
+            inv[(j, i)] = s;
+        }
+    }
+    inv
 }
 
 /// The Cholesky factor of the 6×6 SPD matrix `m`, or `None` when `m` is
@@ -436,5 +469,42 @@ pub fn quasistatic_solution(
         delta_tau,
         delta_z: &qs.y * delta_zr,
         delta_qr: model.synergies.s() * delta_zr,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_6x6_inverse_from_the_factor_is_symmetric_and_matches_nalgebras() {
+        // SPD matrices Q diag(d) Qᵀ with condition numbers 1 … 1e10.
+        let mut seed = 5u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        for case in 0..200 {
+            let q = Matrix6::from_fn(|_, _| rnd()).qr().q();
+            let kappa = 10f64.powi(case % 11);
+            let d = Matrix6::from_diagonal(&nalgebra::Vector6::from_fn(|i, _| {
+                kappa.powf(-(i as f64) / 5.0) * (1.0 + 0.1 * rnd())
+            }));
+            let m = q * d * q.transpose();
+            let m = (m + m.transpose()) * 0.5;
+            let ours = spd_inverse6(&m).expect("SPD");
+            let theirs = Cholesky::new(m).unwrap().inverse();
+            assert_eq!(ours, ours.transpose(), "case {case}");
+            let scale = theirs.amax();
+            let diff = (ours - theirs).amax();
+            assert!(
+                diff <= 1e-13 * kappa * scale,
+                "case {case}: κ {kappa:e}, difference {diff:e} of {scale:e}"
+            );
+            let residual = (m * ours - Matrix6::identity()).amax();
+            assert!(residual <= 1e-13 * kappa, "case {case}: residual {residual:e}");
+        }
     }
 }
