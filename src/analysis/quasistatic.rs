@@ -504,7 +504,10 @@ mod tests {
                 "case {case}: κ {kappa:e}, difference {diff:e} of {scale:e}"
             );
             let residual = (m * ours - Matrix6::identity()).amax();
-            assert!(residual <= 1e-13 * kappa, "case {case}: residual {residual:e}");
+            assert!(
+                residual <= 1e-13 * kappa,
+                "case {case}: residual {residual:e}"
+            );
         }
     }
 }
