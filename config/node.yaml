@@ -97,14 +97,13 @@ forces:
   fmin: 1.0                   # N, minimum normal force
   fmax: 30.0                  # N, maximum force magnitude
   torsional_coefficient: 0.002  # m, soft fingers: |(f_t, m/e)| <= mu·f_n
-  # Most solves per second; 0: solve at every update. Between solves GraspState
-  # carries the last forces with forces_age_s > 0 and object_wrench is not published;
-  # every joint state is still analysed (G, K, metrics). A solve takes a median of
-  # ~13-21 µs for 5 fingertips (p99 ~25-50 µs); a solve per update at 1 kHz takes
-  # 19-28 % of a core on a 2-core machine as its speed varies (18-24.5 % at 100 Hz;
-  # scripts/bench_node.py), above 25 % in its slower spells, hence 100 by default.
-  # The first update of a new contact set always solves.
-  max_rate_hz: 100
+  # Most solves per second; 0 (the default): solve at every update. Above 0, between
+  # solves GraspState carries the last forces with forces_age_s > 0 and object_wrench
+  # is not published; every joint state is still analysed (G, K, metrics). A solve
+  # takes a median of ~15-17 µs for 5 fingertips; the node with a solve per update at
+  # 1 kHz takes 19-20 % of a core on a 2-core machine (15-16 % at 100 Hz;
+  # scripts/bench_node.py). The first update of a new contact set always solves.
+  max_rate_hz: 0
 
 # Ferrari–Canny ε (L1 grasp wrench space, GraspIt!'s metric; ≈ 0.45 ms for 5 contacts ×
 # 8 edges): at most rate_hz evaluations per second (0: never), the last value in

@@ -1244,7 +1244,7 @@ mod tests {
         for (from, to, name) in [
             ("\nmax_rate_hz: 0", "\nmax_rate_hz: 1.0e-20", "max_rate_hz"),
             (
-                "  max_rate_hz: 100",
+                "  max_rate_hz: 0",
                 "  max_rate_hz: 1.0e-19",
                 "forces.max_rate_hz",
             ),

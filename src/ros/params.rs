@@ -649,7 +649,7 @@ mod tests {
         assert!(d.contains(&("mu", V::Double(0.5))));
         assert!(d.contains(&("forces.objective", V::String("margin".into()))));
         assert!(d.contains(&("ferrari_canny.edges", V::Integer(8))));
-        assert!(d.contains(&("forces.max_rate_hz", V::Double(100.0))));
+        assert!(d.contains(&("forces.max_rate_hz", V::Double(0.0))));
         assert!(d.contains(&("markers_rate_hz", V::Double(30.0))));
         assert!(d.contains(&("max_contacts", V::Integer(64))));
     }

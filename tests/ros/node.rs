@@ -93,7 +93,7 @@ fn bad_config_and_domain_are_reported() {
             "contacts[1].link",
         ),
         (
-            default.replace("max_rate_hz: 0", "max_rate_hz: -1"),
+            default.replace("\nmax_rate_hz: 0", "\nmax_rate_hz: -1"),
             "max_rate_hz",
         ),
         (
