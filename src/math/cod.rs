@@ -311,7 +311,7 @@ impl Cod {
             fresh = tau != 0.0;
             if fresh {
                 let norms = Some(&mut self.norms[..]);
-                reflect_lanes(am, np, k, &x[1..], tau, lane_start(k + 1), np, norms);
+                reflect_lanes(am, np, k, &x[1..], tau, lane_start(k + 1)..np, norms);
             }
             am[k * np + k] = beta;
         }
@@ -336,7 +336,7 @@ impl Cod {
                 let tau = self.tau[k];
                 if tau != 0.0 {
                     let v = &self.v[k * m + k + 1..(k + 1) * m];
-                    reflect_lanes(e, sp, k, v, tau, lane_start(k), lanes_end, None);
+                    reflect_lanes(e, sp, k, v, tau, lane_start(k)..lanes_end, None);
                 }
             }
             let out = range.as_mut_slice();
@@ -367,7 +367,7 @@ impl Cod {
             col[k] = 1.0;
             col[k + 1..].copy_from_slice(&x[1..]);
             if tau != 0.0 && k + 1 < rank {
-                reflect_lanes(w, sp, k, &x[1..], tau, lane_start(k + 1), lanes_end, None);
+                reflect_lanes(w, sp, k, &x[1..], tau, lane_start(k + 1)..lanes_end, None);
             }
             w[k * sp + k] = beta;
         }
@@ -492,8 +492,8 @@ unsafe fn set_lanes(a: &mut [f64], at: usize, x: [f64; LANES]) {
 }
 
 /// Applies H = I − τ v vᵀ (v₀ = 1, v[1..] = `v`) to rows `r0 .. r0 + v.len() + 1`
-/// of the columns `first .. end` of the row-major `a` (row length `stride`; all
-/// three multiples of [`LANES`]), each column as [`apply`] would (its dot product in
+/// of the columns `cols` of the row-major `a` (row length `stride`; it and both
+/// ends of `cols` multiples of [`LANES`]), each column as [`apply`] would (its dot product in
 /// [`dot`]'s four partial sums and tail, then the update), four columns to a
 /// register. With `norms`, also writes the squared norms of the updated rows
 /// after the first (`Σ x²` in row order from −0, as `iter().sum()`): the norms
@@ -505,10 +505,10 @@ fn reflect_lanes(
     r0: usize,
     v: &[f64],
     tau: f64,
-    first: usize,
-    end: usize,
+    cols: std::ops::Range<usize>,
     mut norms: Option<&mut [f64]>,
 ) {
+    let (first, end) = (cols.start, cols.end);
     let rows = v.len() + 1;
     assert!(
         stride.is_multiple_of(LANES)
