@@ -217,8 +217,9 @@ pub fn spd_inverse6(m: &Matrix6<f64>) -> Option<Matrix6<f64>> {
 /// The inverse of L Lᵀ from its Cholesky factor L, as LAPACK's `dpotri`: L⁻¹ by
 /// forward substitution, then L⁻ᵀ L⁻¹, one triangle mirrored (so the result is
 /// exactly symmetric). About 100 multiply-adds on fixed-size arrays, where
-/// `Cholesky::inverse` solves the identity through generic views (a fifth of a
-/// fully actuated update's 6 × 6 work).
+/// nalgebra's `Cholesky::inverse` solves the identity through generic views: a
+/// fully actuated update, which forms two of these inverses, took about 0.85 µs
+/// longer that way (docs/benchmarks.md).
 fn cholesky_inverse6(ch: &Cholesky<f64, nalgebra::U6>) -> Matrix6<f64> {
     let l = ch.l_dirty();
     // li[i][j] = (L⁻¹)ᵢⱼ for j ≤ i.
