@@ -102,7 +102,8 @@ forces:
   # is not published; every joint state is still analysed (G, K, metrics). A solve
   # takes a median of ~15-17 µs for 5 fingertips; the node with a solve per update at
   # 1 kHz takes 19-20 % of a core on a 2-core machine (15-16 % at 100 Hz;
-  # scripts/bench_node.py). The first update of a new contact set always solves.
+  # scripts/bench_node.py; 24-28 % in the machine's spells at half its speed). The
+  # first update of a new contact set always solves.
   max_rate_hz: 0
 
 # Ferrari–Canny ε (L1 grasp wrench space, GraspIt!'s metric; ≈ 0.45 ms for 5 contacts ×
